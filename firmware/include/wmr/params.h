@@ -1,0 +1,135 @@
+/*
+ * Robot configuration: the parameters of Table 1 of Kim & Moon (2003), the
+ * inertias derived from them (docs/model.md), and the settings of the
+ * controller, the drives and the loop.
+ *
+ * This header is shared by the firmware, the offline planner and the plant
+ * simulator: they share *parameters*, never model code. The text form is the
+ * INI file read by wmr_config_load() (config.h); config/default.ini documents
+ * every key with its unit and range.
+ *
+ * Frames (docs/frames.md): F fixed; B body, y forward, x to the right, z up.
+ * Wheel index 0 is the right driven wheel (x = +l_a), index 1 the left one, as
+ * wheel 1 and wheel 2 of the paper's (2-7).
+ */
+#ifndef WMR_PARAMS_H
+#define WMR_PARAMS_H
+
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define WMR_WHEELS 2u /* driven wheels / drives */
+
+/* Time-scaling modes of the on-board scaler (issue 3, issue 8). */
+typedef enum wmr_scaling_mode {
+    WMR_SCALING_OFF = 0,          /* nominal time law; saturation is the only guard */
+    WMR_SCALING_PAPER = 1,        /* the plan's constant eta, (4-4) */
+    WMR_SCALING_ONLINE = 2,       /* largest admissible progress rate, each cycle */
+    WMR_SCALING_TIME_OPTIMAL = 3, /* the plan's time-optimal sdot(s) + online guard */
+} wmr_scaling_mode;
+
+/* CiA 402 mode of operation used for the drives (0x6060). */
+typedef enum wmr_drive_mode {
+    WMR_DRIVE_MODE_PROFILE_TORQUE = 4,
+    WMR_DRIVE_MODE_CYCLIC_SYNC_TORQUE = 10,
+} wmr_drive_mode;
+
+/* Physical robot: everything the dynamics depend on. The plan file carries
+ * wmr_robot_hash() of this struct so that a plan is never run on a robot it
+ * was not made for. */
+typedef struct wmr_robot {
+    /* Table 1 geometry [m] */
+    double body_height_m;         /* l_bh: height of the body's centre of mass above the floor */
+    double load_height_m;         /* l_lh: height of the load's centre above the body's top */
+    double half_width_m;          /* l_a: axle half track, B origin to each driven wheel */
+    double half_length_m;         /* l_b: B origin to the front caster contact; controlled point */
+    double caster_y_offset_m;     /* l_c: B origin to each caster steering axis along y */
+    double wheel_z_offset_m;      /* l_d: driven-wheel centre below the body's reference plane */
+    double caster_x_offset_m;     /* l_e: Table 1 value, kept for completeness (docs/model.md) */
+    double caster_z_offset_m;     /* l_f: caster steering joint above the caster wheel centre */
+    double caster_trail_m;        /* l_g: caster trail, steering axis to caster wheel centre */
+    double wheel_radius_m;        /* R: driven-wheel radius */
+    double caster_radius_m;       /* r: caster wheel radius */
+    /* Table 1 masses [kg] */
+    double body_mass_kg;          /* m_b */
+    double wheel_mass_kg;         /* m_w, each driven wheel */
+    double load_mass_kg;          /* m_L: 0 or 20 in the paper */
+    /* drive train */
+    double gear_ratio;            /* beta: wheel torque = beta * motor torque */
+    /* Table 1 friction */
+    double viscous_kg_s;          /* xi_v: viscous friction of the body, split over the two driven wheels */
+    double coulomb_nm;            /* xi_c: Coulomb friction torque of each drive, at the motor [N m] */
+    double rolling_coeff;         /* xi_r: rolling-resistance coefficient of every wheel [-] */
+    /* inertias the paper does not give (derived in docs/model.md) [kg m^2] */
+    double body_izz_kgm2;         /* body yaw inertia about its centre of mass */
+    double load_izz_kgm2;         /* load yaw inertia about its own centre */
+    double wheel_spin_kgm2;       /* driven wheel about its axle */
+    double wheel_diam_kgm2;       /* driven wheel about a diameter */
+    /* drive limits [N m], at the motor shaft */
+    double tau_max_nm;
+    double tau_min_nm;
+    double gravity_m_s2;
+} wmr_robot;
+
+/* Weighted minimum-norm solution (3-15): W = diag(W_a I_2, W_e I_n). */
+typedef struct wmr_weights {
+    double actuator;              /* W_a, weight of each drive torque */
+    double contact;               /* W_e, weight of each contact force/torque component */
+} wmr_weights;
+
+/* Controller (issue 3). */
+typedef struct wmr_control {
+    double control_point_m;       /* l_b of (2-13): controlled point ahead of the axle; > 0 */
+    double kp_1_s2;               /* PD law (5-1), proportional gain */
+    double kd_1_s;                /* PD law (5-1), derivative gain */
+    wmr_scaling_mode scaling;     /* default scaling mode */
+    double feedback_margin_nm;    /* torque reserved for the feedback term by the scaler */
+    double max_speed_m_s;         /* cap on the path speed, any mode (eta > 1 included) */
+    double max_accel_m_s2;        /* cap on the path acceleration, any mode */
+    double stop_decel_m_s2;       /* deceleration of a controlled stop */
+} wmr_control;
+
+/* Encoders and drives. */
+typedef struct wmr_drive {
+    int32_t encoder_counts_per_rev;  /* motor encoder counts per motor revolution */
+    double rated_torque_nm;          /* 0x6076 expected of the drive; target torque is per mille of it */
+    uint8_t node_id[WMR_WHEELS];     /* CANopen node ids, index as the wheels */
+    wmr_drive_mode mode;             /* 0x6060 */
+    uint16_t heartbeat_ms;           /* drive heartbeat producer time 0x1017 */
+    uint16_t heartbeat_timeout_ms;   /* consumer: a drive silent this long is a fault */
+    uint16_t tpdo_timeout_cycles;    /* a drive whose TPDO is missing this many cycles is a fault */
+    int32_t motor_sign[WMR_WHEELS];  /* +1 or -1: drive's positive direction vs. the wheel's forward */
+} wmr_drive;
+
+/* Fixed-rate loop and logging. */
+typedef struct wmr_loop {
+    double rate_hz;               /* control rate, default 1000 */
+    int32_t rt_priority;          /* SCHED_FIFO priority with --rt */
+    double log_rate_hz;           /* LCM publish rate of the fast channels */
+    double status_rate_hz;        /* LCM publish rate of the slow channels */
+} wmr_loop;
+
+typedef struct wmr_params {
+    wmr_robot robot;
+    wmr_weights weights;
+    wmr_control control;
+    wmr_drive drive;
+    wmr_loop loop;
+} wmr_params;
+
+/* Total mass of the moving robot [kg]: body + load + driven wheels. */
+double wmr_total_mass_kg(const wmr_robot *robot);
+
+/* FNV-1a 64-bit hash of every field of *robot and *weights (the inputs of the
+ * inverse dynamics), in a fixed byte order independent of the host. A plan
+ * stores it; the loader refuses a plan whose hash differs. O(1), no allocation. */
+uint64_t wmr_model_hash(const wmr_robot *robot, const wmr_weights *weights);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* WMR_PARAMS_H */

@@ -1,0 +1,441 @@
+/*
+ * Robot configuration files: INI text parsed with inih (Debian's libinih),
+ * one table of keys with unit, range and place in wmr_params.
+ */
+#include "wmr/config.h"
+
+#include <errno.h>
+#include <ini.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef enum key_type { KEY_DOUBLE, KEY_I32, KEY_U8, KEY_U16, KEY_SCALING, KEY_DRIVE_MODE } key_type;
+
+typedef struct key_def {
+    const char *section;
+    const char *key;
+    key_type type;
+    size_t offset;     /* in wmr_params */
+    double min, max;   /* inclusive range of the numeric value */
+    const char *unit;
+} key_def;
+
+#define P(field) offsetof(wmr_params, field)
+
+/* The one list of keys. config/default.ini documents each with its meaning. */
+static const key_def KEYS[] = {
+    {"robot", "body_height_m", KEY_DOUBLE, P(robot.body_height_m), 0.01, 5.0, "m"},
+    {"robot", "load_height_m", KEY_DOUBLE, P(robot.load_height_m), 0.0, 5.0, "m"},
+    {"robot", "half_width_m", KEY_DOUBLE, P(robot.half_width_m), 0.01, 5.0, "m"},
+    {"robot", "half_length_m", KEY_DOUBLE, P(robot.half_length_m), 0.01, 5.0, "m"},
+    {"robot", "caster_y_offset_m", KEY_DOUBLE, P(robot.caster_y_offset_m), 0.01, 5.0, "m"},
+    {"robot", "wheel_z_offset_m", KEY_DOUBLE, P(robot.wheel_z_offset_m), 0.0, 5.0, "m"},
+    {"robot", "caster_x_offset_m", KEY_DOUBLE, P(robot.caster_x_offset_m), 0.0, 5.0, "m"},
+    {"robot", "caster_z_offset_m", KEY_DOUBLE, P(robot.caster_z_offset_m), 0.0, 5.0, "m"},
+    {"robot", "caster_trail_m", KEY_DOUBLE, P(robot.caster_trail_m), 0.0, 1.0, "m"},
+    {"robot", "wheel_radius_m", KEY_DOUBLE, P(robot.wheel_radius_m), 0.01, 2.0, "m"},
+    {"robot", "caster_radius_m", KEY_DOUBLE, P(robot.caster_radius_m), 0.005, 1.0, "m"},
+    {"robot", "body_mass_kg", KEY_DOUBLE, P(robot.body_mass_kg), 1.0, 10000.0, "kg"},
+    {"robot", "wheel_mass_kg", KEY_DOUBLE, P(robot.wheel_mass_kg), 0.0, 1000.0, "kg"},
+    {"robot", "load_mass_kg", KEY_DOUBLE, P(robot.load_mass_kg), 0.0, 10000.0, "kg"},
+    {"robot", "gear_ratio", KEY_DOUBLE, P(robot.gear_ratio), 0.01, 1000.0, "-"},
+    {"robot", "viscous_kg_s", KEY_DOUBLE, P(robot.viscous_kg_s), 0.0, 10000.0, "kg/s"},
+    {"robot", "coulomb_nm", KEY_DOUBLE, P(robot.coulomb_nm), 0.0, 100.0, "N m"},
+    {"robot", "rolling_coeff", KEY_DOUBLE, P(robot.rolling_coeff), 0.0, 0.5, "-"},
+    {"robot", "body_izz_kgm2", KEY_DOUBLE, P(robot.body_izz_kgm2), 0.001, 1e5, "kg m^2"},
+    {"robot", "load_izz_kgm2", KEY_DOUBLE, P(robot.load_izz_kgm2), 0.0, 1e5, "kg m^2"},
+    {"robot", "wheel_spin_kgm2", KEY_DOUBLE, P(robot.wheel_spin_kgm2), 0.0, 100.0, "kg m^2"},
+    {"robot", "wheel_diam_kgm2", KEY_DOUBLE, P(robot.wheel_diam_kgm2), 0.0, 100.0, "kg m^2"},
+    {"robot", "tau_max_nm", KEY_DOUBLE, P(robot.tau_max_nm), 0.001, 10000.0, "N m"},
+    {"robot", "tau_min_nm", KEY_DOUBLE, P(robot.tau_min_nm), -10000.0, -0.001, "N m"},
+    {"robot", "gravity_m_s2", KEY_DOUBLE, P(robot.gravity_m_s2), 0.0, 30.0, "m/s^2"},
+    {"weights", "actuator", KEY_DOUBLE, P(weights.actuator), 1e-9, 1e9, "-"},
+    {"weights", "contact", KEY_DOUBLE, P(weights.contact), 1e-9, 1e9, "-"},
+    {"control", "control_point_m", KEY_DOUBLE, P(control.control_point_m), 0.01, 5.0, "m"},
+    {"control", "kp_1_s2", KEY_DOUBLE, P(control.kp_1_s2), 0.0, 1e4, "1/s^2"},
+    {"control", "kd_1_s", KEY_DOUBLE, P(control.kd_1_s), 0.0, 1e3, "1/s"},
+    {"control", "scaling", KEY_SCALING, P(control.scaling), 0, 3, "off|paper|online|time-optimal"},
+    {"control", "feedback_margin_nm", KEY_DOUBLE, P(control.feedback_margin_nm), 0.0, 1000.0, "N m"},
+    {"control", "max_speed_m_s", KEY_DOUBLE, P(control.max_speed_m_s), 0.01, 20.0, "m/s"},
+    {"control", "max_accel_m_s2", KEY_DOUBLE, P(control.max_accel_m_s2), 0.01, 50.0, "m/s^2"},
+    {"control", "stop_decel_m_s2", KEY_DOUBLE, P(control.stop_decel_m_s2), 0.01, 50.0, "m/s^2"},
+    {"drive", "encoder_counts_per_rev", KEY_I32, P(drive.encoder_counts_per_rev), 4, 1 << 24, "counts"},
+    {"drive", "rated_torque_nm", KEY_DOUBLE, P(drive.rated_torque_nm), 0.001, 10000.0, "N m"},
+    {"drive", "node_id_right", KEY_U8, P(drive.node_id[0]), 1, 127, "-"},
+    {"drive", "node_id_left", KEY_U8, P(drive.node_id[1]), 1, 127, "-"},
+    {"drive", "mode", KEY_DRIVE_MODE, P(drive.mode), 4, 10, "cst|pt"},
+    {"drive", "heartbeat_ms", KEY_U16, P(drive.heartbeat_ms), 1, 10000, "ms"},
+    {"drive", "heartbeat_timeout_ms", KEY_U16, P(drive.heartbeat_timeout_ms), 1, 60000, "ms"},
+    {"drive", "tpdo_timeout_cycles", KEY_U16, P(drive.tpdo_timeout_cycles), 1, 1000, "cycles"},
+    {"drive", "motor_sign_right", KEY_I32, P(drive.motor_sign[0]), -1, 1, "+1|-1"},
+    {"drive", "motor_sign_left", KEY_I32, P(drive.motor_sign[1]), -1, 1, "+1|-1"},
+    {"loop", "rate_hz", KEY_DOUBLE, P(loop.rate_hz), 10.0, 20000.0, "Hz"},
+    {"loop", "rt_priority", KEY_I32, P(loop.rt_priority), 1, 99, "-"},
+    {"loop", "log_rate_hz", KEY_DOUBLE, P(loop.log_rate_hz), 0.1, 20000.0, "Hz"},
+    {"loop", "status_rate_hz", KEY_DOUBLE, P(loop.status_rate_hz), 0.1, 1000.0, "Hz"},
+};
+#define KEY_COUNT (sizeof KEYS / sizeof KEYS[0])
+
+void wmr_config_defaults(wmr_params *out)
+{
+    memset(out, 0, sizeof *out);
+    wmr_robot *r = &out->robot;
+    /* Table 1 */
+    r->body_height_m = 0.8;
+    r->load_height_m = 0.2;
+    r->half_width_m = 0.8;
+    r->half_length_m = 0.8;
+    r->caster_y_offset_m = 0.8;
+    r->wheel_z_offset_m = 0.16;
+    r->caster_x_offset_m = 0.8;
+    r->caster_z_offset_m = 0.14;
+    r->caster_trail_m = 0.018;
+    r->wheel_radius_m = 0.18;
+    r->caster_radius_m = 0.04;
+    r->body_mass_kg = 120.5;
+    r->wheel_mass_kg = 1.55;
+    r->load_mass_kg = 0.0;
+    r->gear_ratio = 4.0;
+    r->viscous_kg_s = 40.0;
+    r->coulomb_nm = 0.01;
+    r->rolling_coeff = 0.001;
+    r->tau_max_nm = 30.0;
+    r->tau_min_nm = -30.0;
+    r->gravity_m_s2 = 9.81;
+    /* Derived inertias, docs/model.md: the body as a uniform box 2 l_a x 2 l_b,
+     * the driven wheels as uniform discs of radius R. */
+    r->body_izz_kgm2 = 120.5 * (1.6 * 1.6 + 1.6 * 1.6) / 12.0;
+    r->load_izz_kgm2 = 0.0;
+    r->wheel_spin_kgm2 = 0.5 * 1.55 * 0.18 * 0.18;
+    r->wheel_diam_kgm2 = 0.25 * 1.55 * 0.18 * 0.18;
+
+    out->weights.actuator = 1.0;
+    out->weights.contact = 1.0;
+
+    wmr_control *c = &out->control;
+    c->control_point_m = 0.8;
+    c->kp_1_s2 = 25.0; /* omega_n = 5 rad/s */
+    c->kd_1_s = 10.0;  /* 2 omega_n: critically damped */
+    c->scaling = WMR_SCALING_ONLINE;
+    c->feedback_margin_nm = 3.0;
+    c->max_speed_m_s = 3.0;
+    c->max_accel_m_s2 = 6.0;
+    c->stop_decel_m_s2 = 2.0;
+
+    wmr_drive *d = &out->drive;
+    d->encoder_counts_per_rev = 16384;
+    d->rated_torque_nm = 10.0;
+    d->node_id[0] = 1;
+    d->node_id[1] = 2;
+    d->mode = WMR_DRIVE_MODE_CYCLIC_SYNC_TORQUE;
+    d->heartbeat_ms = 50;
+    d->heartbeat_timeout_ms = 150;
+    d->tpdo_timeout_cycles = 3;
+    d->motor_sign[0] = 1;
+    d->motor_sign[1] = 1;
+
+    out->loop.rate_hz = 1000.0;
+    out->loop.rt_priority = 80;
+    out->loop.log_rate_hz = 100.0;
+    out->loop.status_rate_hz = 10.0;
+}
+
+static void set_err(char *err, size_t err_len, const char *fmt, ...)
+{
+    if (err == NULL || err_len == 0u) {
+        return;
+    }
+    va_list ap;
+    va_start(ap, fmt);
+    (void)vsnprintf(err, err_len, fmt, ap);
+    va_end(ap);
+}
+
+typedef struct parse_ctx {
+    wmr_params work;          /* parsed into a copy: nothing half-applied */
+    unsigned char seen[KEY_COUNT];
+    char msg[WMR_ERR_LEN];    /* first error, without the line prefix */
+    int failed;
+} parse_ctx;
+
+static int parse_double(const char *text, double *out)
+{
+    char *end = NULL;
+    errno = 0;
+    const double v = strtod(text, &end);
+    if (end == text || *end != '\0' || errno == ERANGE || !isfinite(v)) {
+        return -EINVAL;
+    }
+    *out = v;
+    return 0;
+}
+
+static int parse_enum(const key_def *k, const char *value, double *out)
+{
+    if (k->type == KEY_SCALING) {
+        static const char *const names[] = {"off", "paper", "online", "time-optimal"};
+        for (size_t i = 0; i < sizeof names / sizeof names[0]; ++i) {
+            if (strcmp(value, names[i]) == 0) {
+                *out = (double)i;
+                return 0;
+            }
+        }
+        return -EINVAL;
+    }
+    if (strcmp(value, "cst") == 0) {
+        *out = (double)WMR_DRIVE_MODE_CYCLIC_SYNC_TORQUE;
+        return 0;
+    }
+    if (strcmp(value, "pt") == 0) {
+        *out = (double)WMR_DRIVE_MODE_PROFILE_TORQUE;
+        return 0;
+    }
+    return -EINVAL;
+}
+
+static void store(const key_def *k, wmr_params *p, double v)
+{
+    unsigned char *base = (unsigned char *)p + k->offset;
+    switch (k->type) {
+    case KEY_DOUBLE: memcpy(base, &v, sizeof v); break;
+    case KEY_I32: {
+        const int32_t i = (int32_t)v;
+        memcpy(base, &i, sizeof i);
+        break;
+    }
+    case KEY_U8: {
+        const uint8_t u = (uint8_t)v;
+        memcpy(base, &u, sizeof u);
+        break;
+    }
+    case KEY_U16: {
+        const uint16_t u = (uint16_t)v;
+        memcpy(base, &u, sizeof u);
+        break;
+    }
+    case KEY_SCALING: {
+        const wmr_scaling_mode m = (wmr_scaling_mode)(int)v;
+        memcpy(base, &m, sizeof m);
+        break;
+    }
+    case KEY_DRIVE_MODE: {
+        const wmr_drive_mode m = (wmr_drive_mode)(int)v;
+        memcpy(base, &m, sizeof m);
+        break;
+    }
+    }
+}
+
+static int on_key(void *user, const char *section, const char *name, const char *value)
+{
+    parse_ctx *ctx = user;
+    if (ctx->failed) {
+        return 0;
+    }
+    const key_def *k = NULL;
+    size_t idx = 0;
+    int section_known = 0;
+    for (size_t i = 0; i < KEY_COUNT; ++i) {
+        if (strcmp(KEYS[i].section, section) == 0) {
+            section_known = 1;
+            if (strcmp(KEYS[i].key, name) == 0) {
+                k = &KEYS[i];
+                idx = i;
+                break;
+            }
+        }
+    }
+    ctx->failed = 1;
+    if (!section_known) {
+        set_err(ctx->msg, sizeof ctx->msg, "unknown section [%s] (key '%s')", section, name);
+        return 0;
+    }
+    if (k == NULL) {
+        set_err(ctx->msg, sizeof ctx->msg, "unknown key '%s' in section [%s]", name, section);
+        return 0;
+    }
+    if (ctx->seen[idx]) {
+        set_err(ctx->msg, sizeof ctx->msg, "key [%s] %s given twice", section, name);
+        return 0;
+    }
+    double v = 0.0;
+    const int rc = (k->type == KEY_SCALING || k->type == KEY_DRIVE_MODE) ? parse_enum(k, value, &v)
+                                                                        : parse_double(value, &v);
+    if (rc != 0) {
+        set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = '%s': not a valid value (%s)", section, name,
+                value, k->unit);
+        return 0;
+    }
+    if (k->type != KEY_DOUBLE && k->type != KEY_SCALING && k->type != KEY_DRIVE_MODE &&
+        (v < floor(v) || v > floor(v))) {
+        set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = '%s': not an integer", section, name, value);
+        return 0;
+    }
+    if (v < k->min || v > k->max) {
+        set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = %s out of range [%g, %g] %s", section, name,
+                value, k->min, k->max, k->unit);
+        return 0;
+    }
+    store(k, &ctx->work, v);
+    ctx->seen[idx] = 1;
+    ctx->failed = 0;
+    return 1;
+}
+
+int wmr_config_validate(const wmr_params *p, const char *name, char *err, size_t err_len)
+{
+    const wmr_robot *r = &p->robot;
+    if (!(r->tau_min_nm < 0.0 && r->tau_max_nm > 0.0)) {
+        set_err(err, err_len, "%s: [robot] tau_min_nm = %g, tau_max_nm = %g: need tau_min < 0 < tau_max",
+                name, r->tau_min_nm, r->tau_max_nm);
+        return -EINVAL;
+    }
+    if (r->load_mass_kg <= 0.0 && r->load_izz_kgm2 > 0.0) {
+        set_err(err, err_len, "%s: [robot] load_izz_kgm2 = %g with load_mass_kg = 0", name,
+                r->load_izz_kgm2);
+        return -EINVAL;
+    }
+    if (p->drive.heartbeat_timeout_ms <= p->drive.heartbeat_ms) {
+        set_err(err, err_len,
+                "%s: [drive] heartbeat_timeout_ms = %u must exceed heartbeat_ms = %u", name,
+                (unsigned)p->drive.heartbeat_timeout_ms, (unsigned)p->drive.heartbeat_ms);
+        return -EINVAL;
+    }
+    if (p->drive.node_id[0] == p->drive.node_id[1]) {
+        set_err(err, err_len, "%s: [drive] node_id_right = node_id_left = %u: ids must differ", name,
+                (unsigned)p->drive.node_id[0]);
+        return -EINVAL;
+    }
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        if (p->drive.motor_sign[i] != 1 && p->drive.motor_sign[i] != -1) {
+            set_err(err, err_len, "%s: [drive] motor_sign_%s = %ld: must be +1 or -1", name,
+                    i == 0 ? "right" : "left", (long)p->drive.motor_sign[i]);
+            return -EINVAL;
+        }
+    }
+    if (p->loop.log_rate_hz > p->loop.rate_hz) {
+        set_err(err, err_len, "%s: [loop] log_rate_hz = %g exceeds rate_hz = %g", name,
+                p->loop.log_rate_hz, p->loop.rate_hz);
+        return -EINVAL;
+    }
+    return 0;
+}
+
+int wmr_config_parse(const char *text, const char *name, wmr_params *out, char *err, size_t err_len)
+{
+    static parse_ctx ctx_storage; /* large; parsing is not reentrant-critical, see below */
+    parse_ctx *ctx = &ctx_storage;
+    /* A static context keeps the stack small on the robot; configuration is
+     * parsed once, before the loop starts, from one thread. */
+    memset(ctx, 0, sizeof *ctx);
+    wmr_config_defaults(&ctx->work);
+    const int line = ini_parse_string(text, on_key, ctx);
+    if (line != 0 || ctx->failed) {
+        if (ctx->msg[0] != '\0') {
+            set_err(err, err_len, "%s:%d: %s", name, line, ctx->msg);
+        } else {
+            set_err(err, err_len, "%s:%d: malformed line (expected 'key = value' or '[section]')",
+                    name, line);
+        }
+        return -EINVAL;
+    }
+    if (wmr_config_validate(&ctx->work, name, err, err_len) != 0) {
+        return -EINVAL;
+    }
+    *out = ctx->work;
+    return 0;
+}
+
+int wmr_config_load(const char *path, wmr_params *out, char *err, size_t err_len)
+{
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        const int e = errno;
+        set_err(err, err_len, "%s: cannot open configuration: %s", path, strerror(e));
+        return e == ENOENT ? -ENOENT : -EIO;
+    }
+    enum { MAX_CONFIG_BYTES = 1 << 20 };
+    static char text[MAX_CONFIG_BYTES + 1];
+    const size_t n = fread(text, 1, MAX_CONFIG_BYTES + 1, f);
+    const int read_error = ferror(f);
+    (void)fclose(f);
+    if (read_error) {
+        set_err(err, err_len, "%s: read error", path);
+        return -EIO;
+    }
+    if (n > MAX_CONFIG_BYTES) {
+        set_err(err, err_len, "%s: larger than %d bytes: not a configuration file", path,
+                MAX_CONFIG_BYTES);
+        return -EINVAL;
+    }
+    if (memchr(text, '\0', n) != NULL) {
+        set_err(err, err_len, "%s: contains a NUL byte: not a text configuration file", path);
+        return -EINVAL;
+    }
+    text[n] = '\0';
+    return wmr_config_parse(text, path, out, err, err_len);
+}
+
+static const char *enum_name(const key_def *k, const wmr_params *p)
+{
+    if (k->type == KEY_SCALING) {
+        switch (p->control.scaling) {
+        case WMR_SCALING_OFF: return "off";
+        case WMR_SCALING_PAPER: return "paper";
+        case WMR_SCALING_ONLINE: return "online";
+        case WMR_SCALING_TIME_OPTIMAL: return "time-optimal";
+        }
+        return "?";
+    }
+    return p->drive.mode == WMR_DRIVE_MODE_PROFILE_TORQUE ? "pt" : "cst";
+}
+
+int wmr_config_format(const wmr_params *p, char *buf, size_t buf_len)
+{
+    size_t used = 0;
+    const char *section = "";
+    for (size_t i = 0; i < KEY_COUNT; ++i) {
+        const key_def *k = &KEYS[i];
+        const unsigned char *base = (const unsigned char *)p + k->offset;
+        char value[64];
+        switch (k->type) {
+        case KEY_DOUBLE: {
+            double v;
+            memcpy(&v, base, sizeof v);
+            (void)snprintf(value, sizeof value, "%.17g", v);
+            break;
+        }
+        case KEY_I32: {
+            int32_t v;
+            memcpy(&v, base, sizeof v);
+            (void)snprintf(value, sizeof value, "%ld", (long)v);
+            break;
+        }
+        case KEY_U8: (void)snprintf(value, sizeof value, "%u", (unsigned)*base); break;
+        case KEY_U16: {
+            uint16_t v;
+            memcpy(&v, base, sizeof v);
+            (void)snprintf(value, sizeof value, "%u", (unsigned)v);
+            break;
+        }
+        case KEY_SCALING:
+        case KEY_DRIVE_MODE: (void)snprintf(value, sizeof value, "%s", enum_name(k, p)); break;
+        }
+        const int head = strcmp(section, k->section) != 0;
+        const int n = snprintf(buf + used, used < buf_len ? buf_len - used : 0u, "%s%s%s%s%s = %s\n",
+                               head && i > 0 ? "\n" : "", head ? "[" : "", head ? k->section : "",
+                               head ? "]\n" : "", k->key, value);
+        if (n < 0) {
+            return -EINVAL;
+        }
+        used += (size_t)n;
+        section = k->section;
+    }
+    if (used >= buf_len) {
+        return -ENOSPC;
+    }
+    return (int)used;
+}

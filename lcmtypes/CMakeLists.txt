@@ -1,0 +1,1 @@
+# lcmtypes/: see README.md

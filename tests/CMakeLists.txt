@@ -1,0 +1,22 @@
+# CTest suites, one folder per area; each folder's CMakeLists.txt adds its tests.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# wmr_add_gtest(name SOURCES... LIBS...): a GoogleTest executable registered as one CTest test.
+function(wmr_add_gtest name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../common)
+  target_compile_definitions(${name} PRIVATE WMR_CONFIG_DIR="${WMR_CONFIG_DIR}")
+  wmr_warnings(${name})
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS "unit;${T_LABELS}")
+endfunction()
+
+file(GLOB WMR_TEST_DIRS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(dir ${WMR_TEST_DIRS})
+  if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
