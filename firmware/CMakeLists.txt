@@ -19,7 +19,11 @@ add_library(wmr_io STATIC ${WMR_IO_SOURCES})
 target_link_libraries(wmr_io PUBLIC wmr_core PRIVATE PkgConfig::INIH)
 wmr_warnings(wmr_io)
 
-# The control loop program (firmware/src/app): wiring of HAL, core, logger.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/app/CMakeLists.txt)
-  add_subdirectory(src/app)
-endif()
+# Programs and libraries around the core, each in a subfolder of src/ with its
+# own CMakeLists.txt: src/log (cycle-record ring and LCM logger), src/app (the
+# control-loop program). log comes first: app links it.
+foreach(sub log app)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${sub}/CMakeLists.txt)
+    add_subdirectory(src/${sub})
+  endif()
+endforeach()
