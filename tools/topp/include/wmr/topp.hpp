@@ -1,0 +1,98 @@
+/*
+ * Time-optimal path parameterisation (TOPP) under the drive-torque limits
+ * (issue 8, offline part). docs/time-optimal.md explains the method.
+ *
+ * Input: a path sampled on a uniform grid s_k = k * ds_m, k = 0..n-1, and per
+ * sample and drive i the path-parameterised inverse dynamics of the plan
+ * (firmware/include/wmr/plan.h)
+ *
+ *     tau_i(s_k, sdot, sddot) = a_i sddot + b_i sdot^2 + c_i sdot + d_i   [N m, motor], sdot >= 0.
+ *
+ * Output: the time-optimal speed sdot_k at every sample such that, with the
+ * constant acceleration u_k = (sdot_{k+1}^2 - sdot_k^2) / (2 ds) on each
+ * stage [s_k, s_{k+1}],
+ *
+ *     tau_min + margin <= tau_i(s_k, sdot_k, u_k) <= tau_max - margin   (k = 0..n-2, both drives)
+ *     0 <= sdot_k <= sdot_max,  |u_k| <= sddot_max,
+ *     sdot_0 = sdot_start, sdot_{n-1} = sdot_end.
+ *
+ * This is the discretisation of TOPP-RA (Pham & Pham 2018): constraints are
+ * collocated at the start of each stage. The viscous term c sdot makes the
+ * constraints nonlinear in x = sdot^2; the solver does not linearise it but
+ * computes every controllable set exactly (as a union of intervals, found from
+ * the roots of quadratics in sdot), so the result satisfies the true
+ * constraints at every sample up to rounding (Result::max_violation_nm).
+ * Zero-inertia samples (a_i = 0) are exact too.
+ *
+ * Return codes: 0 on success; -EINVAL for malformed input (sizes, non-finite
+ * or out-of-range values, a margin that leaves no torque range), -ERANGE for
+ * a well-formed problem that has no solution (a sample where the limits cannot
+ * hold even at rest, a start or end speed that cannot be kept, a path along
+ * which the robot cannot get going). On error *err (if not null) receives one
+ * message naming the field, the sample (index and s) and the value, and
+ * *result is left untouched.
+ */
+#ifndef WMR_TOPP_HPP
+#define WMR_TOPP_HPP
+
+#include <array>
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace wmr {
+namespace topp {
+
+constexpr std::size_t kDrives = 2; /* WMR_WHEELS: 0 right, 1 left */
+
+struct Problem {
+    double ds_m = 0.0;                        /* grid spacing, > 0, finite */
+    /* per sample k = 0..n-1, per drive; all four vectors have n >= 2 entries */
+    std::vector<std::array<double, kDrives>> a_nm_s2_m;  /* coefficient of sddot [N m s^2/m] */
+    std::vector<std::array<double, kDrives>> b_nm_s2_m2; /* coefficient of sdot^2 [N m s^2/m^2] */
+    std::vector<std::array<double, kDrives>> c_nm_s_m;   /* coefficient of sdot [N m s/m] */
+    std::vector<std::array<double, kDrives>> d_nm;       /* constant part [N m] */
+    double tau_min_nm = 0.0;                  /* drive limits at the motor, tau_min < tau_max */
+    double tau_max_nm = 0.0;
+    double sdot_max_m_s = 0.0;                /* path speed cap, > 0, finite */
+    double sddot_max_m_s2 = 0.0;              /* path acceleration cap |sddot|, > 0, finite */
+    double margin_nm = 0.0;                   /* kept free at each limit, >= 0, tau_min + margin < tau_max - margin */
+    double sdot_start_m_s = 0.0;              /* speed at s_0, in [0, sdot_max] */
+    double sdot_end_m_s = 0.0;                /* speed at s_{n-1}, in [0, sdot_max] */
+};
+
+struct Result {
+    std::vector<double> sdot_m_s;             /* n: time-optimal speed at each sample */
+    std::vector<double> sddot_m_s2;           /* n-1: constant acceleration of stage k (s_k -> s_k+1) */
+    std::vector<double> t_s;                  /* n: time at which s_k is reached, t_0 = 0 */
+    double duration_s = 0.0;                  /* t_{n-1} = sum 2 ds / (sdot_k + sdot_k+1) */
+    std::array<double, kDrives> tau_peak_nm{}; /* max |tau_i| over samples 0..n-2 (with u_k) */
+    double max_violation_nm = 0.0;            /* worst excess over the limits (margin included), >= 0 */
+    double solve_time_s = 0.0;                /* wall time of solve() (informative) */
+};
+
+/* Solve the problem. O(n) time (a bounded number of quadratics per stage),
+ * O(n) heap memory (the controllable sets and the result vectors). Thread
+ * safe: no shared state. */
+int solve(const Problem &problem, Result *result, std::string *err);
+
+/* tau_i at sample k for (sdot, sddot). k < n, i < kDrives (not checked). */
+double torque_nm(const Problem &problem, std::size_t k, std::size_t drive, double sdot_m_s,
+                 double sddot_m_s2);
+
+/* Time of a stage of length ds_m with constant acceleration from speed
+ * sdot0 to sdot1: 2 ds / (sdot0 + sdot1); +inf if both are 0. */
+double stage_time_s(double ds_m, double sdot0_m_s, double sdot1_m_s);
+
+/* Duration of a speed profile over a uniform grid (sum of stage_time_s). */
+double profile_duration_s(double ds_m, const std::vector<double> &sdot_m_s);
+
+/* Worst excess of the torques of a profile (sdot at n samples, stage
+ * accelerations from consecutive samples) over [tau_min + margin,
+ * tau_max - margin], at samples 0..n-2. 0 when inside. */
+double max_violation_nm(const Problem &problem, const std::vector<double> &sdot_m_s);
+
+}  // namespace topp
+}  // namespace wmr
+
+#endif /* WMR_TOPP_HPP */
