@@ -94,11 +94,28 @@ size_t wmr_plan_file_size(uint32_t sample_count);
 /* CRC-32 (IEEE) of len bytes, continuing from crc (start with 0). */
 uint32_t wmr_crc32(uint32_t crc, const void *data, size_t len);
 
+/* Zero *header and set magic and version: the start of every header a
+ * writer fills in. O(1). */
+void wmr_plan_header_init(wmr_plan_header *header);
+
 /* Serialise header + samples into buf (at least wmr_plan_file_size() bytes).
- * Returns the bytes written, or -ENOSPC / -EINVAL (header inconsistent with
- * the samples). The writer sets length_m and the CRC; the caller fills the rest. */
+ * Returns the bytes written, or -ENOSPC (buf_len too small) / -EINVAL (NULL
+ * pointer, sample_count outside [WMR_PLAN_MIN_SAMPLES, WMR_PLAN_MAX_SAMPLES],
+ * ds_m not finite and > 0, unknown flags, reserved != 0). The writer always
+ * writes WMR_PLAN_MAGIC and WMR_PLAN_VERSION, sets length_m =
+ * (sample_count - 1) * ds_m and appends the CRC; the caller fills the rest
+ * (the writer does not run the parser's value checks: parse the result to
+ * check it). O(n), no allocation. */
 long wmr_plan_serialize(const wmr_plan_header *header, const wmr_plan_sample *samples,
                         uint8_t *buf, size_t buf_len);
+
+/* Check and decode only the header (the first WMR_PLAN_HEADER_BYTES of buf):
+ * length, magic, version, flags, reserved and the sample_count range; no CRC
+ * and no value checks (the file is not validated: use wmr_plan_parse). For a
+ * loader that must learn sample_count before it allocates storage. Same codes
+ * and messages as wmr_plan_parse; *out untouched on error. O(1). */
+int wmr_plan_peek_header(const uint8_t *buf, size_t len, const char *name, wmr_plan_header *out,
+                         char *err, size_t err_len);
 
 /* Validate and decode a serialised plan. storage must hold at least
  * header.sample_count samples (capacity given in samples). expect, if not
@@ -109,7 +126,11 @@ long wmr_plan_serialize(const wmr_plan_header *header, const wmr_plan_sample *sa
  * leaves *out untouched. Codes: -EBADMSG (magic, CRC, a field's value),
  * -EPROTO (unsupported version), -ENODATA (truncated), -E2BIG (more samples
  * than storage or WMR_PLAN_MAX_SAMPLES), -ESTALE (made for another
- * configuration). O(n), no allocation. */
+ * configuration), -EINVAL (NULL buf/storage/out). Checked in this order:
+ * length >= header, magic, version, flags, reserved, sample_count (range,
+ * capacity), exact length (short: -ENODATA, long: -EBADMSG), CRC, header
+ * values, each sample, then expect. storage may be partly written on a
+ * failing sample check. name NULL means "<plan>". O(n), no allocation. */
 int wmr_plan_parse(const uint8_t *buf, size_t len, const wmr_params *expect, const char *name,
                    wmr_plan_sample *storage, size_t capacity, wmr_plan *out, char *err,
                    size_t err_len);

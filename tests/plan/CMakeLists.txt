@@ -1,0 +1,1 @@
+wmr_add_gtest(test_plan SOURCES test_plan.cpp LIBS wmr_io LABELS plan)
