@@ -1,0 +1,231 @@
+/*
+ * The control core as one pure step function (issue 3, issue 8).
+ *
+ *     wmr_step(state, config, inputs, dt_s) -> outputs
+ *
+ * No clock, no I/O, no heap, no globals, no syscalls: the caller owns every
+ * struct (static size), passes the elapsed time in and wires the HAL, the
+ * logger and the clock around it (firmware/src/app). docs/control.md explains
+ * the laws, the scaler modes, the safety cases and their cycle bounds.
+ *
+ * One cycle does, in order:
+ *   1. input checks (non-finite, dt range, encoder jump, drive fault) -> FAULT;
+ *   2. dead-reckoning (Fig. 4): wrap-safe count deltas, FK (2-11), exact arc
+ *      integration of the pose, wheel-speed estimates;
+ *   3. the path parameter s, sdot, sddot advanced by the scaler (mode off /
+ *      paper / online / time-optimal);
+ *   4. the reference read from the plan at s (O(1) amortised cursor);
+ *   5. the PD law (5-1) on the controlled point (2-13), its decoupling
+ *      inverse to body accelerations, computed torque: feed-forward
+ *      a sddot + b sdot^2 + c sdot + d from the plan plus the feedback
+ *      acceleration correction through the effective inertia;
+ *   6. saturation to [tau_min, tau_max] (last guard, flagged and counted).
+ *
+ * Frames and units as docs/architecture.md: F fixed, B body (y forward),
+ * heading theta CCW, direction of travel (-sin theta, cos theta); wheel 0 is
+ * the right wheel; torques at the motor shaft.
+ *
+ * Complexity: wmr_step() is O(1) amortised in the plan's sample count (two
+ * forward cursors and a bounded preview queue); no allocation. wmr_step_init()
+ * is O(n) (one pass over the plan for the paper mode's speed caps).
+ */
+#ifndef WMR_STEP_H
+#define WMR_STEP_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "wmr/params.h"
+#include "wmr/plan.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Capacity of the online scaler's preview queue (samples). When the look-ahead
+ * holds more candidate constraints than this, neighbours are merged
+ * conservatively (the smaller limit, kept until the later sample). */
+#define WMR_STEP_PREVIEW_CAP 512u
+
+/* Run state of the controller. */
+typedef enum wmr_run_state {
+    WMR_RUN_IDLE = 0,     /* waiting for START: zero torque, odometry runs */
+    WMR_RUN_RUNNING = 1,  /* following the plan */
+    WMR_RUN_STOPPING = 2, /* controlled stop along the path at stop_decel_m_s2 (STOP command) */
+    WMR_RUN_DONE = 3,     /* end of plan or stop complete: PD holds the last reference for
+                             settle_s, then zero torque (hold_released = 1) */
+    WMR_RUN_FAULT = 4,    /* zero torque and quick stop, latched until WMR_CMD_RESET */
+} wmr_run_state;
+
+/* Why the controller is in FAULT (latched; the first cause wins). */
+typedef enum wmr_fault_code {
+    WMR_FAULT_NONE = 0,
+    WMR_FAULT_NONFINITE_INPUT = 1, /* dt_s not finite */
+    WMR_FAULT_DT_RANGE = 2,        /* dt_s outside [0.5, 2] x 1/rate_hz */
+    WMR_FAULT_ENCODER_JUMP = 3,    /* a count delta above max_wheel_speed_rad_s x dt_s */
+    WMR_FAULT_DRIVE = 4,           /* fault_flags != 0 in the inputs */
+    WMR_FAULT_VELOCITY_RANGE = 5,  /* drive-measured velocity above max_wheel_speed_rad_s */
+    WMR_FAULT_TRACKING = 6,        /* controlled-point error above max_tracking_error_m */
+    WMR_FAULT_INFEASIBLE = 7,      /* scaler cannot keep the torque inside the limits at any
+                                      progress rate >= min_rate (plan infeasible for this robot) */
+    WMR_FAULT_INTERNAL = 8,        /* a computed value became non-finite (state kept finite) */
+} wmr_fault_code;
+
+/* Start/stop command of this cycle (edge: act on it once). */
+typedef enum wmr_step_command {
+    WMR_CMD_NONE = 0,
+    WMR_CMD_START = 1, /* IDLE -> RUNNING */
+    WMR_CMD_STOP = 2,  /* RUNNING -> STOPPING (controlled stop) */
+    WMR_CMD_RESET = 3, /* FAULT or DONE -> IDLE; the pose estimate is kept */
+} wmr_step_command;
+
+/* Which source the wheel-speed estimate used this cycle. */
+typedef enum wmr_velocity_source {
+    WMR_VEL_NONE = 0,        /* first cycle: no estimate yet (0) */
+    WMR_VEL_DRIVE = 1,       /* the drive's measured velocity (velocity_valid and fresh) */
+    WMR_VEL_DIFFERENCE = 2,  /* count difference / dt_s */
+    WMR_VEL_PREDICTED = 3,   /* a wheel's TPDO was not fresh: previous speed held */
+} wmr_velocity_source;
+
+/* Configuration: fixed between wmr_step_init() and the last wmr_step(). */
+typedef struct wmr_step_config {
+    wmr_params params;             /* the robot, controller, drive and loop settings (copied) */
+    wmr_plan plan;                 /* the loaded plan; plan.samples must outlive the state */
+    wmr_scaling_mode mode;         /* scaler mode (default params.control.scaling) */
+    uint8_t paper_use_eta_exact;   /* paper mode: 1 uses header.eta_exact, 0 eta_paper */
+    double settle_s;               /* DONE: PD keeps holding the goal this long, then 0 torque [s] */
+    double max_wheel_speed_rad_s;  /* no wheel can turn faster: encoder-jump / velocity check */
+    double max_tracking_error_m;   /* controlled-point error that is a fault; <= 0 disables */
+    double rate_accel_1_s;         /* online: max increase rate of the progress rate [1/s] */
+    double rate_decel_1_s;         /* online: max decrease rate, also the preview slope [1/s] */
+    double min_rate;               /* online: below this admissible progress rate -> INFEASIBLE */
+    double feedback_filter_s;      /* online guard: time constant of the feedback-torque filter */
+} wmr_step_config;
+
+/* One cycle's inputs, index as the wheels (0 right, 1 left). Counts are in
+ * the wheel-forward sense (the HAL applies drive.motor_sign). */
+typedef struct wmr_step_inputs {
+    int32_t position_counts[WMR_WHEELS];   /* motor encoder counts, wrap around freely */
+    int32_t velocity_counts_s[WMR_WHEELS]; /* drive-measured motor velocity [counts/s] */
+    uint8_t velocity_valid;                /* 1: velocity_counts_s is measured by the drive */
+    uint8_t fresh_mask;                    /* bit i: drive i's data is of this cycle */
+    uint16_t statusword[WMR_WHEELS];       /* CiA 402 0x6041 (logged, not interpreted) */
+    uint32_t fault_flags;                  /* WMR_HAL_FAULT_* (hal.h); != 0 -> FAULT */
+    uint8_t fault_drive_mask;              /* bit i: the fault concerns drive i */
+    wmr_step_command command;              /* start / stop / reset, acted on once */
+} wmr_step_inputs;
+
+/* One cycle's outputs (the cycle record the logger takes). */
+typedef struct wmr_step_outputs {
+    /* commands to the drives */
+    double torque_nm[WMR_WHEELS];         /* motor torque command, after saturation */
+    uint8_t quick_stop;                   /* 1: send the drives to quick stop */
+    double torque_ff_nm[WMR_WHEELS];      /* feed-forward part a sddot + b sdot^2 + c sdot + d */
+    double torque_fb_nm[WMR_WHEELS];      /* feedback part (PD correction through the inertia) */
+    uint8_t saturated_mask;               /* bit i: wheel i's torque was clipped this cycle */
+    uint32_t saturation_count;            /* cycles with any clipping since init */
+    /* reference */
+    double s_m;                           /* path parameter: body-centre arc length */
+    double sdot_m_s;                      /* ds/dt */
+    double sddot_m_s2;                    /* d2s/dt2 */
+    double ref_pose_f[3];                 /* x_m, y_m, theta_rad of the body at s */
+    double ref_v_m_s;                     /* body forward speed of the reference */
+    double ref_w_rad_s;                   /* body yaw rate of the reference */
+    /* estimate (dead-reckoning) */
+    double est_pose_f[3];                 /* x_m, y_m, theta_rad */
+    double est_v_m_s;                     /* forward speed, FK (2-11) */
+    double est_w_rad_s;                   /* yaw rate, FK (2-11) */
+    double wheel_speed_rad_s[WMR_WHEELS]; /* wheel (not motor) speed estimates */
+    int64_t wheel_counts[WMR_WHEELS];     /* unwrapped encoder counts since init */
+    wmr_velocity_source velocity_source;  /* where wheel_speed_rad_s came from */
+    /* controlled point (2-13), control_point_m ahead of the axle, in F */
+    double point_ref_f[2];                /* reference position [m] */
+    double point_ref_vel_f[2];            /* reference velocity [m/s] */
+    double point_est_f[2];                /* estimated position [m] */
+    double point_est_vel_f[2];            /* estimated velocity [m/s] */
+    double point_error_m;                 /* |reference - estimate| */
+    /* scaler */
+    wmr_scaling_mode scaling_mode;        /* mode in use */
+    double progress_rate;                 /* lambda: ds/dt over the profile's speed at s; for
+                                             off 1, for paper the constant eta */
+    double progress_rate_limit;           /* admissible lambda from the preview (online and
+                                             time-optimal), else = progress_rate */
+    double margin_nm;                     /* torque kept free for feedback this cycle */
+    uint8_t scaler_limited;               /* 1: the torque limits, not the target, set lambda */
+    /* run state */
+    wmr_run_state run_state;
+    wmr_fault_code fault_code;
+    uint8_t hold_released;                /* DONE: settle time over, torque is zero */
+    uint64_t cycle;                       /* wmr_step calls since init */
+    double time_s;                        /* sum of dt_s since START */
+} wmr_step_outputs;
+
+/* The controller's state: caller-owned, static size, no pointers into itself.
+ * Fields are private to step.c; read the outputs instead. */
+typedef struct wmr_step_state {
+    /* derived at init */
+    double m_eff_kg, i_eff_kgm2;          /* effective inertia (docs/control.md) */
+    double rad_per_count;                 /* wheel radians per motor count */
+    double dt_nominal_s;
+    double paper_rate;                    /* paper-mode lambda after the caps */
+    double shave;                         /* time-optimal profile speed factor */
+    double profile_peak_speed_m_s;
+    /* run */
+    wmr_run_state run_state;
+    wmr_fault_code fault_code;
+    uint64_t cycle;
+    uint32_t saturation_count;
+    double time_s, done_time_s;
+    /* odometry */
+    uint8_t have_counts;
+    int32_t last_counts[WMR_WHEELS];
+    int64_t wheel_counts[WMR_WHEELS];
+    double pred_rad[WMR_WHEELS];          /* wheel angle predicted while not fresh */
+    double wheel_speed_rad_s[WMR_WHEELS];
+    double pose[3];
+    double sin_th, cos_th;
+    double v_m_s, w_rad_s;
+    wmr_velocity_source vel_source;
+    /* path progress */
+    double s_m, sdot_m_s, sddot_m_s2;
+    double tau_s;                         /* profile time: the profile's own clock */
+    double rate, rate_dot;                /* lambda and its derivative */
+    uint32_t cursor;                      /* sample index k with s_k <= s < s_{k+1} */
+    uint32_t pcursor;                     /* profile interval of tau_s */
+    double ptau0, ptau1;                  /* profile times of pcursor, pcursor + 1 */
+    /* preview queue (online and time-optimal): monotonic min-queue */
+    uint32_t pv_next;                     /* next sample to push */
+    double pv_next_tau_s;                 /* profile time of pv_next */
+    uint32_t pv_head, pv_count;
+    uint32_t pv_idx[WMR_STEP_PREVIEW_CAP];
+    double pv_key[WMR_STEP_PREVIEW_CAP];  /* lambda_max_j + rate_decel * tau_j */
+    /* feedback filter of the online guard */
+    double fb_filt_nm[WMR_WHEELS];
+} wmr_step_state;
+
+/* Fill *cfg with the defaults for params and plan (both copied; plan->samples
+ * is referenced, not copied). O(1). */
+void wmr_step_config_defaults(wmr_step_config *cfg, const wmr_params *params, const wmr_plan *plan);
+
+/* Check cfg and reset *st to IDLE at the plan's start pose. Returns 0, or
+ * -EINVAL with one message naming the field and its value in err (st is then
+ * left untouched). O(n) in the plan's samples, no allocation. */
+int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, size_t err_len);
+
+/* One control cycle. dt_s is the time since the previous call (nominal
+ * 1/rate_hz). Never fails: bad input sends the state to FAULT with zero
+ * torque and quick stop in this same cycle; state and outputs stay finite.
+ * O(1) amortised, no allocation, no syscall. */
+void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inputs *in,
+              double dt_s, wmr_step_outputs *out);
+
+/* Names for messages and logs ("online", "RUNNING", "ENCODER_JUMP"). */
+const char *wmr_scaling_mode_name(wmr_scaling_mode m);
+const char *wmr_run_state_name(wmr_run_state s);
+const char *wmr_fault_name(wmr_fault_code f);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* WMR_STEP_H */
