@@ -1,0 +1,139 @@
+/*
+ * The plant: the four-wheeled, two-d.o.f. robot of Table 1 of Kim & Moon
+ * (2003) as a rigid multibody system, for software-in-the-loop tests and the
+ * simulated CiA 402 drives (sim/cia402).
+ *
+ * Written independently of the firmware's model code: it shares *parameters*
+ * (wmr_params, firmware/include/wmr/params.h) and nothing else. It never
+ * includes kinematics.h, step.h or the planner, so that a SIL run checks the
+ * controller against equations it was not derived from. docs/sim.md derives
+ * the equations of motion and states every modelling choice.
+ *
+ * Conventions (docs/architecture.md): F fixed, B body with y forward, x to the
+ * right, z up; heading theta counter-clockwise, direction of travel in F is
+ * (-sin theta, cos theta). Wheel index 0 = right driven wheel (x = +l_a), 1 =
+ * left. Torques are motor-shaft torques in the wheel's forward sense (positive
+ * drives the robot forward); a drive's motor_sign is the drive's business, not
+ * the plant's. Caster index 0 = front (y = +l_c), 1 = rear (y = -l_c).
+ *
+ * Threading: a Plant is a plain value; no globals, no locks. advance() does no
+ * heap allocation. Deterministic: the same parameters, options and calls give
+ * the same outputs bit for bit (own PRNG, no std::*_distribution).
+ */
+#ifndef WMR_SIM_PLANT_HPP
+#define WMR_SIM_PLANT_HPP
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include "wmr/params.h"
+
+namespace wmr::sim {
+
+/* Pose of the body frame B in F. */
+struct Pose {
+    double x_m = 0.0;
+    double y_m = 0.0;
+    double theta_rad = 0.0; /* continuous (not wrapped): turns accumulate */
+};
+
+struct PlantOptions {
+    uint64_t seed = 1;                  /* seeds sensor noise and random uncertainty signs */
+    int substeps = 4;                   /* RK4 steps per advance() call, >= 1 */
+    double encoder_noise_counts = 0.0;  /* std of Gaussian count jitter added to each reading,
+                                           rounded, not accumulated; >= 0 */
+    double velocity_noise_rad_s = 0.0;  /* std of Gaussian noise on the measured wheel speed; >= 0 */
+    /* Modelling uncertainty: the plant's masses, inertias and friction
+     * coefficients differ from the configuration by this percent, in (-50, 100).
+     * With random_uncertainty_signs each quantity gets +-|percent| with a sign
+     * drawn from the seed; otherwise all are scaled by (1 + percent / 100). */
+    double uncertainty_percent = 0.0;
+    bool random_uncertainty_signs = false;
+    bool friction = true;               /* false: viscous, Coulomb and rolling friction all off */
+    double coulomb_smoothing_rad_s = 0.05; /* motor speed at which tanh Coulomb reaches 76 %, > 0 */
+    double rolling_smoothing_m_s = 1e-3;   /* contact speed for the rolling-resistance tanh, > 0 */
+    Pose initial_pose{};
+    double initial_speed_m_s = 0.0;      /* body forward speed v_y at t = 0 */
+    double initial_yaw_rate_rad_s = 0.0; /* w_z at t = 0 */
+    std::array<double, 2> initial_swivel_rad{{0.0, 0.0}}; /* caster rolling direction minus theta */
+};
+
+class Plant {
+public:
+    /* Checks params (wmr_config_validate) and options; throws
+     * std::invalid_argument naming the field and the value on bad input. */
+    explicit Plant(const wmr_params &params, const PlantOptions &options = PlantOptions{});
+
+    /* The same checks without throwing: 0, or -EINVAL with a message in *err. */
+    static int validate(const wmr_params &params, const PlantOptions &options, std::string *err);
+
+    /* Motor torque demand of each drive [N m, motor shaft], held until the next
+     * call. The drive's hard limit clamps each to [tau_min_nm, tau_max_nm] of
+     * the configuration; a non-finite demand is taken as 0 (a drive rejects it)
+     * and counted as clamped. */
+    void apply_torque(const double tau_motor_nm[2]);
+
+    /* Integrate dt_s (> 0, finite; otherwise nothing happens) with
+     * options.substeps RK4 steps, then sample the sensors. No allocation. */
+    void advance(double dt_s);
+
+    /* ---- sensors (sampled at the end of the last advance()) ---- */
+    /* Motor encoder position [counts], drive.encoder_counts_per_rev per motor
+     * revolution (motor angle = gear_ratio x wheel angle), quantised by floor,
+     * plus jitter, wrapping as an int32 (two's complement). i in {0, 1}. */
+    int32_t encoder_counts(unsigned i) const;
+    /* Measured wheel speed [rad/s, wheel] with noise. */
+    double wheel_velocity_rad_s(unsigned i) const;
+    /* The same at the motor in encoder counts per second, rounded (0x606C). */
+    int32_t motor_velocity_counts_s(unsigned i) const;
+
+    /* ---- truth ---- */
+    double time_s() const { return t_s_; }
+    Pose pose() const;
+    double speed_m_s() const;        /* body forward speed v_y (B), v_x = 0 by the constraint */
+    double yaw_rate_rad_s() const;   /* w_z */
+    double wheel_angle_rad(unsigned i) const;       /* true wheel angle since start */
+    double wheel_speed_true_rad_s(unsigned i) const; /* true wheel speed */
+    double caster_swivel_rad(unsigned k) const;     /* rolling direction minus theta, wrapped to (-pi, pi] */
+    double kinetic_energy_j() const;
+    /* Normal forces of the last evaluation [N]: 0 right, 1 left, 2 front caster, 3 rear caster. */
+    std::array<double, 4> normal_forces_n() const { return normal_n_; }
+    /* Torque the drives actually apply after the clamp [N m, motor]. */
+    double applied_torque_nm(unsigned i) const;
+    bool clamped(unsigned i) const;   /* the last demand of drive i was clamped */
+    uint64_t clamp_count() const { return clamp_count_; } /* demands clamped since start, per drive summed */
+    /* The robot the plant really is (after the modelling uncertainty). */
+    const wmr_robot &true_robot() const { return robot_; }
+
+private:
+    static constexpr int kStates = 9; /* x, y, theta, phi0, phi1, v, w, alpha_front, alpha_rear */
+    using State = std::array<double, kStates>;
+
+    void derivative(const State &s, State *ds);
+    void sample_sensors();
+    double gauss();
+    uint64_t next_u64();
+
+    wmr_robot robot_{};       /* true plant */
+    wmr_drive drive_{};
+    PlantOptions opt_{};
+    double mass_kg_ = 0.0;     /* total translating mass */
+    double yaw_kgm2_ = 0.0;    /* total yaw inertia about B's z axis */
+    double mh_kgm_ = 0.0;      /* sum of mass x height (lateral load transfer) */
+    State x_{};
+    double t_s_ = 0.0;
+    double tau_nm_[2] = {0.0, 0.0};
+    bool clamped_[2] = {false, false};
+    uint64_t clamp_count_ = 0;
+    std::array<double, 4> normal_n_{};
+    int32_t enc_counts_[2] = {0, 0};
+    double vel_meas_rad_s_[2] = {0.0, 0.0};
+    uint64_t rng_[4] = {0, 0, 0, 0};
+    bool have_spare_ = false;
+    double spare_ = 0.0;
+};
+
+} /* namespace wmr::sim */
+
+#endif /* WMR_SIM_PLANT_HPP */

@@ -1,0 +1,453 @@
+/*
+ * The plant of sim/include/wmr/plant.hpp. docs/sim.md derives what is coded
+ * here; this file depends on wmr/params.h (parameters) and Eigen only.
+ */
+#include "wmr/plant.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstddef>
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+
+#include <Eigen/Dense>
+
+namespace wmr::sim {
+
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586476925286766559;
+constexpr double kPi = 3.141592653589793238462643383279;
+
+/* State indices. */
+constexpr size_t X = 0, Y = 1, TH = 2, PHI0 = 3, PHI1 = 4, V = 5, W = 6, AF = 7, AR = 8;
+
+/* Generalised coordinates q = (x, y, theta, phi_0, phi_1): 5; admissible
+ * velocities nu = (v, w): 2. */
+using Mat52 = Eigen::Matrix<double, 5, 2>;
+using Vec5 = Eigen::Matrix<double, 5, 1>;
+using Vec2 = Eigen::Vector2d;
+using Mat2 = Eigen::Matrix2d;
+
+uint64_t splitmix64(uint64_t *s)
+{
+    uint64_t z = (*s += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+
+bool finite(double v) { return std::isfinite(v); }
+
+/* Add a force f (in F) acting on the body at r (from B's origin, in F) to the
+ * generalised forces of (x, y, theta). */
+void add_body_force(Vec5 *q, double rx, double ry, double fx, double fy)
+{
+    (*q)(0) += fx;
+    (*q)(1) += fy;
+    (*q)(2) += rx * fy - ry * fx;
+}
+
+double wrap_pi(double a)
+{
+    double r = std::fmod(a + kPi, kTwoPi);
+    if (r < 0.0) {
+        r += kTwoPi;
+    }
+    return r - kPi;
+}
+
+int fail(std::string *err, const char *field, double value, const char *what)
+{
+    if (err != nullptr) {
+        char buf[256];
+        std::snprintf(buf, sizeof buf, "plant: field '%s': value %.10g: %s", field, value, what);
+        *err = buf;
+    }
+    return -EINVAL;
+}
+
+} /* namespace */
+
+int Plant::validate(const wmr_params &p, const PlantOptions &o, std::string *err)
+{
+    const wmr_robot &r = p.robot;
+    struct Pos {
+        const char *name;
+        double v;
+    };
+    const Pos positive[] = {
+        {"robot.half_width_m", r.half_width_m},   {"robot.caster_y_offset_m", r.caster_y_offset_m},
+        {"robot.caster_trail_m", r.caster_trail_m}, {"robot.wheel_radius_m", r.wheel_radius_m},
+        {"robot.body_mass_kg", r.body_mass_kg},   {"robot.wheel_mass_kg", r.wheel_mass_kg},
+        {"robot.gear_ratio", r.gear_ratio},       {"robot.body_izz_kgm2", r.body_izz_kgm2},
+        {"robot.wheel_spin_kgm2", r.wheel_spin_kgm2}, {"robot.tau_max_nm", r.tau_max_nm},
+        {"robot.gravity_m_s2", r.gravity_m_s2},
+        {"options.coulomb_smoothing_rad_s", o.coulomb_smoothing_rad_s},
+        {"options.rolling_smoothing_m_s", o.rolling_smoothing_m_s},
+    };
+    for (const Pos &f : positive) {
+        if (!(finite(f.v) && f.v > 0.0)) {
+            return fail(err, f.name, f.v, "must be finite and > 0");
+        }
+    }
+    const Pos nonneg[] = {
+        {"robot.body_height_m", r.body_height_m}, {"robot.load_height_m", r.load_height_m},
+        {"robot.load_mass_kg", r.load_mass_kg},   {"robot.viscous_kg_s", r.viscous_kg_s},
+        {"robot.coulomb_nm", r.coulomb_nm},       {"robot.rolling_coeff", r.rolling_coeff},
+        {"robot.load_izz_kgm2", r.load_izz_kgm2}, {"robot.wheel_diam_kgm2", r.wheel_diam_kgm2},
+        {"options.encoder_noise_counts", o.encoder_noise_counts},
+        {"options.velocity_noise_rad_s", o.velocity_noise_rad_s},
+    };
+    for (const Pos &f : nonneg) {
+        if (!(finite(f.v) && f.v >= 0.0)) {
+            return fail(err, f.name, f.v, "must be finite and >= 0");
+        }
+    }
+    if (!(finite(r.tau_min_nm) && r.tau_min_nm < 0.0)) {
+        return fail(err, "robot.tau_min_nm", r.tau_min_nm, "must be finite and < 0");
+    }
+    if (p.drive.encoder_counts_per_rev <= 0) {
+        return fail(err, "drive.encoder_counts_per_rev", p.drive.encoder_counts_per_rev, "must be > 0");
+    }
+    if (o.substeps < 1 || o.substeps > 10000) {
+        return fail(err, "options.substeps", o.substeps, "must be in [1, 10000]");
+    }
+    if (!(finite(o.uncertainty_percent) && o.uncertainty_percent > -50.0 && o.uncertainty_percent < 100.0)) {
+        return fail(err, "options.uncertainty_percent", o.uncertainty_percent, "must be in (-50, 100)");
+    }
+    const Pos fin[] = {
+        {"options.initial_pose.x_m", o.initial_pose.x_m},
+        {"options.initial_pose.y_m", o.initial_pose.y_m},
+        {"options.initial_pose.theta_rad", o.initial_pose.theta_rad},
+        {"options.initial_speed_m_s", o.initial_speed_m_s},
+        {"options.initial_yaw_rate_rad_s", o.initial_yaw_rate_rad_s},
+        {"options.initial_swivel_rad[0]", o.initial_swivel_rad[0]},
+        {"options.initial_swivel_rad[1]", o.initial_swivel_rad[1]},
+    };
+    for (const Pos &f : fin) {
+        if (!finite(f.v)) {
+            return fail(err, f.name, f.v, "must be finite");
+        }
+    }
+    return 0;
+}
+
+Plant::Plant(const wmr_params &params, const PlantOptions &options)
+{
+    std::string err;
+    if (validate(params, options, &err) != 0) {
+        throw std::invalid_argument(err);
+    }
+    opt_ = options;
+    drive_ = params.drive;
+    robot_ = params.robot;
+
+    /* Modelling uncertainty: the plant is not the robot the controller was
+     * configured for. */
+    uint64_t us = options.seed ^ 0x5eed0f0ddba11ull; /* own stream: noise draws do not shift */
+    auto factor = [&]() {
+        const double p = options.uncertainty_percent / 100.0;
+        if (!options.random_uncertainty_signs) {
+            return 1.0 + p;
+        }
+        return (splitmix64(&us) >> 63) != 0u ? 1.0 + std::fabs(p) : 1.0 - std::fabs(p);
+    };
+    double *scaled[] = {&robot_.body_mass_kg,  &robot_.wheel_mass_kg,   &robot_.load_mass_kg,
+                        &robot_.body_izz_kgm2, &robot_.load_izz_kgm2,   &robot_.wheel_spin_kgm2,
+                        &robot_.wheel_diam_kgm2, &robot_.viscous_kg_s, &robot_.coulomb_nm,
+                        &robot_.rolling_coeff};
+    for (double *v : scaled) {
+        *v *= factor();
+    }
+    if (!options.friction) {
+        robot_.viscous_kg_s = 0.0;
+        robot_.coulomb_nm = 0.0;
+        robot_.rolling_coeff = 0.0;
+    }
+
+    const wmr_robot &r = robot_;
+    mass_kg_ = r.body_mass_kg + r.load_mass_kg + 2.0 * r.wheel_mass_kg;
+    /* body and load centred on B's z axis; wheels at x = +-l_a */
+    yaw_kgm2_ = r.body_izz_kgm2 + r.load_izz_kgm2 +
+                2.0 * (r.wheel_diam_kgm2 + r.wheel_mass_kg * r.half_width_m * r.half_width_m);
+    /* heights: body centre of mass at l_bh, load centre at l_bh + l_lh
+     * (docs/sim.md), wheel centres at R */
+    mh_kgm_ = r.body_mass_kg * r.body_height_m +
+              r.load_mass_kg * (r.body_height_m + r.load_height_m) +
+              2.0 * r.wheel_mass_kg * r.wheel_radius_m;
+
+    uint64_t s = options.seed;
+    for (uint64_t &w : rng_) {
+        w = splitmix64(&s);
+    }
+
+    x_.fill(0.0);
+    x_[X] = options.initial_pose.x_m;
+    x_[Y] = options.initial_pose.y_m;
+    x_[TH] = options.initial_pose.theta_rad;
+    x_[V] = options.initial_speed_m_s;
+    x_[W] = options.initial_yaw_rate_rad_s;
+    x_[AF] = options.initial_pose.theta_rad + options.initial_swivel_rad[0];
+    x_[AR] = options.initial_pose.theta_rad + options.initial_swivel_rad[1];
+    State d{};
+    derivative(x_, &d); /* fills the normal forces */
+    sample_sensors();
+}
+
+uint64_t Plant::next_u64()
+{
+    /* xoshiro256** (Blackman & Vigna) */
+    const uint64_t result = rotl(rng_[1] * 5u, 7) * 9u;
+    const uint64_t t = rng_[1] << 17;
+    rng_[2] ^= rng_[0];
+    rng_[3] ^= rng_[1];
+    rng_[1] ^= rng_[2];
+    rng_[0] ^= rng_[3];
+    rng_[2] ^= t;
+    rng_[3] = rotl(rng_[3], 45);
+    return result;
+}
+
+double Plant::gauss()
+{
+    /* Box-Muller; libm only, so the same seed gives the same numbers. */
+    if (have_spare_) {
+        have_spare_ = false;
+        return spare_;
+    }
+    const double u1 = (static_cast<double>(next_u64() >> 11) + 1.0) * 0x1.0p-53; /* (0, 1] */
+    const double u2 = static_cast<double>(next_u64() >> 11) * 0x1.0p-53;         /* [0, 1) */
+    const double rad = std::sqrt(-2.0 * std::log(u1));
+    spare_ = rad * std::sin(kTwoPi * u2);
+    have_spare_ = true;
+    return rad * std::cos(kTwoPi * u2);
+}
+
+void Plant::apply_torque(const double tau_motor_nm[2])
+{
+    for (unsigned i = 0; i < 2u; ++i) {
+        const double t = tau_motor_nm[i];
+        double c = t;
+        if (!finite(t)) {
+            c = 0.0;
+        } else if (t > robot_.tau_max_nm) {
+            c = robot_.tau_max_nm;
+        } else if (t < robot_.tau_min_nm) {
+            c = robot_.tau_min_nm;
+        }
+        clamped_[i] = !finite(t) || t > robot_.tau_max_nm || t < robot_.tau_min_nm;
+        if (clamped_[i]) {
+            ++clamp_count_;
+        }
+        tau_nm_[i] = c;
+    }
+}
+
+/*
+ * Reduced equations of motion by projection onto the admissible velocities
+ * (docs/sim.md): q = (x, y, theta, phi_0, phi_1), qdot = S(q) nu with
+ * nu = (v, w), M the (constant, diagonal) generalised mass matrix, Q the
+ * generalised forces. The constraint forces (no lateral slip, rolling) do no
+ * work on admissible velocities, so S^T removes them:
+ *     S^T M S nudot + S^T M Sdot nu = S^T Q.
+ * Casters are massless; their absolute rolling direction alpha_k follows the
+ * no-lateral-slip condition alphadot_k = (n_k . v_S,k) / l_g.
+ */
+void Plant::derivative(const State &s, State *ds)
+{
+    const wmr_robot &r = robot_;
+    const double R = r.wheel_radius_m;
+    const double la = r.half_width_m;
+    const double lc = r.caster_y_offset_m;
+    const double beta = r.gear_ratio;
+    const double c = std::cos(s[TH]);
+    const double sn = std::sin(s[TH]);
+    const double v = s[V];
+    const double w = s[W];
+
+    Mat52 S;
+    S << -sn, 0.0,
+         c, 0.0,
+         0.0, 1.0,
+         1.0 / R, la / R,
+         1.0 / R, -la / R;
+    Mat52 Sdot;
+    Sdot << -c * w, 0.0,
+            -sn * w, 0.0,
+            0.0, 0.0,
+            0.0, 0.0,
+            0.0, 0.0;
+    Vec5 mdiag;
+    mdiag << mass_kg_, mass_kg_, yaw_kgm2_, r.wheel_spin_kgm2, r.wheel_spin_kgm2;
+    const Vec2 nu(v, w);
+    const Vec5 qdot = S * nu;
+
+    /* unit vectors of B in F */
+    const double ex_x = c, ex_y = sn;   /* body x (right) */
+    const double ey_x = -sn, ey_y = c;  /* body y (forward) */
+    /* velocity in F of the body point (px, py) given in B */
+    auto point_velocity = [&](double px, double py, double *vx, double *vy) {
+        const double bx = -w * py;     /* in B */
+        const double by = v + w * px;
+        *vx = bx * ex_x + by * ey_x;
+        *vy = bx * ex_y + by * ey_y;
+    };
+
+    /* normal forces: min-norm static split (W/4 each) + lateral transfer from
+     * the centripetal acceleration and the wheels' gyroscopic moment */
+    const double weight_n = mass_kg_ * r.gravity_m_s2;
+    const double dn = (mh_kgm_ * v * w + r.wheel_spin_kgm2 * (qdot(3) + qdot(4)) * w) / la;
+    normal_n_[0] = std::fmax(0.0, 0.25 * weight_n + 0.5 * dn);
+    normal_n_[1] = std::fmax(0.0, 0.25 * weight_n - 0.5 * dn);
+    normal_n_[2] = 0.25 * weight_n;
+    normal_n_[3] = 0.25 * weight_n;
+
+    Vec5 Q = Vec5::Zero();
+    const double eps_c = opt_.coulomb_smoothing_rad_s;
+    const double eps_r = opt_.rolling_smoothing_m_s;
+    for (int i = 0; i < 2; ++i) {
+        const unsigned ui = static_cast<unsigned>(i);
+        const double phid = qdot(3 + i);
+        const double motor_rad_s = beta * phid;
+        Q(3 + i) += beta * tau_nm_[i];                                   /* drive (3-3) */
+        Q(3 + i) -= beta * r.coulomb_nm * std::tanh(motor_rad_s / eps_c); /* Coulomb at the motor */
+        Q(3 + i) -= r.rolling_coeff * normal_n_[ui] * R *
+                    std::tanh(R * phid / eps_r);                          /* rolling resistance */
+        /* viscous friction of the body, half at each axle point */
+        const double px = (i == 0) ? la : -la;
+        double vx = 0.0, vy = 0.0;
+        point_velocity(px, 0.0, &vx, &vy);
+        add_body_force(&Q, px * ex_x, px * ex_y, -0.5 * r.viscous_kg_s * vx, -0.5 * r.viscous_kg_s * vy);
+    }
+    for (size_t k = 0; k < 2u; ++k) {
+        const double py = (k == 0u) ? lc : -lc;
+        double vx = 0.0, vy = 0.0;
+        point_velocity(0.0, py, &vx, &vy);
+        const double al = s[AF + k];
+        const double ux = -std::sin(al), uy = std::cos(al); /* rolling direction */
+        const double nx = -uy, ny = ux;                     /* d u / d alpha */
+        (*ds)[AF + k] = (nx * vx + ny * vy) / r.caster_trail_m;
+        /* a free caster carries force only along its rolling direction */
+        const double f = -r.rolling_coeff * normal_n_[2u + k] *
+                         std::tanh((ux * vx + uy * vy) / eps_r);
+        add_body_force(&Q, py * ey_x, py * ey_y, f * ux, f * uy);
+    }
+
+    const Mat2 Mr = S.transpose() * mdiag.asDiagonal() * S;
+    const Vec2 hr = S.transpose() * (mdiag.asDiagonal() * (Sdot * nu));
+    const Vec2 nud = Mr.llt().solve(S.transpose() * Q - hr);
+
+    (*ds)[X] = qdot(0);
+    (*ds)[Y] = qdot(1);
+    (*ds)[TH] = qdot(2);
+    (*ds)[PHI0] = qdot(3);
+    (*ds)[PHI1] = qdot(4);
+    (*ds)[V] = nud(0);
+    (*ds)[W] = nud(1);
+}
+
+void Plant::advance(double dt_s)
+{
+    if (!(finite(dt_s) && dt_s > 0.0)) {
+        return;
+    }
+    const double h = dt_s / static_cast<double>(opt_.substeps);
+    State k1{}, k2{}, k3{}, k4{}, tmp{};
+    for (int n = 0; n < opt_.substeps; ++n) {
+        derivative(x_, &k1);
+        for (size_t j = 0; j < x_.size(); ++j) {
+            tmp[j] = x_[j] + 0.5 * h * k1[j];
+        }
+        derivative(tmp, &k2);
+        for (size_t j = 0; j < x_.size(); ++j) {
+            tmp[j] = x_[j] + 0.5 * h * k2[j];
+        }
+        derivative(tmp, &k3);
+        for (size_t j = 0; j < x_.size(); ++j) {
+            tmp[j] = x_[j] + h * k3[j];
+        }
+        derivative(tmp, &k4);
+        for (size_t j = 0; j < x_.size(); ++j) {
+            x_[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+        }
+    }
+    t_s_ += dt_s;
+    derivative(x_, &k1); /* normal forces of the final state */
+    sample_sensors();
+}
+
+void Plant::sample_sensors()
+{
+    const double cpr = static_cast<double>(drive_.encoder_counts_per_rev);
+    for (unsigned i = 0; i < 2u; ++i) {
+        const double motor_rad = robot_.gear_ratio * x_[PHI0 + i];
+        double counts = std::floor(motor_rad / kTwoPi * cpr);
+        if (opt_.encoder_noise_counts > 0.0) {
+            counts += std::nearbyint(opt_.encoder_noise_counts * gauss());
+        }
+        /* int32 wrap-around, as a drive's 0x6064 does */
+        const int64_t n = static_cast<int64_t>(std::fmod(counts, 4294967296.0));
+        enc_counts_[i] = static_cast<int32_t>(static_cast<uint32_t>(static_cast<uint64_t>(n)));
+        double vel = wheel_speed_true_rad_s(i);
+        if (opt_.velocity_noise_rad_s > 0.0) {
+            vel += opt_.velocity_noise_rad_s * gauss();
+        }
+        vel_meas_rad_s_[i] = vel;
+    }
+}
+
+int32_t Plant::encoder_counts(unsigned i) const { return enc_counts_[i & 1u]; }
+
+double Plant::wheel_velocity_rad_s(unsigned i) const { return vel_meas_rad_s_[i & 1u]; }
+
+int32_t Plant::motor_velocity_counts_s(unsigned i) const
+{
+    const double c = vel_meas_rad_s_[i & 1u] * robot_.gear_ratio *
+                     static_cast<double>(drive_.encoder_counts_per_rev) / kTwoPi;
+    const double lim = 2147483647.0;
+    return static_cast<int32_t>(std::nearbyint(std::fmax(-lim, std::fmin(lim, c))));
+}
+
+Pose Plant::pose() const
+{
+    Pose p;
+    p.x_m = x_[X];
+    p.y_m = x_[Y];
+    p.theta_rad = x_[TH];
+    return p;
+}
+
+double Plant::speed_m_s() const { return x_[V]; }
+
+double Plant::yaw_rate_rad_s() const { return x_[W]; }
+
+double Plant::wheel_angle_rad(unsigned i) const { return x_[PHI0 + (i & 1u)]; }
+
+double Plant::wheel_speed_true_rad_s(unsigned i) const
+{
+    const double la = robot_.half_width_m;
+    return ((i & 1u) == 0u ? x_[V] + la * x_[W] : x_[V] - la * x_[W]) / robot_.wheel_radius_m;
+}
+
+double Plant::caster_swivel_rad(unsigned k) const { return wrap_pi(x_[AF + (k & 1u)] - x_[TH]); }
+
+double Plant::kinetic_energy_j() const
+{
+    /* 1/2 nu^T (S^T M S) nu, massless casters */
+    const double R = robot_.wheel_radius_m;
+    const double la = robot_.half_width_m;
+    const double m_v = mass_kg_ + 2.0 * robot_.wheel_spin_kgm2 / (R * R);
+    const double i_w = yaw_kgm2_ + 2.0 * robot_.wheel_spin_kgm2 * la * la / (R * R);
+    return 0.5 * (m_v * x_[V] * x_[V] + i_w * x_[W] * x_[W]);
+}
+
+double Plant::applied_torque_nm(unsigned i) const { return tau_nm_[i & 1u]; }
+
+bool Plant::clamped(unsigned i) const { return clamped_[i & 1u]; }
+
+} /* namespace wmr::sim */
