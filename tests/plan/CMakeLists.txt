@@ -1,1 +1,2 @@
 wmr_add_gtest(test_plan SOURCES test_plan.cpp LIBS wmr_io LABELS plan)
+wmr_add_gtest(test_plan_reject SOURCES test_plan_reject.cpp LIBS wmr_io LABELS plan)
