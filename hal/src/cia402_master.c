@@ -1,0 +1,717 @@
+/* CiA 402 master: boot, SDO configuration, power state machine, cyclic PDOs,
+ * heartbeat consumer, fault handling. Pure: see wmr/cia402_master.h. */
+#include "wmr/cia402_master.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#define NS_PER_MS 1000000LL
+
+static const char *const phase_names[] = {
+    "init", "boot", "enabling", "operational", "quick-stop", "fault", "stopping", "stopped", "failed",
+};
+
+const char *wmr_master_phase_name(wmr_master_phase p)
+{
+    const unsigned i = (unsigned)p;
+    return i < sizeof phase_names / sizeof phase_names[0] ? phase_names[i] : "?";
+}
+
+static void set_text(char *buf, size_t len, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static void set_text(char *buf, size_t len, const char *fmt, ...)
+{
+    va_list ap;
+    if (buf == NULL || len == 0) {
+        return;
+    }
+    va_start(ap, fmt);
+    (void)vsnprintf(buf, len, fmt, ap);
+    va_end(ap);
+}
+
+static int send_frame(wmr_cia402_master *m, const wmr_can_frame *f)
+{
+    const int rc = m->send(m->send_ctx, f);
+    if (rc < 0) {
+        ++m->tx_failed;
+    } else {
+        ++m->tx_frames;
+    }
+    return rc;
+}
+
+static void fail(wmr_cia402_master *m, int err, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static void fail(wmr_cia402_master *m, int err, const char *fmt, ...)
+{
+    va_list ap;
+    if (m->phase == WMR_MASTER_FAILED) {
+        return; /* keep the first reason */
+    }
+    m->phase = WMR_MASTER_FAILED;
+    m->error = err;
+    va_start(ap, fmt);
+    (void)vsnprintf(m->error_text, sizeof m->error_text, fmt, ap);
+    va_end(ap);
+}
+
+static int cyclic_phase(wmr_master_phase p)
+{
+    return p == WMR_MASTER_ENABLING || p == WMR_MASTER_OPERATIONAL || p == WMR_MASTER_QUICK_STOP ||
+           p == WMR_MASTER_FAULT || p == WMR_MASTER_STOPPING;
+}
+
+/* Latch a fault. The first one's text is kept; ENABLING, OPERATIONAL and
+ * QUICK_STOP go to FAULT (both drives quick stop from the next command). */
+static void raise_fault(wmr_cia402_master *m, uint8_t drive_mask, uint32_t flags, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+static void raise_fault(wmr_cia402_master *m, uint8_t drive_mask, uint32_t flags, const char *fmt, ...)
+{
+    va_list ap;
+    const uint32_t before = m->fault_flags;
+    m->fault_flags |= flags;
+    m->fault_drive_mask |= drive_mask;
+    if (before == 0 && m->error_text[0] == '\0') {
+        va_start(ap, fmt);
+        (void)vsnprintf(m->error_text, sizeof m->error_text, fmt, ap);
+        va_end(ap);
+    }
+    if (m->phase == WMR_MASTER_ENABLING || m->phase == WMR_MASTER_OPERATIONAL ||
+        m->phase == WMR_MASTER_QUICK_STOP) {
+        m->phase = WMR_MASTER_FAULT;
+        if (m->error == 0) {
+            m->error = -EIO;
+        }
+    }
+}
+
+static int32_t s32_from_u32(uint32_t v)
+{
+    return (v <= 0x7FFFFFFFu) ? (int32_t)v : (int32_t)(v - 0x80000000u) - 0x7FFFFFFF - 1;
+}
+
+/* v * sign, wrapping like the encoder does (no overflow on INT32_MIN). */
+static int32_t apply_sign(int32_t v, int32_t sign)
+{
+    return sign < 0 ? s32_from_u32(0u - (uint32_t)v) : v;
+}
+
+int16_t wmr_cia402_torque_permille(double torque_nm, double rated_torque_nm, int32_t sign)
+{
+    double pm;
+    if (!isfinite(torque_nm) || !isfinite(rated_torque_nm) || !(rated_torque_nm > 0.0)) {
+        return 0;
+    }
+    pm = torque_nm * (double)sign / rated_torque_nm * 1000.0;
+    if (pm >= 32767.0) {
+        return INT16_MAX;
+    }
+    if (pm <= -32768.0) {
+        return INT16_MIN;
+    }
+    return (int16_t)lround(pm);
+}
+
+int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_can_send_fn send,
+                           void *send_ctx, char *err, size_t err_len)
+{
+    const wmr_drive *d = &params->drive;
+    unsigned i;
+    if (send == NULL) {
+        set_text(err, err_len, "cia402: no send callback");
+        return -EINVAL;
+    }
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        if (d->node_id[i] < WMR_CANOPEN_NODE_MIN || d->node_id[i] > WMR_CANOPEN_NODE_MAX) {
+            set_text(err, err_len, "cia402: [drive] node id of wheel %u is %u, must be 1..127", i,
+                     (unsigned)d->node_id[i]);
+            return -EINVAL;
+        }
+        if (d->motor_sign[i] != 1 && d->motor_sign[i] != -1) {
+            set_text(err, err_len, "cia402: [drive] motor_sign of wheel %u is %d, must be +1 or -1", i,
+                     (int)d->motor_sign[i]);
+            return -EINVAL;
+        }
+    }
+    if (d->node_id[0] == d->node_id[1]) {
+        set_text(err, err_len, "cia402: [drive] both wheels have node id %u", (unsigned)d->node_id[0]);
+        return -EINVAL;
+    }
+    if (d->mode != WMR_DRIVE_MODE_CYCLIC_SYNC_TORQUE && d->mode != WMR_DRIVE_MODE_PROFILE_TORQUE) {
+        set_text(err, err_len, "cia402: [drive] mode is %d, must be 10 (cst) or 4 (pt)", (int)d->mode);
+        return -EINVAL;
+    }
+    if (!isfinite(d->rated_torque_nm) || !(d->rated_torque_nm > 0.0) || d->rated_torque_nm > 4.0e6) {
+        set_text(err, err_len, "cia402: [drive] rated_torque_nm is %g, must be > 0", d->rated_torque_nm);
+        return -EINVAL;
+    }
+    if (d->tpdo_timeout_cycles == 0) {
+        set_text(err, err_len, "cia402: [drive] tpdo_timeout_cycles is 0, must be >= 1");
+        return -EINVAL;
+    }
+    memset(m, 0, sizeof *m);
+    m->phase = WMR_MASTER_INIT;
+    m->timeouts.bootup_ns = 2000 * NS_PER_MS;
+    m->timeouts.sdo_ns = 100 * NS_PER_MS;
+    m->timeouts.enable_cycles = 500;
+    m->timeouts.stop_cycles = 100;
+    m->timeouts.fault_resets = 2;
+    m->mode = d->mode;
+    m->heartbeat_ms = d->heartbeat_ms;
+    m->heartbeat_timeout_ns = (int64_t)d->heartbeat_timeout_ms * NS_PER_MS;
+    m->tpdo_timeout_cycles = d->tpdo_timeout_cycles;
+    m->rated_torque_nm = d->rated_torque_nm;
+    m->send = send;
+    m->send_ctx = send_ctx;
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        m->drive[i].node_id = d->node_id[i];
+        m->drive[i].sign = d->motor_sign[i];
+    }
+    return 0;
+}
+
+int wmr_cia402_master_boot(wmr_cia402_master *m, int64_t now_ns)
+{
+    wmr_can_frame f;
+    unsigned i;
+    int rc = 0;
+    const wmr_cia402_timeouts keep = m->timeouts;
+    wmr_cia402_drive drives[WMR_WHEELS];
+    memcpy(drives, m->drive, sizeof drives);
+    /* a fresh start: forget every fault and counter of a previous run */
+    m->phase = WMR_MASTER_BOOT;
+    m->timeouts = keep;
+    m->phase_start_ns = now_ns;
+    m->phase_cycles = 0;
+    m->fault_flags = 0;
+    m->fault_drive_mask = 0;
+    m->error = 0;
+    m->error_text[0] = '\0';
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        memset(&m->drive[i], 0, sizeof m->drive[i]);
+        m->drive[i].node_id = drives[i].node_id;
+        m->drive[i].sign = drives[i].sign;
+    }
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        wmr_nmt_encode(&f, WMR_NMT_RESET_COMMUNICATION, m->drive[i].node_id);
+        const int r = send_frame(m, &f);
+        if (r < 0 && rc == 0) {
+            rc = r;
+        }
+    }
+    return rc;
+}
+
+/* ---- SDO configuration script (docs/can.md, "Boot") ---- */
+enum { SCRIPT_LEN = 24 };
+
+static int script_step(const wmr_cia402_master *m, const wmr_cia402_drive *d, unsigned step, wmr_sdo *s)
+{
+    const uint32_t n = d->node_id;
+    memset(s, 0, sizeof *s);
+    s->node_id = d->node_id;
+    s->kind = WMR_SDO_DOWNLOAD_REQ;
+#define W(idx, sub, sz, val) \
+    do { s->index = (idx); s->subindex = (sub); s->size = (sz); s->value = (val); } while (0)
+#define R(idx, sub) \
+    do { s->kind = WMR_SDO_UPLOAD_REQ; s->index = (idx); s->subindex = (sub); } while (0)
+    switch (step) {
+    case 0: R(0x1000, 0); break;                                   /* device type: profile 402 */
+    case 1: W(0x6060, 0, 1, (uint32_t)m->mode); break;             /* modes of operation */
+    case 2: W(0x1017, 0, 2, m->heartbeat_ms); break;               /* heartbeat producer time */
+    /* RPDO1: controlword + target torque, synchronous */
+    case 3: W(0x1400, 1, 4, 0x80000000u | (WMR_COB_RPDO1 + n)); break;
+    case 4: W(0x1400, 2, 1, 1); break;
+    case 5: W(0x1600, 0, 1, 0); break;
+    case 6: W(0x1600, 1, 4, 0x60400010u); break;
+    case 7: W(0x1600, 2, 4, 0x60710010u); break;
+    case 8: W(0x1600, 0, 1, 2); break;
+    case 9: W(0x1400, 1, 4, WMR_COB_RPDO1 + n); break;
+    /* TPDO1: statusword + position actual, on every SYNC */
+    case 10: W(0x1800, 1, 4, 0x80000000u | (WMR_COB_TPDO1 + n)); break;
+    case 11: W(0x1800, 2, 1, 1); break;
+    case 12: W(0x1A00, 0, 1, 0); break;
+    case 13: W(0x1A00, 1, 4, 0x60410010u); break;
+    case 14: W(0x1A00, 2, 4, 0x60640020u); break;
+    case 15: W(0x1A00, 0, 1, 2); break;
+    case 16: W(0x1800, 1, 4, WMR_COB_TPDO1 + n); break;
+    /* TPDO2: velocity actual, on every SYNC */
+    case 17: W(0x1801, 1, 4, 0x80000000u | (WMR_COB_TPDO2 + n)); break;
+    case 18: W(0x1801, 2, 1, 1); break;
+    case 19: W(0x1A01, 0, 1, 0); break;
+    case 20: W(0x1A01, 1, 4, 0x606C0020u); break;
+    case 21: W(0x1A01, 0, 1, 1); break;
+    case 22: W(0x1801, 1, 4, WMR_COB_TPDO2 + n); break;
+    case 23: R(0x6076, 0); break;                                  /* motor rated torque [mN m] */
+    default: return 0;
+    }
+#undef W
+#undef R
+    return 1;
+}
+
+static void sdo_send_step(wmr_cia402_master *m, wmr_cia402_drive *d, int64_t now_ns)
+{
+    wmr_sdo s;
+    wmr_can_frame f;
+    if (!script_step(m, d, d->sdo_step, &s)) {
+        d->configured = 1;
+        d->sdo_pending = 0;
+        return;
+    }
+    wmr_sdo_encode(&f, &s, 1);
+    d->sdo_pending = 1;
+    d->sdo_sent_ns = now_ns;
+    if (send_frame(m, &f) < 0) {
+        /* retried by the SDO timeout: fail there with a clear message */
+    }
+}
+
+static void start_enabling(wmr_cia402_master *m, int64_t now_ns)
+{
+    wmr_can_frame f;
+    unsigned i;
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        wmr_nmt_encode(&f, WMR_NMT_START, m->drive[i].node_id);
+        (void)send_frame(m, &f);
+        m->drive[i].heartbeat_ns = now_ns;
+        m->drive[i].controlword = WMR_CW_DISABLE_VOLTAGE;
+        m->drive[i].tpdo_missing_cycles = 0;
+    }
+    m->phase = WMR_MASTER_ENABLING;
+    m->phase_start_ns = now_ns;
+    m->phase_cycles = 0;
+}
+
+static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int64_t now_ns)
+{
+    wmr_cia402_drive *d = &m->drive[i];
+    wmr_sdo req;
+    unsigned j;
+    int all = 1;
+    if (m->phase != WMR_MASTER_BOOT || !d->sdo_pending || !script_step(m, d, d->sdo_step, &req)) {
+        ++m->unknown_frames;
+        return;
+    }
+    if (s->index != req.index || s->subindex != req.subindex) {
+        fail(m, -EPROTO, "node %u: SDO reply for 0x%04X:%02X, expected 0x%04X:%02X", (unsigned)d->node_id,
+             (unsigned)s->index, (unsigned)s->subindex, (unsigned)req.index, (unsigned)req.subindex);
+        return;
+    }
+    if (s->kind == WMR_SDO_ABORT) {
+        fail(m, -EIO, "node %u: SDO abort 0x%08X on %s 0x%04X:%02X", (unsigned)d->node_id, (unsigned)s->value,
+             req.kind == WMR_SDO_UPLOAD_REQ ? "read of" : "write of", (unsigned)req.index,
+             (unsigned)req.subindex);
+        return;
+    }
+    if ((req.kind == WMR_SDO_DOWNLOAD_REQ && s->kind != WMR_SDO_DOWNLOAD_RESP) ||
+        (req.kind == WMR_SDO_UPLOAD_REQ && s->kind != WMR_SDO_UPLOAD_RESP)) {
+        fail(m, -EPROTO, "node %u: SDO reply of the wrong kind (%d) to 0x%04X:%02X", (unsigned)d->node_id,
+             (int)s->kind, (unsigned)req.index, (unsigned)req.subindex);
+        return;
+    }
+    if (req.index == 0x1000 && (s->value & 0xFFFFu) != 402u) {
+        fail(m, -ENODEV, "node %u: 0x1000 device type is 0x%08X, not a CiA 402 drive (low word 402)",
+             (unsigned)d->node_id, (unsigned)s->value);
+        return;
+    }
+    if (req.index == 0x6076) {
+        const long expect_mnm = lround(m->rated_torque_nm * 1000.0);
+        d->rated_torque_mnm = s->value;
+        if ((long)s->value != expect_mnm) {
+            fail(m, -EINVAL, "node %u: 0x6076 motor rated torque is %u mN m, [drive] rated_torque_nm says %ld mN m",
+                 (unsigned)d->node_id, (unsigned)s->value, expect_mnm);
+            return;
+        }
+    }
+    d->sdo_pending = 0;
+    ++d->sdo_step;
+    sdo_send_step(m, d, now_ns);
+    for (j = 0; j < WMR_WHEELS; ++j) {
+        all = all && m->drive[j].configured;
+    }
+    if (all) {
+        start_enabling(m, now_ns);
+    }
+}
+
+static int drive_of_node(const wmr_cia402_master *m, uint8_t node)
+{
+    unsigned i;
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        if (m->drive[i].node_id == node) {
+            return (int)i;
+        }
+    }
+    return -1;
+}
+
+static void on_heartbeat(wmr_cia402_master *m, unsigned i, wmr_nmt_state st, int64_t now_ns)
+{
+    wmr_cia402_drive *d = &m->drive[i];
+    d->heartbeat_ns = now_ns;
+    d->nmt_state = (uint8_t)st;
+    if (m->phase == WMR_MASTER_BOOT) {
+        if (st == WMR_NMT_STATE_BOOTUP) {
+            /* first boot-up, or the drive reset during configuration: (re)start its script */
+            d->booted = 1;
+            d->configured = 0;
+            d->sdo_step = 0;
+            sdo_send_step(m, d, now_ns);
+        }
+        return;
+    }
+    if (m->phase == WMR_MASTER_OPERATIONAL || m->phase == WMR_MASTER_QUICK_STOP) {
+        if (st != WMR_NMT_STATE_OPERATIONAL) {
+            raise_fault(m, (uint8_t)(1u << i), WMR_HAL_FAULT_NOT_ENABLED,
+                        "node %u: heartbeat reports NMT state 0x%02X, not operational (0x05)",
+                        (unsigned)d->node_id, (unsigned)st);
+        }
+    }
+}
+
+void wmr_cia402_master_on_frame(wmr_cia402_master *m, const wmr_can_frame *f, int64_t now_ns,
+                                uint64_t rx_stamp_ns)
+{
+    uint8_t node = 0;
+    int i;
+    ++m->rx_frames;
+    if (f->id & WMR_CAN_ERR_FLAG) {
+        wmr_can_error e;
+        ++m->error_frames;
+        if (wmr_can_error_decode(f, &e) == 0) {
+            const uint32_t faults = wmr_can_error_faults(&e);
+            if (faults != 0 && cyclic_phase(m->phase)) {
+                raise_fault(m, (uint8_t)((1u << WMR_WHEELS) - 1u), faults,
+                            "CAN error frame: classes 0x%03X controller 0x%02X (tx errors %u, rx errors %u)",
+                            (unsigned)e.classes, (unsigned)e.controller, (unsigned)e.tx_errors,
+                            (unsigned)e.rx_errors);
+            } else if (faults != 0 && m->phase == WMR_MASTER_BOOT) {
+                fail(m, -ENETDOWN, "CAN error frame during boot: classes 0x%03X controller 0x%02X",
+                     (unsigned)e.classes, (unsigned)e.controller);
+            }
+        }
+        return;
+    }
+    if (f->id >= WMR_COB_TPDO1 + 1u && f->id <= WMR_COB_TPDO1 + WMR_CANOPEN_NODE_MAX) {
+        wmr_tpdo1 p;
+        if (wmr_tpdo1_decode(f, &node, &p) == 0 && (i = drive_of_node(m, node)) >= 0 && cyclic_phase(m->phase)) {
+            wmr_cia402_drive *d = &m->drive[i];
+            d->statusword = p.statusword;
+            d->status_known = 1;
+            d->position_counts = p.position_counts;
+            d->tpdo1_fresh = 1;
+            if (rx_stamp_ns > m->rx_time_ns) {
+                m->rx_time_ns = rx_stamp_ns;
+            }
+            return;
+        }
+    } else if (f->id >= WMR_COB_TPDO2 + 1u && f->id <= WMR_COB_TPDO2 + WMR_CANOPEN_NODE_MAX) {
+        int32_t v;
+        if (wmr_tpdo2_decode(f, &node, &v) == 0 && (i = drive_of_node(m, node)) >= 0 && cyclic_phase(m->phase)) {
+            m->drive[i].velocity_counts_s = v;
+            m->drive[i].tpdo2_fresh = 1;
+            if (rx_stamp_ns > m->rx_time_ns) {
+                m->rx_time_ns = rx_stamp_ns;
+            }
+            return;
+        }
+    } else if (f->id >= WMR_COB_HEARTBEAT + 1u && f->id <= WMR_COB_HEARTBEAT + WMR_CANOPEN_NODE_MAX) {
+        wmr_nmt_state st;
+        if (wmr_heartbeat_decode(f, &node, &st) == 0 && (i = drive_of_node(m, node)) >= 0) {
+            on_heartbeat(m, (unsigned)i, st, now_ns);
+            return;
+        }
+    } else if (f->id >= WMR_COB_SDO_TX + 1u && f->id <= WMR_COB_SDO_TX + WMR_CANOPEN_NODE_MAX) {
+        wmr_sdo s;
+        int to_server = 0;
+        if (wmr_sdo_decode(f, &s, &to_server) == 0 && !to_server && (i = drive_of_node(m, s.node_id)) >= 0) {
+            on_sdo_reply(m, (unsigned)i, &s, now_ns);
+            return;
+        }
+    } else if (f->id >= WMR_COB_EMCY + 1u && f->id <= WMR_COB_EMCY + WMR_CANOPEN_NODE_MAX) {
+        wmr_emcy e;
+        if (wmr_emcy_decode(f, &e) == 0 && (i = drive_of_node(m, e.node_id)) >= 0) {
+            if (e.error_code != 0) {
+                m->drive[i].emcy_code = e.error_code;
+                if (m->phase == WMR_MASTER_BOOT) {
+                    fail(m, -EIO, "node %u: EMCY 0x%04X (error register 0x%02X) during boot", (unsigned)e.node_id,
+                         (unsigned)e.error_code, (unsigned)e.error_register);
+                } else {
+                    raise_fault(m, (uint8_t)(1u << (unsigned)i), WMR_HAL_FAULT_EMCY,
+                                "node %u: EMCY 0x%04X (error register 0x%02X)", (unsigned)e.node_id,
+                                (unsigned)e.error_code, (unsigned)e.error_register);
+                }
+            }
+            return;
+        }
+    }
+    ++m->unknown_frames;
+}
+
+int wmr_cia402_master_poll(wmr_cia402_master *m, int64_t now_ns)
+{
+    unsigned i;
+    if (m->phase == WMR_MASTER_BOOT) {
+        for (i = 0; i < WMR_WHEELS; ++i) {
+            const wmr_cia402_drive *d = &m->drive[i];
+            if (!d->booted && now_ns - m->phase_start_ns > m->timeouts.bootup_ns) {
+                fail(m, -ETIMEDOUT, "node %u: no boot-up (id 0x%03X) within %lld ms of NMT reset communication",
+                     (unsigned)d->node_id, (unsigned)(WMR_COB_HEARTBEAT + d->node_id),
+                     (long long)(m->timeouts.bootup_ns / NS_PER_MS));
+                break;
+            }
+            if (d->sdo_pending && now_ns - d->sdo_sent_ns > m->timeouts.sdo_ns) {
+                wmr_sdo s;
+                (void)script_step(m, d, d->sdo_step, &s);
+                fail(m, -ETIMEDOUT, "node %u: no SDO reply (id 0x%03X) to 0x%04X:%02X within %lld ms",
+                     (unsigned)d->node_id, (unsigned)(WMR_COB_SDO_TX + d->node_id), (unsigned)s.index,
+                     (unsigned)s.subindex, (long long)(m->timeouts.sdo_ns / NS_PER_MS));
+                break;
+            }
+        }
+    }
+    return m->phase == WMR_MASTER_FAILED ? (m->error != 0 ? m->error : -EIO) : 0;
+}
+
+int wmr_cia402_master_sync(wmr_cia402_master *m, int64_t now_ns)
+{
+    wmr_can_frame f;
+    unsigned i;
+    (void)now_ns;
+    if (!cyclic_phase(m->phase)) {
+        return -EAGAIN;
+    }
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        m->drive[i].tpdo1_fresh = 0;
+        m->drive[i].tpdo2_fresh = 0;
+    }
+    ++m->cycles;
+    wmr_sync_encode(&f);
+    return send_frame(m, &f);
+}
+
+int wmr_cia402_master_cycle_complete(const wmr_cia402_master *m)
+{
+    unsigned i;
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        if (!m->drive[i].tpdo1_fresh || !m->drive[i].tpdo2_fresh) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+void wmr_cia402_master_collect(wmr_cia402_master *m, int64_t now_ns, wmr_hal_feedback *fb)
+{
+    unsigned i;
+    const int checking = m->phase == WMR_MASTER_ENABLING || m->phase == WMR_MASTER_OPERATIONAL ||
+                         m->phase == WMR_MASTER_QUICK_STOP || m->phase == WMR_MASTER_FAULT;
+    int all_enabled = 1;
+    memset(fb, 0, sizeof *fb);
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        wmr_cia402_drive *d = &m->drive[i];
+        const uint8_t bit = (uint8_t)(1u << i);
+        const wmr_cia402_state st = wmr_cia402_decode_statusword(d->statusword);
+        if (d->tpdo1_fresh) {
+            d->tpdo_missing_cycles = 0;
+            fb->fresh_mask |= bit;
+        } else if (checking) {
+            ++d->tpdo_missing_cycles;
+            if (d->tpdo_missing_cycles >= m->tpdo_timeout_cycles) {
+                raise_fault(m, bit, WMR_HAL_FAULT_TPDO_TIMEOUT, "node %u: TPDO1 (id 0x%03X) missing %u cycles (limit %u)",
+                            (unsigned)d->node_id, (unsigned)(WMR_COB_TPDO1 + d->node_id),
+                            (unsigned)d->tpdo_missing_cycles, (unsigned)m->tpdo_timeout_cycles);
+            }
+        }
+        if (checking && m->heartbeat_timeout_ns > 0 && now_ns - d->heartbeat_ns > m->heartbeat_timeout_ns) {
+            raise_fault(m, bit, WMR_HAL_FAULT_HEARTBEAT, "node %u: no heartbeat (id 0x%03X) for %lld ms (limit %lld ms)",
+                        (unsigned)d->node_id, (unsigned)(WMR_COB_HEARTBEAT + d->node_id),
+                        (long long)((now_ns - d->heartbeat_ns) / NS_PER_MS),
+                        (long long)(m->heartbeat_timeout_ns / NS_PER_MS));
+        }
+        if (checking && d->status_known && d->tpdo1_fresh) {
+            if (st == WMR_CIA402_FAULT || st == WMR_CIA402_FAULT_REACTION_ACTIVE) {
+                if (m->phase != WMR_MASTER_ENABLING) {
+                    raise_fault(m, bit, WMR_HAL_FAULT_DRIVE_FAULT, "node %u: statusword 0x%04X (%s)",
+                                (unsigned)d->node_id, (unsigned)d->statusword, wmr_cia402_state_name(st));
+                } else if (d->fault_resets >= m->timeouts.fault_resets && d->controlword == WMR_CW_FAULT_RESET) {
+                    raise_fault(m, bit, WMR_HAL_FAULT_DRIVE_FAULT,
+                                "node %u: statusword 0x%04X (%s) after %u fault resets", (unsigned)d->node_id,
+                                (unsigned)d->statusword, wmr_cia402_state_name(st), (unsigned)d->fault_resets);
+                }
+            } else if (m->phase == WMR_MASTER_OPERATIONAL && st != WMR_CIA402_OPERATION_ENABLED) {
+                raise_fault(m, bit, WMR_HAL_FAULT_NOT_ENABLED, "node %u: left Operation enabled: statusword 0x%04X (%s)",
+                            (unsigned)d->node_id, (unsigned)d->statusword, wmr_cia402_state_name(st));
+            }
+        }
+        if (!(d->status_known && d->tpdo1_fresh && st == WMR_CIA402_OPERATION_ENABLED)) {
+            all_enabled = 0;
+        }
+        fb->position_counts[i] = apply_sign(d->position_counts, d->sign);
+        fb->velocity_counts_s[i] = apply_sign(d->velocity_counts_s, d->sign);
+        fb->statusword[i] = d->statusword;
+        fb->emcy_code[i] = d->emcy_code;
+    }
+    fb->velocity_valid = (uint8_t)((m->drive[0].tpdo2_fresh && m->drive[1].tpdo2_fresh) ? 1 : 0);
+    if (m->phase == WMR_MASTER_ENABLING) {
+        ++m->phase_cycles;
+        if (all_enabled) {
+            m->phase = WMR_MASTER_OPERATIONAL;
+            m->phase_cycles = 0;
+        } else if (m->phase_cycles >= m->timeouts.enable_cycles) {
+            for (i = 0; i < WMR_WHEELS; ++i) {
+                const wmr_cia402_drive *d = &m->drive[i];
+                if (wmr_cia402_decode_statusword(d->statusword) != WMR_CIA402_OPERATION_ENABLED || !d->tpdo1_fresh) {
+                    raise_fault(m, (uint8_t)(1u << i), WMR_HAL_FAULT_NOT_ENABLED,
+                                "node %u: not Operation enabled after %u cycles: statusword 0x%04X (%s)",
+                                (unsigned)d->node_id, (unsigned)m->phase_cycles, (unsigned)d->statusword,
+                                wmr_cia402_state_name(wmr_cia402_decode_statusword(d->statusword)));
+                    break;
+                }
+            }
+        }
+    }
+    fb->fault_flags = m->fault_flags;
+    fb->fault_drive_mask = m->fault_drive_mask;
+    fb->rx_time_ns = m->rx_time_ns;
+}
+
+/* Controlword that moves a drive from its statusword state towards Operation
+ * enabled (CiA 402 transitions 2, 3, 4; 15 fault reset on a rising edge). */
+static uint16_t enabling_controlword(wmr_cia402_drive *d, uint32_t max_resets)
+{
+    switch (wmr_cia402_decode_statusword(d->statusword)) {
+    case WMR_CIA402_SWITCH_ON_DISABLED:
+        return WMR_CW_SHUTDOWN;
+    case WMR_CIA402_READY_TO_SWITCH_ON:
+        return WMR_CW_SWITCH_ON;
+    case WMR_CIA402_SWITCHED_ON:
+    case WMR_CIA402_OPERATION_ENABLED:
+        return WMR_CW_ENABLE_OPERATION;
+    case WMR_CIA402_QUICK_STOP_ACTIVE:
+        return WMR_CW_DISABLE_VOLTAGE; /* transition 12 to Switch on disabled */
+    case WMR_CIA402_FAULT:
+        if (d->controlword == WMR_CW_FAULT_RESET || d->fault_resets >= max_resets) {
+            return WMR_CW_DISABLE_VOLTAGE; /* bit 7 low again: the next reset is an edge */
+        }
+        ++d->fault_resets;
+        return WMR_CW_FAULT_RESET;
+    case WMR_CIA402_NOT_READY:
+    case WMR_CIA402_FAULT_REACTION_ACTIVE:
+    case WMR_CIA402_UNKNOWN:
+    default:
+        return WMR_CW_DISABLE_VOLTAGE;
+    }
+}
+
+/* Stop sequence: Operation enabled -> Quick stop; Quick stop active and the
+ * switched-on states -> Disable voltage; done in Switch on disabled or Fault. */
+static uint16_t stopping_controlword(const wmr_cia402_drive *d, int *done)
+{
+    switch (wmr_cia402_decode_statusword(d->statusword)) {
+    case WMR_CIA402_OPERATION_ENABLED:
+        *done = 0;
+        return WMR_CW_QUICK_STOP;
+    case WMR_CIA402_QUICK_STOP_ACTIVE:
+    case WMR_CIA402_READY_TO_SWITCH_ON:
+    case WMR_CIA402_SWITCHED_ON:
+    case WMR_CIA402_FAULT_REACTION_ACTIVE:
+    case WMR_CIA402_UNKNOWN:
+        *done = 0;
+        return WMR_CW_DISABLE_VOLTAGE;
+    case WMR_CIA402_SWITCH_ON_DISABLED:
+    case WMR_CIA402_NOT_READY:
+    case WMR_CIA402_FAULT:
+    default:
+        *done = 1;
+        return WMR_CW_DISABLE_VOLTAGE;
+    }
+}
+
+void wmr_cia402_master_request_stop(wmr_cia402_master *m, int64_t now_ns)
+{
+    if (cyclic_phase(m->phase) && m->phase != WMR_MASTER_STOPPING) {
+        m->phase = WMR_MASTER_STOPPING;
+        m->phase_start_ns = now_ns;
+        m->phase_cycles = 0;
+    } else if (m->phase == WMR_MASTER_BOOT) {
+        m->phase = WMR_MASTER_STOPPED;
+    }
+}
+
+int wmr_cia402_master_command(wmr_cia402_master *m, const wmr_hal_command *cmd, int64_t now_ns)
+{
+    wmr_can_frame f;
+    wmr_rpdo1 p[WMR_WHEELS];
+    unsigned i;
+    int rc = 0;
+    int all_done = 1;
+    (void)now_ns;
+    if (!cyclic_phase(m->phase)) {
+        return -EAGAIN;
+    }
+    if (cmd != NULL && m->phase == WMR_MASTER_OPERATIONAL) {
+        for (i = 0; i < WMR_WHEELS; ++i) {
+            if (!isfinite(cmd->torque_nm[i])) {
+                m->phase = WMR_MASTER_QUICK_STOP;
+                if (m->error_text[0] == '\0') {
+                    set_text(m->error_text, sizeof m->error_text, "command: torque_nm[%u] is %g: quick stop", i,
+                             cmd->torque_nm[i]);
+                }
+                rc = -EINVAL;
+                break;
+            }
+        }
+        if (rc == 0 && cmd->quick_stop) {
+            m->phase = WMR_MASTER_QUICK_STOP;
+        }
+    }
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        wmr_cia402_drive *d = &m->drive[i];
+        int done = 1;
+        p[i].target_torque_permille = 0;
+        switch (m->phase) {
+        case WMR_MASTER_ENABLING:
+            p[i].controlword = enabling_controlword(d, m->timeouts.fault_resets);
+            break;
+        case WMR_MASTER_OPERATIONAL:
+            p[i].controlword = WMR_CW_ENABLE_OPERATION;
+            if (cmd != NULL) {
+                p[i].target_torque_permille = wmr_cia402_torque_permille(cmd->torque_nm[i], m->rated_torque_nm, d->sign);
+            }
+            break;
+        case WMR_MASTER_STOPPING:
+            p[i].controlword = stopping_controlword(d, &done);
+            all_done = all_done && done && d->tpdo1_fresh;
+            break;
+        case WMR_MASTER_QUICK_STOP:
+        case WMR_MASTER_FAULT:
+        default:
+            p[i].controlword = WMR_CW_QUICK_STOP;
+            break;
+        }
+    }
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        int r;
+        m->drive[i].controlword = p[i].controlword;
+        wmr_rpdo1_encode(&f, m->drive[i].node_id, &p[i]);
+        r = send_frame(m, &f);
+        if (r < 0 && rc == 0) {
+            rc = r;
+        }
+    }
+    if (m->phase == WMR_MASTER_STOPPING) {
+        ++m->phase_cycles;
+        if (all_done || m->phase_cycles >= m->timeouts.stop_cycles) {
+            for (i = 0; i < WMR_WHEELS; ++i) {
+                wmr_nmt_encode(&f, WMR_NMT_ENTER_PREOPERATIONAL, m->drive[i].node_id);
+                (void)send_frame(m, &f);
+            }
+            m->phase = WMR_MASTER_STOPPED;
+        }
+    }
+    return rc;
+}
