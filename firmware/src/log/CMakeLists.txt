@@ -14,7 +14,7 @@ find_package(Threads REQUIRED)
 # The ring alone (no LCM): what the loop's hot path touches.
 add_library(wmr_log_ring STATIC log_ring.c)
 target_include_directories(wmr_log_ring PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(wmr_log_ring PUBLIC wmr_hal_api wmr_core)
+target_link_libraries(wmr_log_ring PUBLIC wmr_hal_api wmr_core)  # record: wmr/step.h, wmr/hal.h
 wmr_warnings(wmr_log_ring)
 
 add_library(wmr_log STATIC logger.c)

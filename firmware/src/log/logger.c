@@ -76,6 +76,8 @@ void wmr_logger_default_options(wmr_logger_options *out, const wmr_params *param
     out->tau_max_nm = params->robot.tau_max_nm;
     out->tau_min_nm = params->robot.tau_min_nm;
     out->feedback_margin_nm = params->control.feedback_margin_nm;
+    out->half_width_m = params->robot.half_width_m;
+    out->wheel_radius_m = params->robot.wheel_radius_m;
     out->ring_capacity = WMR_LOG_DEFAULT_RING_CAPACITY;
     out->flush_interval_s = WMR_LOG_DEFAULT_FLUSH_INTERVAL_S;
     out->poll_interval_s = WMR_LOG_DEFAULT_POLL_INTERVAL_S;
@@ -95,6 +97,28 @@ int wmr_log_cia402_state(uint16_t sw)
     return -1;
 }
 
+/* Names of step.h's enums, here rather than wmr_run_state_name() & co. so that
+ * the logger does not need step.c linked (tests of the logger run without the
+ * controller); the strings are the same. */
+static const char *run_state_name(wmr_run_state s)
+{
+    static const char *const names[] = {"IDLE", "RUNNING", "STOPPING", "DONE", "FAULT"};
+    return ((unsigned)s < sizeof names / sizeof names[0]) ? names[s] : "UNKNOWN";
+}
+
+static const char *fault_name(wmr_fault_code f)
+{
+    static const char *const names[] = {"NONE",     "NONFINITE_INPUT", "DT_RANGE",   "ENCODER_JUMP", "DRIVE",
+                                        "VELOCITY_RANGE", "TRACKING", "INFEASIBLE", "INTERNAL"};
+    return ((unsigned)f < sizeof names / sizeof names[0]) ? names[f] : "UNKNOWN";
+}
+
+static const char *scaling_name(wmr_scaling_mode m)
+{
+    static const char *const names[] = {"off", "paper", "online", "time-optimal"};
+    return ((unsigned)m < sizeof names / sizeof names[0]) ? names[m] : "unknown";
+}
+
 const char *wmr_log_cia402_state_name(int state)
 {
     static const char *const names[] = {
@@ -105,17 +129,6 @@ const char *wmr_log_cia402_state_name(int state)
         return "unknown";
     }
     return names[state];
-}
-
-static const char *scaling_name(int32_t mode)
-{
-    switch (mode) {
-    case WMR_SCALING_OFF: return "off";
-    case WMR_SCALING_PAPER: return "paper";
-    case WMR_SCALING_ONLINE: return "online";
-    case WMR_SCALING_TIME_OPTIMAL: return "time-optimal";
-    default: return "unknown";
-    }
 }
 
 /* file://PATH[?mode=w|a][&flush_s=S] -> path, mode, flush. */
@@ -228,68 +241,76 @@ static void publish(wmr_logger *lg, const char *channel, int len, int64_t publis
 static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
 {
     const int64_t pub = now_ns(CLOCK_REALTIME) / 1000;
-    const int64_t cycle = (int64_t)r->cycle;
+    const wmr_step_outputs *o = &r->out;
+    const int64_t cycle = (int64_t)o->cycle;
 
     wmr_loop_state_t st;
     st.sample_utime = r->sample_utime;
     st.publish_utime = pub;
     st.cycle = cycle;
-    st.t_s = r->t_s;
+    st.t_s = o->time_s;
     st.dt_s = r->dt_s;
-    st.pose_f_x_m = r->pose_f_x_m;
-    st.pose_f_y_m = r->pose_f_y_m;
-    st.pose_f_theta_rad = r->pose_f_theta_rad;
-    st.point_f_x_m = r->point_f_x_m;
-    st.point_f_y_m = r->point_f_y_m;
-    st.speed_b_y_m_s = r->speed_b_y_m_s;
-    st.yaw_rate_rad_s = r->yaw_rate_rad_s;
+    st.pose_f_x_m = o->est_pose_f[0];
+    st.pose_f_y_m = o->est_pose_f[1];
+    st.pose_f_theta_rad = o->est_pose_f[2];
+    st.speed_b_y_m_s = o->est_v_m_s;
+    st.yaw_rate_rad_s = o->est_w_rad_s;
+    st.point_f_x_m = o->point_est_f[0];
+    st.point_f_y_m = o->point_est_f[1];
+    st.point_f_vx_m_s = o->point_est_vel_f[0];
+    st.point_f_vy_m_s = o->point_est_vel_f[1];
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-        st.wheel_speed_rad_s[i] = r->wheel_speed_rad_s[i];
-        st.encoder_counts[i] = r->encoder_counts[i];
+        st.wheel_speed_rad_s[i] = o->wheel_speed_rad_s[i];
+        st.encoder_counts[i] = r->in.position_counts[i];
+        st.encoder_unwrapped_counts[i] = o->wheel_counts[i];
     }
-    st.velocity_from_drive = (int8_t)(r->velocity_from_drive != 0u);
-    st.run_state = (int8_t)r->run_state;
-    st.fault_code = r->fault_code;
+    st.velocity_source = (int8_t)o->velocity_source;
+    st.fresh_mask = (int8_t)r->in.fresh_mask;
+    st.run_state = (int8_t)o->run_state;
+    st.run_state_name = (char *)(uintptr_t)run_state_name(o->run_state);
+    st.fault_code = (int32_t)o->fault_code;
+    st.fault_name = (char *)(uintptr_t)fault_name(o->fault_code);
     WMR_PUBLISH(lg, wmr_loop_state_t, WMR_LOG_CHANNEL_STATE, &st, pub);
 
     wmr_reference_t ref;
     ref.sample_utime = r->sample_utime;
     ref.publish_utime = pub;
     ref.cycle = cycle;
-    ref.t_s = r->t_s;
-    ref.pose_f_x_m = r->ref_pose_f_x_m;
-    ref.pose_f_y_m = r->ref_pose_f_y_m;
-    ref.pose_f_theta_rad = r->ref_pose_f_theta_rad;
-    ref.point_f_x_m = r->ref_point_f_x_m;
-    ref.point_f_y_m = r->ref_point_f_y_m;
-    ref.point_f_vx_m_s = r->ref_point_f_vx_m_s;
-    ref.point_f_vy_m_s = r->ref_point_f_vy_m_s;
-    ref.speed_b_y_m_s = r->ref_speed_b_y_m_s;
-    ref.yaw_rate_rad_s = r->ref_yaw_rate_rad_s;
-    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-        ref.wheel_speed_rad_s[i] = r->ref_wheel_speed_rad_s[i];
-    }
-    ref.s_m = r->s_m;
-    ref.sdot_m_s = r->sdot_m_s;
-    ref.sddot_m_s2 = r->sddot_m_s2;
-    ref.error_point_f_x_m = r->ref_point_f_x_m - r->point_f_x_m;
-    ref.error_point_f_y_m = r->ref_point_f_y_m - r->point_f_y_m;
+    ref.t_s = o->time_s;
+    ref.pose_f_x_m = o->ref_pose_f[0];
+    ref.pose_f_y_m = o->ref_pose_f[1];
+    ref.pose_f_theta_rad = o->ref_pose_f[2];
+    ref.speed_b_y_m_s = o->ref_v_m_s;
+    ref.yaw_rate_rad_s = o->ref_w_rad_s;
+    /* (2-7) with v_x = 0: wheel 0 (right) (v + l_a w) / R, wheel 1 (v - l_a w) / R */
+    ref.wheel_speed_rad_s[0] = (o->ref_v_m_s + lg->opt.half_width_m * o->ref_w_rad_s) / lg->opt.wheel_radius_m;
+    ref.wheel_speed_rad_s[1] = (o->ref_v_m_s - lg->opt.half_width_m * o->ref_w_rad_s) / lg->opt.wheel_radius_m;
+    ref.point_f_x_m = o->point_ref_f[0];
+    ref.point_f_y_m = o->point_ref_f[1];
+    ref.point_f_vx_m_s = o->point_ref_vel_f[0];
+    ref.point_f_vy_m_s = o->point_ref_vel_f[1];
+    ref.s_m = o->s_m;
+    ref.sdot_m_s = o->sdot_m_s;
+    ref.sddot_m_s2 = o->sddot_m_s2;
+    ref.error_point_f_x_m = o->point_ref_f[0] - o->point_est_f[0];
+    ref.error_point_f_y_m = o->point_ref_f[1] - o->point_est_f[1];
+    ref.error_point_m = o->point_error_m;
     WMR_PUBLISH(lg, wmr_reference_t, WMR_LOG_CHANNEL_REFERENCE, &ref, pub);
 
     wmr_torques_t tq;
     tq.sample_utime = r->sample_utime;
     tq.publish_utime = pub;
     tq.cycle = cycle;
-    tq.t_s = r->t_s;
+    tq.t_s = o->time_s;
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-        tq.feedforward_nm[i] = r->torque_ff_nm[i];
-        tq.feedback_nm[i] = r->torque_fb_nm[i];
-        tq.demand_nm[i] = r->torque_demand_nm[i];
-        tq.command_nm[i] = r->torque_cmd_nm[i];
-        tq.saturated[i] = (int8_t)((r->saturated_mask >> i) & 1u);
+        tq.feedforward_nm[i] = o->torque_ff_nm[i];
+        tq.feedback_nm[i] = o->torque_fb_nm[i];
+        tq.demand_nm[i] = o->torque_ff_nm[i] + o->torque_fb_nm[i];
+        tq.command_nm[i] = o->torque_nm[i];
+        tq.saturated[i] = (int8_t)((o->saturated_mask >> i) & 1u);
     }
-    tq.saturated_cycles = (int64_t)r->saturated_cycles;
-    tq.quick_stop = (int8_t)(r->quick_stop != 0u);
+    tq.saturated_cycles = (int64_t)o->saturation_count;
+    tq.quick_stop = (int8_t)(o->quick_stop != 0u);
     tq.tau_max_nm = lg->opt.tau_max_nm;
     tq.tau_min_nm = lg->opt.tau_min_nm;
     WMR_PUBLISH(lg, wmr_torques_t, WMR_LOG_CHANNEL_TORQUES, &tq, pub);
@@ -298,12 +319,13 @@ static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
     sc.sample_utime = r->sample_utime;
     sc.publish_utime = pub;
     sc.cycle = cycle;
-    sc.t_s = r->t_s;
-    sc.mode = (int8_t)r->scaling_mode;
-    sc.mode_name = (char *)(uintptr_t)scaling_name(r->scaling_mode);
-    sc.eta = r->eta;
-    sc.progress_rate = r->progress_rate;
-    sc.margin_nm = r->margin_nm;
+    sc.t_s = o->time_s;
+    sc.mode = (int8_t)o->scaling_mode;
+    sc.mode_name = (char *)(uintptr_t)scaling_name(o->scaling_mode);
+    sc.eta = o->progress_rate;
+    sc.eta_limit = o->progress_rate_limit;
+    sc.limited = (int8_t)(o->scaler_limited != 0u);
+    sc.margin_nm = o->margin_nm;
     sc.margin_config_nm = lg->opt.feedback_margin_nm;
     WMR_PUBLISH(lg, wmr_scaler_t, WMR_LOG_CHANNEL_SCALER, &sc, pub);
 }
@@ -311,23 +333,24 @@ static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
 static void publish_slow(wmr_logger *lg, const wmr_log_record *r)
 {
     const int64_t pub = now_ns(CLOCK_REALTIME) / 1000;
-    const int64_t cycle = (int64_t)r->cycle;
+    const wmr_step_outputs *o = &r->out;
+    const int64_t cycle = (int64_t)o->cycle;
 
     wmr_drives_t dr;
     dr.sample_utime = r->sample_utime;
     dr.publish_utime = pub;
     dr.cycle = cycle;
-    dr.t_s = r->t_s;
+    dr.t_s = o->time_s;
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-        const int s = wmr_log_cia402_state(r->statusword[i]);
+        const int s = wmr_log_cia402_state(r->in.statusword[i]);
         dr.cia402_state[i] = (int8_t)s;
         dr.cia402_state_name[i] = (char *)(uintptr_t)wmr_log_cia402_state_name(s);
-        dr.statusword[i] = r->statusword[i];
+        dr.statusword[i] = r->in.statusword[i];
         dr.emcy_code[i] = r->emcy_code[i];
     }
-    dr.fault_flags = (int32_t)r->fault_flags;
-    dr.fault_drive_mask = (int8_t)r->fault_drive_mask;
-    dr.fresh_mask = (int8_t)r->fresh_mask;
+    dr.fault_flags = (int32_t)r->in.fault_flags;
+    dr.fault_drive_mask = (int8_t)r->in.fault_drive_mask;
+    dr.fresh_mask = (int8_t)r->in.fresh_mask;
     WMR_PUBLISH(lg, wmr_drives_t, WMR_LOG_CHANNEL_DRIVES, &dr, pub);
 
     wmr_log_ring_counters rc;
@@ -336,7 +359,7 @@ static void publish_slow(wmr_logger *lg, const wmr_log_record *r)
     s.sample_utime = r->sample_utime;
     s.publish_utime = pub;
     s.cycle = cycle;
-    s.t_s = r->t_s;
+    s.t_s = o->time_s;
     s.bus_tx_frames = (int64_t)r->hal.tx_frames;
     s.bus_rx_frames = (int64_t)r->hal.rx_frames;
     s.bus_tx_enobufs = (int64_t)r->hal.tx_enobufs;
@@ -344,12 +367,12 @@ static void publish_slow(wmr_logger *lg, const wmr_log_record *r)
     s.bus_error_frames = (int64_t)r->hal.error_frames;
     s.bus_unknown_frames = (int64_t)r->hal.unknown_frames;
     s.loop_rate_hz = lg->opt.loop_rate_hz;
-    s.loop_overruns = (int64_t)r->loop_overruns;
-    s.wake_latency_min_ns = r->wake_latency_min_ns;
-    s.wake_latency_mean_ns = (int64_t)llround(r->wake_latency_mean_ns);
-    s.wake_latency_max_ns = r->wake_latency_max_ns;
-    s.wake_latency_last_ns = r->wake_latency_ns;
-    s.cycle_exec_ns = r->cycle_exec_ns;
+    s.loop_overruns = (int64_t)r->loop.overruns;
+    s.wake_latency_min_ns = r->loop.wake_latency_min_ns;
+    s.wake_latency_mean_ns = r->loop.wake_latency_mean_ns;
+    s.wake_latency_max_ns = r->loop.wake_latency_max_ns;
+    s.wake_latency_last_ns = r->loop.wake_latency_ns;
+    s.cycle_exec_ns = r->loop.cycle_exec_ns;
     s.ring_pushed = (int64_t)rc.pushed;
     s.ring_drops = (int64_t)rc.dropped;
     s.ring_capacity = (int64_t)rc.capacity;
@@ -364,19 +387,20 @@ static void handle(wmr_logger *lg, const wmr_log_record *r)
     /* Decimation by bucket: a message goes out for the first record of each
      * bucket of fast_div cycles that reaches the logger, so a dropped record
      * delays a message to the next record instead of losing it. */
-    const uint64_t fb = r->cycle / lg->fast_div;
+    const uint64_t cycle = r->out.cycle;
+    const uint64_t fb = cycle / lg->fast_div;
     if (!lg->fast_sent || fb != lg->fast_bucket) {
         publish_fast(lg, r);
         lg->fast_sent = 1;
         lg->fast_bucket = fb;
-        lg->last_fast_cycle = r->cycle;
+        lg->last_fast_cycle = cycle;
     }
-    const uint64_t sb = r->cycle / lg->slow_div;
+    const uint64_t sb = cycle / lg->slow_div;
     if (!lg->slow_sent || sb != lg->slow_bucket) {
         publish_slow(lg, r);
         lg->slow_sent = 1;
         lg->slow_bucket = sb;
-        lg->last_slow_cycle = r->cycle;
+        lg->last_slow_cycle = cycle;
     }
     lg->last = *r;
     lg->have_last = 1;
@@ -423,10 +447,10 @@ static void *logger_main(void *arg)
     }
     /* the run's final state on every channel */
     if (lg->have_last) {
-        if (!lg->fast_sent || lg->last_fast_cycle != lg->last.cycle) {
+        if (!lg->fast_sent || lg->last_fast_cycle != lg->last.out.cycle) {
             publish_fast(lg, &lg->last);
         }
-        if (!lg->slow_sent || lg->last_slow_cycle != lg->last.cycle) {
+        if (!lg->slow_sent || lg->last_slow_cycle != lg->last.out.cycle) {
             publish_slow(lg, &lg->last);
         }
     }
@@ -460,6 +484,13 @@ int wmr_logger_open_options(wmr_logger **out, const wmr_logger_options *opt, cha
     }
     if (rc != 0) {
         return rc;
+    }
+    if (!isfinite(opt->wheel_radius_m) || opt->wheel_radius_m <= 0.0 || !isfinite(opt->half_width_m) ||
+        opt->half_width_m <= 0.0) {
+        snprintf(msg, sizeof msg, "logger: robot.wheel_radius_m = %g, robot.half_width_m = %g: expected > 0",
+                 opt->wheel_radius_m, opt->half_width_m);
+        set_err(err, err_len, msg);
+        return -EINVAL;
     }
     if (!isfinite(opt->flush_interval_s) || opt->flush_interval_s < 0.0 || opt->flush_interval_s > 3600.0) {
         snprintf(msg, sizeof msg, "logger: flush_interval_s = %g: expected in [0, 3600]", opt->flush_interval_s);

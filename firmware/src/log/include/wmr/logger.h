@@ -58,6 +58,8 @@ typedef struct wmr_logger_options {
     double tau_max_nm;          /* robot.tau_max_nm, copied into WMR_TORQUES */
     double tau_min_nm;          /* robot.tau_min_nm */
     double feedback_margin_nm;  /* control.feedback_margin_nm, copied into WMR_SCALER */
+    double half_width_m;        /* robot.half_width_m: reference wheel speeds (2-7) */
+    double wheel_radius_m;      /* robot.wheel_radius_m */
     uint32_t ring_capacity;     /* records, power of two; 0: WMR_LOG_DEFAULT_RING_CAPACITY */
     double flush_interval_s;    /* file:// only, >= 0; 0 flushes after every message */
     double poll_interval_s;     /* logger thread's sleep when the ring is empty, in (0, 1] */
