@@ -1,0 +1,394 @@
+/* Tests of the time-optimal path parameterisation (tools/topp, issue 8).
+ * Optimality is checked against the brute-force reference of
+ * topp_reference.hpp on a 20x finer grid; feasibility by recomputing every
+ * torque from the table here, not through the library. */
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+
+#include "topp_paths.hpp"
+#include "topp_reference.hpp"
+#include "wmr/topp.hpp"
+#include "wmr_test_seed.h"
+
+namespace tp = wmr::topp;
+namespace tt = wmr::topp::testing;
+
+namespace {
+
+constexpr double kTau = 4.0;     /* torque-bound variant of the paper's +-30 N m */
+constexpr double kSdot = 2.0;    /* m/s */
+constexpr double kSddot = 3.0;   /* m/s^2 */
+
+/* Worst excess over [lo, hi] of the profile's torques at samples 0..n-2,
+ * computed from the table (independent of the library). */
+double worst_excess_nm(const tp::Problem &p, const tp::Result &r)
+{
+    const double lo = p.tau_min_nm + p.margin_nm, hi = p.tau_max_nm - p.margin_nm;
+    double worst = 0.0;
+    for (std::size_t k = 0; k + 1 < r.sdot_m_s.size(); ++k) {
+        const double y = r.sdot_m_s[k], y1 = r.sdot_m_s[k + 1];
+        const double u = (y1 * y1 - y * y) / (2.0 * p.ds_m);
+        for (std::size_t i = 0; i < tp::kDrives; ++i) {
+            const double tau = p.a_nm_s2_m[k][i] * u + p.b_nm_s2_m2[k][i] * y * y + p.c_nm_s_m[k][i] * y + p.d_nm[k][i];
+            worst = std::max(worst, std::max(tau - hi, lo - tau));
+        }
+    }
+    return worst;
+}
+
+double peak_abs_tau_nm(const tp::Problem &p, const tp::Result &r)
+{
+    double peak = 0.0;
+    for (std::size_t k = 0; k + 1 < r.sdot_m_s.size(); ++k) {
+        for (std::size_t i = 0; i < tp::kDrives; ++i) {
+            peak = std::max(peak, std::fabs(tp::torque_nm(p, k, i, r.sdot_m_s[k], r.sddot_m_s2[k])));
+        }
+    }
+    return peak;
+}
+
+void expect_basic_shape(const tp::Problem &p, const tp::Result &r)
+{
+    const std::size_t n = p.a_nm_s2_m.size();
+    ASSERT_EQ(r.sdot_m_s.size(), n);
+    ASSERT_EQ(r.sddot_m_s2.size(), n - 1);
+    ASSERT_EQ(r.t_s.size(), n);
+    EXPECT_DOUBLE_EQ(r.sdot_m_s.front(), p.sdot_start_m_s);
+    EXPECT_DOUBLE_EQ(r.sdot_m_s.back(), p.sdot_end_m_s);
+    for (std::size_t k = 0; k < n; ++k) {
+        EXPECT_GE(r.sdot_m_s[k], 0.0);
+        EXPECT_LE(r.sdot_m_s[k], p.sdot_max_m_s * (1.0 + 1e-12));
+        if (k + 1 < n) {
+            EXPECT_GT(r.t_s[k + 1], r.t_s[k]);
+            EXPECT_LE(std::fabs(r.sddot_m_s2[k]), p.sddot_max_m_s2 * (1.0 + 1e-9));
+        }
+    }
+    EXPECT_NEAR(r.duration_s, tp::profile_duration_s(p.ds_m, r.sdot_m_s), 1e-9 * r.duration_s);
+    EXPECT_DOUBLE_EQ(r.duration_s, r.t_s.back());
+}
+
+/* Solve on n samples and compare with the reference on a finer grid. */
+void check_optimal(const tt::Path &path, const tt::Robot &robot, std::size_t n, std::size_t fine_factor,
+                   double tau_nm, double margin_nm, bool expect_torque_binds, double tight_rel = 0.005)
+{
+    tp::Problem p = tt::make_problem(robot, path, n, tau_nm, kSdot, kSddot);
+    p.margin_nm = margin_nm;
+    tp::Result r;
+    std::string err;
+    ASSERT_EQ(tp::solve(p, &r, &err), 0) << err;
+    expect_basic_shape(p, r);
+
+    const reference::Limits lim{p.tau_min_nm + margin_nm, p.tau_max_nm - margin_nm, kSdot, kSddot};
+    const reference::Profile ref = reference::solve([&](double s) { return tt::coeffs_at(robot, path, s); },
+                                                    path.length_m, fine_factor * (n - 1) + 1, lim, 0.0, 0.0);
+    const double rel = (r.duration_s - ref.duration_s) / ref.duration_s;
+    const double excess = worst_excess_nm(p, r);
+    const double peak = peak_abs_tau_nm(p, r);
+    /* informative: the continuous model at the middle of each stage (x linear
+     * in s, u constant), i.e. what interpolation between samples sees */
+    double mid_excess = 0.0;
+    for (std::size_t k = 0; k + 1 < n; ++k) {
+        const tt::Coeffs c = tt::coeffs_at(robot, path, (static_cast<double>(k) + 0.5) * p.ds_m);
+        const double y = std::sqrt(0.5 * (r.sdot_m_s[k] * r.sdot_m_s[k] + r.sdot_m_s[k + 1] * r.sdot_m_s[k + 1]));
+        for (std::size_t i = 0; i < tp::kDrives; ++i) {
+            const double tau = c.a[i] * r.sddot_m_s2[k] + c.b[i] * y * y + c.c[i] * y + c.d[i];
+            mid_excess = std::max(mid_excess, std::max(tau - lim.hi_nm, lim.lo_nm - tau));
+        }
+    }
+    std::printf("%-28s n=%zu: topp %.5f s, reference (%zux) %.5f s, diff %+.4f %%, peak |tau| %.4f N m, "
+                "worst excess %.3g N m (mid-stage %.3g N m), solve %.3f ms\n",
+                path.name, n, r.duration_s, fine_factor, ref.duration_s, 100.0 * rel, peak, excess, mid_excess,
+                1e3 * r.solve_time_s);
+    EXPECT_LT(std::fabs(rel), 0.01) << path.name; /* acceptance (issue 8) */
+    /* tighter, for the fixed paths: their discretisation error is <= 0.16 %;
+     * a solver that gives away 3 % of its acceleration lands at +0.2..0.9 % */
+    EXPECT_LT(std::fabs(rel), tight_rel) << path.name;
+    EXPECT_LE(excess, 1e-3 * tau_nm) << path.name;
+    EXPECT_NEAR(r.max_violation_nm, excess, 1e-12);
+    if (expect_torque_binds) {
+        EXPECT_GT(peak, 0.999 * (tau_nm - margin_nm)) << path.name << ": torque never binds";
+    }
+}
+
+tp::Problem synthetic(std::size_t n, double length_m)
+{
+    tp::Problem p;
+    p.ds_m = length_m / static_cast<double>(n - 1);
+    p.a_nm_s2_m.assign(n, {1.0, 1.0});
+    p.b_nm_s2_m2.assign(n, {0.0, 0.0});
+    p.c_nm_s_m.assign(n, {0.0, 0.0});
+    p.d_nm.assign(n, {0.0, 0.0});
+    p.tau_min_nm = -2.0;
+    p.tau_max_nm = 2.0;
+    p.sdot_max_m_s = 10.0;
+    p.sddot_max_m_s2 = 10.0;
+    return p;
+}
+
+}  // namespace
+
+/* Acceptance: three paths (and the paper-like one) within 1 % of the
+ * reference, torques inside the limits within 0.1 %. */
+TEST(ToppOptimal, StraightLine) { check_optimal(tt::straight_path(), tt::Robot{}, 1001, 20, kTau, 0.0, true); }
+TEST(ToppOptimal, Arc) { check_optimal(tt::arc_path(), tt::Robot{}, 1001, 20, kTau, 0.0, true); }
+TEST(ToppOptimal, SCurveWithZeroInertiaCrossing) { check_optimal(tt::s_curve_path(), tt::Robot{}, 1001, 20, kTau, 0.0, true); }
+TEST(ToppOptimal, PaperLikePath) { check_optimal(tt::paper_like_path(), tt::Robot{}, 1001, 20, kTau, 0.0, true); }
+TEST(ToppOptimal, CoarseGridFiftyTimesFinerReference) { check_optimal(tt::s_curve_path(), tt::Robot{}, 301, 50, kTau, 0.0, true); }
+TEST(ToppOptimal, PaperLimitsWithLoad)
+{
+    tt::Robot loaded;
+    loaded.mass_kg += 20.0;
+    check_optimal(tt::paper_like_path(), loaded, 1001, 20, 30.0, 0.0, false);
+}
+
+/* The S-curve really has a sign change of a_i (zero-inertia points). */
+TEST(ToppOptimal, SCurveHasZeroInertiaPoints)
+{
+    const tp::Problem p = tt::make_problem(tt::Robot{}, tt::s_curve_path(), 1001, kTau, kSdot, kSddot);
+    int changes = 0;
+    for (std::size_t k = 0; k + 1 < p.a_nm_s2_m.size(); ++k) {
+        for (std::size_t i = 0; i < tp::kDrives; ++i) {
+            if ((p.a_nm_s2_m[k][i] > 0.0) != (p.a_nm_s2_m[k + 1][i] > 0.0)) ++changes;
+        }
+    }
+    EXPECT_GE(changes, 2);
+}
+
+/* Random robots, paths and limits against the reference. */
+TEST(ToppOptimal, RandomRobotsAgainstReference)
+{
+    std::mt19937_64 rng(wmr_test_seed(20261213u));
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    const tt::Path paths[] = {tt::straight_path(), tt::arc_path(), tt::s_curve_path(), tt::paper_like_path()};
+    for (int trial = 0; trial < 6; ++trial) {
+        tt::Robot r;
+        r.mass_kg *= 0.5 + unit(rng);
+        r.izz_kgm2 *= 0.5 + unit(rng);
+        r.viscous_kg_s *= 2.0 * unit(rng);
+        r.coulomb_nm = 0.5 * unit(rng);
+        const double tau = 2.0 + 6.0 * unit(rng);
+        const tt::Path &path = paths[static_cast<std::size_t>(trial) % 4];
+        SCOPED_TRACE(std::string(path.name) + " trial " + std::to_string(trial));
+        check_optimal(path, r, 601, 20, tau, 0.0, false, 0.01);
+    }
+}
+
+/* Edge case: a drive with zero inertia everywhere whose viscous torque caps
+ * the speed: tau_0 = 1 * sdot <= 2 -> sdot <= 2 m/s; tau_1 = sddot, |.| <= 2.
+ * Analytic optimum on 10 m: 1 s up, 8 m at 2 m/s (4 s), 1 s down = 6 s. */
+TEST(ToppEdge, ZeroInertiaDriveIsAVelocityLimit)
+{
+    tp::Problem p = synthetic(2001, 10.0);
+    for (auto &a : p.a_nm_s2_m) a[0] = 0.0;
+    for (auto &c : p.c_nm_s_m) c[0] = 1.0;
+    tp::Result r;
+    std::string err;
+    ASSERT_EQ(tp::solve(p, &r, &err), 0) << err;
+    expect_basic_shape(p, r);
+    std::printf("zero inertia: duration %.5f s (analytic 6 s), peak sdot %.6f m/s\n", r.duration_s,
+                *std::max_element(r.sdot_m_s.begin(), r.sdot_m_s.end()));
+    EXPECT_NEAR(r.duration_s, 6.0, 0.005 * 6.0);
+    EXPECT_NEAR(*std::max_element(r.sdot_m_s.begin(), r.sdot_m_s.end()), 2.0, 1e-9);
+    EXPECT_LE(worst_excess_nm(p, r), 1e-9);
+}
+
+/* Edge case: a_0 changes sign linearly along the path, exactly 0 at the middle
+ * sample, with a speed-dependent term: compared with the reference. */
+TEST(ToppEdge, InertiaCrossingZeroAgainstReference)
+{
+    const double L = 8.0;
+    auto coeffs = [L](double s) {
+        tt::Coeffs c{};
+        c.a = {0.5 * (s - 0.5 * L), 1.0};
+        c.b = {0.3, 0.1};
+        c.c = {0.2, 0.4};
+        c.d = {0.1, -0.1};
+        return c;
+    };
+    const std::size_t n = 801;
+    tp::Problem p = synthetic(n, L);
+    for (std::size_t k = 0; k < n; ++k) {
+        const tt::Coeffs c = coeffs(static_cast<double>(k) * p.ds_m);
+        p.a_nm_s2_m[k] = c.a;
+        p.b_nm_s2_m2[k] = c.b;
+        p.c_nm_s_m[k] = c.c;
+        p.d_nm[k] = c.d;
+    }
+    ASSERT_FALSE(std::fabs(p.a_nm_s2_m[400][0]) > 0.0);
+    p.sddot_max_m_s2 = 3.0;
+    tp::Result r;
+    std::string err;
+    ASSERT_EQ(tp::solve(p, &r, &err), 0) << err;
+    expect_basic_shape(p, r);
+    const reference::Profile ref =
+        reference::solve(coeffs, L, 20 * (n - 1) + 1, reference::Limits{-2.0, 2.0, 10.0, 3.0}, 0.0, 0.0);
+    std::printf("a crossing 0: topp %.5f s, reference %.5f s\n", r.duration_s, ref.duration_s);
+    EXPECT_LT(std::fabs(r.duration_s - ref.duration_s) / ref.duration_s, 0.01);
+    EXPECT_LE(worst_excess_nm(p, r), 2e-3);
+}
+
+/* Edge case: the speed cap binds (torque is plentiful, |sddot| <= 1):
+ * T = 2 * 0.5 / 1 + (5 - 0.25) / 0.5 = 10.5 s. */
+TEST(ToppEdge, SpeedLimitBinds)
+{
+    tp::Problem p = tt::make_problem(tt::Robot{}, tt::straight_path(), 1001, 30.0, 0.5, 1.0);
+    tp::Result r;
+    std::string err;
+    ASSERT_EQ(tp::solve(p, &r, &err), 0) << err;
+    expect_basic_shape(p, r);
+    const double peak = *std::max_element(r.sdot_m_s.begin(), r.sdot_m_s.end());
+    EXPECT_NEAR(peak, 0.5, 1e-12);
+    EXPECT_NEAR(r.sdot_m_s[500], 0.5, 1e-12);
+    EXPECT_NEAR(r.duration_s, 10.5, 0.002 * 10.5);
+    EXPECT_LT(peak_abs_tau_nm(p, r), 30.0);
+}
+
+/* Edge case: a margin keeps the torques inside [tau_min + m, tau_max - m]
+ * and costs time; the result is still optimal for the narrower limits. */
+TEST(ToppEdge, MarginShrinksTheLimits)
+{
+    const tt::Robot robot;
+    tp::Problem p = tt::make_problem(robot, tt::paper_like_path(), 1001, kTau, kSdot, kSddot);
+    tp::Result r0, r1;
+    std::string err;
+    ASSERT_EQ(tp::solve(p, &r0, &err), 0) << err;
+    p.margin_nm = 1.0;
+    ASSERT_EQ(tp::solve(p, &r1, &err), 0) << err;
+    EXPECT_GT(r1.duration_s, r0.duration_s * 1.01);
+    EXPECT_GT(peak_abs_tau_nm(p, r0), 3.5);
+    EXPECT_LE(peak_abs_tau_nm(p, r1), 3.0 * (1.0 + 1e-3));
+    EXPECT_LE(worst_excess_nm(p, r1), 1e-3 * kTau);
+    check_optimal(tt::paper_like_path(), robot, 1001, 20, kTau, 1.0, true);
+
+    p.margin_nm = 4.0; /* leaves nothing */
+    tp::Result r2;
+    EXPECT_EQ(tp::solve(p, &r2, &err), -EINVAL);
+    EXPECT_NE(err.find("margin_nm = 4"), std::string::npos) << err;
+    EXPECT_TRUE(r2.sdot_m_s.empty());
+}
+
+/* Edge case: the limits cannot hold even at rest -> -ERANGE naming the sample,
+ * the field and the value; *result untouched. */
+TEST(ToppInfeasible, TorqueAtRestOutsideLimits)
+{
+    tp::Problem p = synthetic(101, 1.0);
+    p.d_nm[37][1] = 40.0; /* |a| sddot_max = 10 cannot bring it under 2 */
+    tp::Result r;
+    r.duration_s = 123.0;
+    std::string err;
+    EXPECT_EQ(tp::solve(p, &r, &err), -ERANGE);
+    std::printf("message: %s\n", err.c_str());
+    EXPECT_NE(err.find("sample 37"), std::string::npos) << err;
+    EXPECT_NE(err.find("drive 1"), std::string::npos) << err;
+    EXPECT_NE(err.find("d_nm = 40"), std::string::npos) << err;
+    EXPECT_NE(err.find("infeasible"), std::string::npos) << err;
+    EXPECT_DOUBLE_EQ(r.duration_s, 123.0);
+    EXPECT_TRUE(r.sdot_m_s.empty());
+}
+
+TEST(ToppInfeasible, DrivesNeedConflictingAccelerations)
+{
+    tp::Problem p = synthetic(101, 1.0);
+    p.d_nm[10] = {1.5, -8.0}; /* drive 0: sddot <= 0.5; drive 1: sddot >= 6 */
+    tp::Result r;
+    std::string err;
+    EXPECT_EQ(tp::solve(p, &r, &err), -ERANGE);
+    std::printf("message: %s\n", err.c_str());
+    EXPECT_NE(err.find("sample 10"), std::string::npos) << err;
+    EXPECT_NE(err.find("conflicting"), std::string::npos) << err;
+}
+
+TEST(ToppInfeasible, CannotLeaveRest)
+{
+    tp::Problem p = synthetic(101, 1.0);
+    for (auto &d : p.d_nm) d[0] = 2.0; /* tau_0 = sddot + 2 <= 2: no forward acceleration anywhere */
+    tp::Result r;
+    std::string err;
+    EXPECT_EQ(tp::solve(p, &r, &err), -ERANGE);
+    std::printf("message: %s\n", err.c_str());
+    EXPECT_NE(err.find("cannot leave rest"), std::string::npos) << err;
+}
+
+TEST(ToppInfeasible, StartSpeedTooHighToStop)
+{
+    tp::Problem p = synthetic(101, 1.0); /* |sddot| <= 2 by torque: from 9 m/s needs 20 m */
+    p.sdot_start_m_s = 9.0;
+    tp::Result r;
+    std::string err;
+    EXPECT_EQ(tp::solve(p, &r, &err), -ERANGE);
+    std::printf("message: %s\n", err.c_str());
+    EXPECT_NE(err.find("sdot_start_m_s = 9"), std::string::npos) << err;
+}
+
+TEST(ToppEdge, NonZeroStartAndEndSpeeds)
+{
+    tp::Problem p = synthetic(1001, 10.0);
+    p.sdot_start_m_s = 1.0;
+    p.sdot_end_m_s = 2.0;
+    tp::Result r;
+    std::string err;
+    ASSERT_EQ(tp::solve(p, &r, &err), 0) << err;
+    expect_basic_shape(p, r);
+    /* |sddot| <= 2: bang-bang. x = v^2: up from 1 (x=1) at +2, down to 4 at -2:
+     * x_peak = (1 + 4)/2 + 2*10 = 22.5 < 100 (cap): T = (v_p - 1)/2 + (v_p - 2)/2. */
+    const double vp = std::sqrt(22.5);
+    EXPECT_NEAR(r.duration_s, (vp - 1.0) / 2.0 + (vp - 2.0) / 2.0, 1e-3);
+}
+
+TEST(ToppInvalid, MalformedInputIsRejected)
+{
+    tp::Result r;
+    std::string err;
+    tp::Problem p = synthetic(11, 1.0);
+    p.ds_m = 0.0;
+    EXPECT_EQ(tp::solve(p, &r, &err), -EINVAL);
+    EXPECT_NE(err.find("ds_m = 0"), std::string::npos) << err;
+
+    p = synthetic(11, 1.0);
+    p.c_nm_s_m.pop_back();
+    EXPECT_EQ(tp::solve(p, &r, &err), -EINVAL);
+    EXPECT_NE(err.find("sample counts"), std::string::npos) << err;
+
+    p = synthetic(11, 1.0);
+    p.b_nm_s2_m2[4][1] = std::nan("");
+    EXPECT_EQ(tp::solve(p, &r, &err), -EINVAL);
+    EXPECT_NE(err.find("sample 4"), std::string::npos) << err;
+    EXPECT_NE(err.find("b_nm_s2_m2[1]"), std::string::npos) << err;
+
+    p = synthetic(11, 1.0);
+    p.tau_min_nm = 3.0;
+    EXPECT_EQ(tp::solve(p, &r, &err), -EINVAL);
+    EXPECT_NE(err.find("tau_min_nm = 3"), std::string::npos) << err;
+
+    p = synthetic(11, 1.0);
+    p.sdot_max_m_s = std::numeric_limits<double>::infinity();
+    EXPECT_EQ(tp::solve(p, &r, &err), -EINVAL);
+    EXPECT_NE(err.find("sdot_max_m_s"), std::string::npos) << err;
+
+    p = synthetic(11, 1.0);
+    p.sddot_max_m_s2 = -1.0;
+    EXPECT_EQ(tp::solve(p, &r, &err), -EINVAL);
+
+    p = synthetic(11, 1.0);
+    p.sdot_end_m_s = 11.0;
+    EXPECT_EQ(tp::solve(p, &r, &err), -EINVAL);
+    EXPECT_NE(err.find("sdot_end_m_s = 11"), std::string::npos) << err;
+
+    p = synthetic(1, 1.0);
+    EXPECT_EQ(tp::solve(p, &r, &err), -EINVAL);
+    EXPECT_EQ(tp::solve(synthetic(11, 1.0), nullptr, &err), -EINVAL);
+    EXPECT_TRUE(r.sdot_m_s.empty());
+}
+
+TEST(ToppHelpers, StageTimeAndDuration)
+{
+    EXPECT_DOUBLE_EQ(tp::stage_time_s(0.1, 0.0, 1.0), 0.2);
+    EXPECT_TRUE(std::isinf(tp::stage_time_s(0.1, 0.0, 0.0)));
+    EXPECT_DOUBLE_EQ(tp::profile_duration_s(1.0, {0.0, 1.0, 1.0, 0.0}), 2.0 + 1.0 + 2.0);
+}
