@@ -219,6 +219,11 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
 void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inputs *in,
               double dt_s, wmr_step_outputs *out);
 
+/* Replace the dead-reckoning pose (x_m, y_m, theta_rad in F), e.g. with a
+ * localisation fix or a test's initial offset. The wheel speeds are kept.
+ * Returns 0, or -EINVAL (non-finite value: state untouched). O(1). */
+int wmr_step_set_pose(wmr_step_state *st, const double pose_f[3]);
+
 /* Names for messages and logs ("online", "RUNNING", "ENCODER_JUMP"). */
 const char *wmr_scaling_mode_name(wmr_scaling_mode m);
 const char *wmr_run_state_name(wmr_run_state s);
