@@ -29,6 +29,7 @@ constexpr double kSddot = 3.0;   /* m/s^2 */
  * computed from the table (independent of the library). */
 double worst_excess_nm(const tp::Problem &p, const tp::Result &r)
 {
+    const bool both = p.collocation == tp::Collocation::kBothEnds;
     const double lo = p.tau_min_nm + p.margin_nm, hi = p.tau_max_nm - p.margin_nm;
     double worst = 0.0;
     for (std::size_t k = 0; k + 1 < r.sdot_m_s.size(); ++k) {
@@ -37,6 +38,11 @@ double worst_excess_nm(const tp::Problem &p, const tp::Result &r)
         for (std::size_t i = 0; i < tp::kDrives; ++i) {
             const double tau = p.a_nm_s2_m[k][i] * u + p.b_nm_s2_m2[k][i] * y * y + p.c_nm_s_m[k][i] * y + p.d_nm[k][i];
             worst = std::max(worst, std::max(tau - hi, lo - tau));
+            if (both) {
+                const double tau1 = p.a_nm_s2_m[k + 1][i] * u + p.b_nm_s2_m2[k + 1][i] * y1 * y1 +
+                                    p.c_nm_s_m[k + 1][i] * y1 + p.d_nm[k + 1][i];
+                worst = std::max(worst, std::max(tau1 - hi, lo - tau1));
+            }
         }
     }
     return worst;
@@ -75,10 +81,12 @@ void expect_basic_shape(const tp::Problem &p, const tp::Result &r)
 
 /* Solve on n samples and compare with the reference on a finer grid. */
 void check_optimal(const tt::Path &path, const tt::Robot &robot, std::size_t n, std::size_t fine_factor,
-                   double tau_nm, double margin_nm, bool expect_torque_binds, double tight_rel = 0.005)
+                   double tau_nm, double margin_nm, bool expect_torque_binds, double tight_rel = 0.005,
+                   tp::Collocation collocation = tp::Collocation::kStageStart, double *midstage_nm = nullptr)
 {
     tp::Problem p = tt::make_problem(robot, path, n, tau_nm, kSdot, kSddot);
     p.margin_nm = margin_nm;
+    p.collocation = collocation;
     tp::Result r;
     std::string err;
     ASSERT_EQ(tp::solve(p, &r, &err), 0) << err;
@@ -101,6 +109,8 @@ void check_optimal(const tt::Path &path, const tt::Robot &robot, std::size_t n, 
             mid_excess = std::max(mid_excess, std::max(tau - lim.hi_nm, lim.lo_nm - tau));
         }
     }
+    if (midstage_nm != nullptr) *midstage_nm = mid_excess;
+    std::printf("%s", collocation == tp::Collocation::kBothEnds ? "[both ends] " : "");
     std::printf("%-28s n=%zu: topp %.5f s, reference (%zux) %.5f s, diff %+.4f %%, peak |tau| %.4f N m, "
                 "worst excess %.3g N m (mid-stage %.3g N m), solve %.3f ms\n",
                 path.name, n, r.duration_s, fine_factor, ref.duration_s, 100.0 * rel, peak, excess, mid_excess,
@@ -147,6 +157,22 @@ TEST(ToppOptimal, PaperLimitsWithLoad)
     check_optimal(tt::paper_like_path(), loaded, 1001, 20, 30.0, 0.0, false);
 }
 
+/* Both-ends collocation: still within 1 % of the reference (the reference
+ * imposes the limits pointwise on a fine grid), inside the limits at both
+ * ends of every stage, and with a much smaller excess between samples. */
+TEST(ToppBothEnds, OptimalAndTighterBetweenSamples)
+{
+    const tt::Path paths[] = {tt::straight_path(), tt::arc_path(), tt::s_curve_path(), tt::paper_like_path()};
+    for (const tt::Path &path : paths) {
+        SCOPED_TRACE(path.name);
+        double mid_start = 0.0, mid_both = 0.0;
+        check_optimal(path, tt::Robot{}, 1001, 20, kTau, 0.0, true, 0.005, tp::Collocation::kStageStart, &mid_start);
+        check_optimal(path, tt::Robot{}, 1001, 20, kTau, 0.0, true, 0.005, tp::Collocation::kBothEnds, &mid_both);
+        EXPECT_LT(mid_both, 0.25 * mid_start);
+        EXPECT_LT(mid_both, 1e-3 * kTau);
+    }
+}
+
 /* The S-curve really has a sign change of a_i (zero-inertia points). */
 TEST(ToppOptimal, SCurveHasZeroInertiaPoints)
 {
@@ -182,9 +208,14 @@ TEST(ToppOptimal, RandomRobotsAgainstReference)
 /* Edge case: a drive with zero inertia everywhere whose viscous torque caps
  * the speed: tau_0 = 1 * sdot <= 2 -> sdot <= 2 m/s; tau_1 = sddot, |.| <= 2.
  * Analytic optimum on 10 m: 1 s up, 8 m at 2 m/s (4 s), 1 s down = 6 s. */
-TEST(ToppEdge, ZeroInertiaDriveIsAVelocityLimit)
+class ToppCollocation : public ::testing::TestWithParam<tp::Collocation> {};
+INSTANTIATE_TEST_SUITE_P(Both, ToppCollocation,
+                         ::testing::Values(tp::Collocation::kStageStart, tp::Collocation::kBothEnds));
+
+TEST_P(ToppCollocation, ZeroInertiaDriveIsAVelocityLimit)
 {
     tp::Problem p = synthetic(2001, 10.0);
+    p.collocation = GetParam();
     for (auto &a : p.a_nm_s2_m) a[0] = 0.0;
     for (auto &c : p.c_nm_s_m) c[0] = 1.0;
     tp::Result r;
@@ -200,7 +231,7 @@ TEST(ToppEdge, ZeroInertiaDriveIsAVelocityLimit)
 
 /* Edge case: a_0 changes sign linearly along the path, exactly 0 at the middle
  * sample, with a speed-dependent term: compared with the reference. */
-TEST(ToppEdge, InertiaCrossingZeroAgainstReference)
+TEST_P(ToppCollocation, InertiaCrossingZeroAgainstReference)
 {
     const double L = 8.0;
     auto coeffs = [L](double s) {
@@ -222,6 +253,7 @@ TEST(ToppEdge, InertiaCrossingZeroAgainstReference)
     }
     ASSERT_FALSE(std::fabs(p.a_nm_s2_m[400][0]) > 0.0);
     p.sddot_max_m_s2 = 3.0;
+    p.collocation = GetParam();
     tp::Result r;
     std::string err;
     ASSERT_EQ(tp::solve(p, &r, &err), 0) << err;
@@ -315,9 +347,10 @@ TEST(ToppInfeasible, CannotLeaveRest)
     EXPECT_NE(err.find("cannot leave rest"), std::string::npos) << err;
 }
 
-TEST(ToppInfeasible, StartSpeedTooHighToStop)
+TEST_P(ToppCollocation, StartSpeedTooHighToStop)
 {
     tp::Problem p = synthetic(101, 1.0); /* |sddot| <= 2 by torque: from 9 m/s needs 20 m */
+    p.collocation = GetParam();
     p.sdot_start_m_s = 9.0;
     tp::Result r;
     std::string err;
@@ -326,9 +359,10 @@ TEST(ToppInfeasible, StartSpeedTooHighToStop)
     EXPECT_NE(err.find("sdot_start_m_s = 9"), std::string::npos) << err;
 }
 
-TEST(ToppEdge, NonZeroStartAndEndSpeeds)
+TEST_P(ToppCollocation, NonZeroStartAndEndSpeeds)
 {
     tp::Problem p = synthetic(1001, 10.0);
+    p.collocation = GetParam();
     p.sdot_start_m_s = 1.0;
     p.sdot_end_m_s = 2.0;
     tp::Result r;

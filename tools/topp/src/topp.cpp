@@ -177,6 +177,43 @@ void u_range(const Sample &s, double y, double *u_lo, double *u_hi)
     *u_hi = hi;
 }
 
+/* Conditions Q(y1) <= 0 on the next speed y1 of a stage leaving sample k at
+ * y0: acceleration cap and the limits at sample k, and with both_ends the
+ * limits at sample k+1, all with u = (y1^2 - y0^2) / (2 ds). */
+void next_conds(const Problem &p, std::size_t k, double y0, double lo_nm, double hi_nm, bool both_ends,
+                std::vector<Quad> *conds)
+{
+    conds->clear();
+    const double x0 = y0 * y0, h = 1.0 / (2.0 * p.ds_m), umax = p.sddot_max_m_s2;
+    conds->push_back(Quad{h, 0.0, -h * x0 - umax});
+    conds->push_back(Quad{-h, 0.0, h * x0 - umax});
+    for (std::size_t i = 0; i < kDrives; ++i) {
+        const double a = p.a_nm_s2_m[k][i];
+        const double rest = (p.b_nm_s2_m2[k][i] * y0 + p.c_nm_s_m[k][i]) * y0 + p.d_nm[k][i];
+        conds->push_back(Quad{a * h, 0.0, -a * h * x0 + rest - hi_nm});
+        conds->push_back(Quad{-a * h, 0.0, a * h * x0 - rest + lo_nm});
+        if (both_ends) {
+            const double a1 = p.a_nm_s2_m[k + 1][i], b1 = p.b_nm_s2_m2[k + 1][i];
+            const double c1 = p.c_nm_s_m[k + 1][i], d1 = p.d_nm[k + 1][i];
+            conds->push_back(Quad{a1 * h + b1, c1, -a1 * h * x0 + d1 - hi_nm});
+            conds->push_back(Quad{-(a1 * h + b1), -c1, a1 * h * x0 - d1 + lo_nm});
+        }
+    }
+}
+
+/* Largest y in the intersection of two sorted interval lists; -1 if empty. */
+double max_common(const std::vector<Interval> &f, const Interval *g, std::size_t g_count)
+{
+    double best = -1.0;
+    for (const Interval &a : f) {
+        for (std::size_t j = 0; j < g_count; ++j) {
+            const double lo = std::max(a.lo, g[j].lo), hi = std::min(a.hi, g[j].hi);
+            if (lo <= hi) best = std::max(best, hi);
+        }
+    }
+    return best;
+}
+
 void set_err(std::string *err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 void set_err(std::string *err, const char *fmt, ...)
 {
@@ -311,10 +348,33 @@ double max_violation_nm(const Problem &p, const std::vector<double> &sdot_m_s)
         for (std::size_t i = 0; i < kDrives; ++i) {
             const double tau = torque_nm(p, k, i, sdot_m_s[k], u);
             worst = std::max(worst, std::max(tau - hi, lo - tau));
+            if (p.collocation == Collocation::kBothEnds) {
+                const double tau1 = torque_nm(p, k + 1, i, sdot_m_s[k + 1], u);
+                worst = std::max(worst, std::max(tau1 - hi, lo - tau1));
+            }
         }
     }
     return worst;
 }
+
+namespace {
+double midstage_violation(const Problem &p, const std::vector<double> &sdot_m_s, const std::vector<double> &u)
+{
+    const double lo = p.tau_min_nm + p.margin_nm, hi = p.tau_max_nm - p.margin_nm;
+    double worst = 0.0;
+    for (std::size_t k = 0; k + 1 < sdot_m_s.size(); ++k) {
+        const double x = 0.5 * (sdot_m_s[k] * sdot_m_s[k] + sdot_m_s[k + 1] * sdot_m_s[k + 1]), y = std::sqrt(x);
+        for (std::size_t i = 0; i < kDrives; ++i) {
+            const double tau = 0.5 * (p.a_nm_s2_m[k][i] + p.a_nm_s2_m[k + 1][i]) * u[k] +
+                               0.5 * (p.b_nm_s2_m2[k][i] + p.b_nm_s2_m2[k + 1][i]) * x +
+                               0.5 * (p.c_nm_s_m[k][i] + p.c_nm_s_m[k + 1][i]) * y +
+                               0.5 * (p.d_nm[k][i] + p.d_nm[k + 1][i]);
+            worst = std::max(worst, std::max(tau - hi, lo - tau));
+        }
+    }
+    return worst;
+}
+}  // namespace
 
 int solve(const Problem &p, Result *result, std::string *err)
 {
@@ -338,6 +398,8 @@ int solve(const Problem &p, Result *result, std::string *err)
     std::vector<Interval> kk, part;
     std::vector<Quad> conds;
     std::vector<double> scratch;
+    std::vector<Interval> fset;
+    const bool both = p.collocation == Collocation::kBothEnds;
     Sample s;
     sets.push_back(Interval{p.sdot_end_m_s, p.sdot_end_m_s});
     /* sets are stored back to front; begin_of/count_of index them */
@@ -357,6 +419,51 @@ int solve(const Problem &p, Result *result, std::string *err)
             kk.insert(kk.end(), part.begin(), part.end());
         }
         merge_sets(&kk);
+        if (both && !kk.empty()) {
+            /* kk is the stage-start set, a superset; shrink each component to
+             * the speeds from which a next speed in K_{k+1} also meets the
+             * limits at sample k+1 (assumed an interval per component; if it
+             * is not, the forward pass falls back and reports the excess). */
+            const Interval *next = &sets[begin_of[k + 1]];
+            const std::size_t next_count = count_of[k + 1];
+            auto ok_at = [&](double y0) {
+                next_conds(p, k, y0, lo_nm, hi_nm, true, &conds);
+                fset.clear();
+                solve_set(conds, ymax, &scratch, &fset);
+                return max_common(fset, next, next_count) >= 0.0;
+            };
+            part.clear();
+            for (const Interval &c : kk) {
+                const double tol = 1e-13 * (1.0 + c.hi);
+                double good = -1.0;
+                if (ok_at(c.hi)) {
+                    good = c.hi;
+                } else {
+                    for (int j = 0; j <= 16 && good < 0.0; ++j) {
+                        const double y0 = c.lo + (c.hi - c.lo) * (1.0 - j / 16.0);
+                        if (ok_at(y0)) good = y0;
+                    }
+                    if (good < 0.0) continue; /* nothing of this component survives */
+                    double bad = c.hi;
+                    while (bad - good > tol) {
+                        const double mid = 0.5 * (good + bad);
+                        (ok_at(mid) ? good : bad) = mid;
+                    }
+                }
+                const double top = good;
+                double low = c.lo;
+                if (!ok_at(c.lo)) {
+                    double bad = c.lo, g = top;
+                    while (g - bad > tol) {
+                        const double mid = 0.5 * (g + bad);
+                        (ok_at(mid) ? g : bad) = mid;
+                    }
+                    low = g;
+                }
+                part.push_back(Interval{low, top});
+            }
+            kk.swap(part);
+        }
         if (kk.empty()) {
             set_err(err,
                     "topp: sample %zu (s = %.6g m): no speed from which the rest of the path can be "
@@ -403,6 +510,28 @@ int solve(const Problem &p, Result *result, std::string *err)
         u_range(s, y, &u_lo, &u_hi);
         if (u_lo > u_hi) u_lo = u_hi = 0.5 * (u_lo + u_hi); /* rounding at a set boundary */
         const double x = y * y;
+        if (both) {
+            next_conds(p, k, y, lo_nm, hi_nm, true, &conds);
+            fset.clear();
+            solve_set(conds, ymax, &scratch, &fset);
+            const double y_next = max_common(fset, &sets[begin_of[k + 1]], count_of[k + 1]);
+            if (y_next >= 0.0 && (y + y_next > 0.0 || k + 2 == n)) {
+                const double y1 = (k + 2 == n) ? p.sdot_end_m_s : y_next;
+                r.sdot_m_s[k + 1] = y1;
+                r.sddot_m_s2[k] = (y1 * y1 - x) / (2.0 * ds);
+                r.t_s[k + 1] = r.t_s[k] + stage_time_s(ds, y, y1);
+                if (!std::isfinite(r.t_s[k + 1])) {
+                    set_err(err,
+                            "topp: sample %zu (s = %.6g m): the profile cannot leave rest inside the "
+                            "limits: infeasible",
+                            k, static_cast<double>(k) * ds);
+                    return -ERANGE;
+                }
+                y = y1;
+                continue;
+            }
+            /* rounding or a non-interval set: fall back to the stage-start rule */
+        }
         double best_u = 0.0, best_gap = std::numeric_limits<double>::infinity();
         Interval best_c{0.0, 0.0};
         for (std::size_t j = count_of[k + 1]; j-- > 0;) {
@@ -440,6 +569,7 @@ int solve(const Problem &p, Result *result, std::string *err)
         }
     }
     r.max_violation_nm = max_violation_nm(p, r.sdot_m_s);
+    r.midstage_violation_nm = midstage_violation(p, r.sdot_m_s, r.sddot_m_s2);
     r.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     *result = std::move(r);
     return 0;

@@ -17,7 +17,8 @@
  *     sdot_0 = sdot_start, sdot_{n-1} = sdot_end.
  *
  * This is the discretisation of TOPP-RA (Pham & Pham 2018): constraints are
- * collocated at the start of each stage. The viscous term c sdot makes the
+ * collocated at the start of each stage (Problem::collocation = kStageStart;
+ * kBothEnds also imposes them at the end of each stage). The viscous term c sdot makes the
  * constraints nonlinear in x = sdot^2; the solver does not linearise it but
  * computes every controllable set exactly (as a union of intervals, found from
  * the roots of quadratics in sdot), so the result satisfies the true
@@ -45,6 +46,16 @@ namespace topp {
 
 constexpr std::size_t kDrives = 2; /* WMR_WHEELS: 0 right, 1 left */
 
+/* Where the torque limits of a stage are imposed (docs/time-optimal.md).
+ * kStageStart is TOPP-RA's discretisation: (sdot_k, u_k) at sample k only;
+ * near rest the viscous term c sdot grows inside the first and last stages,
+ * so between samples the torque can exceed the limit by about
+ * c sqrt(ds sddot) (0.1 N m at ds = 1 cm on the paper's robot).
+ * kBothEnds also imposes (sdot_{k+1}, u_k) at sample k+1: the excess between
+ * samples drops to second order in ds; a little slower, and ~10-50x the
+ * solve time (bisection on the set boundaries). */
+enum class Collocation { kStageStart, kBothEnds };
+
 struct Problem {
     double ds_m = 0.0;                        /* grid spacing, > 0, finite */
     /* per sample k = 0..n-1, per drive; all four vectors have n >= 2 entries */
@@ -59,6 +70,7 @@ struct Problem {
     double margin_nm = 0.0;                   /* kept free at each limit, >= 0, tau_min + margin < tau_max - margin */
     double sdot_start_m_s = 0.0;              /* speed at s_0, in [0, sdot_max] */
     double sdot_end_m_s = 0.0;                /* speed at s_{n-1}, in [0, sdot_max] */
+    Collocation collocation = Collocation::kStageStart;
 };
 
 struct Result {
@@ -67,7 +79,10 @@ struct Result {
     std::vector<double> t_s;                  /* n: time at which s_k is reached, t_0 = 0 */
     double duration_s = 0.0;                  /* t_{n-1} = sum 2 ds / (sdot_k + sdot_k+1) */
     std::array<double, kDrives> tau_peak_nm{}; /* max |tau_i| over samples 0..n-2 (with u_k) */
-    double max_violation_nm = 0.0;            /* worst excess over the limits (margin included), >= 0 */
+    double max_violation_nm = 0.0;            /* worst excess over the limits (margin included) where
+                                                 they are imposed (Collocation), >= 0 */
+    double midstage_violation_nm = 0.0;       /* informative: worst excess at the middle of the stages,
+                                                 coefficients interpolated linearly, x linear in s */
     double solve_time_s = 0.0;                /* wall time of solve() (informative) */
 };
 
@@ -89,7 +104,9 @@ double profile_duration_s(double ds_m, const std::vector<double> &sdot_m_s);
 
 /* Worst excess of the torques of a profile (sdot at n samples, stage
  * accelerations from consecutive samples) over [tau_min + margin,
- * tau_max - margin], at samples 0..n-2. 0 when inside. */
+ * tau_max - margin], where problem.collocation imposes them (samples 0..n-2
+ * with their stage's u; with kBothEnds also samples 1..n-1 with the previous
+ * stage's u). 0 when inside. */
 double max_violation_nm(const Problem &problem, const std::vector<double> &sdot_m_s);
 
 }  // namespace topp
