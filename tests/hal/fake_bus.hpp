@@ -1,0 +1,283 @@
+// In-process CAN bus with two minimal CiA 402 drives, for the master's tests.
+// The master's frames are recorded (sent()), every frame on the bus is logged
+// in candump -l format (log_text()), and the drives' replies are queued until
+// the test delivers them (pump()), so that the master never re-enters itself.
+// Faults are injected by flags: mute a drive's heartbeat, drop its TPDOs, raise
+// EMCY + Fault.
+#ifndef WMR_TESTS_HAL_FAKE_BUS_HPP
+#define WMR_TESTS_HAL_FAKE_BUS_HPP
+
+#include <cerrno>
+#include <cstdint>
+#include <cstdio>
+#include <deque>
+#include <string>
+#include <vector>
+
+extern "C" {
+#include "wmr/canopen.h"
+#include "wmr/cia402_master.h"
+}
+
+namespace wmr_test {
+
+inline std::string frame_text(const wmr_can_frame &f)
+{
+    char buf[40];
+    wmr_can_frame_format(&f, buf, sizeof buf);
+    return buf;
+}
+
+// A CiA 402 drive reduced to what the master uses.
+struct MiniDrive {
+    uint8_t node = 0;
+    bool booted = false;
+    bool operational = false;   // NMT
+    uint16_t state_sw = 0x0240; // statusword: Switch on disabled, remote
+    uint16_t pending_cw = 0;
+    bool cw_pending = false;
+    uint16_t last_cw = 0;
+    int16_t torque_permille = 0;
+    int32_t position = 0;
+    int32_t velocity = 0;
+    uint32_t rated_mnm = 10000;
+    uint32_t device_type = 0x00020192u;
+    int64_t next_hb_ns = 0;
+    uint16_t hb_ms = 0;
+    // fault injection
+    bool mute_heartbeat = false;
+    int drop_tpdo_cycles = 0;
+    uint32_t abort_index = 0; // answer an SDO on this index with an abort
+
+    static const char *name(uint16_t sw) { return wmr_cia402_state_name(wmr_cia402_decode_statusword(sw)); }
+
+    // CiA 402 device control, applied at SYNC like a synchronous RPDO.
+    void apply_controlword(uint16_t cw)
+    {
+        const wmr_cia402_state s = wmr_cia402_decode_statusword(state_sw);
+        const bool reset_edge = (cw & 0x80u) && !(last_cw & 0x80u);
+        last_cw = cw;
+        if (s == WMR_CIA402_FAULT) {
+            if (reset_edge) {
+                state_sw = 0x0240;
+            }
+            return;
+        }
+        if ((cw & 0x02u) == 0) { // disable voltage
+            state_sw = 0x0240;
+            return;
+        }
+        if ((cw & 0x04u) == 0) { // quick stop
+            state_sw = (s == WMR_CIA402_OPERATION_ENABLED || s == WMR_CIA402_QUICK_STOP_ACTIVE) ? 0x0217 : 0x0240;
+            return;
+        }
+        switch (cw & 0x0Fu) {
+        case 0x06u:
+            if (s == WMR_CIA402_SWITCH_ON_DISABLED || s == WMR_CIA402_SWITCHED_ON ||
+                s == WMR_CIA402_OPERATION_ENABLED || s == WMR_CIA402_READY_TO_SWITCH_ON) {
+                state_sw = 0x0221;
+            }
+            break;
+        case 0x07u:
+            if (s == WMR_CIA402_READY_TO_SWITCH_ON || s == WMR_CIA402_OPERATION_ENABLED || s == WMR_CIA402_SWITCHED_ON) {
+                state_sw = 0x0223;
+            }
+            break;
+        case 0x0Fu:
+            if (s == WMR_CIA402_SWITCHED_ON || s == WMR_CIA402_OPERATION_ENABLED || s == WMR_CIA402_QUICK_STOP_ACTIVE) {
+                state_sw = 0x0237;
+            }
+            break;
+        default:
+            break;
+        }
+    }
+};
+
+class FakeBus {
+public:
+    int64_t now_ns = 0;
+    std::vector<wmr_can_frame> master_tx;  // what the master sent, in order
+    std::deque<wmr_can_frame> to_master;   // drives' frames not yet delivered
+    std::vector<std::string> log;          // candump -l lines, both directions
+    MiniDrive drive[2];
+    int send_error = 0;                    // returned by the next sends when != 0
+    int enobufs_left = 0;                  // this many sends fail with -ENOBUFS
+
+    FakeBus(uint8_t node0 = 1, uint8_t node1 = 2)
+    {
+        drive[0].node = node0;
+        drive[1].node = node1;
+    }
+
+    static int send_cb(void *ctx, const wmr_can_frame *f) { return static_cast<FakeBus *>(ctx)->on_master_frame(*f); }
+
+    void log_frame(const wmr_can_frame &f)
+    {
+        char line[96];
+        std::snprintf(line, sizeof line, "(%lld.%06lld) vcan0 %s", static_cast<long long>(now_ns / 1000000000LL),
+                      static_cast<long long>((now_ns % 1000000000LL) / 1000LL), frame_text(f).c_str());
+        log.emplace_back(line);
+    }
+
+    void emit(const wmr_can_frame &f)
+    {
+        log_frame(f);
+        to_master.push_back(f);
+    }
+
+    MiniDrive *drive_of(uint8_t node)
+    {
+        for (auto &d : drive) {
+            if (d.node == node) {
+                return &d;
+            }
+        }
+        return nullptr;
+    }
+
+    int on_master_frame(const wmr_can_frame &f)
+    {
+        if (enobufs_left > 0) {
+            --enobufs_left;
+            return -ENOBUFS;
+        }
+        if (send_error != 0) {
+            return send_error;
+        }
+        master_tx.push_back(f);
+        log_frame(f);
+        wmr_nmt_command cmd;
+        uint8_t node = 0;
+        wmr_sdo sdo;
+        int to_server = 0;
+        wmr_rpdo1 rp;
+        if (wmr_nmt_decode(&f, &cmd, &node) == 0) {
+            for (auto &d : drive) {
+                if (node != 0 && node != d.node) {
+                    continue;
+                }
+                if (cmd == WMR_NMT_RESET_COMMUNICATION || cmd == WMR_NMT_RESET_NODE) {
+                    d.booted = true;
+                    d.operational = false;
+                    d.state_sw = 0x0240;
+                    wmr_can_frame b;
+                    wmr_heartbeat_encode(&b, d.node, WMR_NMT_STATE_BOOTUP);
+                    emit(b);
+                } else if (cmd == WMR_NMT_START) {
+                    d.operational = true;
+                } else {
+                    d.operational = false;
+                }
+            }
+        } else if (wmr_sync_decode(&f) == 0) {
+            for (auto &d : drive) {
+                if (!d.operational) {
+                    continue;
+                }
+                if (d.cw_pending) {
+                    d.apply_controlword(d.pending_cw);
+                    d.cw_pending = false;
+                }
+                if (wmr_cia402_decode_statusword(d.state_sw) == WMR_CIA402_OPERATION_ENABLED) {
+                    d.velocity = d.torque_permille * 10;
+                    d.position += d.velocity / 1000;
+                }
+                if (d.drop_tpdo_cycles > 0) {
+                    --d.drop_tpdo_cycles;
+                    continue;
+                }
+                wmr_can_frame t;
+                wmr_tpdo1 p{d.state_sw, d.position};
+                wmr_tpdo1_encode(&t, d.node, &p);
+                emit(t);
+                wmr_tpdo2_encode(&t, d.node, d.velocity);
+                emit(t);
+            }
+        } else if (wmr_sdo_decode(&f, &sdo, &to_server) == 0 && to_server) {
+            MiniDrive *d = drive_of(sdo.node_id);
+            if (d == nullptr) {
+                return 0;
+            }
+            wmr_sdo r = sdo;
+            if (sdo.index == d->abort_index) {
+                r.kind = WMR_SDO_ABORT;
+                r.value = WMR_SDO_ABORT_NO_OBJECT;
+            } else if (sdo.kind == WMR_SDO_DOWNLOAD_REQ) {
+                r.kind = WMR_SDO_DOWNLOAD_RESP;
+                if (sdo.index == 0x1017) {
+                    d->hb_ms = static_cast<uint16_t>(sdo.value);
+                    d->next_hb_ns = now_ns + static_cast<int64_t>(d->hb_ms) * 1000000LL;
+                }
+            } else {
+                r.kind = WMR_SDO_UPLOAD_RESP;
+                r.size = 4;
+                r.value = sdo.index == 0x1000 ? d->device_type : sdo.index == 0x6076 ? d->rated_mnm : 0;
+            }
+            wmr_can_frame out;
+            wmr_sdo_encode(&out, &r, 0);
+            emit(out);
+        } else if (wmr_rpdo1_decode(&f, &node, &rp) == 0) {
+            MiniDrive *d = drive_of(node);
+            if (d != nullptr && d->operational) {
+                d->pending_cw = rp.controlword;
+                d->cw_pending = true;
+                d->torque_permille = rp.target_torque_permille;
+            }
+        }
+        return 0;
+    }
+
+    // Time passes: heartbeats that fall due are queued.
+    void advance_to(int64_t t_ns)
+    {
+        for (auto &d : drive) {
+            while (d.hb_ms != 0 && d.booted && d.next_hb_ns <= t_ns) {
+                now_ns = d.next_hb_ns;
+                if (!d.mute_heartbeat) {
+                    wmr_can_frame h;
+                    wmr_heartbeat_encode(&h, d.node, d.operational ? WMR_NMT_STATE_OPERATIONAL : WMR_NMT_STATE_PREOPERATIONAL);
+                    emit(h);
+                }
+                d.next_hb_ns += static_cast<int64_t>(d.hb_ms) * 1000000LL;
+            }
+        }
+        now_ns = t_ns;
+    }
+
+    // Deliver every queued frame (and the replies they cause) to the master.
+    void pump(wmr_cia402_master *m)
+    {
+        while (!to_master.empty()) {
+            const wmr_can_frame f = to_master.front();
+            to_master.pop_front();
+            wmr_cia402_master_on_frame(m, &f, now_ns, static_cast<uint64_t>(now_ns));
+        }
+    }
+
+    // Inject EMCY + Fault on drive i (the EMCY is queued now; TPDOs report Fault).
+    void raise_fault(unsigned i, uint16_t code)
+    {
+        wmr_emcy e{};
+        e.node_id = drive[i].node;
+        e.error_code = code;
+        e.error_register = 0x03;
+        wmr_can_frame f;
+        wmr_emcy_encode(&f, &e);
+        emit(f);
+        drive[i].state_sw = 0x0218;
+    }
+
+    std::vector<std::string> tx_text(size_t from = 0) const
+    {
+        std::vector<std::string> out;
+        for (size_t i = from; i < master_tx.size(); ++i) {
+            out.push_back(frame_text(master_tx[i]));
+        }
+        return out;
+    }
+};
+
+} // namespace wmr_test
+
+#endif

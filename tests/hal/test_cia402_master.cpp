@@ -1,0 +1,513 @@
+// The pure CiA 402 master against the fake bus: the exact frames of boot,
+// enable, a cycle, faults and shutdown, and the boot failures.
+#include <gtest/gtest.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "fake_bus.hpp"
+
+extern "C" {
+#include "wmr/config.h"
+}
+
+using wmr_test::FakeBus;
+using Lines = std::vector<std::string>;
+
+namespace {
+
+const Lines kSdoNode1 = {
+    "601#4000100000000000", // read 0x1000 device type
+    "601#2F6060000A000000", // 0x6060 = 10 (cyclic synchronous torque)
+    "601#2B17100032000000", // 0x1017 = 50 ms
+    "601#2300140101020080", // RPDO1 COB-ID 0x201, disabled
+    "601#2F00140201000000", // RPDO1 transmission type 1 (synchronous)
+    "601#2F00160000000000", // RPDO1 mapping: clear
+    "601#2300160110004060", //   0x6040:00, 16 bit
+    "601#2300160210007160", //   0x6071:00, 16 bit
+    "601#2F00160002000000", //   2 entries
+    "601#2300140101020000", // RPDO1 COB-ID 0x201, enabled
+    "601#2300180181010080", // TPDO1 COB-ID 0x181, disabled
+    "601#2F00180201000000", // TPDO1 on every SYNC
+    "601#2F001A0000000000",
+    "601#23001A0110004160", //   0x6041:00, 16 bit
+    "601#23001A0220006460", //   0x6064:00, 32 bit
+    "601#2F001A0002000000",
+    "601#2300180181010000",
+    "601#2301180181020080", // TPDO2 COB-ID 0x281, disabled
+    "601#2F01180201000000",
+    "601#2F011A0000000000",
+    "601#23011A0120006C60", //   0x606C:00, 32 bit
+    "601#2F011A0001000000",
+    "601#2301180181020000",
+    "601#4076600000000000", // read 0x6076 motor rated torque
+};
+
+const Lines kSdoNode2 = {
+    "602#4000100000000000", "602#2F6060000A000000", "602#2B17100032000000", "602#2300140102020080",
+    "602#2F00140201000000", "602#2F00160000000000", "602#2300160110004060", "602#2300160210007160",
+    "602#2F00160002000000", "602#2300140102020000", "602#2300180182010080", "602#2F00180201000000",
+    "602#2F001A0000000000", "602#23001A0110004160", "602#23001A0220006460", "602#2F001A0002000000",
+    "602#2300180182010000", "602#2301180182020080", "602#2F01180201000000", "602#2F011A0000000000",
+    "602#23011A0120006C60", "602#2F011A0001000000", "602#2301180182020000", "602#4076600000000000",
+};
+
+constexpr int64_t kMs = 1000000;
+
+struct Rig {
+    wmr_params p{};
+    FakeBus bus;
+    wmr_cia402_master m{};
+    wmr_hal_feedback fb{};
+    char err[256] = {0};
+
+    Rig() { wmr_config_defaults(&p); }
+
+    int init() { return wmr_cia402_master_init(&m, &p, FakeBus::send_cb, &bus, err, sizeof err); }
+
+    void boot()
+    {
+        ASSERT_EQ(init(), 0) << err;
+        ASSERT_EQ(wmr_cia402_master_boot(&m, bus.now_ns), 0);
+        bus.pump(&m);
+    }
+
+    // One control period of 1 ms: time passes, queued frames, SYNC, TPDOs,
+    // collect, command.
+    void cycle(const wmr_hal_command *cmd = nullptr)
+    {
+        bus.advance_to(bus.now_ns + kMs);
+        bus.pump(&m);
+        ASSERT_EQ(wmr_cia402_master_sync(&m, bus.now_ns), 0);
+        bus.pump(&m);
+        wmr_cia402_master_collect(&m, bus.now_ns, &fb);
+        (void)wmr_cia402_master_command(&m, cmd, bus.now_ns);
+    }
+
+    void enable()
+    {
+        boot();
+        for (int i = 0; i < 10 && m.phase == WMR_MASTER_ENABLING; ++i) {
+            cycle();
+        }
+        ASSERT_EQ(m.phase, WMR_MASTER_OPERATIONAL) << m.error_text;
+    }
+};
+
+Lines interleave(const Lines &a, const Lines &b)
+{
+    Lines out;
+    for (size_t i = 0; i < a.size(); ++i) {
+        out.push_back(a[i]);
+        out.push_back(b[i]);
+    }
+    return out;
+}
+
+} // namespace
+
+TEST(Cia402Master, BootSendsTheExactSequence)
+{
+    Rig r;
+    r.boot();
+    Lines expect = {"000#8201", "000#8202"};
+    for (const auto &s : interleave(kSdoNode1, kSdoNode2)) {
+        expect.push_back(s);
+    }
+    expect.push_back("000#0101");
+    expect.push_back("000#0102");
+    EXPECT_EQ(r.bus.tx_text(), expect);
+    EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    EXPECT_EQ(r.m.drive[0].rated_torque_mnm, 10000u);
+    EXPECT_EQ(r.m.drive[1].rated_torque_mnm, 10000u);
+}
+
+TEST(Cia402Master, ProfileTorqueModeIsWritten)
+{
+    Rig r;
+    r.p.drive.mode = WMR_DRIVE_MODE_PROFILE_TORQUE;
+    r.boot();
+    const Lines tx = r.bus.tx_text();
+    ASSERT_GT(tx.size(), 6u);
+    EXPECT_EQ(tx[4], "601#2F60600004000000");
+    EXPECT_EQ(tx[5], "602#2F60600004000000");
+}
+
+TEST(Cia402Master, EnableWalksThePowerStateMachine)
+{
+    Rig r;
+    r.boot();
+    const size_t from = r.bus.master_tx.size();
+    const wmr_master_phase phases[] = {WMR_MASTER_ENABLING, WMR_MASTER_ENABLING, WMR_MASTER_ENABLING};
+    for (const auto ph : phases) {
+        r.cycle();
+        EXPECT_EQ(r.m.phase, ph);
+    }
+    wmr_hal_command cmd{{1.5, -2.25}, 0};
+    r.cycle(&cmd);
+    EXPECT_EQ(r.m.phase, WMR_MASTER_OPERATIONAL);
+    const Lines expect = {
+        "080#", "201#06000000", "202#06000000", // Switch on disabled -> shutdown
+        "080#", "201#07000000", "202#07000000", // Ready to switch on -> switch on
+        "080#", "201#0F000000", "202#0F000000", // Switched on -> enable operation
+        "080#", "201#0F009600", "202#0F001FFF", // Operation enabled: +150, -225 per mille
+    };
+    EXPECT_EQ(r.bus.tx_text(from), expect);
+    EXPECT_EQ(r.fb.statusword[0], 0x0237);
+    EXPECT_EQ(r.fb.fault_flags, 0u);
+}
+
+TEST(Cia402Master, CycleAppliesMotorSignAndClamps)
+{
+    Rig r;
+    r.p.drive.motor_sign[1] = -1;
+    r.enable();
+    const size_t from = r.bus.master_tx.size();
+    wmr_hal_command cmd{{1.0e6, -2.25}, 0};
+    r.cycle(&cmd);
+    // drive 1's position/velocity come back with motor_sign applied
+    r.bus.drive[1].position = 1000;
+    r.bus.drive[0].position = -7;
+    r.cycle(&cmd);
+    const Lines expect = {"080#", "201#0F00FF7F", "202#0F00E100", "080#", "201#0F00FF7F", "202#0F00E100"};
+    EXPECT_EQ(r.bus.tx_text(from), expect);
+    EXPECT_EQ(r.fb.fresh_mask, 3u);
+    EXPECT_EQ(r.fb.velocity_valid, 1u);
+    // the fake drive integrates velocity = 10 * per mille before sending
+    EXPECT_EQ(r.fb.velocity_counts_s[0], 327670);
+    EXPECT_EQ(r.fb.velocity_counts_s[1], -2250);
+    EXPECT_EQ(r.fb.position_counts[0], -7 + 327);
+    EXPECT_EQ(r.fb.position_counts[1], -(1000 + 2));
+    EXPECT_EQ(r.fb.rx_time_ns, static_cast<uint64_t>(r.bus.now_ns));
+}
+
+TEST(Cia402Master, TorquePermilleRoundsAndClamps)
+{
+    EXPECT_EQ(wmr_cia402_torque_permille(0.01234, 10.0, 1), 1);
+    EXPECT_EQ(wmr_cia402_torque_permille(-0.0155, 10.0, 1), -2); // half away from zero
+    EXPECT_EQ(wmr_cia402_torque_permille(0.0155, 10.0, -1), -2);
+    EXPECT_EQ(wmr_cia402_torque_permille(10.0, 10.0, 1), 1000);
+    EXPECT_EQ(wmr_cia402_torque_permille(400.0, 10.0, 1), 32767);
+    EXPECT_EQ(wmr_cia402_torque_permille(-400.0, 10.0, 1), -32768);
+    EXPECT_EQ(wmr_cia402_torque_permille(NAN, 10.0, 1), 0);
+    EXPECT_EQ(wmr_cia402_torque_permille(INFINITY, 10.0, 1), 0);
+}
+
+TEST(Cia402Master, EmcyAndFaultQuickStopTheOtherDrive)
+{
+    Rig r;
+    r.enable();
+    r.bus.raise_fault(1, 0x2310);
+    const size_t from = r.bus.master_tx.size();
+    wmr_hal_command cmd{{3.0, 3.0}, 0};
+    r.cycle(&cmd);
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAULT);
+    EXPECT_EQ(r.fb.fault_flags, WMR_HAL_FAULT_EMCY | WMR_HAL_FAULT_DRIVE_FAULT);
+    EXPECT_EQ(r.fb.fault_drive_mask, 0x2u);
+    EXPECT_EQ(r.fb.emcy_code[1], 0x2310u);
+    EXPECT_EQ(r.fb.emcy_code[0], 0u);
+    EXPECT_EQ(r.fb.statusword[1], 0x0218u);
+    r.cycle(&cmd);
+    const Lines expect = {"080#", "201#02000000", "202#02000000", "080#", "201#02000000", "202#02000000"};
+    EXPECT_EQ(r.bus.tx_text(from), expect);
+    EXPECT_EQ(r.bus.drive[0].state_sw, 0x0217) << "the healthy drive is in Quick stop active";
+    EXPECT_NE(std::string(r.m.error_text).find("node 2: EMCY 0x2310"), std::string::npos) << r.m.error_text;
+}
+
+TEST(Cia402Master, HeartbeatTimeoutWithinOneCycleOfTheLimit)
+{
+    Rig r;
+    r.enable();
+    r.bus.drive[0].mute_heartbeat = true; // last heartbeat consumed: NMT start at t = 0
+    int64_t fault_at = -1;
+    for (int i = 0; i < 300 && fault_at < 0; ++i) {
+        r.cycle();
+        if (r.fb.fault_flags != 0) {
+            fault_at = r.bus.now_ns;
+        }
+    }
+    ASSERT_GT(fault_at, 0);
+    EXPECT_GT(fault_at, 150 * kMs);
+    EXPECT_LE(fault_at, 151 * kMs);
+    EXPECT_EQ(r.fb.fault_flags, WMR_HAL_FAULT_HEARTBEAT);
+    EXPECT_EQ(r.fb.fault_drive_mask, 0x1u);
+    r.cycle();
+    EXPECT_EQ(wmr_test::frame_text(r.bus.master_tx.back()), "202#02000000");
+}
+
+TEST(Cia402Master, HeartbeatsKeepTheConsumerQuiet)
+{
+    Rig r;
+    r.enable();
+    for (int i = 0; i < 500; ++i) {
+        r.cycle();
+    }
+    EXPECT_EQ(r.fb.fault_flags, 0u) << r.m.error_text;
+    EXPECT_EQ(r.m.phase, WMR_MASTER_OPERATIONAL);
+}
+
+TEST(Cia402Master, TpdoTimeoutAfterConfiguredCycles)
+{
+    Rig r;
+    r.enable();
+    r.bus.drive[1].drop_tpdo_cycles = 2; // below the limit of 3
+    r.cycle();
+    EXPECT_EQ(r.fb.fresh_mask, 0x1u);
+    r.cycle();
+    r.cycle();
+    EXPECT_EQ(r.fb.fresh_mask, 0x3u);
+    EXPECT_EQ(r.fb.fault_flags, 0u);
+    r.bus.drive[1].drop_tpdo_cycles = 3;
+    r.cycle();
+    r.cycle();
+    EXPECT_EQ(r.fb.fault_flags, 0u);
+    r.cycle();
+    EXPECT_EQ(r.fb.fault_flags, WMR_HAL_FAULT_TPDO_TIMEOUT);
+    EXPECT_EQ(r.fb.fault_drive_mask, 0x2u);
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAULT);
+}
+
+TEST(Cia402Master, ShutdownSequence)
+{
+    Rig r;
+    r.enable();
+    const size_t from = r.bus.master_tx.size();
+    wmr_cia402_master_request_stop(&r.m, r.bus.now_ns);
+    for (int i = 0; i < 10 && r.m.phase == WMR_MASTER_STOPPING; ++i) {
+        r.cycle();
+    }
+    EXPECT_EQ(r.m.phase, WMR_MASTER_STOPPED);
+    const Lines expect = {
+        "080#", "201#02000000", "202#02000000",                         // quick stop
+        "080#", "201#00000000", "202#00000000",                         // Quick stop active -> disable voltage
+        "080#", "201#00000000", "202#00000000", "000#8001", "000#8002", // Switch on disabled; pre-operational
+    };
+    EXPECT_EQ(r.bus.tx_text(from), expect);
+    EXPECT_EQ(r.bus.drive[0].state_sw, 0x0240);
+    EXPECT_FALSE(r.bus.drive[1].operational);
+}
+
+TEST(Cia402Master, LoopQuickStopLatches)
+{
+    Rig r;
+    r.enable();
+    wmr_hal_command cmd{{1.0, 1.0}, 1};
+    r.cycle(&cmd);
+    EXPECT_EQ(r.m.phase, WMR_MASTER_QUICK_STOP);
+    cmd.quick_stop = 0;
+    r.cycle(&cmd);
+    EXPECT_EQ(r.m.phase, WMR_MASTER_QUICK_STOP);
+    EXPECT_EQ(wmr_test::frame_text(r.bus.master_tx.back()), "202#02000000");
+    EXPECT_EQ(r.fb.fault_flags, 0u) << "a requested quick stop is not a fault";
+}
+
+TEST(Cia402Master, NonFiniteTorqueSendsQuickStopAndFails)
+{
+    Rig r;
+    r.enable();
+    r.bus.advance_to(r.bus.now_ns + kMs);
+    ASSERT_EQ(wmr_cia402_master_sync(&r.m, r.bus.now_ns), 0);
+    r.bus.pump(&r.m);
+    wmr_cia402_master_collect(&r.m, r.bus.now_ns, &r.fb);
+    const size_t from = r.bus.master_tx.size();
+    wmr_hal_command cmd{{1.0, NAN}, 0};
+    EXPECT_EQ(wmr_cia402_master_command(&r.m, &cmd, r.bus.now_ns), -EINVAL);
+    const Lines expect = {"201#02000000", "202#02000000"};
+    EXPECT_EQ(r.bus.tx_text(from), expect);
+    EXPECT_NE(std::string(r.m.error_text).find("torque_nm[1]"), std::string::npos) << r.m.error_text;
+}
+
+TEST(Cia402Master, FaultResetWhileEnabling)
+{
+    Rig r;
+    r.boot();
+    r.bus.drive[0].state_sw = 0x0218; // Fault left over from before
+    const size_t from = r.bus.master_tx.size();
+    for (int i = 0; i < 10 && r.m.phase == WMR_MASTER_ENABLING; ++i) {
+        r.cycle();
+    }
+    EXPECT_EQ(r.m.phase, WMR_MASTER_OPERATIONAL) << r.m.error_text;
+    const Lines tx = r.bus.tx_text(from);
+    ASSERT_GE(tx.size(), 6u);
+    EXPECT_EQ(tx[1], "201#80000000"); // fault reset (rising edge of bit 7)
+    EXPECT_EQ(tx[2], "202#06000000");
+    EXPECT_EQ(tx[4], "201#06000000"); // Switch on disabled -> shutdown
+}
+
+TEST(Cia402Master, StuckFaultFailsEnableAfterResets)
+{
+    Rig r;
+    r.boot();
+    r.bus.drive[0].state_sw = 0x0218;
+    r.bus.drive[0].apply_controlword(0); // no-op
+    // make the drive ignore resets: put it back into Fault each cycle
+    for (int i = 0; i < 20 && r.m.phase == WMR_MASTER_ENABLING; ++i) {
+        r.bus.drive[0].state_sw = 0x0218;
+        r.bus.drive[0].cw_pending = false;
+        r.cycle();
+    }
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAULT);
+    EXPECT_TRUE(r.fb.fault_flags & WMR_HAL_FAULT_DRIVE_FAULT);
+    EXPECT_NE(std::string(r.m.error_text).find("fault resets"), std::string::npos) << r.m.error_text;
+}
+
+TEST(Cia402Master, SdoAbortFailsBootNamingTheObject)
+{
+    Rig r;
+    r.bus.drive[1].abort_index = 0x6060;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_EQ(wmr_cia402_master_poll(&r.m, 0), -EIO);
+    EXPECT_STREQ(r.m.error_text, "node 2: SDO abort 0x06020000 on write of 0x6060:00");
+}
+
+TEST(Cia402Master, RatedTorqueMismatchFailsBoot)
+{
+    Rig r;
+    r.bus.drive[0].rated_mnm = 12000;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_STREQ(r.m.error_text, "node 1: 0x6076 motor rated torque is 12000 mN m, [drive] rated_torque_nm says 10000 mN m");
+}
+
+TEST(Cia402Master, NotA402DriveFailsBoot)
+{
+    Rig r;
+    r.bus.drive[0].device_type = 0x00000191u;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_EQ(r.m.error, -ENODEV);
+}
+
+TEST(Cia402Master, MissingBootupTimesOut)
+{
+    Rig r;
+    ASSERT_EQ(r.init(), 0);
+    ASSERT_EQ(wmr_cia402_master_boot(&r.m, 0), 0);
+    // deliver only node 2's boot-up: drop node 1's
+    r.bus.to_master.pop_front();
+    r.bus.pump(&r.m);
+    EXPECT_EQ(wmr_cia402_master_poll(&r.m, 2000 * kMs), 0);
+    EXPECT_EQ(wmr_cia402_master_poll(&r.m, 2001 * kMs), -ETIMEDOUT);
+    EXPECT_STREQ(r.m.error_text, "node 1: no boot-up (id 0x701) within 2000 ms of NMT reset communication");
+}
+
+TEST(Cia402Master, MissingSdoReplyTimesOut)
+{
+    Rig r;
+    ASSERT_EQ(r.init(), 0);
+    ASSERT_EQ(wmr_cia402_master_boot(&r.m, 0), 0);
+    const wmr_can_frame b1 = r.bus.to_master[0];
+    r.bus.to_master.clear();
+    wmr_cia402_master_on_frame(&r.m, &b1, 0, 0); // node 1 boots, its SDO reply is lost
+    r.bus.to_master.clear();
+    EXPECT_EQ(wmr_cia402_master_poll(&r.m, 100 * kMs), 0);
+    EXPECT_EQ(wmr_cia402_master_poll(&r.m, 101 * kMs), -ETIMEDOUT);
+    EXPECT_STREQ(r.m.error_text, "node 1: no SDO reply (id 0x581) to 0x1000:00 within 100 ms");
+}
+
+TEST(Cia402Master, BusOffIsAFaultOfBothDrives)
+{
+    Rig r;
+    r.enable();
+    wmr_can_frame e{};
+    e.id = WMR_CAN_ERR_FLAG | WMR_CAN_ERR_BUSOFF;
+    e.dlc = 8;
+    r.bus.emit(e);
+    r.cycle();
+    EXPECT_EQ(r.fb.fault_flags, WMR_HAL_FAULT_BUS_OFF);
+    EXPECT_EQ(r.fb.fault_drive_mask, 0x3u);
+    EXPECT_EQ(r.m.error_frames, 1u);
+}
+
+TEST(Cia402Master, UnknownAndMalformedFramesAreCountedNotUsed)
+{
+    Rig r;
+    r.enable();
+    const uint64_t before = r.m.unknown_frames;
+    wmr_can_frame junk{};
+    junk.id = 0x123;
+    junk.dlc = 3;
+    r.bus.emit(junk);
+    wmr_can_frame short_tpdo{};
+    short_tpdo.id = 0x181;
+    short_tpdo.dlc = 5; // TPDO1 is 6 bytes
+    r.bus.emit(short_tpdo);
+    wmr_can_frame other_node{};
+    other_node.id = 0x185;
+    other_node.dlc = 6;
+    r.bus.emit(other_node);
+    r.cycle();
+    EXPECT_EQ(r.m.unknown_frames, before + 3);
+    EXPECT_EQ(r.fb.fault_flags, 0u);
+    EXPECT_EQ(r.fb.fresh_mask, 3u);
+}
+
+TEST(Cia402Master, EnobufsIsCountedAndTheMasterCarriesOn)
+{
+    Rig r;
+    r.enable();
+    r.bus.enobufs_left = 1; // the next SYNC is dropped
+    r.bus.advance_to(r.bus.now_ns + kMs);
+    r.bus.pump(&r.m);
+    EXPECT_EQ(wmr_cia402_master_sync(&r.m, r.bus.now_ns), -ENOBUFS);
+    wmr_cia402_master_collect(&r.m, r.bus.now_ns, &r.fb);
+    EXPECT_EQ(r.fb.fresh_mask, 0u);
+    EXPECT_EQ(r.m.tx_failed, 1u);
+    r.cycle();
+    EXPECT_EQ(r.fb.fresh_mask, 3u);
+    EXPECT_EQ(r.fb.fault_flags, 0u);
+}
+
+TEST(Cia402Master, InitRejectsBadDriveConfiguration)
+{
+    Rig r;
+    r.p.drive.node_id[1] = r.p.drive.node_id[0];
+    EXPECT_EQ(r.init(), -EINVAL);
+    EXPECT_STREQ(r.err, "cia402: [drive] both wheels have node id 1");
+    Rig r2;
+    r2.p.drive.node_id[0] = 0;
+    EXPECT_EQ(r2.init(), -EINVAL);
+    Rig r3;
+    r3.p.drive.motor_sign[1] = 0;
+    EXPECT_EQ(r3.init(), -EINVAL);
+    EXPECT_STREQ(r3.err, "cia402: [drive] motor_sign of wheel 1 is 0, must be +1 or -1");
+    Rig r4;
+    r4.p.drive.rated_torque_nm = NAN;
+    EXPECT_EQ(r4.init(), -EINVAL);
+    Rig r5;
+    r5.p.drive.mode = static_cast<wmr_drive_mode>(8);
+    EXPECT_EQ(r5.init(), -EINVAL);
+}
+
+// Writes the bus log of boot, enable, 20 cycles, a fault and the stop as a
+// candump -l file; tests/hal/decode_candump_log.py decodes it with the DBC.
+TEST(Cia402Master, WritesCandumpLogOfAFullRun)
+{
+    Rig r;
+    r.enable();
+    wmr_hal_command cmd{{0.5, -0.5}, 0};
+    for (int i = 0; i < 20; ++i) {
+        r.cycle(&cmd);
+    }
+    r.bus.raise_fault(0, 0x7500);
+    r.cycle(&cmd);
+    wmr_cia402_master_request_stop(&r.m, r.bus.now_ns);
+    for (int i = 0; i < 10 && r.m.phase == WMR_MASTER_STOPPING; ++i) {
+        r.cycle();
+    }
+    EXPECT_EQ(r.m.phase, WMR_MASTER_STOPPED);
+    const char *out = std::getenv("WMR_CANDUMP_LOG");
+    const std::string path = out != nullptr ? out : "fake_bus_candump.log";
+    std::ofstream f(path);
+    for (const auto &l : r.bus.log) {
+        f << l << "\n";
+    }
+    f.close();
+    EXPECT_TRUE(f.good());
+    EXPECT_GT(r.bus.log.size(), 150u);
+}
