@@ -6,3 +6,10 @@ endif()
 
 wmr_add_gtest(test_log_ring SOURCES test_log_ring.cpp LIBS wmr_log_ring Threads::Threads LABELS lcm)
 wmr_add_gtest(test_logger SOURCES test_logger.cpp LIBS wmr_log wmr_lcmtypes_c wmr_io LABELS lcm)
+
+# A stand-in control loop publishing synthetic records through wmr_log (for
+# the end-to-end tests before/besides the real controller, and the benchmark).
+add_executable(wmr_fake_loop fake_loop.c)
+target_link_libraries(wmr_fake_loop PRIVATE wmr_log wmr_io m)
+target_compile_definitions(wmr_fake_loop PRIVATE _DEFAULT_SOURCE)
+wmr_warnings(wmr_fake_loop)
