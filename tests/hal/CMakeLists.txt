@@ -5,3 +5,18 @@ wmr_add_gtest(test_cia402_master SOURCES test_cia402_master.cpp LIBS wmr_cia402 
 wmr_add_gtest(test_cia402_hal SOURCES test_cia402_hal.cpp LIBS wmr_cia402 wmr_io LABELS hal)
 set_tests_properties(test_cia402_master PROPERTIES
   ENVIRONMENT "WMR_CANDUMP_LOG=${CMAKE_CURRENT_BINARY_DIR}/fake_bus_candump.log")
+
+# The candump log written by test_cia402_master decodes with tools/wmr.dbc
+# (cantools from the project's .venv, tools/bootstrap).
+set_tests_properties(test_cia402_master PROPERTIES FIXTURES_SETUP wmr_fake_bus_log)
+add_test(NAME hal_dbc_decodes_fake_bus_log
+  COMMAND ${PROJECT_SOURCE_DIR}/.venv/bin/python ${CMAKE_CURRENT_SOURCE_DIR}/decode_candump_log.py
+          ${PROJECT_SOURCE_DIR}/tools/wmr.dbc ${CMAKE_CURRENT_BINARY_DIR}/fake_bus_candump.log --require-all)
+set_tests_properties(hal_dbc_decodes_fake_bus_log PROPERTIES LABELS "unit;hal" FIXTURES_REQUIRED wmr_fake_bus_log)
+# ... and the decoder does reject what the DBC does not know (exit status 1)
+foreach(bad unknown_id wrong_length)
+  add_test(NAME hal_dbc_rejects_${bad}
+    COMMAND ${PROJECT_SOURCE_DIR}/.venv/bin/python ${CMAKE_CURRENT_SOURCE_DIR}/decode_candump_log.py
+            ${PROJECT_SOURCE_DIR}/tools/wmr.dbc ${CMAKE_CURRENT_SOURCE_DIR}/data/${bad}.log)
+  set_tests_properties(hal_dbc_rejects_${bad} PROPERTIES LABELS "unit;hal" WILL_FAIL TRUE)
+endforeach()

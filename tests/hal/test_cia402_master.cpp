@@ -495,6 +495,7 @@ TEST(Cia402Master, WritesCandumpLogOfAFullRun)
         r.cycle(&cmd);
     }
     r.bus.raise_fault(0, 0x7500);
+    r.bus.raise_fault(1, 0x2310);
     r.cycle(&cmd);
     wmr_cia402_master_request_stop(&r.m, r.bus.now_ns);
     for (int i = 0; i < 10 && r.m.phase == WMR_MASTER_STOPPING; ++i) {
