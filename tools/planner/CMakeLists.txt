@@ -1,0 +1,24 @@
+# tools/planner: the offline planner (issue 2): the paper's inverse dynamics
+# (docs/model.md), path and time law (docs/path.md), plan files (docs/planner.md).
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+add_library(wmr_planner STATIC src/model.cpp src/path.cpp src/planner.cpp)
+target_include_directories(wmr_planner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(wmr_planner PUBLIC Eigen3::Eigen wmr_core)
+# The time-optimal solver of tools/topp (issue 8), when that folder is built.
+# (tools/ adds its folders alphabetically, so test the folder, not the target.)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/../topp/CMakeLists.txt)
+  target_link_libraries(wmr_planner PUBLIC wmr_topp)
+  target_compile_definitions(wmr_planner PRIVATE WMR_PLANNER_HAVE_TOPP=1)
+endif()
+wmr_warnings(wmr_planner)
+
+add_executable(wmr-plan src/wmr_plan_main.cpp)
+target_link_libraries(wmr-plan PRIVATE wmr_planner wmr_io)
+wmr_warnings(wmr-plan)
+
+# Benchmark (not a CTest test): planning the paper's path with 1 ms sampling.
+add_executable(bench_planner bench/bench_planner.cpp)
+target_link_libraries(bench_planner PRIVATE wmr_planner wmr_io)
+target_compile_definitions(bench_planner PRIVATE WMR_CONFIG_DIR="${WMR_CONFIG_DIR}")
+wmr_warnings(bench_planner)

@@ -1,0 +1,363 @@
+/* Inverse dynamics by the paper's method (section 3); docs/model.md. */
+#include "wmr/planner/model.hpp"
+
+#include <cmath>
+
+namespace wmr {
+namespace planner {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+/* Skew-symmetric matrix: hat(p) q = p x q. */
+Mat3 hat(const Vec3 &p)
+{
+    Mat3 m;
+    m << 0.0, -p.z(), p.y(), p.z(), 0.0, -p.x(), -p.y(), p.x(), 0.0;
+    return m;
+}
+
+double sign_of(double x) { return (x > 0.0) ? 1.0 : ((x < 0.0) ? -1.0 : 0.0); }
+
+/* Wheel i's lateral position factor: +1 right (x = +l_a), -1 left. */
+double side(int i) { return (i == 0) ? 1.0 : -1.0; }
+
+/* The wheel frame W_i: turned by pi about z from B, so that its x axis is the
+ * spin axis along which a positive wheel speed drives the robot forward, as
+ * the drive torque [0 0 0 beta tau 0 0] of (3-4) is written. */
+Mat3 r_b_w() { return rot_z(kPi); }
+
+}  // namespace
+
+AffineWrench &AffineWrench::operator+=(const AffineWrench &o)
+{
+    J += o.J;
+    w0 += o.w0;
+    return *this;
+}
+
+AffineWrench AffineWrench::transformed(const Mat6 &T) const
+{
+    AffineWrench r;
+    r.J = T * J;
+    r.w0 = T * w0;
+    return r;
+}
+
+Mat6 wrench_transform(const Mat3 &r_b_a, const Vec3 &p_in_b)
+{
+    Mat6 L = Mat6::Zero();
+    L.topLeftCorner<3, 3>() = r_b_a;
+    L.bottomLeftCorner<3, 3>() = hat(p_in_b) * r_b_a;
+    L.bottomRightCorner<3, 3>() = r_b_a;
+    return L;
+}
+
+Mat6 coupling_matrix(int free_axis, double zeta_free)
+{
+    Mat6 C = Mat6::Identity();
+    C(free_axis, free_axis) = zeta_free; /* (3-10): k_ii = 1 constrained, zeta free */
+    return C;
+}
+
+Mat3 rot_z(double angle_rad)
+{
+    const double c = std::cos(angle_rad);
+    const double s = std::sin(angle_rad);
+    Mat3 r;
+    r << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
+    return r;
+}
+
+BodyMotion path_motion(double kappa_1_m, double dkappa_ds_1_m2, double sdot_m_s, double sddot_m_s2)
+{
+    BodyMotion m;
+    m.v_m_s = sdot_m_s;
+    m.w_rad_s = kappa_1_m * sdot_m_s;
+    m.a_m_s2 = sddot_m_s2;
+    m.alpha_rad_s2 = kappa_1_m * sddot_m_s2 + dkappa_ds_1_m2 * sdot_m_s * sdot_m_s;
+    return m;
+}
+
+Model::Model(const wmr_robot &robot, const wmr_weights &weights)
+    : robot_(robot), weights_(weights)
+{
+    floor_z_m_ = -robot.body_height_m;
+    /* l_lh is the load's centre above the body's top; Table 1 gives no body
+     * height, so the top is taken at the body's centre height l_bh
+     * (docs/model.md). */
+    load_z_m_ = robot.load_height_m;
+    for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
+        wheel_pos_[i] = Vec3(side(i) * robot.half_width_m, 0.0, floor_z_m_ + robot.wheel_radius_m);
+    }
+    const double steer_z = floor_z_m_ + robot.caster_radius_m + robot.caster_z_offset_m;
+    steer_pos_[0] = Vec3(0.0, robot.caster_y_offset_m, steer_z);
+    steer_pos_[1] = Vec3(0.0, -robot.caster_y_offset_m, steer_z);
+}
+
+Context Model::context(const MotionDirection &dir) const
+{
+    MotionDirection d = dir;
+    if (!(std::fabs(d.v) > 0.0) && !(std::fabs(d.w) > 0.0)) {
+        d = MotionDirection{};
+    }
+    Context ctx;
+    const double la = robot_.half_width_m;
+    for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
+        ctx.wheel_sign[i] = sign_of(d.v + side(i) * la * d.w); /* (2-7) */
+    }
+    for (int k = 0; k < 2; ++k) {
+        /* velocity of the steering axis S_k: v_B + w x p = (-w y_k, v) */
+        Vec3 u(-d.w * steer_pos_[k].y(), d.v, 0.0);
+        const double n = u.norm();
+        ctx.caster_dir[k] = (n > 0.0) ? Vec3(u / n) : Vec3(0.0, 1.0, 0.0);
+    }
+    return ctx;
+}
+
+Context Model::context_of(const BodyMotion &m, const MotionDirection &hint) const
+{
+    if (std::fabs(m.v_m_s) > 0.0 || std::fabs(m.w_rad_s) > 0.0) {
+        return context(MotionDirection{m.v_m_s, m.w_rad_s});
+    }
+    return context(hint);
+}
+
+/* Every element acting on driven wheel i, summed at the wheel centre W_i in
+ * W_i's axes (= the axle joint A_i). */
+AffineWrench Model::wheel_elements(int i, const Context &ctx, const BodyMotion &m) const
+{
+    const wmr_robot &r = robot_;
+    const double s = side(i);
+    const double R = r.wheel_radius_m;
+    const double la = r.half_width_m;
+    const Mat3 r_w_b = r_b_w().transpose();
+    AffineWrench sum;
+
+    /* (3-5) contact force at C_i (axes of B, on the floor below W_i). The
+     * contact is a point: f_x, f_y, f_z are unknown; the rolling axis x is
+     * free, its torque coupled to the normal force (3-10) by zeta = xi_r R
+     * (the normal force acts xi_r R ahead of the contact point), opposing the
+     * wheel's rotation. */
+    AffineWrench contact;
+    const int col = (i == 0) ? kFx0 : kFx1;
+    contact.J(0, col) = 1.0;
+    contact.J(1, col + 1) = 1.0;
+    contact.J(2, col + 2) = 1.0;
+    contact.J(3, col + 2) = r.rolling_coeff * R * ctx.wheel_sign[i];
+    /* (3-7): C_i -> W_i */
+    sum += contact.transformed(wrench_transform(r_w_b, Vec3(0.0, 0.0, -R)));
+
+    /* (3-2) inertia of the wheel: centre acceleration a = a_B + alpha x p +
+     * w x (w x p) in B; spin omega_i about x_W, yaw w about z_W; W turns
+     * with the body, so d(H)/dt = (I_s alpha_i, I_s omega_i w, I_d alpha) in W
+     * (the gyroscopic term of (3-2) for an axisymmetric wheel). */
+    const Vec3 p = wheel_pos_[i];
+    const Vec3 a_o(-m.w_rad_s * m.v_m_s, m.a_m_s2, 0.0);
+    const Vec3 alpha(0.0, 0.0, m.alpha_rad_s2);
+    const Vec3 omega(0.0, 0.0, m.w_rad_s);
+    const Vec3 a_w_b = a_o + alpha.cross(p) + omega.cross(omega.cross(p));
+    const double spin_rad_s = (m.v_m_s + s * la * m.w_rad_s) / R;       /* (2-7) */
+    const double spin_acc_rad_s2 = (m.a_m_s2 + s * la * m.alpha_rad_s2) / R;
+    AffineWrench inertia;
+    inertia.w0.head<3>() = -r.wheel_mass_kg * (r_w_b * a_w_b);
+    inertia.w0(3) = -r.wheel_spin_kgm2 * spin_acc_rad_s2;
+    inertia.w0(4) = -r.wheel_spin_kgm2 * spin_rad_s * m.w_rad_s;
+    inertia.w0(5) = -r.wheel_diam_kgm2 * m.alpha_rad_s2;
+    sum += inertia;
+
+    /* (3-3) gravity (z of W is z of F on a flat floor) */
+    AffineWrench gravity;
+    gravity.w0(2) = -r.wheel_mass_kg * r.gravity_m_s2;
+    sum += gravity;
+
+    /* (3-4) drive torque beta tau_i on the spin axis, and the drive's Coulomb
+     * friction xi_c (Table 1, at the motor) opposing the rotation. */
+    AffineWrench drive;
+    drive.J(3, (i == 0) ? kTau0 : kTau1) = r.gear_ratio;
+    drive.w0(3) = -r.gear_ratio * r.coulomb_nm * ctx.wheel_sign[i];
+    sum += drive;
+    return sum;
+}
+
+/* The caster contact force carried to the steering joint S_k (axes of B).
+ * Also returns the contact frame for the residual check. */
+AffineWrench Model::caster_at_steering_joint(int k, const Context &ctx, Mat3 *r_b_c, Vec3 *p_c) const
+{
+    const wmr_robot &r = robot_;
+    const Vec3 u = ctx.caster_dir[k];
+    Mat3 rc;
+    rc.col(0) = Vec3(u.y(), -u.x(), 0.0); /* lateral, right of u */
+    rc.col(1) = u;                        /* rolling direction */
+    rc.col(2) = Vec3(0.0, 0.0, 1.0);
+    /* (3-5), (3-10) for a swivelling caster: the normal axis is constrained
+     * (k = 1); the rolling axis is free, coupled to the normal force by
+     * zeta = xi_r (rolling resistance); no lateral force (the free steering
+     * joint with trail l_g cannot hold one in steady motion); the moment
+     * xi_r r N about the axle makes the massless caster wheel's free spin
+     * axis carry nothing. */
+    AffineWrench contact;
+    const int col = (k == 0) ? kNormalFront : kNormalRear;
+    contact.J(1, col) = -r.rolling_coeff;
+    contact.J(2, col) = 1.0;
+    contact.J(3, col) = r.rolling_coeff * r.caster_radius_m;
+    /* (3-7) C_k -> H_k (caster wheel centre, r above, same axes), free spin
+     * axis x of the caster axle (3-9) */
+    AffineWrench at_h = contact.transformed(wrench_transform(Mat3::Identity(), Vec3(0.0, 0.0, -r.caster_radius_m)));
+    at_h = at_h.transformed(coupling_matrix(3, 0.0));
+    /* H_k -> S_k: the axle trails l_g behind the steering axis and l_f below */
+    const Vec3 p_h_in_s(-r.caster_trail_m * u.x(), -r.caster_trail_m * u.y(), -r.caster_z_offset_m);
+    AffineWrench at_s = at_h.transformed(wrench_transform(rc, p_h_in_s));
+    /* free swivel about z of the steering joint (3-9) */
+    at_s = at_s.transformed(coupling_matrix(5, 0.0));
+    if (r_b_c != nullptr) {
+        *r_b_c = rc;
+    }
+    if (p_c != nullptr) {
+        *p_c = steer_pos_[k] + p_h_in_s - Vec3(0.0, 0.0, r.caster_radius_m);
+    }
+    return at_s;
+}
+
+System Model::assemble(const Context &ctx, const BodyMotion &m) const
+{
+    const wmr_robot &r = robot_;
+    const Vec3 a_o(-m.w_rad_s * m.v_m_s, m.a_m_s2, 0.0); /* a_B in B: lateral -w v */
+    AffineWrench body;
+
+    /* (3-1) inertia of the body at its centre of mass B */
+    body.w0.head<3>() += -r.body_mass_kg * a_o;
+    body.w0(5) += -r.body_izz_kgm2 * m.alpha_rad_s2;
+    /* (3-3) gravity of the body */
+    body.w0(2) += -r.body_mass_kg * r.gravity_m_s2;
+    /* (3-6) viscous friction, mu = xi_v on v_y and xi_v l_a^2 on w_z: the same
+     * as xi_v / 2 on each driven wheel's rolling speed (docs/model.md) */
+    body.w0(1) += -r.viscous_kg_s * m.v_m_s;
+    body.w0(5) += -r.viscous_kg_s * r.half_width_m * r.half_width_m * m.w_rad_s;
+
+    /* (3-1), (3-3) load at its centre, rigidly fixed (C = I), carried by L */
+    {
+        const Vec3 p(0.0, 0.0, load_z_m_);
+        const Vec3 alpha(0.0, 0.0, m.alpha_rad_s2);
+        const Vec3 omega(0.0, 0.0, m.w_rad_s);
+        const Vec3 a_l = a_o + alpha.cross(p) + omega.cross(omega.cross(p));
+        AffineWrench load;
+        load.w0.head<3>() = -r.load_mass_kg * a_l;
+        load.w0(2) += -r.load_mass_kg * r.gravity_m_s2;
+        load.w0(5) = -r.load_izz_kgm2 * m.alpha_rad_s2;
+        body += load.transformed(wrench_transform(Mat3::Identity(), p));
+    }
+
+    System sys;
+    for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
+        const AffineWrench at_a = wheel_elements(i, ctx, m);
+        /* the wheel's own equilibrium about its spin axis (free axis of A_i) */
+        sys.Z.row(6 + i) = at_a.J.row(3);
+        sys.Y(6 + i) = -at_a.w0(3);
+        /* (3-9): through the axle joint; the free spin axis carries only the
+         * bearing friction, zeta = 0 (the drive's friction is xi_c above) */
+        AffineWrench to_body = at_a.transformed(coupling_matrix(3, 0.0));
+        /* the drive's stator reacts on the body: -(beta tau_i - beta xi_c sgn) */
+        to_body.J(3, (i == 0) ? kTau0 : kTau1) += -r.gear_ratio;
+        to_body.w0(3) += r.gear_ratio * r.coulomb_nm * ctx.wheel_sign[i];
+        /* (3-11): A_i -> B */
+        body += to_body.transformed(wrench_transform(r_b_w(), wheel_pos_[i]));
+    }
+    for (int k = 0; k < 2; ++k) {
+        const AffineWrench at_s = caster_at_steering_joint(k, ctx, nullptr, nullptr);
+        body += at_s.transformed(wrench_transform(Mat3::Identity(), steer_pos_[k]));
+    }
+    /* (3-12) Newton equilibrium at B; (3-13) N tau_a + F f_e = C_r - M a_B */
+    sys.Z.topRows<6>() = body.J;
+    sys.Y.head<6>() = -body.w0;
+    return sys;
+}
+
+MatP Model::min_norm_operator(const MatZ &Z) const
+{
+    VecX w_inv;
+    for (int j = 0; j < kUnknowns; ++j) {
+        w_inv(j) = 1.0 / ((j < 2) ? weights_.actuator : weights_.contact);
+    }
+    const Eigen::Matrix<double, kUnknowns, kEquations> wzt = w_inv.asDiagonal() * Z.transpose();
+    const Eigen::Matrix<double, kEquations, kEquations> a = Z * wzt;
+    const Eigen::Matrix<double, kEquations, kEquations> a_inv =
+        a.ldlt().solve(Eigen::Matrix<double, kEquations, kEquations>::Identity());
+    return wzt * a_inv; /* (3-15) */
+}
+
+VecX Model::min_norm(const System &sys) const { return min_norm_operator(sys.Z) * sys.Y; }
+
+double Model::weighted_norm2(const VecX &X) const
+{
+    double n = 0.0;
+    for (int j = 0; j < kUnknowns; ++j) {
+        n += ((j < 2) ? weights_.actuator : weights_.contact) * X(j) * X(j);
+    }
+    return n;
+}
+
+Solution Model::solve(const BodyMotion &m, const MotionDirection &hint) const
+{
+    Solution sol;
+    sol.sys = assemble(context_of(m, hint), m);
+    sol.X = min_norm(sol.sys);
+    sol.torque_nm[0] = sol.X(kTau0);
+    sol.torque_nm[1] = sol.X(kTau1);
+    return sol;
+}
+
+TorqueCoefficients Model::coefficients(double kappa_1_m, double dkappa_ds_1_m2) const
+{
+    /* Z depends on s only (sdot > 0 fixes the signs); Y is linear in
+     * (sddot, sdot^2, sdot, 1), so tau = P Y splits exactly. */
+    const Context ctx = context(MotionDirection{1.0, kappa_1_m});
+    const VecY y_d = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 0.0, 0.0)).Y;
+    const System s_a = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 0.0, 1.0));
+    const VecY y_p = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 1.0, 0.0)).Y;
+    const VecY y_m = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, -1.0, 0.0)).Y;
+    const VecY y_a = s_a.Y - y_d;
+    const VecY y_b = 0.5 * (y_p + y_m) - y_d;
+    const VecY y_c = 0.5 * (y_p - y_m);
+    const MatP p = min_norm_operator(s_a.Z);
+    TorqueCoefficients tc;
+    for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
+        const auto row = p.row(i);
+        tc.a_nm_s2_m[i] = row.dot(y_a);
+        tc.b_nm_s2_m2[i] = row.dot(y_b);
+        tc.c_nm_s_m[i] = row.dot(y_c);
+        tc.d_nm[i] = row.dot(y_d);
+    }
+    return tc;
+}
+
+double Model::caster_free_axis_residual(const Context &ctx, const VecX &X) const
+{
+    const wmr_robot &r = robot_;
+    double worst = 0.0;
+    for (int k = 0; k < 2; ++k) {
+        const Vec3 u = ctx.caster_dir[k];
+        Mat3 rc;
+        rc.col(0) = Vec3(u.y(), -u.x(), 0.0);
+        rc.col(1) = u;
+        rc.col(2) = Vec3(0.0, 0.0, 1.0);
+        const double n = X((k == 0) ? kNormalFront : kNormalRear);
+        Wrench c;
+        c << 0.0, -r.rolling_coeff * n, n, r.rolling_coeff * r.caster_radius_m * n, 0.0, 0.0;
+        const Wrench at_h = wrench_transform(Mat3::Identity(), Vec3(0.0, 0.0, -r.caster_radius_m)) * c;
+        const Vec3 p_h_in_s(-r.caster_trail_m * u.x(), -r.caster_trail_m * u.y(), -r.caster_z_offset_m);
+        const Wrench at_s = wrench_transform(rc, p_h_in_s) * at_h;
+        worst = std::fmax(worst, std::fmax(std::fabs(at_h(3)), std::fabs(at_s(5))));
+    }
+    return worst;
+}
+
+double Model::yaw_inertia_kgm2() const
+{
+    const wmr_robot &r = robot_;
+    return r.body_izz_kgm2 + r.load_izz_kgm2 +
+           2.0 * (r.wheel_diam_kgm2 + r.wheel_mass_kg * r.half_width_m * r.half_width_m);
+}
+
+}  // namespace planner
+}  // namespace wmr

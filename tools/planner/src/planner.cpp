@@ -1,0 +1,457 @@
+/* The offline planner (docs/planner.md). */
+#include "wmr/planner/planner.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#ifdef WMR_PLANNER_HAVE_TOPP
+#include "wmr/topp.hpp"
+#endif
+
+namespace wmr {
+namespace planner {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string gnum(double v)
+{
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%g", v);
+    return buf;
+}
+
+std::string fnum(double v, int prec)
+{
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.*f", prec, v);
+    return buf;
+}
+
+/* Smallest positive root of A x^2 + C x + E = 0; +inf if none. */
+double smallest_positive_root(double A, double C, double E)
+{
+    double best = kInf;
+    if (!(std::fabs(A) > 0.0)) {
+        if (std::fabs(C) > 0.0) {
+            const double x = -E / C;
+            if (x > 0.0) {
+                best = x;
+            }
+        }
+        return best;
+    }
+    const double disc = C * C - 4.0 * A * E;
+    if (disc < 0.0) {
+        return best;
+    }
+    const double sq = std::sqrt(disc);
+    const double q = -0.5 * (C + ((C >= 0.0) ? sq : -sq));
+    const double r1 = q / A;
+    const double r2 = (std::fabs(q) > 0.0) ? E / q : r1;
+    if (r1 > 0.0) {
+        best = std::fmin(best, r1);
+    }
+    if (r2 > 0.0) {
+        best = std::fmin(best, r2);
+    }
+    return best;
+}
+
+bool finite_pose(const Pose2 &p)
+{
+    return std::isfinite(p.x_m) && std::isfinite(p.y_m) && std::isfinite(p.theta_rad);
+}
+
+}  // namespace
+
+double sample_torque_nm(const wmr_plan_sample &s, unsigned wheel, double sdot_m_s, double sddot_m_s2)
+{
+    return s.a_nm_s2_m[wheel] * sddot_m_s2 + s.b_nm_s2_m2[wheel] * sdot_m_s * sdot_m_s +
+           s.c_nm_s_m[wheel] * sdot_m_s + s.d_nm[wheel];
+}
+
+EtaResult compute_eta(const std::vector<wmr_plan_sample> &samples, const wmr_params &params)
+{
+    const wmr_robot &r = params.robot;
+    EtaResult e;
+    double max_sdot = 0.0, max_sddot = 0.0;
+    for (const wmr_plan_sample &s : samples) {
+        max_sdot = std::fmax(max_sdot, s.sdot_nominal_m_s);
+        max_sddot = std::fmax(max_sddot, std::fabs(s.sddot_nominal_m_s2));
+    }
+    e.eta_cap_speed = (max_sdot > 0.0) ? params.control.max_speed_m_s / max_sdot : kInf;
+    e.eta_cap_accel = (max_sddot > 0.0) ? std::sqrt(params.control.max_accel_m_s2 / max_sddot) : kInf;
+
+    double eta2 = kInf, eta_x = kInf;
+    for (std::size_t k = 0; k < samples.size(); ++k) {
+        const wmr_plan_sample &s = samples[k];
+        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+            /* (4-7): the admissible interval of eta^2 from the nominal torque */
+            const double tau = sample_torque_nm(s, i, s.sdot_nominal_m_s, s.sddot_nominal_m_s2);
+            double bound = kInf;
+            if (tau > 0.0) {
+                bound = r.tau_max_nm / tau;
+            } else if (tau < 0.0) {
+                bound = r.tau_min_nm / tau;
+            }
+            if (bound < eta2) {
+                eta2 = bound;
+                e.paper_binding_sample = static_cast<unsigned>(k);
+            }
+            /* exact: tau(eta) = A eta^2 + C eta + D with the terms scaled as
+             * they really scale (4-4): acceleration and sdot^2 by eta^2,
+             * viscous by eta, constant not at all */
+            const double A = s.a_nm_s2_m[i] * s.sddot_nominal_m_s2 +
+                             s.b_nm_s2_m2[i] * s.sdot_nominal_m_s * s.sdot_nominal_m_s;
+            const double C = s.c_nm_s_m[i] * s.sdot_nominal_m_s;
+            const double D = s.d_nm[i];
+            const double root = std::fmin(smallest_positive_root(A, C, D - r.tau_max_nm),
+                                          smallest_positive_root(A, C, D - r.tau_min_nm));
+            if (root < eta_x) {
+                eta_x = root;
+                e.exact_binding_sample = static_cast<unsigned>(k);
+            }
+        }
+    }
+    e.eta2_torque_paper = eta2;
+    e.eta_torque_exact = eta_x;
+    const double cap = std::fmin(e.eta_cap_speed, e.eta_cap_accel);
+    e.eta_paper = std::fmin(std::sqrt(eta2), cap);
+    e.eta_exact = std::fmin(eta_x, cap);
+    return e;
+}
+
+double scaled_excess_nm(const std::vector<wmr_plan_sample> &samples, const wmr_robot &robot, double eta,
+                        double *peak_nm)
+{
+    double worst = 0.0, peak = 0.0;
+    for (const wmr_plan_sample &s : samples) {
+        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+            /* (4-4): sdot -> eta sdot, sddot -> eta^2 sddot at the same s */
+            const double tau = sample_torque_nm(s, i, eta * s.sdot_nominal_m_s, eta * eta * s.sddot_nominal_m_s2);
+            peak = std::fmax(peak, std::fabs(tau));
+            worst = std::fmax(worst, std::fmax(tau - robot.tau_max_nm, robot.tau_min_nm - tau));
+        }
+    }
+    if (peak_nm != nullptr) {
+        *peak_nm = peak;
+    }
+    return worst;
+}
+
+int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::string *err)
+{
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto fail = [&](int code, const std::string &msg) {
+        if (err != nullptr) {
+            *err = msg;
+        }
+        return code;
+    };
+    if (!finite_pose(req.start)) {
+        return fail(-EINVAL, "start pose: not finite");
+    }
+    if (!finite_pose(req.goal)) {
+        return fail(-EINVAL, "goal pose: not finite");
+    }
+    if (std::hypot(req.goal.x_m - req.start.x_m, req.goal.y_m - req.start.y_m) < 1e-3) {
+        return fail(-EINVAL, "goal: within 1 mm of the start; a path needs distance");
+    }
+    if (!(req.ramp_s > 0.0) || !std::isfinite(req.ramp_s)) {
+        return fail(-EINVAL, "ramp = " + gnum(req.ramp_s) + " s: must be finite and > 0");
+    }
+    if (!(req.duration_s > 2.0 * req.ramp_s) || !std::isfinite(req.duration_s)) {
+        return fail(-EINVAL, "duration = " + gnum(req.duration_s) +
+                                 " s: must be finite and longer than two ramps (" +
+                                 gnum(2.0 * req.ramp_s) + " s)");
+    }
+    double n_d = static_cast<double>(req.samples);
+    if (req.samples == 0u) {
+        if (!(req.dt_sampling_s > 0.0) || !std::isfinite(req.dt_sampling_s)) {
+            return fail(-EINVAL, "dt-sampling = " + gnum(req.dt_sampling_s) + " s: must be finite and > 0");
+        }
+        n_d = std::round(req.duration_s / req.dt_sampling_s) + 1.0;
+    }
+    if (!(n_d >= WMR_PLAN_MIN_SAMPLES && n_d <= WMR_PLAN_MAX_SAMPLES)) {
+        return fail(-EINVAL, "samples = " + fnum(n_d, 0) + ": must be in [" +
+                                 std::to_string(WMR_PLAN_MIN_SAMPLES) + ", " +
+                                 std::to_string(WMR_PLAN_MAX_SAMPLES) + "]");
+    }
+    const unsigned n = static_cast<unsigned>(n_d);
+
+    const Model model(params.robot, params.weights);
+    const PathShape shape = QuinticPath::best_shape(req.start, req.goal);
+    const QuinticPath path(req.start, req.goal, shape);
+    const std::vector<PathSample> ps = path.resample(n);
+    const double length = path.length_m();
+    const TrapezoidProfile prof(length, req.duration_s, req.ramp_s);
+
+    Plan plan;
+    PlanSummary &sum = plan.summary;
+    plan.samples.resize(n);
+    sum.min_normal_force_n = kInf;
+    const double la = params.robot.half_width_m;
+    for (unsigned k = 0; k < n; ++k) {
+        const PathSample &p = ps[k];
+        wmr_plan_sample &s = plan.samples[k];
+        s = wmr_plan_sample{};
+        s.s_m = p.s_m;
+        s.x_m = p.x_m;
+        s.y_m = p.y_m;
+        s.theta_rad = p.theta_rad;
+        s.dx_ds = p.dx_ds;
+        s.dy_ds = p.dy_ds;
+        s.dtheta_ds_1_m = p.kappa_1_m;
+        s.d2x_ds2_1_m = p.d2x_ds2_1_m;
+        s.d2y_ds2_1_m = p.d2y_ds2_1_m;
+        s.d2theta_ds2_1_m2 = p.dkappa_ds_1_m2;
+        s.t_nominal_s = (k + 1u == n) ? req.duration_s : prof.t_at(p.s_m);
+        s.sdot_nominal_m_s = (k + 1u == n) ? 0.0 : prof.sdot_at(p.s_m);
+        s.sddot_nominal_m_s2 = prof.sddot_at(p.s_m);
+        const TorqueCoefficients tc = model.coefficients(p.kappa_1_m, p.dkappa_ds_1_m2);
+        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+            s.a_nm_s2_m[i] = tc.a_nm_s2_m[i];
+            s.b_nm_s2_m2[i] = tc.b_nm_s2_m2[i];
+            s.c_nm_s_m[i] = tc.c_nm_s_m[i];
+            s.d_nm[i] = tc.d_nm[i];
+            const double tau = sample_torque_nm(s, i, s.sdot_nominal_m_s, s.sddot_nominal_m_s2);
+            if (std::fabs(tau) > sum.peak_torque_nm[i]) {
+                sum.peak_torque_nm[i] = std::fabs(tau);
+                sum.peak_torque_signed_nm[i] = tau;
+            }
+        }
+        const Solution sol = model.solve(path_motion(p.kappa_1_m, p.dkappa_ds_1_m2, s.sdot_nominal_m_s,
+                                                     s.sddot_nominal_m_s2),
+                                         MotionDirection{1.0, p.kappa_1_m});
+        const double nmin = std::fmin(std::fmin(sol.X(kFz0), sol.X(kFz1)),
+                                      std::fmin(sol.X(kNormalFront), sol.X(kNormalRear)));
+        sum.min_normal_force_n = std::fmin(sum.min_normal_force_n, nmin);
+        sum.max_abs_kappa_1_m = std::fmax(sum.max_abs_kappa_1_m, std::fabs(p.kappa_1_m));
+    }
+    sum.wheel_reverses = la * sum.max_abs_kappa_1_m >= 1.0;
+    sum.length_m = length;
+    sum.duration_nominal_s = req.duration_s;
+    sum.cruise_speed_m_s = prof.cruise_speed_m_s();
+    sum.accel_m_s2 = prof.accel_m_s2();
+    sum.shape = shape;
+    sum.max_abs_dkappa_1_m2 = path.max_abs_dkappa_1_m2();
+    sum.samples = n;
+    sum.ds_m = length / static_cast<double>(n - 1u);
+
+    /* every sample must be feasible at rest: |d| inside the limits */
+    for (unsigned k = 0; k < n; ++k) {
+        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+            const double d = plan.samples[k].d_nm[i];
+            if (!(d < params.robot.tau_max_nm && d > params.robot.tau_min_nm)) {
+                return fail(-ERANGE, "sample " + std::to_string(k) + " (s = " + fnum(plan.samples[k].s_m, 4) +
+                                         " m), wheel " + std::to_string(i) + ": constant torque d = " +
+                                         gnum(d) + " N m outside the limits at any speed");
+            }
+        }
+    }
+
+    sum.eta = compute_eta(plan.samples, params);
+    sum.duration_paper_s = req.duration_s / sum.eta.eta_paper;
+    sum.duration_exact_s = req.duration_s / sum.eta.eta_exact;
+    sum.paper_excess_nm = scaled_excess_nm(plan.samples, params.robot, sum.eta.eta_paper, &sum.peak_paper_nm);
+    (void)scaled_excess_nm(plan.samples, params.robot, sum.eta.eta_exact, &sum.peak_exact_nm);
+
+    uint32_t flags = 0u;
+#ifdef WMR_PLANNER_HAVE_TOPP
+    if (req.time_optimal) {
+        topp::Problem pr;
+        pr.ds_m = sum.ds_m;
+        pr.a_nm_s2_m.resize(n);
+        pr.b_nm_s2_m2.resize(n);
+        pr.c_nm_s_m.resize(n);
+        pr.d_nm.resize(n);
+        for (unsigned k = 0; k < n; ++k) {
+            for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+                pr.a_nm_s2_m[k][i] = plan.samples[k].a_nm_s2_m[i];
+                pr.b_nm_s2_m2[k][i] = plan.samples[k].b_nm_s2_m2[i];
+                pr.c_nm_s_m[k][i] = plan.samples[k].c_nm_s_m[i];
+                pr.d_nm[k][i] = plan.samples[k].d_nm[i];
+            }
+        }
+        pr.tau_min_nm = params.robot.tau_min_nm;
+        pr.tau_max_nm = params.robot.tau_max_nm;
+        pr.sdot_max_m_s = params.control.max_speed_m_s;
+        pr.sddot_max_m_s2 = params.control.max_accel_m_s2;
+        pr.margin_nm = 0.0;
+        pr.sdot_start_m_s = 0.0;
+        pr.sdot_end_m_s = 0.0;
+        topp::Result res;
+        std::string terr;
+        const int rc = topp::solve(pr, &res, &terr);
+        if (rc == 0 && res.sdot_m_s.size() == n) {
+            for (unsigned k = 0; k < n; ++k) {
+                plan.samples[k].sdot_opt_m_s = res.sdot_m_s[k];
+            }
+            flags |= WMR_PLAN_FLAG_HAS_OPTIMAL;
+            sum.has_optimal = true;
+            sum.duration_optimal_s = res.duration_s;
+            sum.peak_optimal_nm = std::fmax(res.tau_peak_nm[0], res.tau_peak_nm[1]);
+            sum.optimal_violation_nm = res.max_violation_nm;
+        } else {
+            sum.optimal_note = "time-optimal solver failed (" + std::to_string(rc) + "): " + terr;
+        }
+    } else {
+        sum.optimal_note = "not requested (--no-optimal)";
+    }
+#else
+    sum.optimal_note = "tools/topp not built in";
+#endif
+
+    wmr_plan_header &h = plan.header;
+    wmr_plan_header_init(&h);
+    h.flags = flags;
+    h.model_hash = wmr_model_hash(&params.robot, &params.weights);
+    h.sample_count = n;
+    h.ds_m = sum.ds_m;
+    h.length_m = static_cast<double>(n - 1u) * sum.ds_m;
+    h.duration_nominal_s = req.duration_s;
+    h.eta_paper = sum.eta.eta_paper;
+    h.eta_exact = sum.eta.eta_exact;
+    h.duration_optimal_s = sum.has_optimal ? sum.duration_optimal_s : 0.0;
+    h.tau_max_nm = params.robot.tau_max_nm;
+    h.tau_min_nm = params.robot.tau_min_nm;
+    h.start_pose[0] = req.start.x_m;
+    h.start_pose[1] = req.start.y_m;
+    h.start_pose[2] = req.start.theta_rad;
+    h.goal_pose[0] = req.goal.x_m;
+    h.goal_pose[1] = req.goal.y_m;
+    h.goal_pose[2] = req.goal.theta_rad;
+
+    sum.plan_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    *out = std::move(plan);
+    return 0;
+}
+
+namespace {
+
+std::string jnum(double v)
+{
+    if (!std::isfinite(v)) {
+        return "null";
+    }
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.10g", v);
+    return buf;
+}
+
+std::string jstr(const std::string &s)
+{
+    std::string o = "\"";
+    for (char c : s) {
+        if (c == '"' || c == '\\') {
+            o += '\\';
+            o += c;
+        } else if (static_cast<unsigned char>(c) < 0x20u) {
+            o += ' ';
+        } else {
+            o += c;
+        }
+    }
+    return o + "\"";
+}
+
+constexpr double kRadToDeg = 57.295779513082320876798;
+
+}  // namespace
+
+std::string summary_json(const Plan &plan, const wmr_params &params, const PlanRequest &req)
+{
+    const PlanSummary &s = plan.summary;
+    std::string j = "{\n";
+    const auto kv = [&](const char *k, const std::string &v, bool last = false) {
+        j += "  \"";
+        j += k;
+        j += "\": " + v + (last ? "\n" : ",\n");
+    };
+    char hash[24];
+    std::snprintf(hash, sizeof hash, "0x%016llx", static_cast<unsigned long long>(plan.header.model_hash));
+    kv("model_hash", jstr(hash));
+    kv("start", "[" + jnum(req.start.x_m) + ", " + jnum(req.start.y_m) + ", " + jnum(req.start.theta_rad * kRadToDeg) + "]");
+    kv("goal", "[" + jnum(req.goal.x_m) + ", " + jnum(req.goal.y_m) + ", " + jnum(req.goal.theta_rad * kRadToDeg) + "]");
+    kv("load_mass_kg", jnum(params.robot.load_mass_kg));
+    kv("samples", std::to_string(s.samples));
+    kv("ds_m", jnum(s.ds_m));
+    kv("path_length_m", jnum(s.length_m));
+    kv("path_shape_m", "[" + jnum(s.shape.l0_m) + ", " + jnum(s.shape.l1_m) + ", " + jnum(s.shape.m0_m) + ", " + jnum(s.shape.m1_m) + "]");
+    kv("max_abs_dkappa_ds_1_m2", jnum(s.max_abs_dkappa_1_m2));
+    kv("max_abs_curvature_1_m", jnum(s.max_abs_kappa_1_m));
+    kv("wheel_reverses", s.wheel_reverses ? "true" : "false");
+    kv("ramp_s", jnum(req.ramp_s));
+    kv("duration_nominal_s", jnum(s.duration_nominal_s));
+    kv("cruise_speed_m_s", jnum(s.cruise_speed_m_s));
+    kv("ramp_accel_m_s2", jnum(s.accel_m_s2));
+    kv("peak_torque_nm", "[" + jnum(s.peak_torque_nm[0]) + ", " + jnum(s.peak_torque_nm[1]) + "]");
+    kv("peak_torque_signed_nm", "[" + jnum(s.peak_torque_signed_nm[0]) + ", " + jnum(s.peak_torque_signed_nm[1]) + "]");
+    kv("tau_max_nm", jnum(params.robot.tau_max_nm));
+    kv("tau_min_nm", jnum(params.robot.tau_min_nm));
+    kv("min_normal_force_n", jnum(s.min_normal_force_n));
+    kv("eta_paper", jnum(s.eta.eta_paper));
+    kv("eta2_paper_torque", jnum(s.eta.eta2_torque_paper));
+    kv("eta_exact", jnum(s.eta.eta_exact));
+    kv("eta_exact_torque", jnum(s.eta.eta_torque_exact));
+    kv("eta_cap_speed", jnum(s.eta.eta_cap_speed));
+    kv("eta_cap_accel", jnum(s.eta.eta_cap_accel));
+    kv("duration_paper_s", jnum(s.duration_paper_s));
+    kv("duration_exact_s", jnum(s.duration_exact_s));
+    kv("peak_torque_paper_nm", jnum(s.peak_paper_nm));
+    kv("peak_torque_exact_nm", jnum(s.peak_exact_nm));
+    kv("paper_eta_excess_nm", jnum(s.paper_excess_nm));
+    kv("has_optimal", s.has_optimal ? "true" : "false");
+    kv("duration_optimal_s", s.has_optimal ? jnum(s.duration_optimal_s) : "null");
+    kv("peak_torque_optimal_nm", s.has_optimal ? jnum(s.peak_optimal_nm) : "null");
+    kv("optimal_violation_nm", s.has_optimal ? jnum(s.optimal_violation_nm) : "null");
+    kv("optimal_note", jstr(s.optimal_note));
+    kv("plan_time_s", jnum(s.plan_time_s), true);
+    j += "}\n";
+    return j;
+}
+
+std::string summary_text(const Plan &plan, const wmr_params &params)
+{
+    const PlanSummary &s = plan.summary;
+    std::string t;
+    char line[256];
+#define add(...)                                     \
+    do {                                             \
+        std::snprintf(line, sizeof line, __VA_ARGS__); \
+        t += line;                                   \
+    } while (0)
+    add("path length            %.4f m (%u samples, ds %.6f m)\n", s.length_m, s.samples, s.ds_m);
+    add("path shape             max |curvature| %.4f 1/m, max |dcurvature/ds| %.4f 1/m^2%s\n",
+        s.max_abs_kappa_1_m, s.max_abs_dkappa_1_m2, s.wheel_reverses ? ", A WHEEL REVERSES" : ", no wheel reverses");
+    add("nominal duration       %.3f s (cruise %.4f m/s, ramps %.4f m/s^2)\n", s.duration_nominal_s,
+        s.cruise_speed_m_s, s.accel_m_s2);
+    add("peak torque            right %.4f N m, left %.4f N m (limits %.1f .. %.1f N m)\n",
+        s.peak_torque_signed_nm[0], s.peak_torque_signed_nm[1], params.robot.tau_min_nm, params.robot.tau_max_nm);
+    add("min normal force       %.2f N\n", s.min_normal_force_n);
+    add("eta (paper rule)       %.4f (eta^2 from torque %.4f; caps: speed %.4f, accel %.4f)\n", s.eta.eta_paper,
+        s.eta.eta2_torque_paper, s.eta.eta_cap_speed, s.eta.eta_cap_accel);
+    add("eta (exact)            %.4f (from torque %.4f)\n", s.eta.eta_exact, s.eta.eta_torque_exact);
+    add("duration, paper eta    %.3f s (peak %.4f N m%s)\n", s.duration_paper_s, s.peak_paper_nm,
+        s.paper_excess_nm > 0.0 ? ", OUTSIDE the limits" : "");
+    if (s.paper_excess_nm > 0.0) {
+        add("                       paper-rule excess %.4f N m: friction does not scale with eta^2\n",
+            s.paper_excess_nm);
+    }
+    add("duration, exact eta    %.3f s (peak %.4f N m)\n", s.duration_exact_s, s.peak_exact_nm);
+    if (s.has_optimal) {
+        add("duration, time-optimal %.3f s (peak %.4f N m)\n", s.duration_optimal_s, s.peak_optimal_nm);
+    } else {
+        add("duration, time-optimal n/a (%s)\n", s.optimal_note.c_str());
+    }
+#undef add
+    return t;
+}
+
+}  // namespace planner
+}  // namespace wmr
