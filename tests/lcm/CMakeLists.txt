@@ -13,3 +13,13 @@ add_executable(wmr_fake_loop fake_loop.c)
 target_link_libraries(wmr_fake_loop PRIVATE wmr_log wmr_io m)
 target_compile_definitions(wmr_fake_loop PRIVATE _DEFAULT_SOURCE)
 wmr_warnings(wmr_fake_loop)
+
+# End to end over UDP multicast in a private network namespace, recorded by the
+# real lcm-logger, decoded with the generated Python types (lcm_logger_e2e.py).
+set(WMR_LCM_ARTEFACTS ${CMAKE_BINARY_DIR}/artefacts/lcm)
+add_test(NAME lcm_logger_e2e_fake_loop
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/lcm_logger_e2e.py
+          --loop $<TARGET_FILE:wmr_fake_loop> --config ${WMR_CONFIG_DIR}/default.ini
+          --source-dir ${CMAKE_SOURCE_DIR} --types ${WMR_LCM_PYTHON_DIR}
+          --duration 5 --artefacts ${WMR_LCM_ARTEFACTS}/e2e_fake_loop)
+set_tests_properties(lcm_logger_e2e_fake_loop PROPERTIES LABELS "lcm;netns" TIMEOUT 120 RUN_SERIAL ON)

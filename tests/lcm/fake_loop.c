@@ -189,7 +189,7 @@ int main(int argc, char **argv)
     snprintf(summary, sizeof summary,
              "{\"cycles\": %llu, \"final_pose_f_x_m\": %.9g, \"final_pose_f_y_m\": %.9g, "
              "\"final_pose_f_theta_rad\": %.9g, \"saturated_cycles\": %llu, \"loop_overruns\": %llu, "
-             "\"wake_latency_min_ns\": %lld, \"wake_latency_mean_ns\": %.1f, \"wake_latency_max_ns\": %lld, "
+             "\"wake_latency_min_ns\": %lld, \"wake_latency_mean_ns\": %.9g, \"wake_latency_max_ns\": %lld, "
              "\"ring_drops\": %llu}",
              (unsigned long long)c, pose[0], pose[1], pose[2], (unsigned long long)saturated,
              (unsigned long long)rec.loop.overruns, (long long)rec.loop.wake_latency_min_ns,
