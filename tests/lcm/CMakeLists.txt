@@ -23,3 +23,14 @@ add_test(NAME lcm_logger_e2e_fake_loop
           --source-dir ${CMAKE_SOURCE_DIR} --types ${WMR_LCM_PYTHON_DIR}
           --duration 5 --artefacts ${WMR_LCM_ARTEFACTS}/e2e_fake_loop)
 set_tests_properties(lcm_logger_e2e_fake_loop PROPERTIES LABELS "lcm;netns" TIMEOUT 120 RUN_SERIAL ON)
+
+# lcm-spy through tools/lcm-spy under Xvfb in a private netns, the fake loop
+# publishing; artefact: build/<dir>/artefacts/lcm/lcm-spy.png.
+if(WMR_LCM_JAR)
+  add_test(NAME lcm_spy_xvfb
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/lcm_spy_xvfb.py
+            --publisher $<TARGET_FILE:wmr_fake_loop> --publisher-args "--duration 60"
+            --source-dir ${CMAKE_SOURCE_DIR} --jar ${WMR_LCM_JAR}
+            --png ${WMR_LCM_ARTEFACTS}/lcm-spy.png)
+  set_tests_properties(lcm_spy_xvfb PROPERTIES LABELS "lcm;netns;gui" TIMEOUT 180 RUN_SERIAL ON)
+endif()
