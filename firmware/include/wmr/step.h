@@ -42,9 +42,10 @@
 extern "C" {
 #endif
 
-/* Capacity of the online scaler's preview queue (samples). When the look-ahead
- * holds more candidate constraints than this, neighbours are merged
- * conservatively (the smaller limit, kept until the later sample). */
+/* Capacity of the online scaler's preview queue (entries). An entry is the
+ * minimum admissible rate over a block of pv_stride consecutive samples,
+ * stamped with the block's first sample time (conservative); the stride is
+ * chosen at init so that the look-ahead fits in half the queue. */
 #define WMR_STEP_PREVIEW_CAP 512u
 
 /* Run state of the controller. */
@@ -197,6 +198,9 @@ typedef struct wmr_step_state {
     uint32_t pv_next;                     /* next sample to push */
     double pv_next_tau_s;                 /* profile time of pv_next */
     uint32_t pv_head, pv_count;
+    uint32_t pv_stride;                   /* samples per queue entry (block minimum) */
+    uint32_t pv_blk_n;                    /* samples in the block being gathered */
+    double pv_blk_min, pv_blk_tau_s;      /* its minimum rate and its first sample's time */
     uint32_t pv_idx[WMR_STEP_PREVIEW_CAP];
     double pv_key[WMR_STEP_PREVIEW_CAP];  /* lambda_max_j + rate_decel * tau_j */
     /* feedback filter of the online guard */

@@ -286,7 +286,10 @@ int wmr_synth_plan(const wmr_params *params, const wmr_synth_spec *spec, wmr_pla
             o->a_nm_s2_m[i] = kk * (m.m_eff_kg + sg * m.i_eff_kgm2 * kap / la);
             o->b_nm_s2_m2[i] = sg * kk * m.i_eff_kgm2 * dkap / la;
             o->c_nm_s_m[i] = kk * m.viscous_kg_s * (1.0 + sg * la * kap);
-            o->d_nm[i] = m.coulomb_nm + kk * m.rolling_n;
+            /* wheel speed sdot (1 +- l_a kappa): the inner wheel turns backwards in a
+             * turn tighter than l_a, and Coulomb and rolling friction change sign */
+            const double wsgn = (1.0 + sg * la * kap >= 0.0) ? 1.0 : -1.0;
+            o->d_nm[i] = wsgn * (m.coulomb_nm + kk * m.rolling_n);
         }
     }
     /* exact end of the time law */

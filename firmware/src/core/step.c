@@ -72,7 +72,7 @@ void wmr_step_config_defaults(wmr_step_config *cfg, const wmr_params *params, co
         fmax(20.0, 3.0 * params->control.max_speed_m_s / params->robot.wheel_radius_m);
     cfg->max_tracking_error_m = 0.5;
     cfg->rate_accel_1_s = 0.5;
-    cfg->rate_decel_1_s = 1.0;
+    cfg->rate_decel_1_s = 0.3;
     cfg->min_rate = 0.02;
     cfg->feedback_filter_s = 0.05;
 }
@@ -132,6 +132,9 @@ static void reset_progress(wmr_step_state *st, const wmr_step_config *cfg)
     st->pv_next_tau_s = 0.0;
     st->pv_head = 0u;
     st->pv_count = 0u;
+    st->pv_blk_n = 0u;
+    st->pv_blk_min = 0.0;
+    st->pv_blk_tau_s = 0.0;
     st->time_s = 0.0;
     st->done_time_s = 0.0;
     st->fb_filt_nm[0] = st->fb_filt_nm[1] = 0.0;
@@ -237,6 +240,19 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
         const double lim = fmin(p->robot.tau_max_nm, -p->robot.tau_min_nm);
         const double left = fmax(0.05 * lim, lim - p->control.feedback_margin_nm);
         s.shave = sqrt(left / lim);
+    }
+    {
+        /* preview stride: the samples a look-ahead of 1 / rate_decel can span at the
+         * profile's peak speed fit in half the queue */
+        double vmax = 0.0;
+        for (uint32_t j = 0; j < n; ++j) {
+            vmax = fmax(vmax, (cfg->mode == WMR_SCALING_TIME_OPTIMAL)
+                                  ? s.shave * plan->samples[j].sdot_opt_m_s
+                                  : plan->samples[j].sdot_nominal_m_s);
+        }
+        const double span = vmax / (cfg->rate_decel_1_s * plan->header.ds_m) + 2.0;
+        const double stride = ceil(span / (0.5 * (double)WMR_STEP_PREVIEW_CAP));
+        s.pv_stride = (stride > 1.0) ? (uint32_t)fmin(stride, (double)n) : 1u;
     }
     s.run_state = WMR_RUN_IDLE;
     s.fault_code = WMR_FAULT_NONE;
@@ -407,8 +423,13 @@ static double rate_at_sample(const wmr_step_state *st, const wmr_step_config *cf
             r = fmin(r, sqrt(cfg->params.control.max_accel_m_s2 / fabs(acc[a])));
         }
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+            /* rate constant, and rate falling at the preview slope (d rate / d tau = -g,
+             * so sddot gains -g rate V: a term linear in the rate) */
             const double q = k->a_nm_s2_m[i] * acc[a] + k->b_nm_s2_m2[i] * v * v;
-            r = fmin(r, wmr_max_rate(q, k->c_nm_s_m[i] * v, k->d_nm[i], l->lo[i], l->hi[i], r));
+            const double p0 = k->c_nm_s_m[i] * v;
+            const double p1 = p0 - k->a_nm_s2_m[i] * cfg->rate_decel_1_s * v;
+            r = fmin(r, wmr_max_rate(q, p0, k->d_nm[i], l->lo[i], l->hi[i], r));
+            r = fmin(r, wmr_max_rate(q, p1, k->d_nm[i], l->lo[i], l->hi[i], r));
         }
     }
     return r;
@@ -423,26 +444,41 @@ static double preview(wmr_step_state *st, const wmr_step_config *cfg, const limi
     const double horizon = st->tau_s + 1.0 / g; /* rate <= 1 + recovery: slope reaches 0 */
     while (st->pv_next < n && st->pv_next_tau_s <= horizon) {
         const uint32_t j = st->pv_next;
-        const double key = rate_at_sample(st, cfg, j, l) + g * st->pv_next_tau_s;
+        const double r = rate_at_sample(st, cfg, j, l);
+        if (st->pv_blk_n == 0u || r < st->pv_blk_min) {
+            st->pv_blk_min = r;
+        }
+        if (st->pv_blk_n == 0u) {
+            st->pv_blk_tau_s = st->pv_next_tau_s;
+        }
+        ++st->pv_blk_n;
+        if (j + 1u < n) {
+            st->pv_next_tau_s += prof_dt(cfg, st, j);
+        }
+        st->pv_next = j + 1u;
+        if (st->pv_blk_n < st->pv_stride && j + 1u < n) {
+            continue;
+        }
+        st->pv_blk_n = 0u;
+        const double key = st->pv_blk_min + g * st->pv_blk_tau_s;
         uint32_t back = (st->pv_head + st->pv_count - 1u) % WMR_STEP_PREVIEW_CAP;
         while (st->pv_count > 0u && st->pv_key[back] >= key) {
             --st->pv_count;
             back = (st->pv_head + st->pv_count - 1u) % WMR_STEP_PREVIEW_CAP;
         }
         if (st->pv_count == WMR_STEP_PREVIEW_CAP) {
-            st->pv_idx[back] = j; /* merge: the smaller key, kept until the later sample */
+            st->pv_idx[back] = j; /* full (not expected): merge into the last entry */
+            st->pv_key[back] = fmin(st->pv_key[back], key);
         } else {
             const uint32_t slot = (st->pv_head + st->pv_count) % WMR_STEP_PREVIEW_CAP;
             st->pv_idx[slot] = j;
             st->pv_key[slot] = key;
             ++st->pv_count;
         }
-        if (j + 1u < n) {
-            st->pv_next_tau_s += prof_dt(cfg, st, j);
-        }
-        st->pv_next = j + 1u;
     }
-    while (st->pv_count > 0u && st->pv_idx[st->pv_head] <= st->pcursor) {
+    /* a sample leaves the queue once the interval after it is passed too, so that
+     * both ends of the current interval bound the rate */
+    while (st->pv_count > 0u && st->pv_idx[st->pv_head] < st->pcursor) {
         st->pv_head = (st->pv_head + 1u) % WMR_STEP_PREVIEW_CAP;
         --st->pv_count;
     }
@@ -614,13 +650,7 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
         advance_cursor(st, cfg);
         double rate = st->rate;
         if (guarded) {
-            ref r;
-            reference_at(st, cfg, &r);
             double lam = preview(st, cfg, &lim);
-            for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-                const double q = r.a[i] * spp + r.b[i] * sp * sp;
-                lam = fmin(lam, wmr_max_rate(q, r.c[i] * sp, r.d[i], lim.lo[i], lim.hi[i], RATE_CAP));
-            }
             if (sp > 0.0) {
                 lam = fmin(lam, p->control.max_speed_m_s / sp);
             }
@@ -633,9 +663,14 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
             if (st->time_s <= dt) {
                 rate = want; /* first cycle: start at the admissible rate (speed is 0) */
             } else if (want > rate) {
-                rate = fmin(want, rate + cfg->rate_accel_1_s * dt);
+                /* recover, slowing the approach near the limit: the rising rate adds
+                 * a lambda-dot V term the preview did not reserve */
+                const double up = fmin(cfg->rate_accel_1_s, 5.0 * (lam - rate));
+                rate = fmin(want, rate + fmax(0.0, up) * dt);
             } else {
-                rate = want;
+                /* down at most at the preview's slope: a faster fall would add
+                 * braking torque the preview did not reserve */
+                rate = fmax(want, rate * (1.0 - cfg->rate_decel_1_s * dt));
             }
             if (rate < cfg->min_rate && !at_end) {
                 enter_fault(st, WMR_FAULT_INFEASIBLE);
