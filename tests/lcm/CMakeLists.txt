@@ -34,3 +34,9 @@ if(WMR_LCM_JAR)
             --png ${WMR_LCM_ARTEFACTS}/lcm-spy.png)
   set_tests_properties(lcm_spy_xvfb PROPERTIES LABELS "lcm;netns;gui" TIMEOUT 180 RUN_SERIAL ON)
 endif()
+
+# Benchmark (not a test): ns per hand-off, loop latency with/without logging.
+# Instructions: see the callgrind command at the top of bench_log.cpp.
+add_executable(bench_log bench_log.cpp)
+target_link_libraries(bench_log PRIVATE wmr_log wmr_io)
+wmr_warnings(bench_log)
