@@ -5,7 +5,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 add_library(wmr_plant STATIC src/plant.cpp)
 target_include_directories(wmr_plant PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-                                            ${PROJECT_SOURCE_DIR}/firmware/include)
+                                            ${CMAKE_CURRENT_SOURCE_DIR}/../firmware/include)
 target_link_libraries(wmr_plant PUBLIC Eigen3::Eigen)
 target_compile_features(wmr_plant PUBLIC cxx_std_17)
 wmr_warnings(wmr_plant)

@@ -22,7 +22,12 @@ constexpr double kTwoPi = 6.283185307179586476925286766559;
 constexpr double kPi = 3.141592653589793238462643383279;
 
 /* State indices. */
-constexpr size_t X = 0, Y = 1, TH = 2, PHI0 = 3, PHI1 = 4, V = 5, W = 6, AF = 7, AR = 8;
+/* the casters' rolling directions are kept as unit vectors u_k = (-sin alpha_k,
+ * cos alpha_k) (no trigonometry per evaluation; renormalised after each step) */
+constexpr size_t X = 0, Y = 1, TH = 2, PHI0 = 3, PHI1 = 4, V = 5, W = 6, UF = 7, UR = 9;
+
+/* smooth sign: x / sqrt(x^2 + eps^2), 0.71 at |x| = eps, algebraic (cheaper than tanh) */
+double smooth_sign(double x, double eps) { return x / std::sqrt(x * x + eps * eps); }
 
 /* Generalised coordinates q = (x, y, theta, phi_0, phi_1): 5; admissible
  * velocities nu = (v, w): 2. */
@@ -59,6 +64,20 @@ double wrap_pi(double a)
         r += kTwoPi;
     }
     return r - kPi;
+}
+
+/* The reduced mass matrix S(theta)^T M S(theta) of the projection (docs/sim.md). */
+Mat2 reduced_mass(double theta, double mass_kg, double yaw_kgm2, double spin_kgm2, double R, double la)
+{
+    Mat52 S;
+    S << -std::sin(theta), 0.0,
+         std::cos(theta), 0.0,
+         0.0, 1.0,
+         1.0 / R, la / R,
+         1.0 / R, -la / R;
+    Vec5 mdiag;
+    mdiag << mass_kg, mass_kg, yaw_kgm2, spin_kgm2, spin_kgm2;
+    return S.transpose() * mdiag.asDiagonal() * S;
 }
 
 int fail(std::string *err, const char *field, double value, const char *what)
@@ -181,6 +200,23 @@ Plant::Plant(const wmr_params &params, const PlantOptions &options)
               r.load_mass_kg * (r.body_height_m + r.load_height_m) +
               2.0 * r.wheel_mass_kg * r.wheel_radius_m;
 
+    /* The translational block of M is isotropic (m I_2) and the wheel rows of S
+     * are constant, so S^T M S does not depend on q: computed and inverted
+     * once. Checked here at other headings, so a change of the model that
+     * breaks it cannot go unnoticed. */
+    const Mat2 mr = reduced_mass(0.0, mass_kg_, yaw_kgm2_, r.wheel_spin_kgm2, r.wheel_radius_m, r.half_width_m);
+    for (double th : {0.7, 2.0, -2.9}) {
+        const Mat2 d = reduced_mass(th, mass_kg_, yaw_kgm2_, r.wheel_spin_kgm2, r.wheel_radius_m, r.half_width_m) - mr;
+        if (d.norm() > 1e-12 * mr.norm()) {
+            throw std::logic_error("plant: S^T M S depends on theta; the constant inverse is invalid");
+        }
+    }
+    const Mat2 mi = mr.inverse();
+    mr_inv_[0] = mi(0, 0);
+    mr_inv_[1] = mi(0, 1);
+    mr_inv_[2] = mi(1, 0);
+    mr_inv_[3] = mi(1, 1);
+
     uint64_t s = options.seed;
     for (uint64_t &w : rng_) {
         w = splitmix64(&s);
@@ -192,8 +228,11 @@ Plant::Plant(const wmr_params &params, const PlantOptions &options)
     x_[TH] = options.initial_pose.theta_rad;
     x_[V] = options.initial_speed_m_s;
     x_[W] = options.initial_yaw_rate_rad_s;
-    x_[AF] = options.initial_pose.theta_rad + options.initial_swivel_rad[0];
-    x_[AR] = options.initial_pose.theta_rad + options.initial_swivel_rad[1];
+    for (size_t k = 0; k < 2u; ++k) {
+        const double al = options.initial_pose.theta_rad + options.initial_swivel_rad[k];
+        x_[UF + 2u * k] = -std::sin(al);
+        x_[UF + 2u * k + 1u] = std::cos(al);
+    }
     State d{};
     derivative(x_, &d); /* fills the normal forces */
     sample_sensors();
@@ -256,7 +295,8 @@ void Plant::apply_torque(const double tau_motor_nm[2])
  * work on admissible velocities, so S^T removes them:
  *     S^T M S nudot + S^T M Sdot nu = S^T Q.
  * Casters are massless; their absolute rolling direction alpha_k follows the
- * no-lateral-slip condition alphadot_k = (n_k . v_S,k) / l_g.
+ * no-lateral-slip condition alphadot_k = (n_k . v_S,k) / l_g, integrated as
+ * the unit vector u_k: udot_k = alphadot_k n_k, n_k = du/dalpha = (-u_y, u_x).
  */
 void Plant::derivative(const State &s, State *ds)
 {
@@ -266,26 +306,15 @@ void Plant::derivative(const State &s, State *ds)
     const double lc = r.caster_y_offset_m;
     const double beta = r.gear_ratio;
     const double c = std::cos(s[TH]);
-    const double sn = std::sin(s[TH]);
+    const double sn = std::sin(s[TH]); /* the compiler fuses these into one sincos */
     const double v = s[V];
     const double w = s[W];
 
-    Mat52 S;
-    S << -sn, 0.0,
-         c, 0.0,
-         0.0, 1.0,
-         1.0 / R, la / R,
-         1.0 / R, -la / R;
-    Mat52 Sdot;
-    Sdot << -c * w, 0.0,
-            -sn * w, 0.0,
-            0.0, 0.0,
-            0.0, 0.0,
-            0.0, 0.0;
-    Vec5 mdiag;
-    mdiag << mass_kg_, mass_kg_, yaw_kgm2_, r.wheel_spin_kgm2, r.wheel_spin_kgm2;
-    const Vec2 nu(v, w);
-    const Vec5 qdot = S * nu;
+    /* qdot = S nu; the columns of S: s_v = (-sin th, cos th, 0, 1/R, 1/R),
+     * s_w = (0, 0, 1, l_a/R, -l_a/R) */
+    const double qdot[5] = {-sn * v, c * v, w, (v + la * w) / R, (v - la * w) / R};
+    /* Sdot nu = (-cos th w v, -sin th w v, 0, 0, 0); M diag(m, m, I_z, I_s, I_s) */
+    const double m_sdot_nu[5] = {-mass_kg_ * c * w * v, -mass_kg_ * sn * w * v, 0.0, 0.0, 0.0};
 
     /* unit vectors of B in F */
     const double ex_x = c, ex_y = sn;   /* body x (right) */
@@ -301,25 +330,25 @@ void Plant::derivative(const State &s, State *ds)
     /* normal forces: min-norm static split (W/4 each) + lateral transfer from
      * the centripetal acceleration and the wheels' gyroscopic moment */
     const double weight_n = mass_kg_ * r.gravity_m_s2;
-    const double dn = (mh_kgm_ * v * w + r.wheel_spin_kgm2 * (qdot(3) + qdot(4)) * w) / la;
+    const double dn = (mh_kgm_ * v * w + r.wheel_spin_kgm2 * (qdot[3] + qdot[4]) * w) / la;
     normal_n_[0] = std::fmax(0.0, 0.25 * weight_n + 0.5 * dn);
     normal_n_[1] = std::fmax(0.0, 0.25 * weight_n - 0.5 * dn);
     normal_n_[2] = 0.25 * weight_n;
     normal_n_[3] = 0.25 * weight_n;
 
+    /* generalised forces Q on (x, y, theta, phi_0, phi_1) */
     Vec5 Q = Vec5::Zero();
     const double eps_c = opt_.coulomb_smoothing_rad_s;
     const double eps_r = opt_.rolling_smoothing_m_s;
-    for (int i = 0; i < 2; ++i) {
-        const unsigned ui = static_cast<unsigned>(i);
-        const double phid = qdot(3 + i);
+    for (size_t i = 0; i < 2u; ++i) {
+        const double phid = qdot[3u + i];
         const double motor_rad_s = beta * phid;
-        Q(3 + i) += beta * tau_nm_[i];                                   /* drive (3-3) */
-        Q(3 + i) -= beta * r.coulomb_nm * std::tanh(motor_rad_s / eps_c); /* Coulomb at the motor */
-        Q(3 + i) -= r.rolling_coeff * normal_n_[ui] * R *
-                    std::tanh(R * phid / eps_r);                          /* rolling resistance */
+        double q = beta * tau_nm_[i];                                  /* drive (3-3) */
+        q -= beta * r.coulomb_nm * smooth_sign(motor_rad_s, eps_c);     /* Coulomb at the motor */
+        q -= r.rolling_coeff * normal_n_[i] * R * smooth_sign(R * phid, eps_r); /* rolling resistance */
+        Q(static_cast<Eigen::Index>(3u + i)) = q;
         /* viscous friction of the body, half at each axle point */
-        const double px = (i == 0) ? la : -la;
+        const double px = (i == 0u) ? la : -la;
         double vx = 0.0, vy = 0.0;
         point_velocity(px, 0.0, &vx, &vy);
         add_body_force(&Q, px * ex_x, px * ex_y, -0.5 * r.viscous_kg_s * vx, -0.5 * r.viscous_kg_s * vy);
@@ -328,27 +357,29 @@ void Plant::derivative(const State &s, State *ds)
         const double py = (k == 0u) ? lc : -lc;
         double vx = 0.0, vy = 0.0;
         point_velocity(0.0, py, &vx, &vy);
-        const double al = s[AF + k];
-        const double ux = -std::sin(al), uy = std::cos(al); /* rolling direction */
-        const double nx = -uy, ny = ux;                     /* d u / d alpha */
-        (*ds)[AF + k] = (nx * vx + ny * vy) / r.caster_trail_m;
+        const size_t ui = UF + 2u * k;
+        const double ux = s[ui], uy = s[ui + 1u]; /* rolling direction */
+        const double nx = -uy, ny = ux;           /* d u / d alpha */
+        const double alphadot = (nx * vx + ny * vy) / r.caster_trail_m;
+        (*ds)[ui] = alphadot * nx;
+        (*ds)[ui + 1u] = alphadot * ny;
         /* a free caster carries force only along its rolling direction */
-        const double f = -r.rolling_coeff * normal_n_[2u + k] *
-                         std::tanh((ux * vx + uy * vy) / eps_r);
+        const double f = -r.rolling_coeff * normal_n_[2u + k] * smooth_sign(ux * vx + uy * vy, eps_r);
         add_body_force(&Q, py * ey_x, py * ey_y, f * ux, f * uy);
     }
 
-    const Mat2 Mr = S.transpose() * mdiag.asDiagonal() * S;
-    const Vec2 hr = S.transpose() * (mdiag.asDiagonal() * (Sdot * nu));
-    const Vec2 nud = Mr.llt().solve(S.transpose() * Q - hr);
+    /* reduced equations: (S^T M S) nudot = S^T (Q - M Sdot nu); S^T M S is
+     * constant here (see the constructor): its inverse is computed once */
+    const double rhs_v = -sn * (Q(0) - m_sdot_nu[0]) + c * (Q(1) - m_sdot_nu[1]) + (Q(3) + Q(4)) / R;
+    const double rhs_w = Q(2) - m_sdot_nu[2] + la * (Q(3) - Q(4)) / R;
 
-    (*ds)[X] = qdot(0);
-    (*ds)[Y] = qdot(1);
-    (*ds)[TH] = qdot(2);
-    (*ds)[PHI0] = qdot(3);
-    (*ds)[PHI1] = qdot(4);
-    (*ds)[V] = nud(0);
-    (*ds)[W] = nud(1);
+    (*ds)[X] = qdot[0];
+    (*ds)[Y] = qdot[1];
+    (*ds)[TH] = qdot[2];
+    (*ds)[PHI0] = qdot[3];
+    (*ds)[PHI1] = qdot[4];
+    (*ds)[V] = mr_inv_[0] * rhs_v + mr_inv_[1] * rhs_w;
+    (*ds)[W] = mr_inv_[2] * rhs_v + mr_inv_[3] * rhs_w;
 }
 
 void Plant::advance(double dt_s)
@@ -374,6 +405,11 @@ void Plant::advance(double dt_s)
         derivative(tmp, &k4);
         for (size_t j = 0; j < x_.size(); ++j) {
             x_[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+        }
+        for (size_t ui = UF; ui <= UR; ui += 2u) {
+            const double len = std::sqrt(x_[ui] * x_[ui] + x_[ui + 1u] * x_[ui + 1u]);
+            x_[ui] /= len;
+            x_[ui + 1u] /= len;
         }
     }
     t_s_ += dt_s;
@@ -434,7 +470,11 @@ double Plant::wheel_speed_true_rad_s(unsigned i) const
     return ((i & 1u) == 0u ? x_[V] + la * x_[W] : x_[V] - la * x_[W]) / robot_.wheel_radius_m;
 }
 
-double Plant::caster_swivel_rad(unsigned k) const { return wrap_pi(x_[AF + (k & 1u)] - x_[TH]); }
+double Plant::caster_swivel_rad(unsigned k) const
+{
+    const size_t ui = UF + 2u * (k & 1u);
+    return wrap_pi(std::atan2(-x_[ui], x_[ui + 1u]) - x_[TH]);
+}
 
 double Plant::kinetic_energy_j() const
 {

@@ -1,3 +1,19 @@
 # Plant simulator tests (sim/).
 wmr_add_gtest(test_plant SOURCES test_plant.cpp LIBS wmr_plant wmr_io LABELS sim)
-target_compile_definitions(test_plant PRIVATE WMR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(test_plant PRIVATE WMR_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../..")
+
+# SIL acceptance (issue 4): wmr-sil on scenarios 1 and 2, the torque-bound
+# variant and determinism, asserted from its JSON (tests/sim/test_sil.py).
+if(TARGET wmr-sil)
+  set(_wmr_plan_tool "")
+  if(TARGET wmr-plan)
+    set(_wmr_plan_tool $<TARGET_FILE:wmr-plan>)
+  endif()
+  foreach(case scenarios torque_bound determinism)
+    add_test(NAME sil_${case}
+             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sil.py
+                     --sil $<TARGET_FILE:wmr-sil> --plan-tool "${_wmr_plan_tool}"
+                     --config-dir ${WMR_CONFIG_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/sil_${case} ${case})
+    set_tests_properties(sil_${case} PROPERTIES LABELS "sil;sim" TIMEOUT 600)
+  endforeach()
+endif()

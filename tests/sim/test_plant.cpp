@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -419,7 +420,10 @@ TEST(Plant, IntegratorConverges)
         }
         return p.pose();
     };
-    const wmr::sim::Pose ref = final_pose(64), p1 = final_pose(1), p4 = final_pose(4);
+    const wmr::sim::Pose ref = final_pose(64), p1 = final_pose(1), p2 = final_pose(2), p4 = final_pose(4);
+    std::printf("RK4 position error after 3 s: 1 substep %.3g m, 2: %.3g m, 4: %.3g m\n",
+                std::hypot(p1.x_m - ref.x_m, p1.y_m - ref.y_m), std::hypot(p2.x_m - ref.x_m, p2.y_m - ref.y_m),
+                std::hypot(p4.x_m - ref.x_m, p4.y_m - ref.y_m));
     const double e1 = std::hypot(p1.x_m - ref.x_m, p1.y_m - ref.y_m);
     const double e4 = std::hypot(p4.x_m - ref.x_m, p4.y_m - ref.y_m);
     EXPECT_LT(e4, 1e-6);

@@ -1,7 +1,7 @@
 # tools/sil: the in-process SIL (wmr-sil), its benchmark, the experiments'
 # driver script (run-experiments). Needs the firmware's step function
 # (firmware/src/core/step.c) and the plant (sim/).
-if(NOT EXISTS ${PROJECT_SOURCE_DIR}/firmware/src/core/step.c OR NOT TARGET wmr_plant)
+if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/../../firmware/src/core/step.c OR NOT TARGET wmr_plant)
   message(STATUS "tools/sil: step.c or wmr_plant missing; wmr-sil not built")
   return()
 endif()

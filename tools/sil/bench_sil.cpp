@@ -32,7 +32,7 @@ int main(int argc, char **argv)
             return 2;
         }
     }
-    std::vector<double> wall;
+    std::vector<double> wall, cpu;
     wmr::sil::Summary s;
     for (int r = 0; r < repeat; ++r) {
         std::string err;
@@ -40,19 +40,26 @@ int main(int argc, char **argv)
             std::fprintf(stderr, "bench_sil: %s\n", err.c_str());
             return 1;
         }
-        wall.push_back(s.wall_s);
+        wall.push_back(s.loop_wall_s);
+        cpu.push_back(s.loop_cpu_s);
     }
     std::sort(wall.begin(), wall.end());
+    std::sort(cpu.begin(), cpu.end());
     const double sim_s = static_cast<double>(s.cycles) * s.dt_s;
     const double median = wall[wall.size() / 2];
     std::printf("plan %s, mode %s, seed %llu\n", opt.plan.c_str(), s.mode.c_str(),
                 static_cast<unsigned long long>(s.seed));
-    std::printf("simulated time per run     %.3f s (%llu cycles of %.3f ms, 4 RK4 substeps)\n", sim_s,
-                static_cast<unsigned long long>(s.cycles), s.dt_s * 1e3);
-    std::printf("wall time per run          min %.4f s, median %.4f s, max %.4f s (%d runs)\n", wall.front(),
+    std::printf("simulated time per run     %.3f s (%llu cycles of %.3f ms, %d RK4 substeps)\n", sim_s,
+                static_cast<unsigned long long>(s.cycles), s.dt_s * 1e3, opt.substeps);
+    std::printf("wall time per run (loop)   min %.4f s, median %.4f s, max %.4f s (%d runs)\n", wall.front(),
                 median, wall.back(), repeat);
-    std::printf("per control cycle          %.0f ns (step + plant)\n", median / static_cast<double>(s.cycles) * 1e9);
+    std::printf("CPU time per run (loop)    min %.4f s, median %.4f s (thread CPU time)\n", cpu.front(),
+                cpu[cpu.size() / 2]);
+    std::printf("per control cycle          %.0f ns wall, %.0f ns CPU (step + plant)\n",
+                median / static_cast<double>(s.cycles) * 1e9, cpu[cpu.size() / 2] / static_cast<double>(s.cycles) * 1e9);
+    std::printf("speed-up over real time    %.0fx by CPU time, %.0fx best wall run\n", sim_s / cpu[cpu.size() / 2],
+                sim_s / wall.front());
     std::printf("final position error       %.4f m\n", s.final_position_error_m);
-    std::printf("speed-up over real time    %.0fx\n", sim_s / median);
+    std::printf("speed-up over real time    %.0fx (median wall run)\n", sim_s / median);
     return 0;
 }

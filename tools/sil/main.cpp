@@ -38,7 +38,7 @@ void usage(FILE *f)
         "                        speed noise and of the encoder jitter (default: 0.01,1)\n"
         "  --uncertainty PCT     plant masses, inertias, friction off by PCT %% (default 5)\n"
         "  --uncertainty-random  each quantity +-PCT %% with a sign drawn from the seed\n"
-        "  --substeps N          RK4 steps per control period (default 4)\n"
+        "  --substeps N          RK4 steps per control period (default 2)\n"
         "  --no-drive-velocity   the step differentiates counts instead of using 0x606C\n"
         "  --max-time S          stop after S simulated seconds (default 2 T + 10 s)\n"
         "  --csv FILE            time series (t, reference / estimate / true pose and\n"
@@ -219,9 +219,9 @@ int main(int argc, char **argv)
                     s.max_tracking_error_m, s.rms_tracking_error_m);
         std::printf("final error          x_e %+.4f m, y_e %+.4f m, theta_e %+.3f deg (true pose - goal)\n",
                     s.final_error[0], s.final_error[1], s.final_error[2] * deg);
-        std::printf("simulated %.3f s in %.3f s wall: %.0fx real time\n",
-                    static_cast<double>(s.cycles) * s.dt_s, s.wall_s,
-                    static_cast<double>(s.cycles) * s.dt_s / s.wall_s);
+        std::printf("simulated %.3f s in %.3f s wall (lock-step loop; %.3f s in all): %.0fx real time\n",
+                    static_cast<double>(s.cycles) * s.dt_s, s.loop_wall_s, s.wall_s,
+                    static_cast<double>(s.cycles) * s.dt_s / s.loop_wall_s);
     }
     return 0;
 }

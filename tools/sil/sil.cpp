@@ -7,7 +7,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <memory>
+
+#include <time.h>
 
 #include "wmr/config.h"
 #include "wmr/plan_file.h"
@@ -213,6 +216,9 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
     }
     uint64_t k = 0;
     bool last = false;
+    const auto loop0 = std::chrono::steady_clock::now();
+    timespec cpu0{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu0);
     for (; k < n_max && !last; ++k) {
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {
             in.position_counts[i] = plant.encoder_counts(i);
@@ -241,7 +247,8 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
          * the start of the cycle, the torque acts over the next period */
         const wmr::sim::Pose tp = plant.pose();
         if (out.run_state == WMR_RUN_RUNNING || out.run_state == WMR_RUN_STOPPING) {
-            const double e = std::hypot(tp.x_m - out.ref_pose_f[0], tp.y_m - out.ref_pose_f[1]);
+            const double ex = tp.x_m - out.ref_pose_f[0], ey = tp.y_m - out.ref_pose_f[1];
+            const double e = std::sqrt(ex * ex + ey * ey);
             s.max_tracking_error_m = std::fmax(s.max_tracking_error_m, e);
             sq_sum += e * e;
             ++sq_n;
@@ -286,6 +293,10 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
         }
         plant.advance(dt);
     }
+    s.loop_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - loop0).count();
+    timespec cpu1{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu1);
+    s.loop_cpu_s = static_cast<double>(cpu1.tv_sec - cpu0.tv_sec) + 1e-9 * static_cast<double>(cpu1.tv_nsec - cpu0.tv_nsec);
     s.cycles = k;
     s.saturation_count = out.saturation_count;
     s.plant_clamp_count = plant.clamp_count();
@@ -422,6 +433,8 @@ int write_json(const std::string &path, const Options &opt, const Summary &s, st
     kv("max_tracking_error_m", jnum(s.max_tracking_error_m));
     kv("rms_tracking_error_m", jnum(s.rms_tracking_error_m));
     kv("final_estimate_error_m", jnum(s.final_estimate_error_m));
+    kv("loop_wall_s", jnum(s.loop_wall_s));
+    kv("loop_cpu_s", jnum(s.loop_cpu_s));
     kv("wall_s", jnum(s.wall_s), false);
     j += "}\n";
     const size_t n = std::fwrite(j.data(), 1, j.size(), f);

@@ -29,7 +29,7 @@ struct Options {
     double encoder_noise_counts = 1.0;
     double uncertainty_percent = 5.0;
     bool uncertainty_random = false;
-    int substeps = 4;
+    int substeps = 2;            /* RK4 steps per control period (0.5 ms at 1 kHz; docs/experiments.md) */
     bool drive_velocity = true;  /* feed the drive-measured velocity (0x606C) to the step */
     double max_time_s = 0.0;     /* 0: 2 x nominal duration + 10 s */
     int record_every = 0;        /* 0: no time series; n: every n-th cycle (and the last) */
@@ -74,7 +74,9 @@ struct Summary {
     double max_tracking_error_m = 0.0;  /* max |true body position - reference position| while running */
     double rms_tracking_error_m = 0.0;
     double final_estimate_error_m = 0.0; /* |estimate - true| at the end (dead-reckoning drift) */
-    double wall_s = 0.0;
+    double wall_s = 0.0;           /* whole run() incl. loading the plan */
+    double loop_wall_s = 0.0;      /* the lock-step loop alone */
+    double loop_cpu_s = 0.0;       /* its thread CPU time (robust to a shared machine) */
     double tau_limit_max_nm = 0.0, tau_limit_min_nm = 0.0;
 };
 

@@ -51,8 +51,9 @@ struct PlantOptions {
     double uncertainty_percent = 0.0;
     bool random_uncertainty_signs = false;
     bool friction = true;               /* false: viscous, Coulomb and rolling friction all off */
-    double coulomb_smoothing_rad_s = 0.05; /* motor speed at which tanh Coulomb reaches 76 %, > 0 */
-    double rolling_smoothing_m_s = 1e-3;   /* contact speed for the rolling-resistance tanh, > 0 */
+    double coulomb_smoothing_rad_s = 0.05; /* motor speed at which the smoothed Coulomb torque
+                                              reaches 71 % (x / sqrt(x^2 + eps^2)), > 0 */
+    double rolling_smoothing_m_s = 1e-3;   /* the same for the rolling resistance, contact speed, > 0 */
     Pose initial_pose{};
     double initial_speed_m_s = 0.0;      /* body forward speed v_y at t = 0 */
     double initial_yaw_rate_rad_s = 0.0; /* w_z at t = 0 */
@@ -107,7 +108,7 @@ public:
     const wmr_robot &true_robot() const { return robot_; }
 
 private:
-    static constexpr int kStates = 9; /* x, y, theta, phi0, phi1, v, w, alpha_front, alpha_rear */
+    static constexpr int kStates = 11; /* x, y, theta, phi0, phi1, v, w, u_front (2), u_rear (2) */
     using State = std::array<double, kStates>;
 
     void derivative(const State &s, State *ds);
@@ -121,6 +122,7 @@ private:
     double mass_kg_ = 0.0;     /* total translating mass */
     double yaw_kgm2_ = 0.0;    /* total yaw inertia about B's z axis */
     double mh_kgm_ = 0.0;      /* sum of mass x height (lateral load transfer) */
+    double mr_inv_[4] = {0, 0, 0, 0}; /* (S^T M S)^-1, row-major */
     State x_{};
     double t_s_ = 0.0;
     double tau_nm_[2] = {0.0, 0.0};

@@ -1,0 +1,652 @@
+// CiA 402 drive slave: see drive.hpp.
+#include "drive.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace wmr::sim {
+
+namespace {
+
+constexpr uint32_t kDeviceType = 0x00020192u;  // CiA 402, servo drive
+constexpr uint32_t kVendorId = 0x00000ABCu;     // not a registered id: simulation only
+constexpr uint32_t kProductCode = 0x00000402u;
+constexpr uint32_t kRevision = 0x00010000u;
+
+constexpr uint32_t kAbortCommand = 0x05040001u;
+constexpr uint32_t kAbortUnsupported = 0x06010000u;
+constexpr uint32_t kAbortReadOnly = 0x06010002u;
+constexpr uint32_t kAbortNoObject = 0x06020000u;
+constexpr uint32_t kAbortCannotMap = 0x06040041u;
+constexpr uint32_t kAbortMapLength = 0x06040042u;
+constexpr uint32_t kAbortLength = 0x06070010u;
+constexpr uint32_t kAbortNoSub = 0x06090011u;
+constexpr uint32_t kAbortRange = 0x06090030u;
+constexpr uint32_t kAbortState = 0x08000022u;
+
+uint32_t le32(const uint8_t *p)
+{
+    return static_cast<uint32_t>(p[0]) | (static_cast<uint32_t>(p[1]) << 8) | (static_cast<uint32_t>(p[2]) << 16) |
+           (static_cast<uint32_t>(p[3]) << 24);
+}
+
+void put32(uint8_t *p, uint32_t v)
+{
+    for (int i = 0; i < 4; ++i) {
+        p[i] = static_cast<uint8_t>((v >> (8 * i)) & 0xFFu);
+    }
+}
+
+CanFrame make(uint32_t id, uint8_t dlc)
+{
+    CanFrame f;
+    f.id = id;
+    f.dlc = dlc;
+    return f;
+}
+
+int32_t as_i32(uint32_t v)
+{
+    return v <= 0x7FFFFFFFu ? static_cast<int32_t>(v) : static_cast<int32_t>(v - 0x80000000u) - 0x7FFFFFFF - 1;
+}
+
+int16_t as_i16(uint32_t v)
+{
+    const uint32_t u = v & 0xFFFFu;
+    return static_cast<int16_t>(static_cast<int32_t>(u) - (u >= 0x8000u ? 0x10000 : 0));
+}
+
+int8_t as_i8(uint32_t v)
+{
+    const uint32_t u = v & 0xFFu;
+    return static_cast<int8_t>(static_cast<int32_t>(u) - (u >= 0x80u ? 0x100 : 0));
+}
+
+} // namespace
+
+const char *power_state_name(PowerState s)
+{
+    switch (s) {
+    case PowerState::NotReady: return "Not ready to switch on";
+    case PowerState::SwitchOnDisabled: return "Switch on disabled";
+    case PowerState::ReadyToSwitchOn: return "Ready to switch on";
+    case PowerState::SwitchedOn: return "Switched on";
+    case PowerState::OperationEnabled: return "Operation enabled";
+    case PowerState::QuickStopActive: return "Quick stop active";
+    case PowerState::FaultReactionActive: return "Fault reaction active";
+    case PowerState::Fault: return "Fault";
+    }
+    return "?";
+}
+
+Cia402Drive::Cia402Drive(const DriveSettings &s) : node_(s.node_id), s_(s)
+{
+    reset_communication();
+    reset_application();
+}
+
+void Cia402Drive::reset_communication()
+{
+    heartbeat_ms_ = 0;
+    rpdo_ = Pdo{};
+    rpdo_.cob_id = 0x200u + node_;
+    rpdo_.type = 255;
+    rpdo_.count = 1;
+    rpdo_.map[0] = 0x60400010u;
+    tpdo_[0] = Pdo{};
+    tpdo_[0].cob_id = 0x180u + node_;
+    tpdo_[0].type = 255;
+    tpdo_[0].count = 1;
+    tpdo_[0].map[0] = 0x60410010u;
+    tpdo_[1] = Pdo{};
+    tpdo_[1].cob_id = 0x80000000u | (0x280u + node_);
+    tpdo_[1].type = 255;
+    tpdo_[1].count = 2;
+    tpdo_[1].map[0] = 0x60410010u;
+    tpdo_[1].map[1] = 0x60640020u;
+}
+
+void Cia402Drive::reset_application()
+{
+    power_ = PowerState::SwitchOnDisabled; // transition 1 (not ready -> switch on disabled) is immediate
+    cw_ = 0;
+    mode_ = 0;
+    target_pm_ = 0;
+    max_torque_pm_ = 3000;
+    qs_option_ = 6;
+    error_code_ = 0;
+    error_register_ = 0;
+}
+
+void Cia402Drive::power_on(std::vector<CanFrame> &out)
+{
+    nmt_ = NmtState::PreOperational;
+    CanFrame b = make(0x700u + node_, 1);
+    b.data[0] = 0x00;
+    out.push_back(b);
+}
+
+CanFrame Cia402Drive::heartbeat() const
+{
+    CanFrame f = make(0x700u + node_, 1);
+    f.data[0] = static_cast<uint8_t>(nmt_);
+    return f;
+}
+
+uint16_t Cia402Drive::statusword() const
+{
+    // bit 4 voltage enabled, bit 9 remote; bit 12 in CST: drive follows the target
+    uint16_t sw = 0;
+    switch (power_) {
+    case PowerState::NotReady: sw = 0x0000; break;
+    case PowerState::SwitchOnDisabled: sw = 0x0250; break;
+    case PowerState::ReadyToSwitchOn: sw = 0x0231; break;
+    case PowerState::SwitchedOn: sw = 0x0233; break;
+    case PowerState::OperationEnabled: sw = static_cast<uint16_t>(0x0237u | (mode_ == 10 ? 0x1000u : 0u)); break;
+    case PowerState::QuickStopActive: sw = 0x0217; break;
+    case PowerState::FaultReactionActive: sw = 0x021F; break;
+    case PowerState::Fault: sw = 0x0218; break;
+    }
+    return sw;
+}
+
+void Cia402Drive::emcy(uint16_t code, uint8_t reg, std::vector<CanFrame> &out)
+{
+    if (nmt_ == NmtState::Stopped || nmt_ == NmtState::Initialising) {
+        return; // EMCY is not sent in Stopped
+    }
+    CanFrame f = make(0x080u + node_, 8);
+    f.data[0] = static_cast<uint8_t>(code & 0xFFu);
+    f.data[1] = static_cast<uint8_t>(code >> 8);
+    f.data[2] = reg;
+    out.push_back(f);
+}
+
+void Cia402Drive::inject_fault(uint16_t error_code, std::vector<CanFrame> &out)
+{
+    error_code_ = error_code;
+    error_register_ = static_cast<uint8_t>(0x01u | ((error_code & 0xF000u) == 0x2000u ? 0x02u : 0x00u));
+    power_ = PowerState::Fault; // the fault reaction (torque off) takes no time here
+    emcy(error_code, error_register_, out);
+}
+
+// CiA 402 device control (controlword commands and transitions 2..16).
+void Cia402Drive::controlword(uint16_t cw)
+{
+    const bool reset_edge = (cw & 0x80u) != 0 && (cw_ & 0x80u) == 0;
+    cw_ = cw;
+    if (power_ == PowerState::Fault || power_ == PowerState::FaultReactionActive) {
+        if (reset_edge && power_ == PowerState::Fault) {
+            power_ = PowerState::SwitchOnDisabled; // 15
+            error_code_ = 0;
+            error_register_ = 0;
+        }
+        return;
+    }
+    if (cw & 0x80u) {
+        return; // fault reset bit outside Fault: no other command is evaluated
+    }
+    const bool disable_voltage = (cw & 0x02u) == 0;
+    const bool quick_stop = !disable_voltage && (cw & 0x04u) == 0;
+    const bool shutdown = (cw & 0x07u) == 0x06u;
+    const bool switch_on = (cw & 0x0Fu) == 0x07u; // also "disable operation"
+    const bool enable = (cw & 0x0Fu) == 0x0Fu;
+    switch (power_) {
+    case PowerState::SwitchOnDisabled:
+        if (shutdown) {
+            power_ = PowerState::ReadyToSwitchOn; // 2
+        }
+        break;
+    case PowerState::ReadyToSwitchOn:
+        if (disable_voltage || quick_stop) {
+            power_ = PowerState::SwitchOnDisabled; // 7
+        } else if (switch_on) {
+            power_ = PowerState::SwitchedOn; // 3
+        } else if (enable) {
+            power_ = PowerState::OperationEnabled; // 3 + 4
+        }
+        break;
+    case PowerState::SwitchedOn:
+        if (disable_voltage || quick_stop) {
+            power_ = PowerState::SwitchOnDisabled; // 10
+        } else if (shutdown) {
+            power_ = PowerState::ReadyToSwitchOn; // 6
+        } else if (enable) {
+            power_ = PowerState::OperationEnabled; // 4
+        }
+        break;
+    case PowerState::OperationEnabled:
+        if (disable_voltage) {
+            power_ = PowerState::SwitchOnDisabled; // 9
+        } else if (quick_stop) {
+            power_ = PowerState::QuickStopActive; // 11
+        } else if (shutdown) {
+            power_ = PowerState::ReadyToSwitchOn; // 8
+        } else if (switch_on) {
+            power_ = PowerState::SwitchedOn; // 5
+        }
+        break;
+    case PowerState::QuickStopActive:
+        if (disable_voltage) {
+            power_ = PowerState::SwitchOnDisabled; // 12
+        } else if (enable && qs_option_ >= 5) {
+            power_ = PowerState::OperationEnabled; // 16
+        }
+        break;
+    case PowerState::NotReady:
+    case PowerState::FaultReactionActive:
+    case PowerState::Fault:
+        break;
+    }
+}
+
+double Cia402Drive::torque_nm() const
+{
+    const double rated_nm = static_cast<double>(s_.rated_torque_mnm) / 1000.0;
+    if (power_ == PowerState::OperationEnabled) {
+        const double lim = static_cast<double>(max_torque_pm_);
+        const double pm = std::clamp(static_cast<double>(target_pm_), -lim, lim);
+        return pm / 1000.0 * rated_nm;
+    }
+    if (power_ == PowerState::QuickStopActive) {
+        // quick stop ramp: a velocity loop to zero, saturating at the rated torque
+        const double w_motor = static_cast<double>(velocity_) * 2.0 * 3.14159265358979323846 / static_cast<double>(s_.encoder_counts_per_rev);
+        return std::clamp(-rated_nm / 4.0 * w_motor, -rated_nm, rated_nm);
+    }
+    return 0.0;
+}
+
+void Cia402Drive::set_feedback(int32_t position_counts, int32_t velocity_counts_s)
+{
+    position_ = position_counts;
+    velocity_ = velocity_counts_s;
+    if (power_ == PowerState::QuickStopActive && (qs_option_ == 1 || qs_option_ == 2) &&
+        std::abs(static_cast<double>(velocity_)) < static_cast<double>(s_.encoder_counts_per_rev) / 100.0) {
+        power_ = PowerState::SwitchOnDisabled; // option 1, 2: stopped -> Switch on disabled
+    }
+}
+
+// ---- object dictionary ----
+
+bool Cia402Drive::object_size(uint16_t index, uint8_t sub, bool rx, uint8_t *bits) const
+{
+    if (sub != 0) {
+        return false;
+    }
+    switch (index) {
+    case 0x6040: case 0x6071: case 0x6072:
+        *bits = 16;
+        return rx;
+    case 0x6060:
+        *bits = 8;
+        return rx;
+    case 0x6041: case 0x6077: case 0x603F:
+        *bits = 16;
+        return !rx;
+    case 0x6061:
+        *bits = 8;
+        return !rx;
+    case 0x6064: case 0x606C:
+        *bits = 32;
+        return !rx;
+    default:
+        return false;
+    }
+}
+
+uint32_t Cia402Drive::read_object(uint16_t index) const
+{
+    switch (index) {
+    case 0x6041: return statusword();
+    case 0x6061: return static_cast<uint8_t>(mode_);
+    case 0x6064: return static_cast<uint32_t>(position_);
+    case 0x606C: return static_cast<uint32_t>(velocity_);
+    case 0x6077: {
+        const double pm = torque_nm() / (static_cast<double>(s_.rated_torque_mnm) / 1000.0) * 1000.0;
+        return static_cast<uint16_t>(static_cast<int16_t>(std::lround(std::clamp(pm, -32768.0, 32767.0))));
+    }
+    case 0x603F: return error_code_;
+    case 0x6040: return cw_;
+    case 0x6071: return static_cast<uint16_t>(target_pm_);
+    case 0x6072: return max_torque_pm_;
+    case 0x6060: return static_cast<uint8_t>(mode_);
+    default: return 0;
+    }
+}
+
+void Cia402Drive::write_object(uint16_t index, uint32_t value)
+{
+    switch (index) {
+    case 0x6040: controlword(static_cast<uint16_t>(value)); break;
+    case 0x6071: target_pm_ = as_i16(value); break;
+    case 0x6072: max_torque_pm_ = static_cast<uint16_t>(value); break;
+    case 0x6060: {
+        const int8_t m = as_i8(value);
+        if (m == 4 || m == 10) {
+            mode_ = m;
+        }
+        break;
+    }
+    default: break;
+    }
+}
+
+uint32_t Cia402Drive::sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uint8_t *size) const
+{
+    auto one = [&](uint32_t v, uint8_t sz) -> uint32_t {
+        if (sub != 0) {
+            return kAbortNoSub;
+        }
+        *value = v;
+        *size = sz;
+        return 0;
+    };
+    auto pdo = [&](const Pdo &p, bool mapping) -> uint32_t {
+        if (mapping) {
+            if (sub == 0) { *value = p.count; *size = 1; return 0; }
+            if (sub <= 8) { *value = p.map[sub - 1u]; *size = 4; return 0; }
+            return kAbortNoSub;
+        }
+        switch (sub) {
+        case 0: *value = 2; *size = 1; return 0;
+        case 1: *value = p.cob_id; *size = 4; return 0;
+        case 2: *value = p.type; *size = 1; return 0;
+        default: return kAbortNoSub;
+        }
+    };
+    switch (index) {
+    case 0x1000: return one(kDeviceType, 4);
+    case 0x1001: return one(error_register_, 1);
+    case 0x1017: return one(heartbeat_ms_, 2);
+    case 0x1018:
+        switch (sub) {
+        case 0: *value = 4; *size = 1; return 0;
+        case 1: *value = kVendorId; *size = 4; return 0;
+        case 2: *value = kProductCode; *size = 4; return 0;
+        case 3: *value = kRevision; *size = 4; return 0;
+        case 4: *value = s_.serial; *size = 4; return 0;
+        default: return kAbortNoSub;
+        }
+    case 0x1400: return pdo(rpdo_, false);
+    case 0x1600: return pdo(rpdo_, true);
+    case 0x1800: return pdo(tpdo_[0], false);
+    case 0x1801: return pdo(tpdo_[1], false);
+    case 0x1A00: return pdo(tpdo_[0], true);
+    case 0x1A01: return pdo(tpdo_[1], true);
+    case 0x605A: return one(static_cast<uint16_t>(qs_option_), 2);
+    case 0x6076: return one(s_.rated_torque_mnm, 4);
+    case 0x603F: case 0x6040: case 0x6041: case 0x6071: case 0x6072: case 0x6077:
+        return one(read_object(index), 2);
+    case 0x6060: case 0x6061:
+        return one(read_object(index), 1);
+    case 0x6064: case 0x606C:
+        return one(read_object(index), 4);
+    default:
+        return kAbortNoObject;
+    }
+}
+
+uint32_t Cia402Drive::pdo_write(Pdo &p, bool rx, bool mapping, uint8_t sub, uint32_t value)
+{
+    const bool valid = (p.cob_id & 0x80000000u) == 0;
+    if (mapping) {
+        if (valid) {
+            return kAbortState; // CiA 301: delete the PDO (COB-ID bit 31) before changing its mapping
+        }
+        if (sub == 0) {
+            if (value > 8) {
+                return kAbortRange;
+            }
+            unsigned bits = 0;
+            for (unsigned i = 0; i < value; ++i) {
+                bits += p.map[i] & 0xFFu;
+            }
+            if (bits > 64) {
+                return kAbortMapLength;
+            }
+            p.count = static_cast<uint8_t>(value);
+            return 0;
+        }
+        if (sub > 8) {
+            return kAbortNoSub;
+        }
+        if (p.count != 0) {
+            return kAbortState; // entries change only while sub0 is 0
+        }
+        uint8_t bits = 0;
+        const uint16_t idx = static_cast<uint16_t>(value >> 16);
+        const uint8_t osub = static_cast<uint8_t>((value >> 8) & 0xFFu);
+        if (!object_size(idx, osub, rx, &bits) || bits != (value & 0xFFu)) {
+            return kAbortCannotMap;
+        }
+        p.map[sub - 1u] = value;
+        return 0;
+    }
+    switch (sub) {
+    case 1: {
+        const uint32_t id = value & 0x1FFFFFFFu;
+        if ((value & 0x20000000u) != 0 || id > 0x7FFu || id < 0x081u) {
+            return kAbortRange; // 11-bit ids only, not NMT or SYNC
+        }
+        if (valid && (value & 0x80000000u) == 0 && (value & 0x7FFu) != (p.cob_id & 0x7FFu)) {
+            return kAbortState; // the id of a valid PDO changes only through invalid
+        }
+        p.cob_id = value & 0x800007FFu;
+        p.pending = false;
+        p.sync_counter = 0;
+        return 0;
+    }
+    case 2:
+        if (value > 255 || (value > 240 && value < 252)) {
+            return kAbortRange;
+        }
+        p.type = static_cast<uint8_t>(value);
+        return 0;
+    case 0:
+        return kAbortReadOnly;
+    default:
+        return kAbortNoSub;
+    }
+}
+
+uint32_t Cia402Drive::sdo_write(uint16_t index, uint8_t sub, uint32_t value, uint8_t size, bool size_given)
+{
+    uint32_t cur = 0;
+    uint8_t osize = 0;
+    const uint32_t rc = sdo_read(index, sub, &cur, &osize);
+    if (rc != 0) {
+        return rc;
+    }
+    if (size_given && size != osize) {
+        return kAbortLength;
+    }
+    if (osize < 4) {
+        value &= (1u << (8u * osize)) - 1u;
+    }
+    switch (index) {
+    case 0x1017:
+        heartbeat_ms_ = static_cast<uint16_t>(value);
+        return 0;
+    case 0x1400: return pdo_write(rpdo_, true, false, sub, value);
+    case 0x1600: return pdo_write(rpdo_, true, true, sub, value);
+    case 0x1800: return pdo_write(tpdo_[0], false, false, sub, value);
+    case 0x1801: return pdo_write(tpdo_[1], false, false, sub, value);
+    case 0x1A00: return pdo_write(tpdo_[0], false, true, sub, value);
+    case 0x1A01: return pdo_write(tpdo_[1], false, true, sub, value);
+    case 0x605A: {
+        const int16_t o = as_i16(value);
+        if (o < 0 || o > 8) {
+            return kAbortRange;
+        }
+        qs_option_ = o;
+        return 0;
+    }
+    case 0x6060: {
+        const int8_t m = as_i8(value);
+        if (m != 4 && m != 10) {
+            return kAbortRange;
+        }
+        mode_ = m;
+        return 0;
+    }
+    case 0x6040: case 0x6071: case 0x6072:
+        write_object(index, value);
+        return 0;
+    default:
+        return kAbortReadOnly;
+    }
+}
+
+void Cia402Drive::sdo(const CanFrame &f, std::vector<CanFrame> &out)
+{
+    CanFrame r = make(0x580u + node_, 8);
+    r.data[1] = f.data[1];
+    r.data[2] = f.data[2];
+    r.data[3] = f.data[3];
+    const uint16_t index = static_cast<uint16_t>(f.data[1] | (f.data[2] << 8));
+    const uint8_t sub = f.data[3];
+    const uint8_t cs = f.data[0];
+    uint32_t abort = 0;
+    if (f.dlc != 8) {
+        abort = kAbortCommand;
+    } else if (cs == 0x80u) {
+        return; // the client aborted: nothing to answer
+    } else if ((cs & 0xE0u) == 0x20u) { // initiate download
+        if ((cs & 0x02u) == 0) {
+            abort = kAbortCommand; // segmented: not supported
+        } else {
+            const bool size_given = (cs & 0x01u) != 0;
+            const uint8_t size = static_cast<uint8_t>(4u - ((cs >> 2) & 0x03u));
+            abort = sdo_write(index, sub, le32(&f.data[4]), size, size_given);
+            if (abort == 0) {
+                r.data[0] = 0x60;
+            }
+        }
+    } else if ((cs & 0xE0u) == 0x40u) { // initiate upload
+        uint32_t v = 0;
+        uint8_t size = 0;
+        abort = sdo_read(index, sub, &v, &size);
+        if (abort == 0) {
+            r.data[0] = static_cast<uint8_t>(0x43u | ((4u - size) << 2));
+            put32(&r.data[4], v);
+        }
+    } else {
+        abort = kAbortCommand; // segment, block transfers
+    }
+    if (abort != 0) {
+        ++sdo_aborts_;
+        r.data[0] = 0x80;
+        put32(&r.data[4], abort);
+    }
+    out.push_back(r);
+}
+
+void Cia402Drive::rpdo_unpack(const Pdo &p, const uint8_t *data)
+{
+    unsigned bit = 0;
+    for (unsigned i = 0; i < p.count; ++i) {
+        const unsigned len = p.map[i] & 0xFFu;
+        uint32_t v = 0;
+        for (unsigned b = 0; b < len / 8u; ++b) {
+            v |= static_cast<uint32_t>(data[(bit / 8u) + b]) << (8u * b);
+        }
+        write_object(static_cast<uint16_t>(p.map[i] >> 16), v);
+        bit += len;
+    }
+}
+
+void Cia402Drive::on_frame(const CanFrame &f, std::vector<CanFrame> &out)
+{
+    if (f.id == 0x000u) {
+        if (f.dlc != 2 || (f.data[1] != 0 && f.data[1] != node_)) {
+            return;
+        }
+        switch (f.data[0]) {
+        case 0x01: nmt_ = NmtState::Operational; break;
+        case 0x02: nmt_ = NmtState::Stopped; break;
+        case 0x80: nmt_ = NmtState::PreOperational; break;
+        case 0x81:
+            reset_application();
+            reset_communication();
+            power_on(out);
+            break;
+        case 0x82:
+            reset_communication();
+            power_on(out);
+            break;
+        default: break;
+        }
+        if (nmt_ != NmtState::Operational && power_ == PowerState::OperationEnabled) {
+            // communication lost for PDOs: stop applying torque (0x6007 option "disable voltage")
+            power_ = PowerState::SwitchOnDisabled;
+        }
+        return;
+    }
+    if (nmt_ == NmtState::Stopped || nmt_ == NmtState::Initialising) {
+        return;
+    }
+    if (f.id == 0x600u + node_) {
+        sdo(f, out);
+        return;
+    }
+    if (nmt_ == NmtState::Operational && (rpdo_.cob_id & 0x80000000u) == 0 && f.id == (rpdo_.cob_id & 0x7FFu)) {
+        unsigned bits = 0;
+        for (unsigned i = 0; i < rpdo_.count; ++i) {
+            bits += rpdo_.map[i] & 0xFFu;
+        }
+        if (f.dlc * 8u < bits) {
+            emcy(0x8210, 0x11, out); // PDO not processed due to length error
+            return;
+        }
+        if (rpdo_.type <= 240) {
+            rpdo_.buf = f.data;
+            rpdo_.pending = true;
+        } else {
+            rpdo_unpack(rpdo_, f.data.data());
+        }
+    }
+}
+
+void Cia402Drive::sync_apply(std::vector<CanFrame> &out)
+{
+    (void)out;
+    if (nmt_ != NmtState::Operational) {
+        return;
+    }
+    if (rpdo_.pending) {
+        rpdo_.pending = false;
+        rpdo_unpack(rpdo_, rpdo_.buf.data());
+    }
+}
+
+void Cia402Drive::sync_transmit(std::vector<CanFrame> &out)
+{
+    if (nmt_ != NmtState::Operational) {
+        return;
+    }
+    for (auto &p : tpdo_) {
+        if ((p.cob_id & 0x80000000u) != 0) {
+            continue;
+        }
+        if (p.type >= 1 && p.type <= 240) {
+            if (++p.sync_counter < p.type) {
+                continue;
+            }
+            p.sync_counter = 0;
+        }
+        CanFrame f = make(p.cob_id & 0x7FFu, 0);
+        unsigned bit = 0;
+        for (unsigned i = 0; i < p.count; ++i) {
+            const unsigned len = p.map[i] & 0xFFu;
+            const uint32_t v = read_object(static_cast<uint16_t>(p.map[i] >> 16));
+            for (unsigned b = 0; b < len / 8u; ++b) {
+                f.data[bit / 8u + b] = static_cast<uint8_t>((v >> (8u * b)) & 0xFFu);
+            }
+            bit += len;
+        }
+        f.dlc = static_cast<uint8_t>(bit / 8u);
+        out.push_back(f);
+    }
+}
+
+} // namespace wmr::sim

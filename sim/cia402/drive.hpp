@@ -1,0 +1,152 @@
+/*
+ * A CiA 402 drive as a CANopen slave (CiA 301 + CiA 402), the simulator's side
+ * of the bus. Pure: no I/O, no clock, no plant; frames in, frames out.
+ * The server (server.cpp) wires two of these to a SocketCAN socket and to the
+ * plant (wmr::sim::Plant).
+ *
+ * Written independently of the master in hal/ (its own frame layouts), so the
+ * vcan tests check the master against a second reading of the standards.
+ *
+ * What a conformant master can rely on:
+ *  - NMT: start, stop, enter pre-operational, reset node, reset communication
+ *    (node id or 0 = all); boot-up message after a reset; heartbeat producer
+ *    0x1017 (the server sends it on its clock).
+ *  - SDO server, expedited upload and download (1..4 bytes, size indicated or
+ *    not) for every object below; CiA 301 abort codes for unknown objects and
+ *    subindices, read-only objects, wrong sizes, values out of range, mapping
+ *    changes of a valid PDO; segmented and block transfers are aborted
+ *    (0x05040001).
+ *  - PDOs: RPDO1 (0x1400/0x1600) and TPDO1, TPDO2 (0x1800/0x1A00,
+ *    0x1801/0x1A01) with dynamic mapping (up to 8 entries, 64 bits) of the
+ *    mappable objects; transmission types 0..240 synchronous (RPDO data
+ *    applied at the next SYNC, TPDO every n-th SYNC), 254/255 (RPDO applied on
+ *    reception; TPDO sent on every SYNC as well). A short RPDO raises EMCY 0x8210.
+ *  - CiA 402: the power state machine driven by 0x6040 and reported in 0x6041
+ *    with the standard bit patterns; 0x6060 modes 4 (profile torque, target
+ *    applied on reception) and 10 (cyclic synchronous torque, applied at
+ *    SYNC); quick stop (0x605A option 2: brake, then Switch on disabled; 6:
+ *    brake, stay in Quick stop active); faults with EMCY (error code, 0x1001
+ *    register) and fault reset on the rising edge of bit 7 (EMCY 0x0000 on reset).
+ * Objects: 0x1000 device type 0x00020192, 0x1001, 0x1017, 0x1018:0..4,
+ * 0x603F, 0x6040, 0x6041, 0x605A, 0x6060, 0x6061, 0x6064, 0x606C, 0x6071,
+ * 0x6072, 0x6076 (mN m), 0x6077, 0x1400, 0x1600, 0x1800, 0x1801, 0x1A00, 0x1A01.
+ */
+#ifndef WMR_SIM_CIA402_DRIVE_HPP
+#define WMR_SIM_CIA402_DRIVE_HPP
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace wmr::sim {
+
+struct CanFrame {
+    uint32_t id = 0;
+    uint8_t dlc = 0;
+    std::array<uint8_t, 8> data{};
+};
+
+enum class NmtState : uint8_t { Initialising = 0x00, Stopped = 0x04, Operational = 0x05, PreOperational = 0x7F };
+
+enum class PowerState {
+    NotReady,
+    SwitchOnDisabled,
+    ReadyToSwitchOn,
+    SwitchedOn,
+    OperationEnabled,
+    QuickStopActive,
+    FaultReactionActive,
+    Fault,
+};
+
+struct DriveSettings {
+    uint8_t node_id = 1;
+    uint32_t rated_torque_mnm = 10000;   /* 0x6076 */
+    int32_t encoder_counts_per_rev = 16384;
+    uint32_t serial = 1;                 /* 0x1018:4 */
+};
+
+class Cia402Drive {
+public:
+    explicit Cia402Drive(const DriveSettings &s);
+
+    /* Power-on: NMT initialising -> boot-up frame -> pre-operational. */
+    void power_on(std::vector<CanFrame> &out);
+
+    /* Any frame from the bus except SYNC (NMT, SDO, RPDO; others ignored). */
+    void on_frame(const CanFrame &f, std::vector<CanFrame> &out);
+
+    /* SYNC, in two halves so the server can move the plant in between:
+     * sync_apply() takes in the buffered synchronous RPDO data;
+     * sync_transmit() sends the TPDOs due at this SYNC. */
+    void sync_apply(std::vector<CanFrame> &out);
+    void sync_transmit(std::vector<CanFrame> &out);
+
+    /* The heartbeat frame (the server calls it every heartbeat_ms()). */
+    CanFrame heartbeat() const;
+    uint16_t heartbeat_ms() const { return heartbeat_ms_; }
+
+    /* Plant coupling, in the drive's own sense (the server applies motor_sign).
+     * Motor torque the drive applies now [N m]. */
+    double torque_nm() const;
+    void set_feedback(int32_t position_counts, int32_t velocity_counts_s);
+
+    /* Injected fault: EMCY with code, then Fault. */
+    void inject_fault(uint16_t error_code, std::vector<CanFrame> &out);
+
+    NmtState nmt() const { return nmt_; }
+    PowerState power() const { return power_; }
+    uint16_t statusword() const;
+    uint8_t node_id() const { return node_; }
+    bool booted() const { return nmt_ != NmtState::Initialising; }
+    uint64_t sdo_aborts() const { return sdo_aborts_; }
+
+private:
+    struct Pdo {
+        uint32_t cob_id = 0x80000000u;
+        uint8_t type = 255;
+        uint8_t count = 0;          /* mapping entries */
+        std::array<uint32_t, 8> map{};
+        uint8_t sync_counter = 0;
+        bool pending = false;       /* RPDO data waiting for SYNC */
+        std::array<uint8_t, 8> buf{};
+    };
+
+    void reset_communication();
+    void reset_application();
+    void sdo(const CanFrame &f, std::vector<CanFrame> &out);
+    uint32_t sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uint8_t *size) const;
+    uint32_t sdo_write(uint16_t index, uint8_t sub, uint32_t value, uint8_t size, bool size_given);
+    uint32_t pdo_write(Pdo &p, bool rx, bool mapping, uint8_t sub, uint32_t value);
+    bool object_size(uint16_t index, uint8_t sub, bool rx, uint8_t *bits) const;
+    void rpdo_unpack(const Pdo &p, const uint8_t *data);
+    void write_object(uint16_t index, uint32_t value);
+    uint32_t read_object(uint16_t index) const;
+    void controlword(uint16_t cw);
+    void emcy(uint16_t code, uint8_t reg, std::vector<CanFrame> &out);
+
+    uint8_t node_;
+    DriveSettings s_;
+    NmtState nmt_ = NmtState::Initialising;
+    PowerState power_ = PowerState::NotReady;
+    uint16_t heartbeat_ms_ = 0;
+    uint16_t cw_ = 0;
+    int8_t mode_ = 0;          /* 0x6060 */
+    int16_t target_pm_ = 0;    /* 0x6071 */
+    uint16_t max_torque_pm_ = 3000; /* 0x6072 */
+    int16_t qs_option_ = 6;    /* 0x605A */
+    uint16_t error_code_ = 0;  /* 0x603F */
+    uint8_t error_register_ = 0; /* 0x1001 */
+    int32_t position_ = 0;
+    int32_t velocity_ = 0;
+    Pdo rpdo_;
+    Pdo tpdo_[2];
+    uint64_t sdo_aborts_ = 0;
+    std::vector<CanFrame> *late_out_ = nullptr;
+};
+
+const char *power_state_name(PowerState s);
+
+} // namespace wmr::sim
+
+#endif

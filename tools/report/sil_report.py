@@ -1,0 +1,297 @@
+#!/usr/bin/python3
+"""Report of the SIL experiments (section 6 of Kim & Moon 2003).
+
+Reads the manifest written by tools/sil/run-experiments (runs.json: for each
+run its name, scenario, mode and the wmr-sil JSON summary and CSV time
+series), and writes into --out:
+
+  report.md          our figures beside the paper's, every run, the
+                     torque-bound variant (scaling off vs each mode)
+  fig_*.png          velocity reference vs tracked, torques with the limits,
+                     path reference vs tracked (the paper's Figs. 6-9)
+
+Usage: sil_report.py --manifest OUT/runs.json --out OUT
+Needs numpy and matplotlib (Debian's python3-numpy, python3-matplotlib).
+"""
+import argparse
+import json
+import math
+import os
+import sys
+
+import numpy as np
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+# The paper's printed figures (section 6; NOTES.md: the "scaler" is eta^2).
+PAPER = {
+    "s1": {"peak_nm": 35.84, "scaler": 0.84, "duration_s": 18.58, "err": (0.015, 0.005, 0.0)},
+    "s2": {"peak_nm": 40.92, "scaler": 0.73, "duration_s": None, "err": (-0.020, 0.011, 0.0)},
+}
+SCENARIO_TITLE = {
+    "s1": "Scenario 1: no load, 17 s nominal",
+    "s2": "Scenario 2: 20 kg load, 17 s nominal",
+    "tb": "Torque-bound variant (shorter nominal duration)",
+}
+
+
+def load_csv(path):
+    data = np.genfromtxt(path, delimiter=",", names=True)
+    return data
+
+
+def fmt(v, spec=".3f"):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return format(v, spec)
+
+
+def err_triplet(x, y, th_deg):
+    return "(%+.4f m, %+.4f m, %+.2f deg)" % (x, y, th_deg)
+
+
+def fig_velocity(d, title, path):
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    ax[0].plot(d["t_s"], d["ref_v_m_s"], "k--", lw=1.5, label="reference")
+    ax[0].plot(d["t_s"], d["true_v_m_s"], "C0", lw=1, label="tracked (true plant)")
+    ax[0].plot(d["t_s"], d["est_v_m_s"], "C1", lw=0.6, alpha=0.7, label="estimate (encoders)")
+    ax[0].set_ylabel("forward speed v_y [m/s]")
+    ax[0].legend(loc="best", fontsize=8)
+    ax[0].grid(alpha=0.3)
+    ax[1].plot(d["t_s"], d["ref_w_rad_s"], "k--", lw=1.5, label="reference")
+    ax[1].plot(d["t_s"], d["true_w_rad_s"], "C0", lw=1, label="tracked (true plant)")
+    ax[1].set_ylabel("yaw rate w_z [rad/s]")
+    ax[1].set_xlabel("t [s]")
+    ax[1].legend(loc="best", fontsize=8)
+    ax[1].grid(alpha=0.3)
+    fig.suptitle(title + ": velocity reference and tracking")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig_torques(d, title, path, tau_min, tau_max):
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for i, name in ((0, "right (wheel 1)"), (1, "left (wheel 2)")):
+        a = ax[i]
+        a.plot(d["t_s"], d["tau_cmd_%d_nm" % i], "C0", lw=1, label="commanded")
+        a.plot(d["t_s"], d["tau_ff_%d_nm" % i], "C1--", lw=1, label="feed-forward")
+        a.plot(d["t_s"], d["tau_fb_%d_nm" % i], "C2", lw=0.6, alpha=0.8, label="feedback")
+        a.axhline(tau_max, color="r", lw=1.2, ls=":", label="limits")
+        a.axhline(tau_min, color="r", lw=1.2, ls=":")
+        lo = min(tau_min, float(np.min(d["tau_cmd_%d_nm" % i])))
+        hi = max(tau_max, float(np.max(d["tau_cmd_%d_nm" % i])))
+        a.set_ylim(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo))
+        a.set_ylabel("motor torque %s [N m]" % name, fontsize=8)
+        a.grid(alpha=0.3)
+        a.legend(loc="best", fontsize=7, ncol=4)
+    ax[1].set_xlabel("t [s]")
+    fig.suptitle(title + ": drive torques and limits")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig_path(runs, title, path):
+    """runs: list of (label, data)."""
+    fig, ax = plt.subplots(1, 1, figsize=(6, 7))
+    d0 = runs[0][1]
+    ax.plot(d0["ref_x_m"], d0["ref_y_m"], "k--", lw=2, label="reference")
+    for k, (label, d) in enumerate(runs):
+        ax.plot(d["true_x_m"], d["true_y_m"], "C%d" % k, lw=1, label="tracked: " + label)
+    ax.plot(d0["ref_x_m"][0], d0["ref_y_m"][0], "go", label="start")
+    ax.plot(d0["ref_x_m"][-1], d0["ref_y_m"][-1], "rs", label="goal")
+    ax.set_xlabel("x in F [m]")
+    ax.set_ylabel("y in F [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(title + ": path", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig_compare_torque(runs, title, path, tau_min, tau_max):
+    fig, ax = plt.subplots(len(runs), 1, figsize=(8, 2.2 * len(runs) + 1), sharex=True, squeeze=False)
+    for k, (label, d) in enumerate(runs):
+        a = ax[k][0]
+        a.plot(d["t_s"], d["tau_cmd_0_nm"], "C0", lw=1, label="right")
+        a.plot(d["t_s"], d["tau_cmd_1_nm"], "C3", lw=1, label="left")
+        a.axhline(tau_max, color="r", lw=1.2, ls=":")
+        a.axhline(tau_min, color="r", lw=1.2, ls=":")
+        a.set_ylabel("[N m]")
+        a.set_title("scaling %s" % label, fontsize=9)
+        a.grid(alpha=0.3)
+        a.legend(loc="upper right", fontsize=7)
+    ax[-1][0].set_xlabel("t [s]")
+    fig.suptitle(title + ": commanded torque per scaling mode (limits dotted)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--manifest", required=True, help="runs.json from tools/sil/run-experiments")
+    ap.add_argument("--out", required=True, help="output directory for report.md and the PNGs")
+    args = ap.parse_args(argv)
+    with open(args.manifest) as f:
+        manifest = json.load(f)
+    base = os.path.dirname(os.path.abspath(args.manifest))
+    os.makedirs(args.out, exist_ok=True)
+
+    runs = []
+    for r in manifest["runs"]:
+        jpath = os.path.join(base, r["json"])
+        with open(jpath) as f:
+            summary = json.load(f)
+        csv = os.path.join(base, r["csv"]) if r.get("csv") else None
+        runs.append({"name": r["name"], "scenario": r["scenario"], "mode": r["mode"], "s": summary, "csv": csv})
+
+    def find(scn, mode):
+        for r in runs:
+            if r["scenario"] == scn and r["mode"] == mode:
+                return r
+        return None
+
+    main_mode = manifest.get("main_mode", "online")
+    lines = []
+    w = lines.append
+    w("# SIL experiments: Kim & Moon (2003), section 6")
+    w("")
+    w("Generated by `tools/report/sil_report.py` from the runs of `tools/sil/run-experiments`.")
+    w("Controller: the firmware's step function (`wmr_step`); robot: the independent plant")
+    w("simulator (`sim/`, docs/sim.md), in lock-step in one process (`wmr-sil`).")
+    w("")
+    w("Seed %s; sensor noise %s rad/s on the wheel speeds and %s counts of encoder jitter;"
+      % (manifest.get("seed", "?"), fmt(runs[0]["s"]["velocity_noise_rad_s"], "g"),
+         fmt(runs[0]["s"]["encoder_noise_counts"], "g")))
+    w("modelling uncertainty %s %% (plant masses, inertias, friction off from the controller's"
+      % fmt(runs[0]["s"]["uncertainty_percent"], "g"))
+    w("configuration). Plans: %s." % manifest.get("planner", "?"))
+    w("Errors are the TRUE plant pose minus the goal at the end of the run.")
+    w("")
+    w("## Our figures beside the paper's")
+    w("")
+    w("Scaler = eta^2 of (4-7) (NOTES.md: the paper's printed scaler is eta^2 and the run")
+    w("time divides by eta). \"Run\" columns: the %s scaling mode." % main_mode)
+    w("")
+    w("| | nominal peak torque | scaler eta^2 | scaled duration T/eta | run duration | final error (x_e, y_e, theta_e) |")
+    w("|---|---|---|---|---|---|")
+    for scn in ("s1", "s2"):
+        p = PAPER[scn]
+        w("| paper, %s | %.2f N m | %.2f | %s | %s | %s |" % (
+            "scenario 1 (no load)" if scn == "s1" else "scenario 2 (20 kg)", p["peak_nm"], p["scaler"],
+            fmt(p["duration_s"], ".2f") + " s" if p["duration_s"] else "not given",
+            fmt(p["duration_s"], ".2f") + " s" if p["duration_s"] else "not given",
+            "(%+.3f m, %+.3f m, %g deg)" % p["err"]))
+        r = find(scn, main_mode)
+        if r is None:
+            w("| ours, %s | (not run) | | | | |" % scn)
+            continue
+        s = r["s"]
+        w("| ours, %s | %.2f N m | %.3f | %.2f s | %.2f s | %s |" % (
+            "scenario 1" if scn == "s1" else "scenario 2", s["nominal_peak_nm"], s["eta_paper_squared"],
+            s["scaled_duration_paper_s"], s["run_duration_s"],
+            err_triplet(s["final_error_x_m"], s["final_error_y_m"], s["final_error_theta_deg"])))
+    w("")
+    s1 = find("s1", main_mode)
+    if s1 is not None:
+        s = s1["s"]
+        w("Why our peak differs from 35.84 N m: with Table 1's masses, gear ratio 4 and wheel radius")
+        w("0.18 m, the 17 s run needs only %.2f N m at the motor (nominal peak of our model), eta^2 = %.3f."
+          % (s["nominal_peak_nm"], s["eta_paper_squared"]))
+        if s["eta_paper_squared"] >= 1.0:
+            w("The limit does not bind: the paper's rule (4-7) would *shorten* the run (T/eta = %.2f s)."
+              % s["scaled_duration_paper_s"])
+        w("A physically consistent model of Table 1 cannot reach the paper's 35.84 N m on a 17 s run")
+        w("(NOTES.md, last section), so the scaling is shown where the limit binds: the")
+        w("torque-bound variant below.")
+        w("")
+
+    w("## Torque-bound variant: scaling off vs each mode")
+    w("")
+    tb_any = [r for r in runs if r["scenario"] == "tb"]
+    if tb_any:
+        s = tb_any[0]["s"]
+        w("Same path, nominal duration %.2f s: nominal peak %.2f N m = %.2f x the limit %.0f N m;"
+          % (s["nominal_duration_s"], s["nominal_peak_nm"], s["nominal_peak_nm"] / s["tau_max_nm"], s["tau_max_nm"]))
+        w("eta_paper = %.4f (eta^2 = %.4f), eta_exact = %.4f, T/eta_paper = %.2f s."
+          % (s["eta_paper"], s["eta_paper_squared"], s["eta_exact"], s["scaled_duration_paper_s"]))
+        w("")
+    w("| scenario | mode | run duration | peak commanded | step saturations (cycles) | drive clamps | max tracking error | rms tracking error | final error (x_e, y_e, theta_e) | state |")
+    w("|---|---|---|---|---|---|---|---|---|---|")
+    order = {"off": 0, "paper": 1, "online": 2, "time-optimal": 3}
+    for scn in ("tb", "s1", "s2"):
+        for r in sorted([r for r in runs if r["scenario"] == scn], key=lambda r: order.get(r["mode"], 9)):
+            s = r["s"]
+            w("| %s | %s | %.2f s | %.2f N m | %d | %d | %.4f m | %.4f m | %s | %s%s |" % (
+                scn, r["mode"], s["run_duration_s"], s["peak_cmd_nm"], s["saturation_count"],
+                s["plant_clamp_count"], s["max_tracking_error_m"], s["rms_tracking_error_m"],
+                err_triplet(s["final_error_x_m"], s["final_error_y_m"], s["final_error_theta_deg"]),
+                s["final_state"], "" if s["fault"] == "NONE" else " (" + s["fault"] + ")"))
+        if scn == "tb":
+            w("")
+            w("Scenarios 1 and 2 in every mode, for completeness:")
+            w("")
+            w("| scenario | mode | run duration | peak commanded | step saturations (cycles) | drive clamps | max tracking error | rms tracking error | final error (x_e, y_e, theta_e) | state |")
+            w("|---|---|---|---|---|---|---|---|---|---|")
+    w("")
+    tb_off, tb_on = find("tb", "off"), find("tb", main_mode)
+    if tb_off and tb_on:
+        a, b = tb_off["s"], tb_on["s"]
+        w("What scaling buys on the torque-bound run: with scaling off the step clips the torque in %d"
+          % a["saturation_count"])
+        w("cycles and the robot trails the reference by up to %.3f m (final error %.4f m);"
+          % (a["max_tracking_error_m"], a["final_position_error_m"]))
+        w("with %s scaling it clips in %d cycles, trails by at most %.3f m and ends %.4f m from the goal,"
+          % (main_mode, b["saturation_count"], b["max_tracking_error_m"], b["final_position_error_m"]))
+        w("taking %.2f s instead of the nominal %.2f s." % (b["run_duration_s"], b["nominal_duration_s"]))
+        w("")
+
+    # figures
+    w("## Figures")
+    w("")
+    figs = []
+    for scn in ("s1", "s2", "tb"):
+        r = find(scn, main_mode)
+        if r is None or not r["csv"]:
+            continue
+        d = load_csv(r["csv"])
+        t = SCENARIO_TITLE[scn] + " (%s)" % main_mode
+        s = r["s"]
+        fv, ft = "fig_%s_velocity.png" % scn, "fig_%s_torque.png" % scn
+        fig_velocity(d, t, os.path.join(args.out, fv))
+        fig_torques(d, t, os.path.join(args.out, ft), s["tau_min_nm"], s["tau_max_nm"])
+        path_runs = [(main_mode, d)]
+        if scn == "tb":
+            off = find("tb", "off")
+            if off and off["csv"]:
+                path_runs.append(("scaling off", load_csv(off["csv"])))
+        fp = "fig_%s_path.png" % scn
+        fig_path(path_runs, SCENARIO_TITLE[scn], os.path.join(args.out, fp))
+        figs += [(t + ": velocity", fv), (t + ": torques", ft), (SCENARIO_TITLE[scn] + ": path", fp)]
+    tb_runs = [(r["mode"], load_csv(r["csv"])) for r in sorted(
+        [r for r in runs if r["scenario"] == "tb" and r["csv"]], key=lambda r: order.get(r["mode"], 9))]
+    if tb_runs:
+        s = find("tb", tb_runs[0][0])["s"]
+        fc = "fig_tb_modes_torque.png"
+        fig_compare_torque(tb_runs, SCENARIO_TITLE["tb"], os.path.join(args.out, fc), s["tau_min_nm"], s["tau_max_nm"])
+        figs.append((SCENARIO_TITLE["tb"] + ": torque per mode", fc))
+    for title, f in figs:
+        w("### %s" % title)
+        w("")
+        w("![%s](%s)" % (title, f))
+        w("")
+    with open(os.path.join(args.out, "report.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    print("sil_report: wrote %s and %d figures" % (os.path.join(args.out, "report.md"), len(figs)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
