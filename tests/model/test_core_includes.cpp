@@ -5,7 +5,6 @@
 
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <set>
 #include <string>
 #include <vector>
@@ -34,8 +33,6 @@ std::vector<fs::path> files_in(const fs::path &dir, const std::string &ext)
 /* The offending include lines of one file ("path:line: text"). */
 std::vector<std::string> bad_includes(const fs::path &file)
 {
-    static const std::regex inc(R"(^\s*#\s*include\s*([<"])([^>"]+)[>"])");
-    static const std::regex any_inc(R"(^\s*#\s*include\b)");
     std::vector<std::string> bad;
     std::ifstream in(file);
     std::string line;
@@ -57,15 +54,23 @@ std::vector<std::string> bad_includes(const fs::path &file)
                 code += line[i];
             }
         }
-        std::smatch m;
-        if (std::regex_search(code, m, inc)) {
-            const std::string name = m[2];
-            const bool ok = (m[1] == "<" && kAllowed.count(name) != 0u) ||
-                            (m[1] == "\"" && name.rfind("wmr/", 0) == 0 && name.find("..") == std::string::npos);
-            if (!ok) bad.push_back(file.string() + ":" + std::to_string(n) + ": " + line);
-        } else if (std::regex_search(code, any_inc)) {
+        /* a preprocessor include: optional blanks, '#', blanks, "include" */
+        size_t i = code.find_first_not_of(" \t");
+        if (i == std::string::npos || code[i] != '#') continue;
+        i = code.find_first_not_of(" \t", i + 1u);
+        if (i == std::string::npos || code.compare(i, 7, "include") != 0) continue;
+        i = code.find_first_not_of(" \t", i + 7u);
+        const char open = (i == std::string::npos) ? '\0' : code[i];
+        const char close = (open == '<') ? '>' : (open == '"') ? '"' : '\0';
+        const size_t end = (close != '\0') ? code.find(close, i + 1u) : std::string::npos;
+        if (end == std::string::npos) {
             bad.push_back(file.string() + ":" + std::to_string(n) + ": (macro include) " + line);
+            continue;
         }
+        const std::string name = code.substr(i + 1u, end - i - 1u);
+        const bool ok = (open == '<' && kAllowed.count(name) != 0u) ||
+                        (open == '"' && name.rfind("wmr/", 0) == 0 && name.find("..") == std::string::npos);
+        if (!ok) bad.push_back(file.string() + ":" + std::to_string(n) + ": " + line);
     }
     return bad;
 }
