@@ -96,12 +96,14 @@ def fig_torques(d, title, path, tau_min, tau_max):
 
 
 def fig_path(runs, title, path):
-    """runs: list of (label, data)."""
-    fig, ax = plt.subplots(1, 1, figsize=(6, 7))
+    """runs: list of (label, data). Left: the path in F; right: the tracking error over time."""
+    fig, (ax, ae) = plt.subplots(1, 2, figsize=(11, 6), gridspec_kw={"width_ratios": [1, 1.3]})
     d0 = runs[0][1]
     ax.plot(d0["ref_x_m"], d0["ref_y_m"], "k--", lw=2, label="reference")
     for k, (label, d) in enumerate(runs):
         ax.plot(d["true_x_m"], d["true_y_m"], "C%d" % k, lw=1, label="tracked: " + label)
+        e = np.hypot(d["true_x_m"] - d["ref_x_m"], d["true_y_m"] - d["ref_y_m"]) * 1000.0
+        ae.plot(d["t_s"], e, "C%d" % k, lw=1, label=label)
     ax.plot(d0["ref_x_m"][0], d0["ref_y_m"][0], "go", label="start")
     ax.plot(d0["ref_x_m"][-1], d0["ref_y_m"][-1], "rs", label="goal")
     ax.set_xlabel("x in F [m]")
@@ -109,7 +111,13 @@ def fig_path(runs, title, path):
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    ax.set_title(title + ": path", fontsize=10)
+    ax.set_title("path reference and tracked (true plant)", fontsize=10)
+    ae.set_xlabel("t [s]")
+    ae.set_ylabel("|true position - reference position| [mm]")
+    ae.grid(alpha=0.3)
+    ae.legend(loc="best", fontsize=8)
+    ae.set_title("position tracking error", fontsize=10)
+    fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -128,7 +136,7 @@ def fig_compare_torque(runs, title, path, tau_min, tau_max):
         a.grid(alpha=0.3)
         a.legend(loc="upper right", fontsize=7)
     ax[-1][0].set_xlabel("t [s]")
-    fig.suptitle(title + ": commanded torque per scaling mode (limits dotted)")
+    fig.suptitle("Torque-bound variant: commanded torque per scaling mode (limits dotted)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -178,7 +186,9 @@ def main(argv):
     w("## Our figures beside the paper's")
     w("")
     w("Scaler = eta^2 of (4-7) (NOTES.md: the paper's printed scaler is eta^2 and the run")
-    w("time divides by eta). \"Run\" columns: the %s scaling mode." % main_mode)
+    w("time divides by eta). Our rows: the %s mode (the default: it keeps the nominal time law" % main_mode)
+    w("while the limits leave room) and the paper's constant-eta mode (eta > 1 shortens the run,")
+    w("within the configured speed and acceleration caps).")
     w("")
     w("| | nominal peak torque | scaler eta^2 | scaled duration T/eta | run duration | final error (x_e, y_e, theta_e) |")
     w("|---|---|---|---|---|---|")
@@ -189,15 +199,16 @@ def main(argv):
             fmt(p["duration_s"], ".2f") + " s" if p["duration_s"] else "not given",
             fmt(p["duration_s"], ".2f") + " s" if p["duration_s"] else "not given",
             "(%+.3f m, %+.3f m, %g deg)" % p["err"]))
-        r = find(scn, main_mode)
-        if r is None:
-            w("| ours, %s | (not run) | | | | |" % scn)
-            continue
-        s = r["s"]
-        w("| ours, %s | %.2f N m | %.3f | %.2f s | %.2f s | %s |" % (
-            "scenario 1" if scn == "s1" else "scenario 2", s["nominal_peak_nm"], s["eta_paper_squared"],
-            s["scaled_duration_paper_s"], s["run_duration_s"],
-            err_triplet(s["final_error_x_m"], s["final_error_y_m"], s["final_error_theta_deg"])))
+        for mode in (main_mode, "paper"):
+            r = find(scn, mode)
+            if r is None:
+                w("| ours, %s, %s scaling | (not run) | | | | |" % (scn, mode))
+                continue
+            s = r["s"]
+            w("| ours, %s, %s scaling | %.2f N m | %.3f | %.2f s | %.2f s | %s |" % (
+                "scenario 1" if scn == "s1" else "scenario 2", mode, s["nominal_peak_nm"], s["eta_paper_squared"],
+                s["scaled_duration_paper_s"], s["run_duration_s"],
+                err_triplet(s["final_error_x_m"], s["final_error_y_m"], s["final_error_theta_deg"])))
     w("")
     s1 = find("s1", main_mode)
     if s1 is not None:
@@ -253,6 +264,15 @@ def main(argv):
         w("taking %.2f s instead of the nominal %.2f s." % (b["run_duration_s"], b["nominal_duration_s"]))
         w("")
 
+    bench = os.path.join(base, "bench_sil.txt")
+    if os.path.exists(bench):
+        w("## Speed of the in-process SIL (bench_sil, scenario 1)")
+        w("")
+        w("```")
+        with open(bench) as f:
+            w(f.read().rstrip())
+        w("```")
+        w("")
     # figures
     w("## Figures")
     w("")
