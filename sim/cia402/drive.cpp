@@ -45,11 +45,6 @@ CanFrame make(uint32_t id, uint8_t dlc)
     return f;
 }
 
-int32_t as_i32(uint32_t v)
-{
-    return v <= 0x7FFFFFFFu ? static_cast<int32_t>(v) : static_cast<int32_t>(v - 0x80000000u) - 0x7FFFFFFF - 1;
-}
-
 int16_t as_i16(uint32_t v)
 {
     const uint32_t u = v & 0xFFFFu;

@@ -20,3 +20,8 @@ foreach(bad unknown_id wrong_length)
             ${PROJECT_SOURCE_DIR}/tools/wmr.dbc ${CMAKE_CURRENT_SOURCE_DIR}/data/${bad}.log)
   set_tests_properties(hal_dbc_rejects_${bad} PROPERTIES LABELS "unit;hal" WILL_FAIL TRUE)
 endforeach()
+
+# The simulated drive of sim/cia402 on its own and against the master, with the plant.
+if(TARGET wmr_sim_cia402 AND TARGET wmr_plant)
+  wmr_add_gtest(test_sim_drive SOURCES test_sim_drive.cpp LIBS wmr_sim_cia402 wmr_plant wmr_cia402 wmr_io LABELS hal)
+endif()

@@ -1,0 +1,505 @@
+// wmr-sim-drives: the plant simulator as the two CiA 402 drives on a SocketCAN
+// interface (docs/can.md, "Simulated drives").
+//
+//   wmr-sim-drives --iface vcan0 --config C [--lockstep | --realtime] [--seed N]
+//                  [--duration S] [--exit-on-stop]
+//                  [--heartbeat-stop D:T] [--fault D:T[:CODE]] [--drop-tpdo D:T:K]
+//                  [--rated-torque-mnm V] [--summary FILE]
+//
+// D is the drive (wheel) index, 0 right, 1 left; T a plant time in seconds.
+// Lock-step: the plant advances one control period (1 / loop.rate_hz) on each
+// SYNC, then the drives sample it and send their TPDOs: deterministic, as fast
+// as the master sends SYNC. Real time: the plant advances on the wall clock;
+// SYNC only samples it. Heartbeats are always on the wall clock (CLOCK_MONOTONIC).
+// Exit: --duration seconds of wall time, SIGINT/SIGTERM, or with --exit-on-stop
+// once both drives have left NMT Operational after having been in it. A JSON
+// summary goes to stdout (and to --summary FILE).
+#include <fcntl.h>
+#include <net/if.h>
+#include <poll.h>
+#include <sys/ioctl.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <linux/can.h>
+#include <linux/can/raw.h>
+
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "drive.hpp"
+#include "wmr/plant.hpp"
+
+extern "C" {
+#include "wmr/config.h"
+}
+
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+
+void on_signal(int) { g_stop = 1; }
+
+int64_t mono_ns()
+{
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+struct Injection {
+    enum Kind { HeartbeatStop, Fault, DropTpdo } kind;
+    unsigned drive = 0;
+    double t_s = 0.0;
+    uint32_t arg = 0; // EMCY code, or cycles to drop
+    bool done = false;
+};
+
+struct Options {
+    std::string iface = "vcan0";
+    std::string config;
+    bool lockstep = true;
+    uint64_t seed = 1;
+    double duration_s = 0.0; // 0: no limit
+    bool exit_on_stop = false;
+    long rated_override_mnm = -1;
+    std::string summary;
+    std::vector<Injection> inject;
+};
+
+[[noreturn]] void usage(const char *msg)
+{
+    std::fprintf(stderr,
+                 "wmr-sim-drives: %s\n"
+                 "usage: wmr-sim-drives --iface IFACE --config FILE [--lockstep | --realtime] [--seed N]\n"
+                 "         [--duration S] [--exit-on-stop] [--heartbeat-stop D:T] [--fault D:T[:CODE]]\n"
+                 "         [--drop-tpdo D:T:K] [--rated-torque-mnm V] [--summary FILE]\n",
+                 msg);
+    std::exit(2);
+}
+
+Injection parse_injection(Injection::Kind kind, const std::string &opt, const std::string &v)
+{
+    Injection in{kind};
+    unsigned d = 0;
+    double t = 0.0;
+    unsigned long a = 0;
+    char extra = 0;
+    int n = 0;
+    if (kind == Injection::DropTpdo) {
+        n = std::sscanf(v.c_str(), "%u:%lf:%lu%c", &d, &t, &a, &extra);
+        if (n != 3 || a == 0) {
+            usage((opt + " wants D:T:K (drive 0|1, plant time s, cycles >= 1), got '" + v + "'").c_str());
+        }
+    } else if (kind == Injection::Fault) {
+        n = std::sscanf(v.c_str(), "%u:%lf:%lx%c", &d, &t, &a, &extra);
+        if (n == 2) {
+            a = 0x2310; // continuous over-current, device output side
+        } else if (n != 3 || a == 0 || a > 0xFFFF) {
+            usage((opt + " wants D:T[:CODE] (CODE hex 1..FFFF), got '" + v + "'").c_str());
+        }
+    } else {
+        n = std::sscanf(v.c_str(), "%u:%lf%c", &d, &t, &extra);
+        if (n != 2) {
+            usage((opt + " wants D:T, got '" + v + "'").c_str());
+        }
+    }
+    if (d > 1 || !(t >= 0.0)) {
+        usage((opt + ": drive must be 0 or 1 and T >= 0, got '" + v + "'").c_str());
+    }
+    in.drive = d;
+    in.t_s = t;
+    in.arg = static_cast<uint32_t>(a);
+    return in;
+}
+
+Options parse(int argc, char **argv)
+{
+    Options o;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        auto val = [&]() -> std::string {
+            if (i + 1 >= argc) {
+                usage((a + " needs a value").c_str());
+            }
+            return argv[++i];
+        };
+        if (a == "--iface") {
+            o.iface = val();
+        } else if (a == "--config") {
+            o.config = val();
+        } else if (a == "--lockstep") {
+            o.lockstep = true;
+        } else if (a == "--realtime") {
+            o.lockstep = false;
+        } else if (a == "--seed") {
+            o.seed = std::strtoull(val().c_str(), nullptr, 0);
+        } else if (a == "--duration") {
+            o.duration_s = std::atof(val().c_str());
+        } else if (a == "--exit-on-stop") {
+            o.exit_on_stop = true;
+        } else if (a == "--rated-torque-mnm") {
+            o.rated_override_mnm = std::atol(val().c_str());
+        } else if (a == "--summary") {
+            o.summary = val();
+        } else if (a == "--heartbeat-stop") {
+            o.inject.push_back(parse_injection(Injection::HeartbeatStop, a, val()));
+        } else if (a == "--fault") {
+            o.inject.push_back(parse_injection(Injection::Fault, a, val()));
+        } else if (a == "--drop-tpdo") {
+            o.inject.push_back(parse_injection(Injection::DropTpdo, a, val()));
+        } else {
+            usage(("unknown option '" + a + "'").c_str());
+        }
+    }
+    if (o.config.empty()) {
+        usage("--config is required");
+    }
+    return o;
+}
+
+int open_can(const std::string &ifname)
+{
+    const int fd = socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
+    if (fd < 0) {
+        std::fprintf(stderr, "wmr-sim-drives: %s: socket(PF_CAN): %s\n", ifname.c_str(), std::strerror(errno));
+        return -1;
+    }
+    ifreq ifr{};
+    if (ifname.size() >= sizeof ifr.ifr_name) {
+        std::fprintf(stderr, "wmr-sim-drives: interface name '%s' too long\n", ifname.c_str());
+        close(fd);
+        return -1;
+    }
+    std::memcpy(ifr.ifr_name, ifname.c_str(), ifname.size());
+    if (ioctl(fd, SIOCGIFINDEX, &ifr) < 0) {
+        std::fprintf(stderr, "wmr-sim-drives: interface '%s': %s\n", ifname.c_str(), std::strerror(errno));
+        close(fd);
+        return -1;
+    }
+    sockaddr_can addr{};
+    addr.can_family = AF_CAN;
+    addr.can_ifindex = ifr.ifr_ifindex;
+    if (bind(fd, reinterpret_cast<sockaddr *>(&addr), sizeof addr) < 0) {
+        std::fprintf(stderr, "wmr-sim-drives: bind '%s': %s\n", ifname.c_str(), std::strerror(errno));
+        close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+struct Server {
+    Options opt;
+    wmr_params params{};
+    wmr::sim::Plant *plant = nullptr;
+    std::vector<wmr::sim::Cia402Drive> drives;
+    int fd = -1;
+    double dt_s = 0.001;
+    uint64_t syncs = 0;
+    uint64_t tx = 0, rx = 0, tx_dropped = 0, rx_other = 0;
+    int64_t next_hb_ns[2] = {0, 0};
+    bool hb_muted[2] = {false, false};
+    uint32_t drop_left[2] = {0, 0};
+    bool was_operational = false;
+    std::vector<wmr::sim::CanFrame> out;
+
+    void send_all()
+    {
+        for (const auto &f : out) {
+            can_frame cf{};
+            cf.can_id = f.id;
+            cf.len = f.dlc;
+            std::memcpy(cf.data, f.data.data(), 8);
+            const ssize_t n = send(fd, &cf, sizeof cf, MSG_DONTWAIT);
+            if (n == static_cast<ssize_t>(sizeof cf)) {
+                ++tx;
+            } else {
+                ++tx_dropped; // ENOBUFS / EAGAIN: dropped and counted, never blocking
+            }
+        }
+        out.clear();
+    }
+
+    void feedback_from_plant()
+    {
+        for (unsigned i = 0; i < 2; ++i) {
+            const int32_t sign = params.drive.motor_sign[i];
+            const uint32_t pos = static_cast<uint32_t>(plant->encoder_counts(i));
+            const int32_t p = sign < 0 ? static_cast<int32_t>(0u - pos) : static_cast<int32_t>(pos);
+            const int32_t v = sign * plant->motor_velocity_counts_s(i);
+            drives[i].set_feedback(p, v);
+        }
+    }
+
+    void torque_to_plant()
+    {
+        double tau[2];
+        for (unsigned i = 0; i < 2; ++i) {
+            tau[i] = static_cast<double>(params.drive.motor_sign[i]) * drives[i].torque_nm();
+        }
+        plant->apply_torque(tau);
+    }
+
+    void run_injections()
+    {
+        const double t = plant->time_s();
+        for (auto &in : opt.inject) {
+            if (in.done || t + 1e-12 < in.t_s) {
+                continue;
+            }
+            in.done = true;
+            const char *what = "";
+            switch (in.kind) {
+            case Injection::HeartbeatStop:
+                hb_muted[in.drive] = true;
+                what = "heartbeat stopped";
+                break;
+            case Injection::Fault:
+                drives[in.drive].inject_fault(static_cast<uint16_t>(in.arg), out);
+                what = "EMCY + Fault";
+                break;
+            case Injection::DropTpdo:
+                drop_left[in.drive] = in.arg;
+                what = "TPDOs dropped";
+                break;
+            }
+            std::fprintf(stderr,
+                         "wmr-sim-drives: inject t=%.6f s sync=%llu mono_ns=%lld drive=%u node=%u: %s (arg %u)\n", t,
+                         static_cast<unsigned long long>(syncs), static_cast<long long>(mono_ns()), in.drive,
+                         static_cast<unsigned>(drives[in.drive].node_id()), what, static_cast<unsigned>(in.arg));
+        }
+    }
+
+    void on_sync()
+    {
+        ++syncs;
+        for (auto &d : drives) {
+            d.sync_apply(out);
+        }
+        if (opt.lockstep) {
+            torque_to_plant();
+            plant->advance(dt_s);
+        } else {
+            torque_to_plant(); // the plant keeps running on the wall clock with these torques
+        }
+        feedback_from_plant();
+        run_injections();
+        for (unsigned i = 0; i < 2; ++i) {
+            if (drop_left[i] > 0) {
+                --drop_left[i];
+                continue;
+            }
+            drives[i].sync_transmit(out);
+        }
+    }
+
+    void on_can(const can_frame &cf)
+    {
+        ++rx;
+        if (cf.can_id & (CAN_ERR_FLAG | CAN_RTR_FLAG | CAN_EFF_FLAG)) {
+            ++rx_other;
+            return;
+        }
+        wmr::sim::CanFrame f;
+        f.id = cf.can_id & CAN_SFF_MASK;
+        f.dlc = cf.len <= 8 ? cf.len : 8;
+        std::memcpy(f.data.data(), cf.data, f.dlc);
+        if (f.id == 0x080u) {
+            if (f.dlc <= 1) {
+                on_sync();
+            }
+            return;
+        }
+        for (auto &d : drives) {
+            d.on_frame(f, out);
+        }
+    }
+
+    void heartbeats(int64_t now)
+    {
+        for (unsigned i = 0; i < 2; ++i) {
+            const uint16_t ms = drives[i].heartbeat_ms();
+            if (ms == 0) {
+                next_hb_ns[i] = 0;
+                continue;
+            }
+            if (next_hb_ns[i] == 0) {
+                next_hb_ns[i] = now + static_cast<int64_t>(ms) * 1000000LL;
+            }
+            if (now >= next_hb_ns[i]) {
+                if (!hb_muted[i]) {
+                    out.push_back(drives[i].heartbeat());
+                }
+                next_hb_ns[i] += static_cast<int64_t>(ms) * 1000000LL;
+                if (next_hb_ns[i] < now) {
+                    next_hb_ns[i] = now + static_cast<int64_t>(ms) * 1000000LL;
+                }
+            }
+        }
+    }
+
+    bool all_left_operational() const
+    {
+        for (const auto &d : drives) {
+            if (d.nmt() == wmr::sim::NmtState::Operational) {
+                return false;
+            }
+        }
+        return true;
+    }
+
+    int run()
+    {
+        const int64_t start = mono_ns();
+        const int64_t end = opt.duration_s > 0.0 ? start + static_cast<int64_t>(opt.duration_s * 1e9) : INT64_MAX;
+        const int64_t period_ns = static_cast<int64_t>(dt_s * 1e9);
+        int64_t next_tick = start + period_ns;
+        for (auto &d : drives) {
+            d.power_on(out);
+        }
+        send_all();
+        while (!g_stop) {
+            const int64_t now = mono_ns();
+            if (now >= end) {
+                break;
+            }
+            if (!opt.lockstep) {
+                while (now >= next_tick) {
+                    plant->advance(dt_s);
+                    next_tick += period_ns;
+                }
+                feedback_from_plant();
+            }
+            heartbeats(now);
+            send_all();
+            int64_t wake = end;
+            for (unsigned i = 0; i < 2; ++i) {
+                if (next_hb_ns[i] != 0 && next_hb_ns[i] < wake) {
+                    wake = next_hb_ns[i];
+                }
+            }
+            if (!opt.lockstep && next_tick < wake) {
+                wake = next_tick;
+            }
+            int64_t left = wake - now;
+            if (left > 100000000LL) {
+                left = 100000000LL; // look at signals at least every 100 ms
+            }
+            if (left < 0) {
+                left = 0;
+            }
+            pollfd pfd{fd, POLLIN, 0};
+            timespec ts{static_cast<time_t>(left / 1000000000LL), static_cast<long>(left % 1000000000LL)};
+            const int pr = ppoll(&pfd, 1, &ts, nullptr);
+            if (pr < 0 && errno != EINTR) {
+                std::perror("wmr-sim-drives: ppoll");
+                return 1;
+            }
+            for (int burst = 0; burst < 256; ++burst) {
+                can_frame cf{};
+                const ssize_t n = recv(fd, &cf, sizeof cf, MSG_DONTWAIT);
+                if (n < 0) {
+                    if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
+                        std::perror("wmr-sim-drives: recv");
+                        return 1;
+                    }
+                    break;
+                }
+                if (n == static_cast<ssize_t>(sizeof cf)) {
+                    on_can(cf);
+                }
+                send_all();
+            }
+            bool any_op = false;
+            for (const auto &d : drives) {
+                any_op = any_op || d.nmt() == wmr::sim::NmtState::Operational;
+            }
+            was_operational = was_operational || any_op;
+            if (opt.exit_on_stop && was_operational && all_left_operational()) {
+                break;
+            }
+        }
+        return 0;
+    }
+
+    void summary(double wall_s) const
+    {
+        const wmr::sim::Pose p = plant->pose();
+        char buf[640];
+        std::snprintf(buf, sizeof buf,
+                      "{\"mode\":\"%s\",\"syncs\":%llu,\"plant_time_s\":%.9f,\"wall_s\":%.6f,\"x_m\":%.9f,"
+                      "\"y_m\":%.9f,\"theta_rad\":%.9f,\"speed_m_s\":%.9f,\"rx_frames\":%llu,\"tx_frames\":%llu,"
+                      "\"tx_dropped\":%llu,\"rx_other\":%llu,\"sdo_aborts\":[%llu,%llu],\"power\":[\"%s\",\"%s\"]}\n",
+                      opt.lockstep ? "lockstep" : "realtime", static_cast<unsigned long long>(syncs),
+                      plant->time_s(), wall_s, p.x_m, p.y_m, p.theta_rad, plant->speed_m_s(),
+                      static_cast<unsigned long long>(rx), static_cast<unsigned long long>(tx),
+                      static_cast<unsigned long long>(tx_dropped), static_cast<unsigned long long>(rx_other),
+                      static_cast<unsigned long long>(drives[0].sdo_aborts()),
+                      static_cast<unsigned long long>(drives[1].sdo_aborts()),
+                      wmr::sim::power_state_name(drives[0].power()), wmr::sim::power_state_name(drives[1].power()));
+        std::fputs(buf, stdout);
+        std::fflush(stdout);
+        if (!opt.summary.empty()) {
+            FILE *f = std::fopen(opt.summary.c_str(), "w");
+            if (f != nullptr) {
+                std::fputs(buf, f);
+                std::fclose(f);
+            }
+        }
+    }
+};
+
+} // namespace
+
+int main(int argc, char **argv)
+{
+    Server s;
+    s.opt = parse(argc, argv);
+    char err[WMR_ERR_LEN];
+    if (wmr_config_load(s.opt.config.c_str(), &s.params, err, sizeof err) != 0) {
+        std::fprintf(stderr, "wmr-sim-drives: %s\n", err);
+        return 2;
+    }
+    if (!(s.params.loop.rate_hz > 0.0)) {
+        std::fprintf(stderr, "wmr-sim-drives: %s: [loop] rate_hz is %g\n", s.opt.config.c_str(), s.params.loop.rate_hz);
+        return 2;
+    }
+    s.dt_s = 1.0 / s.params.loop.rate_hz;
+    wmr::sim::PlantOptions po;
+    po.seed = s.opt.seed;
+    try {
+        static wmr::sim::Plant plant(s.params, po);
+        s.plant = &plant;
+    } catch (const std::exception &e) {
+        std::fprintf(stderr, "wmr-sim-drives: %s: %s\n", s.opt.config.c_str(), e.what());
+        return 2;
+    }
+    for (unsigned i = 0; i < 2; ++i) {
+        wmr::sim::DriveSettings ds;
+        ds.node_id = s.params.drive.node_id[i];
+        const double mnm = s.params.drive.rated_torque_nm * 1000.0;
+        ds.rated_torque_mnm = s.opt.rated_override_mnm >= 0 ? static_cast<uint32_t>(s.opt.rated_override_mnm)
+                                                            : static_cast<uint32_t>(mnm + 0.5);
+        ds.encoder_counts_per_rev = s.params.drive.encoder_counts_per_rev;
+        ds.serial = 1000u + i;
+        s.drives.emplace_back(ds);
+    }
+    s.fd = open_can(s.opt.iface);
+    if (s.fd < 0) {
+        return 1;
+    }
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    const int64_t t0 = mono_ns();
+    const int rc = s.run();
+    s.summary(static_cast<double>(mono_ns() - t0) * 1e-9);
+    close(s.fd);
+    return rc;
+}
