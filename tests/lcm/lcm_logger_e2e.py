@@ -78,6 +78,8 @@ def main():
     ap.add_argument("--duration", type=float, default=5.0)
     ap.add_argument("--artefacts", help="keep the log, summaries and plots here")
     ap.add_argument("--summary-map", default="", help="KEY_IN_RUN=KEY_IN_LOG,... when the run's names differ")
+    ap.add_argument("--no-netns", action="store_true",
+                    help="stay in this namespace (only inside the vcan guest, where lo is the only network)")
     a = ap.parse_args()
 
     work = a.artefacts or tempfile.mkdtemp(prefix="wmr_lcm_e2e_")
@@ -91,7 +93,7 @@ def main():
     rates = ini_rates(a.config)
     failures = []
 
-    with NetNs("lcm") as ns:
+    with NetNs("lcm", enabled=not a.no_netns) as ns:
         logger = subprocess.Popen(ns.cmd(["/usr/bin/lcm-logger", "--lcm-url=" + URL, "-f", log]),
                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         time.sleep(1.0)  # subscribed before the first message

@@ -61,6 +61,8 @@ def main():
     ap.add_argument("--jar", required=True)
     ap.add_argument("--png", required=True)
     ap.add_argument("--seconds", type=float, default=8.0, help="how long lcm-spy runs before the screenshot")
+    ap.add_argument("--no-netns", action="store_true",
+                    help="stay in this namespace (only inside the vcan guest, where lo is the only network)")
     a = ap.parse_args()
     os.makedirs(os.path.dirname(os.path.abspath(a.png)), exist_ok=True)
     if os.path.exists(a.png):
@@ -69,7 +71,7 @@ def main():
     failures = []
     xvfb = pub = spy = None
     spy_log = os.path.splitext(a.png)[0] + ".spy.log"
-    with NetNs("spy") as ns:
+    with NetNs("spy", enabled=not a.no_netns) as ns:
         try:
             # Xvfb picks a free display and writes its number to the pipe
             r, w = os.pipe()

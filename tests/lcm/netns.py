@@ -7,10 +7,16 @@ import subprocess
 
 
 class NetNs:
-    def __init__(self, tag):
+    """enabled=False: run in the current namespace (the vcan guest, whose only
+    network is lo: multicast cannot leave it)."""
+
+    def __init__(self, tag, enabled=True):
         self.name = "wmrtest-%s-%d" % (tag, os.getpid())
+        self.enabled = enabled
 
     def __enter__(self):
+        if not self.enabled:
+            return self
         subprocess.run(["ip", "netns", "add", self.name], check=True)
         try:
             subprocess.run(["ip", "-n", self.name, "link", "set", "lo", "up"], check=True)
@@ -22,8 +28,12 @@ class NetNs:
 
     def cmd(self, argv):
         """argv run inside the namespace."""
+        if not self.enabled:
+            return list(argv)
         return ["ip", "netns", "exec", self.name] + list(argv)
 
     def __exit__(self, *exc):
+        if not self.enabled:
+            return False
         subprocess.run(["ip", "netns", "del", self.name], check=False)
         return False

@@ -219,7 +219,8 @@ TEST(Logger, StalledLoggerDropsAndCountsWithoutSlowingTheLoop)
     const int64_t period_ns = 1000000;
     std::vector<int64_t> push_ns_filling, push_ns_full, latency_ns;
     uint64_t refused = 0, overruns = 0;
-    int64_t next = mono_ns() + period_ns;
+    const int64_t start = mono_ns();
+    int64_t next = start + period_ns;
     for (uint64_t i = 0; i < n; ++i) {
         timespec ts{static_cast<time_t>(next / 1000000000), static_cast<long>(next % 1000000000)};
         clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
@@ -240,6 +241,7 @@ TEST(Logger, StalledLoggerDropsAndCountsWithoutSlowingTheLoop)
             ++overruns;
         }
     }
+    const int64_t loop_ns = mono_ns() - start;
     wmr_logger_stats st;
     wmr_logger_get_stats(lg, &st);
     EXPECT_EQ(st.consumed, 0u) << "paused: nothing drained";
@@ -248,7 +250,7 @@ TEST(Logger, StalledLoggerDropsAndCountsWithoutSlowingTheLoop)
     EXPECT_EQ(st.high_water, o.ring_capacity);
     std::printf("stalled logger, 1 kHz loop, %llu cycles: push p50 %lld ns / max %lld ns while filling, "
                 "p50 %lld ns / p99 %lld ns / max %lld ns while full; wake-up latency p50 %lld ns max %lld ns; "
-                "overruns %llu; drops %llu\n",
+                "overruns %llu; loop took %.3f s; drops %llu\n",
                 static_cast<unsigned long long>(n), static_cast<long long>(percentile(push_ns_filling, 0.5)),
                 static_cast<long long>(percentile(push_ns_filling, 1.0)),
                 static_cast<long long>(percentile(push_ns_full, 0.5)),
@@ -256,13 +258,15 @@ TEST(Logger, StalledLoggerDropsAndCountsWithoutSlowingTheLoop)
                 static_cast<long long>(percentile(push_ns_full, 1.0)),
                 static_cast<long long>(percentile(latency_ns, 0.5)),
                 static_cast<long long>(percentile(latency_ns, 1.0)), static_cast<unsigned long long>(overruns),
-                static_cast<unsigned long long>(st.dropped));
+                static_cast<double>(loop_ns) * 1e-9, static_cast<unsigned long long>(st.dropped));
     // A drop costs no more than a push (no wait, no retry): the full ring's
     // median is of the same order as the filling one's and far below a period.
     EXPECT_LT(percentile(push_ns_full, 0.5), 20000) << "a push onto a full ring must not wait";
     EXPECT_LE(percentile(push_ns_full, 0.5), 4 * percentile(push_ns_filling, 0.5) + 2000);
-    // the loop kept its rate (a few late wake-ups on a shared machine are the OS's, not the logger's)
-    EXPECT_LE(overruns, n / 50u);
+    // The loop kept its schedule: 1000 periods on absolute wake-up times took
+    // 1 s (late wake-ups on a loaded machine are the OS's and are caught up;
+    // a producer that waited for the logger would stretch the run).
+    EXPECT_LT(loop_ns, static_cast<int64_t>(n) * period_ns + 200000000);
 
     ASSERT_EQ(wmr_logger_close(lg), 0);
     const DecodedLog log = read_wmr_log(path);
