@@ -100,7 +100,7 @@ typedef struct wmr_step_config {
     double rate_accel_1_s;         /* online: max increase rate of the progress rate [1/s] */
     double rate_decel_1_s;         /* online: max decrease rate, also the preview slope [1/s] */
     double min_rate;               /* online: below this admissible progress rate -> INFEASIBLE */
-    double feedback_filter_s;      /* online guard: time constant of the feedback-torque filter */
+    double feedback_filter_s;      /* online guard: time constant of the feedback-torque filters */
 } wmr_step_config;
 
 /* One cycle's inputs, index as the wheels (0 right, 1 left). Counts are in
@@ -153,6 +153,10 @@ typedef struct wmr_step_outputs {
                                              time-optimal), else = progress_rate */
     double margin_nm;                     /* torque kept free for feedback this cycle */
     uint8_t scaler_limited;               /* 1: the torque limits, not the target, set lambda */
+    double torque_mismatch;               /* online guard: filtered feedback / feed-forward ratio
+                                             (>= 0; 0.16 = the robot needs 16 % more torque than
+                                             the plan says); the rate limit is divided by
+                                             sqrt(1 + torque_mismatch) */
     /* run state */
     wmr_run_state run_state;
     wmr_fault_code fault_code;
@@ -205,6 +209,7 @@ typedef struct wmr_step_state {
     double pv_key[WMR_STEP_PREVIEW_CAP];  /* lambda_max_j + rate_decel * tau_j */
     /* feedback filter of the online guard */
     double fb_filt_nm[WMR_WHEELS];
+    double mismatch;                      /* torque_mismatch */
 } wmr_step_state;
 
 /* Fill *cfg with the defaults for params and plan (both copied; plan->samples

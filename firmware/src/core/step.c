@@ -13,6 +13,12 @@
 
 #define TWO_PI 6.28318530717958647692
 #define RATE_CAP 1e3 /* no progress rate is ever larger (unbounded constraints) */
+/* The rate may also fall as fast as a braking term lambda-dot V of this size
+ * allows (a fraction of the feedback margin: docs/control.md). */
+#define FAST_FALL_M_S2 0.5
+/* Feed-forward torques below this fraction of the limit do not update the
+ * mismatch estimate (the ratio is noise there). */
+#define MISMATCH_MIN_FF 0.3
 
 /* ---- names ------------------------------------------------------------------- */
 
@@ -138,6 +144,7 @@ static void reset_progress(wmr_step_state *st, const wmr_step_config *cfg)
     st->time_s = 0.0;
     st->done_time_s = 0.0;
     st->fb_filt_nm[0] = st->fb_filt_nm[1] = 0.0;
+    st->mismatch = 0.0;
 }
 
 int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, size_t err_len)
@@ -380,14 +387,15 @@ typedef struct limits {
 
 static void guard_limits(const wmr_step_state *st, const wmr_step_config *cfg, limits *l)
 {
+    /* the configured margin only, so that the preview's entries (computed when
+     * they enter the look-ahead) stay valid; the model mismatch measured by the
+     * feedback is applied when the rate limit is used (wmr_step) */
     const double m = cfg->params.control.feedback_margin_nm;
-    l->margin_nm = 0.0;
+    (void)st;
+    l->margin_nm = m;
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-        const double up = fmax(m, st->fb_filt_nm[i]);
-        const double down = fmax(m, -st->fb_filt_nm[i]);
-        l->hi[i] = cfg->params.robot.tau_max_nm - up;
-        l->lo[i] = cfg->params.robot.tau_min_nm + down;
-        l->margin_nm = fmax(l->margin_nm, fmax(up, down));
+        l->hi[i] = cfg->params.robot.tau_max_nm - m;
+        l->lo[i] = cfg->params.robot.tau_min_nm + m;
     }
 }
 
@@ -650,7 +658,9 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
         advance_cursor(st, cfg);
         double rate = st->rate;
         if (guarded) {
-            double lam = preview(st, cfg, &lim);
+            /* a robot that needs (1 + mismatch) x the planned torque: the quadratic
+             * terms dominate, so the admissible rate shrinks by sqrt(1 + mismatch) */
+            double lam = preview(st, cfg, &lim) / sqrt(1.0 + st->mismatch);
             if (sp > 0.0) {
                 lam = fmin(lam, p->control.max_speed_m_s / sp);
             }
@@ -670,7 +680,9 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
             } else {
                 /* down at most at the preview's slope: a faster fall would add
                  * braking torque the preview did not reserve */
-                rate = fmax(want, rate * (1.0 - cfg->rate_decel_1_s * dt));
+                const double fall = fmax(cfg->rate_decel_1_s * rate,
+                                         (sp > 0.0) ? FAST_FALL_M_S2 / sp : RATE_CAP);
+                rate = fmax(want, rate - fall * dt);
             }
             if (rate < cfg->min_rate && !at_end) {
                 enter_fault(st, WMR_FAULT_INFEASIBLE);
@@ -788,13 +800,19 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
     } else if (sat) {
         st->saturation_count++;
     }
-    if (guarded && active && cfg->feedback_filter_s >= 0.0) {
+    if (guarded && active) {
         const double alpha = dt / (cfg->feedback_filter_s + dt);
+        const double lim_nm = fmin(p->robot.tau_max_nm, -p->robot.tau_min_nm);
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {
             if (isfinite(fb[i])) {
                 st->fb_filt_nm[i] += alpha * (fb[i] - st->fb_filt_nm[i]);
             }
+            if (isfinite(fb[i]) && fabs(ff[i]) > MISMATCH_MIN_FF * lim_nm) {
+                const double ratio = fmin(1.0, fmax(-1.0, fb[i] / ff[i]));
+                st->mismatch += alpha * (ratio - st->mismatch);
+            }
         }
+        st->mismatch = fmin(1.0, fmax(0.0, st->mismatch));
     }
 
     /* outputs */
@@ -833,6 +851,7 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
     out->progress_rate_limit = guarded ? rate_limit : st->rate;
     out->margin_nm = guarded ? lim.margin_nm : 0.0;
     out->scaler_limited = limited;
+    out->torque_mismatch = st->mismatch;
     out->run_state = st->run_state;
     out->fault_code = st->fault_code;
     out->hold_released = (uint8_t)(st->run_state == WMR_RUN_DONE && !active);

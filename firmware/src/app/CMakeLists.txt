@@ -1,0 +1,27 @@
+# firmware/src/app: the control-loop program wmr-controller and its in-process
+# "ideal" HAL backend (library wmr_hal_ideal, also used by tests/firmware).
+add_library(wmr_hal_ideal STATIC hal_ideal.c)
+target_include_directories(wmr_hal_ideal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(wmr_hal_ideal PUBLIC wmr_hal_api wmr_core m)
+wmr_warnings(wmr_hal_ideal)
+
+find_package(Threads REQUIRED)
+add_executable(wmr-controller main.c loop.c)
+target_link_libraries(wmr-controller PRIVATE wmr_hal_ideal wmr_io wmr_core Threads::Threads m)
+wmr_warnings(wmr-controller)
+
+# The logger (firmware/src/log, configured before us) and the SocketCAN HAL
+# (hal/, configured after firmware/): optional, linked when their targets
+# exist. hal/ is only known at the end of the top-level configure, hence the
+# deferred check.
+if(TARGET wmr_log)
+  target_link_libraries(wmr-controller PRIVATE wmr_log)
+  target_compile_definitions(wmr-controller PRIVATE WMR_HAVE_LOG=1)
+endif()
+function(wmr_app_link_optional)
+  if(TARGET wmr_hal_socketcan)
+    target_link_libraries(wmr-controller PRIVATE wmr_hal_socketcan)
+    set_property(TARGET wmr-controller APPEND PROPERTY COMPILE_DEFINITIONS WMR_HAVE_SOCKETCAN=1)
+  endif()
+endfunction()
+cmake_language(DEFER DIRECTORY ${CMAKE_SOURCE_DIR} CALL wmr_app_link_optional)

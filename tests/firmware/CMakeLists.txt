@@ -1,0 +1,26 @@
+# tests/firmware: the step function and the loop program (issue 3).
+set(WMR_FW_TEST_LIBS wmr_hal_ideal wmr_io wmr_core)
+wmr_add_gtest(test_step_odometry SOURCES test_odometry.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
+wmr_add_gtest(test_step_pd SOURCES test_pd.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
+wmr_add_gtest(test_step_scaler SOURCES test_scaler.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
+wmr_add_gtest(test_step_safety SOURCES test_safety.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
+wmr_add_gtest(test_step_closed_loop SOURCES test_closed_loop.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
+
+# Benchmark: ns and heap allocations per step (malloc & co. wrapped at link
+# time). `bench_step` prints figures; `bench_step --check` also asserts zero
+# allocations and is the CTest test. Instruction count:
+#   valgrind --tool=callgrind --toggle-collect=bench_measured_steps build/h4/tests/firmware/bench_step --callgrind
+add_executable(bench_step bench_step.c)
+target_link_libraries(bench_step PRIVATE wmr_hal_ideal wmr_io wmr_core m)
+target_link_options(bench_step PRIVATE -Wl,--wrap=malloc -Wl,--wrap=calloc -Wl,--wrap=realloc -Wl,--wrap=free)
+wmr_warnings(bench_step)
+add_test(NAME bench_step_no_alloc COMMAND bench_step --check)
+set_tests_properties(bench_step_no_alloc PROPERTIES LABELS "unit;firmware")
+
+if(TARGET wmr-controller)
+  add_test(NAME wmr_controller_ideal_run
+           COMMAND wmr-controller --config ${WMR_CONFIG_DIR}/default.ini --plan builtin:paper
+                   --hal ideal --free-run --no-log --summary-json ${CMAKE_CURRENT_BINARY_DIR}/summary.json)
+  set_tests_properties(wmr_controller_ideal_run PROPERTIES LABELS "unit;firmware" TIMEOUT 120
+                       PASS_REGULAR_EXPRESSION "final position error [0-9.e-]+ mm: PASS")
+endif()

@@ -1,0 +1,131 @@
+// Closed loop of the step function and the ideal plant, in process, lock-step.
+#ifndef WMR_TESTS_SIM_LOOP_HPP
+#define WMR_TESTS_SIM_LOOP_HPP
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+#include <vector>
+
+extern "C" {
+#include "hal_ideal.h"
+#include "wmr/config.h"
+#include "wmr/plan_synth.h"
+#include "wmr/step.h"
+}
+
+struct RunResult {
+    bool done = false;
+    double done_time_s = 0.0;
+    uint32_t saturations = 0;
+    double max_cmd_nm = 0.0;       // max |ff + fb| before saturation
+    double max_ff_nm = 0.0;
+    double max_point_error_m = 0.0;
+    double true_pose[3] = {0, 0, 0};
+    double est_pose[3] = {0, 0, 0};
+    uint64_t cycles = 0;
+    wmr_run_state state = WMR_RUN_IDLE;
+    wmr_fault_code fault = WMR_FAULT_NONE;
+    double min_rate = 1e9;
+};
+
+using StepHook = std::function<void(uint64_t cycle, wmr_step_inputs &in, const wmr_step_outputs &out,
+                                    wmr_hal_ideal &plant)>;
+
+inline RunResult run_closed_loop(const wmr_step_config &cfg, const wmr_params &plant_params,
+                                 double max_time_s, const StepHook &hook = {},
+                                 const double *plant_pose = nullptr)
+{
+    wmr_step_state st;
+    char err[256];
+    RunResult r;
+    if (wmr_step_init(&st, &cfg, err, sizeof err) != 0) {
+        std::printf("init: %s\n", err);
+        r.fault = WMR_FAULT_INTERNAL;
+        return r;
+    }
+    const double dt = 1.0 / cfg.params.loop.rate_hz;
+    wmr_hal_ideal plant;
+    wmr_hal_ideal_init(&plant, &plant_params,
+                       plant_pose != nullptr ? plant_pose : cfg.plan.header.start_pose, dt);
+    const wmr_hal_ops *ops = wmr_hal_ideal_ops();
+    ops->start(&plant, &plant_params);
+    wmr_step_outputs out{};
+    const uint64_t max_cycles = static_cast<uint64_t>(max_time_s / dt);
+    for (uint64_t c = 0; c < max_cycles; ++c) {
+        wmr_hal_feedback fb;
+        ops->read(&plant, &fb, 0);
+        wmr_step_inputs in{};
+        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+            in.position_counts[i] = fb.position_counts[i];
+            in.velocity_counts_s[i] = fb.velocity_counts_s[i];
+            in.statusword[i] = fb.statusword[i];
+        }
+        in.velocity_valid = fb.velocity_valid;
+        in.fresh_mask = fb.fresh_mask;
+        in.fault_flags = fb.fault_flags;
+        in.fault_drive_mask = fb.fault_drive_mask;
+        in.command = (c == 1) ? WMR_CMD_START : WMR_CMD_NONE;
+        if (hook) {
+            hook(c, in, out, plant);
+        }
+        wmr_step(&st, &cfg, &in, dt, &out);
+        wmr_hal_command cmd{};
+        cmd.torque_nm[0] = out.torque_nm[0];
+        cmd.torque_nm[1] = out.torque_nm[1];
+        cmd.quick_stop = out.quick_stop;
+        ops->write(&plant, &cmd);
+        r.cycles = c + 1;
+        if (out.run_state == WMR_RUN_RUNNING || out.run_state == WMR_RUN_STOPPING) {
+            for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+                r.max_cmd_nm = std::fmax(r.max_cmd_nm, std::fabs(out.torque_ff_nm[i] + out.torque_fb_nm[i]));
+                r.max_ff_nm = std::fmax(r.max_ff_nm, std::fabs(out.torque_ff_nm[i]));
+            }
+            r.max_point_error_m = std::fmax(r.max_point_error_m, out.point_error_m);
+            if (out.sdot_m_s > 0.05) {
+                r.min_rate = std::fmin(r.min_rate, out.progress_rate);
+            }
+        }
+        if (out.run_state == WMR_RUN_DONE && !r.done) {
+            r.done = true;
+            r.done_time_s = out.time_s;
+        }
+        if (out.run_state == WMR_RUN_FAULT || (out.run_state == WMR_RUN_DONE && out.hold_released)) {
+            break;
+        }
+    }
+    r.saturations = out.saturation_count;
+    r.state = out.run_state;
+    r.fault = out.fault_code;
+    for (int i = 0; i < 3; ++i) {
+        r.true_pose[i] = plant.pose_f[i];
+        r.est_pose[i] = out.est_pose_f[i];
+    }
+    return r;
+}
+
+// Plan storage that outlives the config.
+struct SynthPlan {
+    std::vector<wmr_plan_sample> samples;
+    wmr_plan plan{};
+    bool build(const wmr_params &p, const wmr_synth_spec &spec)
+    {
+        samples.resize(spec.sample_count);
+        char err[256];
+        const int rc = wmr_synth_plan(&p, &spec, samples.data(), samples.size(), &plan, err, sizeof err);
+        if (rc != 0) {
+            std::printf("synth: %s\n", err);
+        }
+        return rc == 0;
+    }
+};
+
+inline wmr_params default_params()
+{
+    wmr_params p;
+    wmr_config_defaults(&p);
+    return p;
+}
+
+#endif
