@@ -6,7 +6,7 @@ target_link_libraries(wmr_hal_ideal PUBLIC wmr_hal_api wmr_core m)
 wmr_warnings(wmr_hal_ideal)
 
 find_package(Threads REQUIRED)
-add_executable(wmr-controller main.c loop.c)
+add_executable(wmr-controller main.c)
 target_link_libraries(wmr-controller PRIVATE wmr_hal_ideal wmr_io wmr_core Threads::Threads m)
 wmr_warnings(wmr-controller)
 

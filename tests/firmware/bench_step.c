@@ -1,0 +1,5 @@
+/* bench_step: placeholder. */
+int main(void)
+{
+    return 0;
+}
