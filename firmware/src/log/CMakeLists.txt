@@ -1,21 +1,28 @@
-# firmware/src/log: the cycle-record ring and the LCM logger (library wmr_log,
-# header wmr/logger.h). Needs LCM (lcmtypes/ generates wmr_lcmtypes_c from the
-# same condition); without LCM there is no wmr_log and the loop program builds
+# firmware/src/log: the cycle-record ring (library wmr_log_ring, no LCM) and
+# the LCM logger (library wmr_log, header wmr/logger.h). docs/logging.md.
+# wmr_log needs LCM and the types lcmtypes/ generates (wmr_lcmtypes_c, same
+# condition as there); without them - or in the firmware-only cross-build,
+# which has no lcmtypes/ - there is no wmr_log and the loop program builds
 # without logging (`if(TARGET wmr_log)`).
+
+# The ring alone: all that the loop's hot path touches.
+add_library(wmr_log_ring STATIC log_ring.c)
+target_include_directories(wmr_log_ring PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(wmr_log_ring PUBLIC wmr_hal_api wmr_core)  # the record: wmr/step.h, wmr/hal.h
+wmr_warnings(wmr_log_ring)
+
+if(WMR_FIRMWARE_ONLY)
+  message(STATUS "firmware/src/log: WMR_FIRMWARE_ONLY: no lcmtypes/, so no wmr_log")
+  return()
+endif()
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(WMR_LOG_LCM QUIET lcm)
 find_program(WMR_LOG_LCM_GEN lcm-gen)
 if(NOT WMR_LOG_LCM_FOUND OR NOT WMR_LOG_LCM_GEN)
-  message(STATUS "firmware/src/log: LCM not found: no wmr_log")
+  message(STATUS "firmware/src/log: LCM not found (liblcm-dev, liblcm-bin): no wmr_log")
   return()
 endif()
 find_package(Threads REQUIRED)
-
-# The ring alone (no LCM): what the loop's hot path touches.
-add_library(wmr_log_ring STATIC log_ring.c)
-target_include_directories(wmr_log_ring PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(wmr_log_ring PUBLIC wmr_hal_api wmr_core)  # record: wmr/step.h, wmr/hal.h
-wmr_warnings(wmr_log_ring)
 
 add_library(wmr_log STATIC logger.c)
 target_include_directories(wmr_log PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
