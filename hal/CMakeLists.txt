@@ -18,3 +18,10 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
   target_link_libraries(wmr_hal_socketcan PUBLIC wmr_cia402)
   wmr_warnings(wmr_hal_socketcan)
 endif()
+
+# wmr-can-master: the master without the controller (vcan cases, drive bring-up).
+if(TARGET wmr_hal_socketcan AND TARGET wmr_io)
+  add_executable(wmr-can-master cli/wmr_can_master.c)
+  target_link_libraries(wmr-can-master PRIVATE wmr_hal_socketcan wmr_io)
+  wmr_warnings(wmr-can-master)
+endif()

@@ -1,0 +1,183 @@
+/* wmr-can-master: the HAL's CiA 402 master on a SocketCAN interface, without
+ * the controller: boot, enable, N cycles of constant torque, stop. For the
+ * vcan cases (tests/vcan/cases/2*.sh) and for bringing up real drives.
+ *
+ *   wmr-can-master --iface IFACE --config FILE [--cycles N] [--free-run]
+ *                  [--torque R,L] [--after-fault N] [--candump-safe]
+ *
+ * Real-time pacing at [loop] rate_hz with clock_nanosleep(TIMER_ABSTIME) by
+ * default; --free-run starts the next cycle as soon as the last one is done
+ * (lock-step with wmr-sim-drives --lockstep). Each cycle's receive deadline
+ * is half a period after its SYNC (5 ms with --free-run).
+ * Output (stdout), one line each:
+ *   started boot_ms=...
+ *   fault cycle=N mono_ns=T flags=0x.. drive_mask=0x.. emcy=0x..,0x.. text="..."
+ *   summary {json}
+ * Exit status: 0 all cycles ran without a fault; 3 a fault was reported (the
+ * master then keeps cycling --after-fault cycles, default 50, sending quick
+ * stop, and stops the drives); 1 start failed; 2 usage.
+ */
+#define _GNU_SOURCE 1
+#include <errno.h>
+#include <inttypes.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "wmr/config.h"
+#include "wmr/hal_socketcan.h"
+
+static int64_t mono_ns(void)
+{
+    struct timespec ts;
+    (void)clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+static void sleep_until(int64_t t)
+{
+    struct timespec ts;
+    ts.tv_sec = (time_t)(t / 1000000000LL);
+    ts.tv_nsec = (long)(t % 1000000000LL);
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {
+    }
+}
+
+static void usage(const char *msg)
+{
+    fprintf(stderr,
+            "wmr-can-master: %s\n"
+            "usage: wmr-can-master --iface IFACE --config FILE [--cycles N] [--free-run] [--torque R,L]\n"
+            "                      [--after-fault N]\n",
+            msg);
+    exit(2);
+}
+
+int main(int argc, char **argv)
+{
+    const char *iface = NULL;
+    const char *config = NULL;
+    long cycles = 1000;
+    long after_fault = 50;
+    int free_run = 0;
+    double torque[2] = {0.0, 0.0};
+    wmr_params p;
+    wmr_hal hal;
+    char err[WMR_ERR_LEN];
+    int i;
+    int rc;
+    int64_t t0;
+    int64_t period_ns;
+    int64_t next;
+    long n;
+    long fault_cycle = -1;
+    long done_after = 0;
+    int64_t max_read_over_ns = 0;
+    int64_t max_cycle_ns = 0;
+    wmr_hal_feedback fb;
+    wmr_hal_stats st;
+    uint32_t flags_seen = 0;
+    for (i = 1; i < argc; ++i) {
+        const char *a = argv[i];
+        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
+        if (strcmp(a, "--free-run") == 0) {
+            free_run = 1;
+            continue;
+        }
+        if (v == NULL) {
+            usage("option needs a value");
+        }
+        ++i;
+        if (strcmp(a, "--iface") == 0) {
+            iface = v;
+        } else if (strcmp(a, "--config") == 0) {
+            config = v;
+        } else if (strcmp(a, "--cycles") == 0) {
+            cycles = strtol(v, NULL, 0);
+        } else if (strcmp(a, "--after-fault") == 0) {
+            after_fault = strtol(v, NULL, 0);
+        } else if (strcmp(a, "--torque") == 0) {
+            if (sscanf(v, "%lf,%lf", &torque[0], &torque[1]) != 2 || !isfinite(torque[0]) || !isfinite(torque[1])) {
+                usage("--torque wants R,L in N m");
+            }
+        } else {
+            usage("unknown option");
+        }
+    }
+    if (iface == NULL || config == NULL || cycles < 0) {
+        usage("--iface and --config are required");
+    }
+    if (wmr_config_load(config, &p, err, sizeof err) != 0) {
+        fprintf(stderr, "wmr-can-master: %s\n", err);
+        return 2;
+    }
+    rc = wmr_hal_socketcan_create(&hal, iface, err, sizeof err);
+    if (rc < 0) {
+        fprintf(stderr, "wmr-can-master: %s\n", err);
+        return 1;
+    }
+    t0 = mono_ns();
+    rc = hal.ops->start(hal.ctx, &p);
+    if (rc < 0) {
+        printf("start failed rc=%d text=\"%s\"\n", rc, wmr_hal_socketcan_error(&hal));
+        hal.ops->stop(hal.ctx);
+        wmr_hal_socketcan_destroy(&hal);
+        return 1;
+    }
+    printf("started boot_ms=%.3f\n", (double)(mono_ns() - t0) * 1e-6);
+    fflush(stdout);
+    period_ns = (int64_t)(1.0e9 / p.loop.rate_hz);
+    next = mono_ns();
+    for (n = 0; n < cycles; ++n) {
+        const int64_t c0 = mono_ns();
+        const int64_t deadline = c0 + (free_run ? 5000000 : period_ns / 2);
+        wmr_hal_command cmd;
+        int r;
+        memset(&cmd, 0, sizeof cmd);
+        r = hal.ops->read(hal.ctx, &fb, deadline);
+        if (mono_ns() - deadline > max_read_over_ns) {
+            max_read_over_ns = mono_ns() - deadline;
+        }
+        flags_seen |= fb.fault_flags;
+        if (r < 0 && fault_cycle < 0) {
+            fault_cycle = n;
+            printf("fault cycle=%ld mono_ns=%" PRId64 " rc=%d flags=0x%04" PRIX32 " drive_mask=0x%X emcy=0x%04X,0x%04X "
+                   "text=\"%s\"\n",
+                   n, mono_ns(), r, fb.fault_flags, (unsigned)fb.fault_drive_mask, (unsigned)fb.emcy_code[0],
+                   (unsigned)fb.emcy_code[1], wmr_hal_socketcan_error(&hal));
+            fflush(stdout);
+        }
+        if (fault_cycle < 0) {
+            cmd.torque_nm[0] = torque[0];
+            cmd.torque_nm[1] = torque[1];
+        } else {
+            cmd.quick_stop = 1;
+        }
+        (void)hal.ops->write(hal.ctx, &cmd);
+        if (mono_ns() - c0 > max_cycle_ns) {
+            max_cycle_ns = mono_ns() - c0;
+        }
+        if (fault_cycle >= 0 && ++done_after >= after_fault) {
+            ++n;
+            break;
+        }
+        if (!free_run) {
+            next += period_ns;
+            sleep_until(next);
+        }
+    }
+    hal.ops->get_stats(hal.ctx, &st);
+    hal.ops->stop(hal.ctx);
+    printf("summary {\"cycles\":%ld,\"fault_cycle\":%ld,\"flags_seen\":\"0x%04" PRIX32 "\",\"position_counts\":[%" PRId32
+           ",%" PRId32 "],\"statusword\":[\"0x%04X\",\"0x%04X\"],\"tx_frames\":%" PRIu64 ",\"rx_frames\":%" PRIu64
+           ",\"tx_enobufs\":%" PRIu64 ",\"rx_deadline_misses\":%" PRIu64 ",\"error_frames\":%" PRIu64
+           ",\"unknown_frames\":%" PRIu64 ",\"max_read_past_deadline_us\":%.1f,\"max_cycle_us\":%.1f,\"wall_s\":%.3f}\n",
+           n, fault_cycle, flags_seen, fb.position_counts[0], fb.position_counts[1], (unsigned)fb.statusword[0],
+           (unsigned)fb.statusword[1], st.tx_frames, st.rx_frames, st.tx_enobufs, st.rx_deadline_misses, st.error_frames,
+           st.unknown_frames, (double)max_read_over_ns * 1e-3, (double)max_cycle_ns * 1e-3,
+           (double)(mono_ns() - t0) * 1e-9);
+    wmr_hal_socketcan_destroy(&hal);
+    return fault_cycle >= 0 ? 3 : 0;
+}
