@@ -281,3 +281,31 @@ TEST(PlanFile, AtomicWriteReplacesAndReportsErrors)
     EXPECT_EQ(wmr_write_file_atomic(bad.c_str(), "x", 1u, err, sizeof err), -ENOENT);
     EXPECT_NE(std::string(err).find(bad), std::string::npos) << err;
 }
+
+TEST(PlanFields, ZeroCapacityAndNullArguments)
+{
+    wmr_params p;
+    wmr_config_defaults(&p);
+    const test_plan tp = make_test_plan(p, kN);
+    wmr_plan_sample one{};
+    wmr_plan out{};
+    char err[WMR_ERR_LEN] = "";
+    EXPECT_EQ(wmr_plan_parse(tp.bytes.data(), tp.bytes.size(), &p, "cap.plan", &one, 0u, &out, err,
+                             sizeof err),
+              -E2BIG);
+    EXPECT_NE(std::string(err).find("field 'sample_count': value 16"), std::string::npos) << err;
+    /* the length check still comes first */
+    EXPECT_EQ(wmr_plan_parse(tp.bytes.data(), 10u, &p, "cap.plan", &one, 0u, &out, err, sizeof err),
+              -ENODATA);
+    EXPECT_EQ(wmr_plan_parse(nullptr, 5u, &p, "cap.plan", &one, 1u, &out, err, sizeof err), -EINVAL);
+    EXPECT_EQ(wmr_plan_parse(tp.bytes.data(), tp.bytes.size(), &p, "cap.plan", nullptr, kN, &out,
+                             err, sizeof err),
+              -EINVAL);
+    /* err may be NULL or empty: still the code */
+    EXPECT_EQ(wmr_plan_parse(tp.bytes.data(), 10u, &p, nullptr, &one, 1u, &out, nullptr, 0u), -ENODATA);
+    /* a tiny err buffer is truncated, never overrun */
+    char small[8];
+    EXPECT_EQ(wmr_plan_parse(tp.bytes.data(), 10u, &p, "cap.plan", &one, 1u, &out, small, sizeof small),
+              -ENODATA);
+    EXPECT_EQ(std::strlen(small), 7u);
+}

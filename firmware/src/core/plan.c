@@ -296,10 +296,10 @@ static bool close_rel(double got, double want, double scale)
 }
 
 /* The checks that need only the first WMR_PLAN_HEADER_BYTES: length, magic,
- * version, flags, reserved, sample_count range (capacity 0: not checked).
- * Decodes the whole header into *h. */
-static int check_prefix(const uint8_t *buf, size_t len, const char *name, size_t capacity,
-                        wmr_plan_header *h, char *err, size_t err_len)
+ * version, flags, reserved, sample_count range (and capacity if
+ * check_capacity). Decodes the whole header into *h. */
+static int check_prefix(const uint8_t *buf, size_t len, const char *name, bool check_capacity,
+                        size_t capacity, wmr_plan_header *h, char *err, size_t err_len)
 {
     char value[64];
     char expected[128];
@@ -353,7 +353,7 @@ static int check_prefix(const uint8_t *buf, size_t len, const char *name, size_t
                        (unsigned long)WMR_PLAN_MAX_SAMPLES);
         return fail(err, err_len, -E2BIG, name, "sample_count", value, expected);
     }
-    if (capacity > 0u && h->sample_count > capacity) {
+    if (check_capacity && h->sample_count > capacity) {
         (void)snprintf(expected, sizeof expected,
                        "expected at most %zu (the storage given holds %zu samples)", capacity,
                        capacity);
@@ -479,7 +479,7 @@ int wmr_plan_peek_header(const uint8_t *buf, size_t len, const char *name, wmr_p
         return fail(err, err_len, -EINVAL, name, "buffer", "NULL", "expected a buffer and *out");
     }
     wmr_plan_header h;
-    const int rc = check_prefix(buf, len, name, 0u, &h, err, err_len);
+    const int rc = check_prefix(buf, len, name, false, 0u, &h, err, err_len);
     if (rc != 0) {
         return rc;
     }
@@ -500,12 +500,8 @@ int wmr_plan_parse(const uint8_t *buf, size_t len, const wmr_params *expect, con
         return fail(err, err_len, -EINVAL, name, "buffer", "NULL",
                     "expected a buffer, storage and *out");
     }
-    if (capacity == 0u) {
-        return fail(err, err_len, -E2BIG, name, "sample_count", "(any)",
-                    "the storage given holds 0 samples");
-    }
     wmr_plan_header h;
-    int rc = check_prefix(buf, len, name, capacity, &h, err, err_len);
+    int rc = check_prefix(buf, len, name, true, capacity, &h, err, err_len);
     if (rc != 0) {
         return rc;
     }
