@@ -36,11 +36,13 @@ AffineWrench &AffineWrench::operator+=(const AffineWrench &o)
     return *this;
 }
 
-AffineWrench AffineWrench::transformed(const Mat6 &T) const
+AffineWrench AffineWrench::transformed(const Mat6 &T, bool with_j) const
 {
     AffineWrench r;
-    r.J = T * J;
-    r.w0 = T * w0;
+    if (with_j) {
+        r.J.noalias() = T * J;
+    }
+    r.w0.noalias() = T * w0;
     return r;
 }
 
@@ -125,7 +127,7 @@ Context Model::context_of(const BodyMotion &m, const MotionDirection &hint) cons
 
 /* Every element acting on driven wheel i, summed at the wheel centre W_i in
  * W_i's axes (= the axle joint A_i). */
-AffineWrench Model::wheel_elements(int i, const Context &ctx, const BodyMotion &m) const
+AffineWrench Model::wheel_elements(int i, const Context &ctx, const BodyMotion &m, bool with_j) const
 {
     const wmr_robot &r = robot_;
     const double s = side(i);
@@ -146,7 +148,9 @@ AffineWrench Model::wheel_elements(int i, const Context &ctx, const BodyMotion &
     contact.J(2, col + 2) = 1.0;
     contact.J(3, col + 2) = r.rolling_coeff * R * ctx.wheel_sign[i];
     /* (3-7): C_i -> W_i */
-    sum += contact.transformed(wrench_transform(r_w_b, Vec3(0.0, 0.0, -R)));
+    if (with_j) {
+        sum += contact.transformed(wrench_transform(r_w_b, Vec3(0.0, 0.0, -R)));
+    }
 
     /* (3-2) inertia of the wheel: centre acceleration a = a_B + alpha x p +
      * w x (w x p) in B; spin omega_i about x_W, yaw w about z_W; W turns
@@ -180,9 +184,8 @@ AffineWrench Model::wheel_elements(int i, const Context &ctx, const BodyMotion &
     return sum;
 }
 
-/* The caster contact force carried to the steering joint S_k (axes of B).
- * Also returns the contact frame for the residual check. */
-AffineWrench Model::caster_at_steering_joint(int k, const Context &ctx, Mat3 *r_b_c, Vec3 *p_c) const
+/* The caster contact force carried to the steering joint S_k (axes of B). */
+AffineWrench Model::caster_at_steering_joint(int k, const Context &ctx) const
 {
     const wmr_robot &r = robot_;
     const Vec3 u = ctx.caster_dir[k];
@@ -209,17 +212,10 @@ AffineWrench Model::caster_at_steering_joint(int k, const Context &ctx, Mat3 *r_
     const Vec3 p_h_in_s(-r.caster_trail_m * u.x(), -r.caster_trail_m * u.y(), -r.caster_z_offset_m);
     AffineWrench at_s = at_h.transformed(wrench_transform(rc, p_h_in_s));
     /* free swivel about z of the steering joint (3-9) */
-    at_s = at_s.transformed(coupling_matrix(5, 0.0));
-    if (r_b_c != nullptr) {
-        *r_b_c = rc;
-    }
-    if (p_c != nullptr) {
-        *p_c = steer_pos_[k] + p_h_in_s - Vec3(0.0, 0.0, r.caster_radius_m);
-    }
-    return at_s;
+    return at_s.transformed(coupling_matrix(5, 0.0));
 }
 
-System Model::assemble(const Context &ctx, const BodyMotion &m) const
+System Model::assemble(const Context &ctx, const BodyMotion &m, bool with_z) const
 {
     const wmr_robot &r = robot_;
     const Vec3 a_o(-m.w_rad_s * m.v_m_s, m.a_m_s2, 0.0); /* a_B in B: lateral -w v */
@@ -245,26 +241,27 @@ System Model::assemble(const Context &ctx, const BodyMotion &m) const
         load.w0.head<3>() = -r.load_mass_kg * a_l;
         load.w0(2) += -r.load_mass_kg * r.gravity_m_s2;
         load.w0(5) = -r.load_izz_kgm2 * m.alpha_rad_s2;
-        body += load.transformed(wrench_transform(Mat3::Identity(), p));
+        body += load.transformed(wrench_transform(Mat3::Identity(), p), false);
     }
 
     System sys;
     for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
-        const AffineWrench at_a = wheel_elements(i, ctx, m);
+        const AffineWrench at_a = wheel_elements(i, ctx, m, with_z);
         /* the wheel's own equilibrium about its spin axis (free axis of A_i) */
         sys.Z.row(6 + i) = at_a.J.row(3);
         sys.Y(6 + i) = -at_a.w0(3);
         /* (3-9): through the axle joint; the free spin axis carries only the
          * bearing friction, zeta = 0 (the drive's friction is xi_c above) */
-        AffineWrench to_body = at_a.transformed(coupling_matrix(3, 0.0));
+        AffineWrench to_body = at_a.transformed(coupling_matrix(3, 0.0), with_z);
         /* the drive's stator reacts on the body: -(beta tau_i - beta xi_c sgn) */
         to_body.J(3, (i == 0) ? kTau0 : kTau1) += -r.gear_ratio;
         to_body.w0(3) += r.gear_ratio * r.coulomb_nm * ctx.wheel_sign[i];
         /* (3-11): A_i -> B */
-        body += to_body.transformed(wrench_transform(r_b_w(), wheel_pos_[i]));
+        body += to_body.transformed(wrench_transform(r_b_w(), wheel_pos_[i]), with_z);
     }
-    for (int k = 0; k < 2; ++k) {
-        const AffineWrench at_s = caster_at_steering_joint(k, ctx, nullptr, nullptr);
+    /* the casters carry unknowns only (massless, (3-1) note): Z only */
+    for (int k = 0; with_z && k < 2; ++k) {
+        const AffineWrench at_s = caster_at_steering_joint(k, ctx);
         body += at_s.transformed(wrench_transform(Mat3::Identity(), steer_pos_[k]));
     }
     /* (3-12) Newton equilibrium at B; (3-13) N tau_a + F f_e = C_r - M a_B */
@@ -307,26 +304,32 @@ Solution Model::solve(const BodyMotion &m, const MotionDirection &hint) const
     return sol;
 }
 
-TorqueCoefficients Model::coefficients(double kappa_1_m, double dkappa_ds_1_m2) const
+PathTables Model::path_tables(double kappa_1_m, double dkappa_ds_1_m2) const
 {
     /* Z depends on s only (sdot > 0 fixes the signs); Y is linear in
-     * (sddot, sdot^2, sdot, 1), so tau = P Y splits exactly. */
+     * (sddot, sdot^2, sdot, 1), so X = P Y splits exactly. */
     const Context ctx = context(MotionDirection{1.0, kappa_1_m});
-    const VecY y_d = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 0.0, 0.0)).Y;
-    const System s_a = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 0.0, 1.0));
-    const VecY y_p = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 1.0, 0.0)).Y;
-    const VecY y_m = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, -1.0, 0.0)).Y;
-    const VecY y_a = s_a.Y - y_d;
-    const VecY y_b = 0.5 * (y_p + y_m) - y_d;
-    const VecY y_c = 0.5 * (y_p - y_m);
-    const MatP p = min_norm_operator(s_a.Z);
+    const VecY y_d = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 0.0, 0.0), false).Y;
+    const System s_a = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 0.0, 1.0), true);
+    const VecY y_p = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 1.0, 0.0), false).Y;
+    const VecY y_m = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, -1.0, 0.0), false).Y;
+    Eigen::Matrix<double, kEquations, 4> y;
+    y.col(0) = s_a.Y - y_d;
+    y.col(1) = 0.5 * (y_p + y_m) - y_d;
+    y.col(2) = 0.5 * (y_p - y_m);
+    y.col(3) = y_d;
+    return min_norm_operator(s_a.Z) * y;
+}
+
+TorqueCoefficients Model::coefficients(double kappa_1_m, double dkappa_ds_1_m2) const
+{
+    const PathTables t = path_tables(kappa_1_m, dkappa_ds_1_m2);
     TorqueCoefficients tc;
     for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
-        const auto row = p.row(i);
-        tc.a_nm_s2_m[i] = row.dot(y_a);
-        tc.b_nm_s2_m2[i] = row.dot(y_b);
-        tc.c_nm_s_m[i] = row.dot(y_c);
-        tc.d_nm[i] = row.dot(y_d);
+        tc.a_nm_s2_m[i] = t(i, 0);
+        tc.b_nm_s2_m2[i] = t(i, 1);
+        tc.c_nm_s_m[i] = t(i, 2);
+        tc.d_nm[i] = t(i, 3);
     }
     return tc;
 }

@@ -18,7 +18,7 @@ Vec2 heading_dir(double theta_rad) { return Vec2(-std::sin(theta_rad), std::cos(
 
 }  // namespace
 
-QuinticPath::QuinticPath(const Pose2 &start, const Pose2 &goal, const PathShape &shape)
+QuinticPath::QuinticPath(const Pose2 &start, const Pose2 &goal, const PathShape &shape, bool with_arc_table)
     : shape_(shape), start_theta_rad_(start.theta_rad)
 {
     const Vec2 p0(start.x_m, start.y_m);
@@ -39,6 +39,9 @@ QuinticPath::QuinticPath(const Pose2 &start, const Pose2 &goal, const PathShape 
     c_[4] = -15.0 * dp + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1;
     c_[5] = 6.0 * dp - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1;
 
+    if (!with_arc_table) {
+        return;
+    }
     u_table_.resize(kTableIntervals + 1u);
     s_table_.resize(kTableIntervals + 1u);
     u_table_[0] = 0.0;
@@ -200,82 +203,112 @@ double QuinticPath::shape_cost(unsigned points, double w_m) const
     return km + w_m * dkm;
 }
 
+namespace {
+
+using P4 = Eigen::Vector4d;
+
+/* Nelder-Mead on 4 parameters from x0 with initial steps step; at most
+ * max_iter iterations. Returns the best vertex, its cost in *f_best. */
+template <typename F>
+P4 nelder_mead(const F &cost, const P4 &x0, const P4 &step, int max_iter, double *f_best)
+{
+    std::array<P4, 5> x;
+    std::array<double, 5> f;
+    x[0] = x0;
+    for (std::size_t j = 1; j < 5; ++j) {
+        x[j] = x0;
+        x[j](static_cast<Eigen::Index>(j) - 1) += step(static_cast<Eigen::Index>(j) - 1);
+    }
+    for (std::size_t j = 0; j < 5; ++j) {
+        f[j] = cost(x[j]);
+    }
+    for (int it = 0; it < max_iter; ++it) {
+        std::array<std::size_t, 5> idx = {0, 1, 2, 3, 4};
+        std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return f[a] < f[b]; });
+        std::array<P4, 5> xs;
+        std::array<double, 5> fs;
+        for (std::size_t j = 0; j < 5; ++j) {
+            xs[j] = x[idx[j]];
+            fs[j] = f[idx[j]];
+        }
+        x = xs;
+        f = fs;
+        if (f[4] - f[0] < 1e-9 * (1.0 + std::fabs(f[0]))) {
+            break;
+        }
+        const P4 centroid = (x[0] + x[1] + x[2] + x[3]) / 4.0;
+        const P4 xr = centroid + (centroid - x[4]);
+        const double fr = cost(xr);
+        if (fr < f[0]) {
+            const P4 xe = centroid + 2.0 * (centroid - x[4]);
+            const double fe = cost(xe);
+            if (fe < fr) {
+                x[4] = xe;
+                f[4] = fe;
+            } else {
+                x[4] = xr;
+                f[4] = fr;
+            }
+        } else if (fr < f[3]) {
+            x[4] = xr;
+            f[4] = fr;
+        } else {
+            const P4 xc = centroid + 0.5 * (x[4] - centroid);
+            const double fc = cost(xc);
+            if (fc < f[4]) {
+                x[4] = xc;
+                f[4] = fc;
+            } else {
+                for (std::size_t j = 1; j < 5; ++j) {
+                    x[j] = x[0] + 0.5 * (x[j] - x[0]);
+                    f[j] = cost(x[j]);
+                }
+            }
+        }
+    }
+    std::size_t b = 0;
+    for (std::size_t j = 1; j < 5; ++j) {
+        if (f[j] < f[b]) {
+            b = j;
+        }
+    }
+    *f_best = f[b];
+    return x[b];
+}
+
+}  // namespace
+
 PathShape QuinticPath::best_shape(const Pose2 &start, const Pose2 &goal)
 {
     const double chord = std::hypot(goal.x_m - start.x_m, goal.y_m - start.y_m);
     const double w = 0.007 * chord;
-    using P4 = Eigen::Vector4d;
-    const auto cost = [&](const P4 &q) {
-        if (!(q(0) > 0.0) || !(q(1) > 0.0)) {
-            return 1e9;
-        }
-        return QuinticPath(start, goal, PathShape{q(0), q(1), q(2), q(3)}).shape_cost(400, w);
+    const auto cost_at = [&](unsigned points) {
+        return [&, points](const P4 &q) {
+            if (!(q(0) > 0.0) || !(q(1) > 0.0)) {
+                return 1e9;
+            }
+            return QuinticPath(start, goal, PathShape{q(0), q(1), q(2), q(3)}, false).shape_cost(points, w);
+        };
     };
-    /* starting points in units of the chord */
+    /* starting points in units of the chord; a coarse search (120 points per
+     * curve) from each, then a polish of the best on 400 points */
     static const double starts[][4] = {{1.0, 1.0, 0.0, 0.0},    {1.2, 1.2, 1.4, -1.4}, {1.2, 1.2, -1.4, 1.4},
                                        {1.4, 0.1, -9.0, -14.0}, {0.7, 0.4, -3.0, -7.0}, {1.0, 0.3, 0.0, -4.0},
                                        {0.3, 1.0, 4.0, 0.0}};
+    const P4 step = chord * P4(0.2, 0.2, 1.0, 1.0);
+    const auto coarse = cost_at(120);
     P4 best_q = chord * P4(1.0, 1.0, 0.0, 0.0);
-    double best_c = cost(best_q);
+    double best_c = coarse(best_q);
     for (const auto &st : starts) {
-        /* Nelder-Mead on 4 parameters */
-        std::array<P4, 5> x;
-        std::array<double, 5> f;
-        x[0] = chord * P4(st[0], st[1], st[2], st[3]);
-        for (std::size_t j = 1; j < 5; ++j) {
-            x[j] = x[0];
-            x[j](static_cast<Eigen::Index>(j) - 1) += (j <= 2) ? 0.2 * chord : 1.0 * chord;
-        }
-        for (std::size_t j = 0; j < 5; ++j) {
-            f[j] = cost(x[j]);
-        }
-        for (int it = 0; it < 1500; ++it) {
-            std::array<int, 5> idx = {0, 1, 2, 3, 4};
-            std::sort(idx.begin(), idx.end(), [&](int a, int b) { return f[static_cast<std::size_t>(a)] < f[static_cast<std::size_t>(b)]; });
-            std::array<P4, 5> xs;
-            std::array<double, 5> fs;
-            for (std::size_t j = 0; j < 5; ++j) {
-                xs[j] = x[static_cast<std::size_t>(idx[j])];
-                fs[j] = f[static_cast<std::size_t>(idx[j])];
-            }
-            x = xs;
-            f = fs;
-            if (f[4] - f[0] < 1e-10 * (1.0 + std::fabs(f[0]))) {
-                break;
-            }
-            P4 centroid = (x[0] + x[1] + x[2] + x[3]) / 4.0;
-            const P4 xr = centroid + (centroid - x[4]);
-            const double fr = cost(xr);
-            if (fr < f[0]) {
-                const P4 xe = centroid + 2.0 * (centroid - x[4]);
-                const double fe = cost(xe);
-                if (fe < fr) {
-                    x[4] = xe; f[4] = fe;
-                } else {
-                    x[4] = xr; f[4] = fr;
-                }
-            } else if (fr < f[3]) {
-                x[4] = xr; f[4] = fr;
-            } else {
-                const P4 xc = centroid + 0.5 * (x[4] - centroid);
-                const double fc = cost(xc);
-                if (fc < f[4]) {
-                    x[4] = xc; f[4] = fc;
-                } else {
-                    for (std::size_t j = 1; j < 5; ++j) {
-                        x[j] = x[0] + 0.5 * (x[j] - x[0]);
-                        f[j] = cost(x[j]);
-                    }
-                }
-            }
-        }
-        for (std::size_t j = 0; j < 5; ++j) {
-            if (f[j] < best_c) {
-                best_c = f[j];
-                best_q = x[j];
-            }
+        double f = 0.0;
+        const P4 q = nelder_mead(coarse, chord * P4(st[0], st[1], st[2], st[3]), step, 600, &f);
+        if (f < best_c) {
+            best_c = f;
+            best_q = q;
         }
     }
+    double f = 0.0;
+    best_q = nelder_mead(cost_at(400), best_q, 0.05 * step, 400, &f);
     return PathShape{best_q(0), best_q(1), best_q(2), best_q(3)};
 }
 

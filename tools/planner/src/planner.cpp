@@ -213,24 +213,25 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
         s.t_nominal_s = (k + 1u == n) ? req.duration_s : prof.t_at(p.s_m);
         s.sdot_nominal_m_s = (k + 1u == n) ? 0.0 : prof.sdot_at(p.s_m);
         s.sddot_nominal_m_s2 = prof.sddot_at(p.s_m);
-        const TorqueCoefficients tc = model.coefficients(p.kappa_1_m, p.dkappa_ds_1_m2);
+        const PathTables tab = model.path_tables(p.kappa_1_m, p.dkappa_ds_1_m2);
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            s.a_nm_s2_m[i] = tc.a_nm_s2_m[i];
-            s.b_nm_s2_m2[i] = tc.b_nm_s2_m2[i];
-            s.c_nm_s_m[i] = tc.c_nm_s_m[i];
-            s.d_nm[i] = tc.d_nm[i];
+            const int row = static_cast<int>(i);
+            s.a_nm_s2_m[i] = tab(row, 0);
+            s.b_nm_s2_m2[i] = tab(row, 1);
+            s.c_nm_s_m[i] = tab(row, 2);
+            s.d_nm[i] = tab(row, 3);
             const double tau = sample_torque_nm(s, i, s.sdot_nominal_m_s, s.sddot_nominal_m_s2);
             if (std::fabs(tau) > sum.peak_torque_nm[i]) {
                 sum.peak_torque_nm[i] = std::fabs(tau);
                 sum.peak_torque_signed_nm[i] = tau;
             }
         }
-        const Solution sol = model.solve(path_motion(p.kappa_1_m, p.dkappa_ds_1_m2, s.sdot_nominal_m_s,
-                                                     s.sddot_nominal_m_s2),
-                                         MotionDirection{1.0, p.kappa_1_m});
-        const double nmin = std::fmin(std::fmin(sol.X(kFz0), sol.X(kFz1)),
-                                      std::fmin(sol.X(kNormalFront), sol.X(kNormalRear)));
-        sum.min_normal_force_n = std::fmin(sum.min_normal_force_n, nmin);
+        /* normal forces of the nominal law, from the same tables */
+        const Eigen::Vector4d basis(s.sddot_nominal_m_s2, s.sdot_nominal_m_s * s.sdot_nominal_m_s,
+                                    s.sdot_nominal_m_s, 1.0);
+        for (int j : {kFz0, kFz1, kNormalFront, kNormalRear}) {
+            sum.min_normal_force_n = std::fmin(sum.min_normal_force_n, tab.row(j).dot(basis));
+        }
         sum.max_abs_kappa_1_m = std::fmax(sum.max_abs_kappa_1_m, std::fabs(p.kappa_1_m));
     }
     sum.wheel_reverses = la * sum.max_abs_kappa_1_m >= 1.0;

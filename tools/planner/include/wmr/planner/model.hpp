@@ -64,7 +64,8 @@ struct AffineWrench {
     Wrench w0 = Wrench::Zero();
 
     AffineWrench &operator+=(const AffineWrench &o);
-    AffineWrench transformed(const Mat6 &T) const; /* T J, T w0 */
+    /* T J, T w0; with_j = false carries w0 only (J left zero). */
+    AffineWrench transformed(const Mat6 &T, bool with_j = true) const;
 };
 
 /* The L of (3-7): carries a wrench given in frame A (origin at p_in_b, axes
@@ -111,6 +112,10 @@ struct Solution {
     double torque_nm[WMR_WHEELS] = {0.0, 0.0};
 };
 
+/* X = X_a sddot + X_b sdot^2 + X_c sdot + X_d along a path: every unknown
+ * (columns a, b, c, d). */
+using PathTables = Eigen::Matrix<double, kUnknowns, 4>;
+
 /* tau_i = a sddot + b sdot^2 + c sdot + d along a path (plan.h). */
 struct TorqueCoefficients {
     double a_nm_s2_m[WMR_WHEELS] = {0.0, 0.0};
@@ -135,8 +140,8 @@ public:
     /* The context of a motion: its own (v, w), or hint when at rest. */
     Context context_of(const BodyMotion &m, const MotionDirection &hint) const;
 
-    /* (3-12..3-14): assemble Z X = Y. */
-    System assemble(const Context &ctx, const BodyMotion &m) const;
+    /* (3-12..3-14): assemble Z X = Y. with_z = false fills Y only (Z zero). */
+    System assemble(const Context &ctx, const BodyMotion &m, bool with_z = true) const;
 
     /* (3-15): X = W^-1 Z^T (Z W^-1 Z^T)^-1 Y. */
     VecX min_norm(const System &sys) const;
@@ -149,8 +154,10 @@ public:
      * hint when at rest). */
     Solution solve(const BodyMotion &m, const MotionDirection &hint = MotionDirection{}) const;
 
-    /* The four tables at one path point, for sdot >= 0. */
+    /* The four tables at one path point, for sdot >= 0: of the torques, and of
+     * every unknown (path_tables). */
     TorqueCoefficients coefficients(double kappa_1_m, double dkappa_ds_1_m2) const;
+    PathTables path_tables(double kappa_1_m, double dkappa_ds_1_m2) const;
 
     /* Torque of the free axes of the caster joints (axle spin, steering
      * swivel) after propagation: zero by construction of the caster contact
@@ -161,8 +168,8 @@ public:
     double yaw_inertia_kgm2() const;
 
 private:
-    AffineWrench wheel_elements(int i, const Context &ctx, const BodyMotion &m) const;
-    AffineWrench caster_at_steering_joint(int k, const Context &ctx, Mat3 *r_b_c, Vec3 *p_c) const;
+    AffineWrench wheel_elements(int i, const Context &ctx, const BodyMotion &m, bool with_j) const;
+    AffineWrench caster_at_steering_joint(int k, const Context &ctx) const;
 
     wmr_robot robot_;
     wmr_weights weights_;

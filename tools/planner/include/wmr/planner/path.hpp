@@ -52,8 +52,9 @@ struct PathShape {
 
 class QuinticPath {
 public:
-    /* shape.l0_m, shape.l1_m > 0. */
-    QuinticPath(const Pose2 &start, const Pose2 &goal, const PathShape &shape);
+    /* shape.l0_m, shape.l1_m > 0. with_arc_table = false skips the arc-length
+     * table (only the curve and its derivatives are usable: the shape search). */
+    QuinticPath(const Pose2 &start, const Pose2 &goal, const PathShape &shape, bool with_arc_table = true);
 
     /* The shape minimising max |kappa| + w max |dkappa/ds| (see above),
      * evaluated on 400 points per candidate. Deterministic. */

@@ -1,0 +1,273 @@
+// The planner's output (docs/path.md, docs/planner.md): the path, the time law,
+// the a/b/c/d tables against the direct inverse dynamics, and both eta.
+#include <gtest/gtest.h>
+
+#include <cerrno>
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "wmr/config.h"
+#include "wmr/plan.h"
+#include "wmr/planner/planner.hpp"
+#include "wmr_test_seed.h"
+
+namespace {
+
+using namespace wmr::planner;
+
+constexpr double kDeg = 0.017453292519943295769;
+
+wmr_params load_config(const char *name)
+{
+    wmr_params p;
+    char err[WMR_ERR_LEN];
+    const std::string path = std::string(WMR_CONFIG_DIR) + "/" + name;
+    EXPECT_EQ(wmr_config_load(path.c_str(), &p, err, sizeof err), 0) << err;
+    return p;
+}
+
+PlanRequest paper_request(double duration_s, unsigned samples)
+{
+    PlanRequest req;
+    req.start = Pose2{0.0, 0.0, 0.0};
+    req.goal = Pose2{1.5, 7.0, 90.0 * kDeg};
+    req.ramp_s = 0.5;
+    req.duration_s = duration_s;
+    req.samples = samples;
+    req.time_optimal = false;
+    return req;
+}
+
+Plan plan_or_die(const wmr_params &p, const PlanRequest &req)
+{
+    Plan plan;
+    std::string err;
+    const int rc = make_plan(p, req, &plan, &err);
+    EXPECT_EQ(rc, 0) << err;
+    return plan;
+}
+
+// The torque-bound variant of docs/path.md: the paper's path in 3.5 s.
+constexpr double kTorqueBoundDuration = 3.5;
+
+TEST(PlannerPlan, PathJoinsStartAndGoalSmoothlyOnAUniformArcLengthGrid)
+{
+    const wmr_params p = load_config("default.ini");
+    const Plan plan = plan_or_die(p, paper_request(17.0, 4001));
+    const auto &s = plan.samples;
+    ASSERT_EQ(s.size(), 4001u);
+    EXPECT_NEAR(s.front().x_m, 0.0, 1e-12);
+    EXPECT_NEAR(s.front().y_m, 0.0, 1e-12);
+    EXPECT_NEAR(s.front().theta_rad, 0.0, 1e-9);
+    EXPECT_NEAR(s.back().x_m, 1.5, 1e-9);
+    EXPECT_NEAR(s.back().y_m, 7.0, 1e-9);
+    EXPECT_NEAR(s.back().theta_rad, 90.0 * kDeg, 1e-9);
+    EXPECT_NEAR(s.front().dtheta_ds_1_m, 0.0, 1e-9); // curvature 0 at both ends
+    EXPECT_NEAR(s.back().dtheta_ds_1_m, 0.0, 1e-9);
+    const double ds = plan.header.ds_m;
+    double max_kappa = 0.0;
+    for (std::size_t k = 0; k < s.size(); ++k) {
+        EXPECT_NEAR(s[k].s_m, static_cast<double>(k) * ds, 1e-12 * (1.0 + s[k].s_m));
+        EXPECT_NEAR(std::hypot(s[k].dx_ds, s[k].dy_ds), 1.0, 1e-12);
+        EXPECT_NEAR(s[k].dx_ds, -std::sin(s[k].theta_rad), 1e-12);
+        EXPECT_NEAR(s[k].dy_ds, std::cos(s[k].theta_rad), 1e-12);
+        max_kappa = std::fmax(max_kappa, std::fabs(s[k].dtheta_ds_1_m));
+        if (k > 0) {
+            // the grid is uniform in arc length: neighbours are ds apart (chord ~ arc)
+            const double chord = std::hypot(s[k].x_m - s[k - 1].x_m, s[k].y_m - s[k - 1].y_m);
+            EXPECT_NEAR(chord, ds, 1e-6 * ds) << k;
+            // derivatives agree with central differences
+            if (k + 1 < s.size()) {
+                const double dth = (s[k + 1].theta_rad - s[k - 1].theta_rad) / (2.0 * ds);
+                EXPECT_NEAR(dth, s[k].dtheta_ds_1_m, 1e-4) << k;
+                const double dk = (s[k + 1].dtheta_ds_1_m - s[k - 1].dtheta_ds_1_m) / (2.0 * ds);
+                EXPECT_NEAR(dk, s[k].d2theta_ds2_1_m2, 1e-3) << k;
+                const double d2x = (s[k + 1].dx_ds - s[k - 1].dx_ds) / (2.0 * ds);
+                EXPECT_NEAR(d2x, s[k].d2x_ds2_1_m, 1e-4) << k;
+            }
+        }
+    }
+    // a two-wheeled robot follows it without reversing a wheel: l_a |kappa| < 1
+    std::printf("path length %.4f m, max |kappa| %.4f 1/m\n", plan.summary.length_m, max_kappa);
+    EXPECT_LT(p.robot.half_width_m * max_kappa, 1.0);
+    EXPECT_FALSE(plan.summary.wheel_reverses);
+}
+
+TEST(PlannerPlan, TimeLawIsStrictlyIncreasingAndMatchesTheRamps)
+{
+    const wmr_params p = load_config("default.ini");
+    const Plan plan = plan_or_die(p, paper_request(17.0, 0));
+    const auto &s = plan.samples;
+    EXPECT_EQ(s.size(), 17001u); // 1 ms sampling: round(T / dt) + 1
+    EXPECT_DOUBLE_EQ(s.front().t_nominal_s, 0.0);
+    EXPECT_DOUBLE_EQ(s.back().t_nominal_s, 17.0);
+    EXPECT_DOUBLE_EQ(s.front().sdot_nominal_m_s, 0.0);
+    EXPECT_DOUBLE_EQ(s.back().sdot_nominal_m_s, 0.0);
+    const double vc = plan.summary.cruise_speed_m_s;
+    EXPECT_NEAR(vc * (17.0 - 0.5), plan.summary.length_m, 1e-9);
+    double t_sum = 0.0;
+    for (std::size_t k = 1; k < s.size(); ++k) {
+        EXPECT_GT(s[k].t_nominal_s, s[k - 1].t_nominal_s) << k;
+        EXPECT_LE(s[k].sdot_nominal_m_s, vc * (1.0 + 1e-12));
+        t_sum += 2.0 * plan.header.ds_m / (s[k].sdot_nominal_m_s + s[k - 1].sdot_nominal_m_s);
+    }
+    // the speeds integrate to the duration (exact on constant-acceleration stages)
+    EXPECT_NEAR(t_sum, 17.0, 1e-4);
+}
+
+// tau = a sddot + b sdot^2 + c sdot + d equals the direct inverse dynamics.
+TEST(PlannerPlan, TablesReproduceTheDirectInverseDynamics)
+{
+    std::mt19937_64 rng(wmr_test_seed(424242));
+    for (const char *cfg : {"default.ini", "load20.ini"}) {
+        const wmr_params p = load_config(cfg);
+        const Model model(p.robot, p.weights);
+        const Plan plan = plan_or_die(p, paper_request(17.0, 2001));
+        std::uniform_int_distribution<std::size_t> pick(0, plan.samples.size() - 1);
+        std::uniform_real_distribution<double> sdot(1e-3, 4.0), sddot(-8.0, 8.0);
+        double worst = 0.0;
+        for (int trial = 0; trial < 2000; ++trial) {
+            const wmr_plan_sample &s = plan.samples[pick(rng)];
+            const double v = sdot(rng), a = sddot(rng);
+            const Solution sol = model.solve(path_motion(s.dtheta_ds_1_m, s.d2theta_ds2_1_m2, v, a));
+            for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+                const double table = sample_torque_nm(s, i, v, a);
+                const double scale = std::fabs(s.a_nm_s2_m[i] * a) + std::fabs(s.b_nm_s2_m2[i] * v * v) +
+                                     std::fabs(s.c_nm_s_m[i] * v) + std::fabs(s.d_nm[i]);
+                const double rel = std::fabs(table - sol.torque_nm[i]) / scale;
+                worst = std::fmax(worst, rel);
+                ASSERT_LE(rel, 1e-9) << cfg << " s = " << s.s_m << " sdot = " << v << " sddot = " << a << " wheel "
+                                     << i << ": table " << table << " direct " << sol.torque_nm[i];
+            }
+        }
+        std::printf("%s: worst relative table error %.3g\n", cfg, worst);
+    }
+}
+
+void expect_scaled_inside(const Plan &plan, const wmr_params &p, const Model &model, double eta, const char *what)
+{
+    // every sample, through the tables
+    double peak = 0.0;
+    EXPECT_LE(scaled_excess_nm(plan.samples, p.robot, eta, &peak), 1e-9 * p.robot.tau_max_nm) << what;
+    // and through the direct inverse dynamics at every 50th sample
+    for (std::size_t k = 0; k < plan.samples.size(); k += 50) {
+        const wmr_plan_sample &s = plan.samples[k];
+        const Solution sol = model.solve(path_motion(s.dtheta_ds_1_m, s.d2theta_ds2_1_m2, eta * s.sdot_nominal_m_s,
+                                                     eta * eta * s.sddot_nominal_m_s2),
+                                         MotionDirection{1.0, s.dtheta_ds_1_m});
+        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+            EXPECT_LE(sol.torque_nm[i], p.robot.tau_max_nm * (1.0 + 1e-9)) << what << " k " << k;
+            EXPECT_GE(sol.torque_nm[i], p.robot.tau_min_nm * (1.0 + 1e-9)) << what << " k " << k;
+        }
+    }
+    // the scaled time law s(eta t) takes T / eta
+    double t = 0.0;
+    for (std::size_t k = 1; k < plan.samples.size(); ++k) {
+        t += 2.0 * plan.header.ds_m /
+             (eta * (plan.samples[k].sdot_nominal_m_s + plan.samples[k - 1].sdot_nominal_m_s));
+    }
+    EXPECT_NEAR(t, plan.header.duration_nominal_s / eta, 1e-5 * t) << what;
+}
+
+TEST(PlannerPlan, PaperScenarioBothEtaKeepTheLimitsAndDivideTheDuration)
+{
+    for (const char *cfg : {"default.ini", "load20.ini"}) {
+        const wmr_params p = load_config(cfg);
+        const Model model(p.robot, p.weights);
+        const Plan plan = plan_or_die(p, paper_request(17.0, 0));
+        const PlanSummary &s = plan.summary;
+        std::printf("%s: peak %.4f / %.4f N m, eta paper %.4f, exact %.4f (torque %.4f), T/eta %.3f / %.3f s\n", cfg,
+                    s.peak_torque_nm[0], s.peak_torque_nm[1], s.eta.eta_paper, s.eta.eta_exact,
+                    s.eta.eta_torque_exact, s.duration_paper_s, s.duration_exact_s);
+        EXPECT_GT(s.eta.eta_paper, 1.0); // the limits leave room: faster than nominal
+        EXPECT_DOUBLE_EQ(plan.header.eta_paper, s.eta.eta_paper);
+        EXPECT_DOUBLE_EQ(plan.header.eta_exact, s.eta.eta_exact);
+        EXPECT_DOUBLE_EQ(s.duration_paper_s, 17.0 / s.eta.eta_paper);
+        EXPECT_DOUBLE_EQ(s.duration_exact_s, 17.0 / s.eta.eta_exact);
+        // the caps: eta never takes the speed or acceleration past [control]
+        EXPECT_LE(s.eta.eta_exact * s.cruise_speed_m_s, p.control.max_speed_m_s * (1.0 + 1e-12));
+        EXPECT_LE(s.eta.eta_exact * s.eta.eta_exact * s.accel_m_s2, p.control.max_accel_m_s2 * (1.0 + 1e-12));
+        expect_scaled_inside(plan, p, model, s.eta.eta_paper, "paper eta");
+        expect_scaled_inside(plan, p, model, s.eta.eta_exact, "exact eta");
+    }
+}
+
+// Where the limit binds (eta < 1), the exact eta is the largest that keeps the
+// limits; the paper's rule eta^2 = tau_max / tau_peak ignores that friction
+// does not shrink with eta^2, and overshoots.
+TEST(PlannerPlan, TorqueBoundVariantExactEtaIsTheLargestInsideAndThePaperRuleOvershoots)
+{
+    const wmr_params p = load_config("default.ini");
+    const Model model(p.robot, p.weights);
+    const Plan plan = plan_or_die(p, paper_request(kTorqueBoundDuration, 0));
+    const PlanSummary &s = plan.summary;
+    const double peak = std::fmax(s.peak_torque_nm[0], s.peak_torque_nm[1]);
+    std::printf("torque-bound T = %.2f s: peak %.3f N m (%.3f x limit), eta paper %.4f, exact %.4f, caps %.4f / %.4f\n",
+                kTorqueBoundDuration, peak, peak / p.robot.tau_max_nm, s.eta.eta_paper, s.eta.eta_exact,
+                s.eta.eta_cap_speed, s.eta.eta_cap_accel);
+    EXPECT_GT(peak, 1.4 * p.robot.tau_max_nm);
+    EXPECT_LT(peak, 1.6 * p.robot.tau_max_nm);
+    ASSERT_LT(s.eta.eta_exact, std::fmin(s.eta.eta_cap_speed, s.eta.eta_cap_accel)); // the torque binds, not a cap
+    expect_scaled_inside(plan, p, model, s.eta.eta_exact, "exact eta");
+    // largest: a little more and some sample leaves the limits
+    EXPECT_GT(scaled_excess_nm(plan.samples, p.robot, s.eta.eta_exact * (1.0 + 1e-6), nullptr), 0.0);
+    // the paper's rule: eta^2 = tau_max / tau_peak
+    EXPECT_NEAR(s.eta.eta_paper * s.eta.eta_paper, p.robot.tau_max_nm / peak, 1e-12);
+    EXPECT_GT(s.eta.eta_paper, s.eta.eta_exact);
+    const double excess = scaled_excess_nm(plan.samples, p.robot, s.eta.eta_paper, nullptr);
+    std::printf("paper rule: scaled peak exceeds the limit by %.4f N m\n", excess);
+    EXPECT_GT(excess, 0.0);
+    EXPECT_NEAR(s.paper_excess_nm, excess, 1e-12);
+}
+
+TEST(PlannerPlan, HeaderAndSerialisationRoundTrip)
+{
+    const wmr_params p = load_config("default.ini");
+    const Plan plan = plan_or_die(p, paper_request(17.0, 1001));
+    const std::size_t size = wmr_plan_file_size(plan.header.sample_count);
+    std::vector<uint8_t> bytes(size);
+    const long n = wmr_plan_serialize(&plan.header, plan.samples.data(), bytes.data(), bytes.size());
+    ASSERT_EQ(n, static_cast<long>(size));
+    std::vector<wmr_plan_sample> storage(plan.samples.size());
+    wmr_plan out;
+    char err[512];
+    ASSERT_EQ(wmr_plan_parse(bytes.data(), size, &p, "t.bin", storage.data(), storage.size(), &out, err, sizeof err), 0)
+        << err;
+    EXPECT_EQ(out.header.model_hash, wmr_model_hash(&p.robot, &p.weights));
+    EXPECT_DOUBLE_EQ(out.samples[500].a_nm_s2_m[1], plan.samples[500].a_nm_s2_m[1]);
+    EXPECT_DOUBLE_EQ(out.header.goal_pose[2], 90.0 * kDeg);
+    // the plan is for this configuration only
+    const wmr_params other = load_config("load20.ini");
+    EXPECT_EQ(wmr_plan_parse(bytes.data(), size, &other, "t.bin", storage.data(), storage.size(), &out, err, sizeof err),
+              -ESTALE);
+}
+
+TEST(PlannerPlan, BadRequestsAreRejectedWithTheFieldAndValue)
+{
+    const wmr_params p = load_config("default.ini");
+    Plan plan;
+    std::string err;
+    PlanRequest r = paper_request(0.9, 100);
+    EXPECT_EQ(make_plan(p, r, &plan, &err), -EINVAL);
+    EXPECT_NE(err.find("duration = 0.9"), std::string::npos) << err;
+    r = paper_request(17.0, 1);
+    EXPECT_EQ(make_plan(p, r, &plan, &err), -EINVAL);
+    EXPECT_NE(err.find("samples = 1"), std::string::npos) << err;
+    r = paper_request(17.0, 100);
+    r.goal = r.start;
+    EXPECT_EQ(make_plan(p, r, &plan, &err), -EINVAL);
+    EXPECT_NE(err.find("goal"), std::string::npos) << err;
+    r = paper_request(17.0, 100);
+    r.ramp_s = std::nan("");
+    EXPECT_EQ(make_plan(p, r, &plan, &err), -EINVAL);
+    EXPECT_NE(err.find("ramp"), std::string::npos) << err;
+    // a Coulomb friction larger than the limit: infeasible even at rest
+    wmr_params q = p;
+    q.robot.coulomb_nm = 40.0;
+    EXPECT_EQ(make_plan(q, paper_request(17.0, 100), &plan, &err), -ERANGE);
+    EXPECT_NE(err.find("constant torque"), std::string::npos) << err;
+}
+
+}  // namespace
