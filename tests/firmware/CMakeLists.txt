@@ -9,7 +9,8 @@ wmr_add_gtest(test_step_closed_loop SOURCES test_closed_loop.cpp LIBS ${WMR_FW_T
 # Benchmark: ns and heap allocations per step (malloc & co. wrapped at link
 # time). `bench_step` prints figures; `bench_step --check` also asserts zero
 # allocations and is the CTest test. Instruction count:
-#   valgrind --tool=callgrind --toggle-collect=bench_measured_steps build/h4/tests/firmware/bench_step --callgrind
+#   valgrind --tool=callgrind --toggle-collect=bench_measured_steps build/h4/tests/firmware/bench_step --callgrind [MODE]
+#   instructions per step = "Collected" / the printed steps per run
 add_executable(bench_step bench_step.c)
 target_link_libraries(bench_step PRIVATE wmr_hal_ideal wmr_io wmr_core m)
 target_link_options(bench_step PRIVATE -Wl,--wrap=malloc -Wl,--wrap=calloc -Wl,--wrap=realloc -Wl,--wrap=free)
