@@ -11,6 +11,7 @@ import argparse
 import json
 import math
 import os
+import struct
 import subprocess
 import sys
 
@@ -51,6 +52,15 @@ def sil(ctx, name, cfg, plan, mode, seed=SEED, extra=(), csv=False):
         return json.load(f), text
 
 
+def has_optimal(plan):
+    """The plan file carries the time-optimal profile (header flags bit 0, bytes 12..15)."""
+    if plan.startswith("builtin:"):
+        return False
+    with open(plan, "rb") as f:
+        head = f.read(16)
+    return len(head) == 16 and (struct.unpack("<I", head[12:16])[0] & 1) != 0
+
+
 def nominal_peak(ctx, cfg, plan):
     s, _ = sil(ctx, "peak", cfg, plan, "off", extra=["--max-time", "0.002", "--quiet"])
     return s["nominal_peak_nm"]
@@ -70,7 +80,8 @@ def case_scenarios(ctx):
     for scn, ini in (("s1", "default.ini"), ("s2", "load20.ini")):
         cfg = os.path.join(ctx.config_dir, ini)
         plan = make_plan(ctx, scn, cfg, 17)
-        for mode in ("paper", "online"):
+        modes = ["paper", "online"] + (["time-optimal"] if has_optimal(plan) else [])
+        for mode in modes:
             s, text = sil(ctx, "%s_%s" % (scn, mode), cfg, plan, mode)
             print(text)
             tag = "%s/%s" % (scn, mode)
@@ -106,7 +117,7 @@ def case_torque_bound(ctx):
     off, text = sil(ctx, "tb_off", cfg, plan, "off")
     print(text)
     check(off["saturation_count"] > 0, "scaling off saturates (%d cycles)" % off["saturation_count"])
-    for mode in ("paper", "online"):
+    for mode in ["paper", "online"] + (["time-optimal"] if has_optimal(plan) else []):
         on, text = sil(ctx, "tb_" + mode, cfg, plan, mode)
         print(text)
         check(on["plant_clamp_count"] == 0 and on["outside_limits"] == 0,

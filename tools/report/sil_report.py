@@ -190,24 +190,24 @@ def main(argv):
     w("while the limits leave room) and the paper's constant-eta mode (eta > 1 shortens the run,")
     w("within the configured speed and acceleration caps).")
     w("")
-    w("| | nominal peak torque | scaler eta^2 | scaled duration T/eta | run duration | final error (x_e, y_e, theta_e) |")
-    w("|---|---|---|---|---|---|")
+    w("| | nominal peak torque | scaler eta^2 (4-7) | scaled duration T/eta | T/eta within the speed/accel caps | run duration | final error (x_e, y_e, theta_e) |")
+    w("|---|---|---|---|---|---|---|")
     for scn in ("s1", "s2"):
         p = PAPER[scn]
-        w("| paper, %s | %.2f N m | %.2f | %s | %s | %s |" % (
+        w("| paper, %s | %.2f N m | %.2f | %s | - | %s | %s |" % (
             "scenario 1 (no load)" if scn == "s1" else "scenario 2 (20 kg)", p["peak_nm"], p["scaler"],
-            fmt(p["duration_s"], ".2f") + " s" if p["duration_s"] else "not given",
+            fmt(p["duration_s"], ".2f") + " s" if p["duration_s"] else "%.2f s (from 0.73)" % (17 / math.sqrt(p["scaler"])),
             fmt(p["duration_s"], ".2f") + " s" if p["duration_s"] else "not given",
             "(%+.3f m, %+.3f m, %g deg)" % p["err"]))
         for mode in (main_mode, "paper"):
             r = find(scn, mode)
             if r is None:
-                w("| ours, %s, %s scaling | (not run) | | | | |" % (scn, mode))
+                w("| ours, %s, %s scaling | (not run) | | | | | |" % (scn, mode))
                 continue
             s = r["s"]
-            w("| ours, %s, %s scaling | %.2f N m | %.3f | %.2f s | %.2f s | %s |" % (
-                "scenario 1" if scn == "s1" else "scenario 2", mode, s["nominal_peak_nm"], s["eta_paper_squared"],
-                s["scaled_duration_paper_s"], s["run_duration_s"],
+            w("| ours, %s, %s scaling | %.2f N m | %.3f | %.2f s | %.2f s | %.2f s | %s |" % (
+                "scenario 1" if scn == "s1" else "scenario 2", mode, s["nominal_peak_nm"], s["eta2_torque"],
+                s["nominal_duration_s"] / math.sqrt(s["eta2_torque"]), s["scaled_duration_paper_s"], s["run_duration_s"],
                 err_triplet(s["final_error_x_m"], s["final_error_y_m"], s["final_error_theta_deg"])))
     w("")
     s1 = find("s1", main_mode)
@@ -215,10 +215,12 @@ def main(argv):
         s = s1["s"]
         w("Why our peak differs from 35.84 N m: with Table 1's masses, gear ratio 4 and wheel radius")
         w("0.18 m, the 17 s run needs only %.2f N m at the motor (nominal peak of our model), eta^2 = %.3f."
-          % (s["nominal_peak_nm"], s["eta_paper_squared"]))
-        if s["eta_paper_squared"] >= 1.0:
-            w("The limit does not bind: the paper's rule (4-7) would *shorten* the run (T/eta = %.2f s)."
-              % s["scaled_duration_paper_s"])
+          % (s["nominal_peak_nm"], s["eta2_torque"]))
+        if s["eta2_torque"] >= 1.0:
+            w("The limit does not bind: the paper's rule (4-7) would *shorten* the run (T/eta = %.2f s;"
+              % (s["nominal_duration_s"] / math.sqrt(s["eta2_torque"])))
+            w("%.2f s within the configured speed and acceleration caps, the plan's eta_paper = %.4f)."
+              % (s["scaled_duration_paper_s"], s["eta_paper"]))
         w("A physically consistent model of Table 1 cannot reach the paper's 35.84 N m on a 17 s run")
         w("(NOTES.md, last section), so the scaling is shown where the limit binds: the")
         w("torque-bound variant below.")
@@ -231,8 +233,8 @@ def main(argv):
         s = tb_any[0]["s"]
         w("Same path, nominal duration %.2f s: nominal peak %.2f N m = %.2f x the limit %.0f N m;"
           % (s["nominal_duration_s"], s["nominal_peak_nm"], s["nominal_peak_nm"] / s["tau_max_nm"], s["tau_max_nm"]))
-        w("eta_paper = %.4f (eta^2 = %.4f), eta_exact = %.4f, T/eta_paper = %.2f s."
-          % (s["eta_paper"], s["eta_paper_squared"], s["eta_exact"], s["scaled_duration_paper_s"]))
+        w("eta^2 by (4-7) = %.4f; the plan's eta_paper = %.4f, eta_exact = %.4f, T/eta_paper = %.2f s."
+          % (s["eta2_torque"], s["eta_paper"], s["eta_exact"], s["scaled_duration_paper_s"]))
         w("")
     w("| scenario | mode | run duration | peak commanded | step saturations (cycles) | drive clamps | max tracking error | rms tracking error | final error (x_e, y_e, theta_e) | state |")
     w("|---|---|---|---|---|---|---|---|---|---|")

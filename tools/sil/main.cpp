@@ -205,10 +205,10 @@ int main(int argc, char **argv)
     if (!quiet) {
         const double deg = 180.0 / kPi;
         std::printf("mode                 %s\n", s.mode.c_str());
-        std::printf("plan                 %.3f m, nominal %.3f s, nominal peak %.3f N m, eta_paper %.4f "
-                    "(eta^2 %.4f), eta_exact %.4f, T/eta_paper %.3f s\n",
-                    s.plan_length_m, s.nominal_duration_s, s.nominal_peak_nm, s.eta_paper,
-                    s.eta_paper * s.eta_paper, s.eta_exact, s.scaled_duration_paper_s);
+        std::printf("plan                 %.3f m, nominal %.3f s, nominal peak %.3f N m, eta^2 (4-7) %.4f\n",
+                    s.plan_length_m, s.nominal_duration_s, s.nominal_peak_nm, s.eta2_torque);
+        std::printf("plan header          eta_paper %.4f, eta_exact %.4f (after caps), T/eta_paper %.3f s\n",
+                    s.eta_paper, s.eta_exact, s.scaled_duration_paper_s);
         std::printf("run duration         %.3f s (%s%s%s)\n", s.run_duration_s, s.final_state.c_str(),
                     s.fault == "NONE" ? "" : ", fault ", s.fault == "NONE" ? "" : s.fault.c_str());
         std::printf("peak commanded       %.3f N m (limits %.1f .. %.1f), peak feed-forward %.3f N m\n",

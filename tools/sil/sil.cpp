@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <limits>
 #include <memory>
 
 #include <time.h>
@@ -188,6 +189,7 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
     }
     s.tau_limit_max_nm = ctrl.robot.tau_max_nm;
     s.tau_limit_min_nm = ctrl.robot.tau_min_nm;
+    double eta2 = std::numeric_limits<double>::infinity();
     for (uint32_t k = 0; k < plan.header.sample_count; ++k) {
         const wmr_plan_sample &p = plan.samples[k];
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {
@@ -195,8 +197,15 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
                                p.b_nm_s2_m2[i] * p.sdot_nominal_m_s * p.sdot_nominal_m_s +
                                p.c_nm_s_m[i] * p.sdot_nominal_m_s + p.d_nm[i];
             s.nominal_peak_nm = std::fmax(s.nominal_peak_nm, std::fabs(tau));
+            /* (4-7): eta^2 <= tau_max / tau (tau > 0), tau_min / tau (tau < 0) */
+            if (tau > 0.0) {
+                eta2 = std::fmin(eta2, ctrl.robot.tau_max_nm / tau);
+            } else if (tau < 0.0) {
+                eta2 = std::fmin(eta2, ctrl.robot.tau_min_nm / tau);
+            }
         }
     }
+    s.eta2_torque = eta2;
 
     const double dt = s.dt_s;
     const double t_max = opt.max_time_s > 0.0 ? opt.max_time_s : 2.0 * s.nominal_duration_s + 10.0;
@@ -407,6 +416,7 @@ int write_json(const std::string &path, const Options &opt, const Summary &s, st
     kv("plan_length_m", jnum(s.plan_length_m));
     kv("nominal_duration_s", jnum(s.nominal_duration_s));
     kv("nominal_peak_nm", jnum(s.nominal_peak_nm));
+    kv("eta2_torque", jnum(s.eta2_torque));
     kv("eta_paper", jnum(s.eta_paper));
     kv("eta_paper_squared", jnum(s.eta_paper * s.eta_paper));
     kv("eta_exact", jnum(s.eta_exact));

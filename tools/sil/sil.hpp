@@ -55,7 +55,8 @@ struct Summary {
     double plan_length_m = 0.0;
     double nominal_duration_s = 0.0;
     double nominal_peak_nm = 0.0;  /* peak |a sddot + b sdot^2 + c sdot + d| of the nominal law */
-    double eta_paper = 0.0, eta_exact = 0.0;
+    double eta2_torque = 0.0;      /* (4-7) on the nominal torques alone, before any speed cap */
+    double eta_paper = 0.0, eta_exact = 0.0; /* the plan header's (after the planner's caps) */
     double scaled_duration_paper_s = 0.0; /* T / eta_paper */
     std::array<double, 3> goal{};         /* x_m, y_m, theta_rad */
     /* run */

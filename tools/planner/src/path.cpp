@@ -191,11 +191,16 @@ double QuinticPath::max_abs_dkappa_1_m2(unsigned points) const
 double QuinticPath::shape_cost(unsigned points, double w_m) const
 {
     double km = 0.0, dkm = 0.0;
+    Vec2 prev_t = d1(0.0).normalized();
     for (unsigned j = 0; j <= points; ++j) {
         const double u = static_cast<double>(j) / points;
-        if (d1(u).norm() < 0.05 * chord_m_) {
+        const Vec2 q1 = d1(u);
+        /* no cusp: |P'| stays away from 0 and the tangent never flips
+         * between neighbouring points (cos 30 deg) */
+        if (q1.norm() < 0.05 * chord_m_ || q1.normalized().dot(prev_t) < 0.866) {
             return 1e9;
         }
+        prev_t = q1.normalized();
         const PathSample ps = sample_at_u(u);
         km = std::fmax(km, std::fabs(ps.kappa_1_m));
         dkm = std::fmax(dkm, std::fabs(ps.dkappa_ds_1_m2));

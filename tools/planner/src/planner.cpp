@@ -188,6 +188,23 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     const PathShape shape = QuinticPath::best_shape(req.start, req.goal);
     const QuinticPath path(req.start, req.goal, shape);
     const std::vector<PathSample> ps = path.resample(n);
+    /* the sampled path must be smooth: heading steps small, and it arrives
+     * with the goal heading (a cusp would flip it by pi) */
+    {
+        double worst_step = 0.0;
+        for (unsigned k = 1; k < n; ++k) {
+            worst_step = std::fmax(worst_step, std::fabs(ps[k].theta_rad - ps[k - 1u].theta_rad));
+        }
+        const double two_pi = 6.283185307179586;
+        const double d_end = ps.back().theta_rad - req.goal.theta_rad;
+        const double miss = std::fabs(d_end - two_pi * std::round(d_end / two_pi));
+        if (worst_step > 0.2 || miss > 1e-6) {
+            return fail(-ERANGE, "path from (" + gnum(req.start.x_m) + ", " + gnum(req.start.y_m) + ") to (" +
+                                     gnum(req.goal.x_m) + ", " + gnum(req.goal.y_m) +
+                                     "): no smooth quintic found (heading step " + gnum(worst_step) +
+                                     " rad, goal heading missed by " + gnum(miss) + " rad); use more samples or another goal");
+        }
+    }
     const double length = path.length_m();
     const TrapezoidProfile prof(length, req.duration_s, req.ramp_s);
 
