@@ -88,7 +88,8 @@ typedef struct wmr_plan {
     const wmr_plan_sample *samples;
 } wmr_plan;
 
-/* Bytes of a serialised plan of n samples. */
+/* Bytes of a serialised plan of n samples: 144 + 176 n + 4 (exact in size_t
+ * for n <= WMR_PLAN_MAX_SAMPLES on 32-bit hosts too). O(1). */
 size_t wmr_plan_file_size(uint32_t sample_count);
 
 /* CRC-32 (IEEE) of len bytes, continuing from crc (start with 0). */
