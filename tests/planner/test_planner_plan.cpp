@@ -49,8 +49,8 @@ Plan plan_or_die(const wmr_params &p, const PlanRequest &req)
     return plan;
 }
 
-// The torque-bound variant of docs/path.md: the paper's path in 3.5 s.
-constexpr double kTorqueBoundDuration = 3.5;
+// The torque-bound variant of docs/path.md: the paper's path in 3.6 s.
+constexpr double kTorqueBoundDuration = 3.6;
 
 TEST(PlannerPlan, PathJoinsStartAndGoalSmoothlyOnAUniformArcLengthGrid)
 {

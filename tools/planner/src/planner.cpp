@@ -202,7 +202,7 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
             return fail(-ERANGE, "path from (" + gnum(req.start.x_m) + ", " + gnum(req.start.y_m) + ") to (" +
                                      gnum(req.goal.x_m) + ", " + gnum(req.goal.y_m) +
                                      "): no smooth quintic found (heading step " + gnum(worst_step) +
-                                     " rad, goal heading missed by " + gnum(miss) + " rad); use more samples or another goal");
+                                     " rad, goal heading missed by " + gnum(miss) + " rad): the quintic family cannot join these poses (docs/path.md)");
         }
     }
     const double length = path.length_m();
@@ -212,6 +212,7 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     PlanSummary &sum = plan.summary;
     plan.samples.resize(n);
     sum.min_normal_force_n = kInf;
+    std::vector<Eigen::Matrix4d> normal_tab(n); /* rows: fz right, fz left, front, rear caster */
     const double la = params.robot.half_width_m;
     for (unsigned k = 0; k < n; ++k) {
         const PathSample &p = ps[k];
@@ -246,8 +247,10 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
         /* normal forces of the nominal law, from the same tables */
         const Eigen::Vector4d basis(s.sddot_nominal_m_s2, s.sdot_nominal_m_s * s.sdot_nominal_m_s,
                                     s.sdot_nominal_m_s, 1.0);
-        for (int j : {kFz0, kFz1, kNormalFront, kNormalRear}) {
-            sum.min_normal_force_n = std::fmin(sum.min_normal_force_n, tab.row(j).dot(basis));
+        const int normals[4] = {kFz0, kFz1, kNormalFront, kNormalRear};
+        for (int j = 0; j < 4; ++j) {
+            normal_tab[k].row(j) = tab.row(normals[j]);
+            sum.min_normal_force_n = std::fmin(sum.min_normal_force_n, tab.row(normals[j]).dot(basis));
         }
         sum.max_abs_kappa_1_m = std::fmax(sum.max_abs_kappa_1_m, std::fabs(p.kappa_1_m));
     }
@@ -278,6 +281,14 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     sum.duration_exact_s = req.duration_s / sum.eta.eta_exact;
     sum.paper_excess_nm = scaled_excess_nm(plan.samples, params.robot, sum.eta.eta_paper, &sum.peak_paper_nm);
     (void)scaled_excess_nm(plan.samples, params.robot, sum.eta.eta_exact, &sum.peak_exact_nm);
+    sum.min_normal_force_exact_n = kInf;
+    for (unsigned k = 0; k < n; ++k) {
+        const double e = sum.eta.eta_exact;
+        const wmr_plan_sample &s = plan.samples[k];
+        const Eigen::Vector4d basis(e * e * s.sddot_nominal_m_s2, e * e * s.sdot_nominal_m_s * s.sdot_nominal_m_s,
+                                    e * s.sdot_nominal_m_s, 1.0);
+        sum.min_normal_force_exact_n = std::fmin(sum.min_normal_force_exact_n, (normal_tab[k] * basis).minCoeff());
+    }
 
     uint32_t flags = 0u;
 #ifdef WMR_PLANNER_HAVE_TOPP
@@ -413,6 +424,7 @@ std::string summary_json(const Plan &plan, const wmr_params &params, const PlanR
     kv("tau_max_nm", jnum(params.robot.tau_max_nm));
     kv("tau_min_nm", jnum(params.robot.tau_min_nm));
     kv("min_normal_force_n", jnum(s.min_normal_force_n));
+    kv("min_normal_force_exact_eta_n", jnum(s.min_normal_force_exact_n));
     kv("eta_paper", jnum(s.eta.eta_paper));
     kv("eta2_paper_torque", jnum(s.eta.eta2_torque_paper));
     kv("eta_exact", jnum(s.eta.eta_exact));
@@ -451,7 +463,8 @@ std::string summary_text(const Plan &plan, const wmr_params &params)
         s.cruise_speed_m_s, s.accel_m_s2);
     add("peak torque            right %.4f N m, left %.4f N m (limits %.1f .. %.1f N m)\n",
         s.peak_torque_signed_nm[0], s.peak_torque_signed_nm[1], params.robot.tau_min_nm, params.robot.tau_max_nm);
-    add("min normal force       %.2f N\n", s.min_normal_force_n);
+    add("min normal force       %.2f N nominal, %.2f N at exact eta%s\n", s.min_normal_force_n,
+        s.min_normal_force_exact_n, (s.min_normal_force_n < 0.0) ? " (negative: a contact would lift)" : "");
     add("eta (paper rule)       %.4f (eta^2 from torque %.4f; caps: speed %.4f, accel %.4f)\n", s.eta.eta_paper,
         s.eta.eta2_torque_paper, s.eta.eta_cap_speed, s.eta.eta_cap_accel);
     add("eta (exact)            %.4f (from torque %.4f)\n", s.eta.eta_exact, s.eta.eta_torque_exact);

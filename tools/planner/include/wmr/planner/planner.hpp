@@ -54,7 +54,8 @@ struct PlanSummary {
     bool wheel_reverses = false;   /* some l_a |kappa| >= 1 */
     double peak_torque_nm[WMR_WHEELS] = {0.0, 0.0};  /* max |tau| of the nominal law */
     double peak_torque_signed_nm[WMR_WHEELS] = {0.0, 0.0};
-    double min_normal_force_n = 0.0;                /* over samples and wheels (nominal) */
+    double min_normal_force_n = 0.0;                /* over samples and contacts (nominal) */
+    double min_normal_force_exact_n = 0.0;          /* the same, scaled by eta_exact */
     EtaResult eta;
     double duration_paper_s = 0.0;  /* T / eta_paper */
     double duration_exact_s = 0.0;  /* T / eta_exact */
