@@ -1,5 +1,622 @@
-/* wmr-controller: placeholder until the loop lands (H4). */
-int main(void)
+/*
+ * wmr-controller: the fixed-rate control loop (issue 3). It wires the HAL, the
+ * pure step function (wmr/step.h) and the logger around a clock:
+ *
+ *     every period (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)):
+ *         HAL read -> wmr_step -> HAL write -> cycle record to the sink
+ *
+ * The sink never blocks (the LCM logger's ring drops and counts when full).
+ * docs/control.md describes the options, the statistics and the summary.
+ */
+#define _GNU_SOURCE
+
+#include <errno.h>
+#include <math.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <time.h>
+
+#include "hal_ideal.h"
+#include "wmr/config.h"
+#include "wmr/hal.h"
+#include "wmr/plan.h"
+#include "wmr/plan_file.h"
+#include "wmr/plan_synth.h"
+#include "wmr/step.h"
+
+#ifdef WMR_HAVE_LOG
+#include "wmr/logger.h"
+#else
+/* Without LCM there is no logger library: the same cycle record, locally. */
+typedef struct wmr_log_record {
+    int64_t sample_utime;
+    double dt_s;
+    wmr_step_inputs in;
+    wmr_step_outputs out;
+} wmr_log_record;
+#endif
+#ifdef WMR_HAVE_SOCKETCAN
+#include "wmr/hal_socketcan.h"
+#endif
+
+/* The logger hand-off: a function that takes the cycle's record and returns
+ * at once (it must not block, allocate or take a lock the logger holds). */
+typedef struct cycle_sink {
+    void (*fn)(void *ctx, const wmr_log_record *rec);
+    void *ctx;
+} cycle_sink;
+
+static volatile sig_atomic_t g_stop_signal;
+
+static void on_signal(int sig)
 {
+    g_stop_signal = sig;
+}
+
+static int64_t now_ns(clockid_t clk)
+{
+    struct timespec ts;
+    clock_gettime(clk, &ts);
+    return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+static struct timespec to_ts(int64_t ns)
+{
+    struct timespec ts;
+    ts.tv_sec = (time_t)(ns / 1000000000);
+    ts.tv_nsec = (long)(ns % 1000000000);
+    return ts;
+}
+
+/* ---- wake-up latency statistics ---------------------------------------------------- */
+
+#define HIST_BINS 12
+static const int64_t HIST_EDGES_US[HIST_BINS - 1] = {1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 5000};
+
+typedef struct latency_stats {
+    uint64_t n;
+    int64_t min_ns, max_ns;
+    double sum_ns;
+    uint64_t hist[HIST_BINS];
+} latency_stats;
+
+static void lat_add(latency_stats *l, int64_t ns)
+{
+    if (l->n == 0u || ns < l->min_ns) {
+        l->min_ns = ns;
+    }
+    if (l->n == 0u || ns > l->max_ns) {
+        l->max_ns = ns;
+    }
+    l->n++;
+    l->sum_ns += (double)ns;
+    unsigned b = 0;
+    while (b < HIST_BINS - 1 && ns >= HIST_EDGES_US[b] * 1000) {
+        ++b;
+    }
+    l->hist[b]++;
+}
+
+static double lat_mean(const latency_stats *l)
+{
+    return l->n ? l->sum_ns / (double)l->n : 0.0;
+}
+
+/* ---- command line -------------------------------------------------------------------- */
+
+typedef struct options {
+    const char *config;
+    const char *plan;
+    const char *mode;
+    const char *hal;
+    double duration_s;
+    int rt;
+    int free_run;
+    int no_log;
+    const char *lcm_url;
+    const char *summary_json;
+} options;
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+"usage: wmr-controller --plan PLAN [options]\n"
+"\n"
+"Runs the path-tracking controller of the torque-limited wheeled robot at a\n"
+"fixed rate: each cycle it reads the encoders from the HAL, computes the drive\n"
+"torques (dead-reckoning, PD on the point ahead of the axle, computed torque,\n"
+"on-board time scaling) and sends them, until the plan is done, a fault, the\n"
+"duration, or Ctrl-C (zero torque is sent and the drives are stopped).\n"
+"\n"
+"  --plan PLAN         plan file from wmr-plan, or builtin:paper (the paper's path,\n"
+"                      synthesised with the planar model: no planner needed)\n"
+"  --config FILE       robot configuration (INI, see config/default.ini);\n"
+"                      default: the built-in Table 1 values\n"
+"  --mode MODE         time scaling: off | paper | paper-exact | online |\n"
+"                      time-optimal (default: [control] scaling of the config)\n"
+"  --hal NAME[:ARG]    ideal            in-process simulated robot (default)\n"
+"                      ideal:LOAD_KG    the same with a different load than configured\n"
+"                      socketcan:IFACE  CiA 402 drives on a SocketCAN interface\n"
+"  --duration S        stop after S seconds (default: when the plan is done, at most 600 s)\n"
+"  --rt                SCHED_FIFO at [loop] rt_priority and mlockall (needs CAP_SYS_NICE)\n"
+"  --free-run          no sleeping: next cycle as soon as the previous ends (lock-step\n"
+"                      simulation; dt is the nominal period)\n"
+"  --lcm URL           LCM URL for the log (default " "udpm://239.255.76.67:7667?ttl=0;\n"
+"                      file://PATH?mode=w writes an LCM log file)\n"
+"  --no-log            no logging\n"
+"  --summary-json FILE write the exit summary as JSON too\n"
+"  --help              this text\n"
+"\n"
+"Exit status: 0 when the plan was completed (or --duration reached) without a\n"
+"fault, 1 on a controller fault, 2 on a usage or start-up error.\n"
+"Example: wmr-controller --plan builtin:paper --mode online --hal ideal --no-log\n");
+}
+
+static int parse_args(int argc, char **argv, options *o)
+{
+    memset(o, 0, sizeof *o);
+    o->hal = "ideal";
+    for (int i = 1; i < argc; ++i) {
+        const char *a = argv[i];
+        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
+#define TAKE(field)                                                            \
+    do {                                                                       \
+        if (v == NULL) {                                                       \
+            fprintf(stderr, "wmr-controller: %s needs a value (see --help)\n", a); \
+            return -1;                                                         \
+        }                                                                      \
+        o->field = v;                                                          \
+        ++i;                                                                   \
+    } while (0)
+        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+            usage(stdout);
+            exit(0);
+        } else if (strcmp(a, "--config") == 0) {
+            TAKE(config);
+        } else if (strcmp(a, "--plan") == 0) {
+            TAKE(plan);
+        } else if (strcmp(a, "--mode") == 0) {
+            TAKE(mode);
+        } else if (strcmp(a, "--hal") == 0) {
+            TAKE(hal);
+        } else if (strcmp(a, "--lcm") == 0) {
+            TAKE(lcm_url);
+        } else if (strcmp(a, "--summary-json") == 0) {
+            TAKE(summary_json);
+        } else if (strcmp(a, "--duration") == 0) {
+            char *end = NULL;
+            if (v == NULL || (o->duration_s = strtod(v, &end), end == v || *end != '\0') ||
+                !(o->duration_s > 0.0)) {
+                fprintf(stderr, "wmr-controller: --duration = %s, expected seconds > 0\n",
+                        v ? v : "(missing)");
+                return -1;
+            }
+            ++i;
+        } else if (strcmp(a, "--rt") == 0) {
+            o->rt = 1;
+        } else if (strcmp(a, "--free-run") == 0) {
+            o->free_run = 1;
+        } else if (strcmp(a, "--no-log") == 0) {
+            o->no_log = 1;
+        } else {
+            fprintf(stderr, "wmr-controller: unknown option '%s' (see --help)\n", a);
+            return -1;
+        }
+#undef TAKE
+    }
+    if (o->plan == NULL) {
+        fprintf(stderr, "wmr-controller: --plan is required (a plan file, or builtin:paper; see --help)\n");
+        return -1;
+    }
     return 0;
+}
+
+static int parse_mode(const char *s, wmr_scaling_mode *mode, uint8_t *exact)
+{
+    *exact = 0u;
+    if (strcmp(s, "off") == 0) {
+        *mode = WMR_SCALING_OFF;
+    } else if (strcmp(s, "paper") == 0) {
+        *mode = WMR_SCALING_PAPER;
+    } else if (strcmp(s, "paper-exact") == 0) {
+        *mode = WMR_SCALING_PAPER;
+        *exact = 1u;
+    } else if (strcmp(s, "online") == 0) {
+        *mode = WMR_SCALING_ONLINE;
+    } else if (strcmp(s, "time-optimal") == 0) {
+        *mode = WMR_SCALING_TIME_OPTIMAL;
+    } else {
+        return -1;
+    }
+    return 0;
+}
+
+/* ---- the program ---------------------------------------------------------------------- */
+
+typedef struct run_stats {
+    uint64_t cycles, overruns, skipped_periods, hal_read_errors, hal_write_errors;
+    latency_stats wake, exec;
+    double min_rate, max_abs_torque_nm;
+} run_stats;
+
+static void write_json(const char *path, const options *o, const wmr_step_config *cfg,
+                       const wmr_step_outputs *out, const run_stats *rs, const double err_f[3],
+                       const double *true_err_m, double wall_s)
+{
+    FILE *f = fopen(path, "w");
+    if (f == NULL) {
+        fprintf(stderr, "wmr-controller: --summary-json %s: %s\n", path, strerror(errno));
+        return;
+    }
+    fprintf(f, "{\n  \"plan\": \"%s\",\n  \"hal\": \"%s\",\n  \"mode\": \"%s\",\n", o->plan, o->hal,
+            wmr_scaling_mode_name(cfg->mode));
+    fprintf(f, "  \"paper_use_eta_exact\": %d,\n  \"rate_hz\": %.17g,\n  \"free_run\": %d,\n  \"rt\": %d,\n",
+            cfg->paper_use_eta_exact, cfg->params.loop.rate_hz, o->free_run, o->rt);
+    fprintf(f, "  \"run_state\": \"%s\",\n  \"fault\": \"%s\",\n", wmr_run_state_name(out->run_state),
+            wmr_fault_name(out->fault_code));
+    fprintf(f, "  \"cycles\": %llu,\n  \"controller_time_s\": %.9g,\n  \"wall_time_s\": %.9g,\n",
+            (unsigned long long)rs->cycles, out->time_s, wall_s);
+    fprintf(f, "  \"final_pose_est\": [%.9g, %.9g, %.9g],\n", out->est_pose_f[0], out->est_pose_f[1],
+            out->est_pose_f[2]);
+    fprintf(f, "  \"goal_pose\": [%.9g, %.9g, %.9g],\n", cfg->plan.header.goal_pose[0],
+            cfg->plan.header.goal_pose[1], cfg->plan.header.goal_pose[2]);
+    fprintf(f, "  \"final_error_est\": [%.9g, %.9g, %.9g],\n", err_f[0], err_f[1], err_f[2]);
+    fprintf(f, "  \"final_position_error_est_m\": %.9g,\n", hypot(err_f[0], err_f[1]));
+    if (true_err_m != NULL) {
+        fprintf(f, "  \"final_position_error_true_m\": %.9g,\n", *true_err_m);
+    }
+    fprintf(f, "  \"nominal_duration_s\": %.9g,\n  \"eta_paper\": %.9g,\n  \"eta_exact\": %.9g,\n",
+            cfg->plan.header.duration_nominal_s, cfg->plan.header.eta_paper, cfg->plan.header.eta_exact);
+    fprintf(f, "  \"saturated_cycles\": %u,\n  \"max_abs_torque_nm\": %.9g,\n  \"min_progress_rate\": %.9g,\n",
+            out->saturation_count, rs->max_abs_torque_nm, rs->min_rate);
+    fprintf(f, "  \"overruns\": %llu,\n  \"skipped_periods\": %llu,\n  \"hal_read_errors\": %llu,\n",
+            (unsigned long long)rs->overruns, (unsigned long long)rs->skipped_periods,
+            (unsigned long long)rs->hal_read_errors);
+    fprintf(f, "  \"wake_latency_ns\": {\"min\": %lld, \"mean\": %.1f, \"max\": %lld, \"histogram_us\": [",
+            (long long)rs->wake.min_ns, lat_mean(&rs->wake), (long long)rs->wake.max_ns);
+    for (unsigned b = 0; b < HIST_BINS; ++b) {
+        fprintf(f, "%s{\"below_us\": %lld, \"count\": %llu}", b ? ", " : "",
+                b < HIST_BINS - 1 ? (long long)HIST_EDGES_US[b] : -1LL, (unsigned long long)rs->wake.hist[b]);
+    }
+    fprintf(f, "]},\n  \"cycle_exec_ns\": {\"min\": %lld, \"mean\": %.1f, \"max\": %lld}\n}\n",
+            (long long)rs->exec.min_ns, lat_mean(&rs->exec), (long long)rs->exec.max_ns);
+    fclose(f);
+}
+
+static void print_hist(const char *what, const latency_stats *l)
+{
+    printf("%s: min %.1f us, mean %.1f us, max %.1f us over %llu cycles\n", what, 1e-3 * (double)l->min_ns,
+           1e-3 * lat_mean(l), 1e-3 * (double)l->max_ns, (unsigned long long)l->n);
+    for (unsigned b = 0; b < HIST_BINS; ++b) {
+        if (b < HIST_BINS - 1) {
+            printf("  %s%5lld us: %llu\n", "< ", (long long)HIST_EDGES_US[b], (unsigned long long)l->hist[b]);
+        } else {
+            printf("  >=%5lld us: %llu\n", (long long)HIST_EDGES_US[b - 1], (unsigned long long)l->hist[b]);
+        }
+    }
+}
+
+int main(int argc, char **argv)
+{
+    options o;
+    if (parse_args(argc, argv, &o) != 0) {
+        return 2;
+    }
+    char err[WMR_ERR_LEN];
+    wmr_params params;
+    wmr_config_defaults(&params);
+    if (o.config != NULL && wmr_config_load(o.config, &params, err, sizeof err) != 0) {
+        fprintf(stderr, "wmr-controller: %s\n", err);
+        return 2;
+    }
+
+    /* plan (storage allocated here, once, before the loop) */
+    wmr_plan plan;
+    wmr_plan_sample *storage = NULL;
+    if (strncmp(o.plan, "builtin:", 8) == 0) {
+        wmr_synth_spec spec;
+        wmr_synth_paper_spec(&spec, 4001u);
+        if (strcmp(o.plan + 8, "paper") != 0) {
+            fprintf(stderr, "wmr-controller: --plan %s: unknown built-in plan, expected builtin:paper\n", o.plan);
+            return 2;
+        }
+        storage = calloc(spec.sample_count, sizeof *storage);
+        if (storage == NULL ||
+            wmr_synth_plan(&params, &spec, storage, spec.sample_count, &plan, err, sizeof err) != 0) {
+            fprintf(stderr, "wmr-controller: %s: %s\n", o.plan, storage ? err : "out of memory");
+            return 2;
+        }
+    } else {
+        wmr_plan_header h;
+        if (wmr_plan_peek_file(o.plan, &h, err, sizeof err) != 0) {
+            fprintf(stderr, "wmr-controller: %s\n", err);
+            return 2;
+        }
+        storage = calloc(h.sample_count, sizeof *storage);
+        if (storage == NULL) {
+            fprintf(stderr, "wmr-controller: %s: out of memory for %u samples\n", o.plan, h.sample_count);
+            return 2;
+        }
+        if (wmr_plan_load_file(o.plan, &params, storage, h.sample_count, &plan, err, sizeof err) != 0) {
+            fprintf(stderr, "wmr-controller: %s\n", err);
+            return 2;
+        }
+    }
+
+    wmr_step_config cfg;
+    wmr_step_config_defaults(&cfg, &params, &plan);
+    if (o.mode != NULL && parse_mode(o.mode, &cfg.mode, &cfg.paper_use_eta_exact) != 0) {
+        fprintf(stderr, "wmr-controller: --mode %s: expected off, paper, paper-exact, online or time-optimal\n",
+                o.mode);
+        return 2;
+    }
+    static wmr_step_state st; /* 6.5 kB: not on the stack */
+    if (wmr_step_init(&st, &cfg, err, sizeof err) != 0) {
+        fprintf(stderr, "wmr-controller: %s (plan %s)\n", err, o.plan);
+        return 2;
+    }
+
+    /* HAL backend */
+    const double period_s = 1.0 / params.loop.rate_hz;
+    const int64_t period_ns = (int64_t)llround(1e9 * period_s);
+    wmr_hal hal = {NULL, NULL};
+    static wmr_hal_ideal ideal;
+    int is_ideal = 0;
+    if (strncmp(o.hal, "ideal", 5) == 0 && (o.hal[5] == '\0' || o.hal[5] == ':')) {
+        wmr_params plant = params;
+        if (o.hal[5] == ':') {
+            char *end = NULL;
+            plant.robot.load_mass_kg = strtod(o.hal + 6, &end);
+            if (end == o.hal + 6 || *end != '\0' || !(plant.robot.load_mass_kg >= 0.0)) {
+                fprintf(stderr, "wmr-controller: --hal %s: expected ideal:LOAD_KG with LOAD_KG >= 0\n", o.hal);
+                return 2;
+            }
+        }
+        wmr_hal_ideal_init(&ideal, &plant, plan.header.start_pose, period_s);
+        hal.ops = wmr_hal_ideal_ops();
+        hal.ctx = &ideal;
+        is_ideal = 1;
+    } else if (strncmp(o.hal, "socketcan:", 10) == 0) {
+#ifdef WMR_HAVE_SOCKETCAN
+        if (wmr_hal_socketcan_create(&hal, o.hal + 10, err, sizeof err) != 0) {
+            fprintf(stderr, "wmr-controller: --hal %s: %s\n", o.hal, err);
+            return 2;
+        }
+#else
+        fprintf(stderr, "wmr-controller: --hal %s: built without the SocketCAN backend\n", o.hal);
+        return 2;
+#endif
+    } else {
+        fprintf(stderr, "wmr-controller: --hal %s: expected ideal, ideal:LOAD_KG or socketcan:IFACE\n", o.hal);
+        return 2;
+    }
+
+    /* logger */
+    cycle_sink sink = {NULL, NULL};
+#ifdef WMR_HAVE_LOG
+    wmr_logger *logger = NULL;
+    if (!o.no_log) {
+        if (wmr_logger_open(&logger, o.lcm_url, &params, err, sizeof err) != 0) {
+            fprintf(stderr, "wmr-controller: logging disabled: %s\n", err);
+            logger = NULL;
+        } else {
+            sink.fn = wmr_logger_sink;
+            sink.ctx = logger;
+        }
+    }
+#else
+    if (!o.no_log) {
+        fprintf(stderr, "wmr-controller: built without LCM: no logging (--no-log to silence this)\n");
+    }
+#endif
+
+    /* signals, real time */
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    if (o.rt) {
+        struct sched_param sp;
+        memset(&sp, 0, sizeof sp);
+        sp.sched_priority = params.loop.rt_priority;
+        if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+            fprintf(stderr,
+                    "wmr-controller: --rt: SCHED_FIFO priority %d not permitted (%s): running with the "
+                    "normal scheduler. Run as root, give the binary CAP_SYS_NICE (setcap "
+                    "cap_sys_nice,cap_ipc_lock+ep) or raise RLIMIT_RTPRIO (/etc/security/limits.conf).\n",
+                    sp.sched_priority, strerror(errno));
+        }
+        if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+            fprintf(stderr, "wmr-controller: --rt: mlockall not permitted (%s): memory may be paged out "
+                            "(needs CAP_IPC_LOCK or a larger RLIMIT_MEMLOCK).\n",
+                    strerror(errno));
+        }
+    }
+
+    if (hal.ops->start(hal.ctx, &params) != 0) {
+        fprintf(stderr, "wmr-controller: HAL %s: start failed%s%s\n", hal.ops->name,
+#ifdef WMR_HAVE_SOCKETCAN
+                is_ideal ? "" : ": ", is_ideal ? "" : wmr_hal_socketcan_error(&hal)
+#else
+                "", ""
+#endif
+        );
+        hal.ops->stop(hal.ctx);
+        return 2;
+    }
+    printf("wmr-controller: plan %s (%u samples, %.3f m, nominal %.3f s), mode %s%s, HAL %s, %.0f Hz%s%s\n",
+           o.plan, plan.header.sample_count, plan.header.length_m, plan.header.duration_nominal_s,
+           wmr_scaling_mode_name(cfg.mode), cfg.paper_use_eta_exact ? " (eta_exact)" : "", o.hal,
+           params.loop.rate_hz, o.free_run ? ", free-run" : "", o.rt ? ", rt" : "");
+
+    /* the loop */
+    run_stats rs;
+    memset(&rs, 0, sizeof rs);
+    rs.min_rate = HUGE_VAL;
+    wmr_step_outputs out;
+    memset(&out, 0, sizeof out);
+    const double max_s = (o.duration_s > 0.0) ? o.duration_s : 600.0;
+    const uint64_t max_cycles = (uint64_t)ceil(max_s / period_s);
+    const int64_t t_start = now_ns(CLOCK_MONOTONIC);
+    int64_t next = t_start + period_ns;
+    int64_t prev_wake = t_start;
+    int exit_code = 0;
+    for (uint64_t c = 0; c < max_cycles && !g_stop_signal; ++c) {
+        if (!o.free_run) {
+            const struct timespec ts = to_ts(next);
+            while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR && !g_stop_signal) {
+            }
+        }
+        const int64_t wake = now_ns(CLOCK_MONOTONIC);
+        if (!o.free_run) {
+            lat_add(&rs.wake, wake - next);
+        }
+        const double dt_s = o.free_run ? period_s : (c == 0 ? period_s : 1e-9 * (double)(wake - prev_wake));
+        prev_wake = wake;
+
+        wmr_hal_feedback fb;
+        memset(&fb, 0, sizeof fb);
+        const int rrc = hal.ops->read(hal.ctx, &fb, wake + period_ns / 2);
+        wmr_step_inputs in;
+        memset(&in, 0, sizeof in);
+        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+            in.position_counts[i] = fb.position_counts[i];
+            in.velocity_counts_s[i] = fb.velocity_counts_s[i];
+            in.statusword[i] = fb.statusword[i];
+        }
+        in.velocity_valid = fb.velocity_valid;
+        in.fresh_mask = fb.fresh_mask;
+        in.fault_flags = fb.fault_flags;
+        in.fault_drive_mask = fb.fault_drive_mask;
+        if (rrc < 0) {
+            rs.hal_read_errors++;
+            if (in.fault_flags == 0u) {
+                in.fault_flags = 0x0080u; /* WMR_HAL_FAULT_IO */
+            }
+        }
+        in.command = (c == 1u) ? WMR_CMD_START : WMR_CMD_NONE;
+        wmr_step(&st, &cfg, &in, dt_s, &out);
+        wmr_hal_command cmd;
+        cmd.torque_nm[0] = out.torque_nm[0];
+        cmd.torque_nm[1] = out.torque_nm[1];
+        cmd.quick_stop = out.quick_stop;
+        if (hal.ops->write(hal.ctx, &cmd) < 0) {
+            rs.hal_write_errors++;
+        }
+        const int64_t end = now_ns(CLOCK_MONOTONIC);
+        lat_add(&rs.exec, end - wake);
+        rs.cycles++;
+        if (out.run_state == WMR_RUN_RUNNING && out.sdot_m_s > 0.05) {
+            rs.min_rate = fmin(rs.min_rate, out.progress_rate);
+        }
+        rs.max_abs_torque_nm = fmax(rs.max_abs_torque_nm, fmax(fabs(out.torque_nm[0]), fabs(out.torque_nm[1])));
+        if (sink.fn != NULL) {
+            wmr_log_record rec;
+            memset(&rec, 0, sizeof rec);
+            rec.sample_utime = now_ns(CLOCK_REALTIME) / 1000;
+            rec.dt_s = dt_s;
+            rec.in = in;
+            rec.out = out;
+#ifdef WMR_HAVE_LOG
+            rec.emcy_code[0] = fb.emcy_code[0];
+            rec.emcy_code[1] = fb.emcy_code[1];
+            rec.loop.wake_latency_ns = o.free_run ? 0 : wake - next;
+            rec.loop.cycle_exec_ns = end - wake;
+            rec.loop.wake_latency_min_ns = rs.wake.min_ns;
+            rec.loop.wake_latency_max_ns = rs.wake.max_ns;
+            rec.loop.wake_latency_mean_ns = lat_mean(&rs.wake);
+            rec.loop.overruns = rs.overruns;
+            if (hal.ops->get_stats != NULL && (c % 100u) == 0u) {
+                hal.ops->get_stats(hal.ctx, &rec.hal);
+            }
+#endif
+            sink.fn(sink.ctx, &rec);
+        }
+        if (out.run_state == WMR_RUN_FAULT) {
+            fprintf(stderr, "wmr-controller: FAULT %s at cycle %llu (t = %.3f s): zero torque, quick stop\n",
+                    wmr_fault_name(out.fault_code), (unsigned long long)c, out.time_s);
+            exit_code = 1;
+            break;
+        }
+        if (out.run_state == WMR_RUN_DONE && out.hold_released) {
+            break;
+        }
+        /* schedule: an overrun is a cycle that ended after the next one was due */
+        next += period_ns;
+        if (!o.free_run && end > next) {
+            rs.overruns++;
+            if (end > next + period_ns) { /* more than a period late: drop the missed slots */
+                const int64_t missed = (end - next) / period_ns;
+                rs.skipped_periods += (uint64_t)missed;
+                next += missed * period_ns;
+            }
+        }
+    }
+    const double wall_s = 1e-9 * (double)(now_ns(CLOCK_MONOTONIC) - t_start);
+
+    /* clean shutdown: zero torque, then the HAL's stop */
+    const wmr_hal_command zero = {{0.0, 0.0}, 0u};
+    (void)hal.ops->write(hal.ctx, &zero);
+    hal.ops->stop(hal.ctx);
+    if (g_stop_signal) {
+        printf("wmr-controller: signal %d: zero torque sent, drives stopped\n", (int)g_stop_signal);
+    }
+#ifdef WMR_HAVE_LOG
+    if (logger != NULL) {
+        wmr_logger_stats ls;
+        wmr_logger_get_stats(logger, &ls);
+        (void)wmr_logger_close(logger);
+        printf("log: %llu records, %llu dropped, %llu messages published\n", (unsigned long long)ls.pushed,
+               (unsigned long long)ls.dropped, (unsigned long long)ls.published);
+    }
+#endif
+
+    /* summary */
+    const double *g = plan.header.goal_pose;
+    const double err_f[3] = {out.est_pose_f[0] - g[0], out.est_pose_f[1] - g[1], out.est_pose_f[2] - g[2]};
+    double true_err = 0.0;
+    printf("run: %s%s%s after %llu cycles, controller time %.3f s (nominal %.3f s, T/eta_paper %.3f s, "
+           "T/eta_exact %.3f s), wall %.3f s\n",
+           wmr_run_state_name(out.run_state), out.fault_code ? " " : "",
+           out.fault_code ? wmr_fault_name(out.fault_code) : "", (unsigned long long)rs.cycles, out.time_s,
+           plan.header.duration_nominal_s, plan.header.duration_nominal_s / plan.header.eta_paper,
+           plan.header.duration_nominal_s / plan.header.eta_exact, wall_s);
+    printf("final pose estimate (%.4f m, %.4f m, %.3f deg), goal (%.4f m, %.4f m, %.3f deg)\n", out.est_pose_f[0],
+           out.est_pose_f[1], out.est_pose_f[2] * 57.29577951308232, g[0], g[1], g[2] * 57.29577951308232);
+    printf("final position error (estimate vs goal) %.3f mm: (%.3f, %.3f) mm, %.4f deg\n",
+           1e3 * hypot(err_f[0], err_f[1]), 1e3 * err_f[0], 1e3 * err_f[1], err_f[2] * 57.29577951308232);
+    if (is_ideal) {
+        true_err = hypot(ideal.pose_f[0] - g[0], ideal.pose_f[1] - g[1]);
+        printf("final position error (simulated truth vs goal) %.3f mm\n", 1e3 * true_err);
+    }
+    printf("torques: max |command| %.2f N m, saturated cycles %u; scaler %s, min progress rate %.3f\n",
+           rs.max_abs_torque_nm, out.saturation_count, wmr_scaling_mode_name(cfg.mode),
+           isfinite(rs.min_rate) ? rs.min_rate : 1.0);
+    printf("loop: %llu cycles, %llu overruns, %llu skipped periods, HAL read errors %llu, write errors %llu\n",
+           (unsigned long long)rs.cycles, (unsigned long long)rs.overruns, (unsigned long long)rs.skipped_periods,
+           (unsigned long long)rs.hal_read_errors, (unsigned long long)rs.hal_write_errors);
+    print_hist("cycle execution (read + step + write + log hand-off)", &rs.exec);
+    if (!o.free_run) {
+        print_hist("wake-up latency", &rs.wake);
+    }
+    if (o.summary_json != NULL) {
+        write_json(o.summary_json, &o, &cfg, &out, &rs, err_f, is_ideal ? &true_err : NULL, wall_s);
+    }
+#ifdef WMR_HAVE_SOCKETCAN
+    if (!is_ideal) {
+        wmr_hal_socketcan_destroy(&hal);
+    }
+#endif
+    free(storage);
+    if (exit_code == 0 && !(out.run_state == WMR_RUN_DONE || o.duration_s > 0.0 || g_stop_signal)) {
+        exit_code = 1;
+    }
+    return exit_code;
 }
