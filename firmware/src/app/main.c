@@ -239,7 +239,7 @@ static int parse_mode(const char *s, wmr_scaling_mode *mode, uint8_t *exact)
 /* ---- the program ---------------------------------------------------------------------- */
 
 typedef struct run_stats {
-    uint64_t cycles, overruns, skipped_periods, hal_read_errors, hal_write_errors;
+    uint64_t cycles, overruns, skipped_periods, hal_read_errors, hal_write_errors, fault_cycle;
     latency_stats wake, exec;
     double min_rate, max_abs_torque_nm;
 } run_stats;
@@ -466,7 +466,7 @@ int main(int argc, char **argv)
     const uint64_t max_cycles = (uint64_t)ceil(max_s / period_s);
     const int64_t t_start = now_ns(CLOCK_MONOTONIC);
     int64_t next = t_start + period_ns;
-    int64_t prev_wake = t_start;
+    int64_t prev_sched = t_start;
     int exit_code = 0;
     for (uint64_t c = 0; c < max_cycles && !g_stop_signal; ++c) {
         if (!o.free_run) {
@@ -478,8 +478,11 @@ int main(int argc, char **argv)
         if (!o.free_run) {
             lat_add(&rs.wake, wake - next);
         }
-        const double dt_s = o.free_run ? period_s : (c == 0 ? period_s : 1e-9 * (double)(wake - prev_wake));
-        prev_wake = wake;
+        /* dt is the time between the cycles' scheduled instants: wake-up jitter
+         * is latency (counted below), not a longer period; skipped periods (a
+         * late cycle) do lengthen it, and the step faults beyond 2 periods */
+        const double dt_s = o.free_run ? period_s : (c == 0 ? period_s : 1e-9 * (double)(next - prev_sched));
+        prev_sched = next;
 
         wmr_hal_feedback fb;
         memset(&fb, 0, sizeof fb);
@@ -539,11 +542,15 @@ int main(int argc, char **argv)
 #endif
             sink.fn(sink.ctx, &rec);
         }
-        if (out.run_state == WMR_RUN_FAULT) {
-            fprintf(stderr, "wmr-controller: FAULT %s at cycle %llu (t = %.3f s): zero torque, quick stop\n",
-                    wmr_fault_name(out.fault_code), (unsigned long long)c, out.time_s);
+        if (out.run_state == WMR_RUN_FAULT && exit_code == 0) {
+            fprintf(stderr, "wmr-controller: FAULT %s at cycle %llu (t = %.3f s): zero torque, quick stop%s\n",
+                    wmr_fault_name(out.fault_code), (unsigned long long)c, out.time_s,
+                    o.duration_s > 0.0 ? "; the loop holds the safe state until --duration ends" : "");
             exit_code = 1;
-            break;
+            rs.fault_cycle = c;
+        }
+        if (out.run_state == WMR_RUN_FAULT && !(o.duration_s > 0.0)) {
+            break; /* without --duration the program ends in the safe state */
         }
         if (out.run_state == WMR_RUN_DONE && out.hold_released) {
             break;
@@ -602,6 +609,9 @@ int main(int argc, char **argv)
     printf("loop: %llu cycles, %llu overruns, %llu skipped periods, HAL read errors %llu, write errors %llu\n",
            (unsigned long long)rs.cycles, (unsigned long long)rs.overruns, (unsigned long long)rs.skipped_periods,
            (unsigned long long)rs.hal_read_errors, (unsigned long long)rs.hal_write_errors);
+    if (out.run_state == WMR_RUN_FAULT) {
+        printf("fault: %s at cycle %llu\n", wmr_fault_name(out.fault_code), (unsigned long long)rs.fault_cycle);
+    }
     print_hist("cycle execution (read + step + write + log hand-off)", &rs.exec);
     if (!o.free_run) {
         print_hist("wake-up latency", &rs.wake);
