@@ -222,6 +222,43 @@ TEST(PlannerPlan, TorqueBoundVariantExactEtaIsTheLargestInsideAndThePaperRuleOve
     EXPECT_NEAR(s.paper_excess_nm, excess, 1e-12);
 }
 
+#ifdef WMR_PLANNER_HAVE_TOPP
+// With tools/topp built in, the plan carries the time-optimal profile: inside
+// the limits (with the stage accelerations), inside the caps, and faster than
+// either constant eta.
+TEST(PlannerPlan, TimeOptimalProfileIsStoredAndKeepsTheLimits)
+{
+    const wmr_params p = load_config("default.ini");
+    PlanRequest req = paper_request(kTorqueBoundDuration, 3001);
+    req.time_optimal = true;
+    const Plan plan = plan_or_die(p, req);
+    ASSERT_TRUE(plan.summary.has_optimal) << plan.summary.optimal_note;
+    EXPECT_EQ(plan.header.flags & WMR_PLAN_FLAG_HAS_OPTIMAL, WMR_PLAN_FLAG_HAS_OPTIMAL);
+    EXPECT_GT(plan.header.duration_optimal_s, 0.0);
+    EXPECT_LT(plan.header.duration_optimal_s, plan.summary.duration_exact_s);
+    const auto &s = plan.samples;
+    EXPECT_DOUBLE_EQ(s.front().sdot_opt_m_s, 0.0);
+    EXPECT_DOUBLE_EQ(s.back().sdot_opt_m_s, 0.0);
+    double t = 0.0;
+    for (std::size_t k = 0; k + 1 < s.size(); ++k) {
+        const double v0 = s[k].sdot_opt_m_s, v1 = s[k + 1].sdot_opt_m_s;
+        EXPECT_LE(v0, p.control.max_speed_m_s * (1.0 + 1e-9));
+        const double u = (v1 * v1 - v0 * v0) / (2.0 * plan.header.ds_m);
+        EXPECT_LE(std::fabs(u), p.control.max_accel_m_s2 * (1.0 + 1e-6)) << k;
+        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+            const double tau = sample_torque_nm(s[k], i, v0, u);
+            EXPECT_LE(tau, p.robot.tau_max_nm + 1e-6) << k;
+            EXPECT_GE(tau, p.robot.tau_min_nm - 1e-6) << k;
+        }
+        t += 2.0 * plan.header.ds_m / (v0 + v1);
+    }
+    EXPECT_NEAR(t, plan.header.duration_optimal_s, 1e-6 * t);
+    std::printf("time-optimal %.4f s vs exact eta %.4f s vs paper eta %.4f s (nominal %.2f s)\n",
+                plan.header.duration_optimal_s, plan.summary.duration_exact_s, plan.summary.duration_paper_s,
+                kTorqueBoundDuration);
+}
+#endif
+
 TEST(PlannerPlan, HeaderAndSerialisationRoundTrip)
 {
     const wmr_params p = load_config("default.ini");

@@ -230,12 +230,11 @@ int main(int argc, char **argv)
 
     Plan plan;
     std::string perr;
-    if (make_plan(params, req, &plan, &perr) != 0) {
-        std::fprintf(stderr, "wmr-plan: %s: %s\n", config_path.c_str(), perr.c_str());
-        return (perr.rfind("samples", 0) == 0 || perr.rfind("duration", 0) == 0 || perr.rfind("goal", 0) == 0 ||
-                perr.rfind("ramp", 0) == 0)
-                   ? 2
-                   : 1;
+    const int prc = make_plan(params, req, &plan, &perr);
+    if (prc != 0) {
+        /* -EINVAL: the request (arguments) is invalid; -ERANGE: no plan for it */
+        std::fprintf(stderr, "wmr-plan: %s%s\n", (prc == -EINVAL) ? "" : (config_path + ": ").c_str(), perr.c_str());
+        return (prc == -EINVAL) ? 2 : 1;
     }
 
     const std::size_t size = wmr_plan_file_size(plan.header.sample_count);
