@@ -463,12 +463,13 @@ int main(int argc, char **argv)
     wmr_step_outputs out;
     memset(&out, 0, sizeof out);
     const double max_s = (o.duration_s > 0.0) ? o.duration_s : 600.0;
-    const uint64_t max_cycles = (uint64_t)ceil(max_s / period_s);
+    /* the duration is schedule time: cycles run plus periods skipped */
+    const int64_t max_ns = (int64_t)llround(1e9 * max_s);
     const int64_t t_start = now_ns(CLOCK_MONOTONIC);
     int64_t next = t_start + period_ns;
     int64_t prev_sched = t_start;
     int exit_code = 0;
-    for (uint64_t c = 0; c < max_cycles && !g_stop_signal; ++c) {
+    for (uint64_t c = 0; next - t_start <= max_ns && !g_stop_signal; ++c) {
         if (!o.free_run) {
             const struct timespec ts = to_ts(next);
             while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR && !g_stop_signal) {
