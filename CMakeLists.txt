@@ -19,15 +19,27 @@ if(WMR_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
+include(WmrFuzz)
 
 # Where tests and tools find the shipped configuration and the build's outputs.
 set(WMR_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/config")
 
+# The cross-build for the robot computer (preset aarch64) needs neither Eigen,
+# LCM nor the simulator: only firmware/, hal/ and their test suites
+# (tests/CMakeLists.txt filters the folders by WMR_FIRMWARE_ONLY_TEST_DIRS).
+option(WMR_FIRMWARE_ONLY "Build only firmware/, hal/ and their tests (the aarch64 cross-build)" OFF)
+set(WMR_FIRMWARE_ONLY_TEST_DIRS config model plan firmware hal fuzz)
+
 add_subdirectory(firmware)
 add_subdirectory(hal)
-add_subdirectory(sim)
-add_subdirectory(lcmtypes)
-add_subdirectory(tools)
+if(NOT WMR_FIRMWARE_ONLY)
+  add_subdirectory(sim)
+  add_subdirectory(lcmtypes)
+  add_subdirectory(tools)
+endif()
 if(BUILD_TESTING)
   add_subdirectory(tests)
 endif()
+
+# cmake --install layout and the Debian packages (cmake/WmrInstall.cmake, docs/deploy.md).
+include(WmrInstall)

@@ -16,6 +16,10 @@ endfunction()
 
 file(GLOB WMR_TEST_DIRS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(dir ${WMR_TEST_DIRS})
+  get_filename_component(_wmr_test_area ${dir} NAME)
+  if(WMR_FIRMWARE_ONLY AND NOT _wmr_test_area IN_LIST WMR_FIRMWARE_ONLY_TEST_DIRS)
+    continue()  # WMR_FIRMWARE_ONLY (top-level CMakeLists.txt): firmware/ and hal/ suites only
+  endif()
   if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

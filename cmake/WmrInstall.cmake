@@ -1,0 +1,1 @@
+# cmake --install layout and Debian packages: see below (filled in next).
