@@ -242,6 +242,7 @@ typedef struct run_stats {
     uint64_t cycles, overruns, skipped_periods, hal_read_errors, hal_write_errors, fault_cycle;
     latency_stats wake, exec;
     double min_rate, max_abs_torque_nm;
+    double done_time_s; /* controller time when the plan was completed (DONE), 0 if never */
 } run_stats;
 
 static void write_json(const char *path, const options *o, const wmr_step_config *cfg,
@@ -261,6 +262,7 @@ static void write_json(const char *path, const options *o, const wmr_step_config
             wmr_fault_name(out->fault_code));
     fprintf(f, "  \"cycles\": %llu,\n  \"controller_time_s\": %.9g,\n  \"wall_time_s\": %.9g,\n",
             (unsigned long long)rs->cycles, out->time_s, wall_s);
+    fprintf(f, "  \"run_duration_s\": %.9g,\n", rs->done_time_s);
     fprintf(f, "  \"final_pose_est\": [%.9g, %.9g, %.9g],\n", out->est_pose_f[0], out->est_pose_f[1],
             out->est_pose_f[2]);
     fprintf(f, "  \"goal_pose\": [%.9g, %.9g, %.9g],\n", cfg->plan.header.goal_pose[0],
@@ -553,6 +555,9 @@ int main(int argc, char **argv)
         if (out.run_state == WMR_RUN_FAULT && !(o.duration_s > 0.0)) {
             break; /* without --duration the program ends in the safe state */
         }
+        if (out.run_state == WMR_RUN_DONE && !(rs.done_time_s > 0.0)) {
+            rs.done_time_s = out.time_s;
+        }
         if (out.run_state == WMR_RUN_DONE && out.hold_released) {
             break;
         }
@@ -596,6 +601,10 @@ int main(int argc, char **argv)
            out.fault_code ? wmr_fault_name(out.fault_code) : "", (unsigned long long)rs.cycles, out.time_s,
            plan.header.duration_nominal_s, plan.header.duration_nominal_s / plan.header.eta_paper,
            plan.header.duration_nominal_s / plan.header.eta_exact, wall_s);
+    if (rs.done_time_s > 0.0) {
+        printf("plan completed in %.3f s (%.3f x nominal)\n", rs.done_time_s,
+               rs.done_time_s / plan.header.duration_nominal_s);
+    }
     printf("final pose estimate (%.4f m, %.4f m, %.3f deg), goal (%.4f m, %.4f m, %.3f deg)\n", out.est_pose_f[0],
            out.est_pose_f[1], out.est_pose_f[2] * 57.29577951308232, g[0], g[1], g[2] * 57.29577951308232);
     printf("final position error (estimate vs goal) %.3f mm: (%.3f, %.3f) mm, %.4f deg\n",
