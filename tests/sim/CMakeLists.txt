@@ -9,7 +9,7 @@ if(TARGET wmr-sil)
   if(TARGET wmr-plan)
     set(_wmr_plan_tool $<TARGET_FILE:wmr-plan>)
   endif()
-  foreach(case scenarios torque_bound determinism)
+  foreach(case scenarios torque_bound determinism agreement)
     add_test(NAME sil_${case}
              COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sil.py
                      --sil $<TARGET_FILE:wmr-sil> --plan-tool "${_wmr_plan_tool}"

@@ -3,11 +3,12 @@
 
   test_sil.py --sil PATH/wmr-sil [--plan-tool PATH/wmr-plan] --config-dir config --work DIR [CASE...]
 
-CASE: scenarios | torque_bound | determinism (default: all).
+CASE: scenarios | torque_bound | determinism | agreement (default: all).
 Plans come from wmr-plan when it is given and exists, else from the firmware's
 synthesised paper plan (builtin:paper), and the test says which.
 """
 import argparse
+import csv
 import json
 import math
 import os
@@ -153,6 +154,26 @@ def case_determinism(ctx):
     check(ca != cc and a["final_error_x_m"] != c["final_error_x_m"], "another seed: different noise, different figures")
 
 
+def case_agreement(ctx):
+    print("== the plan's inverse dynamics agree with the independent plant (no noise, no uncertainty)")
+    for scn, ini in (("s1", "default.ini"), ("s2", "load20.ini")):
+        cfg = os.path.join(ctx.config_dir, ini)
+        plan = make_plan(ctx, "agree_" + scn, cfg, 17)
+        s, _ = sil(ctx, "agree_" + scn, cfg, plan, "off", csv=True, extra=["--noise", "off", "--uncertainty", "0"])
+        ff = fb = 0.0
+        with open(os.path.join(ctx.work, "agree_%s.csv" % scn)) as f:
+            for row in csv.DictReader(f):
+                if int(row["run_state"]) != 1:  # RUNNING
+                    continue
+                for i in (0, 1):
+                    ff = max(ff, abs(float(row["tau_ff_%d_nm" % i])))
+                    fb = max(fb, abs(float(row["tau_fb_%d_nm" % i])))
+        check(ff > 1.0, "%s: feed-forward peak %.3f N m" % (scn, ff))
+        check(fb < 0.02 * ff, "%s: feedback peak %.4f N m < 2 %% of the feed-forward peak" % (scn, fb))
+        check(s["max_tracking_error_m"] < 0.001, "%s: max tracking error %.5f m < 1 mm" % (scn, s["max_tracking_error_m"]))
+        check(s["final_position_error_m"] < 0.001, "%s: final error %.5f m < 1 mm" % (scn, s["final_position_error_m"]))
+
+
 def main(argv):
     ap = argparse.ArgumentParser()
     ap.add_argument("--sil", required=True)
@@ -169,7 +190,8 @@ def main(argv):
     os.makedirs(ctx.work, exist_ok=True)
     print("random seed: %d (set WMR_TEST_SEED to repeat)" % SEED)
     print("plans: %s" % (ctx.plan_tool or "builtin:paper (wmr-plan not built)"))
-    cases = {"scenarios": case_scenarios, "torque_bound": case_torque_bound, "determinism": case_determinism}
+    cases = {"scenarios": case_scenarios, "torque_bound": case_torque_bound, "determinism": case_determinism,
+             "agreement": case_agreement}
     for name in args.cases or list(cases):
         cases[name](ctx)
     if FAILS:
