@@ -24,6 +24,21 @@ add_test(NAME lcm_logger_e2e_fake_loop
           --duration 5 --artefacts ${WMR_LCM_ARTEFACTS}/e2e_fake_loop)
 set_tests_properties(lcm_logger_e2e_fake_loop PROPERTIES LABELS "lcm;netns" TIMEOUT 120 RUN_SERIAL ON)
 
+# The same with the real controller (firmware/src/app) on its ideal HAL, the
+# paper's path, real time (--rt), to the end of the run; the goal is the plan's.
+if(TARGET wmr-controller)
+  add_test(NAME lcm_logger_e2e_controller
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/lcm_logger_e2e.py
+            --loop $<TARGET_FILE:wmr-controller> --loop-args "--plan builtin:paper --hal ideal --rt"
+            --config ${WMR_CONFIG_DIR}/default.ini --duration 0
+            --source-dir ${CMAKE_SOURCE_DIR} --types ${WMR_LCM_PYTHON_DIR}
+            --goal-key goal_pose
+            --summary-map "final_pose_est=final_pose_f,goal_pose=goal_pose_f,final_position_error_est_m=final_position_error_m,overruns=loop_overruns,wake_latency_ns.min=wake_latency_min_ns,wake_latency_ns.mean=wake_latency_mean_ns,wake_latency_ns.max=wake_latency_max_ns,rate_hz=loop_rate_hz,mode=scaling_mode"
+            --tolerance "wake_latency_ns.mean=0.05"
+            --artefacts ${WMR_LCM_ARTEFACTS}/e2e_controller)
+  set_tests_properties(lcm_logger_e2e_controller PROPERTIES LABELS "lcm;netns" TIMEOUT 180 RUN_SERIAL ON)
+endif()
+
 # lcm-spy through tools/lcm-spy under Xvfb in a private netns, the fake loop
 # publishing; artefact: build/<dir>/artefacts/lcm/lcm-spy.png.
 if(WMR_LCM_JAR)

@@ -43,7 +43,7 @@ static void synth(wmr_log_record *r, uint64_t cycle, double dt_s, const wmr_para
     const double v = 0.5, radius = 2.0, w = v / radius;
     const double th = w * t;
     r->dt_s = dt_s;
-    r->out.cycle = cycle;
+    r->out.cycle = cycle + 1u; /* as wmr_step: calls since init, the first is 1 */
     r->out.time_s = t;
     r->out.run_state = WMR_RUN_RUNNING;
     r->out.scaling_mode = p->control.scaling;
@@ -141,6 +141,7 @@ int main(int argc, char **argv)
     int64_t lat_min = INT64_MAX, lat_max = INT64_MIN;
     double lat_sum = 0.0;
     uint64_t overruns = 0, saturated = 0, drops = 0;
+    double max_abs_torque_nm = 0.0;
     wmr_log_record rec;
     memset(&rec, 0, sizeof rec);
     int64_t next = clock_ns(CLOCK_MONOTONIC) + period_ns;
@@ -161,6 +162,7 @@ int main(int argc, char **argv)
             ++saturated;
         }
         rec.out.saturation_count = (uint32_t)saturated;
+        max_abs_torque_nm = fmax(max_abs_torque_nm, fmax(fabs(rec.out.torque_nm[0]), fabs(rec.out.torque_nm[1])));
         rec.loop.wake_latency_ns = lat;
         rec.loop.wake_latency_min_ns = lat_min;
         rec.loop.wake_latency_max_ns = lat_max;
@@ -190,10 +192,11 @@ int main(int argc, char **argv)
              "{\"cycles\": %llu, \"final_pose_f_x_m\": %.9g, \"final_pose_f_y_m\": %.9g, "
              "\"final_pose_f_theta_rad\": %.9g, \"saturated_cycles\": %llu, \"loop_overruns\": %llu, "
              "\"wake_latency_min_ns\": %lld, \"wake_latency_mean_ns\": %.9g, \"wake_latency_max_ns\": %lld, "
-             "\"ring_drops\": %llu}",
+             "\"ring_drops\": %llu, \"max_abs_torque_nm\": %.9g, \"controller_time_s\": %.9g}",
              (unsigned long long)c, pose[0], pose[1], pose[2], (unsigned long long)saturated,
              (unsigned long long)rec.loop.overruns, (long long)rec.loop.wake_latency_min_ns,
-             rec.loop.wake_latency_mean_ns, (long long)rec.loop.wake_latency_max_ns, (unsigned long long)drops);
+             rec.loop.wake_latency_mean_ns, (long long)rec.loop.wake_latency_max_ns, (unsigned long long)drops,
+             max_abs_torque_nm, rec.out.time_s);
     printf("%s\n", summary);
     if (summary_path != NULL) {
         FILE *f = fopen(summary_path, "w");

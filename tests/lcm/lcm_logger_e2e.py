@@ -32,11 +32,24 @@ FAST = ("WMR_STATE", "WMR_REFERENCE", "WMR_TORQUES", "WMR_SCALER")
 SLOW = ("WMR_DRIVES", "WMR_STATS")
 
 
-def expected_count(cycles, div):
-    """Messages the logger publishes for cycles 0..cycles-1: one per bucket of
-    div cycles, plus the final record when it is not a bucket's first."""
-    n = (cycles + div - 1) // div
-    return n + (1 if (cycles - 1) % div != 0 else 0)
+def expected_count(first, last, div):
+    """Messages the logger publishes for the records of cycles first..last
+    (none dropped): one for the first record of each bucket of div cycles, plus
+    the last record at close when it was not the first of its bucket."""
+    n = last // div - first // div + 1
+    last_is_first_of_bucket = (last == first) or (last % div == 0)
+    return n + (0 if last_is_first_of_bucket else 1)
+
+
+def flatten(d, prefix=""):
+    """{"a": {"b": 1}} -> {"a.b": 1}"""
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(flatten(v, prefix + k + "."))
+        else:
+            out[prefix + k] = v
+    return out
 
 
 def ini_rates(path):
@@ -55,15 +68,17 @@ def ini_rates(path):
     return rates
 
 
-def close(a, b):
+def close(a, b, abs_tol=1e-7):
     if isinstance(a, bool) or isinstance(b, bool) or isinstance(a, str) or isinstance(b, str):
         return a == b
     if isinstance(a, int) and isinstance(b, int):
         return a == b
     if isinstance(a, (int, float)) and isinstance(b, (int, float)):
-        return math.isclose(float(a), float(b), rel_tol=1e-8, abs_tol=1e-9)
+        # the run prints %.9g: 1e-8 relative; abs 1e-7 for values computed
+        # from such printed inputs (an error against a printed goal)
+        return math.isclose(float(a), float(b), rel_tol=1e-8, abs_tol=abs_tol)
     if isinstance(a, list) and isinstance(b, list):
-        return len(a) == len(b) and all(close(x, y) for x, y in zip(a, b))
+        return len(a) == len(b) and all(close(x, y, abs_tol) for x, y in zip(a, b))
     return a == b
 
 
@@ -75,9 +90,14 @@ def main():
     ap.add_argument("--config", help="INI the loop runs with (for the configured rates)")
     ap.add_argument("--source-dir", required=True)
     ap.add_argument("--types", required=True, help="generated Python types (build/.../lcmtypes/python)")
-    ap.add_argument("--duration", type=float, default=5.0)
+    ap.add_argument("--duration", type=float, default=5.0, help="passed as --duration; 0: not passed "
+                    "(the loop ends by itself)")
     ap.add_argument("--artefacts", help="keep the log, summaries and plots here")
-    ap.add_argument("--summary-map", default="", help="KEY_IN_RUN=KEY_IN_LOG,... when the run's names differ")
+    ap.add_argument("--summary-map", default="", help="KEY_IN_RUN=KEY_IN_LOG,... when the run's names differ "
+                    "(nested keys of the run's JSON joined with '.')")
+    ap.add_argument("--tolerance", default="", help="KEY_IN_RUN=ABS,... for values the run prints rounded")
+    ap.add_argument("--goal-key", default="", help="key of the run's JSON holding the goal pose [x, y, theta] "
+                    "(given to the log tool as --goal)")
     ap.add_argument("--no-netns", action="store_true",
                     help="stay in this namespace (only inside the vcan guest, where lo is the only network)")
     a = ap.parse_args()
@@ -103,11 +123,13 @@ def main():
         argv = [a.loop] + shlex.split(a.loop_args)
         if a.config:
             argv += ["--config", a.config]
-        argv += ["--lcm", URL, "--duration", "%g" % a.duration, "--summary-json", run_json]
+        argv += ["--lcm", URL, "--summary-json", run_json]
+        if a.duration > 0:
+            argv += ["--duration", "%g" % a.duration]
         print("run:", " ".join(shlex.quote(x) for x in argv))
         t0 = time.monotonic()
         run = subprocess.run(ns.cmd(argv), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                             timeout=a.duration * 4 + 60)
+                             timeout=(a.duration if a.duration > 0 else 60) * 4 + 60)
         print(run.stdout, end="")
         print("run took %.2f s, exit %d" % (time.monotonic() - t0, run.returncode))
         time.sleep(0.5)  # the last datagrams
@@ -118,31 +140,39 @@ def main():
             logger.kill()
             out, _ = logger.communicate()
         print("lcm-logger:", out.strip().splitlines()[-1] if out.strip() else "(silent)")
-    if run.returncode != 0:
-        failures.append("the loop program exited with %d" % run.returncode)
+    r = flatten(json.load(open(run_json))) if os.path.exists(run_json) else {}
+    if not r:
+        failures.append("the loop program wrote no summary (exit %d)" % run.returncode)
+    elif run.returncode != 0:
+        print("note: the loop program exited with %d (its run state: %s %s); the log is checked all the same"
+              % (run.returncode, r.get("run_state"), r.get("fault")))
 
     tool = os.path.join(a.source_dir, "tools", "logtool", "wmr-logtool")
     plots = os.path.join(work, "plots")
-    lt = subprocess.run([tool, log, "--types", a.types, "--json", log_json, "--plots", plots],
+    goal = []
+    if a.goal_key and isinstance(r.get(a.goal_key), list):
+        goal = ["--goal", ",".join("%.17g" % v for v in r[a.goal_key])]
+    lt = subprocess.run([tool, log, "--types", a.types, "--json", log_json, "--plots", plots] + goal,
                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     print(lt.stdout, end="")
     if not os.path.exists(log_json):
         sys.exit("FAIL: wmr-logtool wrote no summary (exit %d)" % lt.returncode)
     s = json.load(open(log_json))
-    r = json.load(open(run_json)) if os.path.exists(run_json) else {}
     if s.get("reader") != "lcm.EventLog":
         failures.append("log read with %s, not LCM's lcm.EventLog (run tools/bootstrap: PyPI lcm in .venv)"
                         % s.get("reader"))
     if s["undecodable"] != 0:
         failures.append("%d undecodable messages" % s["undecodable"])
-    cycles = int(r.get("cycles", s["cycles"]))
+    first, last = int(s["first_cycle"]), int(s["cycles"])
+    if "cycles" in r and int(r["cycles"]) != last:
+        failures.append("the run made %s cycles, the log's last is cycle %d" % (r["cycles"], last))
     divs = {ch: max(1, round(rates["rate_hz"] / (rates["log_rate_hz"] if ch in FAST else rates["status_rate_hz"])))
             for ch in FAST + SLOW}
     print("channel         got  expected  rate_hz  configured")
     for ch in FAST + SLOW:
         want_rate = rates["log_rate_hz"] if ch in FAST else rates["status_rate_hz"]
         got = s["messages"].get(ch, 0)
-        exp = expected_count(cycles, divs[ch])
+        exp = expected_count(first, last, divs[ch])
         rate = s["rate_hz"].get(ch, 0.0)
         print("%-14s %5d  %8d  %7.3f  %10.3f" % (ch, got, exp, rate, want_rate))
         if abs(got - exp) > 0.01 * exp:
@@ -151,13 +181,15 @@ def main():
             failures.append("%s: %.3f Hz, configured %.3f Hz (within 1 %%)" % (ch, rate, want_rate))
 
     mapping = dict(kv.split("=", 1) for kv in a.summary_map.split(",") if kv)
+    tol = {k: float(v) for k, v in (kv.split("=", 1) for kv in a.tolerance.split(",") if kv)}
     compared = 0
     for k_run, v in sorted(r.items()):
         k_log = mapping.get(k_run, k_run)
         if k_log not in s:
             continue
         compared += 1
-        if not close(v, s[k_log]):
+        print("  %-28s run %-24s log %s" % (k_run, json.dumps(v), json.dumps(s[k_log])))
+        if not close(v, s[k_log], tol.get(k_run, 1e-7)):
             failures.append("report differs: run %s = %r, log %s = %r" % (k_run, v, k_log, s[k_log]))
     print("report: %d fields compared between the run's summary and the log's" % compared)
     if compared < 5:

@@ -129,23 +129,31 @@ def summarise(msgs, counts, undecodable, other, goal=None, cfg_rates=None):
     s["messages"] = {ch: counts.get(ch, 0) for ch in CHANNEL_TYPES}
     s["undecodable"] = sum(undecodable.values())
     s["other_channels"] = other
-    # rate of each channel in controller time: (n - 1) intervals over the cycles spanned
+    # rate of each channel in controller time: (n - 1) intervals over the cycles
+    # spanned, without the closing message (the final record, published at
+    # close when it was not already the first of its decimation bucket)
     rates = {}
     for ch in CHANNEL_TYPES:
-        m = msgs[ch]
-        if len(m) >= 2 and loop_rate and m[-1].cycle > m[0].cycle:
-            rates[ch] = (len(m) - 1) * loop_rate / float(m[-1].cycle - m[0].cycle)
+        cyc = [int(m.cycle) for m in msgs[ch]]
+        if len(cyc) >= 3 and loop_rate:
+            diffs = sorted(b - a for a, b in zip(cyc, cyc[1:]))
+            div = max(1, diffs[len(diffs) // 2])
+            if cyc[-1] // div == cyc[-2] // div:
+                cyc = cyc[:-1]
+        if len(cyc) >= 2 and loop_rate and cyc[-1] > cyc[0]:
+            rates[ch] = (len(cyc) - 1) * loop_rate / float(cyc[-1] - cyc[0])
     s["rate_hz"] = rates
     s["loop_rate_hz"] = loop_rate
     last = st[-1]
-    s["cycles"] = int(last.cycle) + 1
+    s["cycles"] = int(last.cycle)  # the step's count: wmr_step calls since init (the first is 1)
     s["first_cycle"] = int(st[0].cycle)
-    s["duration_s"] = last.t_s
+    s["controller_time_s"] = last.t_s
     s["run_state"] = last.run_state_name
     s["fault"] = last.fault_name
     s["final_pose_f_x_m"] = last.pose_f_x_m
     s["final_pose_f_y_m"] = last.pose_f_y_m
     s["final_pose_f_theta_rad"] = last.pose_f_theta_rad
+    s["final_pose_f"] = [last.pose_f_x_m, last.pose_f_y_m, last.pose_f_theta_rad]
     if goal is None and ref:
         goal = (ref[-1].pose_f_x_m, ref[-1].pose_f_y_m, ref[-1].pose_f_theta_rad)
         s["goal_source"] = "final reference pose"
@@ -158,8 +166,10 @@ def summarise(msgs, counts, undecodable, other, goal=None, cfg_rates=None):
     if ref:
         s["max_point_error_m"] = max(r.error_point_m for r in ref)
     if tq:
-        s["peak_command_nm"] = [max(abs(m.command_nm[i]) for m in tq) for i in range(2)]
-        s["peak_demand_nm"] = [max(abs(m.demand_nm[i]) for m in tq) for i in range(2)]
+        # exact: the logger's running peaks over every record (not only the published ones)
+        s["peak_command_nm"] = list(tq[-1].peak_command_nm)
+        s["peak_demand_nm"] = list(tq[-1].peak_demand_nm)
+        s["max_abs_torque_nm"] = max(s["peak_command_nm"])
         s["peak_feedforward_nm"] = [max(abs(m.feedforward_nm[i]) for m in tq) for i in range(2)]
         s["tau_max_nm"] = tq[-1].tau_max_nm
         s["tau_min_nm"] = tq[-1].tau_min_nm
@@ -201,8 +211,8 @@ def print_summary(s, out=sys.stdout):
     w("  undecodable    %7d\n" % s["undecodable"])
     for ch, n in sorted(s["other_channels"].items()):
         w("  (other) %-8s %5d\n" % (ch, n))
-    w("cycles %d (from %d), controller time %.3f s, run state %s, fault %s\n"
-      % (s["cycles"], s["first_cycle"], s["duration_s"], s["run_state"], s["fault"]))
+    w("cycles %d (logged from %d), controller time %.3f s, run state %s, fault %s\n"
+      % (s["cycles"], s["first_cycle"], s["controller_time_s"], s["run_state"], s["fault"]))
     w("final pose in F: x %.6f m  y %.6f m  theta %.6f rad\n"
       % (s["final_pose_f_x_m"], s["final_pose_f_y_m"], s["final_pose_f_theta_rad"]))
     if "goal_pose_f" in s:

@@ -48,6 +48,7 @@ struct wmr_logger {
     uint64_t last_fast_cycle, last_slow_cycle;
     int dirty;                          /* file: written since the last flush */
     int64_t last_flush_ns;
+    double peak_command_nm[WMR_WHEELS], peak_demand_nm[WMR_WHEELS]; /* over every record received */
     int error_reported;
     uint8_t buf[WMR_LOG_MSG_MAX];
 };
@@ -308,6 +309,8 @@ static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
         tq.demand_nm[i] = o->torque_ff_nm[i] + o->torque_fb_nm[i];
         tq.command_nm[i] = o->torque_nm[i];
         tq.saturated[i] = (int8_t)((o->saturated_mask >> i) & 1u);
+        tq.peak_command_nm[i] = lg->peak_command_nm[i];
+        tq.peak_demand_nm[i] = lg->peak_demand_nm[i];
     }
     tq.saturated_cycles = (int64_t)o->saturation_count;
     tq.quick_stop = (int8_t)(o->quick_stop != 0u);
@@ -388,6 +391,11 @@ static void handle(wmr_logger *lg, const wmr_log_record *r)
      * bucket of fast_div cycles that reaches the logger, so a dropped record
      * delays a message to the next record instead of losing it. */
     const uint64_t cycle = r->out.cycle;
+    /* exact peaks: every record, not only the published ones */
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        lg->peak_command_nm[i] = fmax(lg->peak_command_nm[i], fabs(r->out.torque_nm[i]));
+        lg->peak_demand_nm[i] = fmax(lg->peak_demand_nm[i], fabs(r->out.torque_ff_nm[i] + r->out.torque_fb_nm[i]));
+    }
     const uint64_t fb = cycle / lg->fast_div;
     if (!lg->fast_sent || fb != lg->fast_bucket) {
         publish_fast(lg, r);
