@@ -39,12 +39,20 @@ if(TARGET wmr-controller)
   set_tests_properties(lcm_logger_e2e_controller PROPERTIES LABELS "lcm;netns" TIMEOUT 180 RUN_SERIAL ON)
 endif()
 
-# lcm-spy through tools/lcm-spy under Xvfb in a private netns, the fake loop
-# publishing; artefact: build/<dir>/artefacts/lcm/lcm-spy.png.
+# lcm-spy through tools/lcm-spy under Xvfb in a private netns while the
+# controller (ideal HAL; the fake loop where there is no controller) publishes;
+# artefact: build/<dir>/artefacts/lcm/lcm-spy.png.
 if(WMR_LCM_JAR)
+  if(TARGET wmr-controller)
+    set(spy_pub $<TARGET_FILE:wmr-controller>)
+    set(spy_pub_args "--plan builtin:paper --hal ideal --duration 60")
+  else()
+    set(spy_pub $<TARGET_FILE:wmr_fake_loop>)
+    set(spy_pub_args "--duration 60")
+  endif()
   add_test(NAME lcm_spy_xvfb
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/lcm_spy_xvfb.py
-            --publisher $<TARGET_FILE:wmr_fake_loop> --publisher-args "--duration 60"
+            --publisher ${spy_pub} --publisher-args ${spy_pub_args}
             --source-dir ${CMAKE_SOURCE_DIR} --jar ${WMR_LCM_JAR}
             --png ${WMR_LCM_ARTEFACTS}/lcm-spy.png)
   set_tests_properties(lcm_spy_xvfb PROPERTIES LABELS "lcm;netns;gui" TIMEOUT 180 RUN_SERIAL ON)
