@@ -35,6 +35,7 @@ SCENARIO_TITLE = {
     "s1": "Scenario 1: no load, 17 s nominal",
     "s2": "Scenario 2: 20 kg load, 17 s nominal",
     "tb": "Torque-bound variant (shorter nominal duration)",
+    "tbm": "Torque-bound variant, unknown 20 kg load on the plant",
 }
 
 
@@ -239,7 +240,7 @@ def main(argv):
     w("| scenario | mode | run duration | peak commanded | step saturations (cycles) | drive clamps | max tracking error | rms tracking error | final error (x_e, y_e, theta_e) | state |")
     w("|---|---|---|---|---|---|---|---|---|---|")
     order = {"off": 0, "paper": 1, "online": 2, "time-optimal": 3}
-    for scn in ("tb", "s1", "s2"):
+    for scn in ("tb", "tbm", "s1", "s2"):
         for r in sorted([r for r in runs if r["scenario"] == scn], key=lambda r: order.get(r["mode"], 9)):
             s = r["s"]
             w("| %s | %s | %.2f s | %.2f N m | %d | %d | %.4f m | %.4f m | %s | %s%s |" % (
@@ -247,7 +248,14 @@ def main(argv):
                 s["plant_clamp_count"], s["max_tracking_error_m"], s["rms_tracking_error_m"],
                 err_triplet(s["final_error_x_m"], s["final_error_y_m"], s["final_error_theta_deg"]),
                 s["final_state"], "" if s["fault"] == "NONE" else " (" + s["fault"] + ")"))
-        if scn == "tb":
+        if scn == "tb" and find("tbm", "off"):
+            w("")
+            w("The same torque-bound plan (made for the robot without load) on a plant that carries the")
+            w("20 kg load, which the controller does not know about (tbm):")
+            w("")
+            w("| scenario | mode | run duration | peak commanded | step saturations (cycles) | drive clamps | max tracking error | rms tracking error | final error (x_e, y_e, theta_e) | state |")
+            w("|---|---|---|---|---|---|---|---|---|---|")
+        if scn == "tbm":
             w("")
             w("Scenarios 1 and 2 in every mode, for completeness:")
             w("")
@@ -264,6 +272,14 @@ def main(argv):
         w("with %s scaling it clips in %d cycles, trails by at most %.3f m and ends %.4f m from the goal,"
           % (main_mode, b["saturation_count"], b["max_tracking_error_m"], b["final_position_error_m"]))
         w("taking %.2f s instead of the nominal %.2f s." % (b["run_duration_s"], b["nominal_duration_s"]))
+        w("")
+    m_off, m_paper, m_on = find("tbm", "off"), find("tbm", "paper"), find("tbm", main_mode)
+    if m_off and m_paper and m_on:
+        w("With the unknown 20 kg load the plan's constant eta (paper mode) is no longer enough: the step")
+        w("clips in %d cycles (off: %d), while the %s scaler, which watches the torque it actually"
+          % (m_paper["s"]["saturation_count"], m_off["s"]["saturation_count"], main_mode))
+        w("commands, slows down further and clips in %d cycles (run %.2f s)."
+          % (m_on["s"]["saturation_count"], m_on["s"]["run_duration_s"]))
         w("")
 
     bench = os.path.join(base, "bench_sil.txt")
@@ -297,6 +313,12 @@ def main(argv):
         fp = "fig_%s_path.png" % scn
         fig_path(path_runs, SCENARIO_TITLE[scn], os.path.join(args.out, fp))
         figs += [(t + ": velocity", fv), (t + ": torques", ft), (SCENARIO_TITLE[scn] + ": path", fp)]
+    tbm_runs = [(r["mode"], load_csv(r["csv"])) for r in sorted(
+        [r for r in runs if r["scenario"] == "tbm" and r["csv"]], key=lambda r: order.get(r["mode"], 9))]
+    if tbm_runs:
+        fm = "fig_tbm_path.png"
+        fig_path(tbm_runs, SCENARIO_TITLE["tbm"] + " (every mode)", os.path.join(args.out, fm))
+        figs.append((SCENARIO_TITLE["tbm"] + ": path and tracking error per mode", fm))
     tb_runs = [(r["mode"], load_csv(r["csv"])) for r in sorted(
         [r for r in runs if r["scenario"] == "tb" and r["csv"]], key=lambda r: order.get(r["mode"], 9))]
     if tb_runs:
