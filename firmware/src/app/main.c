@@ -458,6 +458,21 @@ int main(int argc, char **argv)
            wmr_scaling_mode_name(cfg.mode), cfg.paper_use_eta_exact ? " (eta_exact)" : "", o.hal,
            params.loop.rate_hz, o.free_run ? ", free-run" : "", o.rt ? ", rt" : "");
 
+    /* warm-up: one step on a scratch copy touches the code and data pages the
+     * loop uses, so that the first cycles are not late because of page faults */
+    {
+        static wmr_step_state scratch;
+        scratch = st;
+        wmr_step_inputs in0;
+        memset(&in0, 0, sizeof in0);
+        in0.fresh_mask = 3u;
+        wmr_step_outputs o0;
+        for (int k = 0; k < 3; ++k) {
+            in0.command = (k == 1) ? WMR_CMD_START : WMR_CMD_NONE;
+            wmr_step(&scratch, &cfg, &in0, period_s, &o0);
+        }
+    }
+
     /* the loop */
     run_stats rs;
     memset(&rs, 0, sizeof rs);
