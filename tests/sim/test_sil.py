@@ -184,7 +184,11 @@ def main(argv):
     args = ap.parse_args(argv)
     ctx = Ctx()
     ctx.sil = args.sil
-    ctx.plan_tool = args.plan_tool if args.plan_tool and os.access(args.plan_tool, os.X_OK) else ""
+    if args.plan_tool and not os.access(args.plan_tool, os.X_OK):
+        # the build has the planner target: a missing binary is a build failure, not a fallback
+        print("FAIL: --plan-tool %s is not an executable (build wmr-plan)" % args.plan_tool)
+        return 1
+    ctx.plan_tool = args.plan_tool
     ctx.config_dir = args.config_dir
     ctx.work = args.work
     os.makedirs(ctx.work, exist_ok=True)
