@@ -120,6 +120,7 @@ typedef struct options {
     int no_log;
     const char *lcm_url;
     const char *summary_json;
+    double read_timeout_ms; /* HAL read deadline after the wake-up; 0: default */
 } options;
 
 static void usage(FILE *f)
@@ -146,6 +147,8 @@ static void usage(FILE *f)
 "  --rt                SCHED_FIFO at [loop] rt_priority and mlockall (needs CAP_SYS_NICE)\n"
 "  --free-run          no sleeping: next cycle as soon as the previous ends (lock-step\n"
 "                      simulation; dt is the nominal period)\n"
+"  --read-timeout-ms T how long the HAL may wait for the drives' feedback after the\n"
+"                      wake-up (default: half a period; with --free-run 100 ms)\n"
 "  --lcm URL           LCM URL for the log (default " "udpm://239.255.76.67:7667?ttl=0;\n"
 "                      file://PATH?mode=w writes an LCM log file)\n"
 "  --no-log            no logging\n"
@@ -193,6 +196,15 @@ static int parse_args(int argc, char **argv, options *o)
             if (v == NULL || (o->duration_s = strtod(v, &end), end == v || *end != '\0') ||
                 !(o->duration_s > 0.0)) {
                 fprintf(stderr, "wmr-controller: --duration = %s, expected seconds > 0\n",
+                        v ? v : "(missing)");
+                return -1;
+            }
+            ++i;
+        } else if (strcmp(a, "--read-timeout-ms") == 0) {
+            char *end = NULL;
+            if (v == NULL || (o->read_timeout_ms = strtod(v, &end), end == v || *end != '\0') ||
+                !(o->read_timeout_ms > 0.0 && o->read_timeout_ms <= 10000.0)) {
+                fprintf(stderr, "wmr-controller: --read-timeout-ms = %s, expected (0, 10000] ms\n",
                         v ? v : "(missing)");
                 return -1;
             }
@@ -482,6 +494,9 @@ int main(int argc, char **argv)
     const double max_s = (o.duration_s > 0.0) ? o.duration_s : 600.0;
     /* the duration is schedule time: cycles run plus periods skipped */
     const int64_t max_ns = (int64_t)llround(1e9 * max_s);
+    const int64_t read_timeout_ns =
+        (o.read_timeout_ms > 0.0) ? (int64_t)llround(1e6 * o.read_timeout_ms)
+                                  : (o.free_run ? 100000000 : period_ns / 2);
     const int64_t t_start = now_ns(CLOCK_MONOTONIC);
     int64_t next = t_start + period_ns;
     int64_t prev_sched = t_start;
@@ -504,7 +519,7 @@ int main(int argc, char **argv)
 
         wmr_hal_feedback fb;
         memset(&fb, 0, sizeof fb);
-        const int rrc = hal.ops->read(hal.ctx, &fb, wake + period_ns / 2);
+        const int rrc = hal.ops->read(hal.ctx, &fb, wake + read_timeout_ns);
         wmr_step_inputs in;
         memset(&in, 0, sizeof in);
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {
