@@ -331,6 +331,7 @@ void Plant::derivative(const State &s, State *ds)
      * the centripetal acceleration and the wheels' gyroscopic moment */
     const double weight_n = mass_kg_ * r.gravity_m_s2;
     const double dn = (mh_kgm_ * v * w + r.wheel_spin_kgm2 * (qdot[3] + qdot[4]) * w) / la;
+    min_normal_raw_n_ = 0.25 * weight_n - 0.5 * std::fabs(dn);
     normal_n_[0] = std::fmax(0.0, 0.25 * weight_n + 0.5 * dn);
     normal_n_[1] = std::fmax(0.0, 0.25 * weight_n - 0.5 * dn);
     normal_n_[2] = 0.25 * weight_n;

@@ -17,7 +17,7 @@ import subprocess
 import sys
 
 SEED = int(os.environ.get("WMR_TEST_SEED", "20031208"), 0)
-TB_DURATION_S = os.environ.get("WMR_TB_DURATION_S", "")
+TB_DURATION_S = os.environ.get("WMR_TB_DURATION_S", "3.6")  # docs/path.md; "" searches for 1.5 x the limit
 
 
 class Ctx:

@@ -273,6 +273,20 @@ def main(argv):
           % (main_mode, b["saturation_count"], b["max_tracking_error_m"], b["final_position_error_m"]))
         w("taking %.2f s instead of the nominal %.2f s." % (b["run_duration_s"], b["nominal_duration_s"]))
         w("")
+    if tb_off and tb_on and "min_normal_force_n" in tb_off["s"]:
+        a, b = tb_off["s"], tb_on["s"]
+        w("Physically the torque-bound variant is not a drivable manoeuvre: with scaling off the plant")
+        w("needs %.1f m/s^2 (%.2f g) of lateral acceleration without slip and its normal-force rule gives"
+          % (a["max_lateral_accel_m_s2"], a["max_lateral_accel_m_s2"] / 9.81))
+        w("%.0f N at a driven wheel (negative in %d cycles: the wheel would lift); with %s scaling"
+          % (a["min_normal_force_n"], a["lifted_cycles"], main_mode))
+        w("%.1f m/s^2 and %.0f N (%d cycles). The plant models neither slip nor tip-over (docs/sim.md),"
+          % (b["max_lateral_accel_m_s2"], b["min_normal_force_n"], b["lifted_cycles"]))
+        w("so the variant shows what the scaling does to the torques and the tracking, not a safe run;")
+        w("the paper's own scenarios (s1, s2) stay far from these limits (s1: %s)."
+          % ("%.2f m/s^2, %.0f N" % (find("s1", main_mode)["s"]["max_lateral_accel_m_s2"],
+                                     find("s1", main_mode)["s"]["min_normal_force_n"]) if find("s1", main_mode) else "-"))
+        w("")
     m_off, m_paper, m_on = find("tbm", "off"), find("tbm", "paper"), find("tbm", main_mode)
     if m_off and m_paper and m_on:
         w("With the unknown 20 kg load the plan's constant eta (paper mode) is no longer enough: the step")

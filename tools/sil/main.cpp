@@ -217,6 +217,9 @@ int main(int argc, char **argv)
                     s.saturation_count, static_cast<unsigned long long>(s.plant_clamp_count));
         std::printf("tracking             max %.4f m, rms %.4f m (true body position vs reference)\n",
                     s.max_tracking_error_m, s.rms_tracking_error_m);
+        std::printf("contacts             min normal force %.1f N (%llu cycles < 0: a wheel would lift), "
+                    "max lateral acceleration %.2f m/s^2\n",
+                    s.min_normal_force_n, static_cast<unsigned long long>(s.lifted_cycles), s.max_lateral_accel_m_s2);
         std::printf("final error          x_e %+.4f m, y_e %+.4f m, theta_e %+.3f deg (true pose - goal)\n",
                     s.final_error[0], s.final_error[1], s.final_error[2] * deg);
         std::printf("simulated %.3f s in %.3f s wall (lock-step loop; %.3f s in all): %.0fx real time\n",

@@ -217,6 +217,7 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
     std::memset(&out, 0, sizeof out);
     double sq_sum = 0.0;
     uint64_t sq_n = 0;
+    s.min_normal_force_n = plant.min_normal_force_raw_n();
     if (rows != nullptr) {
         rows->clear();
         if (opt.record_every > 0) {
@@ -261,6 +262,15 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
             s.max_tracking_error_m = std::fmax(s.max_tracking_error_m, e);
             sq_sum += e * e;
             ++sq_n;
+        }
+        {
+            const double n = plant.min_normal_force_raw_n();
+            s.min_normal_force_n = std::fmin(s.min_normal_force_n, n);
+            if (n < 0.0) {
+                ++s.lifted_cycles;
+            }
+            s.max_lateral_accel_m_s2 =
+                std::fmax(s.max_lateral_accel_m_s2, std::fabs(plant.speed_m_s() * plant.yaw_rate_rad_s()));
         }
         if (!s.reached_done && out.run_state == WMR_RUN_DONE) {
             s.reached_done = true;
@@ -445,6 +455,9 @@ int write_json(const std::string &path, const Options &opt, const Summary &s, st
     kv("final_estimate_error_m", jnum(s.final_estimate_error_m));
     kv("loop_wall_s", jnum(s.loop_wall_s));
     kv("loop_cpu_s", jnum(s.loop_cpu_s));
+    kv("min_normal_force_n", jnum(s.min_normal_force_n));
+    kv("lifted_cycles", std::to_string(s.lifted_cycles));
+    kv("max_lateral_accel_m_s2", jnum(s.max_lateral_accel_m_s2));
     kv("wall_s", jnum(s.wall_s), false);
     j += "}\n";
     const size_t n = std::fwrite(j.data(), 1, j.size(), f);

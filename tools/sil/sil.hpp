@@ -75,6 +75,9 @@ struct Summary {
     double max_tracking_error_m = 0.0;  /* max |true body position - reference position| while running */
     double rms_tracking_error_m = 0.0;
     double final_estimate_error_m = 0.0; /* |estimate - true| at the end (dead-reckoning drift) */
+    double min_normal_force_n = 0.0;    /* smallest driven-wheel normal force before clipping (plant) */
+    uint64_t lifted_cycles = 0;         /* cycles in which it was < 0: a wheel would lift */
+    double max_lateral_accel_m_s2 = 0.0; /* max |v w| of the true plant: the grip a no-slip run needs */
     double wall_s = 0.0;           /* whole run() incl. loading the plan */
     double loop_wall_s = 0.0;      /* the lock-step loop alone */
     double loop_cpu_s = 0.0;       /* its thread CPU time (robust to a shared machine) */

@@ -100,6 +100,10 @@ public:
     double kinetic_energy_j() const;
     /* Normal forces of the last evaluation [N]: 0 right, 1 left, 2 front caster, 3 rear caster. */
     std::array<double, 4> normal_forces_n() const { return normal_n_; }
+    /* The smallest of them before the clip at 0 [N]: negative means a driven
+     * wheel would lift off (the plant models neither tip-over nor slip; it
+     * reports this so that a run that needs either can be flagged). */
+    double min_normal_force_raw_n() const { return min_normal_raw_n_; }
     /* Torque the drives actually apply after the clamp [N m, motor]. */
     double applied_torque_nm(unsigned i) const;
     bool clamped(unsigned i) const;   /* the last demand of drive i was clamped */
@@ -129,6 +133,7 @@ private:
     bool clamped_[2] = {false, false};
     uint64_t clamp_count_ = 0;
     std::array<double, 4> normal_n_{};
+    double min_normal_raw_n_ = 0.0;
     int32_t enc_counts_[2] = {0, 0};
     double vel_meas_rad_s_[2] = {0.0, 0.0};
     uint64_t rng_[4] = {0, 0, 0, 0};
