@@ -482,3 +482,35 @@ TEST(Plant, SourcesIncludeNoFirmwareModelCode)
         EXPECT_GT(includes, 0) << path;
     }
 }
+
+TEST(Plant, NormalForcesAndWheelLift)
+{
+    const wmr_params prm = defaults();
+    const wmr_robot &r = prm.robot;
+    const double w4 = 0.25 * total_mass(r) * r.gravity_m_s2;
+    Plant rest(prm, PlantOptions{});
+    for (double n : rest.normal_forces_n()) {
+        EXPECT_NEAR(n, w4, 1e-9);
+    }
+    EXPECT_NEAR(rest.min_normal_force_raw_n(), w4, 1e-9);
+    /* a left turn loads the outer (right) wheel: N_0 - N_1 = (sum m h v w + I_s (phidot_0 + phidot_1) w) / l_a */
+    PlantOptions o;
+    o.friction = false;
+    o.initial_speed_m_s = 1.0;
+    o.initial_yaw_rate_rad_s = 0.5;
+    Plant turn(prm, o);
+    turn.advance(1e-3);
+    const double mh = r.body_mass_kg * r.body_height_m + 2.0 * r.wheel_mass_kg * r.wheel_radius_m;
+    const double dn = (mh * 1.0 * 0.5 + r.wheel_spin_kgm2 * (2.0 * 1.0 / r.wheel_radius_m) * 0.5) / r.half_width_m;
+    const std::array<double, 4> n = turn.normal_forces_n();
+    EXPECT_NEAR(n[0] - n[1], dn, 1e-9 * dn);
+    EXPECT_NEAR(n[0] + n[1] + n[2] + n[3], 4.0 * w4, 1e-9 * w4);
+    EXPECT_GT(turn.min_normal_force_raw_n(), 0.0);
+    /* 3 m/s at 3 rad/s: the inner wheel would lift */
+    o.initial_speed_m_s = 3.0;
+    o.initial_yaw_rate_rad_s = 3.0;
+    Plant fast(prm, o);
+    fast.advance(1e-3);
+    EXPECT_LT(fast.min_normal_force_raw_n(), 0.0);
+    EXPECT_EQ(fast.normal_forces_n()[1], 0.0); /* clipped: a wheel does not pull on the floor */
+}
