@@ -8,8 +8,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstddef>
-#include <cstring>
-#include <limits>
 #include <stdexcept>
 
 #include <Eigen/Dense>
@@ -21,8 +19,7 @@ namespace {
 constexpr double kTwoPi = 6.283185307179586476925286766559;
 constexpr double kPi = 3.141592653589793238462643383279;
 
-/* State indices. */
-/* the casters' rolling directions are kept as unit vectors u_k = (-sin alpha_k,
+/* State indices; the casters' rolling directions are kept as unit vectors u_k = (-sin alpha_k,
  * cos alpha_k) (no trigonometry per evaluation; renormalised after each step) */
 constexpr size_t X = 0, Y = 1, TH = 2, PHI0 = 3, PHI1 = 4, V = 5, W = 6, UF = 7, UR = 9;
 
@@ -33,7 +30,6 @@ double smooth_sign(double x, double eps) { return x / std::sqrt(x * x + eps * ep
  * velocities nu = (v, w): 2. */
 using Mat52 = Eigen::Matrix<double, 5, 2>;
 using Vec5 = Eigen::Matrix<double, 5, 1>;
-using Vec2 = Eigen::Vector2d;
 using Mat2 = Eigen::Matrix2d;
 
 uint64_t splitmix64(uint64_t *s)
