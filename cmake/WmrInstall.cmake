@@ -134,4 +134,13 @@ set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
     ${WMR_DEPLOY_DIR}/postinst ${WMR_DEPLOY_DIR}/prerm ${WMR_DEPLOY_DIR}/postrm)
 set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
 set(CPACK_OUTPUT_FILE_PREFIX ${CMAKE_CURRENT_BINARY_DIR}/packages)
+# The units name /usr/bin and /etc/wmr: refuse to package another layout (a
+# build directory configured earlier with the default /usr/local, say).
+set(WMR_CPACK_CONFIG_DIR ${WMR_INSTALL_CONFIG_DIR})
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/deploy/cpack-check.cmake
+     "if(NOT \"${WMR_INSTALL_CONFIG_DIR}\" STREQUAL \"/etc/wmr\")\n"
+     "  message(FATAL_ERROR \"wmr-controller package: configure with -DCMAKE_INSTALL_PREFIX=/usr "
+     "(this build has ${CMAKE_INSTALL_PREFIX}: configuration would go to ${WMR_INSTALL_CONFIG_DIR})\")\n"
+     "endif()\n")
+set(CPACK_PROJECT_CONFIG_FILE ${CMAKE_CURRENT_BINARY_DIR}/deploy/cpack-check.cmake)
 include(CPack)
