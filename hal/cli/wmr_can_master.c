@@ -3,15 +3,17 @@
  * vcan cases (tests/vcan/cases/2*.sh) and for bringing up real drives.
  *
  *   wmr-can-master --iface IFACE --config FILE [--cycles N] [--free-run]
- *                  [--torque R,L] [--after-fault N] [--candump-safe]
+ *                  [--torque R,L] [--after-fault N] [--deadline-ms D]
  *
  * Real-time pacing at [loop] rate_hz with clock_nanosleep(TIMER_ABSTIME) by
  * default; --free-run starts the next cycle as soon as the last one is done
  * (lock-step with wmr-sim-drives --lockstep). Each cycle's receive deadline
- * is half a period after its SYNC (5 ms with --free-run).
+ * is --deadline-ms after its SYNC (default half a period; 100 ms with
+ * --free-run, where read() returns as soon as the TPDOs are in, so a slow
+ * host, e.g. an emulated guest, does not turn into TPDO timeouts).
  * Output (stdout), one line each:
  *   started boot_ms=...
- *   fault cycle=N mono_ns=T flags=0x.. drive_mask=0x.. emcy=0x..,0x.. text="..."
+ *   fault cycle=N sync=S mono_ns=T flags=0x.. drive_mask=0x.. emcy=0x..,0x.. text="..."
  *   summary {json}
  * Exit status: 0 all cycles ran without a fault; 3 a fault was reported (the
  * master then keeps cycling --after-fault cycles, default 50, sending quick
@@ -26,6 +28,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "wmr/cia402_master.h"
 #include "wmr/config.h"
 #include "wmr/hal_socketcan.h"
 
@@ -50,7 +53,7 @@ static void usage(const char *msg)
     fprintf(stderr,
             "wmr-can-master: %s\n"
             "usage: wmr-can-master --iface IFACE --config FILE [--cycles N] [--free-run] [--torque R,L]\n"
-            "                      [--after-fault N]\n",
+            "                      [--after-fault N] [--deadline-ms D]\n",
             msg);
     exit(2);
 }
@@ -61,6 +64,7 @@ int main(int argc, char **argv)
     const char *config = NULL;
     long cycles = 1000;
     long after_fault = 50;
+    double deadline_ms = -1.0;
     int free_run = 0;
     double torque[2] = {0.0, 0.0};
     wmr_params p;
@@ -96,6 +100,11 @@ int main(int argc, char **argv)
             config = v;
         } else if (strcmp(a, "--cycles") == 0) {
             cycles = strtol(v, NULL, 0);
+        } else if (strcmp(a, "--deadline-ms") == 0) {
+            deadline_ms = strtod(v, NULL);
+            if (!(deadline_ms > 0.0 && deadline_ms <= 10000.0)) {
+                usage("--deadline-ms wants 0 < D <= 10000");
+            }
         } else if (strcmp(a, "--after-fault") == 0) {
             after_fault = strtol(v, NULL, 0);
         } else if (strcmp(a, "--torque") == 0) {
@@ -129,10 +138,13 @@ int main(int argc, char **argv)
     printf("started boot_ms=%.3f\n", (double)(mono_ns() - t0) * 1e-6);
     fflush(stdout);
     period_ns = (int64_t)(1.0e9 / p.loop.rate_hz);
+    if (deadline_ms < 0.0) {
+        deadline_ms = free_run ? 100.0 : (double)period_ns * 0.5e-6;
+    }
     next = mono_ns();
     for (n = 0; n < cycles; ++n) {
         const int64_t c0 = mono_ns();
-        const int64_t deadline = c0 + (free_run ? 5000000 : period_ns / 2);
+        const int64_t deadline = c0 + (int64_t)(deadline_ms * 1.0e6);
         wmr_hal_command cmd;
         int r;
         memset(&cmd, 0, sizeof cmd);
@@ -143,9 +155,10 @@ int main(int argc, char **argv)
         flags_seen |= fb.fault_flags;
         if (r < 0 && fault_cycle < 0) {
             fault_cycle = n;
-            printf("fault cycle=%ld mono_ns=%" PRId64 " rc=%d flags=0x%04" PRIX32 " drive_mask=0x%X emcy=0x%04X,0x%04X "
+            const wmr_cia402_master *m = wmr_hal_socketcan_master(&hal);
+            printf("fault cycle=%ld sync=%" PRIu64 " mono_ns=%" PRId64 " rc=%d flags=0x%04" PRIX32 " drive_mask=0x%X emcy=0x%04X,0x%04X "
                    "text=\"%s\"\n",
-                   n, mono_ns(), r, fb.fault_flags, (unsigned)fb.fault_drive_mask, (unsigned)fb.emcy_code[0],
+                   n, m != NULL ? m->cycles : 0u, mono_ns(), r, fb.fault_flags, (unsigned)fb.fault_drive_mask, (unsigned)fb.emcy_code[0],
                    (unsigned)fb.emcy_code[1], wmr_hal_socketcan_error(&hal));
             fflush(stdout);
         }

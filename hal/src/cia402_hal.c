@@ -7,6 +7,11 @@
 #include <string.h>
 
 #define BOOT_GUARD_NS 15000000000LL /* whole boot bounded even if the drives keep answering */
+/* Receive window of the backend's own cycles (enable, stop): they are not
+ * time-critical, so they wait for the TPDOs up to this long (returning as soon
+ * as all are in) rather than failing on a slow host; the loop's cycles use
+ * the loop's deadline. */
+#define OWN_CYCLE_WINDOW_NS 50000000LL
 
 static int port_send(void *ctx, const wmr_can_frame *f)
 {
@@ -52,7 +57,7 @@ static int pump(wmr_hal_cia402 *h, int64_t deadline_ns, int stop_when_complete)
 }
 
 /* One cycle at the backend's own pace (start and stop): drain, SYNC,
- * receive until complete or half a period, collect, command. */
+ * receive until complete or OWN_CYCLE_WINDOW_NS, collect, command. */
 static int own_cycle(wmr_hal_cia402 *h, int64_t cycle_start_ns, wmr_hal_feedback *fb)
 {
     int rc = pump(h, cycle_start_ns, 0);
@@ -60,7 +65,7 @@ static int own_cycle(wmr_hal_cia402 *h, int64_t cycle_start_ns, wmr_hal_feedback
         return rc;
     }
     (void)wmr_cia402_master_sync(&h->master, cycle_start_ns);
-    rc = pump(h, cycle_start_ns + h->period_ns / 2, 1);
+    rc = pump(h, cycle_start_ns + (h->period_ns > OWN_CYCLE_WINDOW_NS ? h->period_ns : OWN_CYCLE_WINDOW_NS), 1);
     if (rc < 0) {
         return rc;
     }
@@ -119,14 +124,13 @@ static int hal_start(void *ctx, const wmr_params *params)
         }
     }
     /* ENABLING: cycles at the configured rate until both Operation enabled */
-    t = now(h);
     while (h->master.phase == WMR_MASTER_ENABLING) {
+        t = now(h);
         rc = own_cycle(h, t, &fb);
         if (rc < 0) {
             return rc;
         }
-        t += h->period_ns;
-        h->port->sleep_until(h->port_ctx, t);
+        h->port->sleep_until(h->port_ctx, t + h->period_ns);
     }
     if (h->master.phase != WMR_MASTER_OPERATIONAL) {
         return h->master.error != 0 ? h->master.error : -EIO;
@@ -183,11 +187,11 @@ static void hal_stop(void *ctx)
     uint32_t n = 0;
     wmr_cia402_master_request_stop(&h->master, t);
     while (h->master.phase == WMR_MASTER_STOPPING && n < h->master.timeouts.stop_cycles + 2u) {
+        t = now(h);
         if (own_cycle(h, t, &fb) < 0) {
             break;
         }
-        t += h->period_ns;
-        h->port->sleep_until(h->port_ctx, t);
+        h->port->sleep_until(h->port_ctx, t + h->period_ns);
         ++n;
     }
     h->started = 0;

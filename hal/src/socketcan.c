@@ -260,3 +260,11 @@ const char *wmr_hal_socketcan_error(const wmr_hal *hal)
     }
     return wmr_hal_cia402_error(&((const socketcan_ctx *)hal->ctx)->backend);
 }
+
+const struct wmr_cia402_master *wmr_hal_socketcan_master(const wmr_hal *hal)
+{
+    if (hal == NULL || hal->ctx == NULL || hal->ops == NULL) {
+        return NULL;
+    }
+    return &((const socketcan_ctx *)hal->ctx)->backend.master;
+}

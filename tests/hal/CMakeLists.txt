@@ -25,3 +25,14 @@ endforeach()
 if(TARGET wmr_sim_cia402 AND TARGET wmr_plant)
   wmr_add_gtest(test_sim_drive SOURCES test_sim_drive.cpp LIBS wmr_sim_cia402 wmr_plant wmr_cia402 wmr_io LABELS hal)
 endif()
+
+# Benchmark (a built executable, not a CTest test: it needs vcan and prints
+# timings). Run: tools/vcan-vm -- <build>/tests/hal/bench_can_roundtrip
+if(TARGET wmr_hal_socketcan AND TARGET wmr-sim-drives)
+  add_executable(bench_can_roundtrip bench_can_roundtrip.cpp)
+  target_link_libraries(bench_can_roundtrip PRIVATE wmr_hal_socketcan wmr_io)
+  target_compile_definitions(bench_can_roundtrip PRIVATE WMR_CONFIG_DIR="${WMR_CONFIG_DIR}"
+                             WMR_SIM_DRIVES="$<TARGET_FILE:wmr-sim-drives>")
+  add_dependencies(bench_can_roundtrip wmr-sim-drives)
+  wmr_warnings(bench_can_roundtrip)
+endif()

@@ -44,6 +44,11 @@ void wmr_hal_socketcan_destroy(wmr_hal *hal);
  * until destroy. Names the node, the object or frame id, and the value. */
 const char *wmr_hal_socketcan_error(const wmr_hal *hal);
 
+/* The master inside (read only: phase, SYNC count, per-drive state), for
+ * diagnostics and tools; NULL if hal is not a SocketCAN HAL. */
+struct wmr_cia402_master;
+const struct wmr_cia402_master *wmr_hal_socketcan_master(const wmr_hal *hal);
+
 #ifdef __cplusplus
 }
 #endif

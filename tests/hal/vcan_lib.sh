@@ -1,0 +1,115 @@
+# Shared by the CAN cases tests/vcan/cases/2*_*.sh (sourced, bash). They run
+# where vcan0 is up: inside tools/vcan-vm's guest, or on a host with vcan.
+#   WMR_BUILD_DIR   build tree with sim/cia402/wmr-sim-drives and hal/wmr-can-master
+#                   (default: the first of build/release, build/h7 that has both)
+#   WMR_VCAN_IFACE  interface (default vcan0)
+set -euo pipefail
+can_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
+if [[ -z "${WMR_BUILD_DIR:-}" ]]; then
+  for d in "$can_root/build/release" "$can_root/build/h7"; do
+    if [[ -x "$d/sim/cia402/wmr-sim-drives" && -x "$d/hal/wmr-can-master" ]]; then WMR_BUILD_DIR="$d"; break; fi
+  done
+fi
+: "${WMR_BUILD_DIR:?no build tree with wmr-sim-drives and wmr-can-master: set WMR_BUILD_DIR}"
+SIM="$WMR_BUILD_DIR/sim/cia402/wmr-sim-drives"
+MASTER="$WMR_BUILD_DIR/hal/wmr-can-master"
+IFACE="${WMR_VCAN_IFACE:-vcan0}"
+CONFIG="$can_root/config/default.ini"
+PY="$can_root/.venv/bin/python"
+[[ -x "$PY" ]] || PY=/usr/bin/python3
+DBC="$can_root/tools/wmr.dbc"
+WORK="$(mktemp -d "${TMPDIR:-/tmp}/wmr-can-case.XXXXXX")"
+can_pids=()
+
+can_cleanup() {
+  local p
+  for p in "${can_pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  for p in "${can_pids[@]}"; do wait "$p" 2>/dev/null || true; done
+}
+trap can_cleanup EXIT
+
+fail() { echo "FAIL: $*" >&2; exit 1; }
+note() { echo "-- $*"; }
+
+ip link show "$IFACE" >/dev/null 2>&1 || fail "interface $IFACE is not up (run inside tools/vcan-vm)"
+
+# can_config HEARTBEAT_MS TIMEOUT_MS: $WORK/can.ini = config/default.ini with
+# these [drive] heartbeat settings. The cases default to a 2 s consumer
+# timeout: in an emulated guest on a loaded host a process can stall for
+# several hundred ms, which is not what they test (203 tests the heartbeat).
+can_config() {
+  sed -e "s/^heartbeat_ms *=.*/heartbeat_ms = $1/" -e "s/^heartbeat_timeout_ms *=.*/heartbeat_timeout_ms = $2/" \
+    "$can_root/config/default.ini" >"$WORK/can.ini"
+  grep -q "^heartbeat_timeout_ms = $2\$" "$WORK/can.ini" || fail "could not set heartbeat_timeout_ms in $WORK/can.ini"
+  CONFIG="$WORK/can.ini"
+}
+can_config 50 2000
+
+# start_sim ARGS...: the simulated drives in the background; stdout (JSON
+# summary) to $WORK/sim.json, stderr (injections) to $WORK/sim.err.
+start_sim() {
+  "$SIM" --iface "$IFACE" --config "$CONFIG" "$@" >"$WORK/sim.json" 2>"$WORK/sim.err" &
+  can_pids+=($!)
+  SIM_PID=$!
+  sleep 0.3
+  kill -0 "$SIM_PID" 2>/dev/null || { cat "$WORK/sim.err" >&2; fail "wmr-sim-drives did not start"; }
+}
+
+# wait_pid PID SECONDS: wait for a background process, failing if it runs longer.
+wait_pid() {
+  local pid=$1 limit=$2 t=0
+  while kill -0 "$pid" 2>/dev/null; do
+    sleep 0.1; t=$((t + 1))
+    ((t < limit * 10)) || fail "process $pid still running after ${limit}s (blocked?)"
+  done
+  wait "$pid" || true
+}
+
+# start_candump FILE: candump log format (-L) of every frame on the bus. It
+# writes to tmpfs (/dev/shm) with an 8 MiB socket buffer and reports drops
+# (-d): in the emulated guest, writing each line to the 9p-shared file system
+# is slow enough for candump's socket queue to overflow.
+start_candump() {
+  CANDUMP_OUT="$1"
+  CANDUMP_TMP="$WORK/candump.tmp"
+  if [[ -d /dev/shm && -w /dev/shm ]]; then CANDUMP_TMP="$(mktemp /dev/shm/wmr-candump.XXXXXX)"; fi
+  candump -L -d -r 8388608 "$IFACE" >"$CANDUMP_TMP" 2>"$WORK/candump.err" &
+  can_pids+=($!)
+  CANDUMP_PID=$!
+  sleep 0.2
+}
+# stop_candump: SIGTERM (candump flushes its output and exits), wait, move the
+# log to FILE; fails if candump dropped frames.
+stop_candump() {
+  kill -TERM "$CANDUMP_PID" 2>/dev/null || true
+  wait "$CANDUMP_PID" 2>/dev/null || true
+  mv "$CANDUMP_TMP" "$CANDUMP_OUT"
+  if grep -q DROPCOUNT "$WORK/candump.err"; then
+    cat "$WORK/candump.err" >&2
+    fail "candump dropped frames: the log is incomplete"
+  fi
+}
+
+# run_master TIMEOUT ARGS...: the master in the foreground, bounded; output in
+# $WORK/master.out, exit status in MASTER_RC.
+run_master() {
+  local limit=$1; shift
+  set +e
+  timeout "$limit" "$MASTER" --iface "$IFACE" --config "$CONFIG" "$@" >"$WORK/master.out" 2>&1
+  MASTER_RC=$?
+  set -e
+  cat "$WORK/master.out"
+  ((MASTER_RC != 124)) || fail "wmr-can-master did not finish within ${limit}s"
+}
+
+# json FILE-or-TEXT KEY: a field of a one-line JSON object.
+json_field() {
+  "$PY" -c 'import json,sys; d=json.loads(sys.argv[1]); v=d
+for k in sys.argv[2].split("."): v=v[int(k)] if isinstance(v,list) else v[k]
+print(v)' "$1" "$2"
+}
+master_summary() { sed -n 's/^summary //p' "$WORK/master.out"; }
+sim_summary() { tail -n 1 "$WORK/sim.json"; }
+# key=value from the master's fault line
+fault_field() { sed -n 's/^fault .*\b'"$1"'=\([^ ]*\).*/\1/p' "$WORK/master.out" | head -n 1; }
+inject_field() { sed -n 's/.*inject .*\b'"$1"'=\([^ ]*\).*/\1/p' "$WORK/sim.err" | head -n 1; }

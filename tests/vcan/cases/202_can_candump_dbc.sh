@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# A candump log of a short lock-step run (boot, 300 cycles, an EMCY fault on
+# each drive, stop) decodes with tools/wmr.dbc through cantools: every frame known.
+source "$(dirname "${BASH_SOURCE[0]}")/../../hal/vcan_lib.sh"
+start_candump "$WORK/candump.log"
+start_sim --lockstep --exit-on-stop --duration 60 --fault 1:0.3:3210
+run_master 60 --free-run --cycles 400 --torque 0.5,-0.5 --after-fault 20
+((MASTER_RC == 3)) || fail "master exit status $MASTER_RC (3: the injected fault)"
+wait_pid "$SIM_PID" 20
+sleep 0.2
+stop_candump
+n=$(wc -l <"$WORK/candump.log")
+note "candump lines: $n"
+((n > 1500)) || fail "candump log has only $n lines"
+"$PY" "$can_root/tests/hal/decode_candump_log.py" "$DBC" "$WORK/candump.log" >"$WORK/decode.txt" \
+  || { cat "$WORK/decode.txt"; fail "frames the DBC does not know"; }
+cat "$WORK/decode.txt"
+for m in NMT SYNC EMCY_2 TPDO1_1 TPDO1_2 TPDO2_1 TPDO2_2 RPDO1_1 RPDO1_2 SDO_RX_1 SDO_RX_2 SDO_TX_1 SDO_TX_2 HEARTBEAT_1 HEARTBEAT_2; do
+  grep -q "^$m " "$WORK/decode.txt" || fail "no $m frame in the log"
+done
+if [[ -n "${WMR_CAN_ARTIFACTS:-}" ]]; then mkdir -p "$WMR_CAN_ARTIFACTS" && cp "$WORK/candump.log" "$WMR_CAN_ARTIFACTS/202_candump.log"; fi
+echo PASS
