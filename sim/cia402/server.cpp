@@ -5,7 +5,13 @@
 //                  [--duration S] [--exit-on-stop]
 //                  [--heartbeat-stop D:T] [--fault D:T[:CODE]] [--drop-tpdo D:T:K]
 //                  [--rated-torque-mnm V] [--summary FILE]
+//                  [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]
+//                  [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT]
+//                  [--uncertainty-random]
 //
+// The plant options are wmr-sil's (tools/sil), with the same defaults as the
+// plant's own (no noise, no uncertainty, 4 substeps) unless given, so that a
+// SIL over vcan can be compared with the in-process one run by run.
 // D is the drive (wheel) index, 0 right, 1 left; T a plant time in seconds.
 // Lock-step: the plant advances one control period (1 / loop.rate_hz) on each
 // SYNC, then the drives sample it and send their TPDOs: deterministic, as fast
@@ -71,7 +77,9 @@ struct Options {
     bool exit_on_stop = false;
     long rated_override_mnm = -1;
     std::string summary;
+    std::string plant_config;
     std::vector<Injection> inject;
+    wmr::sim::PlantOptions plant;
 };
 
 [[noreturn]] void usage(const char *msg)
@@ -80,7 +88,9 @@ struct Options {
                  "wmr-sim-drives: %s\n"
                  "usage: wmr-sim-drives --iface IFACE --config FILE [--lockstep | --realtime] [--seed N]\n"
                  "         [--duration S] [--exit-on-stop] [--heartbeat-stop D:T] [--fault D:T[:CODE]]\n"
-                 "         [--drop-tpdo D:T:K] [--rated-torque-mnm V] [--summary FILE]\n",
+                 "         [--drop-tpdo D:T:K] [--rated-torque-mnm V] [--summary FILE]\n"
+                 "         [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]\n"
+                 "         [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT] [--uncertainty-random]\n",
                  msg);
     std::exit(2);
 }
@@ -141,6 +151,41 @@ Options parse(int argc, char **argv)
             o.lockstep = false;
         } else if (a == "--seed") {
             o.seed = std::strtoull(val().c_str(), nullptr, 0);
+        } else if (a == "--plant-config") {
+            o.plant_config = val();
+        } else if (a == "--start-pose") {
+            const std::string v = val();
+            double x = 0, y = 0, th = 0;
+            char extra = 0;
+            if (std::sscanf(v.c_str(), "%lf,%lf,%lf%c", &x, &y, &th, &extra) != 3) {
+                usage(("--start-pose wants X,Y,THETA_DEG, got '" + v + "'").c_str());
+            }
+            o.plant.initial_pose.x_m = x;
+            o.plant.initial_pose.y_m = y;
+            o.plant.initial_pose.theta_rad = th * 3.14159265358979323846 / 180.0;
+        } else if (a == "--substeps") {
+            o.plant.substeps = std::atoi(val().c_str());
+        } else if (a == "--noise") {
+            const std::string v = val();
+            if (v == "off") {
+                o.plant.velocity_noise_rad_s = 0.0;
+                o.plant.encoder_noise_counts = 0.0;
+            } else if (v == "default") {
+                o.plant.velocity_noise_rad_s = 0.01; // wmr-sil's default noise (docs/experiments.md)
+                o.plant.encoder_noise_counts = 1.0;
+            } else {
+                double vel = 0, enc = 0;
+                const int n = std::sscanf(v.c_str(), "%lf,%lf", &vel, &enc);
+                if (n < 1) {
+                    usage(("--noise wants off, default or VEL_RAD_S[,ENC_COUNTS], got '" + v + "'").c_str());
+                }
+                o.plant.velocity_noise_rad_s = vel;
+                o.plant.encoder_noise_counts = n == 2 ? enc : 0.0;
+            }
+        } else if (a == "--uncertainty") {
+            o.plant.uncertainty_percent = std::atof(val().c_str());
+        } else if (a == "--uncertainty-random") {
+            o.plant.random_uncertainty_signs = true;
         } else if (a == "--duration") {
             o.duration_s = std::atof(val().c_str());
         } else if (a == "--exit-on-stop") {
@@ -467,15 +512,27 @@ int main(int argc, char **argv)
         std::fprintf(stderr, "wmr-sim-drives: %s\n", err);
         return 2;
     }
+    // the robot the plant is (default: the drives' configuration)
+    wmr_params plant_params = s.params;
+    if (!s.opt.plant_config.empty() &&
+        wmr_config_load(s.opt.plant_config.c_str(), &plant_params, err, sizeof err) != 0) {
+        std::fprintf(stderr, "wmr-sim-drives: %s\n", err);
+        return 2;
+    }
     if (!(s.params.loop.rate_hz > 0.0)) {
         std::fprintf(stderr, "wmr-sim-drives: %s: [loop] rate_hz is %g\n", s.opt.config.c_str(), s.params.loop.rate_hz);
         return 2;
     }
     s.dt_s = 1.0 / s.params.loop.rate_hz;
-    wmr::sim::PlantOptions po;
+    wmr::sim::PlantOptions po = s.opt.plant;
     po.seed = s.opt.seed;
+    std::string perr;
+    if (wmr::sim::Plant::validate(plant_params, po, &perr) != 0) {
+        std::fprintf(stderr, "wmr-sim-drives: plant: %s\n", perr.c_str());
+        return 2;
+    }
     try {
-        static wmr::sim::Plant plant(s.params, po);
+        static wmr::sim::Plant plant(plant_params, po);
         s.plant = &plant;
     } catch (const std::exception &e) {
         std::fprintf(stderr, "wmr-sim-drives: %s: %s\n", s.opt.config.c_str(), e.what());

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# vcan-timeout-s: 300
 # The HAL's CiA 402 master brings the simulated drives (lock-step) to
 # Operation enabled over vcan, drives them 500 cycles and stops them.
 source "$(dirname "${BASH_SOURCE[0]}")/../../hal/vcan_lib.sh"

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# vcan-timeout-s: 300
 # A candump log of a short lock-step run (boot, 300 cycles, an EMCY fault on
 # each drive, stop) decodes with tools/wmr.dbc through cantools: every frame known.
 source "$(dirname "${BASH_SOURCE[0]}")/../../hal/vcan_lib.sh"

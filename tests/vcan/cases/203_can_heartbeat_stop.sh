@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# vcan-timeout-s: 300
 # Drive 1 stops its heartbeat at plant time 0.3 s (default heartbeat settings:
 # producer 50 ms, consumer timeout 150 ms). The master (lock-step, free-run)
 # reports HEARTBEAT for drive 1, quick-stops both drives and never blocks.

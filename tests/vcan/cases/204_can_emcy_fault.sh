@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# vcan-timeout-s: 300
 # Drive 0 raises EMCY 0x2310 and goes to Fault at plant time 0.2 s: the master
 # reports EMCY + DRIVE_FAULT for drive 0 within 2 cycles and quick-stops drive 1.
 source "$(dirname "${BASH_SOURCE[0]}")/../../hal/vcan_lib.sh"

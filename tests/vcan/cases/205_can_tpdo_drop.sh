@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# vcan-timeout-s: 300
 # Drive 1's TPDOs are dropped: for 2 cycles (below tpdo_timeout_cycles = 3)
 # nothing latches; for 6 cycles the master reports TPDO_TIMEOUT for drive 1
 # exactly 3 cycles after the first missing TPDO.

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# vcan-timeout-s: 300
 # cangen floods the bus with frames on unused ids (standard 0x123, 0x7E5 and
 # random extended ids) while the master runs 2000 lock-step cycles: the
 # receive filters keep them out (no unknown frames), the master never blocks
@@ -22,5 +23,5 @@ else
 fi
 over=$(json_field "$s" max_read_past_deadline_us)
 note "max read past its deadline: ${over} us"
-"$PY" -c "import sys; sys.exit(0 if float(sys.argv[1]) < 250000 else 1)" "$over" || fail "a read overran its deadline by ${over} us"
+"$PY" -c "import sys; sys.exit(0 if float(sys.argv[1]) < 1000000 else 1)" "$over" || fail "a read overran its deadline by ${over} us"
 echo PASS

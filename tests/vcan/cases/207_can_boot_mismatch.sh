@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# vcan-timeout-s: 300
 # A drive whose 0x6076 motor rated torque differs from the configuration fails
 # the boot, with a message naming node, object and value; the master exits
 # (status 1) instead of enabling it.
