@@ -228,3 +228,41 @@ TEST(PlannerModel, WrenchTransformMovesTorqueByTheLeverArm)
 }
 
 }  // namespace
+
+// Cross-check with the firmware's lumped planar model (firmware/include/wmr/
+// rigid_model.h, written independently): the same conventions (wheel 0 right,
+// left turn positive, motor torques) and the same physics up to what the
+// lumped model leaves out (caster rolling-resistance moments, the normal-load
+// distribution the rolling resistance sees): 0.02 N m + 0.5 %.
+extern "C" {
+#include "wmr/rigid_model.h"
+}
+
+TEST(PlannerModel, AgreesWithTheFirmwaresLumpedModel)
+{
+    std::mt19937_64 rng(wmr_test_seed(99));
+    std::uniform_real_distribution<double> v(0.05, 3.0), w(-1.5, 1.5), a(-4.0, 4.0), al(-4.0, 4.0);
+    wmr_params p = defaults();
+    p.robot.load_mass_kg = 20.0;
+    p.robot.load_izz_kgm2 = 2.1333333333333333;
+    const Model model(p.robot, p.weights);
+    wmr_rigid_model rm;
+    wmr_rigid_model_init(&p.robot, &rm);
+    double worst = 0.0;
+    for (int trial = 0; trial < 500; ++trial) {
+        BodyMotion m;
+        m.v_m_s = v(rng);
+        m.w_rad_s = w(rng);
+        m.a_m_s2 = a(rng);
+        m.alpha_rad_s2 = al(rng);
+        const Solution sol = model.solve(m);
+        double t[WMR_WHEELS];
+        wmr_rigid_inverse(&rm, m.v_m_s, m.w_rad_s, m.a_m_s2, m.alpha_rad_s2, t);
+        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+            const double d = std::fabs(sol.torque_nm[i] - t[i]);
+            worst = std::fmax(worst, d);
+            EXPECT_LE(d, 0.02 + 0.005 * std::fabs(t[i])) << "trial " << trial << " wheel " << i;
+        }
+    }
+    std::printf("worst difference to wmr_rigid_inverse: %.4f N m\n", worst);
+}
