@@ -16,6 +16,7 @@ types (tools/logtool). Passes when
 import argparse
 import json
 import math
+import re
 import os
 import shlex
 import signal
@@ -39,6 +40,15 @@ def expected_count(first, last, div):
     n = last // div - first // div + 1
     last_is_first_of_bucket = (last == first) or (last % div == 0)
     return n + (0 if last_is_first_of_bucket else 1)
+
+
+def load_json_lenient(path):
+    """JSON as C's printf writes it: a bare inf / nan (not JSON) is read as
+    Infinity / NaN rather than failing the whole comparison."""
+    text = open(path).read()
+    text = re.sub(r'(?<=[:\[,\s])(-?)inf(?=[\s,\]}])', lambda m: m.group(1) + "Infinity", text)
+    text = re.sub(r'(?<=[:\[,\s])-?nan(?=[\s,\]}])', "NaN", text)
+    return json.loads(text)
 
 
 def flatten(d, prefix=""):
@@ -98,6 +108,8 @@ def main():
     ap.add_argument("--tolerance", default="", help="KEY_IN_RUN=ABS,... for values the run prints rounded")
     ap.add_argument("--goal-key", default="", help="key of the run's JSON holding the goal pose [x, y, theta] "
                     "(given to the log tool as --goal)")
+    ap.add_argument("--logger-wait", type=float, default=1.0,
+                    help="seconds between starting lcm-logger and the loop (longer under emulation)")
     ap.add_argument("--no-netns", action="store_true",
                     help="stay in this namespace (only inside the vcan guest, where lo is the only network)")
     a = ap.parse_args()
@@ -116,7 +128,7 @@ def main():
     with NetNs("lcm", enabled=not a.no_netns) as ns:
         logger = subprocess.Popen(ns.cmd(["/usr/bin/lcm-logger", "--lcm-url=" + URL, "-f", log]),
                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        time.sleep(1.0)  # subscribed before the first message
+        time.sleep(a.logger_wait)  # subscribed before the first message
         if logger.poll() is not None:
             print(logger.stdout.read())
             sys.exit("FAIL: lcm-logger exited at start")
@@ -140,7 +152,7 @@ def main():
             logger.kill()
             out, _ = logger.communicate()
         print("lcm-logger:", out.strip().splitlines()[-1] if out.strip() else "(silent)")
-    r = flatten(json.load(open(run_json))) if os.path.exists(run_json) else {}
+    r = flatten(load_json_lenient(run_json)) if os.path.exists(run_json) else {}
     if not r:
         failures.append("the loop program wrote no summary (exit %d)" % run.returncode)
     elif run.returncode != 0:

@@ -335,3 +335,37 @@ TEST(Logger, SigkilledWriterLeavesReadableLog)
     EXPECT_GE(fast, 30);
     std::remove(path.c_str());
 }
+
+// Bus counters are cumulative: a loop that samples them only every Nth record
+// (zeros in between) still gets the latest values published on WMR_STATS.
+TEST(Logger, BusCountersSampledEveryNthRecordArePublishedAsTheLatest)
+{
+    const wmr_params p = defaults();
+    const std::string path = tmp_path("bus.lcmlog");
+    const std::string url = "file://" + path;
+    char err[WMR_ERR_LEN];
+    wmr_logger *lg = nullptr;
+    ASSERT_EQ(wmr_logger_open(&lg, url.c_str(), &p, err, sizeof err), 0) << err;
+    for (uint64_t i = 1; i <= 1000; ++i) {
+        wmr_log_record r = make(i);
+        std::memset(&r.hal, 0, sizeof r.hal);
+        if (i % 100u == 1u) { // sampled on cycles 1, 101, ...: the slow channel publishes on 100, 200, ...
+            r.hal.tx_frames = 3u * i;
+            r.hal.rx_frames = 2u * i;
+            r.hal.error_frames = i / 100u;
+        }
+        ASSERT_EQ(wmr_logger_push(lg, &r), 0);
+    }
+    ASSERT_EQ(wmr_logger_close(lg), 0);
+    const DecodedLog log = read_wmr_log(path);
+    ASSERT_GE(log.stats.size(), 10u);
+    for (const wmr_stats_t &s : log.stats) {
+        if (s.cycle >= 100) {
+            const int64_t sampled = (s.cycle - 1) / 100 * 100 + 1; // the last sampled cycle before it
+            EXPECT_EQ(s.bus_tx_frames, 3 * sampled) << "cycle " << s.cycle;
+            EXPECT_EQ(s.bus_rx_frames, 2 * sampled) << "cycle " << s.cycle;
+        }
+    }
+    EXPECT_EQ(log.stats.back().bus_error_frames, 9);
+    std::remove(path.c_str());
+}

@@ -49,6 +49,7 @@ struct wmr_logger {
     int dirty;                          /* file: written since the last flush */
     int64_t last_flush_ns;
     double peak_command_nm[WMR_WHEELS], peak_demand_nm[WMR_WHEELS]; /* over every record received */
+    wmr_hal_stats hal;                  /* per counter, the largest value received */
     int error_reported;
     uint8_t buf[WMR_LOG_MSG_MAX];
 };
@@ -363,12 +364,12 @@ static void publish_slow(wmr_logger *lg, const wmr_log_record *r)
     s.publish_utime = pub;
     s.cycle = cycle;
     s.t_s = o->time_s;
-    s.bus_tx_frames = (int64_t)r->hal.tx_frames;
-    s.bus_rx_frames = (int64_t)r->hal.rx_frames;
-    s.bus_tx_enobufs = (int64_t)r->hal.tx_enobufs;
-    s.bus_rx_deadline_misses = (int64_t)r->hal.rx_deadline_misses;
-    s.bus_error_frames = (int64_t)r->hal.error_frames;
-    s.bus_unknown_frames = (int64_t)r->hal.unknown_frames;
+    s.bus_tx_frames = (int64_t)lg->hal.tx_frames;
+    s.bus_rx_frames = (int64_t)lg->hal.rx_frames;
+    s.bus_tx_enobufs = (int64_t)lg->hal.tx_enobufs;
+    s.bus_rx_deadline_misses = (int64_t)lg->hal.rx_deadline_misses;
+    s.bus_error_frames = (int64_t)lg->hal.error_frames;
+    s.bus_unknown_frames = (int64_t)lg->hal.unknown_frames;
     s.loop_rate_hz = lg->opt.loop_rate_hz;
     s.loop_overruns = (int64_t)r->loop.overruns;
     s.wake_latency_min_ns = r->loop.wake_latency_min_ns;
@@ -396,6 +397,17 @@ static void handle(wmr_logger *lg, const wmr_log_record *r)
         lg->peak_command_nm[i] = fmax(lg->peak_command_nm[i], fabs(r->out.torque_nm[i]));
         lg->peak_demand_nm[i] = fmax(lg->peak_demand_nm[i], fabs(r->out.torque_ff_nm[i] + r->out.torque_fb_nm[i]));
     }
+    /* The bus counters are cumulative: the largest value received is the
+     * latest, so a loop may fill r->hal only every Nth record (a zero block
+     * then means "not sampled this cycle", never a reset). */
+    lg->hal.tx_frames = r->hal.tx_frames > lg->hal.tx_frames ? r->hal.tx_frames : lg->hal.tx_frames;
+    lg->hal.rx_frames = r->hal.rx_frames > lg->hal.rx_frames ? r->hal.rx_frames : lg->hal.rx_frames;
+    lg->hal.tx_enobufs = r->hal.tx_enobufs > lg->hal.tx_enobufs ? r->hal.tx_enobufs : lg->hal.tx_enobufs;
+    lg->hal.rx_deadline_misses =
+        r->hal.rx_deadline_misses > lg->hal.rx_deadline_misses ? r->hal.rx_deadline_misses : lg->hal.rx_deadline_misses;
+    lg->hal.error_frames = r->hal.error_frames > lg->hal.error_frames ? r->hal.error_frames : lg->hal.error_frames;
+    lg->hal.unknown_frames =
+        r->hal.unknown_frames > lg->hal.unknown_frames ? r->hal.unknown_frames : lg->hal.unknown_frames;
     const uint64_t fb = cycle / lg->fast_div;
     if (!lg->fast_sent || fb != lg->fast_bucket) {
         publish_fast(lg, r);

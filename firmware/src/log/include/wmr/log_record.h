@@ -41,7 +41,9 @@ typedef struct wmr_log_record {
     wmr_step_outputs out;                 /* as wmr_step() returned them; out.cycle numbers records */
     uint16_t emcy_code[WMR_WHEELS];       /* wmr_hal_feedback.emcy_code (not a step input) */
     wmr_log_loop loop;
-    wmr_hal_stats hal;                    /* wmr_hal_ops.get_stats (may be a cycle old) */
+    wmr_hal_stats hal;                    /* wmr_hal_ops.get_stats; cumulative counters, so it may be
+                                             filled only every Nth record (all zero = not sampled):
+                                             the logger publishes each counter's largest value */
 } wmr_log_record;
 
 #ifdef __cplusplus
