@@ -90,6 +90,13 @@ typedef struct wmr_control {
     double max_speed_m_s;         /* cap on the path speed, any mode (eta > 1 included) */
     double max_accel_m_s2;        /* cap on the path acceleration, any mode */
     double stop_decel_m_s2;       /* deceleration of a controlled stop */
+    int32_t paper_eta_exact;      /* paper mode: 1 uses the plan's exact eta, 0 the paper's rule */
+    double settle_s;              /* at the goal the PD holds this long, then zero torque */
+    double max_tracking_error_m;  /* controlled-point error that is a fault; 0 disables */
+    double rate_accel_1_s;        /* online scaler: max rise rate of the progress rate */
+    double rate_decel_1_s;        /* online scaler: max fall rate (also the preview slope) */
+    double min_rate;              /* online scaler: admissible progress rate below this -> fault */
+    double feedback_filter_s;     /* online guard: time constant of the feedback-torque filter */
 } wmr_control;
 
 /* Encoders and drives. */

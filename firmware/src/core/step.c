@@ -71,16 +71,16 @@ void wmr_step_config_defaults(wmr_step_config *cfg, const wmr_params *params, co
         cfg->plan = *plan;
     }
     cfg->mode = params->control.scaling;
-    cfg->paper_use_eta_exact = 0u;
-    cfg->settle_s = 1.0;
+    cfg->paper_use_eta_exact = (uint8_t)(params->control.paper_eta_exact != 0);
+    cfg->settle_s = params->control.settle_s;
     /* three times the wheel speed of the path-speed cap, and never below 20 rad/s */
     cfg->max_wheel_speed_rad_s =
         fmax(20.0, 3.0 * params->control.max_speed_m_s / params->robot.wheel_radius_m);
-    cfg->max_tracking_error_m = 0.5;
-    cfg->rate_accel_1_s = 0.5;
-    cfg->rate_decel_1_s = 0.3;
-    cfg->min_rate = 0.02;
-    cfg->feedback_filter_s = 0.05;
+    cfg->max_tracking_error_m = params->control.max_tracking_error_m;
+    cfg->rate_accel_1_s = params->control.rate_accel_1_s;
+    cfg->rate_decel_1_s = params->control.rate_decel_1_s;
+    cfg->min_rate = params->control.min_rate;
+    cfg->feedback_filter_s = params->control.feedback_filter_s;
 }
 
 static int bad(char *err, size_t err_len, const char *field, double value, const char *expected)

@@ -62,6 +62,13 @@ static const key_def KEYS[] = {
     {"control", "max_speed_m_s", KEY_DOUBLE, P(control.max_speed_m_s), 0.01, 20.0, "m/s"},
     {"control", "max_accel_m_s2", KEY_DOUBLE, P(control.max_accel_m_s2), 0.01, 50.0, "m/s^2"},
     {"control", "stop_decel_m_s2", KEY_DOUBLE, P(control.stop_decel_m_s2), 0.01, 50.0, "m/s^2"},
+    {"control", "paper_eta_exact", KEY_I32, P(control.paper_eta_exact), 0, 1, "0|1"},
+    {"control", "settle_s", KEY_DOUBLE, P(control.settle_s), 0.0, 60.0, "s"},
+    {"control", "max_tracking_error_m", KEY_DOUBLE, P(control.max_tracking_error_m), 0.0, 10.0, "m"},
+    {"control", "rate_accel_1_s", KEY_DOUBLE, P(control.rate_accel_1_s), 0.001, 100.0, "1/s"},
+    {"control", "rate_decel_1_s", KEY_DOUBLE, P(control.rate_decel_1_s), 0.001, 100.0, "1/s"},
+    {"control", "min_rate", KEY_DOUBLE, P(control.min_rate), 0.0, 1.0, "-"},
+    {"control", "feedback_filter_s", KEY_DOUBLE, P(control.feedback_filter_s), 0.0, 10.0, "s"},
     {"drive", "encoder_counts_per_rev", KEY_I32, P(drive.encoder_counts_per_rev), 4, 1 << 24, "counts"},
     {"drive", "rated_torque_nm", KEY_DOUBLE, P(drive.rated_torque_nm), 0.001, 10000.0, "N m"},
     {"drive", "node_id_right", KEY_U8, P(drive.node_id[0]), 1, 127, "-"},
@@ -124,6 +131,13 @@ void wmr_config_defaults(wmr_params *out)
     c->max_speed_m_s = 3.0;
     c->max_accel_m_s2 = 6.0;
     c->stop_decel_m_s2 = 2.0;
+    c->paper_eta_exact = 0;
+    c->settle_s = 1.0;
+    c->max_tracking_error_m = 0.5;
+    c->rate_accel_1_s = 0.5;
+    c->rate_decel_1_s = 0.3;
+    c->min_rate = 0.02;
+    c->feedback_filter_s = 0.05;
 
     wmr_drive *d = &out->drive;
     d->encoder_counts_per_rev = 16384;
