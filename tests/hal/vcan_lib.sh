@@ -33,13 +33,15 @@ note() { echo "-- $*"; }
 
 ip link show "$IFACE" >/dev/null 2>&1 || fail "interface $IFACE is not up (run inside tools/vcan-vm)"
 
-# can_config HEARTBEAT_MS TIMEOUT_MS: $WORK/can.ini = config/default.ini with
-# these [drive] heartbeat settings. The cases default to a 2 s consumer
+# can_config HEARTBEAT_MS TIMEOUT_MS [RATE_HZ TPDO_TIMEOUT_CYCLES]: $WORK/can.ini =
+# config/default.ini with these [drive] heartbeat settings (and loop rate, TPDO timeout). The cases default to a 2 s consumer
 # timeout: in an emulated guest on a loaded host a process can stall for
 # several hundred ms, which is not what they test (203 tests the heartbeat).
 can_config() {
+  local rate_expr="" tpdo_expr=""
+  if (($# >= 4)); then rate_expr="s/^rate_hz *=.*/rate_hz = $3/"; tpdo_expr="s/^tpdo_timeout_cycles *=.*/tpdo_timeout_cycles = $4/"; fi
   sed -e "s/^heartbeat_ms *=.*/heartbeat_ms = $1/" -e "s/^heartbeat_timeout_ms *=.*/heartbeat_timeout_ms = $2/" \
-    "$can_root/config/default.ini" >"$WORK/can.ini"
+    -e "${rate_expr:-s/^\$//}" -e "${tpdo_expr:-s/^\$//}" "$can_root/config/default.ini" >"$WORK/can.ini"
   grep -q "^heartbeat_timeout_ms = $2\$" "$WORK/can.ini" || fail "could not set heartbeat_timeout_ms in $WORK/can.ini"
   CONFIG="$WORK/can.ini"
 }
