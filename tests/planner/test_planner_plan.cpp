@@ -195,31 +195,41 @@ TEST(PlannerPlan, PaperScenarioBothEtaKeepTheLimitsAndDivideTheDuration)
 }
 
 // Where the limit binds (eta < 1), the exact eta is the largest that keeps the
-// limits; the paper's rule eta^2 = tau_max / tau_peak ignores that friction
-// does not shrink with eta^2, and overshoots.
-TEST(PlannerPlan, TorqueBoundVariantExactEtaIsTheLargestInsideAndThePaperRuleOvershoots)
+// limits. One pass of the paper's rule, eta^2 = tau_max / tau_peak, ignores
+// that friction does not shrink with eta^2 and overshoots; the rule applied
+// again to the scaled trajectory's torques (the feasibility check of sec. 4.2)
+// ends inside the limits.
+TEST(PlannerPlan, TorqueBoundVariantBothEtasKeepTheLimitsAndOnePassOfThePaperRuleDoesNot)
 {
     const wmr_params p = load_config("default.ini");
     const Model model(p.robot, p.weights);
     const Plan plan = plan_or_die(p, paper_request(kTorqueBoundDuration, 0));
     const PlanSummary &s = plan.summary;
     const double peak = std::fmax(s.peak_torque_nm[0], s.peak_torque_nm[1]);
-    std::printf("torque-bound T = %.2f s: peak %.3f N m (%.3f x limit), eta paper %.4f, exact %.4f, caps %.4f / %.4f\n",
-                kTorqueBoundDuration, peak, peak / p.robot.tau_max_nm, s.eta.eta_paper, s.eta.eta_exact,
-                s.eta.eta_cap_speed, s.eta.eta_cap_accel);
+    std::printf("torque-bound T = %.2f s: peak %.3f N m (%.3f x limit), eta paper %.4f (one pass %.4f, %u passes), "
+                "exact %.4f, caps %.4f / %.4f\n",
+                kTorqueBoundDuration, peak, peak / p.robot.tau_max_nm, s.eta.eta_paper, s.eta.eta_paper_one_pass,
+                s.eta.paper_passes, s.eta.eta_exact, s.eta.eta_cap_speed, s.eta.eta_cap_accel);
     EXPECT_GT(peak, 1.4 * p.robot.tau_max_nm);
     EXPECT_LT(peak, 1.6 * p.robot.tau_max_nm);
     ASSERT_LT(s.eta.eta_exact, std::fmin(s.eta.eta_cap_speed, s.eta.eta_cap_accel)); // the torque binds, not a cap
     expect_scaled_inside(plan, p, model, s.eta.eta_exact, "exact eta");
     // largest: a little more and some sample leaves the limits
     EXPECT_GT(scaled_excess_nm(plan.samples, p.robot, s.eta.eta_exact * (1.0 + 1e-6), nullptr), 0.0);
-    // the paper's rule: eta^2 = tau_max / tau_peak
-    EXPECT_NEAR(s.eta.eta_paper * s.eta.eta_paper, p.robot.tau_max_nm / peak, 1e-12);
-    EXPECT_GT(s.eta.eta_paper, s.eta.eta_exact);
-    const double excess = scaled_excess_nm(plan.samples, p.robot, s.eta.eta_paper, nullptr);
-    std::printf("paper rule: scaled peak exceeds the limit by %.4f N m\n", excess);
-    EXPECT_GT(excess, 0.0);
-    EXPECT_NEAR(s.paper_excess_nm, excess, 1e-12);
+    // one pass of the paper's rule: eta^2 = tau_max / tau_peak, outside the limits
+    EXPECT_NEAR(s.eta.eta_paper_one_pass * s.eta.eta_paper_one_pass, p.robot.tau_max_nm / peak, 1e-12);
+    const double one_pass_excess = scaled_excess_nm(plan.samples, p.robot, s.eta.eta_paper_one_pass, nullptr);
+    std::printf("paper rule, one pass: scaled peak exceeds the limit by %.4f N m\n", one_pass_excess);
+    EXPECT_GT(one_pass_excess, 0.0);
+    EXPECT_NEAR(s.paper_one_pass_excess_nm, one_pass_excess, 1e-12);
+    // repeated passes: feasible, slower than one pass, and no faster than the exact eta
+    EXPECT_GT(s.eta.paper_passes, 1u);
+    EXPECT_LT(s.eta.eta_paper, s.eta.eta_paper_one_pass);
+    EXPECT_LE(s.eta.eta_paper, s.eta.eta_exact * (1.0 + 1e-9));
+    expect_scaled_inside(plan, p, model, s.eta.eta_paper, "paper eta");
+    EXPECT_EQ(0.0, s.paper_excess_nm);
+    EXPECT_DOUBLE_EQ(plan.header.eta_paper, s.eta.eta_paper);
+    EXPECT_DOUBLE_EQ(s.duration_paper_s, kTorqueBoundDuration / s.eta.eta_paper);
 }
 
 #ifdef WMR_PLANNER_HAVE_TOPP

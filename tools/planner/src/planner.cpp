@@ -121,7 +121,35 @@ EtaResult compute_eta(const std::vector<wmr_plan_sample> &samples, const wmr_par
     e.eta2_torque_paper = eta2;
     e.eta_torque_exact = eta_x;
     const double cap = std::fmin(e.eta_cap_speed, e.eta_cap_accel);
-    e.eta_paper = std::fmin(std::sqrt(eta2), cap);
+    e.eta_paper_one_pass = std::fmin(std::sqrt(eta2), cap);
+    /* Section 4.2: a scaled trajectory is feasible only if its torques are
+     * inside the limits. Applied once, (4-7) assumes every torque scales with
+     * eta^2 (4-6); friction does not, so when eta < 1 the one-pass result can
+     * still ask for more than the limit. Apply the same rule again to the
+     * torques of the scaled trajectory until it is feasible: eta^2 shrinks by
+     * the (4-7) bound of the scaled torques each pass (docs/model.md). */
+    double eta2_verified = std::fmin(eta2, cap * cap);
+    for (e.paper_passes = 1; e.paper_passes < 100; ++e.paper_passes) {
+        const double eta_now = std::sqrt(eta2_verified);
+        double factor = kInf;
+        for (const wmr_plan_sample &s : samples) {
+            for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+                const double tau = sample_torque_nm(s, i, eta_now * s.sdot_nominal_m_s,
+                                                    eta2_verified * s.sddot_nominal_m_s2);
+                if (tau > 0.0) {
+                    factor = std::fmin(factor, r.tau_max_nm / tau);
+                } else if (tau < 0.0) {
+                    factor = std::fmin(factor, r.tau_min_nm / tau);
+                }
+            }
+        }
+        if (!(factor < 1.0)) {
+            break; /* feasible: every scaled torque is inside */
+        }
+        /* tighten by a hair more than the bound so the pass sequence ends */
+        eta2_verified *= factor * (1.0 - 1e-12);
+    }
+    e.eta_paper = std::sqrt(eta2_verified);
     e.eta_exact = std::fmin(eta_x, cap);
     return e;
 }
@@ -280,6 +308,8 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     sum.duration_paper_s = req.duration_s / sum.eta.eta_paper;
     sum.duration_exact_s = req.duration_s / sum.eta.eta_exact;
     sum.paper_excess_nm = scaled_excess_nm(plan.samples, params.robot, sum.eta.eta_paper, &sum.peak_paper_nm);
+    sum.paper_one_pass_excess_nm =
+        scaled_excess_nm(plan.samples, params.robot, sum.eta.eta_paper_one_pass, nullptr);
     (void)scaled_excess_nm(plan.samples, params.robot, sum.eta.eta_exact, &sum.peak_exact_nm);
     sum.min_normal_force_exact_n = kInf;
     for (unsigned k = 0; k < n; ++k) {
@@ -436,6 +466,9 @@ std::string summary_json(const Plan &plan, const wmr_params &params, const PlanR
     kv("peak_torque_paper_nm", jnum(s.peak_paper_nm));
     kv("peak_torque_exact_nm", jnum(s.peak_exact_nm));
     kv("paper_eta_excess_nm", jnum(s.paper_excess_nm));
+    kv("eta_paper_one_pass", jnum(s.eta.eta_paper_one_pass));
+    kv("paper_one_pass_excess_nm", jnum(s.paper_one_pass_excess_nm));
+    kv("paper_passes", jnum(static_cast<double>(s.eta.paper_passes)));
     kv("has_optimal", s.has_optimal ? "true" : "false");
     kv("duration_optimal_s", s.has_optimal ? jnum(s.duration_optimal_s) : "null");
     kv("peak_torque_optimal_nm", s.has_optimal ? jnum(s.peak_optimal_nm) : "null");
@@ -465,14 +498,16 @@ std::string summary_text(const Plan &plan, const wmr_params &params)
         s.peak_torque_signed_nm[0], s.peak_torque_signed_nm[1], params.robot.tau_min_nm, params.robot.tau_max_nm);
     add("min normal force       %.2f N nominal, %.2f N at exact eta%s\n", s.min_normal_force_n,
         s.min_normal_force_exact_n, (s.min_normal_force_n < 0.0) ? " (negative: a contact would lift)" : "");
-    add("eta (paper rule)       %.4f (eta^2 from torque %.4f; caps: speed %.4f, accel %.4f)\n", s.eta.eta_paper,
-        s.eta.eta2_torque_paper, s.eta.eta_cap_speed, s.eta.eta_cap_accel);
+    add("eta (paper rule)       %.4f (eta^2 from torque %.4f; caps: speed %.4f, accel %.4f; %u pass%s of (4-7))\n",
+        s.eta.eta_paper, s.eta.eta2_torque_paper, s.eta.eta_cap_speed, s.eta.eta_cap_accel, s.eta.paper_passes,
+        s.eta.paper_passes == 1u ? "" : "es");
     add("eta (exact)            %.4f (from torque %.4f)\n", s.eta.eta_exact, s.eta.eta_torque_exact);
     add("duration, paper eta    %.3f s (peak %.4f N m%s)\n", s.duration_paper_s, s.peak_paper_nm,
         s.paper_excess_nm > 0.0 ? ", OUTSIDE the limits" : "");
-    if (s.paper_excess_nm > 0.0) {
-        add("                       paper-rule excess %.4f N m: friction does not scale with eta^2\n",
-            s.paper_excess_nm);
+    if (s.paper_one_pass_excess_nm > 0.0) {
+        add("                       one pass of (4-7) alone: eta %.4f, %.4f N m over the limit (friction\n"
+            "                       does not scale with eta^2), hence the repeated passes\n",
+            s.eta.eta_paper_one_pass, s.paper_one_pass_excess_nm);
     }
     add("duration, exact eta    %.3f s (peak %.4f N m)\n", s.duration_exact_s, s.peak_exact_nm);
     if (s.has_optimal) {

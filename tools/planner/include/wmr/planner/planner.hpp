@@ -33,7 +33,9 @@ struct PlanRequest {
 
 /* Both constant scalers of (4-4..4-7) and what limits them. */
 struct EtaResult {
-    double eta_paper = 0.0;        /* sqrt(min tau_lim / tau_nominal), capped */
+    double eta_paper = 0.0;        /* (4-7) applied until the scaled trajectory is feasible (sec. 4.2), capped */
+    double eta_paper_one_pass = 0.0; /* (4-7) applied once: sqrt(min tau_lim / tau_nominal), capped */
+    unsigned paper_passes = 0;     /* passes of (4-7) until feasible (1: the one pass was) */
     double eta_exact = 0.0;        /* largest eta keeping every sample inside, capped */
     double eta2_torque_paper = 0.0;/* uncapped eta^2 of the paper's rule */
     double eta_torque_exact = 0.0; /* uncapped exact eta */
@@ -62,6 +64,7 @@ struct PlanSummary {
     double peak_paper_nm = 0.0;     /* max |tau| when scaled by eta_paper */
     double peak_exact_nm = 0.0;
     double paper_excess_nm = 0.0;   /* worst excess over the limits with eta_paper (0 inside) */
+    double paper_one_pass_excess_nm = 0.0; /* the same with eta_paper_one_pass */
     bool has_optimal = false;
     double duration_optimal_s = 0.0;
     double peak_optimal_nm = 0.0;
