@@ -33,6 +33,7 @@ void usage(FILE *f)
         "  --mode M              scaling: off | paper | online | time-optimal\n"
         "                        (default: [control] scaling of C)\n"
         "  --paper-eta-exact     paper mode: the plan's exact eta instead of (4-7)'s\n"
+        "                        (default: [control] paper_eta_exact of C)\n"
         "  --seed N              seed of the sensor noise (default 1)\n"
         "  --noise N             off | default | VEL_RAD_S[,ENC_COUNTS]: std of the wheel\n"
         "                        speed noise and of the encoder jitter (default: 0.01,1)\n"

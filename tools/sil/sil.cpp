@@ -151,7 +151,9 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
     auto st = std::make_unique<wmr_step_state>();
     wmr_step_config_defaults(cfg.get(), &ctrl, &plan);
     cfg->mode = opt.mode_given ? opt.mode : ctrl.control.scaling;
-    cfg->paper_use_eta_exact = opt.paper_eta_exact ? 1u : 0u;
+    if (opt.paper_eta_exact) {
+        cfg->paper_use_eta_exact = 1u; /* else the configuration's [control] paper_eta_exact */
+    }
     char msg[WMR_ERR_LEN] = "";
     rc = wmr_step_init(st.get(), cfg.get(), msg, sizeof msg);
     if (rc != 0) {
