@@ -39,6 +39,13 @@ static int64_t mono_ns(void)
     return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
 
+static uint64_t realtime_ns(void)
+{
+    struct timespec ts;
+    (void)clock_gettime(CLOCK_REALTIME, &ts);
+    return (uint64_t)ts.tv_sec * 1000000000ull + (uint64_t)ts.tv_nsec;
+}
+
 static void sleep_until(int64_t t)
 {
     struct timespec ts;
@@ -186,10 +193,10 @@ int main(int argc, char **argv)
     printf("summary {\"cycles\":%ld,\"fault_cycle\":%ld,\"flags_seen\":\"0x%04" PRIX32 "\",\"position_counts\":[%" PRId32
            ",%" PRId32 "],\"statusword\":[\"0x%04X\",\"0x%04X\"],\"tx_frames\":%" PRIu64 ",\"rx_frames\":%" PRIu64
            ",\"tx_enobufs\":%" PRIu64 ",\"rx_deadline_misses\":%" PRIu64 ",\"error_frames\":%" PRIu64
-           ",\"unknown_frames\":%" PRIu64 ",\"max_read_past_deadline_us\":%.1f,\"max_cycle_us\":%.1f,\"wall_s\":%.3f}\n",
+           ",\"unknown_frames\":%" PRIu64 ",\"rx_time_ns\":%" PRIu64 ",\"realtime_ns\":%" PRIu64 ",\"max_read_past_deadline_us\":%.1f,\"max_cycle_us\":%.1f,\"wall_s\":%.3f}\n",
            n, fault_cycle, flags_seen, fb.position_counts[0], fb.position_counts[1], (unsigned)fb.statusword[0],
            (unsigned)fb.statusword[1], st.tx_frames, st.rx_frames, st.tx_enobufs, st.rx_deadline_misses, st.error_frames,
-           st.unknown_frames, (double)max_read_over_ns * 1e-3, (double)max_cycle_ns * 1e-3,
+           st.unknown_frames, fb.rx_time_ns, realtime_ns(), (double)max_read_over_ns * 1e-3, (double)max_cycle_ns * 1e-3,
            (double)(mono_ns() - t0) * 1e-9);
     wmr_hal_socketcan_destroy(&hal);
     return fault_cycle >= 0 ? 3 : 0;

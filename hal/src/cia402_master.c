@@ -154,7 +154,8 @@ int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_c
     memset(m, 0, sizeof *m);
     m->phase = WMR_MASTER_INIT;
     m->timeouts.bootup_ns = 2000 * NS_PER_MS;
-    m->timeouts.sdo_ns = 100 * NS_PER_MS;
+    m->timeouts.sdo_ns = 500 * NS_PER_MS;
+    m->timeouts.sdo_tries = 3;
     m->timeouts.enable_cycles = 500;
     m->timeouts.stop_cycles = 100;
     m->timeouts.fault_resets = 2;
@@ -263,6 +264,7 @@ static void sdo_send_step(wmr_cia402_master *m, wmr_cia402_drive *d, int64_t now
     }
     wmr_sdo_encode(&f, &s, 1);
     d->sdo_pending = 1;
+    ++d->sdo_tries;
     d->sdo_sent_ns = now_ns;
     if (send_frame(m, &f) < 0) {
         /* retried by the SDO timeout: fail there with a clear message */
@@ -296,6 +298,12 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
         return;
     }
     if (s->index != req.index || s->subindex != req.subindex) {
+        wmr_sdo prev;
+        if (d->sdo_step > 0 && script_step(m, d, (unsigned)d->sdo_step - 1u, &prev) && s->index == prev.index &&
+            s->subindex == prev.subindex) {
+            ++m->unknown_frames; /* a late reply to a retried request of the previous step */
+            return;
+        }
         fail(m, -EPROTO, "node %u: SDO reply for 0x%04X:%02X, expected 0x%04X:%02X", (unsigned)d->node_id,
              (unsigned)s->index, (unsigned)s->subindex, (unsigned)req.index, (unsigned)req.subindex);
         return;
@@ -327,6 +335,7 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
         }
     }
     d->sdo_pending = 0;
+    d->sdo_tries = 0;
     ++d->sdo_step;
     sdo_send_step(m, d, now_ns);
     for (j = 0; j < WMR_WHEELS; ++j) {
@@ -359,6 +368,7 @@ static void on_heartbeat(wmr_cia402_master *m, unsigned i, wmr_nmt_state st, int
             d->booted = 1;
             d->configured = 0;
             d->sdo_step = 0;
+            d->sdo_tries = 0;
             sdo_send_step(m, d, now_ns);
         }
         return;
@@ -465,10 +475,14 @@ int wmr_cia402_master_poll(wmr_cia402_master *m, int64_t now_ns)
             }
             if (d->sdo_pending && now_ns - d->sdo_sent_ns > m->timeouts.sdo_ns) {
                 wmr_sdo s;
+                if (d->sdo_tries < m->timeouts.sdo_tries) {
+                    sdo_send_step(m, &m->drive[i], now_ns); /* try again */
+                    continue;
+                }
                 (void)script_step(m, d, d->sdo_step, &s);
-                fail(m, -ETIMEDOUT, "node %u: no SDO reply (id 0x%03X) to 0x%04X:%02X within %lld ms",
+                fail(m, -ETIMEDOUT, "node %u: no SDO reply (id 0x%03X) to 0x%04X:%02X within %lld ms, %u tries",
                      (unsigned)d->node_id, (unsigned)(WMR_COB_SDO_TX + d->node_id), (unsigned)s.index,
-                     (unsigned)s.subindex, (long long)(m->timeouts.sdo_ns / NS_PER_MS));
+                     (unsigned)s.subindex, (long long)(m->timeouts.sdo_ns / NS_PER_MS), (unsigned)d->sdo_tries);
                 break;
             }
         }

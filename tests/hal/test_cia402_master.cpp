@@ -396,18 +396,52 @@ TEST(Cia402Master, MissingBootupTimesOut)
     EXPECT_STREQ(r.m.error_text, "node 1: no boot-up (id 0x701) within 2000 ms of NMT reset communication");
 }
 
-TEST(Cia402Master, MissingSdoReplyTimesOut)
+TEST(Cia402Master, MissingSdoReplyIsRetriedThenFails)
 {
     Rig r;
     ASSERT_EQ(r.init(), 0);
     ASSERT_EQ(wmr_cia402_master_boot(&r.m, 0), 0);
     const wmr_can_frame b1 = r.bus.to_master[0];
     r.bus.to_master.clear();
-    wmr_cia402_master_on_frame(&r.m, &b1, 0, 0); // node 1 boots, its SDO reply is lost
+    wmr_cia402_master_on_frame(&r.m, &b1, 0, 0); // node 1 boots, its SDO replies are lost
     r.bus.to_master.clear();
-    EXPECT_EQ(wmr_cia402_master_poll(&r.m, 100 * kMs), 0);
-    EXPECT_EQ(wmr_cia402_master_poll(&r.m, 101 * kMs), -ETIMEDOUT);
-    EXPECT_STREQ(r.m.error_text, "node 1: no SDO reply (id 0x581) to 0x1000:00 within 100 ms");
+    const size_t sent = r.bus.master_tx.size();
+    EXPECT_EQ(wmr_cia402_master_poll(&r.m, 500 * kMs), 0);
+    EXPECT_EQ(r.bus.master_tx.size(), sent) << "no retry before the timeout";
+    EXPECT_EQ(wmr_cia402_master_poll(&r.m, 501 * kMs), 0);
+    r.bus.to_master.clear();
+    EXPECT_EQ(wmr_cia402_master_poll(&r.m, 1002 * kMs), 0);
+    r.bus.to_master.clear();
+    const Lines expect = {"601#4000100000000000", "601#4000100000000000"};
+    EXPECT_EQ(r.bus.tx_text(sent), expect) << "the same request, sent again";
+    EXPECT_EQ(wmr_cia402_master_poll(&r.m, 1502 * kMs), 0);
+    EXPECT_EQ(wmr_cia402_master_poll(&r.m, 1503 * kMs), -ETIMEDOUT);
+    EXPECT_STREQ(r.m.error_text, "node 1: no SDO reply (id 0x581) to 0x1000:00 within 500 ms, 3 tries");
+}
+
+TEST(Cia402Master, LateReplyToARetriedRequestIsIgnored)
+{
+    Rig r;
+    ASSERT_EQ(r.init(), 0);
+    ASSERT_EQ(wmr_cia402_master_boot(&r.m, 0), 0);
+    const wmr_can_frame b1 = r.bus.to_master[0];
+    r.bus.to_master.clear();
+    wmr_cia402_master_on_frame(&r.m, &b1, 0, 0);
+    const wmr_can_frame late = r.bus.to_master.back(); // reply to the first try, held back
+    r.bus.to_master.clear();
+    EXPECT_EQ(wmr_cia402_master_poll(&r.m, 501 * kMs), 0); // second try; its reply is queued
+    ASSERT_EQ(r.bus.to_master.size(), 1u);
+    const wmr_can_frame second = r.bus.to_master.front();
+    r.bus.to_master.clear();
+    wmr_cia402_master_on_frame(&r.m, &second, 502 * kMs, 0); // -> step 2 (0x6060), its reply queued
+    const uint64_t unknown = r.m.unknown_frames;
+    wmr_cia402_master_on_frame(&r.m, &late, 503 * kMs, 0);  // the late reply to 0x1000
+    EXPECT_EQ(r.m.phase, WMR_MASTER_BOOT) << r.m.error_text;
+    EXPECT_EQ(r.m.unknown_frames, unknown + 1);
+    r.bus.pump(&r.m);
+    EXPECT_EQ(r.m.phase, WMR_MASTER_BOOT);
+    EXPECT_TRUE(r.m.drive[0].configured);
+    EXPECT_EQ(r.m.error, 0) << r.m.error_text;
 }
 
 TEST(Cia402Master, BusOffIsAFaultOfBothDrives)

@@ -56,7 +56,10 @@ typedef enum wmr_master_phase {
  * wmr_cia402_master_init(), the caller may change them before boot. */
 typedef struct wmr_cia402_timeouts {
     int64_t bootup_ns;          /* NMT reset -> boot-up of every drive (default 2 s) */
-    int64_t sdo_ns;             /* SDO request -> reply (default 100 ms) */
+    int64_t sdo_ns;             /* SDO request -> reply (default 500 ms) */
+    uint32_t sdo_tries;         /* sends of one SDO request before the boot fails (default 3);
+                                   expedited transfers are idempotent, a late reply to an
+                                   earlier try is ignored */
     uint32_t enable_cycles;     /* NMT start -> both Operation enabled (default 500) */
     uint32_t stop_cycles;       /* stop request -> both disabled (default 100) */
     uint32_t fault_resets;      /* fault-reset attempts per drive while enabling (default 2) */
@@ -68,6 +71,7 @@ typedef struct wmr_cia402_drive {
     uint8_t booted, configured;
     uint8_t sdo_step;             /* next entry of the SDO configuration script */
     uint8_t sdo_pending;
+    uint8_t sdo_tries;            /* sends of the pending request */
     int64_t sdo_sent_ns;
     int64_t heartbeat_ns;         /* last heartbeat (or NMT start) */
     uint8_t nmt_state;            /* last heartbeat's state */

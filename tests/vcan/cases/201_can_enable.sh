@@ -12,6 +12,10 @@ s="$(master_summary)"
   || fail "statuswords not Operation enabled (CST): $s"
 (($(json_field "$s" unknown_frames) == 0)) || fail "unknown frames: $s"
 (($(json_field "$s" position_counts.0) > 0)) || fail "right wheel did not move forward: $s"
+# SO_TIMESTAMPNS: the newest TPDO's kernel receive time (CLOCK_REALTIME) is
+# recent: before the summary was printed and within 10 s of it
+"$PY" -c 'import json,sys; d=json.loads(sys.argv[1]); a=d["rx_time_ns"]; b=d["realtime_ns"]; print("rx stamp %.3f s before the summary" % ((b-a)*1e-9)); sys.exit(0 if 0 < a <= b and b - a < 10e9 else 1)' "$s" \
+  || fail "no kernel receive timestamp: $s"
 wait_pid "$SIM_PID" 20
 j="$(sim_summary)"
 echo "$j"

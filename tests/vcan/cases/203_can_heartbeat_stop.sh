@@ -21,7 +21,7 @@ cycle_ms=$("$PY" -c "import sys; print(int(float(sys.argv[1]) / 1000 + 1))" "$(j
 t_inj=$(inject_field mono_ns); t_fault=$(fault_field mono_ns)
 dt_ms=$(( (t_fault - t_inj) / 1000000 ))
 note "heartbeat stopped -> fault after ${dt_ms} ms; reported silence ${silence_ms} ms; longest cycle ${cycle_ms} ms"
-((silence_ms > 150)) || fail "reported silence ${silence_ms} ms is not past the 150 ms timeout"
+((silence_ms >= 150)) || fail "reported silence ${silence_ms} ms (whole ms, rounded down) is not past the 150 ms timeout"
 ((silence_ms <= 150 + cycle_ms)) || fail "reported silence ${silence_ms} ms > timeout + longest cycle (${cycle_ms} ms)"
 ((dt_ms >= 100)) || fail "fault ${dt_ms} ms after the stop: earlier than timeout - heartbeat period"
 ((dt_ms <= 150 + cycle_ms)) || fail "fault ${dt_ms} ms after the stop: later than timeout + longest cycle"
