@@ -26,7 +26,7 @@ timeout 1100 "$CTL" --plan "$WORK/s1.bin" --config "$CONFIG" --mode online --hal
   --no-log --summary-json "$WORK/ctl.json" >"$WORK/ctl.out" 2>&1
 ctl_rc=$?
 set -e
-tail -n 12 "$WORK/ctl.out"
+grep -v -E "^  (<|>=) " "$WORK/ctl.out" | tail -n 25
 ((ctl_rc == 0)) || fail "wmr-controller exit status $ctl_rc"
 wait_pid "$SIM_PID" 30
 stop_candump
