@@ -8,6 +8,8 @@
 //   bench_can_roundtrip [--iface vcan0] [--config FILE] [--cycles N] [--sim PATH]
 //
 // Run where vcan is up, e.g.  tools/vcan-vm -- build/release/tests/hal/bench_can_roundtrip
+// (in the emulated guest give it a configuration with a relaxed heartbeat
+// consumer, heartbeat_timeout_ms = 2000: the guest stalls for > 150 ms at times).
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -122,6 +124,7 @@ int main(int argc, char **argv)
         const int64_t t1 = mono_ns();
         if (r < 0) {
             ++faults;
+            std::printf("fault after %ld cycles: %s\n", n, wmr_hal_socketcan_error(&hal));
             break;
         }
         if (fb.fresh_mask == 3u && fb.velocity_valid) {
