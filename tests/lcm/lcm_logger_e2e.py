@@ -108,6 +108,8 @@ def main():
     ap.add_argument("--tolerance", default="", help="KEY_IN_RUN=ABS,... for values the run prints rounded")
     ap.add_argument("--goal-key", default="", help="key of the run's JSON holding the goal pose [x, y, theta] "
                     "(given to the log tool as --goal)")
+    ap.add_argument("--logger-url", default=URL, help="lcm-logger's URL (the same group; e.g. with "
+                    "&recv_buf_size=N where the receiver may stall, as in an emulated guest)")
     ap.add_argument("--logger-wait", type=float, default=1.0,
                     help="seconds between starting lcm-logger and the loop (longer under emulation)")
     ap.add_argument("--no-netns", action="store_true",
@@ -126,7 +128,7 @@ def main():
     failures = []
 
     with NetNs("lcm", enabled=not a.no_netns) as ns:
-        logger = subprocess.Popen(ns.cmd(["/usr/bin/lcm-logger", "--lcm-url=" + URL, "-f", log]),
+        logger = subprocess.Popen(ns.cmd(["/usr/bin/lcm-logger", "--lcm-url=" + a.logger_url, "-f", log]),
                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         time.sleep(a.logger_wait)  # subscribed before the first message
         if logger.poll() is not None:
@@ -151,7 +153,14 @@ def main():
         except subprocess.TimeoutExpired:
             logger.kill()
             out, _ = logger.communicate()
-        print("lcm-logger:", out.strip().splitlines()[-1] if out.strip() else "(silent)")
+        with open(os.path.join(work, "lcm-logger.out"), "w") as f:
+            f.write(out)
+        lines = out.strip().splitlines()
+        for line in lines:
+            if not line.startswith("Summary:"):
+                print("lcm-logger:", line)
+        if lines and lines[-1] != "Logger exiting":
+            print("lcm-logger:", lines[-1])
     r = flatten(load_json_lenient(run_json)) if os.path.exists(run_json) else {}
     if not r:
         failures.append("the loop program wrote no summary (exit %d)" % run.returncode)

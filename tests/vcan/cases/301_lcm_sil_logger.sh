@@ -30,14 +30,27 @@ sim_pid=$!
 sleep 0.5
 kill -0 "$sim_pid" 2>/dev/null || { cat "$WMR_CASE_TMPDIR/sim.err" >&2; vcan_fail "wmr-sim-drives did not start"; }
 
+# The emulated guest stalls now and then for up to a second while the
+# controller's logger goes on publishing; each small datagram costs ~2 KiB of
+# socket buffer (truesize), so the default 208 KiB holds only ~100 of them.
+# Give lcm-logger 8 MiB (the guest's own kernel; nothing of the host changes).
+echo 16777216 >/proc/sys/net/core/rmem_max || vcan_fail "cannot raise net.core.rmem_max in the guest"
 artefacts="$WMR_BUILD_DIR/artefacts/lcm/vcan_sil"
+udp_stats() { awk '/^Udp:/ { if (h) { for (i = 2; i <= NF; ++i) printf "%s=%s ", k[i], $i; print "" } else { h = 1; for (i = 2; i <= NF; ++i) k[i] = $i } }' /proc/net/snmp; }
+echo "udp before: $(udp_stats)"
+trap 'echo "udp after: $(udp_stats)"' EXIT
 "$WMR_PYTHON" "$WMR_SOURCE_DIR/tests/lcm/lcm_logger_e2e.py" --no-netns --logger-wait 4 \
+  --logger-url 'udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608' \
   --loop "$ctl" --loop-args "--plan builtin:paper --hal socketcan:$WMR_VCAN_IFACE --free-run" \
   --config "$cfg" --duration 0 --source-dir "$WMR_SOURCE_DIR" --types "$types" \
   --goal-key goal_pose \
   --summary-map "final_pose_est=final_pose_f,goal_pose=goal_pose_f,final_position_error_est_m=final_position_error_m,overruns=loop_overruns,wake_latency_ns.min=wake_latency_min_ns,wake_latency_ns.mean=wake_latency_mean_ns,wake_latency_ns.max=wake_latency_max_ns,rate_hz=loop_rate_hz,mode=scaling_mode" \
   --tolerance "wake_latency_ns.mean=0.05" \
-  --artefacts "$artefacts" || vcan_fail "log check failed (artefacts: $artefacts)"
+  --artefacts "$artefacts" || {
+  echo "-- wmr-sim-drives stderr:"; cat "$WMR_CASE_TMPDIR/sim.err"
+  echo "-- wmr-sim-drives stdout:"; cat "$WMR_CASE_TMPDIR/sim.json"
+  vcan_fail "log check failed (artefacts: $artefacts)"
+}
 "$WMR_PYTHON" - "$artefacts/log-summary.json" <<'PY' || vcan_fail "the log counts no CAN frames"
 import json, sys
 bus = json.load(open(sys.argv[1]))["bus"]
