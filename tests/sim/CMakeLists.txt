@@ -9,11 +9,19 @@ if(TARGET wmr-sil)
   if(TARGET wmr-plan)
     set(_wmr_plan_tool $<TARGET_FILE:wmr-plan>)
   endif()
-  foreach(case scenarios torque_bound determinism agreement)
+  set(_sil_plans ${CMAKE_CURRENT_BINARY_DIR}/sil_plans)
+  foreach(case plans scenarios torque_bound determinism agreement)
     add_test(NAME sil_${case}
              COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sil.py
                      --sil $<TARGET_FILE:wmr-sil> --plan-tool "${_wmr_plan_tool}"
-                     --config-dir ${WMR_CONFIG_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/sil_${case} ${case})
-    set_tests_properties(sil_${case} PROPERTIES LABELS "sil;sim" TIMEOUT 600)
+                     --config-dir ${WMR_CONFIG_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/sil_${case}
+                     --plan-dir ${_sil_plans} ${case})
+    set_tests_properties(sil_${case} PROPERTIES LABELS "sil;sim" TIMEOUT 900)
+    if(case STREQUAL "plans")
+      # planning once for all cases (fixture); fresh plans on every ctest run
+      set_tests_properties(sil_plans PROPERTIES FIXTURES_SETUP wmr_sil_plans)
+    else()
+      set_tests_properties(sil_${case} PROPERTIES FIXTURES_REQUIRED wmr_sil_plans)
+    endif()
   endforeach()
 endif()

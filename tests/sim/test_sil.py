@@ -3,7 +3,8 @@
 
   test_sil.py --sil PATH/wmr-sil [--plan-tool PATH/wmr-plan] --config-dir config --work DIR [CASE...]
 
-CASE: scenarios | torque_bound | determinism | agreement (default: all).
+CASE: scenarios | torque_bound | determinism | agreement (default: all) | plans
+(makes the plans the others use, into --plan-dir: the CTest fixture).
 Plans come from wmr-plan when it is given and exists, else from the firmware's
 synthesised paper plan (builtin:paper), and the test says which.
 """
@@ -32,12 +33,18 @@ def run(cmd):
 
 
 def make_plan(ctx, name, cfg, duration):
-    if ctx.plan_tool:
-        out = os.path.join(ctx.work, name + ".bin")
+    """The plan of the paper's path for cfg and a nominal duration. Plans are
+    kept in ctx.plan_dir by (configuration, duration) and reused: the CTest
+    fixture sil_plans makes the common ones once (planning dominates the run
+    time under the sanitizers)."""
+    if not ctx.plan_tool:
+        return "builtin:paper:%s" % duration
+    stem = os.path.splitext(os.path.basename(cfg))[0]
+    out = os.path.join(ctx.plan_dir, "%s_T%s.bin" % (stem, duration))
+    if not os.path.exists(out):
         run([ctx.plan_tool, "--config", cfg, "--start", "0,0,0", "--goal", "1.5,7,90", "--ramp", "0.5",
              "--duration", str(duration), "--out", out])
-        return out
-    return "builtin:paper:%s" % duration
+    return out
 
 
 def sil(ctx, name, cfg, plan, mode, seed=SEED, extra=(), csv=False):
@@ -111,7 +118,7 @@ def case_torque_bound(ctx):
             if abs(p - 45.0) < 3.0:
                 break
             T *= math.sqrt(p / 45.0)
-    plan = make_plan(ctx, "tb", cfg, "%.4f" % T)
+    plan = make_plan(ctx, "tb", cfg, TB_DURATION_S if TB_DURATION_S else "%.4f" % T)
     peak = nominal_peak(ctx, cfg, plan)
     print("  nominal duration %.3f s, nominal peak %.2f N m" % (T, peak))
     check(peak > 30.0 * 1.2, "torque-bound plan's nominal peak %.2f N m exceeds the limit by > 20 %%" % peak)
@@ -174,12 +181,26 @@ def case_agreement(ctx):
         check(s["final_position_error_m"] < 0.001, "%s: final error %.5f m < 1 mm" % (scn, s["final_position_error_m"]))
 
 
+def case_plans(ctx):
+    print("== plans for the other cases")
+    for ini, duration in (("default.ini", 17), ("load20.ini", 17), ("default.ini", TB_DURATION_S or None)):
+        if duration is None:
+            continue
+        cfg = os.path.join(ctx.config_dir, ini)
+        stale = os.path.join(ctx.plan_dir, "%s_T%s.bin" % (os.path.splitext(ini)[0], duration))
+        if os.path.exists(stale):
+            os.remove(stale)  # fresh plans on every run: the planner may have changed
+        plan = make_plan(ctx, "", cfg, duration)
+        check(plan.startswith("builtin:") or os.path.getsize(plan) > 1000, "plan %s" % plan)
+
+
 def main(argv):
     ap = argparse.ArgumentParser()
     ap.add_argument("--sil", required=True)
     ap.add_argument("--plan-tool", default="")
     ap.add_argument("--config-dir", required=True)
     ap.add_argument("--work", required=True)
+    ap.add_argument("--plan-dir", default="", help="where plans are kept and reused (default: WORK)")
     ap.add_argument("cases", nargs="*")
     args = ap.parse_args(argv)
     ctx = Ctx()
@@ -191,12 +212,14 @@ def main(argv):
     ctx.plan_tool = args.plan_tool
     ctx.config_dir = args.config_dir
     ctx.work = args.work
+    ctx.plan_dir = args.plan_dir or args.work
     os.makedirs(ctx.work, exist_ok=True)
+    os.makedirs(ctx.plan_dir, exist_ok=True)
     print("random seed: %d (set WMR_TEST_SEED to repeat)" % SEED)
     print("plans: %s" % (ctx.plan_tool or "builtin:paper (wmr-plan not built)"))
     cases = {"scenarios": case_scenarios, "torque_bound": case_torque_bound, "determinism": case_determinism,
-             "agreement": case_agreement}
-    for name in args.cases or list(cases):
+             "agreement": case_agreement, "plans": case_plans}
+    for name in args.cases or [c for c in cases if c != "plans"]:
         cases[name](ctx)
     if FAILS:
         print("%d check(s) failed" % len(FAILS))
