@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include "sil.hpp"
 
 int main(int argc, char **argv)
@@ -57,9 +59,18 @@ int main(int argc, char **argv)
                 cpu[cpu.size() / 2]);
     std::printf("per control cycle          %.0f ns wall, %.0f ns CPU (step + plant)\n",
                 median / static_cast<double>(s.cycles) * 1e9, cpu[cpu.size() / 2] / static_cast<double>(s.cycles) * 1e9);
-    std::printf("speed-up over real time    %.0fx by CPU time, %.0fx best wall run\n", sim_s / cpu[cpu.size() / 2],
-                sim_s / wall.front());
+    double load1 = -1.0;
+    if (FILE *f = std::fopen("/proc/loadavg", "r")) {
+        if (std::fscanf(f, "%lf", &load1) != 1) {
+            load1 = -1.0;
+        }
+        std::fclose(f);
+    }
     std::printf("final position error       %.4f m\n", s.final_position_error_m);
-    std::printf("speed-up over real time    %.0fx (median wall run)\n", sim_s / median);
+    std::printf("speed-up by wall time      best %.0fx, median %.0fx (load average %.2f on %ld cores: the wall\n"
+                "                           clock also counts other jobs' time on a shared machine)\n",
+                sim_s / wall.front(), sim_s / median, load1, sysconf(_SC_NPROCESSORS_ONLN));
+    std::printf("speed-up over real time    %.0fx (simulated time / thread CPU time of the loop, median)\n",
+                sim_s / cpu[cpu.size() / 2]);
     return 0;
 }
