@@ -8,6 +8,7 @@
 #   /etc/wmr/controller.env, /etc/wmr/can-can0.env    settings of the two units (conffiles)
 #   /usr/lib/systemd/system/wmr-controller.service, wmr-can@.service
 #   /usr/lib/sysusers.d/wmr.conf                      the system user wmr
+#   /usr/lib/tmpfiles.d/wmr.conf                      its directories /var/lib/wmr, /var/log/wmr
 #   /usr/lib/udev/rules.d/80-wmr-can.rules            brings CAN interfaces up when they appear
 #   /usr/share/doc/wmr-controller/                    README and docs/*.md
 #
@@ -78,6 +79,7 @@ install(FILES ${WMR_ETC_FILES} DESTINATION ${WMR_INSTALL_CONFIG_DIR} COMPONENT r
 install(FILES ${WMR_DEPLOY_DIR}/wmr-controller.service ${WMR_DEPLOY_DIR}/wmr-can@.service
         DESTINATION lib/systemd/system COMPONENT robot)
 install(FILES ${WMR_DEPLOY_DIR}/wmr.sysusers DESTINATION lib/sysusers.d RENAME wmr.conf COMPONENT robot)
+install(FILES ${WMR_DEPLOY_DIR}/wmr.tmpfiles DESTINATION lib/tmpfiles.d RENAME wmr.conf COMPONENT robot)
 install(FILES ${WMR_DEPLOY_DIR}/80-wmr-can.rules DESTINATION lib/udev/rules.d COMPONENT robot)
 
 # ---- documentation ----
