@@ -110,6 +110,8 @@ def main():
                     "(given to the log tool as --goal)")
     ap.add_argument("--logger-url", default=URL, help="lcm-logger's URL (the same group; e.g. with "
                     "&recv_buf_size=N where the receiver may stall, as in an emulated guest)")
+    ap.add_argument("--logger-prefix", default="", help="command words before lcm-logger (e.g. 'nice -n -15' "
+                    "where a free-running loop shares few CPUs with it)")
     ap.add_argument("--logger-wait", type=float, default=1.0,
                     help="seconds between starting lcm-logger and the loop (longer under emulation)")
     ap.add_argument("--no-netns", action="store_true",
@@ -128,7 +130,7 @@ def main():
     failures = []
 
     with NetNs("lcm", enabled=not a.no_netns) as ns:
-        logger = subprocess.Popen(ns.cmd(["/usr/bin/lcm-logger", "--lcm-url=" + a.logger_url, "-f", log]),
+        logger = subprocess.Popen(ns.cmd(shlex.split(a.logger_prefix) + ["/usr/bin/lcm-logger", "--lcm-url=" + a.logger_url, "-f", log]),
                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         time.sleep(a.logger_wait)  # subscribed before the first message
         if logger.poll() is not None:

@@ -33,14 +33,17 @@ kill -0 "$sim_pid" 2>/dev/null || { cat "$WMR_CASE_TMPDIR/sim.err" >&2; vcan_fai
 # The emulated guest stalls now and then for up to a second while the
 # controller's logger goes on publishing; each small datagram costs ~2 KiB of
 # socket buffer (truesize), so the default 208 KiB holds only ~100 of them.
-# Give lcm-logger 8 MiB (the guest's own kernel; nothing of the host changes).
+# Give lcm-logger 8 MiB (the guest's own kernel; nothing of the host changes),
+# and priority over the free-running loop and the simulator, which keep both
+# vCPUs busy: starved, LCM's receive queue in lcm-logger overflows and drops
+# messages the kernel delivered (seen: 5 % lost with RcvbufErrors = 0).
 echo 16777216 >/proc/sys/net/core/rmem_max || vcan_fail "cannot raise net.core.rmem_max in the guest"
 artefacts="$WMR_BUILD_DIR/artefacts/lcm/vcan_sil"
 udp_stats() { awk '/^Udp:/ { if (h) { for (i = 2; i <= NF; ++i) printf "%s=%s ", k[i], $i; print "" } else { h = 1; for (i = 2; i <= NF; ++i) k[i] = $i } }' /proc/net/snmp; }
 echo "udp before: $(udp_stats)"
 trap 'echo "udp after: $(udp_stats)"' EXIT
 "$WMR_PYTHON" "$WMR_SOURCE_DIR/tests/lcm/lcm_logger_e2e.py" --no-netns --logger-wait 4 \
-  --logger-url 'udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608' \
+  --logger-url 'udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608' --logger-prefix 'nice -n -15' \
   --loop "$ctl" --loop-args "--plan builtin:paper --hal socketcan:$WMR_VCAN_IFACE --free-run" \
   --config "$cfg" --duration 0 --source-dir "$WMR_SOURCE_DIR" --types "$types" \
   --goal-key goal_pose \
