@@ -242,11 +242,13 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
     s.paper_rate = rate;
     s.profile_peak_speed_m_s = peak_v;
     {
-        /* time-optimal: the plan's profile uses the full limits; shave it so that
-         * the quadratic terms leave the margin free: sdot scales with sqrt. */
-        const double lim = fmin(p->robot.tau_max_nm, -p->robot.tau_min_nm);
-        const double left = fmax(0.05 * lim, lim - p->control.feedback_margin_nm);
-        s.shave = sqrt(left / lim);
+        /* time-optimal: the profile is followed as planned (factor 1). The plan's
+         * profile uses the full limits; the feedback margin is kept by the online
+         * guard (guard_limits), only where the torque binds. A uniform shave of
+         * sqrt((limit - margin) / limit) used to slow the whole profile, also its
+         * stretches at the speed and acceleration caps, where the torque has room
+         * (docs/control.md: 5 N m cost 9.7 % instead of 1 %). */
+        s.shave = 1.0;
     }
     {
         /* preview stride: the samples a look-ahead of 1 / rate_decel can span at the
@@ -425,11 +427,18 @@ static double rate_at_sample(const wmr_step_state *st, const wmr_step_config *cf
     if (v > 0.0) {
         cap = fmin(cap, cfg->params.control.max_speed_m_s / v);
     }
-    double r = cap;
     for (unsigned a = 0; a < na; ++a) {
         if (fabs(acc[a]) > 0.0) {
-            r = fmin(r, sqrt(cfg->params.control.max_accel_m_s2 / fabs(acc[a])));
+            cap = fmin(cap, sqrt(cfg->params.control.max_accel_m_s2 / fabs(acc[a])));
         }
+    }
+    /* time-optimal: a profile that already keeps the caps at this sample (it was
+     * planned with them) needs no cap entry: the target rate 1 keeps them, and the
+     * model-mismatch guard, which divides the preview's rate, must not slow the
+     * stretches at the speed or acceleration cap, where the torque has room */
+    const int cap_in_profile = cfg->mode == WMR_SCALING_TIME_OPTIMAL && cap >= 1.0 - 1e-9;
+    double r = cap_in_profile ? RATE_CAP : cap;
+    for (unsigned a = 0; a < na; ++a) {
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {
             /* rate constant, and rate falling at the preview slope (d rate / d tau = -g,
              * so sddot gains -g rate V: a term linear in the rate) */
@@ -750,6 +759,12 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
     const double vd = tx * rx + ty * ry;       /* J^-1, det J = L */
     const double wd = (-ty * rx + tx * ry) / L;
     double ff[WMR_WHEELS] = {0.0, 0.0}, fb[WMR_WHEELS] = {0.0, 0.0};
+    double ff_plan[WMR_WHEELS] = {0.0, 0.0};
+    /* time-optimal: the feed-forward is scaled by (1 + mismatch), the guard's
+     * estimate of how much more torque the robot needs than the plan says (the
+     * guard already reserves it: rate / sqrt(1 + mismatch)); the estimate then
+     * integrates the feedback's remaining share (docs/control.md) */
+    const int adapt = cfg->mode == WMR_SCALING_TIME_OPTIMAL;
     const int active = st->run_state == WMR_RUN_RUNNING || st->run_state == WMR_RUN_STOPPING ||
                        (st->run_state == WMR_RUN_DONE &&
                         st->time_s - st->done_time_s < cfg->settle_s);
@@ -762,7 +777,14 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
         if (st->run_state != WMR_RUN_DONE) {
             const double sd = st->sdot_m_s, sdd = st->sddot_m_s2;
             for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-                ff[i] = r.a[i] * sdd + r.b[i] * sd * sd + r.c[i] * sd + r.d[i];
+                ff_plan[i] = r.a[i] * sdd + r.b[i] * sd * sd + r.c[i] * sd + r.d[i];
+                ff[i] = ff_plan[i];
+                if (adapt) {
+                    /* the adapted part never eats into the feedback margin */
+                    const double fa = (1.0 + st->mismatch) * ff_plan[i];
+                    ff[i] = (fa >= 0.0) ? fmax(ff_plan[i], fmin(fa, lim.hi[i]))
+                                        : fmin(ff_plan[i], fmax(fa, lim.lo[i]));
+                }
             }
         }
     }
@@ -807,8 +829,9 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
             if (isfinite(fb[i])) {
                 st->fb_filt_nm[i] += alpha * (fb[i] - st->fb_filt_nm[i]);
             }
-            if (isfinite(fb[i]) && fabs(ff[i]) > MISMATCH_MIN_FF * lim_nm) {
-                const double ratio = fmin(1.0, fmax(-1.0, fb[i] / ff[i]));
+            if (isfinite(fb[i]) && fabs(ff_plan[i]) > MISMATCH_MIN_FF * lim_nm) {
+                const double extra = (ff[i] - ff_plan[i]) + fb[i];
+                const double ratio = fmin(1.0, fmax(-1.0, extra / ff_plan[i]));
                 st->mismatch += alpha * (ratio - st->mismatch);
             }
         }
