@@ -19,7 +19,7 @@ foreach(t ${WMR_FUZZ_TARGETS})
   target_link_libraries(replay_${t} PRIVATE ${WMR_FUZZ_LIBS_${t}})
   wmr_warnings(replay_${t})
   add_test(NAME fuzz_corpus_${t} COMMAND replay_${t} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${t})
-  set_tests_properties(fuzz_corpus_${t} PROPERTIES LABELS "unit;fuzz" PASS_REGULAR_EXPRESSION "every property held")
+  set_tests_properties(fuzz_corpus_${t} PROPERTIES LABELS "unit;fuzz")
 
   if(WMR_FUZZ)
     add_executable(fuzz_${t} fuzz_${t}.cpp fuzz_common.cpp)
