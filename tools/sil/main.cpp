@@ -210,6 +210,10 @@ int main(int argc, char **argv)
                     s.plan_length_m, s.nominal_duration_s, s.nominal_peak_nm, s.eta2_torque);
         std::printf("plan header          eta_paper %.4f, eta_exact %.4f (after caps), T/eta_paper %.3f s\n",
                     s.eta_paper, s.eta_exact, s.scaled_duration_paper_s);
+        if (s.duration_optimal_s > 0.0) {
+            std::printf("plan time-optimal    %.3f s (planner, full limits); feedback margin %.1f N m\n",
+                        s.duration_optimal_s, s.feedback_margin_nm);
+        }
         std::printf("run duration         %.3f s (%s%s%s)\n", s.run_duration_s, s.final_state.c_str(),
                     s.fault == "NONE" ? "" : ", fault ", s.fault == "NONE" ? "" : s.fault.c_str());
         std::printf("peak commanded       %.3f N m (limits %.1f .. %.1f), peak feed-forward %.3f N m\n",

@@ -186,6 +186,11 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
     s.eta_paper = plan.header.eta_paper;
     s.eta_exact = plan.header.eta_exact;
     s.scaled_duration_paper_s = plan.header.duration_nominal_s / plan.header.eta_paper;
+    s.scaled_duration_exact_s =
+        (plan.header.eta_exact > 0.0) ? plan.header.duration_nominal_s / plan.header.eta_exact : 0.0;
+    s.duration_optimal_s =
+        (plan.header.flags & WMR_PLAN_FLAG_HAS_OPTIMAL) ? plan.header.duration_optimal_s : 0.0;
+    s.feedback_margin_nm = ctrl.control.feedback_margin_nm;
     for (unsigned k = 0; k < 3u; ++k) {
         s.goal[k] = plan.header.goal_pose[k];
     }
@@ -433,6 +438,9 @@ int write_json(const std::string &path, const Options &opt, const Summary &s, st
     kv("eta_paper_squared", jnum(s.eta_paper * s.eta_paper));
     kv("eta_exact", jnum(s.eta_exact));
     kv("scaled_duration_paper_s", jnum(s.scaled_duration_paper_s));
+    kv("scaled_duration_exact_s", jnum(s.scaled_duration_exact_s));
+    kv("duration_optimal_s", jnum(s.duration_optimal_s));
+    kv("feedback_margin_nm", jnum(s.feedback_margin_nm));
     kv("goal", "[" + jnum(s.goal[0]) + ", " + jnum(s.goal[1]) + ", " + jnum(s.goal[2]) + "]");
     kv("tau_max_nm", jnum(s.tau_limit_max_nm));
     kv("tau_min_nm", jnum(s.tau_limit_min_nm));

@@ -58,6 +58,9 @@ struct Summary {
     double eta2_torque = 0.0;      /* (4-7) on the nominal torques alone, before any speed cap */
     double eta_paper = 0.0, eta_exact = 0.0; /* the plan header's (after the planner's caps) */
     double scaled_duration_paper_s = 0.0; /* T / eta_paper */
+    double scaled_duration_exact_s = 0.0; /* T / eta_exact */
+    double duration_optimal_s = 0.0;      /* the plan's time-optimal duration, 0 without the profile */
+    double feedback_margin_nm = 0.0;      /* [control] feedback_margin_nm of the controller */
     std::array<double, 3> goal{};         /* x_m, y_m, theta_rad */
     /* run */
     double run_duration_s = 0.0;   /* START to end of plan (DONE) */
