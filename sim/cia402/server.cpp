@@ -4,6 +4,8 @@
 //   wmr-sim-drives --iface vcan0 --config C [--lockstep | --realtime] [--seed N]
 //                  [--duration S] [--exit-on-stop]
 //                  [--heartbeat-stop D:T] [--fault D:T[:CODE]] [--drop-tpdo D:T:K]
+//                  [--delay-tpdo D:T:K[:N]] [--late-tpdo D:T] [--dup-tpdo D:T:N]
+//                  [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS]
 //                  [--rated-torque-mnm V] [--summary FILE]
 //                  [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]
 //                  [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT]
@@ -16,7 +18,14 @@
 // Lock-step: the plant advances one control period (1 / loop.rate_hz) on each
 // SYNC, then the drives sample it and send their TPDOs: deterministic, as fast
 // as the master sends SYNC. Real time: the plant advances on the wall clock;
-// SYNC only samples it. Heartbeats are always on the wall clock (CLOCK_MONOTONIC).
+// SYNC only samples it. Fault injection (docs/faults.md, tools/fault-campaign):
+// --delay-tpdo holds drive D's TPDOs of N SYNCs (default 1) back K SYNCs each
+// (sent at that later SYNC before its own TPDOs); --late-tpdo sends the TPDOs of
+// one SYNC after those of the next (a stale frame arriving after a fresh one);
+// --dup-tpdo sends each TPDO twice for N SYNCs; --reverse-tpdo sends the SYNC's
+// four TPDOs in reverse order (drive 1 before drive 0, TPDO2 before TPDO1) for N
+// SYNCs (D is ignored: both drives); --encoder-jump adds COUNTS to drive D's
+// reported position from T on (a jump no wheel could make). Heartbeats are always on the wall clock (CLOCK_MONOTONIC).
 // Exit: --duration seconds of wall time, SIGINT/SIGTERM, or with --exit-on-stop
 // once both drives have left NMT Operational after having been in it. A JSON
 // summary goes to stdout (and to --summary FILE).
@@ -30,6 +39,7 @@
 #include <linux/can.h>
 #include <linux/can/raw.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
@@ -61,10 +71,12 @@ int64_t mono_ns()
 }
 
 struct Injection {
-    enum Kind { HeartbeatStop, Fault, DropTpdo } kind;
+    enum Kind { HeartbeatStop, Fault, DropTpdo, DelayTpdo, LateTpdo, DupTpdo, ReverseTpdo, EncoderJump } kind;
     unsigned drive = 0;
     double t_s = 0.0;
-    uint32_t arg = 0; // EMCY code, or cycles to drop
+    uint32_t arg = 0;   // EMCY code, cycles to drop / duplicate / reverse, or cycles of delay
+    uint32_t count = 1; // --delay-tpdo: SYNCs whose TPDOs are delayed
+    int32_t jump_counts = 0;
     bool done = false;
 };
 
@@ -88,7 +100,8 @@ struct Options {
                  "wmr-sim-drives: %s\n"
                  "usage: wmr-sim-drives --iface IFACE --config FILE [--lockstep | --realtime] [--seed N]\n"
                  "         [--duration S] [--exit-on-stop] [--heartbeat-stop D:T] [--fault D:T[:CODE]]\n"
-                 "         [--drop-tpdo D:T:K] [--rated-torque-mnm V] [--summary FILE]\n"
+                 "         [--drop-tpdo D:T:K] [--delay-tpdo D:T:K[:N]] [--late-tpdo D:T] [--dup-tpdo D:T:N]\n"
+                 "         [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS] [--rated-torque-mnm V] [--summary FILE]\n"
                  "         [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]\n"
                  "         [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT] [--uncertainty-random]\n",
                  msg);
@@ -103,11 +116,27 @@ Injection parse_injection(Injection::Kind kind, const std::string &opt, const st
     unsigned long a = 0;
     char extra = 0;
     int n = 0;
-    if (kind == Injection::DropTpdo) {
+    if (kind == Injection::DropTpdo || kind == Injection::DupTpdo || kind == Injection::ReverseTpdo) {
         n = std::sscanf(v.c_str(), "%u:%lf:%lu%c", &d, &t, &a, &extra);
         if (n != 3 || a == 0) {
             usage((opt + " wants D:T:K (drive 0|1, plant time s, cycles >= 1), got '" + v + "'").c_str());
         }
+    } else if (kind == Injection::DelayTpdo) {
+        unsigned long cnt = 1;
+        n = std::sscanf(v.c_str(), "%u:%lf:%lu:%lu%c", &d, &t, &a, &cnt, &extra);
+        if ((n != 3 && n != 4) || a == 0 || a > 1000 || cnt == 0 || cnt > 100000) {
+            usage((opt + " wants D:T:K[:N] (drive 0|1, plant time s, delay 1..1000 cycles, N >= 1 SYNCs), got '" +
+                   v + "'")
+                      .c_str());
+        }
+        in.count = static_cast<uint32_t>(cnt);
+    } else if (kind == Injection::EncoderJump) {
+        long j = 0;
+        n = std::sscanf(v.c_str(), "%u:%lf:%ld%c", &d, &t, &j, &extra);
+        if (n != 3 || j == 0 || j > 1000000000L || j < -1000000000L) {
+            usage((opt + " wants D:T:COUNTS (COUNTS != 0, |COUNTS| <= 1e9), got '" + v + "'").c_str());
+        }
+        in.jump_counts = static_cast<int32_t>(j);
     } else if (kind == Injection::Fault) {
         n = std::sscanf(v.c_str(), "%u:%lf:%lx%c", &d, &t, &a, &extra);
         if (n == 2) {
@@ -200,6 +229,18 @@ Options parse(int argc, char **argv)
             o.inject.push_back(parse_injection(Injection::Fault, a, val()));
         } else if (a == "--drop-tpdo") {
             o.inject.push_back(parse_injection(Injection::DropTpdo, a, val()));
+        } else if (a == "--delay-tpdo") {
+            o.inject.push_back(parse_injection(Injection::DelayTpdo, a, val()));
+        } else if (a == "--late-tpdo") {
+            Injection in = parse_injection(Injection::LateTpdo, a, val());
+            in.arg = 1;
+            o.inject.push_back(in);
+        } else if (a == "--dup-tpdo") {
+            o.inject.push_back(parse_injection(Injection::DupTpdo, a, val()));
+        } else if (a == "--reverse-tpdo") {
+            o.inject.push_back(parse_injection(Injection::ReverseTpdo, a, val()));
+        } else if (a == "--encoder-jump") {
+            o.inject.push_back(parse_injection(Injection::EncoderJump, a, val()));
         } else {
             usage(("unknown option '" + a + "'").c_str());
         }
@@ -252,6 +293,18 @@ struct Server {
     int64_t next_hb_ns[2] = {0, 0};
     bool hb_muted[2] = {false, false};
     uint32_t drop_left[2] = {0, 0};
+    // delayed TPDOs: sent at SYNC `due`, before (or, `after`, behind) that SYNC's own
+    struct Held {
+        uint64_t due;
+        bool after;
+        std::vector<wmr::sim::CanFrame> frames;
+    };
+    std::vector<Held> held[2];
+    uint32_t delay_left[2] = {0, 0}, delay_k[2] = {0, 0};
+    bool late_next[2] = {false, false};
+    uint32_t dup_left[2] = {0, 0};
+    uint32_t reverse_left = 0;
+    int32_t jump_counts[2] = {0, 0};
     bool was_operational = false;
     std::vector<wmr::sim::CanFrame> out;
 
@@ -277,7 +330,9 @@ struct Server {
         for (unsigned i = 0; i < 2; ++i) {
             const int32_t sign = params.drive.motor_sign[i];
             const uint32_t pos = static_cast<uint32_t>(plant->encoder_counts(i));
-            const int32_t p = sign < 0 ? static_cast<int32_t>(0u - pos) : static_cast<int32_t>(pos);
+            const int32_t p0 = sign < 0 ? static_cast<int32_t>(0u - pos) : static_cast<int32_t>(pos);
+            // an injected encoder glitch: wraps like the counter itself
+            const int32_t p = static_cast<int32_t>(static_cast<uint32_t>(p0) + static_cast<uint32_t>(jump_counts[i]));
             const int32_t v = sign * plant->motor_velocity_counts_s(i);
             drives[i].set_feedback(p, v);
         }
@@ -314,6 +369,28 @@ struct Server {
                 drop_left[in.drive] = in.arg;
                 what = "TPDOs dropped";
                 break;
+            case Injection::DelayTpdo:
+                delay_left[in.drive] = in.count;
+                delay_k[in.drive] = in.arg;
+                what = "TPDOs delayed";
+                break;
+            case Injection::LateTpdo:
+                late_next[in.drive] = true;
+                what = "TPDOs sent after the next SYNC's";
+                break;
+            case Injection::DupTpdo:
+                dup_left[in.drive] = in.arg;
+                what = "TPDOs duplicated";
+                break;
+            case Injection::ReverseTpdo:
+                reverse_left = in.arg;
+                what = "TPDOs of both drives in reverse order";
+                break;
+            case Injection::EncoderJump:
+                jump_counts[in.drive] += in.jump_counts;
+                feedback_from_plant(); // this SYNC's TPDO1 already carries the jump
+                what = "encoder jump";
+                break;
             }
             std::fprintf(stderr,
                          "wmr-sim-drives: inject t=%.6f s sync=%llu mono_ns=%lld drive=%u node=%u: %s (arg %u)\n", t,
@@ -336,13 +413,47 @@ struct Server {
         }
         feedback_from_plant();
         run_injections();
+        std::vector<wmr::sim::CanFrame> tp; // this SYNC's TPDOs, in sending order
+        std::vector<wmr::sim::CanFrame> behind;
         for (unsigned i = 0; i < 2; ++i) {
+            std::vector<wmr::sim::CanFrame> mine;
+            drives[i].sync_transmit(mine);
+            // frames held back for this SYNC
+            for (auto it = held[i].begin(); it != held[i].end();) {
+                if (it->due <= syncs) {
+                    auto &dst = it->after ? behind : tp;
+                    dst.insert(dst.end(), it->frames.begin(), it->frames.end());
+                    it = held[i].erase(it);
+                } else {
+                    ++it;
+                }
+            }
             if (drop_left[i] > 0) {
                 --drop_left[i];
                 continue;
             }
-            drives[i].sync_transmit(out);
+            if (late_next[i]) {
+                late_next[i] = false;
+                held[i].push_back(Held{syncs + 1u, true, mine});
+                continue;
+            }
+            if (delay_left[i] > 0) {
+                --delay_left[i];
+                held[i].push_back(Held{syncs + delay_k[i], false, mine});
+                continue;
+            }
+            tp.insert(tp.end(), mine.begin(), mine.end());
+            if (dup_left[i] > 0) {
+                --dup_left[i];
+                tp.insert(tp.end(), mine.begin(), mine.end());
+            }
         }
+        if (reverse_left > 0) {
+            --reverse_left;
+            std::reverse(tp.begin(), tp.end());
+        }
+        out.insert(out.end(), tp.begin(), tp.end());
+        out.insert(out.end(), behind.begin(), behind.end());
     }
 
     void on_can(const can_frame &cf)

@@ -255,6 +255,12 @@ typedef struct run_stats {
     latency_stats wake, exec;
     double min_rate, max_abs_torque_nm;
     double done_time_s; /* controller time when the plan was completed (DONE), 0 if never */
+    int has_fault;      /* fault_cycle and the fields below are valid */
+    double fault_time_s;               /* controller time of the fault cycle */
+    uint32_t fault_hal_flags;          /* the step's fault_flags input in that cycle (WMR_HAL_FAULT_*) */
+    uint8_t fault_hal_drive_mask;      /* the step's fault_drive_mask input in that cycle */
+    int has_hal_stats;
+    wmr_hal_stats hal_stats;           /* the HAL's counters at the end of the loop */
 } run_stats;
 
 static void write_json(const char *path, const options *o, const wmr_step_config *cfg,
@@ -275,6 +281,23 @@ static void write_json(const char *path, const options *o, const wmr_step_config
     fprintf(f, "  \"cycles\": %llu,\n  \"controller_time_s\": %.9g,\n  \"wall_time_s\": %.9g,\n",
             (unsigned long long)rs->cycles, out->time_s, wall_s);
     fprintf(f, "  \"run_duration_s\": %.9g,\n", rs->done_time_s);
+    /* the fault cycle counts the loop's cycles from 0 (docs/faults.md maps it to the bus's SYNCs) */
+    if (rs->has_fault) {
+        fprintf(f, "  \"fault_cycle\": %llu,\n  \"fault_time_s\": %.9g,\n", (unsigned long long)rs->fault_cycle,
+                rs->fault_time_s);
+    } else {
+        fprintf(f, "  \"fault_cycle\": -1,\n  \"fault_time_s\": -1,\n");
+    }
+    fprintf(f, "  \"fault_hal_flags\": %lu,\n  \"fault_hal_drive_mask\": %u,\n", (unsigned long)rs->fault_hal_flags,
+            (unsigned)rs->fault_hal_drive_mask);
+    if (rs->has_hal_stats) {
+        fprintf(f,
+                "  \"hal_stats\": {\"tx_frames\": %llu, \"rx_frames\": %llu, \"tx_enobufs\": %llu, "
+                "\"rx_deadline_misses\": %llu, \"error_frames\": %llu, \"unknown_frames\": %llu},\n",
+                (unsigned long long)rs->hal_stats.tx_frames, (unsigned long long)rs->hal_stats.rx_frames,
+                (unsigned long long)rs->hal_stats.tx_enobufs, (unsigned long long)rs->hal_stats.rx_deadline_misses,
+                (unsigned long long)rs->hal_stats.error_frames, (unsigned long long)rs->hal_stats.unknown_frames);
+    }
     fprintf(f, "  \"final_pose_est\": [%.9g, %.9g, %.9g],\n", out->est_pose_f[0], out->est_pose_f[1],
             out->est_pose_f[2]);
     fprintf(f, "  \"goal_pose\": [%.9g, %.9g, %.9g],\n", cfg->plan.header.goal_pose[0],
@@ -581,6 +604,10 @@ int main(int argc, char **argv)
                     o.duration_s > 0.0 ? "; the loop holds the safe state until --duration ends" : "");
             exit_code = 1;
             rs.fault_cycle = c;
+            rs.has_fault = 1;
+            rs.fault_time_s = out.time_s;
+            rs.fault_hal_flags = in.fault_flags;
+            rs.fault_hal_drive_mask = in.fault_drive_mask;
         }
         if (out.run_state == WMR_RUN_FAULT && !(o.duration_s > 0.0)) {
             break; /* without --duration the program ends in the safe state */
@@ -604,6 +631,10 @@ int main(int argc, char **argv)
     }
     const double wall_s = 1e-9 * (double)(now_ns(CLOCK_MONOTONIC) - t_start);
 
+    if (hal.ops->get_stats != NULL) {
+        hal.ops->get_stats(hal.ctx, &rs.hal_stats);
+        rs.has_hal_stats = 1;
+    }
     /* clean shutdown: zero torque, then the HAL's stop */
     const wmr_hal_command zero = {{0.0, 0.0}, 0u};
     (void)hal.ops->write(hal.ctx, &zero);
