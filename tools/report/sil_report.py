@@ -36,7 +36,60 @@ SCENARIO_TITLE = {
     "s2": "Scenario 2: 20 kg load, 17 s nominal",
     "tb": "Torque-bound variant (shorter nominal duration)",
     "tbm": "Torque-bound variant, unknown 20 kg load on the plant",
+    "tbf": "Torque-bound variant, config/fast.ini caps (time-optimal experiment)",
 }
+MODE_ORDER = {"off": 0, "paper": 1, "paper-exact": 1.5, "online": 2, "time-optimal": 3}
+PLAN_SAMPLE_DOUBLES = 22  # firmware/include/wmr/plan.h: wmr_plan_sample
+PLAN_HEADER_BYTES = 144
+
+
+def plan_profiles(path):
+    """(s_m, sdot_nominal_m_s, sdot_opt_m_s) arrays of a plan file (plan.h layout,
+    little-endian), or None for a synthesised plan or a plan without the profile."""
+    import struct
+    if not path or path.startswith("builtin:") or not os.path.exists(path):
+        return None
+    with open(path, "rb") as f:
+        d = f.read()
+    flags = struct.unpack("<I", d[12:16])[0]
+    n = struct.unpack("<I", d[24:28])[0]
+    if not (flags & 1) or len(d) < PLAN_HEADER_BYTES + 8 * PLAN_SAMPLE_DOUBLES * n:
+        return None
+    a = np.frombuffer(d, dtype="<f8", count=PLAN_SAMPLE_DOUBLES * n, offset=PLAN_HEADER_BYTES)
+    a = a.reshape(n, PLAN_SAMPLE_DOUBLES)
+    return a[:, 0], a[:, 11], a[:, 13]
+
+
+def plan_summary(path):
+    """The planner's JSON summary beside a plan file (plans/NAME.json), or None."""
+    if not path or path.startswith("builtin:"):
+        return None
+    j = os.path.splitext(path)[0] + ".json"
+    if not os.path.exists(j):
+        return None
+    with open(j) as f:
+        return json.load(f)
+
+
+def fig_sdot(runs, prof, title, path):
+    """sdot(s) of each run's scaling and the planner's profiles."""
+    fig, ax = plt.subplots(figsize=(9, 5))
+    if prof is not None:
+        s_m, v_nom, v_opt = prof
+        ax.plot(s_m, v_nom, color="0.6", lw=1.0, ls="--", label="plan: nominal sdot(s)")
+        ax.plot(s_m, v_opt, "k", lw=2.0, alpha=0.5, label="planner: time-optimal sdot_opt(s)")
+    for k, (label, d) in enumerate(runs):
+        run = d["run_state"] < 2.5  # IDLE/RUNNING/STOPPING (DONE = 3)
+        ax.plot(d["s_m"][run], d["sdot_m_s"][run], "C%d" % k, lw=1.1, ls="--" if label == "paper-exact" else "-",
+                label="SIL: scaling %s" % label)
+    ax.set_xlabel("path length s [m]")
+    ax.set_ylabel("path speed sdot [m/s]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower center", fontsize=8, ncol=2)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def load_csv(path):
@@ -143,6 +196,85 @@ def fig_compare_torque(runs, title, path, tau_min, tau_max):
     plt.close(fig)
 
 
+def time_optimal_section(w, runs, find, base, out):
+    """Issue 8: the four durations (planner and SIL run) side by side, the
+    acceptance figures, and a plot of sdot(s) per scaling. Returns the figures."""
+    figs = []
+    scns = [scn for scn in ("tb", "tbf", "tbm") if find(scn, "time-optimal")]
+    if not scns:
+        return figs
+    w("## Time-optimal motion (issue 8): nominal, paper eta, exact eta, time-optimal")
+    w("")
+    w("Planner: `wmr-plan`'s durations and peak feed-forward torques of the plan (T, T/eta_paper,")
+    w("T/eta_exact, the TOPP profile's duration, full limits). SIL run: `wmr-sil` with scaling off")
+    w("(the nominal time law), paper (eta_paper), paper-exact (eta_exact) and time-optimal (the")
+    w("plan's sdot_opt followed on board, the online guard and a feedback margin of %s N m on top)."
+      % fmt(find(scns[0], "time-optimal")["s"].get("feedback_margin_nm"), "g"))
+    w("**tbf** is an experiment configuration, not the paper's scenario: config/fast.ini raises")
+    w("[control] max_speed_m_s 3 -> 3.5 and max_accel_m_s2 6 -> 7, just above what the nominal")
+    w("torque-bound plan itself asks (3.28 m/s, 6.57 m/s^2). With the default caps the time-optimal")
+    w("profile is capped at 3 m/s over most of the path and the planner's own optimum is only about")
+    w("12 % shorter than T/eta_paper; the paper-eta run is the same in both (the torque binds it).")
+    w("Physical caveat: the planner has no tip-over or slip constraint and the plant models neither slip nor tip-over;")
+    w("the plant reports negative normal forces and about 1 g of lateral acceleration (columns below).")
+    w("")
+    cols = (("nominal", "off", "duration_nominal_s", "peak_torque_nm"),
+            ("paper eta", "paper", "duration_paper_s", "peak_torque_paper_nm"),
+            ("exact eta", "paper-exact", "duration_exact_s", "peak_torque_exact_nm"),
+            ("time-optimal", "time-optimal", "duration_optimal_s", "peak_torque_optimal_nm"))
+    for scn in scns:
+        ref = find(scn, "time-optimal")
+        ps = plan_summary(ref.get("plan"))
+        w("### %s" % SCENARIO_TITLE[scn])
+        w("")
+        w("| | " + " | ".join(c[0] for c in cols) + " |")
+        w("|---|---|---|---|---|")
+        if ps is not None:
+            def pk(v):
+                return max(abs(x) for x in v) if isinstance(v, list) else abs(v)
+            w("| planner: duration | " + " | ".join("%.3f s" % ps[c[2]] for c in cols) + " |")
+            w("| planner: peak feed-forward | " + " | ".join("%.2f N m" % pk(ps[c[3]]) for c in cols) + " |")
+        cells = {k: [] for k in ("run", "peak", "sat", "err", "contact")}
+        for c in cols:
+            r = find(scn, c[1])
+            if r is None:
+                for k in cells:
+                    cells[k].append("(not run)")
+                continue
+            s = r["s"]
+            cells["run"].append("%.3f s" % s["run_duration_s"])
+            cells["peak"].append("%.2f N m" % s["peak_cmd_nm"])
+            cells["sat"].append("%d / %d" % (s["saturation_count"], s["outside_limits"]))
+            cells["err"].append("%.2f mm, %+.3f deg" % (1e3 * s["final_position_error_m"], s["final_error_theta_deg"]))
+            cells["contact"].append("%.0f N, %.1f m/s^2" % (s.get("min_normal_force_n", float("nan")),
+                                                           s.get("max_lateral_accel_m_s2", float("nan"))))
+        w("| SIL run: duration | " + " | ".join(cells["run"]) + " |")
+        w("| SIL run: peak commanded | " + " | ".join(cells["peak"]) + " |")
+        w("| SIL run: clipped cycles / outside limits | " + " | ".join(cells["sat"]) + " |")
+        w("| SIL run: final error | " + " | ".join(cells["err"]) + " |")
+        w("| SIL run: min normal force, max lateral accel | " + " | ".join(cells["contact"]) + " |")
+        w("")
+        to, pa = ref["s"], find(scn, "paper")
+        if pa is not None and to.get("duration_optimal_s", 0) > 0:
+            pa = pa["s"]
+            w("Time-optimal run %.1f %% shorter than the paper-eta run (issue 8 asks >= 15 %%), %.2f %% longer"
+              % (100 * (1 - to["run_duration_s"] / pa["run_duration_s"]),
+                 100 * (to["run_duration_s"] / to["duration_optimal_s"] - 1)))
+            w("than the planner's time-optimal %.3f s (<= 6 %%); final error %.2f mm / %.3f deg vs paper-eta's"
+              % (to["duration_optimal_s"], 1e3 * to["final_position_error_m"], abs(to["final_error_theta_deg"])))
+            w("%.2f mm / %.3f deg.%s" % (1e3 * pa["final_position_error_m"], abs(pa["final_error_theta_deg"]),
+                                         " (tbm: the plant carries 20 kg the plan does not know of.)" if scn == "tbm" else ""))
+            w("")
+        dl = [(r["mode"], load_csv(r["csv"])) for r in sorted(
+            [r for r in runs if r["scenario"] == scn and r["csv"]], key=lambda r: MODE_ORDER.get(r["mode"], 9))]
+        if dl:
+            f = "fig_%s_sdot.png" % scn
+            fig_sdot(dl, plan_profiles(ref.get("plan")), SCENARIO_TITLE[scn] + ": sdot(s) per scaling",
+                     os.path.join(out, f))
+            figs.append((SCENARIO_TITLE[scn] + ": path speed sdot(s) per scaling and the planner's sdot_opt(s)", f))
+    return figs
+
+
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--manifest", required=True, help="runs.json from tools/sil/run-experiments")
@@ -159,7 +291,8 @@ def main(argv):
         with open(jpath) as f:
             summary = json.load(f)
         csv = os.path.join(base, r["csv"]) if r.get("csv") else None
-        runs.append({"name": r["name"], "scenario": r["scenario"], "mode": r["mode"], "s": summary, "csv": csv})
+        runs.append({"name": r["name"], "scenario": r["scenario"], "mode": r["mode"], "s": summary, "csv": csv,
+                     "plan": r.get("plan")})
 
     def find(scn, mode):
         for r in runs:
@@ -239,8 +372,8 @@ def main(argv):
         w("")
     w("| scenario | mode | run duration | peak commanded | step saturations (cycles) | drive clamps | max tracking error | rms tracking error | final error (x_e, y_e, theta_e) | state |")
     w("|---|---|---|---|---|---|---|---|---|---|")
-    order = {"off": 0, "paper": 1, "online": 2, "time-optimal": 3}
-    for scn in ("tb", "tbm", "s1", "s2"):
+    order = MODE_ORDER
+    for scn in ("tb", "tbm", "tbf", "s1", "s2"):
         for r in sorted([r for r in runs if r["scenario"] == scn], key=lambda r: order.get(r["mode"], 9)):
             s = r["s"]
             w("| %s | %s | %.2f s | %.2f N m | %d | %d | %.4f m | %.4f m | %s | %s%s |" % (
@@ -255,7 +388,14 @@ def main(argv):
             w("")
             w("| scenario | mode | run duration | peak commanded | step saturations (cycles) | drive clamps | max tracking error | rms tracking error | final error (x_e, y_e, theta_e) | state |")
             w("|---|---|---|---|---|---|---|---|---|---|")
-        if scn == "tbm":
+        if scn == "tbm" and any(r["scenario"] == "tbf" for r in runs):
+            w("")
+            w("The torque-bound plan made and run with config/fast.ini (tbf: the caps raised above what the")
+            w("nominal plan itself asks; see the time-optimal section):")
+            w("")
+            w("| scenario | mode | run duration | peak commanded | step saturations (cycles) | drive clamps | max tracking error | rms tracking error | final error (x_e, y_e, theta_e) | state |")
+            w("|---|---|---|---|---|---|---|---|---|---|")
+        if scn == "tbf" or (scn == "tbm" and not any(r["scenario"] == "tbf" for r in runs)):
             w("")
             w("Scenarios 1 and 2 in every mode, for completeness:")
             w("")
@@ -295,6 +435,8 @@ def main(argv):
         w("commands, slows down further and clips in %d cycles (run %.2f s)."
           % (m_on["s"]["saturation_count"], m_on["s"]["run_duration_s"]))
         w("")
+
+    sdot_figs = time_optimal_section(w, runs, find, base, args.out)
 
     bench = os.path.join(base, "bench_sil.txt")
     if os.path.exists(bench):
@@ -340,6 +482,7 @@ def main(argv):
         fc = "fig_tb_modes_torque.png"
         fig_compare_torque(tb_runs, SCENARIO_TITLE["tb"], os.path.join(args.out, fc), s["tau_min_nm"], s["tau_max_nm"])
         figs.append((SCENARIO_TITLE["tb"] + ": torque per mode", fc))
+    figs = sdot_figs + figs
     for title, f in figs:
         w("### %s" % title)
         w("")
