@@ -200,7 +200,9 @@ def main():
         print("%-14s %5d  %8d  %7.3f  %10.3f" % (ch, got, exp, rate, want_rate))
         if abs(got - exp) > 0.01 * exp:
             failures.append("%s: %d messages, expected %d (within 1 %%)" % (ch, got, exp))
-        if abs(rate - want_rate) > 0.01 * want_rate:
+        if got < 11:
+            failures.append("%s: only %d messages: the run is too short to check its rate" % (ch, got))
+        elif abs(rate - want_rate) > 0.01 * want_rate:
             failures.append("%s: %.3f Hz, configured %.3f Hz (within 1 %%)" % (ch, rate, want_rate))
 
     mapping = dict(kv.split("=", 1) for kv in a.summary_map.split(",") if kv)
