@@ -247,7 +247,7 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
          * guard (guard_limits), only where the torque binds. A uniform shave of
          * sqrt((limit - margin) / limit) used to slow the whole profile, also its
          * stretches at the speed and acceleration caps, where the torque has room
-         * (docs/control.md: 5 N m cost 9.7 % instead of 1 %). */
+         * (docs/time-optimal.md: a 5 N m margin cost 9.7 % instead of 1.6 %). */
         s.shave = 1.0;
     }
     {
