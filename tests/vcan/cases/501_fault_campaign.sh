@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# vcan-timeout-s: 600
+# The fault-injection SIL campaign (issue 7, docs/faults.md): tools/fault-campaign
+# runs every row (delayed, dropped, duplicated and reordered TPDOs, a drive
+# fault, an encoder glitch, heartbeat loss, bus floods) against the simulated
+# drives in lock-step on vcan0 and prints the fault table. Fails when any row
+# misses its bound, commands torque after detection, or (rows that must not
+# trip) faults or tracks more than 1 mm off the no-fault baseline.
+source "$WMR_SOURCE_DIR/tests/vcan/lib.sh"
+vcan_need candump cangen ip
+for x in sim/cia402/wmr-sim-drives firmware/src/app/wmr-controller tools/planner/wmr-plan; do
+  [[ -x "$WMR_BUILD_DIR/$x" ]] || vcan_fail "$WMR_BUILD_DIR/$x is not built"
+done
+"$WMR_PYTHON" "$WMR_SOURCE_DIR/tools/fault-campaign" --build-dir "$WMR_BUILD_DIR" --source-dir "$WMR_SOURCE_DIR" \
+  --iface "${WMR_VCAN_IFACE:-vcan0}" --work "$WMR_CASE_TMPDIR/campaign"
+echo PASS
