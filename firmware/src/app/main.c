@@ -309,8 +309,13 @@ static void write_json(const char *path, const options *o, const wmr_step_config
     }
     fprintf(f, "  \"nominal_duration_s\": %.9g,\n  \"eta_paper\": %.9g,\n  \"eta_exact\": %.9g,\n",
             cfg->plan.header.duration_nominal_s, cfg->plan.header.eta_paper, cfg->plan.header.eta_exact);
-    fprintf(f, "  \"saturated_cycles\": %u,\n  \"max_abs_torque_nm\": %.9g,\n  \"min_progress_rate\": %.9g,\n",
-            out->saturation_count, rs->max_abs_torque_nm, rs->min_rate);
+    fprintf(f, "  \"saturated_cycles\": %u,\n  \"max_abs_torque_nm\": %.9g,\n", out->saturation_count,
+            rs->max_abs_torque_nm);
+    if (isfinite(rs->min_rate)) { /* JSON has no infinity: null when the run never moved */
+        fprintf(f, "  \"min_progress_rate\": %.9g,\n", rs->min_rate);
+    } else {
+        fprintf(f, "  \"min_progress_rate\": null,\n");
+    }
     fprintf(f, "  \"overruns\": %llu,\n  \"skipped_periods\": %llu,\n  \"hal_read_errors\": %llu,\n",
             (unsigned long long)rs->overruns, (unsigned long long)rs->skipped_periods,
             (unsigned long long)rs->hal_read_errors);
@@ -524,6 +529,10 @@ int main(int argc, char **argv)
     int64_t next = t_start + period_ns;
     int64_t prev_sched = t_start;
     int exit_code = 0;
+#ifdef WMR_HAVE_LOG
+    wmr_hal_stats hal_stats_sample;
+    memset(&hal_stats_sample, 0, sizeof hal_stats_sample);
+#endif
     for (uint64_t c = 0; next - t_start <= max_ns && !g_stop_signal; ++c) {
         if (!o.free_run) {
             const struct timespec ts = to_ts(next);
@@ -576,6 +585,16 @@ int main(int argc, char **argv)
             rs.min_rate = fmin(rs.min_rate, out.progress_rate);
         }
         rs.max_abs_torque_nm = fmax(rs.max_abs_torque_nm, fmax(fabs(out.torque_nm[0]), fabs(out.torque_nm[1])));
+        /* schedule (before the hand-off, so the record counts this cycle's overrun): an overrun is a cycle that ended after the next one was due */
+        next += period_ns;
+        if (!o.free_run && end > next) {
+            rs.overruns++;
+            if (end > next + period_ns) { /* more than a period late: drop the missed slots */
+                const int64_t missed = (end - next) / period_ns;
+                rs.skipped_periods += (uint64_t)missed;
+                next += missed * period_ns;
+            }
+        }
         if (sink.fn != NULL) {
             wmr_log_record rec;
             memset(&rec, 0, sizeof rec);
@@ -592,9 +611,13 @@ int main(int argc, char **argv)
             rec.loop.wake_latency_max_ns = rs.wake.max_ns;
             rec.loop.wake_latency_mean_ns = lat_mean(&rs.wake);
             rec.loop.overruns = rs.overruns;
+            /* the HAL's counters are sampled every 100th cycle (they are
+             * slow-changing and the call walks the backend); every record
+             * carries the latest sample */
             if (hal.ops->get_stats != NULL && (c % 100u) == 0u) {
-                hal.ops->get_stats(hal.ctx, &rec.hal);
+                hal.ops->get_stats(hal.ctx, &hal_stats_sample);
             }
+            rec.hal = hal_stats_sample;
 #endif
             sink.fn(sink.ctx, &rec);
         }
@@ -617,16 +640,6 @@ int main(int argc, char **argv)
         }
         if (out.run_state == WMR_RUN_DONE && out.hold_released) {
             break;
-        }
-        /* schedule: an overrun is a cycle that ended after the next one was due */
-        next += period_ns;
-        if (!o.free_run && end > next) {
-            rs.overruns++;
-            if (end > next + period_ns) { /* more than a period late: drop the missed slots */
-                const int64_t missed = (end - next) / period_ns;
-                rs.skipped_periods += (uint64_t)missed;
-                next += missed * period_ns;
-            }
         }
     }
     const double wall_s = 1e-9 * (double)(now_ns(CLOCK_MONOTONIC) - t_start);
