@@ -11,6 +11,8 @@ vcan_need candump cangen ip
 for x in sim/cia402/wmr-sim-drives firmware/src/app/wmr-controller tools/planner/wmr-plan; do
   [[ -x "$WMR_BUILD_DIR/$x" ]] || vcan_fail "$WMR_BUILD_DIR/$x is not built"
 done
+# the judge first, on synthetic logs with known faults: it must reject them
+"$WMR_PYTHON" "$WMR_SOURCE_DIR/tools/fault-campaign" --selftest
 "$WMR_PYTHON" "$WMR_SOURCE_DIR/tools/fault-campaign" --build-dir "$WMR_BUILD_DIR" --source-dir "$WMR_SOURCE_DIR" \
   --iface "${WMR_VCAN_IFACE:-vcan0}" --work "$WMR_CASE_TMPDIR/campaign"
 echo PASS
