@@ -41,6 +41,7 @@ typedef struct wmr_log_record {
 } wmr_log_record;
 #endif
 #ifdef WMR_HAVE_SOCKETCAN
+#include "wmr/cia402_master.h"
 #include "wmr/hal_socketcan.h"
 #endif
 
@@ -259,6 +260,8 @@ typedef struct run_stats {
     double fault_time_s;               /* controller time of the fault cycle */
     uint32_t fault_hal_flags;          /* the step's fault_flags input in that cycle (WMR_HAL_FAULT_*) */
     uint8_t fault_hal_drive_mask;      /* the step's fault_drive_mask input in that cycle */
+    long long fault_sync;              /* the CAN master's SYNC count in that cycle; -1: not a CAN HAL */
+    char fault_hal_text[160];          /* the HAL's first fault text (node, id, value); "" if none */
     int has_hal_stats;
     wmr_hal_stats hal_stats;           /* the HAL's counters at the end of the loop */
 } run_stats;
@@ -290,6 +293,17 @@ static void write_json(const char *path, const options *o, const wmr_step_config
     }
     fprintf(f, "  \"fault_hal_flags\": %lu,\n  \"fault_hal_drive_mask\": %u,\n", (unsigned long)rs->fault_hal_flags,
             (unsigned)rs->fault_hal_drive_mask);
+    fprintf(f, "  \"fault_sync\": %lld,\n  \"fault_hal_text\": \"", rs->has_fault ? rs->fault_sync : -1LL);
+    for (const char *p = rs->fault_hal_text; *p != '\0'; ++p) { /* JSON string: escape quotes, backslashes, controls */
+        if (*p == '"' || *p == '\\') {
+            fprintf(f, "\\%c", *p);
+        } else if ((unsigned char)*p < 0x20u) {
+            fprintf(f, "\\u%04x", (unsigned)(unsigned char)*p);
+        } else {
+            fputc(*p, f);
+        }
+    }
+    fprintf(f, "\",\n");
     if (rs->has_hal_stats) {
         fprintf(f,
                 "  \"hal_stats\": {\"tx_frames\": %llu, \"rx_frames\": %llu, \"tx_enobufs\": %llu, "
@@ -631,6 +645,22 @@ int main(int argc, char **argv)
             rs.fault_time_s = out.time_s;
             rs.fault_hal_flags = in.fault_flags;
             rs.fault_hal_drive_mask = in.fault_drive_mask;
+            rs.fault_sync = -1;
+#ifdef WMR_HAVE_SOCKETCAN
+            if (!is_ideal) {
+                const struct wmr_cia402_master *cm = wmr_hal_socketcan_master(&hal);
+                const char *t = wmr_hal_socketcan_error(&hal);
+                if (cm != NULL) {
+                    rs.fault_sync = (long long)cm->cycles;
+                }
+                if (t != NULL) {
+                    snprintf(rs.fault_hal_text, sizeof rs.fault_hal_text, "%s", t);
+                    if (t[0] != '\0') {
+                        fprintf(stderr, "wmr-controller: HAL: %s\n", t);
+                    }
+                }
+            }
+#endif
         }
         if (out.run_state == WMR_RUN_FAULT && !(o.duration_s > 0.0)) {
             break; /* without --duration the program ends in the safe state */
