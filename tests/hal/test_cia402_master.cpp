@@ -537,7 +537,11 @@ TEST(Cia402Master, WritesCandumpLogOfAFullRun)
     }
     EXPECT_EQ(r.m.phase, WMR_MASTER_STOPPED);
     const char *out = std::getenv("WMR_CANDUMP_LOG");
-    const std::string path = out != nullptr ? out : "fake_bus_candump.log";
+    /* CTest sets the path (the DBC decoding test reads it); run by hand, the
+     * log goes to the temporary directory, never into the source tree */
+    const char *tmp = std::getenv("TMPDIR");
+    const std::string path =
+        out != nullptr ? out : std::string(tmp != nullptr ? tmp : "/tmp") + "/fake_bus_candump.log";
     std::ofstream f(path);
     for (const auto &l : r.bus.log) {
         f << l << "\n";
