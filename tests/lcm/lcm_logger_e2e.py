@@ -19,6 +19,7 @@ import math
 import re
 import os
 import shlex
+import shutil
 import signal
 import subprocess
 import sys
@@ -114,6 +115,9 @@ def main():
                     "where a free-running loop shares few CPUs with it)")
     ap.add_argument("--logger-wait", type=float, default=1.0,
                     help="seconds between starting lcm-logger and the loop (longer under emulation)")
+    ap.add_argument("--log-dir", help="where lcm-logger writes while it records (e.g. a tmpfs: in the vcan "
+                    "guest a write to the 9p-shared file system can stall it long enough for LCM's receive "
+                    "queue to overflow); the log is moved to the artefacts afterwards")
     ap.add_argument("--no-netns", action="store_true",
                     help="stay in this namespace (only inside the vcan guest, where lo is the only network)")
     a = ap.parse_args()
@@ -121,6 +125,7 @@ def main():
     work = a.artefacts or tempfile.mkdtemp(prefix="wmr_lcm_e2e_")
     os.makedirs(work, exist_ok=True)
     log = os.path.join(work, "run.lcmlog")
+    rec_log = os.path.join(a.log_dir, "wmr-e2e-%d.lcmlog" % os.getpid()) if a.log_dir else log
     run_json = os.path.join(work, "run-summary.json")
     log_json = os.path.join(work, "log-summary.json")
     for p in (log, run_json, log_json):
@@ -130,7 +135,7 @@ def main():
     failures = []
 
     with NetNs("lcm", enabled=not a.no_netns) as ns:
-        logger = subprocess.Popen(ns.cmd(shlex.split(a.logger_prefix) + ["/usr/bin/lcm-logger", "--lcm-url=" + a.logger_url, "-f", log]),
+        logger = subprocess.Popen(ns.cmd(shlex.split(a.logger_prefix) + ["/usr/bin/lcm-logger", "--lcm-url=" + a.logger_url, "-f", rec_log]),
                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         time.sleep(a.logger_wait)  # subscribed before the first message
         if logger.poll() is not None:
@@ -157,6 +162,8 @@ def main():
             out, _ = logger.communicate()
         with open(os.path.join(work, "lcm-logger.out"), "w") as f:
             f.write(out)
+        if rec_log != log and os.path.exists(rec_log):
+            shutil.move(rec_log, log)
         lines = out.strip().splitlines()
         for line in lines:
             if not line.startswith("Summary:"):

@@ -43,7 +43,7 @@ udp_stats() { awk '/^Udp:/ { if (h) { for (i = 2; i <= NF; ++i) printf "%s=%s ",
 echo "udp before: $(udp_stats)"
 trap 'echo "udp after: $(udp_stats)"' EXIT
 "$WMR_PYTHON" "$WMR_SOURCE_DIR/tests/lcm/lcm_logger_e2e.py" --no-netns --logger-wait 4 \
-  --logger-url 'udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608' --logger-prefix 'nice -n -15' \
+  --logger-url 'udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608' --logger-prefix 'nice -n -15' --log-dir /dev/shm \
   --loop "$ctl" --loop-args "--plan builtin:paper --hal socketcan:$WMR_VCAN_IFACE --free-run" \
   --config "$cfg" --duration 0 --source-dir "$WMR_SOURCE_DIR" --types "$types" \
   --goal-key goal_pose \
