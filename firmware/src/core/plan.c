@@ -287,7 +287,9 @@ static void fmt_double(char *buf, size_t len, double v)
 
 static bool same_double(double a, double b)
 {
-    return memcmp(&a, &b, sizeof a) == 0 || (!(a < b) && !(a > b) && !isnan(a) && !isnan(b));
+    /* bit-identical (the same NaN too) on purpose, else numerically equal */
+    return memcmp(&a, &b, sizeof a) == 0 || /* NOLINT(bugprone-suspicious-memory-comparison) */
+           (!(a < b) && !(a > b) && !isnan(a) && !isnan(b));
 }
 
 static bool close_rel(double got, double want, double scale)
@@ -379,7 +381,10 @@ static int check_header_values(const wmr_plan_header *h, const char *name, char 
         expected[0] = '\0';
         if (!isfinite(v)) {
             what = "expected a finite number";
-        } else if (HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, ds_m)) {
+        } else if (HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, ds_m) ||
+                   HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, duration_nominal_s) ||
+                   HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, eta_paper) ||
+                   HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, eta_exact)) {
             if (!(v > 0.0)) {
                 what = "expected > 0";
             }
@@ -388,12 +393,6 @@ static int check_header_values(const wmr_plan_header *h, const char *name, char 
             if (!close_rel(v, want, want)) {
                 (void)snprintf(expected, sizeof expected,
                                "expected (sample_count - 1) * ds_m = %.17g (rel. tol. 1e-9)", want);
-            }
-        } else if (HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, duration_nominal_s) ||
-                   HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, eta_paper) ||
-                   HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, eta_exact)) {
-            if (!(v > 0.0)) {
-                what = "expected > 0";
             }
         } else if (HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, duration_optimal_s)) {
             if ((h->flags & WMR_PLAN_FLAG_HAS_OPTIMAL) != 0u) {

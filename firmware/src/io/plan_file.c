@@ -287,7 +287,7 @@ int wmr_plan_write_c_header(const char *path, const char *symbol, const uint8_t 
     if (rc != 0) {
         return fail_msg(err, err_len, -EINVAL, path, "bytes", "(plan)", perr);
     }
-    if (len < 4u) {
+    if (bytes == NULL || len < 4u) { /* (NULL already fails the peek: said for the analyser) */
         return fail_msg(err, err_len, -EINVAL, path, "bytes", "(plan)", "too short");
     }
     char upper[208];
