@@ -219,7 +219,7 @@ static void publish(wmr_logger *lg, const char *channel, int len, int64_t publis
             ev.timestamp = publish_utime;
             ev.channellen = (int32_t)strlen(channel);
             ev.datalen = len;
-            ev.channel = (char *)(uintptr_t)channel; /* not written through */
+            ev.channel = (char *)(uintptr_t)channel; /* NOLINT(performance-no-int-to-ptr): const dropped for LCM's char *, not written through */
             ev.data = lg->buf;
             rc = lcm_eventlog_write_event(lg->log, &ev);
             lg->dirty = 1;
@@ -269,9 +269,9 @@ static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
     st.velocity_source = (int8_t)o->velocity_source;
     st.fresh_mask = (int8_t)r->in.fresh_mask;
     st.run_state = (int8_t)o->run_state;
-    st.run_state_name = (char *)(uintptr_t)run_state_name(o->run_state);
+    st.run_state_name = (char *)(uintptr_t)run_state_name(o->run_state); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
     st.fault_code = (int32_t)o->fault_code;
-    st.fault_name = (char *)(uintptr_t)fault_name(o->fault_code);
+    st.fault_name = (char *)(uintptr_t)fault_name(o->fault_code); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
     WMR_PUBLISH(lg, wmr_loop_state_t, WMR_LOG_CHANNEL_STATE, &st, pub);
 
     wmr_reference_t ref;
@@ -325,7 +325,7 @@ static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
     sc.cycle = cycle;
     sc.t_s = o->time_s;
     sc.mode = (int8_t)o->scaling_mode;
-    sc.mode_name = (char *)(uintptr_t)scaling_name(o->scaling_mode);
+    sc.mode_name = (char *)(uintptr_t)scaling_name(o->scaling_mode); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
     sc.eta = o->progress_rate;
     sc.eta_limit = o->progress_rate_limit;
     sc.limited = (int8_t)(o->scaler_limited != 0u);
@@ -348,7 +348,7 @@ static void publish_slow(wmr_logger *lg, const wmr_log_record *r)
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
         const int s = wmr_log_cia402_state(r->in.statusword[i]);
         dr.cia402_state[i] = (int8_t)s;
-        dr.cia402_state_name[i] = (char *)(uintptr_t)wmr_log_cia402_state_name(s);
+        dr.cia402_state_name[i] = (char *)(uintptr_t)wmr_log_cia402_state_name(s); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
         dr.statusword[i] = r->in.statusword[i];
         dr.emcy_code[i] = r->emcy_code[i];
     }
@@ -624,7 +624,7 @@ void wmr_logger_pause(wmr_logger *lg, int paused)
 
 void wmr_logger_get_stats(const wmr_logger *lg, wmr_logger_stats *out)
 {
-    wmr_logger *l = (wmr_logger *)(uintptr_t)lg; /* atomic loads only */
+    wmr_logger *l = (wmr_logger *)(uintptr_t)lg; /* NOLINT(performance-no-int-to-ptr): const dropped for C11 atomic loads only */
     wmr_log_ring_counters rc;
     wmr_log_ring_get_counters(l->ring, &rc);
     out->pushed = rc.pushed;
