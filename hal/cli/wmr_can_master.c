@@ -90,6 +90,7 @@ int main(int argc, char **argv)
     wmr_hal_feedback fb;
     wmr_hal_stats st;
     uint32_t flags_seen = 0;
+    memset(&fb, 0, sizeof fb); /* the summary prints it even when no cycle ran */
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i];
         const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
@@ -115,7 +116,16 @@ int main(int argc, char **argv)
         } else if (strcmp(a, "--after-fault") == 0) {
             after_fault = strtol(v, NULL, 0);
         } else if (strcmp(a, "--torque") == 0) {
-            if (sscanf(v, "%lf,%lf", &torque[0], &torque[1]) != 2 || !isfinite(torque[0]) || !isfinite(torque[1])) {
+            /* strtod, not sscanf: an out-of-range number is reported (HUGE_VAL), not undefined */
+            char *end = NULL;
+            const char *left = NULL;
+            torque[0] = strtod(v, &end);
+            if (end == v || *end != ',') {
+                usage("--torque wants R,L in N m");
+            }
+            left = end + 1;
+            torque[1] = strtod(left, &end);
+            if (end == left || *end != '\0' || !isfinite(torque[0]) || !isfinite(torque[1])) {
                 usage("--torque wants R,L in N m");
             }
         } else {

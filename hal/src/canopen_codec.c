@@ -442,6 +442,7 @@ int wmr_can_frame_format(const wmr_can_frame *f, char *buf, unsigned buf_len)
     } else {
         n = (unsigned)snprintf(tmp, sizeof tmp, "%03X#", (unsigned)(f->id & 0x7FFu));
     }
+    /* cppcheck-suppress knownConditionTrueFalse ; dlc is the frame's (0..8), not a constant: cppcheck 2.10 value-flow false positive */
     for (i = 0; i < dlc; ++i) {
         tmp[n++] = hex[f->data[i] >> 4];
         tmp[n++] = hex[f->data[i] & 0x0Fu];

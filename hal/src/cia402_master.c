@@ -69,11 +69,11 @@ static void raise_fault(wmr_cia402_master *m, uint8_t drive_mask, uint32_t flags
     __attribute__((format(printf, 4, 5)));
 static void raise_fault(wmr_cia402_master *m, uint8_t drive_mask, uint32_t flags, const char *fmt, ...)
 {
-    va_list ap;
     const uint32_t before = m->fault_flags;
     m->fault_flags |= flags;
     m->fault_drive_mask |= drive_mask;
     if (before == 0 && m->error_text[0] == '\0') {
+        va_list ap;
         va_start(ap, fmt);
         (void)vsnprintf(m->error_text, sizeof m->error_text, fmt, ap);
         va_end(ap);
@@ -463,9 +463,8 @@ void wmr_cia402_master_on_frame(wmr_cia402_master *m, const wmr_can_frame *f, in
 
 int wmr_cia402_master_poll(wmr_cia402_master *m, int64_t now_ns)
 {
-    unsigned i;
     if (m->phase == WMR_MASTER_BOOT) {
-        for (i = 0; i < WMR_WHEELS; ++i) {
+        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
             const wmr_cia402_drive *d = &m->drive[i];
             if (!d->booted && now_ns - m->phase_start_ns > m->timeouts.bootup_ns) {
                 fail(m, -ETIMEDOUT, "node %u: no boot-up (id 0x%03X) within %lld ms of NMT reset communication",

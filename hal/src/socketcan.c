@@ -219,6 +219,7 @@ int wmr_hal_socketcan_create(wmr_hal *out, const char *ifname, char *err, size_t
     addr.can_family = AF_CAN;
     addr.can_ifindex = ifr.ifr_ifindex;
     /* no frames until start() sets the filters */
+    /* cppcheck-suppress nullPointer ; Linux can-raw: a NULL filter of length 0 receives nothing (documented) */
     (void)setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, NULL, 0);
     if (setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) < 0 ||
         bind(fd, (struct sockaddr *)&addr, sizeof addr) < 0) {
