@@ -1,6 +1,6 @@
 /* Benchmark: planning the paper's path (default.ini, (0,0,0) -> (1.5,7,90 deg),
  * 0.5 s ramps, 17 s) with 1 ms sampling. Prints the wall time per plan, the
- * figure last. Not a timing test. Usage: bench_planner [repeats] [config]. */
+ * figure last; before it, the same at 1,000 and 10,000 grid points (issue 8). Not a timing test. Usage: bench_planner [repeats] [config]. */
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -27,6 +27,28 @@ int main(int argc, char **argv)
     req.ramp_s = 0.5;
     req.duration_s = 17.0;
     req.dt_sampling_s = 0.001;
+    /* issue 8: the whole planner (tables, eta, time-optimal profile) on the
+     * paper's path at 1,000 and 10,000 grid points */
+    for (const unsigned n : {1000u, 10000u}) {
+        PlanRequest g = req;
+        g.samples = n;
+        g.time_optimal = true;
+        std::vector<double> t;
+        Plan plan;
+        for (int r = 0; r < repeats; ++r) {
+            std::string e;
+            const auto t0 = std::chrono::steady_clock::now();
+            if (make_plan(params, g, &plan, &e) != 0) {
+                std::fprintf(stderr, "bench_planner: %s\n", e.c_str());
+                return 1;
+            }
+            t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        }
+        std::sort(t.begin(), t.end());
+        std::printf("grid %5u points, tables + eta + optimal: median %.2f ms (min %.2f, %d runs), "
+                    "time-optimal duration %.4f s\n",
+                    n, 1e3 * t[t.size() / 2], 1e3 * t.front(), repeats, plan.header.duration_optimal_s);
+    }
     for (int pass = 0; pass < 2; ++pass) {
         req.time_optimal = (pass == 1);
         std::vector<double> t;
