@@ -503,12 +503,8 @@ struct Server {
 
     bool all_left_operational() const
     {
-        for (const auto &d : drives) {
-            if (d.nmt() == wmr::sim::NmtState::Operational) {
-                return false;
-            }
-        }
-        return true;
+        return std::none_of(drives.begin(), drives.end(),
+                            [](const auto &d) { return d.nmt() == wmr::sim::NmtState::Operational; });
     }
 
     int run()

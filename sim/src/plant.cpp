@@ -4,10 +4,12 @@
  */
 #include "wmr/plant.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstddef>
+#include <iterator>
 #include <stdexcept>
 
 #include <Eigen/Dense>
@@ -105,10 +107,10 @@ int Plant::validate(const wmr_params &p, const PlantOptions &o, std::string *err
         {"options.coulomb_smoothing_rad_s", o.coulomb_smoothing_rad_s},
         {"options.rolling_smoothing_m_s", o.rolling_smoothing_m_s},
     };
-    for (const Pos &f : positive) {
-        if (!(finite(f.v) && f.v > 0.0)) {
-            return fail(err, f.name, f.v, "must be finite and > 0");
-        }
+    const Pos *const bad_pos = std::find_if(std::begin(positive), std::end(positive),
+                                            [](const Pos &f) { return !(finite(f.v) && f.v > 0.0); });
+    if (bad_pos != std::end(positive)) {
+        return fail(err, bad_pos->name, bad_pos->v, "must be finite and > 0");
     }
     const Pos nonneg[] = {
         {"robot.body_height_m", r.body_height_m}, {"robot.load_height_m", r.load_height_m},
@@ -118,10 +120,10 @@ int Plant::validate(const wmr_params &p, const PlantOptions &o, std::string *err
         {"options.encoder_noise_counts", o.encoder_noise_counts},
         {"options.velocity_noise_rad_s", o.velocity_noise_rad_s},
     };
-    for (const Pos &f : nonneg) {
-        if (!(finite(f.v) && f.v >= 0.0)) {
-            return fail(err, f.name, f.v, "must be finite and >= 0");
-        }
+    const Pos *const bad_nonneg = std::find_if(std::begin(nonneg), std::end(nonneg),
+                                               [](const Pos &f) { return !(finite(f.v) && f.v >= 0.0); });
+    if (bad_nonneg != std::end(nonneg)) {
+        return fail(err, bad_nonneg->name, bad_nonneg->v, "must be finite and >= 0");
     }
     if (!(finite(r.tau_min_nm) && r.tau_min_nm < 0.0)) {
         return fail(err, "robot.tau_min_nm", r.tau_min_nm, "must be finite and < 0");
@@ -144,10 +146,10 @@ int Plant::validate(const wmr_params &p, const PlantOptions &o, std::string *err
         {"options.initial_swivel_rad[0]", o.initial_swivel_rad[0]},
         {"options.initial_swivel_rad[1]", o.initial_swivel_rad[1]},
     };
-    for (const Pos &f : fin) {
-        if (!finite(f.v)) {
-            return fail(err, f.name, f.v, "must be finite");
-        }
+    const Pos *const bad_fin =
+        std::find_if(std::begin(fin), std::end(fin), [](const Pos &f) { return !finite(f.v); });
+    if (bad_fin != std::end(fin)) {
+        return fail(err, bad_fin->name, bad_fin->v, "must be finite");
     }
     return 0;
 }
@@ -172,7 +174,8 @@ Plant::Plant(const wmr_params &params, const PlantOptions &options)
         }
         return (splitmix64(&us) >> 63) != 0u ? 1.0 + std::fabs(p) : 1.0 - std::fabs(p);
     };
-    double *scaled[] = {&robot_.body_mass_kg,  &robot_.wheel_mass_kg,   &robot_.load_mass_kg,
+    // cppcheck-suppress constVariable ; the array is const already and the values are written through it
+    double *const scaled[] = {&robot_.body_mass_kg,  &robot_.wheel_mass_kg,   &robot_.load_mass_kg,
                         &robot_.body_izz_kgm2, &robot_.load_izz_kgm2,   &robot_.wheel_spin_kgm2,
                         &robot_.wheel_diam_kgm2, &robot_.viscous_kg_s, &robot_.coulomb_nm,
                         &robot_.rolling_coeff};
@@ -214,9 +217,7 @@ Plant::Plant(const wmr_params &params, const PlantOptions &options)
     mr_inv_[3] = mi(1, 1);
 
     uint64_t s = options.seed;
-    for (uint64_t &w : rng_) {
-        w = splitmix64(&s);
-    }
+    std::generate(std::begin(rng_), std::end(rng_), [&s] { return splitmix64(&s); });  // in order, as before
 
     x_.fill(0.0);
     x_[X] = options.initial_pose.x_m;

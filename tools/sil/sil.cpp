@@ -1,6 +1,7 @@
 /* In-process SIL: wmr_step() and wmr::sim::Plant in lock-step (sil.hpp). */
 #include "sil.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -8,6 +9,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <iterator>
 #include <limits>
 #include <memory>
 
@@ -110,20 +112,22 @@ const char *mode_name(wmr_scaling_mode m)
 
 int parse_mode(const std::string &text, wmr_scaling_mode *out)
 {
-    const struct {
+    struct ModeName {
         const char *name;
+        // cppcheck-suppress unusedStructMember ; read as m->mode below (cppcheck 2.10 misses it)
         wmr_scaling_mode mode;
-    } modes[] = {{"off", WMR_SCALING_OFF},
+    };
+    const ModeName modes[] = {{"off", WMR_SCALING_OFF},
                  {"paper", WMR_SCALING_PAPER},
                  {"online", WMR_SCALING_ONLINE},
                  {"time-optimal", WMR_SCALING_TIME_OPTIMAL}};
-    for (const auto &m : modes) {
-        if (text == m.name) {
-            *out = m.mode;
-            return 0;
-        }
+    const auto *const m = std::find_if(std::begin(modes), std::end(modes),
+                                       [&text](const ModeName &c) { return text == c.name; });
+    if (m == std::end(modes)) {
+        return -EINVAL;
     }
-    return -EINVAL;
+    *out = m->mode;
+    return 0;
 }
 
 int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *err)
@@ -218,10 +222,8 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
     const double t_max = opt.max_time_s > 0.0 ? opt.max_time_s : 2.0 * s.nominal_duration_s + 10.0;
     const uint64_t n_max = static_cast<uint64_t>(std::ceil(t_max / dt));
     const double lim_hi = plant_params.robot.tau_max_nm, lim_lo = plant_params.robot.tau_min_nm;
-    wmr_step_inputs in;
-    std::memset(&in, 0, sizeof in);
-    wmr_step_outputs out;
-    std::memset(&out, 0, sizeof out);
+    wmr_step_inputs in{};  // value-initialised: every field 0, as the memset before
+    wmr_step_outputs out{};
     double sq_sum = 0.0;
     uint64_t sq_n = 0;
     s.min_normal_force_n = plant.min_normal_force_raw_n();

@@ -118,13 +118,7 @@ void solve_set(const std::vector<Quad> &conds, double ymax, std::vector<double> 
         const double y0 = (*scratch)[j], y1 = (*scratch)[j + 1];
         if (!(y1 > y0)) continue;
         const double mid = 0.5 * (y0 + y1);
-        bool ok = true;
-        for (const Quad &q : conds) {
-            if (!holds(q, mid)) {
-                ok = false;
-                break;
-            }
-        }
+        const bool ok = std::all_of(conds.begin(), conds.end(), [&](const Quad &q) { return holds(q, mid); });
         if (!ok) continue;
         if (!out->empty() && !(out->back().hi < y0)) {
             out->back().hi = std::max(out->back().hi, y1);
