@@ -502,7 +502,7 @@ void Cia402Drive::sdo(const CanFrame &f, std::vector<CanFrame> &out)
     const uint8_t sub = f.data[3];
     const uint8_t cs = f.data[0];
     uint32_t abort = 0;
-    if (f.dlc != 8) {
+    if (f.dlc != 8) { // NOLINT(bugprone-branch-clone): one branch per CiA 301 case; several answer the same abort
         abort = kAbortCommand;
     } else if (cs == 0x80u) {
         return; // the client aborted: nothing to answer

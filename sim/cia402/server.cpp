@@ -43,6 +43,7 @@
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
@@ -117,13 +118,13 @@ Injection parse_injection(Injection::Kind kind, const std::string &opt, const st
     char extra = 0;
     int n = 0;
     if (kind == Injection::DropTpdo || kind == Injection::DupTpdo || kind == Injection::ReverseTpdo) {
-        n = std::sscanf(v.c_str(), "%u:%lf:%lu%c", &d, &t, &a, &extra);
+        n = std::sscanf(v.c_str(), "%u:%lf:%lu%c", &d, &t, &a, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
         if (n != 3 || a == 0) {
             usage((opt + " wants D:T:K (drive 0|1, plant time s, cycles >= 1), got '" + v + "'").c_str());
         }
     } else if (kind == Injection::DelayTpdo) {
         unsigned long cnt = 1;
-        n = std::sscanf(v.c_str(), "%u:%lf:%lu:%lu%c", &d, &t, &a, &cnt, &extra);
+        n = std::sscanf(v.c_str(), "%u:%lf:%lu:%lu%c", &d, &t, &a, &cnt, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
         if ((n != 3 && n != 4) || a == 0 || a > 1000 || cnt == 0 || cnt > 100000) {
             usage((opt + " wants D:T:K[:N] (drive 0|1, plant time s, delay 1..1000 cycles, N >= 1 SYNCs), got '" +
                    v + "'")
@@ -132,20 +133,20 @@ Injection parse_injection(Injection::Kind kind, const std::string &opt, const st
         in.count = static_cast<uint32_t>(cnt);
     } else if (kind == Injection::EncoderJump) {
         long j = 0;
-        n = std::sscanf(v.c_str(), "%u:%lf:%ld%c", &d, &t, &j, &extra);
+        n = std::sscanf(v.c_str(), "%u:%lf:%ld%c", &d, &t, &j, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
         if (n != 3 || j == 0 || j > 1000000000L || j < -1000000000L) {
             usage((opt + " wants D:T:COUNTS (COUNTS != 0, |COUNTS| <= 1e9), got '" + v + "'").c_str());
         }
         in.jump_counts = static_cast<int32_t>(j);
     } else if (kind == Injection::Fault) {
-        n = std::sscanf(v.c_str(), "%u:%lf:%lx%c", &d, &t, &a, &extra);
+        n = std::sscanf(v.c_str(), "%u:%lf:%lx%c", &d, &t, &a, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
         if (n == 2) {
             a = 0x2310; // continuous over-current, device output side
         } else if (n != 3 || a == 0 || a > 0xFFFF) {
             usage((opt + " wants D:T[:CODE] (CODE hex 1..FFFF), got '" + v + "'").c_str());
         }
     } else {
-        n = std::sscanf(v.c_str(), "%u:%lf%c", &d, &t, &extra);
+        n = std::sscanf(v.c_str(), "%u:%lf%c", &d, &t, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
         if (n != 2) {
             usage((opt + " wants D:T, got '" + v + "'").c_str());
         }
@@ -186,14 +187,14 @@ Options parse(int argc, char **argv)
             const std::string v = val();
             double x = 0, y = 0, th = 0;
             char extra = 0;
-            if (std::sscanf(v.c_str(), "%lf,%lf,%lf%c", &x, &y, &th, &extra) != 3) {
+            if (std::sscanf(v.c_str(), "%lf,%lf,%lf%c", &x, &y, &th, &extra) != 3) { // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
                 usage(("--start-pose wants X,Y,THETA_DEG, got '" + v + "'").c_str());
             }
             o.plant.initial_pose.x_m = x;
             o.plant.initial_pose.y_m = y;
             o.plant.initial_pose.theta_rad = th * 3.14159265358979323846 / 180.0;
         } else if (a == "--substeps") {
-            o.plant.substeps = std::atoi(val().c_str());
+            o.plant.substeps = static_cast<int>(std::strtol(val().c_str(), nullptr, 10)); // = atoi, defined on overflow
         } else if (a == "--noise") {
             const std::string v = val();
             if (v == "off") {
@@ -204,7 +205,7 @@ Options parse(int argc, char **argv)
                 o.plant.encoder_noise_counts = 1.0;
             } else {
                 double vel = 0, enc = 0;
-                const int n = std::sscanf(v.c_str(), "%lf,%lf", &vel, &enc);
+                const int n = std::sscanf(v.c_str(), "%lf,%lf", &vel, &enc); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
                 if (n < 1) {
                     usage(("--noise wants off, default or VEL_RAD_S[,ENC_COUNTS], got '" + v + "'").c_str());
                 }
@@ -212,15 +213,15 @@ Options parse(int argc, char **argv)
                 o.plant.encoder_noise_counts = n == 2 ? enc : 0.0;
             }
         } else if (a == "--uncertainty") {
-            o.plant.uncertainty_percent = std::atof(val().c_str());
+            o.plant.uncertainty_percent = std::strtod(val().c_str(), nullptr); // = atof, defined on overflow
         } else if (a == "--uncertainty-random") {
             o.plant.random_uncertainty_signs = true;
         } else if (a == "--duration") {
-            o.duration_s = std::atof(val().c_str());
+            o.duration_s = std::strtod(val().c_str(), nullptr);
         } else if (a == "--exit-on-stop") {
             o.exit_on_stop = true;
         } else if (a == "--rated-torque-mnm") {
-            o.rated_override_mnm = std::atol(val().c_str());
+            o.rated_override_mnm = std::strtol(val().c_str(), nullptr, 10);
         } else if (a == "--summary") {
             o.summary = val();
         } else if (a == "--heartbeat-stop") {
@@ -650,7 +651,7 @@ int main(int argc, char **argv)
         ds.node_id = s.params.drive.node_id[i];
         const double mnm = s.params.drive.rated_torque_nm * 1000.0;
         ds.rated_torque_mnm = s.opt.rated_override_mnm >= 0 ? static_cast<uint32_t>(s.opt.rated_override_mnm)
-                                                            : static_cast<uint32_t>(mnm + 0.5);
+                                                            : static_cast<uint32_t>(std::lround(mnm)); // as the master
         ds.encoder_counts_per_rev = s.params.drive.encoder_counts_per_rev;
         ds.serial = 1000u + i;
         s.drives.emplace_back(ds);

@@ -28,7 +28,7 @@ int main(int argc, char **argv)
         } else if (a == "--config") {
             opt.config = argv[i + 1];
         } else if (a == "--repeat") {
-            repeat = std::max(1, std::atoi(argv[i + 1]));
+            repeat = std::max(1, static_cast<int>(std::strtol(argv[i + 1], nullptr, 10)));
         } else {
             std::fprintf(stderr, "bench_sil: unknown option '%s'\n", argv[i]);
             return 2;
@@ -61,7 +61,7 @@ int main(int argc, char **argv)
                 median / static_cast<double>(s.cycles) * 1e9, cpu[cpu.size() / 2] / static_cast<double>(s.cycles) * 1e9);
     double load1 = -1.0;
     if (FILE *f = std::fopen("/proc/loadavg", "r")) {
-        if (std::fscanf(f, "%lf", &load1) != 1) {
+        if (std::fscanf(f, "%lf", &load1) != 1) { // NOLINT(cert-err34-c): /proc/loadavg, kernel-written, count checked
             load1 = -1.0;
         }
         std::fclose(f);

@@ -14,7 +14,7 @@
 int main(int argc, char **argv)
 {
     using namespace wmr::planner;
-    const int repeats = (argc > 1) ? std::max(1, std::atoi(argv[1])) : 5;
+    const int repeats = (argc > 1) ? std::max(1, static_cast<int>(std::strtol(argv[1], nullptr, 10))) : 5;
     const std::string cfg = (argc > 2) ? argv[2] : std::string(WMR_CONFIG_DIR) + "/default.ini";
     wmr_params params;
     char err[WMR_ERR_LEN];
