@@ -384,7 +384,8 @@ static int check_header_values(const wmr_plan_header *h, const char *name, char 
         } else if (HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, ds_m) ||
                    HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, duration_nominal_s) ||
                    HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, eta_paper) ||
-                   HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, eta_exact)) {
+                   HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, eta_exact) ||
+                   HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, tau_max_nm)) {
             if (!(v > 0.0)) {
                 what = "expected > 0";
             }
@@ -401,10 +402,6 @@ static int check_header_values(const wmr_plan_header *h, const char *name, char 
                 }
             } else if (!same_double(v, 0.0)) {
                 what = "expected 0 (flag HAS_OPTIMAL is not set)";
-            }
-        } else if (HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, tau_max_nm)) {
-            if (!(v > 0.0)) {
-                what = "expected > 0";
             }
         } else if (HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, tau_min_nm)) {
             if (!(v < 0.0)) {
