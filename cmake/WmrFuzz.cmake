@@ -16,9 +16,3 @@ if(WMR_FUZZ)
                       -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=address,undefined)
 endif()
-if(WMR_FUZZ)
-  # clang's -Wformat=2 also flags vsnprintf in printf-like helpers that lack
-  # __attribute__((format)) (firmware/src/io/config.c: set_err); gcc does not.
-  # Reported by tools/static-analysis; kept visible here but not fatal.
-  list(APPEND WMR_C_WARNINGS -Wno-error=format-nonliteral)
-endif()

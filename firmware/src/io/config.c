@@ -157,6 +157,7 @@ void wmr_config_defaults(wmr_params *out)
     out->loop.status_rate_hz = 10.0;
 }
 
+static void set_err(char *err, size_t err_len, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 static void set_err(char *err, size_t err_len, const char *fmt, ...)
 {
     if (err == NULL || err_len == 0u) {
