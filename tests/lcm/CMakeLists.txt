@@ -40,6 +40,16 @@ if(TARGET wmr-controller)
   set_tests_properties(lcm_logger_e2e_controller PROPERTIES LABELS "lcm;netns" TIMEOUT 180 RUN_SERIAL ON)
 endif()
 
+# The real controller killed with SIGKILL mid-run: its file:// log reads back
+# to the last flush, ending on an event boundary (issue 7).
+if(TARGET wmr-controller)
+  add_test(NAME lcm_controller_sigkill
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/controller_sigkill.py
+            --controller $<TARGET_FILE:wmr-controller> --source-dir ${CMAKE_SOURCE_DIR}
+            --types ${WMR_LCM_PYTHON_DIR} --run-s 2.5 --flush-s 0.1)
+  set_tests_properties(lcm_controller_sigkill PROPERTIES LABELS "lcm" TIMEOUT 60)
+endif()
+
 # lcm-spy through tools/lcm-spy under Xvfb in a private netns while the
 # controller (ideal HAL; the fake loop where there is no controller) publishes;
 # artefact: build/<dir>/artefacts/lcm/lcm-spy.png.

@@ -5,6 +5,8 @@
 
 #include <errno.h>
 #include <lcm/eventlog.h>
+
+#define WMR_LOG_FILE_BUF (1u << 20) /* bytes: ~8 s of the default log rates */
 #include <lcm/lcm.h>
 #include <math.h>
 #include <pthread.h>
@@ -47,11 +49,18 @@ struct wmr_logger {
     int fast_sent, slow_sent;           /* any publish yet */
     uint64_t last_fast_cycle, last_slow_cycle;
     int dirty;                          /* file: written since the last flush */
+    size_t pending_bytes;               /* file: bytes in the stdio buffer since the last flush */
     int64_t last_flush_ns;
     double peak_command_nm[WMR_WHEELS], peak_demand_nm[WMR_WHEELS]; /* over every record received */
     wmr_hal_stats hal;                  /* per counter, the largest value received */
     int error_reported;
     uint8_t buf[WMR_LOG_MSG_MAX];
+    /* file: the stdio buffer of the log. stdio writes a full buffer out by
+     * itself, which can cut an event in two; with our own, larger buffer and
+     * a flush before an event would not fit, the file only ever grows by
+     * whole events, so a killed process leaves a log that ends on an event
+     * boundary (docs/logging.md). */
+    char file_buf[WMR_LOG_FILE_BUF];
 };
 
 static int64_t now_ns(clockid_t clk)
@@ -221,7 +230,16 @@ static void publish(wmr_logger *lg, const char *channel, int len, int64_t publis
             ev.datalen = len;
             ev.channel = (char *)(uintptr_t)channel; /* NOLINT(performance-no-int-to-ptr): const dropped for LCM's char *, not written through */
             ev.data = lg->buf;
+            /* the on-disk size of an event: 28 bytes of header, channel, data */
+            const size_t event_bytes = 28u + (size_t)ev.channellen + (size_t)len;
+            if (lg->pending_bytes + event_bytes > sizeof lg->file_buf) {
+                if (fflush(lg->log->f) != 0) {
+                    atomic_fetch_add_explicit(&lg->publish_errors, 1u, memory_order_relaxed);
+                }
+                lg->pending_bytes = 0;
+            }
             rc = lcm_eventlog_write_event(lg->log, &ev);
+            lg->pending_bytes += event_bytes;
             lg->dirty = 1;
         }
     }
@@ -437,6 +455,7 @@ static void maybe_flush(wmr_logger *lg, int force)
         if (fflush(lg->log->f) != 0) {
             atomic_fetch_add_explicit(&lg->publish_errors, 1u, memory_order_relaxed);
         }
+        lg->pending_bytes = 0;
         lg->dirty = 0;
         lg->last_flush_ns = t;
         atomic_fetch_add_explicit(&lg->flushes, 1u, memory_order_relaxed);
@@ -572,6 +591,14 @@ int wmr_logger_open_options(wmr_logger **out, const wmr_logger_options *opt, cha
             set_err(err, err_len, msg);
             free(lg);
             return rc;
+        }
+        /* before any write: whole events only (see file_buf) */
+        if (setvbuf(lg->log->f, lg->file_buf, _IOFBF, sizeof lg->file_buf) != 0) {
+            snprintf(msg, sizeof msg, "logger: url '%s': cannot set the buffer of '%s'", url, path);
+            set_err(err, err_len, msg);
+            lcm_eventlog_destroy(lg->log);
+            free(lg);
+            return -EIO;
         }
     } else {
         lg->lcm = lcm_create(url);
