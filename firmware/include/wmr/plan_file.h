@@ -11,6 +11,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #include "wmr/params.h"
 #include "wmr/plan.h"
@@ -54,6 +55,13 @@ int wmr_write_file_atomic(const char *path, const void *data, size_t len, char *
  * valid plan header (wmr_plan_peek_header), else -EINVAL with a message.
  * Returns 0 or -errno. */
 int wmr_plan_write_c_header(const char *path, const char *symbol, const uint8_t *bytes,
+                            size_t len, char *err, size_t err_len);
+
+/* The text of wmr_plan_write_c_header, printed to out (and fflush'ed), for
+ * a caller that owns the file (wmr-plan writes its outputs all or none:
+ * docs/planner.md). path names the file in messages. The same checks of
+ * symbol and bytes; returns 0, -EINVAL, or -errno of the write. */
+int wmr_plan_print_c_header(FILE *out, const char *path, const char *symbol, const uint8_t *bytes,
                             size_t len, char *err, size_t err_len);
 
 #ifdef __cplusplus
