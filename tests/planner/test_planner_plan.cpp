@@ -317,4 +317,32 @@ TEST(PlannerPlan, BadRequestsAreRejectedWithTheFieldAndValue)
     EXPECT_NE(err.find("constant torque"), std::string::npos) << err;
 }
 
+// A plan whose nominal torques are so far beyond the limits that the
+// scaled run would take more than 1 / kMinEta times its nominal duration is
+// refused (docs/planner.md, "Plans absurd for the robot"), naming eta and
+// the time law; so are goals beyond the coordinate bound, and no "nan".
+TEST(PlannerPlan, PlansAbsurdForTheRobotAreRefusedWithTheReason)
+{
+    const wmr_params p = load_config("default.ini");
+    Plan plan;
+    std::string err;
+    wmr_params weak = p; /* a drive that can barely hold the constant friction */
+    weak.robot.tau_max_nm = 0.045;
+    weak.robot.tau_min_nm = -0.045;
+    const int rc = make_plan(weak, paper_request(17.0, 2001), &plan, &err);
+    std::printf("tau_max 0.045 N m: rc %d, eta_exact %g: %s\n", rc, plan.summary.eta.eta_exact, err.c_str());
+    EXPECT_EQ(rc, -ERANGE) << err;
+    EXPECT_NE(err.find("eta"), std::string::npos) << err;
+    EXPECT_NE(err.find("duration"), std::string::npos) << err;
+
+    PlanRequest far = paper_request(17.0, 2001);
+    far.goal = Pose2{1e300, 0.0, 0.0};
+    err.clear();
+    EXPECT_EQ(make_plan(p, far, &plan, &err), -EINVAL) << err;
+    std::printf("goal 1e300,0,0: %s\n", err.c_str());
+    EXPECT_NE(err.find("goal"), std::string::npos) << err;
+    EXPECT_NE(err.find("1e+300"), std::string::npos) << err;
+    EXPECT_EQ(err.find("nan"), std::string::npos) << err;
+}
+
 }  // namespace

@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <limits>
 
+#include "wmr/step.h"
+
 #ifdef WMR_PLANNER_HAVE_TOPP
 #include "wmr/topp.hpp"
 #endif
@@ -65,6 +67,48 @@ double smallest_positive_root(double A, double C, double E)
 bool finite_pose(const Pose2 &p)
 {
     return std::isfinite(p.x_m) && std::isfinite(p.y_m) && std::isfinite(p.theta_rad);
+}
+
+bool pose_in_bounds(const Pose2 &p)
+{
+    return std::fabs(p.x_m) <= kMaxPoseCoordinateM && std::fabs(p.y_m) <= kMaxPoseCoordinateM;
+}
+
+/* The fastest the robot can go [m/s]: the firmware's wheel-speed limit
+ * (wmr_step_config_defaults, the encoder-jump and velocity checks) at the rim. */
+double wheel_speed_limit_m_s(const wmr_params &params, double *max_wheel_speed_rad_s)
+{
+    wmr_step_config cfg;
+    wmr_step_config_defaults(&cfg, &params, nullptr);
+    *max_wheel_speed_rad_s = cfg.max_wheel_speed_rad_s;
+    return cfg.max_wheel_speed_rad_s * params.robot.wheel_radius_m;
+}
+
+/* The geometry and speed of the nominal law against the robot (limits.hpp):
+ * 0 or -ERANGE with the reason. */
+int check_scale(const wmr_params &params, const PlanRequest &req, unsigned n, double length_m,
+                double cruise_m_s, std::string *msg)
+{
+    double wheel_rad_s = 0.0;
+    const double v_max = wheel_speed_limit_m_s(params, &wheel_rad_s);
+    const double ds_m = length_m / static_cast<double>(n - 1u);
+    const double ds_max_m = kMaxSampleSpacingCycles * v_max / params.loop.rate_hz;
+    const std::string limit = "the wheel-speed limit " + gnum(v_max) + " m/s (max_wheel_speed_rad_s " +
+                              gnum(wheel_rad_s) + " x wheel_radius_m " + gnum(params.robot.wheel_radius_m) + ")";
+    if (!(ds_m <= ds_max_m)) {
+        *msg = "samples = " + std::to_string(n) + " (--samples / --dt-sampling): sample spacing " + gnum(ds_m) +
+               " m on a path of " + gnum(length_m) + " m exceeds " + gnum(ds_max_m) + " m, " +
+               gnum(kMaxSampleSpacingCycles) + " control cycles ([loop] rate_hz " + gnum(params.loop.rate_hz) +
+               ") at " + limit + ": give more samples or a shorter path (docs/planner.md)";
+        return -ERANGE;
+    }
+    if (!(cruise_m_s <= v_max)) {
+        *msg = "cruise speed " + gnum(cruise_m_s) + " m/s of the nominal law (a path of " + gnum(length_m) +
+               " m in --duration " + gnum(req.duration_s) + " s with --ramp " + gnum(req.ramp_s) + " s) exceeds " +
+               limit + ": give a longer --duration or a shorter path (docs/planner.md)";
+        return -ERANGE;
+    }
+    return 0;
 }
 
 }  // namespace
@@ -187,6 +231,12 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     if (!finite_pose(req.goal)) {
         return fail(-EINVAL, "goal pose: not finite");
     }
+    if (!pose_in_bounds(req.start) || !pose_in_bounds(req.goal)) {
+        const Pose2 &p = pose_in_bounds(req.start) ? req.goal : req.start;
+        return fail(-EINVAL, std::string(pose_in_bounds(req.start) ? "goal" : "start") + " pose (" + gnum(p.x_m) +
+                                 ", " + gnum(p.y_m) + "): coordinates beyond +-" + gnum(kMaxPoseCoordinateM) +
+                                 " m (docs/planner.md)");
+    }
     if (std::hypot(req.goal.x_m - req.start.x_m, req.goal.y_m - req.start.y_m) < 1e-3) {
         return fail(-EINVAL, "goal: within 1 mm of the start; a path needs distance");
     }
@@ -215,6 +265,13 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     const Model model(params.robot, params.weights);
     const PathShape shape = QuinticPath::best_shape(req.start, req.goal);
     const QuinticPath path(req.start, req.goal, shape);
+    {
+        const TrapezoidProfile nominal(path.length_m(), req.duration_s, req.ramp_s);
+        std::string msg;
+        if (check_scale(params, req, n, path.length_m(), nominal.cruise_speed_m_s(), &msg) != 0) {
+            return fail(-ERANGE, msg);
+        }
+    }
     const std::vector<PathSample> ps = path.resample(n);
     /* the sampled path must be smooth: heading steps small, and it arrives
      * with the goal heading (a cusp would flip it by pi) */
@@ -305,6 +362,20 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     }
 
     sum.eta = compute_eta(plan.samples, params);
+    {
+        const bool exact_low = sum.eta.eta_exact < sum.eta.eta_paper;
+        const double eta = exact_low ? sum.eta.eta_exact : sum.eta.eta_paper;
+        if (!(eta >= kMinEta)) {
+            return fail(-ERANGE, std::string(exact_low ? "eta (exact) " : "eta (paper rule) ") + gnum(eta) +
+                                     " is below the floor " + gnum(kMinEta) + ": the scaled run would take " +
+                                     gnum(req.duration_s / eta) + " s for --duration " + gnum(req.duration_s) +
+                                     " s (nominal peak torque " +
+                                     gnum(std::fmax(sum.peak_torque_nm[0], sum.peak_torque_nm[1])) +
+                                     " N m, limits " + gnum(params.robot.tau_min_nm) + " .. " +
+                                     gnum(params.robot.tau_max_nm) +
+                                     " N m): give a longer --duration or --ramp (docs/planner.md)");
+        }
+    }
     sum.duration_paper_s = req.duration_s / sum.eta.eta_paper;
     sum.duration_exact_s = req.duration_s / sum.eta.eta_exact;
     sum.paper_excess_nm = scaled_excess_nm(plan.samples, params.robot, sum.eta.eta_paper, &sum.peak_paper_nm);

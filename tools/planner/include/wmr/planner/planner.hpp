@@ -15,6 +15,7 @@
 
 #include "wmr/params.h"
 #include "wmr/plan.h"
+#include "wmr/planner/limits.hpp"
 #include "wmr/planner/model.hpp"
 #include "wmr/planner/path.hpp"
 
@@ -94,8 +95,11 @@ double scaled_excess_nm(const std::vector<wmr_plan_sample> &samples, const wmr_r
                         double *peak_nm);
 
 /* Build the whole plan. Validates the request (finite, T > 2 ramp, ramp > 0,
- * sample count in range, start != goal). Returns 0, -EINVAL (request), or
- * -ERANGE (a sample where the limits cannot hold even at rest). */
+ * sample count in range, start != goal, coordinates within
+ * kMaxPoseCoordinateM). Returns 0, -EINVAL (request), or -ERANGE: a sample
+ * where the limits cannot hold even at rest, or a plan absurd for the robot
+ * (limits.hpp: sample spacing, nominal cruise speed above the wheel-speed
+ * limit, eta below kMinEta; docs/planner.md). */
 int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::string *err);
 
 /* The summary as JSON text (one object). */
