@@ -1,11 +1,20 @@
 // The wmr-plan command: a good run, --help, bad arguments (exit 2) and a bad
-// configuration (exit 1), each with its message.
+// configuration (exit 1), each with its message; outputs that would overwrite
+// an input or each other, outputs written all or none (also when killed), and
+// plans absurd for the robot refused (docs/planner.md).
 #include <gtest/gtest.h>
 
+#include <dirent.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -45,6 +54,53 @@ std::string tmp(const char *name)
 }
 
 const std::string kDefault = std::string(WMR_CONFIG_DIR) + "/default.ini";
+
+std::string slurp(const std::string &path)
+{
+    std::ifstream f(path, std::ios::binary);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+}
+
+void spit(const std::string &path, const std::string &text)
+{
+    std::ofstream f(path, std::ios::binary);
+    f << text;
+}
+
+bool exists(const std::string &path)
+{
+    struct stat st;
+    return ::stat(path.c_str(), &st) == 0;
+}
+
+/* A fresh empty directory under the test's temporary directory. */
+std::string fresh_dir(const char *name)
+{
+    const std::string d = tmp(name);
+    (void)std::system(("rm -rf '" + d + "'").c_str());
+    EXPECT_EQ(::mkdir(d.c_str(), 0755), 0) << d;
+    return d;
+}
+
+/* Names in dir that are temporary files of an atomic write (".NAME.tmp.PID"). */
+std::vector<std::string> temporaries(const std::string &dir)
+{
+    std::vector<std::string> names;
+    DIR *d = ::opendir(dir.c_str());
+    if (d == nullptr) {
+        return names;
+    }
+    while (const dirent *e = ::readdir(d)) {
+        const std::string n = e->d_name;
+        if (n.size() > 1u && n[0] == '.' && n.find(".tmp.") != std::string::npos) {
+            names.push_back(n);
+        }
+    }
+    ::closedir(d);
+    return names;
+}
 
 TEST(PlannerCli, PaperScenarioWritesAPlanThatLoadsAndASummary)
 {
@@ -132,6 +188,199 @@ TEST(PlannerCli, BadConfigurationExitsOneWithTheLoadersMessage)
     std::ifstream never(out);
     EXPECT_FALSE(never.good());
     std::remove(cfg.c_str());
+}
+
+TEST(PlannerCli, WrongOptionOrMissingValuePrintsTheUsageLine)
+{
+    const std::string out = " --out " + tmp("usage.bin");
+    const std::string cases[] = {
+        "--config " + kDefault + out + " --frobnicate",
+        "--config " + kDefault + out + " --goal",
+        "--config " + kDefault + " --out",
+        "-x",
+    };
+    for (const auto &c : cases) {
+        const CmdResult r = run(c);
+        std::printf("$ wmr-plan %s -> exit %d\n%s", c.c_str(), r.status, r.out.c_str());
+        EXPECT_EQ(r.status, 2) << c << "\n" << r.out;
+        EXPECT_NE(r.out.find("usage: wmr-plan --config FILE --out PLAN.bin [options]"), std::string::npos)
+            << c << "\n" << r.out;
+    }
+    const CmdResult h = run("--help");
+    EXPECT_EQ(h.status, 0);
+    EXPECT_EQ(h.out.rfind("usage: wmr-plan --config FILE --out PLAN.bin [options]", 0), 0u) << h.out;
+    EXPECT_FALSE(exists(tmp("usage.bin")));
+}
+
+TEST(PlannerCli, AnOutputEqualToAnInputOrAnotherOutputIsRefusedBeforeWriting)
+{
+    const std::string dir = fresh_dir("same");
+    const std::string cfg = dir + "/c.ini", other = dir + "/other.bin";
+    const std::string cfg_text = slurp(kDefault);
+    ASSERT_FALSE(cfg_text.empty());
+    spit(cfg, cfg_text);
+    const std::string base = "--config " + cfg + " --samples 201 --no-optimal --quiet";
+    const struct {
+        std::string args, expect_a, expect_b, file;
+    } cases[] = {
+        {base + " --out " + cfg, "--out", "--config", cfg},
+        {base + " --out " + dir + "/../" + dir.substr(dir.rfind('/') + 1u) + "/c.ini", "--out", "--config", cfg},
+        {base + " --out " + other + " --json " + cfg, "--json", "--config", cfg},
+        {base + " --out " + other + " --c-header " + cfg, "--c-header", "--config", cfg},
+        {base + " --out " + other + " --json " + other, "--json", "--out", other},
+        {base + " --out " + other + " --c-header " + dir + "/./other.bin", "--c-header", "--out", other},
+        {base + " --out " + other + " --json " + dir + "/j.json --c-header " + dir + "/j.json", "--c-header",
+         "--json", dir + "/j.json"},
+    };
+    for (const auto &c : cases) {
+        const CmdResult r = run(c.args);
+        std::printf("$ wmr-plan %s -> exit %d\n%s", c.args.c_str(), r.status, r.out.c_str());
+        EXPECT_EQ(r.status, 2) << c.args << "\n" << r.out;
+        EXPECT_NE(r.out.find(c.expect_a), std::string::npos) << r.out;
+        EXPECT_NE(r.out.find(c.expect_b), std::string::npos) << r.out;
+        EXPECT_NE(r.out.find("same file"), std::string::npos) << r.out;
+        EXPECT_TRUE(slurp(cfg) == cfg_text) << c.args << ": the configuration was overwritten";
+        spit(cfg, cfg_text);
+        EXPECT_FALSE(exists(other)) << c.args;
+        EXPECT_FALSE(exists(dir + "/j.json")) << c.args;
+        EXPECT_TRUE(temporaries(dir).empty()) << c.args;
+    }
+    /* a symbolic link to the configuration is the same file too */
+    ASSERT_EQ(::symlink(cfg.c_str(), (dir + "/link.ini").c_str()), 0);
+    const CmdResult r = run(base + " --out " + dir + "/link.ini");
+    EXPECT_EQ(r.status, 2) << r.out;
+    EXPECT_TRUE(slurp(cfg) == cfg_text) << "the configuration was overwritten through a link";
+}
+
+TEST(PlannerCli, ABadJsonOrHeaderPathWritesNoOutputAndLeavesAnOldOneByteIdentical)
+{
+    const std::string dir = fresh_dir("allornone");
+    const std::string out = dir + "/plan.bin", json = dir + "/s.json";
+    const std::string base = "--config " + kDefault + " --samples 201 --no-optimal --quiet";
+    const std::string bad_dir = dir + "/no/such/dir";
+    const std::string cases[] = {
+        base + " --out " + out + " --json " + bad_dir + "/s.json",
+        base + " --out " + out + " --c-header " + bad_dir + "/p.h",
+        base + " --out " + out + " --json " + json + " --c-header " + bad_dir + "/p.h",
+    };
+    for (int pass = 0; pass < 2; ++pass) {
+        const std::string old = "an old plan file, not a plan\n";
+        if (pass == 1) {
+            spit(out, old); /* an existing --out must stay byte-identical */
+        }
+        for (const auto &c : cases) {
+            const CmdResult r = run(c);
+            std::printf("$ wmr-plan %s -> exit %d\n%s", c.c_str(), r.status, r.out.c_str());
+            EXPECT_EQ(r.status, 1) << c << "\n" << r.out;
+            EXPECT_NE(r.out.find(bad_dir), std::string::npos) << r.out;
+            if (pass == 0) {
+                EXPECT_FALSE(exists(out)) << c << ": --out was written although another output failed";
+            } else {
+                EXPECT_TRUE(slurp(out) == old) << c << ": --out was replaced although another output failed";
+            }
+            EXPECT_FALSE(exists(json)) << c;
+            EXPECT_TRUE(temporaries(dir).empty()) << c;
+        }
+    }
+}
+
+TEST(PlannerCli, SigtermWhilePlanningLeavesNoTemporaryAndTheOldOutput)
+{
+    const std::string dir = fresh_dir("killed");
+    const std::string out = dir + "/big.bin";
+    const std::string old = "the previous plan\n";
+    spit(out, old);
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        const int null_fd = ::open("/dev/null", O_WRONLY);
+        (void)::dup2(null_fd, 1);
+        ::execl(WMR_PLAN_EXE, WMR_PLAN_EXE, "--config", kDefault.c_str(), "--samples", "2000000", "--no-optimal",
+                "--quiet", "--out", out.c_str(), static_cast<char *>(nullptr));
+        ::_exit(127);
+    }
+    /* wait for the temporary file of --out, then kill */
+    const auto t0 = std::chrono::steady_clock::now();
+    bool seen = false;
+    int status = 0;
+    bool ended = false;
+    while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120)) {
+        if (!temporaries(dir).empty()) {
+            seen = true;
+            break;
+        }
+        if (::waitpid(pid, &status, WNOHANG) == pid) {
+            ended = true;
+            break;
+        }
+        const struct timespec ms{0, 1000000};
+        ::nanosleep(&ms, nullptr);
+    }
+    const double waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!ended) {
+        /* well inside the planning work (seconds for 2 000 000 samples) */
+        const struct timespec pause{0, 300000000};
+        ::nanosleep(&pause, nullptr);
+        ended = ::waitpid(pid, &status, WNOHANG) == pid;
+    }
+    if (!ended) {
+        ::kill(pid, SIGTERM);
+        ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    }
+    std::printf("temporary file seen: %s after %.3f s; the program %s\n", seen ? "yes" : "no", waited_s,
+                ended ? "had ended by itself" : "was sent SIGTERM");
+    std::printf("status: %s %d\n", WIFSIGNALED(status) ? "killed by signal" : "exited",
+                WIFSIGNALED(status) ? WTERMSIG(status) : WEXITSTATUS(status));
+    for (const auto &n : temporaries(dir)) {
+        struct stat st;
+        ::stat((dir + "/" + n).c_str(), &st);
+        std::printf("left behind: %s (%lld bytes)\n", n.c_str(), static_cast<long long>(st.st_size));
+    }
+    EXPECT_TRUE(seen) << "no temporary file appeared while planning";
+    EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM) << "status " << status;
+    EXPECT_TRUE(temporaries(dir).empty()) << "a temporary file was left behind";
+    EXPECT_TRUE(slurp(out) == old) << "the old --out was changed";
+}
+
+TEST(PlannerCli, PlansAbsurdForTheRobotAreRefusedNamingTheOptionAndValue)
+{
+    const std::string out = tmp("absurd.bin");
+    const std::string base = "--config " + kDefault + " --no-optimal --quiet --out " + out;
+    const struct {
+        std::string args, expect_a, expect_b;
+    } cases[] = {
+        {base + " --goal 1e6,1e6,0", "--goal", "1e6,1e6,0"},
+        {base + " --goal 1e300,0,0", "--goal", "1e300,0,0"},
+        {base + " --start -2000,0,0", "--start", "-2000,0,0"},
+        /* inside the coordinate bound, but 1.3 km in 17 s: a cruise of 78 m/s */
+        {base + " --goal 900,900,0", "cruise", "--duration"},
+        /* the paper's path on 20 samples: 0.54 m between samples */
+        {base + " --samples 20", "sample spacing", "--samples"},
+    };
+    for (const auto &c : cases) {
+        std::remove(out.c_str());
+        const CmdResult r = run(c.args);
+        std::printf("$ wmr-plan %s -> exit %d\n%s", c.args.c_str(), r.status, r.out.c_str());
+        EXPECT_NE(r.status, 0) << c.args << "\n" << r.out;
+        EXPECT_NE(r.out.find(c.expect_a), std::string::npos) << c.args << "\n" << r.out;
+        EXPECT_NE(r.out.find(c.expect_b), std::string::npos) << c.args << "\n" << r.out;
+        EXPECT_FALSE(exists(out)) << c.args;
+    }
+    /* the scenarios of the repository still plan: the paper's (default and
+     * 20 kg), the torque-bound variant (config/fast.ini, 3.6 s) and the
+     * fault campaign's short run */
+    const std::string cfg = std::string(WMR_CONFIG_DIR);
+    const std::string ok[] = {
+        "--config " + cfg + "/default.ini --start 0,0,0 --goal 1.5,7,90 --ramp 0.5 --duration 17",
+        "--config " + cfg + "/load20.ini --start 0,0,0 --goal 1.5,7,90 --ramp 0.5 --duration 17",
+        "--config " + cfg + "/fast.ini --start 0,0,0 --goal 1.5,7,90 --ramp 0.5 --duration 3.6",
+        "--config " + cfg + "/default.ini --start 0,0,0 --goal 0.5,2,30 --ramp 0.3 --duration 2",
+    };
+    for (const auto &c : ok) {
+        const CmdResult r = run(c + " --no-optimal --quiet --out " + out);
+        EXPECT_EQ(r.status, 0) << c << "\n" << r.out;
+    }
+    std::remove(out.c_str());
 }
 
 }  // namespace

@@ -13,8 +13,15 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/../topp/CMakeLists.txt)
 endif()
 wmr_warnings(wmr_planner)
 
-add_executable(wmr-plan src/wmr_plan_main.cpp)
-target_link_libraries(wmr-plan PRIVATE wmr_planner wmr_io)
+# The command line, without Eigen, planning or writing: also built by
+# tests/fuzz (fuzz_plan_cli) in the firmware-only fuzz build.
+add_library(wmr_plan_cli STATIC src/cli.cpp)
+target_include_directories(wmr_plan_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(wmr_plan_cli PUBLIC wmr_core)
+wmr_warnings(wmr_plan_cli)
+
+add_executable(wmr-plan src/wmr_plan_main.cpp src/outputs.cpp)
+target_link_libraries(wmr-plan PRIVATE wmr_plan_cli wmr_planner wmr_io)
 wmr_warnings(wmr-plan)
 
 # Benchmark (not a CTest test): planning the paper's path with 1 ms sampling.
