@@ -4,6 +4,7 @@
 #   config         wmr_config_parse (INI configuration)
 #   canopen        the CAN frame codecs: NMT, SYNC, heartbeat, EMCY, SDO, PDOs, error frames
 #   cia402_master  the CiA 402 master fed by the bus (the receive side of the CAN HAL)
+#   plan_cli       wmr-plan's command line (parse_cli, tools/planner/src/cli.cpp)
 # Corpora: corpus/<target>/ (seeds from fuzz_make_seeds, plus every crash and
 # find of the fuzzer; tools/run-fuzz). Fuzzing itself: WMR_FUZZ=ON with clang
 # (cmake/WmrFuzz.cmake), tools/run-fuzz.
@@ -12,6 +13,16 @@ set(WMR_FUZZ_LIBS_config wmr_io)
 set(WMR_FUZZ_LIBS_canopen wmr_cia402)
 set(WMR_FUZZ_LIBS_cia402_master wmr_cia402 wmr_io)
 set(WMR_FUZZ_TARGETS plan config canopen cia402_master)
+# plan_cli: wmr-plan's command line (tools/planner/src/cli.cpp, no Eigen); the
+# firmware-only fuzz build has no tools/, so the unit is built here then.
+if(NOT TARGET wmr_plan_cli)
+  add_library(wmr_plan_cli STATIC ${CMAKE_SOURCE_DIR}/tools/planner/src/cli.cpp)
+  target_include_directories(wmr_plan_cli PUBLIC ${CMAKE_SOURCE_DIR}/tools/planner/include)
+  target_link_libraries(wmr_plan_cli PUBLIC wmr_core)
+  wmr_warnings(wmr_plan_cli)
+endif()
+set(WMR_FUZZ_LIBS_plan_cli wmr_plan_cli)
+list(APPEND WMR_FUZZ_TARGETS plan_cli)
 
 foreach(t ${WMR_FUZZ_TARGETS})
   add_executable(replay_${t} fuzz_${t}.cpp fuzz_common.cpp replay_main.cpp)
