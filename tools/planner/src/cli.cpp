@@ -4,7 +4,9 @@
 #include <sys/stat.h>
 #include <sys/types.h>
 
+#include <algorithm>
 #include <cctype>
+#include <iterator>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -191,15 +193,12 @@ int check_distinct_files(const CliOptions &o, std::string *err)
 
 bool takes_value(const std::string &a)
 {
-    static const char *const kWithValue[] = {"--config", "--out",     "--start",  "--goal",   "--ramp",
-                                             "--duration", "--samples", "--dt-sampling", "--c-header",
-                                             "--symbol", "--json",    "--max-speed", "--max-accel"};
-    for (const char *k : kWithValue) {
-        if (a == k) {
-            return true;
-        }
-    }
-    return false;
+    /* --max-accel last: parse_value's final branch */
+    static const char *const kWithValue[] = {"--config",     "--out",      "--start",  "--goal",
+                                             "--ramp",       "--duration", "--samples", "--dt-sampling",
+                                             "--c-header",   "--symbol",   "--json",    "--max-speed",
+                                             "--max-accel"};
+    return std::any_of(std::begin(kWithValue), std::end(kWithValue), [&a](const char *k) { return a == k; });
 }
 
 std::string gnum(double v)

@@ -6,6 +6,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <climits>
 #include <cstring>
@@ -121,6 +122,7 @@ int OutputSet::add(const char *option, const std::string &path, std::string *err
     }
     /* registered before it exists: a signal from here on removes it */
     std::memcpy(g_tmp_paths[outputs_.size()], o.tmp.c_str(), o.tmp.size() + 1u);
+    std::atomic_signal_fence(std::memory_order_release); /* the path before the count, for the handler */
     g_tmp_count = static_cast<sig_atomic_t>(outputs_.size() + 1u);
     o.fd = ::open(o.tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW, 0644);
     if (o.fd < 0) {
