@@ -23,6 +23,7 @@
 #include "wmr/config.h"
 #include "wmr/plan.h"
 #include "wmr/plan_file.h"
+#include "wmr/planner/cli.hpp"
 
 namespace {
 
@@ -284,15 +285,19 @@ TEST(PlannerCli, ABadJsonOrHeaderPathWritesNoOutputAndLeavesAnOldOneByteIdentica
     }
 }
 
-TEST(PlannerCli, SigtermWhilePlanningLeavesNoTemporaryAndTheOldOutput)
+/* Plan 2 000 000 samples (seconds of work), wait until the temporary file of
+ * --out appears, send sig: no temporary file may be left, the old --out must
+ * be unchanged and the status must say killed by sig. */
+void kill_while_planning(int sig, const char *dir_name)
 {
-    const std::string dir = fresh_dir("killed");
+    const std::string dir = fresh_dir(dir_name);
     const std::string out = dir + "/big.bin";
     const std::string old = "the previous plan\n";
     spit(out, old);
     const pid_t pid = ::fork();
     ASSERT_GE(pid, 0);
     if (pid == 0) {
+        ::signal(sig, SIG_DFL); /* not ignored, whatever the test runner does */
         const int null_fd = ::open("/dev/null", O_WRONLY);
         (void)::dup2(null_fd, 1);
         ::execl(WMR_PLAN_EXE, WMR_PLAN_EXE, "--config", kDefault.c_str(), "--samples", "2000000", "--no-optimal",
@@ -324,11 +329,11 @@ TEST(PlannerCli, SigtermWhilePlanningLeavesNoTemporaryAndTheOldOutput)
         ended = ::waitpid(pid, &status, WNOHANG) == pid;
     }
     if (!ended) {
-        ::kill(pid, SIGTERM);
+        ::kill(pid, sig);
         ASSERT_EQ(::waitpid(pid, &status, 0), pid);
     }
-    std::printf("temporary file seen: %s after %.3f s; the program %s\n", seen ? "yes" : "no", waited_s,
-                ended ? "had ended by itself" : "was sent SIGTERM");
+    std::printf("signal %d (%s): temporary file seen: %s after %.3f s; the program %s\n", sig, strsignal(sig), seen ? "yes" : "no", waited_s,
+                ended ? "had ended by itself" : "was sent the signal");
     std::printf("status: %s %d\n", WIFSIGNALED(status) ? "killed by signal" : "exited",
                 WIFSIGNALED(status) ? WTERMSIG(status) : WEXITSTATUS(status));
     for (const auto &n : temporaries(dir)) {
@@ -337,9 +342,56 @@ TEST(PlannerCli, SigtermWhilePlanningLeavesNoTemporaryAndTheOldOutput)
         std::printf("left behind: %s (%lld bytes)\n", n.c_str(), static_cast<long long>(st.st_size));
     }
     EXPECT_TRUE(seen) << "no temporary file appeared while planning";
-    EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM) << "status " << status;
+    EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == sig) << "status " << status;
     EXPECT_TRUE(temporaries(dir).empty()) << "a temporary file was left behind";
     EXPECT_TRUE(slurp(out) == old) << "the old --out was changed";
+}
+
+TEST(PlannerCli, SigtermWhilePlanningLeavesNoTemporaryAndTheOldOutput)
+{
+    kill_while_planning(SIGTERM, "killed");
+}
+
+TEST(PlannerCli, SigintOrSighupWhilePlanningLikewise)
+{
+    kill_while_planning(SIGINT, "interrupted");
+    kill_while_planning(SIGHUP, "hungup");
+}
+
+TEST(PlannerCliParse, ReturnsInsteadOfExitingAndCreatesNothing)
+{
+    using wmr::planner::CliOptions;
+    using wmr::planner::parse_cli;
+    const std::string dir = fresh_dir("parse");
+    const std::string out = dir + "/p.bin", cfg = kDefault;
+    CliOptions o;
+    std::string err;
+    {
+        const char *argv[] = {"wmr-plan", "--config", cfg.c_str(), "--out", out.c_str(), "--goal", "2,3,45",
+                              "--samples", "1001", "--quiet", nullptr};
+        ASSERT_EQ(parse_cli(10, argv, &o, &err), 0) << err;
+        EXPECT_FALSE(o.help);
+        EXPECT_EQ(o.out_path, out);
+        EXPECT_EQ(o.samples, 1001u);
+        EXPECT_DOUBLE_EQ(o.goal.y_m, 3.0);
+        EXPECT_NEAR(o.goal.theta_rad, 0.7853981633974483, 1e-15);
+        EXPECT_TRUE(o.quiet);
+    }
+    {
+        const char *argv[] = {"wmr-plan", "--config", cfg.c_str(), "--out", out.c_str(), "--bogus", nullptr};
+        o = CliOptions{};
+        o.symbol = "kept";
+        EXPECT_EQ(parse_cli(6, argv, &o, &err), -EINVAL);
+        EXPECT_NE(err.find("'--bogus'"), std::string::npos) << err;
+        EXPECT_EQ(o.symbol, "kept") << "options changed on error";
+    }
+    {
+        const char *argv[] = {"wmr-plan", "--out", out.c_str(), "--help", nullptr};
+        ASSERT_EQ(parse_cli(4, argv, &o, &err), 0);
+        EXPECT_TRUE(o.help);
+    }
+    EXPECT_FALSE(exists(out));
+    EXPECT_TRUE(temporaries(dir).empty());
 }
 
 TEST(PlannerCli, PlansAbsurdForTheRobotAreRefusedNamingTheOptionAndValue)
