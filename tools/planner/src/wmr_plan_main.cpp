@@ -1,8 +1,6 @@
 /* wmr-plan: configuration + start/goal + time law -> plan file (docs/planner.md). */
 #include <cerrno>
-#include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
