@@ -129,6 +129,14 @@ TEST(PlannerCli, PaperScenarioWritesAPlanThatLoadsAndASummary)
     std::stringstream hs;
     hs << h.rdbuf();
     EXPECT_NE(hs.str().find("wmr_plan_data"), std::string::npos);
+    /* the same text as wmr_plan_write_c_header makes of the plan file */
+    const std::string bytes = slurp(out), hdr2 = tmp("plan2.h");
+    ASSERT_EQ(wmr_plan_write_c_header(hdr2.c_str(), "wmr_plan_data", reinterpret_cast<const uint8_t *>(bytes.data()),
+                                      bytes.size(), err, sizeof err),
+              0)
+        << err;
+    EXPECT_TRUE(slurp(hdr2) == hs.str());
+    std::remove(hdr2.c_str());
     std::remove(out.c_str());
     std::remove(json.c_str());
     std::remove(hdr.c_str());
