@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <string>
 
@@ -161,4 +162,78 @@ TEST(Config, MalformedLine)
     const Parsed p = parse("[robot]\ngear_ratio 4\n");
     EXPECT_EQ(-EINVAL, p.rc);
     EXPECT_EQ("t.ini:2: malformed line (expected 'key = value' or '[section]')", p.err);
+}
+
+// Long lines (docs: config/default.ini, header). inih reads a line into a
+// buffer of ini_max_line bytes (200 in Debian's build) and reads the rest of a
+// longer line as a new line. The loader refuses such a line before parsing.
+namespace {
+
+std::string comment_with_tail(size_t len, const std::string &tail)
+{
+    std::string line = ";";
+    line += std::string(len - 1 - tail.size(), 'x');
+    line += tail;
+    return line;
+}
+
+} // namespace
+
+TEST(Config, LongCommentLineIsRefusedNotSplit)
+{
+    // 214 characters: inih would read the last 15, 'tau_max_nm = 25', as a key.
+    const std::string line = comment_with_tail(214, "tau_max_nm = 25");
+    ASSERT_EQ(214u, line.size());
+    const Parsed p = parse("[robot]\ngear_ratio = 4\n" + line + "\nwheel_radius_m = 0.2\n");
+    EXPECT_EQ(-EINVAL, p.rc);
+    EXPECT_EQ("t.ini:3: line is 214 characters long; the longest line the INI parser reads whole is 197 "
+              "characters",
+              p.err);
+    EXPECT_TRUE(untouched(p.params));
+}
+
+TEST(Config, LongLineRefusedInAFileWithCrLf)
+{
+    const std::string line = comment_with_tail(198, "tau_max_nm = 25");
+    const Parsed p = parse("[robot]\r\n" + line + "\r\n");
+    EXPECT_EQ(-EINVAL, p.rc);
+    EXPECT_NE(p.err.find("t.ini:2: line is 198 characters long"), std::string::npos) << p.err;
+    EXPECT_TRUE(untouched(p.params));
+}
+
+TEST(Config, LongestLineIsReadWholeAndLineNumbersStayTrue)
+{
+    // 197 characters (the limit) and 196 (the limit minus one), LF and CRLF:
+    // accepted, the key on a long line applied, and an error on the next line
+    // reported at its own line number.
+    for (size_t len : {196u, 197u}) {
+        for (const char *eol : {"\n", "\r\n"}) {
+            std::string key = "tau_max_nm = 25";
+            key += std::string(len - key.size() - 2, ' ') + ";x";
+            ASSERT_EQ(len, key.size());
+            const Parsed ok = parse(std::string("[robot]") + eol + comment_with_tail(len, "z") + eol + key + eol);
+            EXPECT_EQ(0, ok.rc) << len << ok.err;
+            EXPECT_DOUBLE_EQ(25.0, ok.params.robot.tau_max_nm) << len;
+            const Parsed bad =
+                parse(std::string("[robot]") + eol + comment_with_tail(len, "z") + eol + "gear_ratio 4" + eol);
+            EXPECT_EQ("t.ini:3: malformed line (expected 'key = value' or '[section]')", bad.err) << len;
+        }
+    }
+}
+
+TEST(Config, LongLineInAFileNamesTheFile)
+{
+    const std::string path = ::testing::TempDir() + "wmr_long_line.ini";
+    FILE *f = std::fopen(path.c_str(), "wb");
+    ASSERT_NE(nullptr, f);
+    const std::string text = "[robot]\n" + comment_with_tail(214, "tau_max_nm = 25") + "\n";
+    ASSERT_EQ(text.size(), std::fwrite(text.data(), 1, text.size(), f));
+    ASSERT_EQ(0, std::fclose(f));
+    wmr_params p{};
+    wmr_config_defaults(&p);
+    char err[WMR_ERR_LEN] = {0};
+    EXPECT_EQ(-EINVAL, wmr_config_load(path.c_str(), &p, err, sizeof err));
+    EXPECT_NE(std::string(err).find(path + ":2: line is 214 characters long"), std::string::npos) << err;
+    EXPECT_DOUBLE_EQ(30.0, p.robot.tau_max_nm);
+    std::remove(path.c_str());
 }

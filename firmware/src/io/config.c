@@ -174,6 +174,9 @@ typedef struct parse_ctx {
     unsigned char seen[KEY_COUNT];
     char msg[WMR_ERR_LEN];    /* first error, without the line prefix */
     int failed;
+    const char *next;         /* the text not yet handed to inih (read_line) */
+    int lineno;               /* number of the line inih is parsing */
+    int err_line;             /* line of msg */
 } parse_ctx;
 
 static int parse_double(const char *text, double *out)
@@ -264,6 +267,11 @@ static int on_key(void *user, const char *section, const char *name, const char 
         }
     }
     ctx->failed = 1;
+    ctx->err_line = ctx->lineno;
+    if (section[0] == '\0') {
+        set_err(ctx->msg, sizeof ctx->msg, "key '%s' before any [section]", name);
+        return 0;
+    }
     if (!section_known) {
         set_err(ctx->msg, sizeof ctx->msg, "unknown section [%s] (key '%s')", section, name);
         return 0;
@@ -339,21 +347,109 @@ int wmr_config_validate(const wmr_params *p, const char *name, char *err, size_t
     return 0;
 }
 
+/* The longest line, without its "\n" or "\r\n", that inih reads whole.
+ * inih reads a line into a buffer of ini_max_line bytes (INI_MAX_LINE, 200 in
+ * Debian's build) and reads the rest of a longer line as a new line; ini.h
+ * asks for 3 bytes more than the longest line ('\r', '\n', '\0'). */
+static size_t longest_line(void)
+{
+    return ini_max_line > 3 ? (size_t)ini_max_line - 3u : 0u;
+}
+
+/* Refuse the first line longer than longest_line(): parsed, its tail would be
+ * read as a line of its own (a comment ending in "tau_max_nm = 25" would set
+ * the key) and every later line number would be off by one. */
+static int check_line_lengths(const char *text, const char *name, char *err, size_t err_len)
+{
+    const size_t limit = longest_line();
+    size_t lineno = 1;
+    for (const char *line = text;; ++lineno) {
+        const char *nl = strchr(line, '\n');
+        size_t len = nl != NULL ? (size_t)(nl - line) : strlen(line);
+        if (len > 0u && line[len - 1u] == '\r') {
+            --len;
+        }
+        if (len > limit) {
+            set_err(err, err_len,
+                    "%s:%zu: line is %zu characters long; the longest line the INI parser reads whole "
+                    "is %zu characters",
+                    name, lineno, len, limit);
+            return -EINVAL;
+        }
+        if (nl == NULL) {
+            return 0;
+        }
+        line = nl + 1;
+    }
+}
+
+/* inih's reader (fgets-like): hands inih one line at a time and counts the
+ * lines, so that on_key knows the line it is called for. Lines fit in the
+ * buffer (check_line_lengths), so a read is always a whole line. */
+static char *read_line(char *str, int num, void *stream)
+{
+    parse_ctx *ctx = stream;
+    if (*ctx->next == '\0' || num < 2) {
+        return NULL;
+    }
+    const size_t cap = (size_t)num - 1u;
+    size_t n = 0;
+    while (n < cap && ctx->next[n] != '\0') {
+        if (ctx->next[n++] == '\n') {
+            break;
+        }
+    }
+    memcpy(str, ctx->next, n);
+    str[n] = '\0';
+    ctx->next += n;
+    ++ctx->lineno;
+    return str;
+}
+
+/* The message for a line inih could not parse (line lineno of text). */
+static void malformed(const char *text, int lineno, const char *name, char *err, size_t err_len)
+{
+    const char *line = text;
+    for (int i = 1; i < lineno && line != NULL; ++i) {
+        line = strchr(line, '\n');
+        line = line != NULL ? line + 1 : NULL;
+    }
+    if (line != NULL && lineno == 1 && strncmp(line, "\xEF\xBB\xBF", 3) == 0) {
+        line += 3; /* UTF-8 byte order mark, skipped by inih */
+    }
+    while (line != NULL && (*line == ' ' || *line == '\t')) {
+        ++line;
+    }
+    if (line != NULL && *line == '[') {
+        const int len = (int)strcspn(line, "\r\n");
+        set_err(err, err_len, "%s:%d: section header '%.*s' lacks its closing ']'", name, lineno,
+                len > 64 ? 64 : len, line);
+        return;
+    }
+    set_err(err, err_len, "%s:%d: malformed line (expected 'key = value' or '[section]')", name,
+            lineno);
+}
+
 int wmr_config_parse(const char *text, const char *name, wmr_params *out, char *err, size_t err_len)
 {
+    if (check_line_lengths(text, name, err, err_len) != 0) {
+        return -EINVAL;
+    }
     static parse_ctx ctx_storage; /* large; parsing is not reentrant-critical, see below */
     parse_ctx *ctx = &ctx_storage;
     /* A static context keeps the stack small on the robot; configuration is
      * parsed once, before the loop starts, from one thread. */
     memset(ctx, 0, sizeof *ctx);
     wmr_config_defaults(&ctx->work);
-    const int line = ini_parse_string(text, on_key, ctx);
+    ctx->next = text;
+    /* inih returns the first line in error: a line it could not parse, or
+     * the line on_key failed on (err_line), whichever comes first. */
+    const int line = ini_parse_stream(read_line, ctx, on_key, ctx);
     if (line != 0 || ctx->failed) {
-        if (ctx->msg[0] != '\0') {
-            set_err(err, err_len, "%s:%d: %s", name, line, ctx->msg);
+        if (ctx->failed && (line == 0 || line == ctx->err_line)) {
+            set_err(err, err_len, "%s:%d: %s", name, ctx->err_line, ctx->msg);
         } else {
-            set_err(err, err_len, "%s:%d: malformed line (expected 'key = value' or '[section]')",
-                    name, line);
+            malformed(text, line, name, err, err_len);
         }
         return -EINVAL;
     }
