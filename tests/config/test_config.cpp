@@ -6,6 +6,8 @@
 #include <cstring>
 #include <string>
 
+#include <sys/stat.h>
+
 extern "C" {
 #include "wmr/config.h"
 }
@@ -236,4 +238,72 @@ TEST(Config, LongLineInAFileNamesTheFile)
     EXPECT_NE(std::string(err).find(path + ":2: line is 214 characters long"), std::string::npos) << err;
     EXPECT_DOUBLE_EQ(30.0, p.robot.tau_max_nm);
     std::remove(path.c_str());
+}
+
+// Messages that say what is wrong (wmr/config.h).
+TEST(Config, DirectoryIsNotAConfiguration)
+{
+    const std::string dir = ::testing::TempDir();
+    wmr_params p{};
+    char err[WMR_ERR_LEN] = {0};
+    EXPECT_EQ(-EISDIR, wmr_config_load(dir.c_str(), &p, err, sizeof err));
+    EXPECT_EQ(dir + ": is a directory, not a configuration file", std::string(err));
+}
+
+TEST(Config, FifoAndDeviceAreRefusedWithoutBlocking)
+{
+    const std::string fifo = ::testing::TempDir() + "wmr_config_fifo.ini";
+    std::remove(fifo.c_str());
+    ASSERT_EQ(0, mkfifo(fifo.c_str(), 0600)) << std::strerror(errno);
+    wmr_params p{};
+    char err[WMR_ERR_LEN] = {0};
+    // No writer: a blocking open would hang here (ctest's timeout would fail it).
+    EXPECT_EQ(-EINVAL, wmr_config_load(fifo.c_str(), &p, err, sizeof err));
+    EXPECT_EQ(fifo + ": not a regular file (a FIFO): not a configuration file", std::string(err));
+    std::remove(fifo.c_str());
+    EXPECT_EQ(-EINVAL, wmr_config_load("/dev/null", &p, err, sizeof err));
+    EXPECT_EQ("/dev/null: not a regular file (a character device): not a configuration file", std::string(err));
+}
+
+TEST(Config, SectionHeaderWithoutBracket)
+{
+    const Parsed p = parse("; gains\n[control\nkp_1_s2 = 16\n");
+    EXPECT_EQ(-EINVAL, p.rc);
+    EXPECT_EQ("t.ini:2: section header '[control' lacks its closing ']'", p.err);
+    EXPECT_TRUE(untouched(p.params));
+}
+
+TEST(Config, KeyBeforeAnySection)
+{
+    const Parsed p = parse("kp_1_s2 = 16\n");
+    EXPECT_EQ("t.ini:1: key 'kp_1_s2' before any [section]", p.err);
+}
+
+TEST(Config, MalformedLineBeforeABadKeyIsTheErrorReported)
+{
+    // inih goes on after a malformed line; the bad key on line 3 must not be
+    // reported with line 2's number.
+    const Parsed p = parse("[robot]\ngear_ratio 4\nwheel_radius = 0.18\n");
+    EXPECT_EQ("t.ini:2: malformed line (expected 'key = value' or '[section]')", p.err);
+}
+
+TEST(Config, RateIsAWholeNumberOfHz)
+{
+    const Parsed p = parse("[loop]\n\nrate_hz = 1000.5\n");
+    EXPECT_EQ(-EINVAL, p.rc);
+    EXPECT_EQ("t.ini:3: [loop] rate_hz = '1000.5': not a whole number of Hz", p.err);
+    EXPECT_TRUE(untouched(p.params));
+    const Parsed ok = parse("[loop]\nrate_hz = 250.0\n");
+    EXPECT_EQ(0, ok.rc) << ok.err;
+    EXPECT_DOUBLE_EQ(250.0, ok.params.loop.rate_hz);
+}
+
+TEST(Config, ShippedAndTestConfigsPass)
+{
+    for (const char *name : {"default.ini", "fast.ini", "load20.ini"}) {
+        wmr_params p{};
+        char err[WMR_ERR_LEN] = {0};
+        const std::string path = std::string(WMR_CONFIG_DIR) + "/" + name;
+        EXPECT_EQ(0, wmr_config_load(path.c_str(), &p, err, sizeof err)) << err;
+    }
 }

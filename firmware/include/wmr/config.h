@@ -38,7 +38,10 @@ void wmr_config_defaults(wmr_params *out);
  * Returns 0, or -EINVAL with a message in err[0..err_len). */
 int wmr_config_parse(const char *text, const char *name, wmr_params *out, char *err, size_t err_len);
 
-/* Read and parse a file. Returns 0, -ENOENT/-EIO (cannot read), or -EINVAL. */
+/* Read and parse a file. Only a regular file is read: a directory gives
+ * -EISDIR ("is a directory"), a FIFO, device or socket -EINVAL ("not a
+ * regular file"), without blocking on a FIFO that has no writer. Returns 0,
+ * -ENOENT/-EIO (cannot open or read), -EISDIR or -EINVAL. */
 int wmr_config_load(const char *path, wmr_params *out, char *err, size_t err_len);
 
 /* Check the cross-field rules (e.g. tau_min < 0 < tau_max). Used by the

@@ -2,17 +2,23 @@
  * Robot configuration files: INI text parsed with inih (Debian's libinih),
  * one table of keys with unit, range and place in wmr_params.
  */
+#define _POSIX_C_SOURCE 200809L /* open, fstat */
+
 #include "wmr/config.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <ini.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
-typedef enum key_type { KEY_DOUBLE, KEY_I32, KEY_U8, KEY_U16, KEY_SCALING, KEY_DRIVE_MODE } key_type;
+/* KEY_WHOLE: a double that must hold a whole number (of its unit). */
+typedef enum key_type { KEY_DOUBLE, KEY_WHOLE, KEY_I32, KEY_U8, KEY_U16, KEY_SCALING, KEY_DRIVE_MODE } key_type;
 
 typedef struct key_def {
     const char *section;
@@ -79,7 +85,8 @@ static const key_def KEYS[] = {
     {"drive", "tpdo_timeout_cycles", KEY_U16, P(drive.tpdo_timeout_cycles), 1, 1000, "cycles"},
     {"drive", "motor_sign_right", KEY_I32, P(drive.motor_sign[0]), -1, 1, "+1|-1"},
     {"drive", "motor_sign_left", KEY_I32, P(drive.motor_sign[1]), -1, 1, "+1|-1"},
-    {"loop", "rate_hz", KEY_DOUBLE, P(loop.rate_hz), 10.0, 20000.0, "Hz"},
+    /* whole Hz: config/default.ini, [loop] */
+    {"loop", "rate_hz", KEY_WHOLE, P(loop.rate_hz), 10.0, 20000.0, "Hz"},
     {"loop", "rt_priority", KEY_I32, P(loop.rt_priority), 1, 99, "-"},
     {"loop", "log_rate_hz", KEY_DOUBLE, P(loop.log_rate_hz), 0.1, 20000.0, "Hz"},
     {"loop", "status_rate_hz", KEY_DOUBLE, P(loop.status_rate_hz), 0.1, 1000.0, "Hz"},
@@ -218,7 +225,8 @@ static void store(const key_def *k, wmr_params *p, double v)
 {
     unsigned char *base = (unsigned char *)p + k->offset;
     switch (k->type) {
-    case KEY_DOUBLE: memcpy(base, &v, sizeof v); break;
+    case KEY_DOUBLE:
+    case KEY_WHOLE: memcpy(base, &v, sizeof v); break;
     case KEY_I32: {
         const int32_t i = (int32_t)v;
         memcpy(base, &i, sizeof i);
@@ -292,9 +300,14 @@ static int on_key(void *user, const char *section, const char *name, const char 
                 value, k->unit);
         return 0;
     }
-    if (k->type != KEY_DOUBLE && k->type != KEY_SCALING && k->type != KEY_DRIVE_MODE &&
-        (v < floor(v) || v > floor(v))) {
-        set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = '%s': not an integer", section, name, value);
+    const int integral = k->type == KEY_I32 || k->type == KEY_U8 || k->type == KEY_U16;
+    if ((integral || k->type == KEY_WHOLE) && (v < floor(v) || v > floor(v))) {
+        if (integral) {
+            set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = '%s': not an integer", section, name, value);
+        } else {
+            set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = '%s': not a whole number of %s", section, name,
+                    value, k->unit);
+        }
         return 0;
     }
     if (v < k->min || v > k->max) {
@@ -460,23 +473,80 @@ int wmr_config_parse(const char *text, const char *name, wmr_params *out, char *
     return 0;
 }
 
+static const char *file_kind(mode_t mode)
+{
+    if (S_ISFIFO(mode)) {
+        return "a FIFO";
+    }
+    if (S_ISCHR(mode)) {
+        return "a character device";
+    }
+    if (S_ISBLK(mode)) {
+        return "a block device";
+    }
+    if (S_ISSOCK(mode)) {
+        return "a socket";
+    }
+    return "not a file";
+}
+
+/* Reads up to cap bytes; returns the count or -errno. */
+static ssize_t read_all(int fd, char *buf, size_t cap)
+{
+    size_t n = 0;
+    while (n < cap) {
+        const ssize_t r = read(fd, buf + n, cap - n);
+        if (r < 0 && errno == EINTR) {
+            continue;
+        }
+        if (r < 0) {
+            return -errno;
+        }
+        if (r == 0) {
+            break;
+        }
+        n += (size_t)r;
+    }
+    return (ssize_t)n;
+}
+
 int wmr_config_load(const char *path, wmr_params *out, char *err, size_t err_len)
 {
-    FILE *f = fopen(path, "rb");
-    if (f == NULL) {
+    /* O_NONBLOCK: a FIFO without a writer must not block the open; it is
+     * refused below like any file that is not a regular one. */
+    const int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) {
         const int e = errno;
         set_err(err, err_len, "%s: cannot open configuration: %s", path, strerror(e));
         return e == ENOENT ? -ENOENT : -EIO;
     }
-    enum { MAX_CONFIG_BYTES = 1 << 20 };
-    static char text[MAX_CONFIG_BYTES + 1];
-    const size_t n = fread(text, 1, MAX_CONFIG_BYTES + 1, f);
-    const int read_error = ferror(f);
-    (void)fclose(f);
-    if (read_error) {
-        set_err(err, err_len, "%s: read error", path);
+    struct stat st;
+    if (fstat(fd, &st) != 0) {
+        const int e = errno;
+        (void)close(fd);
+        set_err(err, err_len, "%s: cannot stat configuration: %s", path, strerror(e));
         return -EIO;
     }
+    if (S_ISDIR(st.st_mode)) {
+        (void)close(fd);
+        set_err(err, err_len, "%s: is a directory, not a configuration file", path);
+        return -EISDIR;
+    }
+    if (!S_ISREG(st.st_mode)) {
+        (void)close(fd);
+        set_err(err, err_len, "%s: not a regular file (%s): not a configuration file", path,
+                file_kind(st.st_mode));
+        return -EINVAL;
+    }
+    enum { MAX_CONFIG_BYTES = 1 << 20 };
+    static char text[MAX_CONFIG_BYTES + 1];
+    const ssize_t got = read_all(fd, text, MAX_CONFIG_BYTES + 1);
+    (void)close(fd);
+    if (got < 0) {
+        set_err(err, err_len, "%s: read error: %s", path, strerror((int)-got));
+        return -EIO;
+    }
+    const size_t n = (size_t)got;
     if (n > MAX_CONFIG_BYTES) {
         set_err(err, err_len, "%s: larger than %d bytes: not a configuration file", path,
                 MAX_CONFIG_BYTES);
@@ -513,7 +583,8 @@ int wmr_config_format(const wmr_params *p, char *buf, size_t buf_len)
         const unsigned char *base = (const unsigned char *)p + k->offset;
         char value[64];
         switch (k->type) {
-        case KEY_DOUBLE: {
+        case KEY_DOUBLE:
+        case KEY_WHOLE: {
             double v;
             memcpy(&v, base, sizeof v);
             (void)snprintf(value, sizeof value, "%.17g", v);
