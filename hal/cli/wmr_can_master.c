@@ -17,12 +17,18 @@
  *   summary {json}
  * Exit status: 0 all cycles ran without a fault; 3 a fault was reported (the
  * master then keeps cycling --after-fault cycles, default 50, sending quick
- * stop, and stops the drives); 1 start failed; 2 usage.
+ * stop, and stops the drives); 1 start failed; 2 usage (a bad option or
+ * number: the message names the option, the value and what is expected) or a
+ * bad configuration. --help prints the usage and exits 0. The arguments and
+ * the configuration are checked before the CAN socket is opened.
+ *   N: a whole number in [0, 2147483647]; D: a number in (0, 10000] ms.
  */
 #define _GNU_SOURCE 1
 #include <errno.h>
 #include <inttypes.h>
 #include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -55,14 +61,64 @@ static void sleep_until(int64_t t)
     }
 }
 
-static void usage(const char *msg)
+#define USAGE                                                                                       \
+    "usage: wmr-can-master --iface IFACE --config FILE [--cycles N] [--free-run] [--torque R,L]\n"  \
+    "                      [--after-fault N] [--deadline-ms D]\n"
+
+/* A usage error: the message, the usage line, exit status 2. */
+static void usage(const char *fmt, ...) __attribute__((format(printf, 1, 2), noreturn));
+static void usage(const char *fmt, ...)
 {
-    fprintf(stderr,
-            "wmr-can-master: %s\n"
-            "usage: wmr-can-master --iface IFACE --config FILE [--cycles N] [--free-run] [--torque R,L]\n"
-            "                      [--after-fault N] [--deadline-ms D]\n",
-            msg);
+    va_list ap;
+    va_start(ap, fmt);
+    fputs("wmr-can-master: ", stderr);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fputs("\n" USAGE, stderr);
     exit(2);
+}
+
+/* The whole of v as a decimal integer in [lo, hi], or a usage error that
+ * names the option, the value and the range. */
+static long parse_long(const char *opt, const char *v, long lo, long hi)
+{
+    char *end = NULL;
+    errno = 0;
+    const long x = strtol(v, &end, 10);
+    if (end == v || *end != '\0' || errno == ERANGE || x < lo || x > hi) {
+        usage("%s '%s': expected a whole number in [%ld, %ld]", opt, v, lo, hi);
+    }
+    return x;
+}
+
+/* The whole of v as a finite number in (lo, hi]. */
+static double parse_double_open_low(const char *opt, const char *v, double lo, double hi)
+{
+    char *end = NULL;
+    errno = 0;
+    const double x = strtod(v, &end);
+    if (end == v || *end != '\0' || errno == ERANGE || !isfinite(x) || !(x > lo && x <= hi)) {
+        usage("%s '%s': expected a number in (%g, %g]", opt, v, lo, hi);
+    }
+    return x;
+}
+
+/* --torque R,L: two finite numbers (strtod, not sscanf: an out-of-range
+ * number is reported, not undefined). */
+static void parse_torque(const char *v, double torque_nm[2])
+{
+    char *end = NULL;
+    const char *left = NULL;
+    errno = 0;
+    torque_nm[0] = strtod(v, &end);
+    if (end != v && *end == ',') {
+        left = end + 1;
+        torque_nm[1] = strtod(left, &end);
+    }
+    if (left == NULL || end == left || *end != '\0' || errno == ERANGE || !isfinite(torque_nm[0]) ||
+        !isfinite(torque_nm[1])) {
+        usage("--torque '%s': expected R,L: two numbers in N m", v);
+    }
 }
 
 int main(int argc, char **argv)
@@ -93,46 +149,38 @@ int main(int argc, char **argv)
     memset(&fb, 0, sizeof fb); /* the summary prints it even when no cycle ran */
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i];
-        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
+        const char *v = NULL;
+        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+            fputs(USAGE, stdout);
+            return 0;
+        }
         if (strcmp(a, "--free-run") == 0) {
             free_run = 1;
             continue;
         }
-        if (v == NULL) {
-            usage("option needs a value");
+        if (strcmp(a, "--iface") != 0 && strcmp(a, "--config") != 0 && strcmp(a, "--cycles") != 0 &&
+            strcmp(a, "--deadline-ms") != 0 && strcmp(a, "--after-fault") != 0 && strcmp(a, "--torque") != 0) {
+            usage("unknown option '%s'", a);
         }
-        ++i;
+        if (i + 1 >= argc) {
+            usage("%s needs a value", a);
+        }
+        v = argv[++i];
         if (strcmp(a, "--iface") == 0) {
             iface = v;
         } else if (strcmp(a, "--config") == 0) {
             config = v;
         } else if (strcmp(a, "--cycles") == 0) {
-            cycles = strtol(v, NULL, 0);
+            cycles = parse_long(a, v, 0, INT32_MAX);
         } else if (strcmp(a, "--deadline-ms") == 0) {
-            deadline_ms = strtod(v, NULL);
-            if (!(deadline_ms > 0.0 && deadline_ms <= 10000.0)) {
-                usage("--deadline-ms wants 0 < D <= 10000");
-            }
+            deadline_ms = parse_double_open_low(a, v, 0.0, 10000.0);
         } else if (strcmp(a, "--after-fault") == 0) {
-            after_fault = strtol(v, NULL, 0);
-        } else if (strcmp(a, "--torque") == 0) {
-            /* strtod, not sscanf: an out-of-range number is reported (HUGE_VAL), not undefined */
-            char *end = NULL;
-            const char *left = NULL;
-            torque[0] = strtod(v, &end);
-            if (end == v || *end != ',') {
-                usage("--torque wants R,L in N m");
-            }
-            left = end + 1;
-            torque[1] = strtod(left, &end);
-            if (end == left || *end != '\0' || !isfinite(torque[0]) || !isfinite(torque[1])) {
-                usage("--torque wants R,L in N m");
-            }
+            after_fault = parse_long(a, v, 0, INT32_MAX);
         } else {
-            usage("unknown option");
+            parse_torque(v, torque);
         }
     }
-    if (iface == NULL || config == NULL || cycles < 0) {
+    if (iface == NULL || config == NULL) {
         usage("--iface and --config are required");
     }
     if (wmr_config_load(config, &p, err, sizeof err) != 0) {

@@ -28,7 +28,9 @@
 // reported position from T on (a jump no wheel could make). Heartbeats are always on the wall clock (CLOCK_MONOTONIC).
 // Exit: --duration seconds of wall time, SIGINT/SIGTERM, or with --exit-on-stop
 // once both drives have left NMT Operational after having been in it. A JSON
-// summary goes to stdout (and to --summary FILE).
+// summary goes to stdout (and to --summary FILE). --help prints the usage (exit
+// 0); a bad option or number exits 2 before any socket is opened (docs/can.md,
+// "Command lines").
 #include <fcntl.h>
 #include <net/if.h>
 #include <poll.h>
@@ -44,6 +46,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
@@ -88,25 +91,69 @@ struct Options {
     uint64_t seed = 1;
     double duration_s = 0.0; // 0: no limit
     bool exit_on_stop = false;
-    long rated_override_mnm = -1;
+    long long rated_override_mnm = -1; // -1: [drive] rated_torque_nm
     std::string summary;
     std::string plant_config;
     std::vector<Injection> inject;
     wmr::sim::PlantOptions plant;
 };
 
+const char kUsage[] =
+    "usage: wmr-sim-drives --iface IFACE --config FILE [--lockstep | --realtime] [--seed N]\n"
+    "         [--duration S] [--exit-on-stop] [--heartbeat-stop D:T] [--fault D:T[:CODE]]\n"
+    "         [--drop-tpdo D:T:K] [--delay-tpdo D:T:K[:N]] [--late-tpdo D:T] [--dup-tpdo D:T:N]\n"
+    "         [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS] [--rated-torque-mnm V] [--summary FILE]\n"
+    "         [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]\n"
+    "         [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT] [--uncertainty-random]\n";
+
+// A usage error: the message, one usage line, exit status 2.
 [[noreturn]] void usage(const char *msg)
 {
     std::fprintf(stderr,
                  "wmr-sim-drives: %s\n"
-                 "usage: wmr-sim-drives --iface IFACE --config FILE [--lockstep | --realtime] [--seed N]\n"
-                 "         [--duration S] [--exit-on-stop] [--heartbeat-stop D:T] [--fault D:T[:CODE]]\n"
-                 "         [--drop-tpdo D:T:K] [--delay-tpdo D:T:K[:N]] [--late-tpdo D:T] [--dup-tpdo D:T:N]\n"
-                 "         [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS] [--rated-torque-mnm V] [--summary FILE]\n"
-                 "         [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]\n"
-                 "         [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT] [--uncertainty-random]\n",
+                 "usage: wmr-sim-drives --iface IFACE --config FILE [OPTION...] (--help lists the options)\n",
                  msg);
     std::exit(2);
+}
+
+// Numbers of the command line: the whole value, in range, or a usage error
+// that names the option, the value and what is expected.
+[[noreturn]] void bad_value(const std::string &opt, const std::string &v, const std::string &expected)
+{
+    usage((opt + " '" + v + "': expected " + expected).c_str());
+}
+
+unsigned long long parse_whole(const std::string &opt, const std::string &v, unsigned long long lo,
+                               unsigned long long hi)
+{
+    const std::string expected = "a whole number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+    const char *s = v.c_str();
+    while (*s == ' ' || *s == '\t') {
+        ++s;
+    }
+    if (*s == '-' || *s == '+') { // strtoull would wrap a negative number
+        bad_value(opt, v, expected);
+    }
+    char *end = nullptr;
+    errno = 0;
+    const unsigned long long x = std::strtoull(s, &end, 10);
+    if (end == s || *end != '\0' || errno == ERANGE || x < lo || x > hi) {
+        bad_value(opt, v, expected);
+    }
+    return x;
+}
+
+// A finite number; false if v is not one (the caller checks the range).
+bool parse_real(const std::string &v, double *out)
+{
+    char *end = nullptr;
+    errno = 0;
+    const double x = std::strtod(v.c_str(), &end);
+    if (end == v.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(x)) {
+        return false;
+    }
+    *out = x;
+    return true;
 }
 
 Injection parse_injection(Injection::Kind kind, const std::string &opt, const std::string &v)
@@ -165,6 +212,10 @@ Options parse(int argc, char **argv)
     Options o;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
+        if (a == "--help" || a == "-h") {
+            std::fputs(kUsage, stdout);
+            std::exit(0);
+        }
         auto val = [&]() -> std::string {
             if (i + 1 >= argc) {
                 usage((a + " needs a value").c_str());
@@ -180,7 +231,7 @@ Options parse(int argc, char **argv)
         } else if (a == "--realtime") {
             o.lockstep = false;
         } else if (a == "--seed") {
-            o.seed = std::strtoull(val().c_str(), nullptr, 0);
+            o.seed = parse_whole(a, val(), 0, UINT64_MAX);
         } else if (a == "--plant-config") {
             o.plant_config = val();
         } else if (a == "--start-pose") {
@@ -194,7 +245,8 @@ Options parse(int argc, char **argv)
             o.plant.initial_pose.y_m = y;
             o.plant.initial_pose.theta_rad = th * 3.14159265358979323846 / 180.0;
         } else if (a == "--substeps") {
-            o.plant.substeps = static_cast<int>(std::strtol(val().c_str(), nullptr, 10)); // = atoi, defined on overflow
+            // the range of wmr::sim::Plant::validate, named here with the option
+            o.plant.substeps = static_cast<int>(parse_whole(a, val(), 1, 10000));
         } else if (a == "--noise") {
             const std::string v = val();
             if (v == "off") {
@@ -204,24 +256,33 @@ Options parse(int argc, char **argv)
                 o.plant.velocity_noise_rad_s = 0.01; // wmr-sil's default noise (docs/experiments.md)
                 o.plant.encoder_noise_counts = 1.0;
             } else {
+                const std::string::size_type comma = v.find(',');
                 double vel = 0, enc = 0;
-                const int n = std::sscanf(v.c_str(), "%lf,%lf", &vel, &enc); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
-                if (n < 1) {
-                    usage(("--noise wants off, default or VEL_RAD_S[,ENC_COUNTS], got '" + v + "'").c_str());
+                if (!parse_real(v.substr(0, comma), &vel) ||
+                    (comma != std::string::npos && !parse_real(v.substr(comma + 1), &enc)) || vel < 0.0 || enc < 0.0) {
+                    bad_value(a, v, "off, default or VEL_RAD_S[,ENC_COUNTS] (numbers >= 0)");
                 }
                 o.plant.velocity_noise_rad_s = vel;
-                o.plant.encoder_noise_counts = n == 2 ? enc : 0.0;
+                o.plant.encoder_noise_counts = enc;
             }
         } else if (a == "--uncertainty") {
-            o.plant.uncertainty_percent = std::strtod(val().c_str(), nullptr); // = atof, defined on overflow
+            // the range of wmr::sim::Plant::validate, named here with the option
+            const std::string v = val();
+            if (!parse_real(v, &o.plant.uncertainty_percent) || !(o.plant.uncertainty_percent > -50.0) ||
+                !(o.plant.uncertainty_percent < 100.0)) {
+                bad_value(a, v, "a number in (-50, 100) %");
+            }
         } else if (a == "--uncertainty-random") {
             o.plant.random_uncertainty_signs = true;
         } else if (a == "--duration") {
-            o.duration_s = std::strtod(val().c_str(), nullptr);
+            const std::string v = val();
+            if (!parse_real(v, &o.duration_s) || o.duration_s < 0.0 || o.duration_s > 1e7) {
+                bad_value(a, v, "a number in [0, 1e+07] s");
+            }
         } else if (a == "--exit-on-stop") {
             o.exit_on_stop = true;
         } else if (a == "--rated-torque-mnm") {
-            o.rated_override_mnm = std::strtol(val().c_str(), nullptr, 10);
+            o.rated_override_mnm = static_cast<long long>(parse_whole(a, val(), 0, UINT32_MAX)); // 0x6076, UNSIGNED32
         } else if (a == "--summary") {
             o.summary = val();
         } else if (a == "--heartbeat-stop") {

@@ -36,3 +36,12 @@ if(TARGET wmr_hal_socketcan AND TARGET wmr-sim-drives)
   add_dependencies(bench_can_roundtrip wmr-sim-drives)
   wmr_warnings(bench_can_roundtrip)
 endif()
+
+# The command lines of the two drive tools (no SocketCAN needed: arguments are
+# checked before a socket is opened).
+if(TARGET wmr-sim-drives AND TARGET wmr-can-master)
+  wmr_add_gtest(test_drive_tools_cli SOURCES test_drive_tools_cli.cpp LABELS hal)
+  target_compile_definitions(test_drive_tools_cli PRIVATE WMR_SIM_DRIVES_EXE="$<TARGET_FILE:wmr-sim-drives>"
+                             WMR_CAN_MASTER_EXE="$<TARGET_FILE:wmr-can-master>")
+  add_dependencies(test_drive_tools_cli wmr-sim-drives wmr-can-master)
+endif()
