@@ -156,54 +156,89 @@ bool parse_real(const std::string &v, double *out)
     return true;
 }
 
+// v cut at each sep ("a::b" gives "a", "", "b").
+std::vector<std::string> split(const std::string &v, char sep)
+{
+    std::vector<std::string> out;
+    std::string::size_type from = 0;
+    for (;;) {
+        const std::string::size_type at = v.find(sep, from);
+        out.push_back(v.substr(from, at == std::string::npos ? std::string::npos : at - from));
+        if (at == std::string::npos) {
+            return out;
+        }
+        from = at + 1;
+    }
+}
+
+// The whole of v as an integer (in base) in [lo, hi]; false if it is not one.
+bool to_int(const std::string &v, long long lo, long long hi, int base, long long *out)
+{
+    char *end = nullptr;
+    errno = 0;
+    const long long x = std::strtoll(v.c_str(), &end, base);
+    if (end == v.c_str() || *end != '\0' || errno == ERANGE || x < lo || x > hi) {
+        return false;
+    }
+    *out = x;
+    return true;
+}
+
+const char *injection_form(Injection::Kind kind)
+{
+    switch (kind) {
+    case Injection::DropTpdo:
+    case Injection::DupTpdo:
+    case Injection::ReverseTpdo: return "D:T:K (drive 0|1, plant time >= 0 s, cycles in [1, 4294967295])";
+    case Injection::DelayTpdo:
+        return "D:T:K[:N] (drive 0|1, plant time >= 0 s, delay in [1, 1000] cycles, N in [1, 100000] SYNCs)";
+    case Injection::EncoderJump: return "D:T:COUNTS (drive 0|1, plant time >= 0 s, COUNTS != 0, |COUNTS| <= 1e9)";
+    case Injection::Fault: return "D:T[:CODE] (drive 0|1, plant time >= 0 s, CODE hex in [1, FFFF])";
+    case Injection::HeartbeatStop:
+    case Injection::LateTpdo: break;
+    }
+    return "D:T (drive 0|1, plant time >= 0 s)";
+}
+
+// D:T[:...] of the fault injections; each field read whole and range-checked.
 Injection parse_injection(Injection::Kind kind, const std::string &opt, const std::string &v)
 {
-    Injection in{kind};
-    unsigned d = 0;
+    const std::vector<std::string> f = split(v, ':');
+    const size_t n = f.size();
+    long long d = 0;
+    long long a = 0;
+    long long cnt = 1;
     double t = 0.0;
-    unsigned long a = 0;
-    char extra = 0;
-    int n = 0;
-    if (kind == Injection::DropTpdo || kind == Injection::DupTpdo || kind == Injection::ReverseTpdo) {
-        n = std::sscanf(v.c_str(), "%u:%lf:%lu%c", &d, &t, &a, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
-        if (n != 3 || a == 0) {
-            usage((opt + " wants D:T:K (drive 0|1, plant time s, cycles >= 1), got '" + v + "'").c_str());
-        }
-    } else if (kind == Injection::DelayTpdo) {
-        unsigned long cnt = 1;
-        n = std::sscanf(v.c_str(), "%u:%lf:%lu:%lu%c", &d, &t, &a, &cnt, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
-        if ((n != 3 && n != 4) || a == 0 || a > 1000 || cnt == 0 || cnt > 100000) {
-            usage((opt + " wants D:T:K[:N] (drive 0|1, plant time s, delay 1..1000 cycles, N >= 1 SYNCs), got '" +
-                   v + "'")
-                      .c_str());
-        }
-        in.count = static_cast<uint32_t>(cnt);
-    } else if (kind == Injection::EncoderJump) {
-        long j = 0;
-        n = std::sscanf(v.c_str(), "%u:%lf:%ld%c", &d, &t, &j, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
-        if (n != 3 || j == 0 || j > 1000000000L || j < -1000000000L) {
-            usage((opt + " wants D:T:COUNTS (COUNTS != 0, |COUNTS| <= 1e9), got '" + v + "'").c_str());
-        }
-        in.jump_counts = static_cast<int32_t>(j);
-    } else if (kind == Injection::Fault) {
-        n = std::sscanf(v.c_str(), "%u:%lf:%lx%c", &d, &t, &a, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
-        if (n == 2) {
-            a = 0x2310; // continuous over-current, device output side
-        } else if (n != 3 || a == 0 || a > 0xFFFF) {
-            usage((opt + " wants D:T[:CODE] (CODE hex 1..FFFF), got '" + v + "'").c_str());
-        }
-    } else {
-        n = std::sscanf(v.c_str(), "%u:%lf%c", &d, &t, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
-        if (n != 2) {
-            usage((opt + " wants D:T, got '" + v + "'").c_str());
-        }
+    bool ok = n >= 2 && to_int(f[0], 0, 1, 10, &d) && parse_real(f[1], &t) && t >= 0.0;
+    switch (kind) {
+    case Injection::DropTpdo:
+    case Injection::DupTpdo:
+    case Injection::ReverseTpdo: ok = ok && n == 3 && to_int(f[2], 1, UINT32_MAX, 10, &a); break;
+    case Injection::DelayTpdo:
+        ok = ok && (n == 3 || n == 4) && to_int(f[2], 1, 1000, 10, &a) && (n == 3 || to_int(f[3], 1, 100000, 10, &cnt));
+        break;
+    case Injection::EncoderJump:
+        ok = ok && n == 3 && to_int(f[2], -1000000000LL, 1000000000LL, 10, &a) && a != 0;
+        break;
+    case Injection::Fault:
+        a = 0x2310; // continuous over-current, device output side
+        ok = ok && (n == 2 || (n == 3 && to_int(f[2], 1, 0xFFFF, 16, &a)));
+        break;
+    case Injection::HeartbeatStop:
+    case Injection::LateTpdo: ok = ok && n == 2; break;
     }
-    if (d > 1 || !(t >= 0.0)) {
-        usage((opt + ": drive must be 0 or 1 and T >= 0, got '" + v + "'").c_str());
+    if (!ok) {
+        bad_value(opt, v, injection_form(kind));
     }
-    in.drive = d;
+    Injection in{kind};
+    in.drive = static_cast<unsigned>(d);
     in.t_s = t;
-    in.arg = static_cast<uint32_t>(a);
+    if (kind == Injection::EncoderJump) {
+        in.jump_counts = static_cast<int32_t>(a);
+    } else {
+        in.arg = static_cast<uint32_t>(a);
+    }
+    in.count = static_cast<uint32_t>(cnt);
     return in;
 }
 
@@ -236,10 +271,10 @@ Options parse(int argc, char **argv)
             o.plant_config = val();
         } else if (a == "--start-pose") {
             const std::string v = val();
+            const std::vector<std::string> f = split(v, ',');
             double x = 0, y = 0, th = 0;
-            char extra = 0;
-            if (std::sscanf(v.c_str(), "%lf,%lf,%lf%c", &x, &y, &th, &extra) != 3) { // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
-                usage(("--start-pose wants X,Y,THETA_DEG, got '" + v + "'").c_str());
+            if (f.size() != 3 || !parse_real(f[0], &x) || !parse_real(f[1], &y) || !parse_real(f[2], &th)) {
+                bad_value(a, v, "X,Y,THETA_DEG (three numbers: m, m, degrees)");
             }
             o.plant.initial_pose.x_m = x;
             o.plant.initial_pose.y_m = y;

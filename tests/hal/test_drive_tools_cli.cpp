@@ -146,3 +146,40 @@ TEST(DriveToolsCli, GoodNumbersGetPastTheArgumentsWithoutACanSocket)
     EXPECT_EQ(2, s.status) << s.out;
     EXPECT_TRUE(has(s, "/nonexistent.ini: cannot open configuration")) << s.out;
 }
+
+TEST(DriveToolsCli, SimDrivesRefusesBadInjections)
+{
+    const Tool &s = kTools[0];
+    const std::string dtk = "D:T:K (drive 0|1, plant time >= 0 s, cycles in [1, 4294967295])";
+    for (const char *v : {"1:0.2:-1", "1:0.2:0", "1:0.2:2x", "2:0.2:2", "1:-1:2", "1:nan:2", "1:0.2", "1:0.2:2:3"}) {
+        expect_refused(s, "--drop-tpdo", v, dtk);
+    }
+    expect_refused(s, "--dup-tpdo", "0:1:99999999999", dtk);
+    for (const char *v : {"0:1:0", "0:1:1001", "0:1:2:0", "0:1:2:-1"}) {
+        expect_refused(s, "--delay-tpdo", v,
+                       "D:T:K[:N] (drive 0|1, plant time >= 0 s, delay in [1, 1000] cycles, N in [1, 100000] SYNCs)");
+    }
+    for (const char *v : {"0:1:0", "0:1:1e3", "0:1:1000000001"}) {
+        expect_refused(s, "--encoder-jump", v, "D:T:COUNTS (drive 0|1, plant time >= 0 s, COUNTS != 0, |COUNTS| <= 1e9)");
+    }
+    for (const char *v : {"0:1:0", "0:1:10000", "0:1:xyz", "0:1:-1"}) {
+        expect_refused(s, "--fault", v, "D:T[:CODE] (drive 0|1, plant time >= 0 s, CODE hex in [1, FFFF])");
+    }
+    for (const char *v : {"0", "0:1x", "-1:1"}) {
+        expect_refused(s, "--heartbeat-stop", v, "D:T (drive 0|1, plant time >= 0 s)");
+    }
+    for (const char *v : {"0,0", "0,0,x", "0,0,0,", "nan,0,0", "1e999,0,0"}) {
+        expect_refused(s, "--start-pose", v, "X,Y,THETA_DEG (three numbers: m, m, degrees)");
+    }
+}
+
+TEST(DriveToolsCli, SimDrivesAcceptsGoodInjections)
+{
+    const CmdResult r = run(WMR_SIM_DRIVES_EXE,
+                            "--iface vcan0 --config /nonexistent.ini --drop-tpdo 1:0.2:2 --dup-tpdo 0:1:3 "
+                            "--delay-tpdo 0:1:2 --delay-tpdo 1:0.5:3:4 --encoder-jump 0:1:-500 --fault 1:0.3:3210 "
+                            "--fault 0:0.2 --heartbeat-stop 1:0.3 --late-tpdo 0:1 --reverse-tpdo 0:1:2 "
+                            "--start-pose 0,-1.5,90");
+    EXPECT_EQ(2, r.status) << r.out;
+    EXPECT_TRUE(has(r, "/nonexistent.ini: cannot open configuration")) << r.out;
+}
