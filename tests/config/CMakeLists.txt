@@ -1,4 +1,5 @@
 wmr_add_gtest(test_config SOURCES test_config.cpp LIBS wmr_io LABELS config)
+target_compile_definitions(test_config PRIVATE WMR_TESTS_DIR="${PROJECT_SOURCE_DIR}/tests")
 
 # The programs that read a configuration refuse a line too long for inih
 # (wmr/config.h) and a directory as --config, each with the loader's message.

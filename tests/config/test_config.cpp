@@ -4,7 +4,9 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <string>
+#include <vector>
 
 #include <sys/stat.h>
 
@@ -291,7 +293,8 @@ TEST(Config, RateIsAWholeNumberOfHz)
 {
     const Parsed p = parse("[loop]\n\nrate_hz = 1000.5\n");
     EXPECT_EQ(-EINVAL, p.rc);
-    EXPECT_EQ("t.ini:3: [loop] rate_hz = '1000.5': not a whole number of Hz", p.err);
+    EXPECT_EQ("t.ini:3: [loop] rate_hz = '1000.5': not a whole number of Hz (the loop rate is set in whole Hz: "
+              "config/default.ini)", p.err);
     EXPECT_TRUE(untouched(p.params));
     const Parsed ok = parse("[loop]\nrate_hz = 250.0\n");
     EXPECT_EQ(0, ok.rc) << ok.err;
@@ -300,10 +303,22 @@ TEST(Config, RateIsAWholeNumberOfHz)
 
 TEST(Config, ShippedAndTestConfigsPass)
 {
-    for (const char *name : {"default.ini", "fast.ini", "load20.ini"}) {
+    // config/*.ini and tests/**/*.ini, except the fuzz corpora and the bad
+    // files of tests/config/data.
+    std::vector<std::string> paths;
+    for (const char *dir : {WMR_CONFIG_DIR, WMR_TESTS_DIR}) {
+        for (const auto &e : std::filesystem::recursive_directory_iterator(dir)) {
+            const std::string path = e.path().string();
+            if (e.is_regular_file() && e.path().extension() == ".ini" && path.find("/corpus/") == std::string::npos &&
+                path.find("/tests/config/data/") == std::string::npos) {
+                paths.push_back(path);
+            }
+        }
+    }
+    EXPECT_GE(paths.size(), 4u);
+    for (const std::string &path : paths) {
         wmr_params p{};
         char err[WMR_ERR_LEN] = {0};
-        const std::string path = std::string(WMR_CONFIG_DIR) + "/" + name;
         EXPECT_EQ(0, wmr_config_load(path.c_str(), &p, err, sizeof err)) << err;
     }
 }

@@ -305,8 +305,10 @@ static int on_key(void *user, const char *section, const char *name, const char 
         if (integral) {
             set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = '%s': not an integer", section, name, value);
         } else {
-            set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = '%s': not a whole number of %s", section, name,
-                    value, k->unit);
+            set_err(ctx->msg, sizeof ctx->msg,
+                    "[%s] %s = '%s': not a whole number of %s (the loop rate is set in whole %s: "
+                    "config/default.ini)",
+                    section, name, value, k->unit, k->unit);
         }
         return 0;
     }
