@@ -4,7 +4,7 @@ target_compile_definitions(test_config PRIVATE WMR_TESTS_DIR="${PROJECT_SOURCE_D
 # The programs that read a configuration refuse a line too long for inih
 # (wmr/config.h) and a directory as --config, each with the loader's message.
 set(_long ${CMAKE_CURRENT_SOURCE_DIR}/data/long_comment.ini)
-set(_long_msg "long_comment.ini:4: line is 214 characters long; the longest line the INI parser reads whole is 197 characters")
+set(_long_msg "long_comment.ini:4: line is 214 bytes long; the longest line the INI parser reads whole is 197 bytes")
 set(_dir_msg "${CMAKE_CURRENT_SOURCE_DIR}/data: is a directory, not a configuration file")
 if(TARGET wmr-plan)
   add_test(NAME config_cli_plan_long_line

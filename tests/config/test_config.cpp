@@ -185,13 +185,12 @@ std::string comment_with_tail(size_t len, const std::string &tail)
 
 TEST(Config, LongCommentLineIsRefusedNotSplit)
 {
-    // 214 characters: inih would read the last 15, 'tau_max_nm = 25', as a key.
+    // 214 bytes: inih would read the last 15, 'tau_max_nm = 25', as a key.
     const std::string line = comment_with_tail(214, "tau_max_nm = 25");
     ASSERT_EQ(214u, line.size());
     const Parsed p = parse("[robot]\ngear_ratio = 4\n" + line + "\nwheel_radius_m = 0.2\n");
     EXPECT_EQ(-EINVAL, p.rc);
-    EXPECT_EQ("t.ini:3: line is 214 characters long; the longest line the INI parser reads whole is 197 "
-              "characters",
+    EXPECT_EQ("t.ini:3: line is 214 bytes long; the longest line the INI parser reads whole is 197 bytes",
               p.err);
     EXPECT_TRUE(untouched(p.params));
 }
@@ -201,13 +200,13 @@ TEST(Config, LongLineRefusedInAFileWithCrLf)
     const std::string line = comment_with_tail(198, "tau_max_nm = 25");
     const Parsed p = parse("[robot]\r\n" + line + "\r\n");
     EXPECT_EQ(-EINVAL, p.rc);
-    EXPECT_NE(p.err.find("t.ini:2: line is 198 characters long"), std::string::npos) << p.err;
+    EXPECT_NE(p.err.find("t.ini:2: line is 198 bytes long"), std::string::npos) << p.err;
     EXPECT_TRUE(untouched(p.params));
 }
 
 TEST(Config, LongestLineIsReadWholeAndLineNumbersStayTrue)
 {
-    // 197 characters (the limit) and 196 (the limit minus one), LF and CRLF:
+    // 197 bytes (the limit) and 196 (the limit minus one), LF and CRLF:
     // accepted, the key on a long line applied, and an error on the next line
     // reported at its own line number.
     for (size_t len : {196u, 197u}) {
@@ -237,7 +236,7 @@ TEST(Config, LongLineInAFileNamesTheFile)
     wmr_config_defaults(&p);
     char err[WMR_ERR_LEN] = {0};
     EXPECT_EQ(-EINVAL, wmr_config_load(path.c_str(), &p, err, sizeof err));
-    EXPECT_NE(std::string(err).find(path + ":2: line is 214 characters long"), std::string::npos) << err;
+    EXPECT_NE(std::string(err).find(path + ":2: line is 214 bytes long"), std::string::npos) << err;
     EXPECT_DOUBLE_EQ(30.0, p.robot.tau_max_nm);
     std::remove(path.c_str());
 }

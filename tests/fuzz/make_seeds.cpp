@@ -108,7 +108,7 @@ void config_seeds(const fs::path &dir, const fs::path &config_dir) {
           text_bytes("[drive]\nmode = pt\nnode_id_right = 5\nnode_id_left = 6\nmotor_sign_left = -1\n"));
     write(dir, "seed-loop.ini", text_bytes("; comment\n[loop]\nrate_hz = 500\nrt_priority = 50\n"));
     write(dir, "seed-robot.ini", text_bytes("[robot]\nload_mass_kg = 20\ntau_max_nm = 25\ntau_min_nm = -25\n"));
-    // Lines at inih's line limit (config.c, longest_line: 197 characters): one
+    // Lines at inih's line limit (config.c, longest_line: 197 bytes): one
     // too long, whose tail past the buffer reads as a key, and the longest
     // accepted, with LF and CRLF.
     const std::string tail = "tau_max_nm = 25";

@@ -8,7 +8,7 @@
  * the key and the value. On error *out is left untouched (nothing is
  * half-applied).
  *
- * Lines: at most 197 characters, not counting the line end ("\n" or
+ * Lines: at most 197 bytes (ASCII characters), not counting the line end ("\n" or
  * "\r\n"); that is inih's line buffer (ini_max_line, 200 bytes in Debian's
  * build) less 3. A longer line, comments included, is refused before anything
  * is parsed: inih would read its tail as a line of its own. Error line numbers

@@ -386,8 +386,8 @@ static int check_line_lengths(const char *text, const char *name, char *err, siz
         }
         if (len > limit) {
             set_err(err, err_len,
-                    "%s:%zu: line is %zu characters long; the longest line the INI parser reads whole "
-                    "is %zu characters",
+                    "%s:%zu: line is %zu bytes long; the longest line the INI parser reads whole "
+                    "is %zu bytes",
                     name, lineno, len, limit);
             return -EINVAL;
         }
