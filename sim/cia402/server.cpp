@@ -28,7 +28,9 @@
 // reported position from T on (a jump no wheel could make). Heartbeats are always on the wall clock (CLOCK_MONOTONIC).
 // Exit: --duration seconds of wall time, SIGINT/SIGTERM, or with --exit-on-stop
 // once both drives have left NMT Operational after having been in it. A JSON
-// summary goes to stdout (and to --summary FILE).
+// summary goes to stdout (and to --summary FILE). --help prints the usage (exit
+// 0); a bad option or number exits 2 before any socket is opened (docs/can.md,
+// "Command lines").
 #include <fcntl.h>
 #include <net/if.h>
 #include <poll.h>
@@ -44,6 +46,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
@@ -88,75 +91,154 @@ struct Options {
     uint64_t seed = 1;
     double duration_s = 0.0; // 0: no limit
     bool exit_on_stop = false;
-    long rated_override_mnm = -1;
+    long long rated_override_mnm = -1; // -1: [drive] rated_torque_nm
     std::string summary;
     std::string plant_config;
     std::vector<Injection> inject;
     wmr::sim::PlantOptions plant;
 };
 
+const char kUsage[] =
+    "usage: wmr-sim-drives --iface IFACE --config FILE [--lockstep | --realtime] [--seed N]\n"
+    "         [--duration S] [--exit-on-stop] [--heartbeat-stop D:T] [--fault D:T[:CODE]]\n"
+    "         [--drop-tpdo D:T:K] [--delay-tpdo D:T:K[:N]] [--late-tpdo D:T] [--dup-tpdo D:T:N]\n"
+    "         [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS] [--rated-torque-mnm V] [--summary FILE]\n"
+    "         [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]\n"
+    "         [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT] [--uncertainty-random]\n";
+
+// A usage error: the message, one usage line, exit status 2.
 [[noreturn]] void usage(const char *msg)
 {
     std::fprintf(stderr,
                  "wmr-sim-drives: %s\n"
-                 "usage: wmr-sim-drives --iface IFACE --config FILE [--lockstep | --realtime] [--seed N]\n"
-                 "         [--duration S] [--exit-on-stop] [--heartbeat-stop D:T] [--fault D:T[:CODE]]\n"
-                 "         [--drop-tpdo D:T:K] [--delay-tpdo D:T:K[:N]] [--late-tpdo D:T] [--dup-tpdo D:T:N]\n"
-                 "         [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS] [--rated-torque-mnm V] [--summary FILE]\n"
-                 "         [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]\n"
-                 "         [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT] [--uncertainty-random]\n",
+                 "usage: wmr-sim-drives --iface IFACE --config FILE [OPTION...] (--help lists the options)\n",
                  msg);
     std::exit(2);
 }
 
+// Numbers of the command line: the whole value, in range, or a usage error
+// that names the option, the value and what is expected.
+[[noreturn]] void bad_value(const std::string &opt, const std::string &v, const std::string &expected)
+{
+    usage((opt + " '" + v + "': expected " + expected).c_str());
+}
+
+unsigned long long parse_whole(const std::string &opt, const std::string &v, unsigned long long lo,
+                               unsigned long long hi)
+{
+    const std::string expected = "a whole number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+    const char *s = v.c_str();
+    while (*s == ' ' || *s == '\t') {
+        ++s;
+    }
+    if (*s == '-' || *s == '+') { // strtoull would wrap a negative number
+        bad_value(opt, v, expected);
+    }
+    char *end = nullptr;
+    errno = 0;
+    const unsigned long long x = std::strtoull(s, &end, 10);
+    if (end == s || *end != '\0' || errno == ERANGE || x < lo || x > hi) {
+        bad_value(opt, v, expected);
+    }
+    return x;
+}
+
+// A finite number; false if v is not one (the caller checks the range).
+bool parse_real(const std::string &v, double *out)
+{
+    char *end = nullptr;
+    errno = 0;
+    const double x = std::strtod(v.c_str(), &end);
+    if (end == v.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(x)) {
+        return false;
+    }
+    *out = x;
+    return true;
+}
+
+// v cut at each sep ("a::b" gives "a", "", "b").
+std::vector<std::string> split(const std::string &v, char sep)
+{
+    std::vector<std::string> out;
+    std::string::size_type from = 0;
+    for (;;) {
+        const std::string::size_type at = v.find(sep, from);
+        out.push_back(v.substr(from, at == std::string::npos ? std::string::npos : at - from));
+        if (at == std::string::npos) {
+            return out;
+        }
+        from = at + 1;
+    }
+}
+
+// The whole of v as an integer (in base) in [lo, hi]; false if it is not one.
+bool to_int(const std::string &v, long long lo, long long hi, int base, long long *out)
+{
+    char *end = nullptr;
+    errno = 0;
+    const long long x = std::strtoll(v.c_str(), &end, base);
+    if (end == v.c_str() || *end != '\0' || errno == ERANGE || x < lo || x > hi) {
+        return false;
+    }
+    *out = x;
+    return true;
+}
+
+const char *injection_form(Injection::Kind kind)
+{
+    switch (kind) {
+    case Injection::DropTpdo:
+    case Injection::DupTpdo:
+    case Injection::ReverseTpdo: return "D:T:K (drive 0|1, plant time >= 0 s, cycles in [1, 4294967295])";
+    case Injection::DelayTpdo:
+        return "D:T:K[:N] (drive 0|1, plant time >= 0 s, delay in [1, 1000] cycles, N in [1, 100000] SYNCs)";
+    case Injection::EncoderJump: return "D:T:COUNTS (drive 0|1, plant time >= 0 s, COUNTS != 0, |COUNTS| <= 1e9)";
+    case Injection::Fault: return "D:T[:CODE] (drive 0|1, plant time >= 0 s, CODE hex in [1, FFFF])";
+    case Injection::HeartbeatStop:
+    case Injection::LateTpdo: break;
+    }
+    return "D:T (drive 0|1, plant time >= 0 s)";
+}
+
+// D:T[:...] of the fault injections; each field read whole and range-checked.
 Injection parse_injection(Injection::Kind kind, const std::string &opt, const std::string &v)
 {
-    Injection in{kind};
-    unsigned d = 0;
+    const std::vector<std::string> f = split(v, ':');
+    const size_t n = f.size();
+    long long d = 0;
+    long long a = 0;
+    long long cnt = 1;
     double t = 0.0;
-    unsigned long a = 0;
-    char extra = 0;
-    int n = 0;
-    if (kind == Injection::DropTpdo || kind == Injection::DupTpdo || kind == Injection::ReverseTpdo) {
-        n = std::sscanf(v.c_str(), "%u:%lf:%lu%c", &d, &t, &a, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
-        if (n != 3 || a == 0) {
-            usage((opt + " wants D:T:K (drive 0|1, plant time s, cycles >= 1), got '" + v + "'").c_str());
-        }
-    } else if (kind == Injection::DelayTpdo) {
-        unsigned long cnt = 1;
-        n = std::sscanf(v.c_str(), "%u:%lf:%lu:%lu%c", &d, &t, &a, &cnt, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
-        if ((n != 3 && n != 4) || a == 0 || a > 1000 || cnt == 0 || cnt > 100000) {
-            usage((opt + " wants D:T:K[:N] (drive 0|1, plant time s, delay 1..1000 cycles, N >= 1 SYNCs), got '" +
-                   v + "'")
-                      .c_str());
-        }
-        in.count = static_cast<uint32_t>(cnt);
-    } else if (kind == Injection::EncoderJump) {
-        long j = 0;
-        n = std::sscanf(v.c_str(), "%u:%lf:%ld%c", &d, &t, &j, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
-        if (n != 3 || j == 0 || j > 1000000000L || j < -1000000000L) {
-            usage((opt + " wants D:T:COUNTS (COUNTS != 0, |COUNTS| <= 1e9), got '" + v + "'").c_str());
-        }
-        in.jump_counts = static_cast<int32_t>(j);
-    } else if (kind == Injection::Fault) {
-        n = std::sscanf(v.c_str(), "%u:%lf:%lx%c", &d, &t, &a, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
-        if (n == 2) {
-            a = 0x2310; // continuous over-current, device output side
-        } else if (n != 3 || a == 0 || a > 0xFFFF) {
-            usage((opt + " wants D:T[:CODE] (CODE hex 1..FFFF), got '" + v + "'").c_str());
-        }
-    } else {
-        n = std::sscanf(v.c_str(), "%u:%lf%c", &d, &t, &extra); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
-        if (n != 2) {
-            usage((opt + " wants D:T, got '" + v + "'").c_str());
-        }
+    bool ok = n >= 2 && to_int(f[0], 0, 1, 10, &d) && parse_real(f[1], &t) && t >= 0.0;
+    switch (kind) {
+    case Injection::DropTpdo:
+    case Injection::DupTpdo:
+    case Injection::ReverseTpdo: ok = ok && n == 3 && to_int(f[2], 1, UINT32_MAX, 10, &a); break;
+    case Injection::DelayTpdo:
+        ok = ok && (n == 3 || n == 4) && to_int(f[2], 1, 1000, 10, &a) && (n == 3 || to_int(f[3], 1, 100000, 10, &cnt));
+        break;
+    case Injection::EncoderJump:
+        ok = ok && n == 3 && to_int(f[2], -1000000000LL, 1000000000LL, 10, &a) && a != 0;
+        break;
+    case Injection::Fault:
+        a = 0x2310; // continuous over-current, device output side
+        ok = ok && (n == 2 || (n == 3 && to_int(f[2], 1, 0xFFFF, 16, &a)));
+        break;
+    case Injection::HeartbeatStop:
+    case Injection::LateTpdo: ok = ok && n == 2; break;
     }
-    if (d > 1 || !(t >= 0.0)) {
-        usage((opt + ": drive must be 0 or 1 and T >= 0, got '" + v + "'").c_str());
+    if (!ok) {
+        bad_value(opt, v, injection_form(kind));
     }
-    in.drive = d;
+    Injection in{kind};
+    in.drive = static_cast<unsigned>(d);
     in.t_s = t;
-    in.arg = static_cast<uint32_t>(a);
+    if (kind == Injection::EncoderJump) {
+        in.jump_counts = static_cast<int32_t>(a);
+    } else {
+        in.arg = static_cast<uint32_t>(a);
+    }
+    in.count = static_cast<uint32_t>(cnt);
     return in;
 }
 
@@ -165,6 +247,10 @@ Options parse(int argc, char **argv)
     Options o;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
+        if (a == "--help" || a == "-h") {
+            std::fputs(kUsage, stdout);
+            std::exit(0);
+        }
         auto val = [&]() -> std::string {
             if (i + 1 >= argc) {
                 usage((a + " needs a value").c_str());
@@ -180,21 +266,22 @@ Options parse(int argc, char **argv)
         } else if (a == "--realtime") {
             o.lockstep = false;
         } else if (a == "--seed") {
-            o.seed = std::strtoull(val().c_str(), nullptr, 0);
+            o.seed = parse_whole(a, val(), 0, UINT64_MAX);
         } else if (a == "--plant-config") {
             o.plant_config = val();
         } else if (a == "--start-pose") {
             const std::string v = val();
+            const std::vector<std::string> f = split(v, ',');
             double x = 0, y = 0, th = 0;
-            char extra = 0;
-            if (std::sscanf(v.c_str(), "%lf,%lf,%lf%c", &x, &y, &th, &extra) != 3) { // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
-                usage(("--start-pose wants X,Y,THETA_DEG, got '" + v + "'").c_str());
+            if (f.size() != 3 || !parse_real(f[0], &x) || !parse_real(f[1], &y) || !parse_real(f[2], &th)) {
+                bad_value(a, v, "X,Y,THETA_DEG (three numbers: m, m, degrees)");
             }
             o.plant.initial_pose.x_m = x;
             o.plant.initial_pose.y_m = y;
             o.plant.initial_pose.theta_rad = th * 3.14159265358979323846 / 180.0;
         } else if (a == "--substeps") {
-            o.plant.substeps = static_cast<int>(std::strtol(val().c_str(), nullptr, 10)); // = atoi, defined on overflow
+            // the range of wmr::sim::Plant::validate, named here with the option
+            o.plant.substeps = static_cast<int>(parse_whole(a, val(), 1, 10000));
         } else if (a == "--noise") {
             const std::string v = val();
             if (v == "off") {
@@ -204,24 +291,33 @@ Options parse(int argc, char **argv)
                 o.plant.velocity_noise_rad_s = 0.01; // wmr-sil's default noise (docs/experiments.md)
                 o.plant.encoder_noise_counts = 1.0;
             } else {
+                const std::string::size_type comma = v.find(',');
                 double vel = 0, enc = 0;
-                const int n = std::sscanf(v.c_str(), "%lf,%lf", &vel, &enc); // NOLINT(cert-err34-c): simulator CLI, arguments from the test scripts; the count is checked
-                if (n < 1) {
-                    usage(("--noise wants off, default or VEL_RAD_S[,ENC_COUNTS], got '" + v + "'").c_str());
+                if (!parse_real(v.substr(0, comma), &vel) ||
+                    (comma != std::string::npos && !parse_real(v.substr(comma + 1), &enc)) || vel < 0.0 || enc < 0.0) {
+                    bad_value(a, v, "off, default or VEL_RAD_S[,ENC_COUNTS] (numbers >= 0)");
                 }
                 o.plant.velocity_noise_rad_s = vel;
-                o.plant.encoder_noise_counts = n == 2 ? enc : 0.0;
+                o.plant.encoder_noise_counts = enc;
             }
         } else if (a == "--uncertainty") {
-            o.plant.uncertainty_percent = std::strtod(val().c_str(), nullptr); // = atof, defined on overflow
+            // the range of wmr::sim::Plant::validate, named here with the option
+            const std::string v = val();
+            if (!parse_real(v, &o.plant.uncertainty_percent) || !(o.plant.uncertainty_percent > -50.0) ||
+                !(o.plant.uncertainty_percent < 100.0)) {
+                bad_value(a, v, "a number in (-50, 100) %");
+            }
         } else if (a == "--uncertainty-random") {
             o.plant.random_uncertainty_signs = true;
         } else if (a == "--duration") {
-            o.duration_s = std::strtod(val().c_str(), nullptr);
+            const std::string v = val();
+            if (!parse_real(v, &o.duration_s) || o.duration_s < 0.0 || o.duration_s > 1e7) {
+                bad_value(a, v, "a number in [0, 1e+07] s");
+            }
         } else if (a == "--exit-on-stop") {
             o.exit_on_stop = true;
         } else if (a == "--rated-torque-mnm") {
-            o.rated_override_mnm = std::strtol(val().c_str(), nullptr, 10);
+            o.rated_override_mnm = static_cast<long long>(parse_whole(a, val(), 0, UINT32_MAX)); // 0x6076, UNSIGNED32
         } else if (a == "--summary") {
             o.summary = val();
         } else if (a == "--heartbeat-stop") {

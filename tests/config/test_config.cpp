@@ -2,8 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <string>
+#include <vector>
+
+#include <sys/stat.h>
 
 extern "C" {
 #include "wmr/config.h"
@@ -161,4 +166,158 @@ TEST(Config, MalformedLine)
     const Parsed p = parse("[robot]\ngear_ratio 4\n");
     EXPECT_EQ(-EINVAL, p.rc);
     EXPECT_EQ("t.ini:2: malformed line (expected 'key = value' or '[section]')", p.err);
+}
+
+// Long lines (docs: config/default.ini, header). inih reads a line into a
+// buffer of ini_max_line bytes (200 in Debian's build) and reads the rest of a
+// longer line as a new line. The loader refuses such a line before parsing.
+namespace {
+
+std::string comment_with_tail(size_t len, const std::string &tail)
+{
+    std::string line = ";";
+    line += std::string(len - 1 - tail.size(), 'x');
+    line += tail;
+    return line;
+}
+
+} // namespace
+
+TEST(Config, LongCommentLineIsRefusedNotSplit)
+{
+    // 214 bytes: inih would read the last 15, 'tau_max_nm = 25', as a key.
+    const std::string line = comment_with_tail(214, "tau_max_nm = 25");
+    ASSERT_EQ(214u, line.size());
+    const Parsed p = parse("[robot]\ngear_ratio = 4\n" + line + "\nwheel_radius_m = 0.2\n");
+    EXPECT_EQ(-EINVAL, p.rc);
+    EXPECT_EQ("t.ini:3: line is 214 bytes long; the longest line the INI parser reads whole is 197 bytes",
+              p.err);
+    EXPECT_TRUE(untouched(p.params));
+}
+
+TEST(Config, LongLineRefusedInAFileWithCrLf)
+{
+    const std::string line = comment_with_tail(198, "tau_max_nm = 25");
+    const Parsed p = parse("[robot]\r\n" + line + "\r\n");
+    EXPECT_EQ(-EINVAL, p.rc);
+    EXPECT_NE(p.err.find("t.ini:2: line is 198 bytes long"), std::string::npos) << p.err;
+    EXPECT_TRUE(untouched(p.params));
+}
+
+TEST(Config, LongestLineIsReadWholeAndLineNumbersStayTrue)
+{
+    // 197 bytes (the limit) and 196 (the limit minus one), LF and CRLF:
+    // accepted, the key on a long line applied, and an error on the next line
+    // reported at its own line number.
+    for (size_t len : {196u, 197u}) {
+        for (const char *eol : {"\n", "\r\n"}) {
+            std::string key = "tau_max_nm = 25";
+            key += std::string(len - key.size() - 2, ' ') + ";x";
+            ASSERT_EQ(len, key.size());
+            const Parsed ok = parse(std::string("[robot]") + eol + comment_with_tail(len, "z") + eol + key + eol);
+            EXPECT_EQ(0, ok.rc) << len << ok.err;
+            EXPECT_DOUBLE_EQ(25.0, ok.params.robot.tau_max_nm) << len;
+            const Parsed bad =
+                parse(std::string("[robot]") + eol + comment_with_tail(len, "z") + eol + "gear_ratio 4" + eol);
+            EXPECT_EQ("t.ini:3: malformed line (expected 'key = value' or '[section]')", bad.err) << len;
+        }
+    }
+}
+
+TEST(Config, LongLineInAFileNamesTheFile)
+{
+    const std::string path = ::testing::TempDir() + "wmr_long_line.ini";
+    FILE *f = std::fopen(path.c_str(), "wb");
+    ASSERT_NE(nullptr, f);
+    const std::string text = "[robot]\n" + comment_with_tail(214, "tau_max_nm = 25") + "\n";
+    ASSERT_EQ(text.size(), std::fwrite(text.data(), 1, text.size(), f));
+    ASSERT_EQ(0, std::fclose(f));
+    wmr_params p{};
+    wmr_config_defaults(&p);
+    char err[WMR_ERR_LEN] = {0};
+    EXPECT_EQ(-EINVAL, wmr_config_load(path.c_str(), &p, err, sizeof err));
+    EXPECT_NE(std::string(err).find(path + ":2: line is 214 bytes long"), std::string::npos) << err;
+    EXPECT_DOUBLE_EQ(30.0, p.robot.tau_max_nm);
+    std::remove(path.c_str());
+}
+
+// Messages that say what is wrong (wmr/config.h).
+TEST(Config, DirectoryIsNotAConfiguration)
+{
+    const std::string dir = ::testing::TempDir();
+    wmr_params p{};
+    char err[WMR_ERR_LEN] = {0};
+    EXPECT_EQ(-EISDIR, wmr_config_load(dir.c_str(), &p, err, sizeof err));
+    EXPECT_EQ(dir + ": is a directory, not a configuration file", std::string(err));
+}
+
+TEST(Config, FifoAndDeviceAreRefusedWithoutBlocking)
+{
+    const std::string fifo = ::testing::TempDir() + "wmr_config_fifo.ini";
+    std::remove(fifo.c_str());
+    ASSERT_EQ(0, mkfifo(fifo.c_str(), 0600)) << std::strerror(errno);
+    wmr_params p{};
+    char err[WMR_ERR_LEN] = {0};
+    // No writer: a blocking open would hang here (ctest's timeout would fail it).
+    EXPECT_EQ(-EINVAL, wmr_config_load(fifo.c_str(), &p, err, sizeof err));
+    EXPECT_EQ(fifo + ": not a regular file (a FIFO): not a configuration file", std::string(err));
+    std::remove(fifo.c_str());
+    EXPECT_EQ(-EINVAL, wmr_config_load("/dev/null", &p, err, sizeof err));
+    EXPECT_EQ("/dev/null: not a regular file (a character device): not a configuration file", std::string(err));
+}
+
+TEST(Config, SectionHeaderWithoutBracket)
+{
+    const Parsed p = parse("; gains\n[control\nkp_1_s2 = 16\n");
+    EXPECT_EQ(-EINVAL, p.rc);
+    EXPECT_EQ("t.ini:2: section header '[control' lacks its closing ']'", p.err);
+    EXPECT_TRUE(untouched(p.params));
+}
+
+TEST(Config, KeyBeforeAnySection)
+{
+    const Parsed p = parse("kp_1_s2 = 16\n");
+    EXPECT_EQ("t.ini:1: key 'kp_1_s2' before any [section]", p.err);
+}
+
+TEST(Config, MalformedLineBeforeABadKeyIsTheErrorReported)
+{
+    // inih goes on after a malformed line; the bad key on line 3 must not be
+    // reported with line 2's number.
+    const Parsed p = parse("[robot]\ngear_ratio 4\nwheel_radius = 0.18\n");
+    EXPECT_EQ("t.ini:2: malformed line (expected 'key = value' or '[section]')", p.err);
+}
+
+TEST(Config, RateIsAWholeNumberOfHz)
+{
+    const Parsed p = parse("[loop]\n\nrate_hz = 1000.5\n");
+    EXPECT_EQ(-EINVAL, p.rc);
+    EXPECT_EQ("t.ini:3: [loop] rate_hz = '1000.5': not a whole number of Hz (the loop rate is set in whole Hz: "
+              "config/default.ini)", p.err);
+    EXPECT_TRUE(untouched(p.params));
+    const Parsed ok = parse("[loop]\nrate_hz = 250.0\n");
+    EXPECT_EQ(0, ok.rc) << ok.err;
+    EXPECT_DOUBLE_EQ(250.0, ok.params.loop.rate_hz);
+}
+
+TEST(Config, ShippedAndTestConfigsPass)
+{
+    // config/*.ini and tests/**/*.ini, except the fuzz corpora and the bad
+    // files of tests/config/data.
+    std::vector<std::string> paths;
+    for (const char *dir : {WMR_CONFIG_DIR, WMR_TESTS_DIR}) {
+        for (const auto &e : std::filesystem::recursive_directory_iterator(dir)) {
+            const std::string path = e.path().string();
+            if (e.is_regular_file() && e.path().extension() == ".ini" && path.find("/corpus/") == std::string::npos &&
+                path.find("/tests/config/data/") == std::string::npos) {
+                paths.push_back(path);
+            }
+        }
+    }
+    EXPECT_GE(paths.size(), 4u);
+    for (const std::string &path : paths) {
+        wmr_params p{};
+        char err[WMR_ERR_LEN] = {0};
+        EXPECT_EQ(0, wmr_config_load(path.c_str(), &p, err, sizeof err)) << err;
+    }
 }

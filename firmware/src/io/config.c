@@ -2,17 +2,23 @@
  * Robot configuration files: INI text parsed with inih (Debian's libinih),
  * one table of keys with unit, range and place in wmr_params.
  */
+#define _POSIX_C_SOURCE 200809L /* open, fstat */
+
 #include "wmr/config.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <ini.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
-typedef enum key_type { KEY_DOUBLE, KEY_I32, KEY_U8, KEY_U16, KEY_SCALING, KEY_DRIVE_MODE } key_type;
+/* KEY_WHOLE: a double that must hold a whole number (of its unit). */
+typedef enum key_type { KEY_DOUBLE, KEY_WHOLE, KEY_I32, KEY_U8, KEY_U16, KEY_SCALING, KEY_DRIVE_MODE } key_type;
 
 typedef struct key_def {
     const char *section;
@@ -79,7 +85,8 @@ static const key_def KEYS[] = {
     {"drive", "tpdo_timeout_cycles", KEY_U16, P(drive.tpdo_timeout_cycles), 1, 1000, "cycles"},
     {"drive", "motor_sign_right", KEY_I32, P(drive.motor_sign[0]), -1, 1, "+1|-1"},
     {"drive", "motor_sign_left", KEY_I32, P(drive.motor_sign[1]), -1, 1, "+1|-1"},
-    {"loop", "rate_hz", KEY_DOUBLE, P(loop.rate_hz), 10.0, 20000.0, "Hz"},
+    /* whole Hz: config/default.ini, [loop] */
+    {"loop", "rate_hz", KEY_WHOLE, P(loop.rate_hz), 10.0, 20000.0, "Hz"},
     {"loop", "rt_priority", KEY_I32, P(loop.rt_priority), 1, 99, "-"},
     {"loop", "log_rate_hz", KEY_DOUBLE, P(loop.log_rate_hz), 0.1, 20000.0, "Hz"},
     {"loop", "status_rate_hz", KEY_DOUBLE, P(loop.status_rate_hz), 0.1, 1000.0, "Hz"},
@@ -174,6 +181,9 @@ typedef struct parse_ctx {
     unsigned char seen[KEY_COUNT];
     char msg[WMR_ERR_LEN];    /* first error, without the line prefix */
     int failed;
+    const char *next;         /* the text not yet handed to inih (read_line) */
+    int lineno;               /* number of the line inih is parsing */
+    int err_line;             /* line of msg */
 } parse_ctx;
 
 static int parse_double(const char *text, double *out)
@@ -215,7 +225,8 @@ static void store(const key_def *k, wmr_params *p, double v)
 {
     unsigned char *base = (unsigned char *)p + k->offset;
     switch (k->type) {
-    case KEY_DOUBLE: memcpy(base, &v, sizeof v); break;
+    case KEY_DOUBLE:
+    case KEY_WHOLE: memcpy(base, &v, sizeof v); break;
     case KEY_I32: {
         const int32_t i = (int32_t)v;
         memcpy(base, &i, sizeof i);
@@ -264,6 +275,11 @@ static int on_key(void *user, const char *section, const char *name, const char 
         }
     }
     ctx->failed = 1;
+    ctx->err_line = ctx->lineno;
+    if (section[0] == '\0') {
+        set_err(ctx->msg, sizeof ctx->msg, "key '%s' before any [section]", name);
+        return 0;
+    }
     if (!section_known) {
         set_err(ctx->msg, sizeof ctx->msg, "unknown section [%s] (key '%s')", section, name);
         return 0;
@@ -284,9 +300,16 @@ static int on_key(void *user, const char *section, const char *name, const char 
                 value, k->unit);
         return 0;
     }
-    if (k->type != KEY_DOUBLE && k->type != KEY_SCALING && k->type != KEY_DRIVE_MODE &&
-        (v < floor(v) || v > floor(v))) {
-        set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = '%s': not an integer", section, name, value);
+    const int integral = k->type == KEY_I32 || k->type == KEY_U8 || k->type == KEY_U16;
+    if ((integral || k->type == KEY_WHOLE) && (v < floor(v) || v > floor(v))) {
+        if (integral) {
+            set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = '%s': not an integer", section, name, value);
+        } else {
+            set_err(ctx->msg, sizeof ctx->msg,
+                    "[%s] %s = '%s': not a whole number of %s (the loop rate is set in whole %s: "
+                    "config/default.ini)",
+                    section, name, value, k->unit, k->unit);
+        }
         return 0;
     }
     if (v < k->min || v > k->max) {
@@ -339,21 +362,109 @@ int wmr_config_validate(const wmr_params *p, const char *name, char *err, size_t
     return 0;
 }
 
+/* The longest line, without its "\n" or "\r\n", that inih reads whole.
+ * inih reads a line into a buffer of ini_max_line bytes (INI_MAX_LINE, 200 in
+ * Debian's build) and reads the rest of a longer line as a new line; ini.h
+ * asks for 3 bytes more than the longest line ('\r', '\n', '\0'). */
+static size_t longest_line(void)
+{
+    return ini_max_line > 3 ? (size_t)ini_max_line - 3u : 0u;
+}
+
+/* Refuse the first line longer than longest_line(): parsed, its tail would be
+ * read as a line of its own (a comment ending in "tau_max_nm = 25" would set
+ * the key) and every later line number would be off by one. */
+static int check_line_lengths(const char *text, const char *name, char *err, size_t err_len)
+{
+    const size_t limit = longest_line();
+    size_t lineno = 1;
+    for (const char *line = text;; ++lineno) {
+        const char *nl = strchr(line, '\n');
+        size_t len = nl != NULL ? (size_t)(nl - line) : strlen(line);
+        if (len > 0u && line[len - 1u] == '\r') {
+            --len;
+        }
+        if (len > limit) {
+            set_err(err, err_len,
+                    "%s:%zu: line is %zu bytes long; the longest line the INI parser reads whole "
+                    "is %zu bytes",
+                    name, lineno, len, limit);
+            return -EINVAL;
+        }
+        if (nl == NULL) {
+            return 0;
+        }
+        line = nl + 1;
+    }
+}
+
+/* inih's reader (fgets-like): hands inih one line at a time and counts the
+ * lines, so that on_key knows the line it is called for. Lines fit in the
+ * buffer (check_line_lengths), so a read is always a whole line. */
+static char *read_line(char *str, int num, void *stream)
+{
+    parse_ctx *ctx = stream;
+    if (*ctx->next == '\0' || num < 2) {
+        return NULL;
+    }
+    const size_t cap = (size_t)num - 1u;
+    size_t n = 0;
+    while (n < cap && ctx->next[n] != '\0') {
+        if (ctx->next[n++] == '\n') {
+            break;
+        }
+    }
+    memcpy(str, ctx->next, n);
+    str[n] = '\0';
+    ctx->next += n;
+    ++ctx->lineno;
+    return str;
+}
+
+/* The message for a line inih could not parse (line lineno of text). */
+static void malformed(const char *text, int lineno, const char *name, char *err, size_t err_len)
+{
+    const char *line = text;
+    for (int i = 1; i < lineno && line != NULL; ++i) {
+        line = strchr(line, '\n');
+        line = line != NULL ? line + 1 : NULL;
+    }
+    if (line != NULL && lineno == 1 && strncmp(line, "\xEF\xBB\xBF", 3) == 0) {
+        line += 3; /* UTF-8 byte order mark, skipped by inih */
+    }
+    while (line != NULL && (*line == ' ' || *line == '\t')) {
+        ++line;
+    }
+    if (line != NULL && *line == '[') {
+        const int len = (int)strcspn(line, "\r\n");
+        set_err(err, err_len, "%s:%d: section header '%.*s' lacks its closing ']'", name, lineno,
+                len > 64 ? 64 : len, line);
+        return;
+    }
+    set_err(err, err_len, "%s:%d: malformed line (expected 'key = value' or '[section]')", name,
+            lineno);
+}
+
 int wmr_config_parse(const char *text, const char *name, wmr_params *out, char *err, size_t err_len)
 {
+    if (check_line_lengths(text, name, err, err_len) != 0) {
+        return -EINVAL;
+    }
     static parse_ctx ctx_storage; /* large; parsing is not reentrant-critical, see below */
     parse_ctx *ctx = &ctx_storage;
     /* A static context keeps the stack small on the robot; configuration is
      * parsed once, before the loop starts, from one thread. */
     memset(ctx, 0, sizeof *ctx);
     wmr_config_defaults(&ctx->work);
-    const int line = ini_parse_string(text, on_key, ctx);
+    ctx->next = text;
+    /* inih returns the first line in error: a line it could not parse, or
+     * the line on_key failed on (err_line), whichever comes first. */
+    const int line = ini_parse_stream(read_line, ctx, on_key, ctx);
     if (line != 0 || ctx->failed) {
-        if (ctx->msg[0] != '\0') {
-            set_err(err, err_len, "%s:%d: %s", name, line, ctx->msg);
+        if (ctx->failed && (line == 0 || line == ctx->err_line)) {
+            set_err(err, err_len, "%s:%d: %s", name, ctx->err_line, ctx->msg);
         } else {
-            set_err(err, err_len, "%s:%d: malformed line (expected 'key = value' or '[section]')",
-                    name, line);
+            malformed(text, line, name, err, err_len);
         }
         return -EINVAL;
     }
@@ -364,23 +475,80 @@ int wmr_config_parse(const char *text, const char *name, wmr_params *out, char *
     return 0;
 }
 
+static const char *file_kind(mode_t mode)
+{
+    if (S_ISFIFO(mode)) {
+        return "a FIFO";
+    }
+    if (S_ISCHR(mode)) {
+        return "a character device";
+    }
+    if (S_ISBLK(mode)) {
+        return "a block device";
+    }
+    if (S_ISSOCK(mode)) {
+        return "a socket";
+    }
+    return "not a file";
+}
+
+/* Reads up to cap bytes; returns the count or -errno. */
+static ssize_t read_all(int fd, char *buf, size_t cap)
+{
+    size_t n = 0;
+    while (n < cap) {
+        const ssize_t r = read(fd, buf + n, cap - n);
+        if (r < 0 && errno == EINTR) {
+            continue;
+        }
+        if (r < 0) {
+            return -errno;
+        }
+        if (r == 0) {
+            break;
+        }
+        n += (size_t)r;
+    }
+    return (ssize_t)n;
+}
+
 int wmr_config_load(const char *path, wmr_params *out, char *err, size_t err_len)
 {
-    FILE *f = fopen(path, "rb");
-    if (f == NULL) {
+    /* O_NONBLOCK: a FIFO without a writer must not block the open; it is
+     * refused below like any file that is not a regular one. */
+    const int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) {
         const int e = errno;
         set_err(err, err_len, "%s: cannot open configuration: %s", path, strerror(e));
         return e == ENOENT ? -ENOENT : -EIO;
     }
-    enum { MAX_CONFIG_BYTES = 1 << 20 };
-    static char text[MAX_CONFIG_BYTES + 1];
-    const size_t n = fread(text, 1, MAX_CONFIG_BYTES + 1, f);
-    const int read_error = ferror(f);
-    (void)fclose(f);
-    if (read_error) {
-        set_err(err, err_len, "%s: read error", path);
+    struct stat st;
+    if (fstat(fd, &st) != 0) {
+        const int e = errno;
+        (void)close(fd);
+        set_err(err, err_len, "%s: cannot stat configuration: %s", path, strerror(e));
         return -EIO;
     }
+    if (S_ISDIR(st.st_mode)) {
+        (void)close(fd);
+        set_err(err, err_len, "%s: is a directory, not a configuration file", path);
+        return -EISDIR;
+    }
+    if (!S_ISREG(st.st_mode)) {
+        (void)close(fd);
+        set_err(err, err_len, "%s: not a regular file (%s): not a configuration file", path,
+                file_kind(st.st_mode));
+        return -EINVAL;
+    }
+    enum { MAX_CONFIG_BYTES = 1 << 20 };
+    static char text[MAX_CONFIG_BYTES + 1];
+    const ssize_t got = read_all(fd, text, MAX_CONFIG_BYTES + 1);
+    (void)close(fd);
+    if (got < 0) {
+        set_err(err, err_len, "%s: read error: %s", path, strerror((int)-got));
+        return -EIO;
+    }
+    const size_t n = (size_t)got;
     if (n > MAX_CONFIG_BYTES) {
         set_err(err, err_len, "%s: larger than %d bytes: not a configuration file", path,
                 MAX_CONFIG_BYTES);
@@ -417,7 +585,8 @@ int wmr_config_format(const wmr_params *p, char *buf, size_t buf_len)
         const unsigned char *base = (const unsigned char *)p + k->offset;
         char value[64];
         switch (k->type) {
-        case KEY_DOUBLE: {
+        case KEY_DOUBLE:
+        case KEY_WHOLE: {
             double v;
             memcpy(&v, base, sizeof v);
             (void)snprintf(value, sizeof value, "%.17g", v);
