@@ -25,9 +25,13 @@
  * heading theta CCW, direction of travel (-sin theta, cos theta); wheel 0 is
  * the right wheel; torques at the motor shaft.
  *
- * Complexity: wmr_step() is O(1) amortised in the plan's sample count (two
- * forward cursors and a bounded preview queue); no allocation. wmr_step_init()
- * is O(n) (one pass over the plan for the paper mode's speed caps).
+ * Complexity: one wmr_step() visits the plan samples its cycle passes (two
+ * forward cursors and the preview's look-ahead edge), at most
+ * WMR_STEP_MAX_SAMPLES_PER_PERIOD per nominal period (checked at init), and
+ * none for the look-ahead of the start: no cycle's cost grows with the plan's
+ * size. wmr_step_init() is O(n): one pass over the plan (checks, speed caps)
+ * and the preview's first look-ahead (the whole plan if it fits in it).
+ * No allocation. docs/control.md, "Cost".
  */
 #ifndef WMR_STEP_H
 #define WMR_STEP_H
@@ -47,6 +51,13 @@ extern "C" {
  * stamped with the block's first sample time (conservative); the stride is
  * chosen at init so that the look-ahead fits in half the queue. */
 #define WMR_STEP_PREVIEW_CAP 512u
+
+/* Most plan samples one nominal period may pass at the profile's peak speed
+ * (the cursors and the preview visit each sample passed: about 90 ns each in
+ * time-optimal mode on x86-64, so 0.2 ms per 1 ms period at this bound).
+ * wmr_step_init refuses a denser plan, naming its sample count and this
+ * limit. The paper's path at WMR_PLAN_MAX_SAMPLES passes about 740. */
+#define WMR_STEP_MAX_SAMPLES_PER_PERIOD 2048u
 
 /* Run state of the controller. */
 typedef enum wmr_run_state {
@@ -163,6 +174,9 @@ typedef struct wmr_step_outputs {
     uint8_t hold_released;                /* DONE: settle time over, torque is zero */
     uint64_t cycle;                       /* wmr_step calls since init */
     double time_s;                        /* sum of dt_s since START */
+    /* cost */
+    uint32_t plan_samples_visited;        /* plan samples this cycle touched: preview evaluations
+                                             and cursor steps (bounded at init: wmr_step_init) */
 } wmr_step_outputs;
 
 /* The controller's state: caller-owned, static size, no pointers into itself.
@@ -180,6 +194,7 @@ typedef struct wmr_step_state {
     wmr_fault_code fault_code;
     uint64_t cycle;
     uint32_t saturation_count;
+    uint32_t visited;                     /* plan samples touched in this cycle */
     double time_s, done_time_s;
     /* odometry */
     uint8_t have_counts;
@@ -216,15 +231,20 @@ typedef struct wmr_step_state {
  * is referenced, not copied). O(1). */
 void wmr_step_config_defaults(wmr_step_config *cfg, const wmr_params *params, const wmr_plan *plan);
 
-/* Check cfg and reset *st to IDLE at the plan's start pose. Returns 0, or
- * -EINVAL with one message naming the field and its value in err (st is then
- * left untouched). O(n) in the plan's samples, no allocation. */
+/* Check cfg and reset *st to IDLE at the plan's start pose, with the
+ * preview's first look-ahead filled. Returns 0, or -EINVAL with one message
+ * naming the field and its value in err (st is then left untouched); a plan
+ * denser than WMR_STEP_MAX_SAMPLES_PER_PERIOD at its peak speed is refused
+ * with its sample count and the limit. O(n) in the plan's samples, no
+ * allocation. */
 int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, size_t err_len);
 
 /* One control cycle. dt_s is the time since the previous call (nominal
  * 1/rate_hz). Never fails: bad input sends the state to FAULT with zero
  * torque and quick stop in this same cycle; state and outputs stay finite.
- * O(1) amortised, no allocation, no syscall. */
+ * Visits only the plan samples the cycle passes (see Complexity; a RESET
+ * cycle refills the first look-ahead, O(look-ahead)), no allocation, no
+ * syscall. */
 void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inputs *in,
               double dt_s, wmr_step_outputs *out);
 

@@ -122,6 +122,8 @@ int wmr_step_set_pose(wmr_step_state *st, const double pose_f[3])
     return 0;
 }
 
+static void preview_fill(wmr_step_state *st, const wmr_step_config *cfg);
+
 static void reset_progress(wmr_step_state *st, const wmr_step_config *cfg)
 {
     st->s_m = 0.0;
@@ -145,6 +147,7 @@ static void reset_progress(wmr_step_state *st, const wmr_step_config *cfg)
     st->done_time_s = 0.0;
     st->fb_filt_nm[0] = st->fb_filt_nm[1] = 0.0;
     st->mismatch = 0.0;
+    preview_fill(st, cfg);
 }
 
 int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, size_t err_len)
@@ -262,6 +265,24 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
         const double span = vmax / (cfg->rate_decel_1_s * plan->header.ds_m) + 2.0;
         const double stride = ceil(span / (0.5 * (double)WMR_STEP_PREVIEW_CAP));
         s.pv_stride = (stride > 1.0) ? (uint32_t)fmin(stride, (double)n) : 1u;
+        /* a cycle visits the samples it passes (cursors, preview): refuse a plan
+         * so dense that a nominal period passes more than the bound */
+        const double rate_max = (cfg->mode == WMR_SCALING_PAPER) ? fmax(1.0, rate) : 1.0;
+        const double per_period = rate_max * vmax * s.dt_nominal_s / plan->header.ds_m;
+        if (per_period > (double)WMR_STEP_MAX_SAMPLES_PER_PERIOD) {
+            if (err != NULL && err_len > 0u) {
+                (void)snprintf(err, err_len,
+                               "step config: plan.header.sample_count = %lu (ds_m = %.3g): at the "
+                               "profile's peak speed %.3g m/s one %.3g s period passes %.0f samples, "
+                               "at most %u (WMR_STEP_MAX_SAMPLES_PER_PERIOD): resample the plan to "
+                               "at most %.0f samples",
+                               (unsigned long)n, plan->header.ds_m, rate_max * vmax, s.dt_nominal_s,
+                               per_period, WMR_STEP_MAX_SAMPLES_PER_PERIOD,
+                               floor((double)(n - 1u) * (double)WMR_STEP_MAX_SAMPLES_PER_PERIOD /
+                                     per_period) + 1.0);
+            }
+            return -EINVAL;
+        }
     }
     s.run_state = WMR_RUN_IDLE;
     s.fault_code = WMR_FAULT_NONE;
@@ -452,16 +473,18 @@ static double rate_at_sample(const wmr_step_state *st, const wmr_step_config *cf
     return r;
 }
 
-/* Push the samples within the look-ahead into the monotonic min-queue, drop
- * the passed ones, and return the preview's admissible rate at tau_s. */
-static double preview(wmr_step_state *st, const wmr_step_config *cfg, const limits *l)
+/* Push the samples whose profile time is within horizon into the monotonic
+ * min-queue. Each sample is pushed once per run: O(1) amortised, and per cycle
+ * the samples the horizon passes in that cycle (bounded at init). */
+static void preview_push(wmr_step_state *st, const wmr_step_config *cfg, const limits *l,
+                         double horizon)
 {
     const uint32_t n = cfg->plan.header.sample_count;
     const double g = cfg->rate_decel_1_s;
-    const double horizon = st->tau_s + 1.0 / g; /* rate <= 1 + recovery: slope reaches 0 */
     while (st->pv_next < n && st->pv_next_tau_s <= horizon) {
         const uint32_t j = st->pv_next;
         const double r = rate_at_sample(st, cfg, j, l);
+        ++st->visited;
         if (st->pv_blk_n == 0u || r < st->pv_blk_min) {
             st->pv_blk_min = r;
         }
@@ -493,6 +516,22 @@ static double preview(wmr_step_state *st, const wmr_step_config *cfg, const limi
             ++st->pv_count;
         }
     }
+}
+
+/* Look-ahead of the preview at profile time tau: the rate is <= 1 plus the
+ * recovery, so the slope g brings it to 0 within 1 / g. */
+static double preview_horizon(const wmr_step_config *cfg, double tau_s)
+{
+    return tau_s + 1.0 / cfg->rate_decel_1_s;
+}
+
+/* Push the samples entering the look-ahead, drop the passed ones, and return
+ * the preview's admissible rate at tau_s. The look-ahead at the start (its
+ * largest part) is filled before the run, by preview_fill. */
+static double preview(wmr_step_state *st, const wmr_step_config *cfg, const limits *l)
+{
+    const double g = cfg->rate_decel_1_s;
+    preview_push(st, cfg, l, preview_horizon(cfg, st->tau_s));
     /* a sample leaves the queue once the interval after it is passed too, so that
      * both ends of the current interval bound the rate */
     while (st->pv_count > 0u && st->pv_idx[st->pv_head] < st->pcursor) {
@@ -500,6 +539,20 @@ static double preview(wmr_step_state *st, const wmr_step_config *cfg, const limi
         --st->pv_count;
     }
     return (st->pv_count > 0u) ? st->pv_key[st->pv_head] - g * st->tau_s : RATE_CAP;
+}
+
+/* Fill the look-ahead of the start (tau = 0) before the run: the only part of
+ * the preview whose size grows with the plan's sample density (a plan that
+ * fits the look-ahead is pushed whole). Runs in wmr_step_init and at RESET,
+ * never in a RUNNING cycle. */
+static void preview_fill(wmr_step_state *st, const wmr_step_config *cfg)
+{
+    if (cfg->mode != WMR_SCALING_ONLINE && cfg->mode != WMR_SCALING_TIME_OPTIMAL) {
+        return;
+    }
+    limits lim;
+    guard_limits(st, cfg, &lim);
+    preview_push(st, cfg, &lim, preview_horizon(cfg, 0.0));
 }
 
 /* Profile s(tau) on interval pcursor: cubic Hermite through (tau_j, s_j, V_j)
@@ -535,6 +588,7 @@ static void advance_cursor(wmr_step_state *st, const wmr_step_config *cfg)
     const uint32_t last = cfg->plan.header.sample_count - 2u; /* last interval */
     while (st->cursor < last && st->s_m >= cfg->plan.samples[st->cursor + 1u].s_m) {
         ++st->cursor;
+        ++st->visited;
     }
 }
 
@@ -588,6 +642,7 @@ static void advance_profile(wmr_step_state *st, const wmr_step_config *cfg)
     const uint32_t last = cfg->plan.header.sample_count - 2u;
     while (st->tau_s >= st->ptau1 && st->pcursor < last) {
         ++st->pcursor;
+        ++st->visited;
         st->ptau0 = st->ptau1;
         st->ptau1 = st->ptau0 + prof_dt(cfg, st, st->pcursor);
     }
@@ -599,6 +654,7 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
     const wmr_params *p = &cfg->params;
     const uint32_t n = cfg->plan.header.sample_count;
     st->cycle++;
+    st->visited = 0u;
 
     /* 1. input checks */
     double dt = dt_s;
@@ -880,4 +936,5 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
     out->hold_released = (uint8_t)(st->run_state == WMR_RUN_DONE && !active);
     out->cycle = st->cycle;
     out->time_s = st->time_s;
+    out->plan_samples_visited = st->visited;
 }
