@@ -6,6 +6,7 @@ wmr_add_gtest(test_step_scaler SOURCES test_scaler.cpp LIBS ${WMR_FW_TEST_LIBS} 
 wmr_add_gtest(test_step_safety SOURCES test_safety.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
 wmr_add_gtest(test_step_closed_loop SOURCES test_closed_loop.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
 wmr_add_gtest(test_step_plan_size SOURCES test_plan_size.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
+wmr_add_gtest(test_step_late_cycles SOURCES test_late_cycles.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
 wmr_add_gtest(test_hal_ideal SOURCES test_hal_ideal.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
 
 # Benchmark: ns and heap allocations per step (malloc & co. wrapped at link

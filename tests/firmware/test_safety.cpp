@@ -99,19 +99,29 @@ TEST(Safety, NonFiniteDtFaultsInTheSameCycle)
     }
 }
 
-TEST(Safety, DtOutsideHalfToTwiceNominalFaults)
+TEST(Safety, DtBelowHalfNominalOrBeyondTheToleranceFaults)
 {
-    for (double f : {0.49, 2.01, 0.0, -1.0, 100.0}) {
+    for (double f : {0.49, 0.0, -1.0}) {
         Rig r;
         r.run(1500);
         r.step(r.inputs(), f * r.dt);
         expect_safe(r.out, WMR_FAULT_DT_RANGE);
     }
-    for (double f : {0.51, 1.99}) {
+    // beyond max_cycle_gap_s (25 ms by default): a late cycle the robot cannot absorb
+    for (double f : {26.0, 100.0, 1e6}) {
+        Rig r;
+        r.run(1500);
+        r.step(r.inputs(), f * r.dt);
+        expect_safe(r.out, WMR_FAULT_CYCLE_GAP);
+        EXPECT_TRUE(std::isfinite(r.out.est_pose_f[1]));
+    }
+    // inside: run (above 2 periods: run with that dt and counted, test_late_cycles)
+    for (double f : {0.51, 1.99, 2.01, 25.0}) {
         Rig r;
         r.run(1500);
         r.step(r.inputs(), f * r.dt);
         EXPECT_EQ(r.out.run_state, WMR_RUN_RUNNING) << f;
+        EXPECT_EQ(r.out.late_cycles, f > 2.0 ? 1u : 0u) << f;
     }
 }
 

@@ -117,6 +117,12 @@ typedef struct wmr_loop {
     int32_t rt_priority;          /* SCHED_FIFO priority with --rt */
     double log_rate_hz;           /* LCM publish rate of the fast channels */
     double status_rate_hz;        /* LCM publish rate of the slow channels */
+    /* late cycles (docs/control.md, "Late cycles"): a cycle interval above 2 periods is
+     * late: run with its measured dt and counted; beyond these bounds it is a fault */
+    double max_cycle_gap_s;       /* largest tolerated interval between two cycles [s]
+                                     (never below 2 periods); default 0.025 */
+    int32_t max_late_cycles;      /* at most this many late cycles per late_window_s */
+    double late_window_s;         /* window of max_late_cycles (leaky count) [s] */
 } wmr_loop;
 
 typedef struct wmr_params {

@@ -73,7 +73,8 @@ typedef enum wmr_run_state {
 typedef enum wmr_fault_code {
     WMR_FAULT_NONE = 0,
     WMR_FAULT_NONFINITE_INPUT = 1, /* dt_s not finite */
-    WMR_FAULT_DT_RANGE = 2,        /* dt_s outside [0.5, 2] x 1/rate_hz */
+    WMR_FAULT_DT_RANGE = 2,        /* dt_s below 0.5 x 1/rate_hz (a clock running backwards or
+                                      twice as fast) */
     WMR_FAULT_ENCODER_JUMP = 3,    /* a count delta above max_wheel_speed_rad_s x dt_s */
     WMR_FAULT_DRIVE = 4,           /* fault_flags != 0 in the inputs */
     WMR_FAULT_VELOCITY_RANGE = 5,  /* drive-measured velocity above max_wheel_speed_rad_s */
@@ -81,6 +82,11 @@ typedef enum wmr_fault_code {
     WMR_FAULT_INFEASIBLE = 7,      /* scaler cannot keep the torque inside the limits at any
                                       progress rate >= min_rate (plan infeasible for this robot) */
     WMR_FAULT_INTERNAL = 8,        /* a computed value became non-finite (state kept finite) */
+    WMR_FAULT_CYCLE_GAP = 9,       /* one cycle interval dt_s above the tolerance
+                                      max(max_cycle_gap_s, 2 / rate_hz): later than the
+                                      robot can absorb */
+    WMR_FAULT_LATE_PERSISTENT = 10, /* more late cycles (dt_s > 2 / rate_hz) than
+                                      max_late_cycles per late_window_s */
 } wmr_fault_code;
 
 /* Start/stop command of this cycle (edge: act on it once). */
@@ -112,6 +118,9 @@ typedef struct wmr_step_config {
     double rate_decel_1_s;         /* online: max decrease rate, also the preview slope [1/s] */
     double min_rate;               /* online: below this admissible progress rate -> INFEASIBLE */
     double feedback_filter_s;      /* online guard: time constant of the feedback-torque filters */
+    double max_cycle_gap_s;        /* largest tolerated dt_s [s]; below 2 / rate_hz it is 2 / rate_hz */
+    uint32_t max_late_cycles;      /* late cycles (dt_s > 2 / rate_hz) allowed per late_window_s */
+    double late_window_s;          /* the window of max_late_cycles [s] (a leaky count) */
 } wmr_step_config;
 
 /* One cycle's inputs, index as the wheels (0 right, 1 left). Counts are in
@@ -174,6 +183,14 @@ typedef struct wmr_step_outputs {
     uint8_t hold_released;                /* DONE: settle time over, torque is zero */
     uint64_t cycle;                       /* wmr_step calls since init */
     double time_s;                        /* sum of dt_s since START */
+    /* late cycles (docs/control.md, "Late cycles") */
+    uint32_t late_cycles;                 /* cycles since init with dt_s > 2 / rate_hz, run with
+                                             their dt_s (a fault's cycle included) */
+    double max_dt_s;                      /* largest finite dt_s since init [s] */
+    double late_load;                     /* leaky count of late cycles: +1 per late cycle, leaks
+                                             max_late_cycles per late_window_s; above
+                                             max_late_cycles -> FAULT LATE_PERSISTENT */
+    double dt_tolerance_s;                /* the largest dt_s that is not CYCLE_GAP [s] */
     /* cost */
     uint32_t plan_samples_visited;        /* plan samples this cycle touched: preview evaluations
                                              and cursor steps (bounded at init: wmr_step_init) */
@@ -195,6 +212,10 @@ typedef struct wmr_step_state {
     uint64_t cycle;
     uint32_t saturation_count;
     uint32_t visited;                     /* plan samples touched in this cycle */
+    double dt_tolerance_s;                /* max(max_cycle_gap_s, 2 dt_nominal_s) */
+    uint32_t late_cycles;
+    double max_dt_s;
+    double late_load;                     /* leaky count of late cycles */
     double time_s, done_time_s;
     /* odometry */
     uint8_t have_counts;

@@ -57,6 +57,8 @@ const char *wmr_fault_name(wmr_fault_code f)
     case WMR_FAULT_TRACKING: return "TRACKING";
     case WMR_FAULT_INFEASIBLE: return "INFEASIBLE";
     case WMR_FAULT_INTERNAL: return "INTERNAL";
+    case WMR_FAULT_CYCLE_GAP: return "CYCLE_GAP";
+    case WMR_FAULT_LATE_PERSISTENT: return "LATE_PERSISTENT";
     }
     return "unknown";
 }
@@ -81,6 +83,10 @@ void wmr_step_config_defaults(wmr_step_config *cfg, const wmr_params *params, co
     cfg->rate_decel_1_s = params->control.rate_decel_1_s;
     cfg->min_rate = params->control.min_rate;
     cfg->feedback_filter_s = params->control.feedback_filter_s;
+    cfg->max_cycle_gap_s = params->loop.max_cycle_gap_s;
+    cfg->max_late_cycles =
+        (params->loop.max_late_cycles > 0) ? (uint32_t)params->loop.max_late_cycles : 0u;
+    cfg->late_window_s = params->loop.late_window_s;
 }
 
 static int bad(char *err, size_t err_len, const char *field, double value, const char *expected)
@@ -197,6 +203,13 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
                    "> 0, with rate_accel_1_s, rate_decel_1_s > 0 and settle_s, min_rate, "
                    "feedback_filter_s >= 0");
     }
+    if (!(cfg->max_cycle_gap_s >= 0.0) || !isfinite(cfg->max_cycle_gap_s)) {
+        return bad(err, err_len, "max_cycle_gap_s", cfg->max_cycle_gap_s, ">= 0 and finite");
+    }
+    if (cfg->max_late_cycles < 1u || !(cfg->late_window_s > 0.0) || !isfinite(cfg->late_window_s)) {
+        return bad(err, err_len, "late_window_s", cfg->late_window_s,
+                   "> 0 and finite, with max_late_cycles >= 1");
+    }
     if (cfg->mode == WMR_SCALING_TIME_OPTIMAL &&
         (plan->header.flags & WMR_PLAN_FLAG_HAS_OPTIMAL) == 0u) {
         return bad(err, err_len, "plan.header.flags", (double)plan->header.flags,
@@ -235,6 +248,7 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
     s.i_eff_kgm2 = m.i_eff_kgm2;
     s.rad_per_count = TWO_PI / ((double)p->drive.encoder_counts_per_rev * p->robot.gear_ratio);
     s.dt_nominal_s = 1.0 / p->loop.rate_hz;
+    s.dt_tolerance_s = fmax(cfg->max_cycle_gap_s, 2.0 * s.dt_nominal_s);
     double rate = eta;
     if (peak_v > 0.0) {
         rate = fmin(rate, p->control.max_speed_m_s / peak_v);
@@ -648,6 +662,37 @@ static void advance_profile(wmr_step_state *st, const wmr_step_config *cfg)
     }
 }
 
+/* The dt checks (docs/control.md, "Late cycles"): non-finite or shorter than
+ * half a period is a broken clock; longer than 2 periods is a late cycle, run
+ * with its dt and counted, up to the tolerance (CYCLE_GAP beyond it) and up to
+ * max_late_cycles per late_window_s (a leaky count: LATE_PERSISTENT beyond).
+ * Returns the dt the cycle integrates with, inside [dt_nominal / 2, tolerance]. */
+static double check_dt(wmr_step_state *st, const wmr_step_config *cfg, double dt_s)
+{
+    const double lo = 0.5 * st->dt_nominal_s, hi = st->dt_tolerance_s;
+    if (!isfinite(dt_s)) {
+        enter_fault(st, WMR_FAULT_NONFINITE_INPUT);
+        return st->dt_nominal_s;
+    }
+    st->max_dt_s = fmax(st->max_dt_s, dt_s);
+    if (dt_s < lo) {
+        enter_fault(st, WMR_FAULT_DT_RANGE);
+        return lo;
+    }
+    const double dt = fmin(dt_s, hi);
+    st->late_load = fmax(0.0, st->late_load - dt * (double)cfg->max_late_cycles / cfg->late_window_s);
+    if (dt_s > 2.0 * st->dt_nominal_s) {
+        st->late_cycles++;
+        st->late_load += 1.0;
+        if (dt_s > hi) {
+            enter_fault(st, WMR_FAULT_CYCLE_GAP);
+        } else if (st->late_load > (double)cfg->max_late_cycles) {
+            enter_fault(st, WMR_FAULT_LATE_PERSISTENT);
+        }
+    }
+    return dt;
+}
+
 void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inputs *in,
               double dt_s, wmr_step_outputs *out)
 {
@@ -657,14 +702,7 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
     st->visited = 0u;
 
     /* 1. input checks */
-    double dt = dt_s;
-    if (!isfinite(dt_s)) {
-        enter_fault(st, WMR_FAULT_NONFINITE_INPUT);
-        dt = st->dt_nominal_s;
-    } else if (dt_s < 0.5 * st->dt_nominal_s || dt_s > 2.0 * st->dt_nominal_s) {
-        enter_fault(st, WMR_FAULT_DT_RANGE);
-        dt = fmin(2.0 * st->dt_nominal_s, fmax(0.5 * st->dt_nominal_s, dt_s));
-    }
+    const double dt = check_dt(st, cfg, dt_s);
     if (in->fault_flags != 0u) {
         enter_fault(st, WMR_FAULT_DRIVE);
     }
@@ -937,4 +975,8 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
     out->cycle = st->cycle;
     out->time_s = st->time_s;
     out->plan_samples_visited = st->visited;
+    out->late_cycles = st->late_cycles;
+    out->max_dt_s = st->max_dt_s;
+    out->late_load = st->late_load;
+    out->dt_tolerance_s = st->dt_tolerance_s;
 }

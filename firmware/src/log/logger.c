@@ -120,7 +120,8 @@ static const char *run_state_name(wmr_run_state s)
 static const char *fault_name(wmr_fault_code f)
 {
     static const char *const names[] = {"NONE",     "NONFINITE_INPUT", "DT_RANGE",   "ENCODER_JUMP", "DRIVE",
-                                        "VELOCITY_RANGE", "TRACKING", "INFEASIBLE", "INTERNAL"};
+                                        "VELOCITY_RANGE", "TRACKING", "INFEASIBLE", "INTERNAL",
+                                        "CYCLE_GAP", "LATE_PERSISTENT"};
     return ((unsigned)f < sizeof names / sizeof names[0]) ? names[f] : "UNKNOWN";
 }
 
