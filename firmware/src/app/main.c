@@ -333,6 +333,10 @@ static void write_json(const char *path, const options *o, const wmr_step_config
     fprintf(f, "  \"overruns\": %llu,\n  \"skipped_periods\": %llu,\n  \"hal_read_errors\": %llu,\n",
             (unsigned long long)rs->overruns, (unsigned long long)rs->skipped_periods,
             (unsigned long long)rs->hal_read_errors);
+    fprintf(f,
+            "  \"late_cycles\": %u,\n  \"max_cycle_interval_s\": %.9g,\n  \"max_cycle_gap_s\": %.9g,\n"
+            "  \"max_late_cycles\": %u,\n  \"late_window_s\": %.9g,\n",
+            out->late_cycles, out->max_dt_s, out->dt_tolerance_s, cfg->max_late_cycles, cfg->late_window_s);
     fprintf(f, "  \"wake_latency_ns\": {\"min\": %lld, \"mean\": %.1f, \"max\": %lld, \"histogram_us\": [",
             (long long)rs->wake.min_ns, lat_mean(&rs->wake), (long long)rs->wake.max_ns);
     for (unsigned b = 0; b < HIST_BINS; ++b) {
@@ -542,6 +546,7 @@ int main(int argc, char **argv)
     const int64_t t_start = now_ns(CLOCK_MONOTONIC);
     int64_t next = t_start + period_ns;
     int64_t prev_sched = t_start;
+    int64_t prev_wake = t_start;
     int exit_code = 0;
 #ifdef WMR_HAVE_LOG
     wmr_hal_stats hal_stats_sample;
@@ -558,11 +563,22 @@ int main(int argc, char **argv)
             lat_add(&rs.wake, wake - next);
         }
         /* dt is the time between the cycles' scheduled instants: wake-up jitter
-         * is latency (counted below), not a longer period; skipped periods (a
-         * late cycle) do lengthen it, and the step faults beyond 2 periods */
-        const double dt_s = o.free_run ? period_s : (c == 0 ? period_s : 1e-9 * (double)(next - prev_sched));
+         * is latency (counted below), not a longer period. A late cycle (the
+         * measured interval since the previous wake-up exceeds the scheduled
+         * one by more than half a period: a late wake-up, or a cycle after a
+         * long one) gets the measured interval: the wheels turned for that
+         * long (docs/control.md, "Late cycles") */
+        const int64_t sched_ns = next - prev_sched, meas_ns = wake - prev_wake;
+        const int measured = c > 0 && !o.free_run && meas_ns - sched_ns > period_ns / 2;
+        const double dt_s =
+            (o.free_run || c == 0) ? period_s : 1e-9 * (double)(measured ? meas_ns : sched_ns);
+        const int64_t slot = next;
         prev_sched = next;
+        prev_wake = wake;
 
+        if (is_ideal) {
+            ideal.dt_s = dt_s; /* the simulated robot moves on during a late cycle, as a real one does */
+        }
         wmr_hal_feedback fb;
         memset(&fb, 0, sizeof fb);
         const int rrc = hal.ops->read(hal.ctx, &fb, wake + read_timeout_ns);
@@ -603,10 +619,17 @@ int main(int argc, char **argv)
         next += period_ns;
         if (!o.free_run && end > next) {
             rs.overruns++;
-            if (end > next + period_ns) { /* more than a period late: drop the missed slots */
-                const int64_t missed = (end - next) / period_ns;
-                rs.skipped_periods += (uint64_t)missed;
-                next += missed * period_ns;
+        }
+        if (!o.free_run && (wake - slot > period_ns / 2 || end > next + period_ns)) {
+            /* late: re-anchor the schedule a period after this wake-up (or at the
+             * end of a long cycle), so that the next interval is a whole period
+             * again, never a fraction the step would take for a broken clock;
+             * the slots in between are skipped (counted) */
+            const int64_t anchor = (wake + period_ns > end) ? wake + period_ns : end;
+            if (anchor > next) {
+                rs.skipped_periods += (uint64_t)((anchor - next) / period_ns);
+                next = anchor;
+                prev_sched = next - period_ns; /* the new grid's previous instant */
             }
         }
         if (sink.fn != NULL) {
@@ -639,6 +662,17 @@ int main(int argc, char **argv)
             fprintf(stderr, "wmr-controller: FAULT %s at cycle %llu (t = %.3f s): zero torque, quick stop%s\n",
                     wmr_fault_name(out.fault_code), (unsigned long long)c, out.time_s,
                     o.duration_s > 0.0 ? "; the loop holds the safe state until --duration ends" : "");
+            if (out.fault_code == WMR_FAULT_CYCLE_GAP) {
+                fprintf(stderr,
+                        "wmr-controller: lateness beyond the tolerance: a cycle interval of %.3f ms, "
+                        "at most %.3f ms (loop.max_cycle_gap_s)\n",
+                        1e3 * dt_s, 1e3 * out.dt_tolerance_s);
+            } else if (out.fault_code == WMR_FAULT_LATE_PERSISTENT) {
+                fprintf(stderr,
+                        "wmr-controller: persistent lateness beyond the tolerance: %u late cycles, more "
+                        "than %u per %.3g s (loop.max_late_cycles per loop.late_window_s)\n",
+                        out.late_cycles, cfg.max_late_cycles, cfg.late_window_s);
+            }
             exit_code = 1;
             rs.fault_cycle = c;
             rs.has_fault = 1;
@@ -723,6 +757,9 @@ int main(int argc, char **argv)
     printf("loop: %llu cycles, %llu overruns, %llu skipped periods, HAL read errors %llu, write errors %llu\n",
            (unsigned long long)rs.cycles, (unsigned long long)rs.overruns, (unsigned long long)rs.skipped_periods,
            (unsigned long long)rs.hal_read_errors, (unsigned long long)rs.hal_write_errors);
+    printf("late cycles: %u (interval above 2 periods, run with the measured dt), largest interval %.3f ms, "
+           "tolerance %.3f ms, at most %u per %.3g s\n",
+           out.late_cycles, 1e3 * out.max_dt_s, 1e3 * out.dt_tolerance_s, cfg.max_late_cycles, cfg.late_window_s);
     if (out.run_state == WMR_RUN_FAULT) {
         printf("fault: %s at cycle %llu\n", wmr_fault_name(out.fault_code), (unsigned long long)rs.fault_cycle);
     }
