@@ -10,6 +10,9 @@
  *
  * One cycle does, in order:
  *   1. input checks (non-finite, dt range, encoder jump, drive fault) -> FAULT;
+ *      a late cycle (dt_s above 2 periods) runs with its dt_s and is counted,
+ *      up to the tolerance max_cycle_gap_s and max_late_cycles per
+ *      late_window_s (docs/control.md, "Late cycles");
  *   2. dead-reckoning (Fig. 4): wrap-safe count deltas, FK (2-11), exact arc
  *      integration of the pose, wheel-speed estimates;
  *   3. the path parameter s, sdot, sddot advanced by the scaler (mode off /
@@ -261,7 +264,12 @@ void wmr_step_config_defaults(wmr_step_config *cfg, const wmr_params *params, co
 int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, size_t err_len);
 
 /* One control cycle. dt_s is the time since the previous call (nominal
- * 1/rate_hz). Never fails: bad input sends the state to FAULT with zero
+ * 1/rate_hz; the measured interval for a late cycle: the counts moved for that
+ * long). Below half a period: FAULT DT_RANGE; above 2 periods: a late cycle,
+ * integrated with dt_s and counted (outputs late_cycles, max_dt_s); above
+ * the tolerance max(max_cycle_gap_s, 2 periods): FAULT CYCLE_GAP; more late
+ * cycles than max_late_cycles per late_window_s: FAULT LATE_PERSISTENT. A
+ * late cycle visits the samples its dt_s passes. Never fails: bad input sends the state to FAULT with zero
  * torque and quick stop in this same cycle; state and outputs stay finite.
  * Visits only the plan samples the cycle passes (see Complexity; a RESET
  * cycle refills the first look-ahead, O(look-ahead)), no allocation, no
