@@ -159,24 +159,24 @@ TEST(LateCycles, PersistentLatenessFaults)
 {
     Paper P;
     const wmr_step_config cfg = P.cfg(WMR_SCALING_ONLINE);
-    ASSERT_EQ(cfg.max_late_cycles, 5u);
+    ASSERT_EQ(cfg.max_late_cycles, 10u);
     ASSERT_DOUBLE_EQ(cfg.late_window_s, 1.0);
-    // max_late_cycles stalls of 5 ms, 10 cycles apart: within the budget
+    // max_late_cycles stalls of 5 ms, 2 cycles apart: within the budget
     const LateRun burst = run_with_clock(cfg, [](uint64_t c, double n) {
-        return (c >= 1000 && c < 1050 && c % 10 == 0) ? 0.005 : n;
+        return (c >= 1000 && c < 1020 && c % 2 == 0) ? 0.005 : n;
     });
     EXPECT_TRUE(burst.r.done);
     EXPECT_EQ(burst.r.fault, WMR_FAULT_NONE) << wmr_fault_name(burst.r.fault);
-    EXPECT_EQ(burst.out.late_cycles, 5u);
-    // one more in the same second: fault
-    const LateRun six = run_with_clock(cfg, [](uint64_t c, double n) {
-        return (c >= 1000 && c <= 1050 && c % 10 == 0) ? 0.005 : n;
+    EXPECT_EQ(burst.out.late_cycles, 10u);
+    // one more in the burst: fault (the count drains by 10 per second: 0.7 in these 70 ms)
+    const LateRun more = run_with_clock(cfg, [](uint64_t c, double n) {
+        return (c >= 1000 && c <= 1020 && c % 2 == 0) ? 0.005 : n;
     });
-    EXPECT_EQ(six.r.fault, WMR_FAULT_LATE_PERSISTENT) << wmr_fault_name(six.r.fault);
-    EXPECT_EQ(six.out.late_cycles, 6u);
-    EXPECT_EQ(six.r.cycles, 1051u);
-    // sustained: one late cycle (3 ms) every 100 cycles = 10 per second > 5 per second
-    const LateRun steady = run_with_clock(cfg, [](uint64_t c, double n) { return (c % 100 == 50) ? 0.003 : n; });
+    EXPECT_EQ(more.r.fault, WMR_FAULT_LATE_PERSISTENT) << wmr_fault_name(more.r.fault);
+    EXPECT_EQ(more.out.late_cycles, 11u);
+    EXPECT_EQ(more.r.cycles, 1021u);
+    // sustained: one late cycle (3 ms) every 50 cycles = 19 per second > 10 per second
+    const LateRun steady = run_with_clock(cfg, [](uint64_t c, double n) { return (c % 50 == 25) ? 0.003 : n; });
     EXPECT_EQ(steady.r.fault, WMR_FAULT_LATE_PERSISTENT) << wmr_fault_name(steady.r.fault);
     // while one every 300 cycles (3.3 per second) runs through
     const LateRun sparse = run_with_clock(cfg, [](uint64_t c, double n) { return (c % 300 == 150) ? 0.003 : n; });

@@ -160,9 +160,10 @@ void wmr_config_defaults(wmr_params *out)
     out->loop.status_rate_hz = 10.0;
     /* docs/control.md, "Late cycles": a 25 ms stall with the torque held moves the
      * controlled point off by at most 2 a_max L^2 / 2 = 3.75 mm (0.75 % of
-     * max_tracking_error_m); 5 such within the PD's 1 s settling add up to 19 mm */
+     * max_tracking_error_m); 10 such within the PD's 1 s settling add up to
+     * 37.5 mm, whose feedback (2.3 N m) still fits the 3 N m feedback margin */
     out->loop.max_cycle_gap_s = 0.025;
-    out->loop.max_late_cycles = 5;
+    out->loop.max_late_cycles = 10;
     out->loop.late_window_s = 1.0;
 }
 
