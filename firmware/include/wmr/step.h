@@ -216,6 +216,7 @@ typedef struct wmr_step_state {
     uint32_t saturation_count;
     uint32_t visited;                     /* plan samples touched in this cycle */
     double dt_tolerance_s;                /* max(max_cycle_gap_s, 2 dt_nominal_s) */
+    double late_leak_1_s;                 /* max_late_cycles / late_window_s */
     uint32_t late_cycles;
     double max_dt_s;
     double late_load;                     /* leaky count of late cycles */

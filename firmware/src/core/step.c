@@ -249,6 +249,7 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
     s.rad_per_count = TWO_PI / ((double)p->drive.encoder_counts_per_rev * p->robot.gear_ratio);
     s.dt_nominal_s = 1.0 / p->loop.rate_hz;
     s.dt_tolerance_s = fmax(cfg->max_cycle_gap_s, 2.0 * s.dt_nominal_s);
+    s.late_leak_1_s = (double)cfg->max_late_cycles / cfg->late_window_s;
     double rate = eta;
     if (peak_v > 0.0) {
         rate = fmin(rate, p->control.max_speed_m_s / peak_v);
@@ -680,7 +681,7 @@ static double check_dt(wmr_step_state *st, const wmr_step_config *cfg, double dt
         return lo;
     }
     const double dt = fmin(dt_s, hi);
-    st->late_load = fmax(0.0, st->late_load - dt * (double)cfg->max_late_cycles / cfg->late_window_s);
+    st->late_load = fmax(0.0, st->late_load - dt * st->late_leak_1_s);
     if (dt_s > 2.0 * st->dt_nominal_s) {
         st->late_cycles++;
         st->late_load += 1.0;
