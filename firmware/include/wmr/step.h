@@ -10,6 +10,9 @@
  *
  * One cycle does, in order:
  *   1. input checks (non-finite, dt range, encoder jump, drive fault) -> FAULT;
+ *      a late cycle (dt_s above 2 periods) runs with its dt_s and is counted,
+ *      up to the tolerance max_cycle_gap_s and max_late_cycles per
+ *      late_window_s (docs/control.md, "Late cycles");
  *   2. dead-reckoning (Fig. 4): wrap-safe count deltas, FK (2-11), exact arc
  *      integration of the pose, wheel-speed estimates;
  *   3. the path parameter s, sdot, sddot advanced by the scaler (mode off /
@@ -25,9 +28,13 @@
  * heading theta CCW, direction of travel (-sin theta, cos theta); wheel 0 is
  * the right wheel; torques at the motor shaft.
  *
- * Complexity: wmr_step() is O(1) amortised in the plan's sample count (two
- * forward cursors and a bounded preview queue); no allocation. wmr_step_init()
- * is O(n) (one pass over the plan for the paper mode's speed caps).
+ * Complexity: one wmr_step() visits the plan samples its cycle passes (two
+ * forward cursors and the preview's look-ahead edge), at most
+ * WMR_STEP_MAX_SAMPLES_PER_PERIOD per nominal period (checked at init), and
+ * none for the look-ahead of the start: no cycle's cost grows with the plan's
+ * size. wmr_step_init() is O(n): one pass over the plan (checks, speed caps)
+ * and the preview's first look-ahead (the whole plan if it fits in it).
+ * No allocation. docs/control.md, "Cost".
  */
 #ifndef WMR_STEP_H
 #define WMR_STEP_H
@@ -48,6 +55,13 @@ extern "C" {
  * chosen at init so that the look-ahead fits in half the queue. */
 #define WMR_STEP_PREVIEW_CAP 512u
 
+/* Most plan samples one nominal period may pass at the profile's peak speed
+ * (the cursors and the preview visit each sample passed: about 90 ns each in
+ * time-optimal mode on x86-64, so 0.2 ms per 1 ms period at this bound).
+ * wmr_step_init refuses a denser plan, naming its sample count and this
+ * limit. The paper's path at WMR_PLAN_MAX_SAMPLES passes about 740. */
+#define WMR_STEP_MAX_SAMPLES_PER_PERIOD 2048u
+
 /* Run state of the controller. */
 typedef enum wmr_run_state {
     WMR_RUN_IDLE = 0,     /* waiting for START: zero torque, odometry runs */
@@ -62,7 +76,8 @@ typedef enum wmr_run_state {
 typedef enum wmr_fault_code {
     WMR_FAULT_NONE = 0,
     WMR_FAULT_NONFINITE_INPUT = 1, /* dt_s not finite */
-    WMR_FAULT_DT_RANGE = 2,        /* dt_s outside [0.5, 2] x 1/rate_hz */
+    WMR_FAULT_DT_RANGE = 2,        /* dt_s below 0.5 x 1/rate_hz (a clock running backwards or
+                                      twice as fast) */
     WMR_FAULT_ENCODER_JUMP = 3,    /* a count delta above max_wheel_speed_rad_s x dt_s */
     WMR_FAULT_DRIVE = 4,           /* fault_flags != 0 in the inputs */
     WMR_FAULT_VELOCITY_RANGE = 5,  /* drive-measured velocity above max_wheel_speed_rad_s */
@@ -70,6 +85,11 @@ typedef enum wmr_fault_code {
     WMR_FAULT_INFEASIBLE = 7,      /* scaler cannot keep the torque inside the limits at any
                                       progress rate >= min_rate (plan infeasible for this robot) */
     WMR_FAULT_INTERNAL = 8,        /* a computed value became non-finite (state kept finite) */
+    WMR_FAULT_CYCLE_GAP = 9,       /* one cycle interval dt_s above the tolerance
+                                      max(max_cycle_gap_s, 2 / rate_hz): later than the
+                                      robot can absorb */
+    WMR_FAULT_LATE_PERSISTENT = 10, /* more late cycles (dt_s > 2 / rate_hz) than
+                                      max_late_cycles per late_window_s */
 } wmr_fault_code;
 
 /* Start/stop command of this cycle (edge: act on it once). */
@@ -101,6 +121,9 @@ typedef struct wmr_step_config {
     double rate_decel_1_s;         /* online: max decrease rate, also the preview slope [1/s] */
     double min_rate;               /* online: below this admissible progress rate -> INFEASIBLE */
     double feedback_filter_s;      /* online guard: time constant of the feedback-torque filters */
+    double max_cycle_gap_s;        /* largest tolerated dt_s [s]; below 2 / rate_hz it is 2 / rate_hz */
+    uint32_t max_late_cycles;      /* late cycles (dt_s > 2 / rate_hz) allowed per late_window_s */
+    double late_window_s;          /* the window of max_late_cycles [s] (a leaky count) */
 } wmr_step_config;
 
 /* One cycle's inputs, index as the wheels (0 right, 1 left). Counts are in
@@ -163,6 +186,17 @@ typedef struct wmr_step_outputs {
     uint8_t hold_released;                /* DONE: settle time over, torque is zero */
     uint64_t cycle;                       /* wmr_step calls since init */
     double time_s;                        /* sum of dt_s since START */
+    /* late cycles (docs/control.md, "Late cycles") */
+    uint32_t late_cycles;                 /* cycles since init with dt_s > 2 / rate_hz, run with
+                                             their dt_s (a fault's cycle included) */
+    double max_dt_s;                      /* largest finite dt_s since init [s] */
+    double late_load;                     /* leaky count of late cycles: +1 per late cycle, leaks
+                                             max_late_cycles per late_window_s; above
+                                             max_late_cycles -> FAULT LATE_PERSISTENT */
+    double dt_tolerance_s;                /* the largest dt_s that is not CYCLE_GAP [s] */
+    /* cost */
+    uint32_t plan_samples_visited;        /* plan samples this cycle touched: preview evaluations
+                                             and cursor steps (bounded at init: wmr_step_init) */
 } wmr_step_outputs;
 
 /* The controller's state: caller-owned, static size, no pointers into itself.
@@ -180,6 +214,12 @@ typedef struct wmr_step_state {
     wmr_fault_code fault_code;
     uint64_t cycle;
     uint32_t saturation_count;
+    uint32_t visited;                     /* plan samples touched in this cycle */
+    double dt_tolerance_s;                /* max(max_cycle_gap_s, 2 dt_nominal_s) */
+    double late_leak_1_s;                 /* max_late_cycles / late_window_s */
+    uint32_t late_cycles;
+    double max_dt_s;
+    double late_load;                     /* leaky count of late cycles */
     double time_s, done_time_s;
     /* odometry */
     uint8_t have_counts;
@@ -216,15 +256,25 @@ typedef struct wmr_step_state {
  * is referenced, not copied). O(1). */
 void wmr_step_config_defaults(wmr_step_config *cfg, const wmr_params *params, const wmr_plan *plan);
 
-/* Check cfg and reset *st to IDLE at the plan's start pose. Returns 0, or
- * -EINVAL with one message naming the field and its value in err (st is then
- * left untouched). O(n) in the plan's samples, no allocation. */
+/* Check cfg and reset *st to IDLE at the plan's start pose, with the
+ * preview's first look-ahead filled. Returns 0, or -EINVAL with one message
+ * naming the field and its value in err (st is then left untouched); a plan
+ * denser than WMR_STEP_MAX_SAMPLES_PER_PERIOD at its peak speed is refused
+ * with its sample count and the limit. O(n) in the plan's samples, no
+ * allocation. */
 int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, size_t err_len);
 
 /* One control cycle. dt_s is the time since the previous call (nominal
- * 1/rate_hz). Never fails: bad input sends the state to FAULT with zero
+ * 1/rate_hz; the measured interval for a late cycle: the counts moved for that
+ * long). Below half a period: FAULT DT_RANGE; above 2 periods: a late cycle,
+ * integrated with dt_s and counted (outputs late_cycles, max_dt_s); above
+ * the tolerance max(max_cycle_gap_s, 2 periods): FAULT CYCLE_GAP; more late
+ * cycles than max_late_cycles per late_window_s: FAULT LATE_PERSISTENT. A
+ * late cycle visits the samples its dt_s passes. Never fails: bad input sends the state to FAULT with zero
  * torque and quick stop in this same cycle; state and outputs stay finite.
- * O(1) amortised, no allocation, no syscall. */
+ * Visits only the plan samples the cycle passes (see Complexity; a RESET
+ * cycle refills the first look-ahead, O(look-ahead)), no allocation, no
+ * syscall. */
 void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inputs *in,
               double dt_s, wmr_step_outputs *out);
 

@@ -57,6 +57,8 @@ const char *wmr_fault_name(wmr_fault_code f)
     case WMR_FAULT_TRACKING: return "TRACKING";
     case WMR_FAULT_INFEASIBLE: return "INFEASIBLE";
     case WMR_FAULT_INTERNAL: return "INTERNAL";
+    case WMR_FAULT_CYCLE_GAP: return "CYCLE_GAP";
+    case WMR_FAULT_LATE_PERSISTENT: return "LATE_PERSISTENT";
     }
     return "unknown";
 }
@@ -81,6 +83,10 @@ void wmr_step_config_defaults(wmr_step_config *cfg, const wmr_params *params, co
     cfg->rate_decel_1_s = params->control.rate_decel_1_s;
     cfg->min_rate = params->control.min_rate;
     cfg->feedback_filter_s = params->control.feedback_filter_s;
+    cfg->max_cycle_gap_s = params->loop.max_cycle_gap_s;
+    cfg->max_late_cycles =
+        (params->loop.max_late_cycles > 0) ? (uint32_t)params->loop.max_late_cycles : 0u;
+    cfg->late_window_s = params->loop.late_window_s;
 }
 
 static int bad(char *err, size_t err_len, const char *field, double value, const char *expected)
@@ -122,6 +128,8 @@ int wmr_step_set_pose(wmr_step_state *st, const double pose_f[3])
     return 0;
 }
 
+static void preview_fill(wmr_step_state *st, const wmr_step_config *cfg);
+
 static void reset_progress(wmr_step_state *st, const wmr_step_config *cfg)
 {
     st->s_m = 0.0;
@@ -145,6 +153,7 @@ static void reset_progress(wmr_step_state *st, const wmr_step_config *cfg)
     st->done_time_s = 0.0;
     st->fb_filt_nm[0] = st->fb_filt_nm[1] = 0.0;
     st->mismatch = 0.0;
+    preview_fill(st, cfg);
 }
 
 int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, size_t err_len)
@@ -194,6 +203,13 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
                    "> 0, with rate_accel_1_s, rate_decel_1_s > 0 and settle_s, min_rate, "
                    "feedback_filter_s >= 0");
     }
+    if (!(cfg->max_cycle_gap_s >= 0.0) || !isfinite(cfg->max_cycle_gap_s)) {
+        return bad(err, err_len, "max_cycle_gap_s", cfg->max_cycle_gap_s, ">= 0 and finite");
+    }
+    if (cfg->max_late_cycles < 1u || !(cfg->late_window_s > 0.0) || !isfinite(cfg->late_window_s)) {
+        return bad(err, err_len, "late_window_s", cfg->late_window_s,
+                   "> 0 and finite, with max_late_cycles >= 1");
+    }
     if (cfg->mode == WMR_SCALING_TIME_OPTIMAL &&
         (plan->header.flags & WMR_PLAN_FLAG_HAS_OPTIMAL) == 0u) {
         return bad(err, err_len, "plan.header.flags", (double)plan->header.flags,
@@ -232,6 +248,8 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
     s.i_eff_kgm2 = m.i_eff_kgm2;
     s.rad_per_count = TWO_PI / ((double)p->drive.encoder_counts_per_rev * p->robot.gear_ratio);
     s.dt_nominal_s = 1.0 / p->loop.rate_hz;
+    s.dt_tolerance_s = fmax(cfg->max_cycle_gap_s, 2.0 * s.dt_nominal_s);
+    s.late_leak_1_s = (double)cfg->max_late_cycles / cfg->late_window_s;
     double rate = eta;
     if (peak_v > 0.0) {
         rate = fmin(rate, p->control.max_speed_m_s / peak_v);
@@ -262,6 +280,24 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
         const double span = vmax / (cfg->rate_decel_1_s * plan->header.ds_m) + 2.0;
         const double stride = ceil(span / (0.5 * (double)WMR_STEP_PREVIEW_CAP));
         s.pv_stride = (stride > 1.0) ? (uint32_t)fmin(stride, (double)n) : 1u;
+        /* a cycle visits the samples it passes (cursors, preview): refuse a plan
+         * so dense that a nominal period passes more than the bound */
+        const double rate_max = (cfg->mode == WMR_SCALING_PAPER) ? fmax(1.0, rate) : 1.0;
+        const double per_period = rate_max * vmax * s.dt_nominal_s / plan->header.ds_m;
+        if (per_period > (double)WMR_STEP_MAX_SAMPLES_PER_PERIOD) {
+            if (err != NULL && err_len > 0u) {
+                (void)snprintf(err, err_len,
+                               "step config: plan.header.sample_count = %lu (ds_m = %.3g): at the "
+                               "profile's peak speed %.3g m/s one %.3g s period passes %.0f samples, "
+                               "at most %u (WMR_STEP_MAX_SAMPLES_PER_PERIOD): resample the plan to "
+                               "at most %.0f samples",
+                               (unsigned long)n, plan->header.ds_m, rate_max * vmax, s.dt_nominal_s,
+                               per_period, WMR_STEP_MAX_SAMPLES_PER_PERIOD,
+                               floor((double)(n - 1u) * (double)WMR_STEP_MAX_SAMPLES_PER_PERIOD /
+                                     per_period) + 1.0);
+            }
+            return -EINVAL;
+        }
     }
     s.run_state = WMR_RUN_IDLE;
     s.fault_code = WMR_FAULT_NONE;
@@ -452,16 +488,18 @@ static double rate_at_sample(const wmr_step_state *st, const wmr_step_config *cf
     return r;
 }
 
-/* Push the samples within the look-ahead into the monotonic min-queue, drop
- * the passed ones, and return the preview's admissible rate at tau_s. */
-static double preview(wmr_step_state *st, const wmr_step_config *cfg, const limits *l)
+/* Push the samples whose profile time is within horizon into the monotonic
+ * min-queue. Each sample is pushed once per run: O(1) amortised, and per cycle
+ * the samples the horizon passes in that cycle (bounded at init). */
+static void preview_push(wmr_step_state *st, const wmr_step_config *cfg, const limits *l,
+                         double horizon)
 {
     const uint32_t n = cfg->plan.header.sample_count;
     const double g = cfg->rate_decel_1_s;
-    const double horizon = st->tau_s + 1.0 / g; /* rate <= 1 + recovery: slope reaches 0 */
     while (st->pv_next < n && st->pv_next_tau_s <= horizon) {
         const uint32_t j = st->pv_next;
         const double r = rate_at_sample(st, cfg, j, l);
+        ++st->visited;
         if (st->pv_blk_n == 0u || r < st->pv_blk_min) {
             st->pv_blk_min = r;
         }
@@ -493,6 +531,22 @@ static double preview(wmr_step_state *st, const wmr_step_config *cfg, const limi
             ++st->pv_count;
         }
     }
+}
+
+/* Look-ahead of the preview at profile time tau: the rate is <= 1 plus the
+ * recovery, so the slope g brings it to 0 within 1 / g. */
+static double preview_horizon(const wmr_step_config *cfg, double tau_s)
+{
+    return tau_s + 1.0 / cfg->rate_decel_1_s;
+}
+
+/* Push the samples entering the look-ahead, drop the passed ones, and return
+ * the preview's admissible rate at tau_s. The look-ahead at the start (its
+ * largest part) is filled before the run, by preview_fill. */
+static double preview(wmr_step_state *st, const wmr_step_config *cfg, const limits *l)
+{
+    const double g = cfg->rate_decel_1_s;
+    preview_push(st, cfg, l, preview_horizon(cfg, st->tau_s));
     /* a sample leaves the queue once the interval after it is passed too, so that
      * both ends of the current interval bound the rate */
     while (st->pv_count > 0u && st->pv_idx[st->pv_head] < st->pcursor) {
@@ -500,6 +554,20 @@ static double preview(wmr_step_state *st, const wmr_step_config *cfg, const limi
         --st->pv_count;
     }
     return (st->pv_count > 0u) ? st->pv_key[st->pv_head] - g * st->tau_s : RATE_CAP;
+}
+
+/* Fill the look-ahead of the start (tau = 0) before the run: the only part of
+ * the preview whose size grows with the plan's sample density (a plan that
+ * fits the look-ahead is pushed whole). Runs in wmr_step_init and at RESET,
+ * never in a RUNNING cycle. */
+static void preview_fill(wmr_step_state *st, const wmr_step_config *cfg)
+{
+    if (cfg->mode != WMR_SCALING_ONLINE && cfg->mode != WMR_SCALING_TIME_OPTIMAL) {
+        return;
+    }
+    limits lim;
+    guard_limits(st, cfg, &lim);
+    preview_push(st, cfg, &lim, preview_horizon(cfg, 0.0));
 }
 
 /* Profile s(tau) on interval pcursor: cubic Hermite through (tau_j, s_j, V_j)
@@ -535,6 +603,7 @@ static void advance_cursor(wmr_step_state *st, const wmr_step_config *cfg)
     const uint32_t last = cfg->plan.header.sample_count - 2u; /* last interval */
     while (st->cursor < last && st->s_m >= cfg->plan.samples[st->cursor + 1u].s_m) {
         ++st->cursor;
+        ++st->visited;
     }
 }
 
@@ -588,9 +657,41 @@ static void advance_profile(wmr_step_state *st, const wmr_step_config *cfg)
     const uint32_t last = cfg->plan.header.sample_count - 2u;
     while (st->tau_s >= st->ptau1 && st->pcursor < last) {
         ++st->pcursor;
+        ++st->visited;
         st->ptau0 = st->ptau1;
         st->ptau1 = st->ptau0 + prof_dt(cfg, st, st->pcursor);
     }
+}
+
+/* The dt checks (docs/control.md, "Late cycles"): non-finite or shorter than
+ * half a period is a broken clock; longer than 2 periods is a late cycle, run
+ * with its dt and counted, up to the tolerance (CYCLE_GAP beyond it) and up to
+ * max_late_cycles per late_window_s (a leaky count: LATE_PERSISTENT beyond).
+ * Returns the dt the cycle integrates with, inside [dt_nominal / 2, tolerance]. */
+static double check_dt(wmr_step_state *st, const wmr_step_config *cfg, double dt_s)
+{
+    const double lo = 0.5 * st->dt_nominal_s, hi = st->dt_tolerance_s;
+    if (!isfinite(dt_s)) {
+        enter_fault(st, WMR_FAULT_NONFINITE_INPUT);
+        return st->dt_nominal_s;
+    }
+    st->max_dt_s = fmax(st->max_dt_s, dt_s);
+    if (dt_s < lo) {
+        enter_fault(st, WMR_FAULT_DT_RANGE);
+        return lo;
+    }
+    const double dt = fmin(dt_s, hi);
+    st->late_load = fmax(0.0, st->late_load - dt * st->late_leak_1_s);
+    if (dt_s > 2.0 * st->dt_nominal_s) {
+        st->late_cycles++;
+        st->late_load += 1.0;
+        if (dt_s > hi) {
+            enter_fault(st, WMR_FAULT_CYCLE_GAP);
+        } else if (st->late_load > (double)cfg->max_late_cycles) {
+            enter_fault(st, WMR_FAULT_LATE_PERSISTENT);
+        }
+    }
+    return dt;
 }
 
 void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inputs *in,
@@ -599,16 +700,10 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
     const wmr_params *p = &cfg->params;
     const uint32_t n = cfg->plan.header.sample_count;
     st->cycle++;
+    st->visited = 0u;
 
     /* 1. input checks */
-    double dt = dt_s;
-    if (!isfinite(dt_s)) {
-        enter_fault(st, WMR_FAULT_NONFINITE_INPUT);
-        dt = st->dt_nominal_s;
-    } else if (dt_s < 0.5 * st->dt_nominal_s || dt_s > 2.0 * st->dt_nominal_s) {
-        enter_fault(st, WMR_FAULT_DT_RANGE);
-        dt = fmin(2.0 * st->dt_nominal_s, fmax(0.5 * st->dt_nominal_s, dt_s));
-    }
+    const double dt = check_dt(st, cfg, dt_s);
     if (in->fault_flags != 0u) {
         enter_fault(st, WMR_FAULT_DRIVE);
     }
@@ -880,4 +975,9 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
     out->hold_released = (uint8_t)(st->run_state == WMR_RUN_DONE && !active);
     out->cycle = st->cycle;
     out->time_s = st->time_s;
+    out->plan_samples_visited = st->visited;
+    out->late_cycles = st->late_cycles;
+    out->max_dt_s = st->max_dt_s;
+    out->late_load = st->late_load;
+    out->dt_tolerance_s = st->dt_tolerance_s;
 }
