@@ -156,6 +156,29 @@ TEST(Config, CrossFieldRules)
     EXPECT_EQ(0, parse("[robot]\nload_mass_kg = 5\nload_izz_kgm2 = 1\n").rc);
 }
 
+TEST(Config, MasterHeartbeatKeys)
+{
+    const Parsed collide = parse("[drive]\nmaster_node_id = 2\n");
+    EXPECT_EQ(-EINVAL, collide.rc);
+    EXPECT_NE(collide.err.find("master_node_id = node_id_left = 2"), std::string::npos) << collide.err;
+    const Parsed slow = parse("[drive]\nmaster_heartbeat_ms = 50\n");
+    EXPECT_EQ(-EINVAL, slow.rc);
+    EXPECT_NE(slow.err.find("master_heartbeat_timeout_ms = 50 must exceed master_heartbeat_ms = 50"), std::string::npos)
+        << slow.err;
+    EXPECT_EQ(-EINVAL, parse("[drive]\nabort_connection_left = 4\n").rc);
+    EXPECT_EQ(-EINVAL, parse("[drive]\nwatchdog_objects_right = 2\n").rc);
+    const Parsed ok = parse("[drive]\nmaster_node_id = 100\nmaster_heartbeat_timeout_ms = 2000\n"
+                            "abort_connection_right = 1\nwatchdog_objects_left = 0\n");
+    ASSERT_EQ(0, ok.rc) << ok.err;
+    EXPECT_EQ(ok.params.drive.master_node_id, 100u);
+    EXPECT_EQ(ok.params.drive.master_heartbeat_ms, 10u);
+    EXPECT_EQ(ok.params.drive.master_heartbeat_timeout_ms, 2000u);
+    EXPECT_EQ(ok.params.drive.abort_connection[0], 1);
+    EXPECT_EQ(ok.params.drive.abort_connection[1], 3);
+    EXPECT_EQ(ok.params.drive.watchdog_objects[0], 1u);
+    EXPECT_EQ(ok.params.drive.watchdog_objects[1], 0u);
+}
+
 TEST(Config, MalformedLine)
 {
     const Parsed p = parse("[robot]\ngear_ratio 4\n");

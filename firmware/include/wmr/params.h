@@ -109,6 +109,13 @@ typedef struct wmr_drive {
     uint16_t heartbeat_timeout_ms;   /* consumer: a drive silent this long is a fault */
     uint16_t tpdo_timeout_cycles;    /* a drive whose TPDO is missing this many cycles is a fault */
     int32_t motor_sign[WMR_WHEELS];  /* +1 or -1: drive's positive direction vs. the wheel's forward */
+    /* The drives' watchdog on the master (docs/can.md, "Master heartbeat"). */
+    uint8_t master_node_id;          /* the master's own node id: heartbeat 0x700 + id; not a drive's id */
+    uint16_t master_heartbeat_ms;    /* the master's heartbeat producer period */
+    uint16_t master_heartbeat_timeout_ms; /* 0x1016:01 of each drive: no master heartbeat this long -> 0x6007 */
+    int32_t abort_connection[WMR_WHEELS]; /* 0x6007 of each drive: 0 none, 1 fault, 2 disable voltage, 3 quick stop */
+    uint8_t watchdog_objects[WMR_WHEELS]; /* 1: the drive has 0x1016 and 0x6007 (written, read back);
+                                             0: it lacks them, they are skipped with a warning at every start */
 } wmr_drive;
 
 /* Fixed-rate loop and logging. */

@@ -79,6 +79,15 @@ static const key_def KEYS[] = {
     {"drive", "tpdo_timeout_cycles", KEY_U16, P(drive.tpdo_timeout_cycles), 1, 1000, "cycles"},
     {"drive", "motor_sign_right", KEY_I32, P(drive.motor_sign[0]), -1, 1, "+1|-1"},
     {"drive", "motor_sign_left", KEY_I32, P(drive.motor_sign[1]), -1, 1, "+1|-1"},
+    {"drive", "master_node_id", KEY_U8, P(drive.master_node_id), 1, 127, "-"},
+    {"drive", "master_heartbeat_ms", KEY_U16, P(drive.master_heartbeat_ms), 1, 1000, "ms"},
+    {"drive", "master_heartbeat_timeout_ms", KEY_U16, P(drive.master_heartbeat_timeout_ms), 1, 60000, "ms"},
+    {"drive", "abort_connection_right", KEY_I32, P(drive.abort_connection[0]), 0, 3,
+     "0 none|1 fault|2 disable voltage|3 quick stop"},
+    {"drive", "abort_connection_left", KEY_I32, P(drive.abort_connection[1]), 0, 3,
+     "0 none|1 fault|2 disable voltage|3 quick stop"},
+    {"drive", "watchdog_objects_right", KEY_U8, P(drive.watchdog_objects[0]), 0, 1, "0|1"},
+    {"drive", "watchdog_objects_left", KEY_U8, P(drive.watchdog_objects[1]), 0, 1, "0|1"},
     {"loop", "rate_hz", KEY_DOUBLE, P(loop.rate_hz), 10.0, 20000.0, "Hz"},
     {"loop", "rt_priority", KEY_I32, P(loop.rt_priority), 1, 99, "-"},
     {"loop", "log_rate_hz", KEY_DOUBLE, P(loop.log_rate_hz), 0.1, 20000.0, "Hz"},
@@ -150,6 +159,14 @@ void wmr_config_defaults(wmr_params *out)
     d->tpdo_timeout_cycles = 3;
     d->motor_sign[0] = 1;
     d->motor_sign[1] = 1;
+    /* the drives' watchdog on the master, argued in docs/can.md ("Master heartbeat") */
+    d->master_node_id = 127;
+    d->master_heartbeat_ms = 10;
+    d->master_heartbeat_timeout_ms = 50;
+    d->abort_connection[0] = 3; /* CiA 402 0x6007: 3 = quick stop */
+    d->abort_connection[1] = 3;
+    d->watchdog_objects[0] = 1;
+    d->watchdog_objects[1] = 1;
 
     out->loop.rate_hz = 1000.0;
     out->loop.rt_priority = 80;
@@ -322,6 +339,19 @@ int wmr_config_validate(const wmr_params *p, const char *name, char *err, size_t
     if (p->drive.node_id[0] == p->drive.node_id[1]) {
         set_err(err, err_len, "%s: [drive] node_id_right = node_id_left = %u: ids must differ", name,
                 (unsigned)p->drive.node_id[0]);
+        return -EINVAL;
+    }
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        if (p->drive.master_node_id == p->drive.node_id[i]) {
+            set_err(err, err_len, "%s: [drive] master_node_id = node_id_%s = %u: the master's id must differ from the drives'",
+                    name, i == 0 ? "right" : "left", (unsigned)p->drive.master_node_id);
+            return -EINVAL;
+        }
+    }
+    if (p->drive.master_heartbeat_timeout_ms <= p->drive.master_heartbeat_ms) {
+        set_err(err, err_len,
+                "%s: [drive] master_heartbeat_timeout_ms = %u must exceed master_heartbeat_ms = %u", name,
+                (unsigned)p->drive.master_heartbeat_timeout_ms, (unsigned)p->drive.master_heartbeat_ms);
         return -EINVAL;
     }
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
