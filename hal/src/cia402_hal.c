@@ -92,6 +92,9 @@ static int hal_start(void *ctx, const wmr_params *params)
     if (rc < 0) {
         return rc;
     }
+    if (h->master.warning_text[0] != '\0' && h->port->warn != NULL) {
+        h->port->warn(h->port_ctx, h->master.warning_text); /* at every start: a risk, not a one-off notice */
+    }
     if (!(params->loop.rate_hz >= 1.0 && params->loop.rate_hz <= 20000.0)) {
         return -EINVAL;
     }
@@ -237,4 +240,9 @@ unsigned wmr_cia402_rx_ids(const wmr_params *params, uint32_t *ids, unsigned max
 const char *wmr_hal_cia402_error(const wmr_hal_cia402 *h)
 {
     return h->master.error_text;
+}
+
+const char *wmr_hal_cia402_warning(const wmr_hal_cia402 *h)
+{
+    return h->master.warning_text;
 }

@@ -114,6 +114,82 @@ int16_t wmr_cia402_torque_permille(double torque_nm, double rated_torque_nm, int
     return (int16_t)lround(pm);
 }
 
+/* The master heartbeat and the drives' reaction to its loss (docs/can.md,
+ * "Master heartbeat"). */
+static int check_watchdog(const wmr_drive *d, char *err, size_t err_len)
+{
+    unsigned i;
+    if (d->master_node_id < WMR_CANOPEN_NODE_MIN || d->master_node_id > WMR_CANOPEN_NODE_MAX) {
+        set_text(err, err_len, "cia402: [drive] master_node_id is %u, must be 1..127", (unsigned)d->master_node_id);
+        return -EINVAL;
+    }
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        if (d->master_node_id == d->node_id[i]) {
+            set_text(err, err_len,
+                     "cia402: [drive] master_node_id %u is also node_id_%s (wheel %u): the master's heartbeat "
+                     "0x%03X would be that drive's",
+                     (unsigned)d->master_node_id, i == 0 ? "right" : "left", i,
+                     (unsigned)(WMR_COB_HEARTBEAT + d->master_node_id));
+            return -EINVAL;
+        }
+        if (d->abort_connection[i] < 0 || d->abort_connection[i] > 3) {
+            set_text(err, err_len, "cia402: [drive] 0x6007 abort_connection of wheel %u is %ld, must be 0..3", i,
+                     (long)d->abort_connection[i]);
+            return -EINVAL;
+        }
+    }
+    if (d->master_heartbeat_ms == 0 || d->master_heartbeat_timeout_ms <= d->master_heartbeat_ms) {
+        set_text(err, err_len,
+                 "cia402: [drive] master_heartbeat_ms is %u, master_heartbeat_timeout_ms %u: need 0 < period < timeout",
+                 (unsigned)d->master_heartbeat_ms, (unsigned)d->master_heartbeat_timeout_ms);
+        return -EINVAL;
+    }
+    return 0;
+}
+
+static void watchdog_warning(wmr_cia402_master *m)
+{
+    unsigned i;
+    size_t used = 0;
+    m->warning_text[0] = '\0';
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        const wmr_cia402_drive *d = &m->drive[i];
+        const char *what = NULL;
+        if (!d->watchdog_objects) {
+            what = "lacks 0x1016/0x6007 ([drive] watchdog_objects = 0)";
+        } else if (d->abort_connection == 0) {
+            what = "has 0x6007 = 0 (no action)";
+        }
+        if (what != NULL && used < sizeof m->warning_text) {
+            const int n = snprintf(m->warning_text + used, sizeof m->warning_text - used,
+                                   "%snode %u %s: it keeps its last torque if the controller dies", used ? "; " : "",
+                                   (unsigned)d->node_id, what);
+            used += n > 0 ? (size_t)n : 0u;
+        }
+    }
+}
+
+int wmr_cia402_master_heartbeat(wmr_cia402_master *m, int64_t now_ns)
+{
+    wmr_can_frame f;
+    int rc;
+    if (!m->heartbeat_running || now_ns < m->next_heartbeat_ns) {
+        return 0;
+    }
+    /* on time: keep the grid; late (a stall): restart the period, no burst */
+    m->next_heartbeat_ns += m->master_heartbeat_ns;
+    if (m->next_heartbeat_ns <= now_ns) {
+        m->next_heartbeat_ns = now_ns + m->master_heartbeat_ns;
+    }
+    wmr_heartbeat_encode(&f, m->master_node_id, WMR_NMT_STATE_OPERATIONAL);
+    rc = send_frame(m, &f);
+    if (rc < 0) {
+        return rc;
+    }
+    ++m->heartbeats_sent;
+    return 1;
+}
+
 int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_can_send_fn send,
                            void *send_ctx, char *err, size_t err_len)
 {
@@ -151,6 +227,9 @@ int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_c
         set_text(err, err_len, "cia402: [drive] tpdo_timeout_cycles is 0, must be >= 1");
         return -EINVAL;
     }
+    if (check_watchdog(d, err, err_len) < 0) {
+        return -EINVAL;
+    }
     memset(m, 0, sizeof *m);
     m->phase = WMR_MASTER_INIT;
     m->timeouts.bootup_ns = 2000 * NS_PER_MS;
@@ -164,12 +243,18 @@ int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_c
     m->heartbeat_timeout_ns = (int64_t)d->heartbeat_timeout_ms * NS_PER_MS;
     m->tpdo_timeout_cycles = d->tpdo_timeout_cycles;
     m->rated_torque_nm = d->rated_torque_nm;
+    m->master_node_id = d->master_node_id;
+    m->master_heartbeat_ns = (int64_t)d->master_heartbeat_ms * NS_PER_MS;
+    m->consumer_timeout_ms = d->master_heartbeat_timeout_ms;
     m->send = send;
     m->send_ctx = send_ctx;
     for (i = 0; i < WMR_WHEELS; ++i) {
         m->drive[i].node_id = d->node_id[i];
         m->drive[i].sign = d->motor_sign[i];
+        m->drive[i].watchdog_objects = d->watchdog_objects[i];
+        m->drive[i].abort_connection = (int16_t)d->abort_connection[i];
     }
+    watchdog_warning(m);
     return 0;
 }
 
@@ -194,6 +279,18 @@ int wmr_cia402_master_boot(wmr_cia402_master *m, int64_t now_ns)
         memset(&m->drive[i], 0, sizeof m->drive[i]);
         m->drive[i].node_id = drives[i].node_id;
         m->drive[i].sign = drives[i].sign;
+        m->drive[i].watchdog_objects = drives[i].watchdog_objects;
+        m->drive[i].abort_connection = drives[i].abort_connection;
+    }
+    /* the master's heartbeat runs from boot on: a drive's consumer starts at
+     * the first one it hears after 0x1016 is written */
+    m->heartbeat_running = 1;
+    m->next_heartbeat_ns = now_ns;
+    {
+        const int r = wmr_cia402_master_heartbeat(m, now_ns);
+        if (r < 0) {
+            rc = r;
+        }
     }
     for (i = 0; i < WMR_WHEELS; ++i) {
         wmr_nmt_encode(&f, WMR_NMT_RESET_COMMUNICATION, m->drive[i].node_id);
@@ -206,8 +303,15 @@ int wmr_cia402_master_boot(wmr_cia402_master *m, int64_t now_ns)
 }
 
 /* ---- SDO configuration script (docs/can.md, "Boot") ---- */
-enum { SCRIPT_LEN = 24 };
+enum { STEP_WATCHDOG_FIRST = 23, STEP_WATCHDOG_LAST = 26 };
 
+/* 0x1016:01, heartbeat consumer: producer node id in bits 16..23, time [ms] in 0..15 */
+static uint32_t consumer_entry(const wmr_cia402_master *m)
+{
+    return ((uint32_t)m->master_node_id << 16) | (uint32_t)m->consumer_timeout_ms;
+}
+
+/* 1: the entry of the script, -1: skipped for this drive (no watchdog objects), 0: past the end */
 static int script_step(const wmr_cia402_master *m, const wmr_cia402_drive *d, unsigned step, wmr_sdo *s)
 {
     const uint32_t n = d->node_id;
@@ -245,19 +349,46 @@ static int script_step(const wmr_cia402_master *m, const wmr_cia402_drive *d, un
     case 20: W(0x1A01, 1, 4, 0x606C0020u); break;
     case 21: W(0x1A01, 0, 1, 1); break;
     case 22: W(0x1801, 1, 4, WMR_COB_TPDO2 + n); break;
-    case 23: R(0x6076, 0); break;                                  /* motor rated torque [mN m] */
+    /* the drive's watchdog on this master, each read back (docs/can.md, "Master heartbeat") */
+    case 23: W(0x1016, 1, 4, consumer_entry(m)); break;           /* consumer heartbeat time */
+    case 24: R(0x1016, 1); break;
+    case 25: W(0x6007, 0, 2, (uint16_t)d->abort_connection); break; /* abort connection option code */
+    case 26: R(0x6007, 0); break;
+    case 27: R(0x6076, 0); break;                                  /* motor rated torque [mN m] */
     default: return 0;
     }
 #undef W
 #undef R
+    if (!d->watchdog_objects && step >= STEP_WATCHDOG_FIRST && step <= STEP_WATCHDOG_LAST) {
+        return -1;
+    }
     return 1;
+}
+
+/* The value a read-back of (index, sub) must give, if the script wrote it. */
+static int written_value(const wmr_cia402_master *m, const wmr_cia402_drive *d, uint16_t index, uint8_t sub,
+                         uint32_t *value)
+{
+    if (index == 0x1016 && sub == 1) {
+        *value = consumer_entry(m);
+        return 1;
+    }
+    if (index == 0x6007 && sub == 0) {
+        *value = (uint16_t)d->abort_connection;
+        return 1;
+    }
+    return 0;
 }
 
 static void sdo_send_step(wmr_cia402_master *m, wmr_cia402_drive *d, int64_t now_ns)
 {
     wmr_sdo s;
     wmr_can_frame f;
-    if (!script_step(m, d, d->sdo_step, &s)) {
+    int k;
+    while ((k = script_step(m, d, d->sdo_step, &s)) < 0) {
+        ++d->sdo_step;
+    }
+    if (k == 0) {
         d->configured = 1;
         d->sdo_pending = 0;
         return;
@@ -293,13 +424,14 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
     wmr_sdo req;
     unsigned j;
     int all = 1;
-    if (m->phase != WMR_MASTER_BOOT || !d->sdo_pending || !script_step(m, d, d->sdo_step, &req)) {
+    uint32_t wrote = 0;
+    if (m->phase != WMR_MASTER_BOOT || !d->sdo_pending || script_step(m, d, d->sdo_step, &req) <= 0) {
         ++m->unknown_frames;
         return;
     }
     if (s->index != req.index || s->subindex != req.subindex) {
         wmr_sdo prev;
-        if (d->sdo_step > 0 && script_step(m, d, (unsigned)d->sdo_step - 1u, &prev) && s->index == prev.index &&
+        if (d->sdo_step > 0 && script_step(m, d, (unsigned)d->sdo_step - 1u, &prev) > 0 && s->index == prev.index &&
             s->subindex == prev.subindex) {
             ++m->unknown_frames; /* a late reply to a retried request of the previous step */
             return;
@@ -324,6 +456,16 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
         fail(m, -ENODEV, "node %u: 0x1000 device type is 0x%08X, not a CiA 402 drive (low word 402)",
              (unsigned)d->node_id, (unsigned)s->value);
         return;
+    }
+    if (req.kind == WMR_SDO_UPLOAD_REQ && written_value(m, d, req.index, req.subindex, &wrote)) {
+        const uint32_t got = req.index == 0x6007 ? (s->value & 0xFFFFu) : s->value;
+        if (got != wrote) {
+            fail(m, -EINVAL, "node %u: 0x%04X:%02X %s reads back 0x%08X after writing 0x%08X", (unsigned)d->node_id,
+                 (unsigned)req.index, (unsigned)req.subindex,
+                 req.index == 0x1016 ? "consumer heartbeat time" : "abort connection option code", (unsigned)got,
+                 (unsigned)wrote);
+            return;
+        }
     }
     if (req.index == 0x6076) {
         const long expect_mnm = lround(m->rated_torque_nm * 1000.0);
@@ -463,6 +605,7 @@ void wmr_cia402_master_on_frame(wmr_cia402_master *m, const wmr_can_frame *f, in
 
 int wmr_cia402_master_poll(wmr_cia402_master *m, int64_t now_ns)
 {
+    (void)wmr_cia402_master_heartbeat(m, now_ns); /* a failed send is counted; the next poll retries */
     if (m->phase == WMR_MASTER_BOOT) {
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {
             const wmr_cia402_drive *d = &m->drive[i];
@@ -493,7 +636,7 @@ int wmr_cia402_master_sync(wmr_cia402_master *m, int64_t now_ns)
 {
     wmr_can_frame f;
     unsigned i;
-    (void)now_ns;
+    (void)wmr_cia402_master_heartbeat(m, now_ns); /* before the cycle's SYNC; a failed send is counted */
     if (!cyclic_phase(m->phase)) {
         return -EAGAIN;
     }

@@ -177,8 +177,14 @@ static int sc_set_filter(void *ctx, const uint32_t *ids, unsigned count)
     return 0;
 }
 
+static void sc_warn(void *ctx, const char *text)
+{
+    const socketcan_ctx *c = (const socketcan_ctx *)ctx;
+    (void)fprintf(stderr, "wmr-hal: WARNING: %s: %s (docs/can.md, \"Master heartbeat\")\n", c->ifname, text);
+}
+
 static const wmr_can_port_ops socketcan_port = {
-    sc_send, sc_recv, sc_now, sc_sleep_until, sc_set_filter,
+    sc_send, sc_recv, sc_now, sc_sleep_until, sc_set_filter, sc_warn,
 };
 
 int wmr_hal_socketcan_create(wmr_hal *out, const char *ifname, char *err, size_t err_len)

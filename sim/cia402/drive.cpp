@@ -24,6 +24,10 @@ constexpr uint32_t kAbortNoSub = 0x06090011u;
 constexpr uint32_t kAbortRange = 0x06090030u;
 constexpr uint32_t kAbortState = 0x08000022u;
 
+constexpr uint16_t kEmcyHeartbeat = 0x8130u;  // CiA 301: life guard error or heartbeat error
+constexpr uint8_t kRegGeneric = 0x01u;        // 0x1001 bit 0
+constexpr uint8_t kRegCommunication = 0x10u;  // 0x1001 bit 4
+
 uint32_t le32(const uint8_t *p)
 {
     return static_cast<uint32_t>(p[0]) | (static_cast<uint32_t>(p[1]) << 8) | (static_cast<uint32_t>(p[2]) << 16) |
@@ -83,6 +87,9 @@ Cia402Drive::Cia402Drive(const DriveSettings &s) : node_(s.node_id), s_(s)
 void Cia402Drive::reset_communication()
 {
     heartbeat_ms_ = 0;
+    consumer_1016_ = 0;
+    consumer_armed_ = false;
+    heartbeat_lost_ = false;
     rpdo_ = Pdo{};
     rpdo_.cob_id = 0x200u + node_;
     rpdo_.type = 255;
@@ -109,6 +116,7 @@ void Cia402Drive::reset_application()
     target_pm_ = 0;
     max_torque_pm_ = 3000;
     qs_option_ = 6;
+    abort_option_ = 2;
     error_code_ = 0;
     error_register_ = 0;
 }
@@ -174,7 +182,8 @@ void Cia402Drive::controlword(uint16_t cw)
         if (reset_edge && power_ == PowerState::Fault) {
             power_ = PowerState::SwitchOnDisabled; // 15
             error_code_ = 0;
-            error_register_ = 0;
+            error_register_ = heartbeat_lost_ ? static_cast<uint8_t>(kRegGeneric | kRegCommunication) : 0;
+            reset_emcy_ = error_register_ == 0; // CiA 301: EMCY 0x0000 once no error remains
         }
         return;
     }
@@ -233,6 +242,68 @@ void Cia402Drive::controlword(uint16_t cw)
     case PowerState::Fault:
         break;
     }
+}
+
+// CiA 402 0x6007: what the drive does when the connection to its master is
+// lost (heartbeat event, or NMT leaving Operational while enabled).
+void Cia402Drive::abort_connection()
+{
+    const bool powered = power_ == PowerState::ReadyToSwitchOn || power_ == PowerState::SwitchedOn ||
+                         power_ == PowerState::OperationEnabled || power_ == PowerState::QuickStopActive;
+    if (!powered) {
+        return;
+    }
+    switch (abort_option_) {
+    case 1: // fault signal: Fault reaction (torque off, here immediate), then Fault
+        error_code_ = kEmcyHeartbeat;
+        power_ = PowerState::Fault;
+        break;
+    case 2: // disable voltage command: transitions 7, 9, 10, 12
+        power_ = PowerState::SwitchOnDisabled;
+        break;
+    case 3: // quick stop command: 11 from Operation enabled (then 0x605A), 7 / 10 otherwise
+        if (power_ == PowerState::OperationEnabled) {
+            power_ = PowerState::QuickStopActive;
+        } else if (power_ != PowerState::QuickStopActive) {
+            power_ = PowerState::SwitchOnDisabled;
+        }
+        break;
+    default: // 0: no action
+        break;
+    }
+}
+
+void Cia402Drive::flush_deferred(std::vector<CanFrame> &out)
+{
+    if (reset_emcy_) {
+        reset_emcy_ = false;
+        emcy(0x0000, error_register_, out);
+    }
+}
+
+int64_t Cia402Drive::consumer_deadline_ns() const
+{
+    const uint32_t ms = consumer_1016_ & 0xFFFFu;
+    if (!consumer_armed_ || ms == 0) {
+        return INT64_MAX;
+    }
+    return last_hb_ns_ + static_cast<int64_t>(ms) * 1000000LL;
+}
+
+bool Cia402Drive::tick(int64_t now_ns, std::vector<CanFrame> &out)
+{
+    now_ns_ = now_ns;
+    flush_deferred(out);
+    if (nmt_ == NmtState::Initialising || now_ns <= consumer_deadline_ns()) {
+        return false;
+    }
+    // heartbeat event: once per silence; the producer's next heartbeat re-arms
+    consumer_armed_ = false;
+    heartbeat_lost_ = true;
+    error_register_ = static_cast<uint8_t>(error_register_ | kRegGeneric | kRegCommunication);
+    emcy(kEmcyHeartbeat, error_register_, out);
+    abort_connection();
+    return true;
 }
 
 double Cia402Drive::torque_nm() const
@@ -352,7 +423,16 @@ uint32_t Cia402Drive::sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uin
     switch (index) {
     case 0x1000: return one(kDeviceType, 4);
     case 0x1001: return one(error_register_, 1);
+    case 0x1005: return one(0x00000080u, 4);        // COB-ID SYNC: consumer, 0x080
+    case 0x1014: return one(0x080u + node_, 4);     // COB-ID EMCY: valid, 0x080 + node
+    case 0x1016:
+        switch (sub) {
+        case 0: *value = 1; *size = 1; return 0;    // one consumer entry
+        case 1: *value = consumer_1016_; *size = 4; return 0;
+        default: return kAbortNoSub;
+        }
     case 0x1017: return one(heartbeat_ms_, 2);
+    case 0x6007: return one(static_cast<uint16_t>(abort_option_), 2);
     case 0x1018:
         switch (sub) {
         case 0: *value = 4; *size = 1; return 0;
@@ -462,6 +542,24 @@ uint32_t Cia402Drive::sdo_write(uint16_t index, uint8_t sub, uint32_t value, uin
     case 0x1017:
         heartbeat_ms_ = static_cast<uint16_t>(value);
         return 0;
+    case 0x1016:
+        if (sub == 0) {
+            return kAbortReadOnly;
+        }
+        if ((value & 0xFF000000u) != 0) {
+            return kAbortRange; // bits 24..31 reserved
+        }
+        consumer_1016_ = value;
+        consumer_armed_ = false; // armed by the producer's next heartbeat
+        return 0;
+    case 0x6007: {
+        const int16_t o = as_i16(value);
+        if (o < 0 || o > 3) {
+            return kAbortRange; // manufacturer-specific (negative) options: none here
+        }
+        abort_option_ = o;
+        return 0;
+    }
     case 0x1400: return pdo_write(rpdo_, true, false, sub, value);
     case 0x1600: return pdo_write(rpdo_, true, true, sub, value);
     case 0x1800: return pdo_write(tpdo_[0], false, false, sub, value);
@@ -552,6 +650,21 @@ void Cia402Drive::rpdo_unpack(const Pdo &p, const uint8_t *data)
 
 void Cia402Drive::on_frame(const CanFrame &f, std::vector<CanFrame> &out)
 {
+    const uint32_t producer = (consumer_1016_ >> 16) & 0xFFu;
+    if (producer >= 1 && producer <= 127 && f.id == 0x700u + producer && f.dlc == 1 &&
+        nmt_ != NmtState::Initialising) {
+        consumer_armed_ = true;
+        last_hb_ns_ = now_ns_;
+        if (heartbeat_lost_) {
+            heartbeat_lost_ = false;
+            error_register_ = static_cast<uint8_t>(error_register_ & ~kRegCommunication);
+            if (error_register_ == kRegGeneric && power_ != PowerState::Fault) {
+                error_register_ = 0;
+                emcy(0x0000, 0, out); // the communication error is gone
+            }
+        }
+        return;
+    }
     if (f.id == 0x000u) {
         if (f.dlc != 2 || (f.data[1] != 0 && f.data[1] != node_)) {
             return;
@@ -572,8 +685,7 @@ void Cia402Drive::on_frame(const CanFrame &f, std::vector<CanFrame> &out)
         default: break;
         }
         if (nmt_ != NmtState::Operational && power_ == PowerState::OperationEnabled) {
-            // communication lost for PDOs: stop applying torque (0x6007 option "disable voltage")
-            power_ = PowerState::SwitchOnDisabled;
+            abort_connection(); // communication lost for PDOs: the 0x6007 reaction
         }
         return;
     }
@@ -582,6 +694,7 @@ void Cia402Drive::on_frame(const CanFrame &f, std::vector<CanFrame> &out)
     }
     if (f.id == 0x600u + node_) {
         sdo(f, out);
+        flush_deferred(out);
         return;
     }
     if (nmt_ == NmtState::Operational && (rpdo_.cob_id & 0x80000000u) == 0 && f.id == (rpdo_.cob_id & 0x7FFu)) {
@@ -598,19 +711,20 @@ void Cia402Drive::on_frame(const CanFrame &f, std::vector<CanFrame> &out)
             rpdo_.pending = true;
         } else {
             rpdo_unpack(rpdo_, f.data.data());
+            flush_deferred(out);
         }
     }
 }
 
 void Cia402Drive::sync_apply(std::vector<CanFrame> &out)
 {
-    (void)out;
     if (nmt_ != NmtState::Operational) {
         return;
     }
     if (rpdo_.pending) {
         rpdo_.pending = false;
         rpdo_unpack(rpdo_, rpdo_.buf.data());
+        flush_deferred(out);
     }
 }
 

@@ -27,7 +27,16 @@
  *    SYNC); quick stop (0x605A option 2: brake, then Switch on disabled; 6:
  *    brake, stay in Quick stop active); faults with EMCY (error code, 0x1001
  *    register) and fault reset on the rising edge of bit 7 (EMCY 0x0000 on reset).
- * Objects: 0x1000 device type 0x00020192, 0x1001, 0x1017, 0x1018:0..4,
+ *  - Heartbeat consumer 0x1016:01 (producer node id << 16 | time ms; 0 off):
+ *    armed by the first heartbeat of that producer after it is written; a
+ *    silence longer than the time is a heartbeat event: EMCY 0x8130 (error
+ *    register: generic + communication) and the abort connection reaction of
+ *    0x6007 (0 none, 1 Fault, 2 disable voltage, 3 quick stop). The same
+ *    reaction, without EMCY, when NMT leaves Operational while Operation
+ *    enabled (PDOs stop). The producer's next heartbeat re-arms it (and ends
+ *    the communication error: EMCY 0x0000 if no other error remains).
+ * Objects: 0x1000 device type 0x00020192, 0x1001, 0x1005 (SYNC 0x80), 0x1014
+ * (EMCY 0x80 + node), 0x1016:0..1, 0x1017, 0x1018:0..4, 0x6007,
  * 0x603F, 0x6040, 0x6041, 0x605A, 0x6060, 0x6061, 0x6064, 0x606C, 0x6071,
  * 0x6072, 0x6076 (mN m), 0x6077, 0x1400, 0x1600, 0x1800, 0x1801, 0x1A00, 0x1A01.
  */
@@ -73,8 +82,19 @@ public:
     /* Power-on: NMT initialising -> boot-up frame -> pre-operational. */
     void power_on(std::vector<CanFrame> &out);
 
-    /* Any frame from the bus except SYNC (NMT, SDO, RPDO; others ignored). */
+    /* Any frame from the bus except SYNC (NMT, SDO, RPDO, heartbeats of the
+     * consumed producer; others ignored). Its time is the last tick()'s. */
     void on_frame(const CanFrame &f, std::vector<CanFrame> &out);
+
+    /* The drive's clock (CLOCK_MONOTONIC of the server, or a test's): call it
+     * before each received frame and whenever the server wakes. Runs the
+     * heartbeat consumer; returns true when a heartbeat event happened now. */
+    bool tick(int64_t now_ns, std::vector<CanFrame> &out);
+    /* When the heartbeat consumer expires if nothing is heard (INT64_MAX when
+     * it is not armed): the server wakes by then. */
+    int64_t consumer_deadline_ns() const;
+    uint32_t consumer_heartbeat() const { return consumer_1016_; } /* 0x1016:01 */
+    int16_t abort_connection_option() const { return abort_option_; } /* 0x6007 */
 
     /* SYNC, in two halves so the server can move the plant in between:
      * sync_apply() takes in the buffered synchronous RPDO data;
@@ -124,6 +144,8 @@ private:
     uint32_t read_object(uint16_t index) const;
     void controlword(uint16_t cw);
     void emcy(uint16_t code, uint8_t reg, std::vector<CanFrame> &out);
+    void abort_connection();
+    void flush_deferred(std::vector<CanFrame> &out);
 
     uint8_t node_;
     DriveSettings s_;
@@ -142,7 +164,14 @@ private:
     Pdo rpdo_;
     Pdo tpdo_[2];
     uint64_t sdo_aborts_ = 0;
-    std::vector<CanFrame> *late_out_ = nullptr;
+    // heartbeat consumer (0x1016:01) and its reaction (0x6007)
+    uint32_t consumer_1016_ = 0;
+    int16_t abort_option_ = 2;  /* 0x6007: disable voltage until a master writes it */
+    int64_t now_ns_ = 0;
+    int64_t last_hb_ns_ = 0;
+    bool consumer_armed_ = false;
+    bool heartbeat_lost_ = false;
+    bool reset_emcy_ = false;   /* EMCY 0x0000 due (a fault reset by controlword) */
 };
 
 const char *power_state_name(PowerState s);

@@ -474,8 +474,27 @@ struct Server {
             }
             return;
         }
-        for (auto &d : drives) {
-            d.on_frame(f, out);
+        const int64_t now = mono_ns();
+        for (unsigned i = 0; i < drives.size(); ++i) {
+            watchdog(i, now); // a heartbeat that expired before this frame counts first
+            drives[i].on_frame(f, out);
+        }
+    }
+
+    // The drives' heartbeat consumer on the master (0x1016, 0x6007) runs on
+    // the wall clock, SYNC or not: a dead master sends none.
+    void watchdog(unsigned i, int64_t now)
+    {
+        if (drives[i].tick(now, out)) {
+            std::fprintf(stderr,
+                         "wmr-sim-drives: heartbeat event sync=%llu mono_ns=%lld drive=%u node=%u: no heartbeat of "
+                         "node %u for %u ms: EMCY 0x8130, 0x6007 = %d -> %s\n",
+                         static_cast<unsigned long long>(syncs), static_cast<long long>(now), i,
+                         static_cast<unsigned>(drives[i].node_id()),
+                         static_cast<unsigned>((drives[i].consumer_heartbeat() >> 16) & 0xFFu),
+                         static_cast<unsigned>(drives[i].consumer_heartbeat() & 0xFFFFu),
+                         static_cast<int>(drives[i].abort_connection_option()),
+                         wmr::sim::power_state_name(drives[i].power()));
         }
     }
 
@@ -530,12 +549,19 @@ struct Server {
                 }
                 feedback_from_plant();
             }
+            for (unsigned i = 0; i < 2; ++i) {
+                watchdog(i, now);
+            }
             heartbeats(now);
             send_all();
             int64_t wake = end;
             for (unsigned i = 0; i < 2; ++i) {
                 if (next_hb_ns[i] != 0 && next_hb_ns[i] < wake) {
                     wake = next_hb_ns[i];
+                }
+                const int64_t expiry = drives[i].consumer_deadline_ns();
+                if (expiry < INT64_MAX - 1000 && expiry + 1000 < wake) {
+                    wake = expiry + 1000; // just past it: the consumer fires on '>'
                 }
             }
             if (!opt.lockstep && next_tick < wake) {

@@ -48,6 +48,11 @@ struct MiniDrive {
     bool mute_heartbeat = false;
     int drop_tpdo_cycles = 0;
     uint32_t abort_index = 0; // answer an SDO on this index with an abort
+    // the watchdog objects: what the master wrote, and what a read-back answers
+    uint32_t consumer_1016 = 0;  // 0x1016:01
+    uint16_t abort_6007 = 1;     // 0x6007 (CiA 402 default: fault)
+    uint32_t readback_xor = 0;   // read-backs of 0x1016/0x6007 answer the value XOR this (a drive that does not keep it)
+    int32_t readback_6007 = -1;  // >= 0: a read-back of 0x6007 answers this
 
     static const char *name(uint16_t sw) { return wmr_cia402_state_name(wmr_cia402_decode_statusword(sw)); }
 
@@ -97,7 +102,9 @@ struct MiniDrive {
 class FakeBus {
 public:
     int64_t now_ns = 0;
-    std::vector<wmr_can_frame> master_tx;  // what the master sent, in order
+    std::vector<wmr_can_frame> master_tx;  // what the master sent, in order (its heartbeats apart:)
+    std::vector<int64_t> master_hb_ns;     // when the master sent its heartbeat 0x77F (id checked: hb_bad)
+    int hb_bad = 0;                        // heartbeats with another id or state than 0x77F / 0x05
     std::deque<wmr_can_frame> to_master;   // drives' frames not yet delivered
     std::vector<std::string> log;          // candump -l lines, both directions
     MiniDrive drive[2];
@@ -145,8 +152,13 @@ public:
         if (send_error != 0) {
             return send_error;
         }
-        master_tx.push_back(f);
         log_frame(f);
+        if (f.id >= WMR_COB_HEARTBEAT && f.id <= WMR_COB_HEARTBEAT + WMR_CANOPEN_NODE_MAX) {
+            master_hb_ns.push_back(now_ns);
+            hb_bad += (f.id == WMR_COB_HEARTBEAT + 127u && f.dlc == 1 && f.data[0] == 0x05) ? 0 : 1;
+            return 0;
+        }
+        master_tx.push_back(f);
         wmr_nmt_command cmd;
         uint8_t node = 0;
         wmr_sdo sdo;
@@ -208,11 +220,25 @@ public:
                 if (sdo.index == 0x1017) {
                     d->hb_ms = static_cast<uint16_t>(sdo.value);
                     d->next_hb_ns = now_ns + static_cast<int64_t>(d->hb_ms) * 1000000LL;
+                } else if (sdo.index == 0x1016) {
+                    d->consumer_1016 = sdo.value;
+                } else if (sdo.index == 0x6007) {
+                    d->abort_6007 = static_cast<uint16_t>(sdo.value);
                 }
             } else {
                 r.kind = WMR_SDO_UPLOAD_RESP;
                 r.size = 4;
-                r.value = sdo.index == 0x1000 ? d->device_type : sdo.index == 0x6076 ? d->rated_mnm : 0;
+                switch (sdo.index) {
+                case 0x1000: r.value = d->device_type; break;
+                case 0x6076: r.value = d->rated_mnm; break;
+                case 0x1016: r.value = d->consumer_1016 ^ d->readback_xor; break;
+                case 0x6007:
+                    r.size = 2;
+                    r.value = d->readback_6007 >= 0 ? static_cast<uint32_t>(d->readback_6007)
+                                                    : (d->abort_6007 ^ d->readback_xor) & 0xFFFFu;
+                    break;
+                default: r.value = 0; break;
+                }
             }
             wmr_can_frame out;
             wmr_sdo_encode(&out, &r, 0);

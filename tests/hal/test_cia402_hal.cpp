@@ -59,7 +59,7 @@ struct Port {
     }
 };
 
-const wmr_can_port_ops kOps = {Port::send, Port::recv, Port::now, Port::sleep_until, Port::set_filter};
+const wmr_can_port_ops kOps = {Port::send, Port::recv, Port::now, Port::sleep_until, Port::set_filter, nullptr};
 
 struct HalRig {
     wmr_params p{};
@@ -108,7 +108,8 @@ TEST(Cia402Hal, StartReadWriteStop)
     EXPECT_EQ(wmr_test::frame_text(r.port.bus.master_tx.back()), "000#8002");
     wmr_hal_stats st{};
     r.port.hal.ops->get_stats(r.port.hal.ctx, &st);
-    EXPECT_EQ(st.tx_frames, r.port.bus.master_tx.size());
+    EXPECT_EQ(st.tx_frames, r.port.bus.master_tx.size() + r.port.bus.master_hb_ns.size()); // + its own heartbeats
+    EXPECT_GT(r.port.bus.master_hb_ns.size(), 25u);
     EXPECT_EQ(st.rx_deadline_misses, 0u);
     EXPECT_EQ(st.unknown_frames, 0u);
     EXPECT_GT(st.rx_frames, 4u * 300u);

@@ -44,6 +44,10 @@ const Lines kSdoNode1 = {
     "601#23011A0120006C60", //   0x606C:00, 32 bit
     "601#2F011A0001000000",
     "601#2301180181020000",
+    "601#2316100132007F00", // 0x1016:01 consumer heartbeat: producer 127 (0x7F), 50 ms
+    "601#4016100100000000", //   read back
+    "601#2B07600003000000", // 0x6007 abort connection option: 3 = quick stop
+    "601#4007600000000000", //   read back
     "601#4076600000000000", // read 0x6076 motor rated torque
 };
 
@@ -53,7 +57,8 @@ const Lines kSdoNode2 = {
     "602#2F00160002000000", "602#2300140102020000", "602#2300180182010080", "602#2F00180201000000",
     "602#2F001A0000000000", "602#23001A0110004160", "602#23001A0220006460", "602#2F001A0002000000",
     "602#2300180182010000", "602#2301180182020080", "602#2F01180201000000", "602#2F011A0000000000",
-    "602#23011A0120006C60", "602#2F011A0001000000", "602#2301180182020000", "602#4076600000000000",
+    "602#23011A0120006C60", "602#2F011A0001000000", "602#2301180182020000", "602#2316100132007F00",
+    "602#4016100100000000", "602#2B07600003000000", "602#4007600000000000", "602#4076600000000000",
 };
 
 constexpr int64_t kMs = 1000000;
@@ -516,6 +521,123 @@ TEST(Cia402Master, InitRejectsBadDriveConfiguration)
     Rig r5;
     r5.p.drive.mode = static_cast<wmr_drive_mode>(8);
     EXPECT_EQ(r5.init(), -EINVAL);
+}
+
+// ---- the master's heartbeat and the drives' watchdog on it (docs/can.md, "Master heartbeat") ----
+
+TEST(Cia402Master, HeartbeatFromBootAtItsPeriod)
+{
+    Rig r;
+    r.enable(); // boot at t = 0, enabled after 4 cycles
+    for (int i = 0; i < 200; ++i) {
+        r.cycle();
+    }
+    const auto &hb = r.bus.master_hb_ns;
+    ASSERT_GE(hb.size(), 20u);
+    EXPECT_EQ(hb[0], 0) << "the first heartbeat goes out with the boot";
+    for (size_t i = 1; i < hb.size(); ++i) {
+        EXPECT_EQ(hb[i] - hb[i - 1], 10 * kMs) << "heartbeat " << i;
+    }
+    EXPECT_EQ(r.bus.hb_bad, 0) << "id 0x77F (0x700 + 127), state 0x05 operational";
+    EXPECT_EQ(r.m.heartbeats_sent, hb.size());
+}
+
+TEST(Cia402Master, HeartbeatDuringBootAndAfterAStall)
+{
+    Rig r;
+    ASSERT_EQ(r.init(), 0);
+    EXPECT_EQ(wmr_cia402_master_heartbeat(&r.m, 0), 0) << "nothing before boot";
+    ASSERT_EQ(wmr_cia402_master_boot(&r.m, 0), 0);
+    // the drives do not answer: boot waits, poll() keeps the heartbeat going
+    for (int64_t t = 1; t <= 40; ++t) {
+        r.bus.now_ns = t * kMs;
+        EXPECT_EQ(wmr_cia402_master_poll(&r.m, r.bus.now_ns), 0);
+    }
+    EXPECT_EQ(r.bus.master_hb_ns, (std::vector<int64_t>{0, 10 * kMs, 20 * kMs, 30 * kMs, 40 * kMs}));
+    // a stall of 25 ms: one heartbeat at once (no burst), then the period from there
+    r.bus.now_ns = 65 * kMs;
+    EXPECT_EQ(wmr_cia402_master_heartbeat(&r.m, r.bus.now_ns), 1);
+    EXPECT_EQ(wmr_cia402_master_heartbeat(&r.m, r.bus.now_ns), 0);
+    EXPECT_EQ(wmr_cia402_master_heartbeat(&r.m, 74 * kMs), 0);
+    EXPECT_EQ(wmr_cia402_master_heartbeat(&r.m, 75 * kMs), 1);
+}
+
+TEST(Cia402Master, WatchdogObjectsAreWrittenPerDrive)
+{
+    Rig r;
+    r.p.drive.master_node_id = 0x70;
+    r.p.drive.master_heartbeat_timeout_ms = 300;
+    r.p.drive.abort_connection[1] = 1; // fault on node 2
+    r.boot();
+    ASSERT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    EXPECT_EQ(r.bus.drive[0].consumer_1016, 0x0070012Cu);
+    EXPECT_EQ(r.bus.drive[1].consumer_1016, 0x0070012Cu);
+    EXPECT_EQ(r.bus.drive[0].abort_6007, 3u);
+    EXPECT_EQ(r.bus.drive[1].abort_6007, 1u);
+    EXPECT_STREQ(r.m.warning_text, "");
+}
+
+TEST(Cia402Master, ConsumerTimeReadBackMismatchFailsBoot)
+{
+    Rig r;
+    r.bus.drive[1].readback_xor = 0x1;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_EQ(r.m.error, -EINVAL);
+    EXPECT_STREQ(r.m.error_text, "node 2: 0x1016:01 consumer heartbeat time reads back 0x007F0033 after writing 0x007F0032");
+}
+
+TEST(Cia402Master, AbortOptionReadBackMismatchFailsBoot)
+{
+    Rig r;
+    r.p.drive.abort_connection[0] = 2;
+    r.bus.drive[0].readback_6007 = 1; // a drive that keeps its own default (fault)
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_STREQ(r.m.error_text,
+                 "node 1: 0x6007:00 abort connection option code reads back 0x00000001 after writing 0x00000002");
+}
+
+TEST(Cia402Master, SdoAbortOnTheConsumerTimeFailsBoot)
+{
+    Rig r;
+    r.bus.drive[0].abort_index = 0x1016;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_STREQ(r.m.error_text, "node 1: SDO abort 0x06020000 on write of 0x1016:01");
+}
+
+TEST(Cia402Master, DriveWithoutWatchdogObjectsIsSkippedWithAWarning)
+{
+    Rig r;
+    r.p.drive.watchdog_objects[0] = 0;
+    r.bus.drive[0].abort_index = 0x1016; // would abort: the master must not ask
+    r.boot();
+    ASSERT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    for (const auto &t : r.bus.tx_text()) {
+        EXPECT_NE(t.rfind("601#2316", 0), 0u) << t;
+        EXPECT_NE(t.rfind("601#2B07", 0), 0u) << t;
+    }
+    EXPECT_EQ(r.bus.drive[1].consumer_1016, 0x007F0032u);
+    EXPECT_STREQ(r.m.warning_text,
+                 "node 1 lacks 0x1016/0x6007 ([drive] watchdog_objects = 0): it keeps its last torque if the "
+                 "controller dies");
+}
+
+TEST(Cia402Master, InitRejectsMasterIdOfADrive)
+{
+    Rig r;
+    r.p.drive.master_node_id = 2;
+    EXPECT_EQ(r.init(), -EINVAL);
+    EXPECT_STREQ(r.err, "cia402: [drive] master_node_id 2 is also node_id_left (wheel 1): the master's heartbeat "
+                        "0x702 would be that drive's");
+    Rig r2;
+    r2.p.drive.master_heartbeat_timeout_ms = r2.p.drive.master_heartbeat_ms;
+    EXPECT_EQ(r2.init(), -EINVAL);
+    Rig r3;
+    r3.p.drive.abort_connection[0] = 4;
+    EXPECT_EQ(r3.init(), -EINVAL);
+    EXPECT_STREQ(r3.err, "cia402: [drive] 0x6007 abort_connection of wheel 0 is 4, must be 0..3");
 }
 
 // Writes the bus log of boot, enable, 20 cycles, a fault and the stop as a

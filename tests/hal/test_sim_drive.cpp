@@ -49,12 +49,39 @@ struct One {
         d.power_on(out);
         out.clear();
     }
+    // the SDO reply to f (exactly one; an EMCY it causes stays in out)
     CanFrame ask(const CanFrame &f)
     {
         out.clear();
         d.on_frame(f, out);
-        EXPECT_EQ(out.size(), 1u);
-        return out.empty() ? CanFrame{} : out.back();
+        CanFrame r{};
+        int replies = 0;
+        for (const auto &x : out) {
+            if (x.id == 0x583u) {
+                r = x;
+                ++replies;
+            }
+        }
+        EXPECT_EQ(replies, 1);
+        return r;
+    }
+    void enable()
+    {
+        for (uint32_t cw : {0x06u, 0x07u, 0x0Fu}) {
+            EXPECT_EQ(write_abort(0x2B, 0x6040, 0, cw), 0u);
+        }
+        EXPECT_EQ(d.power(), PowerState::OperationEnabled);
+    }
+    // a heartbeat of the master (node 127) at time t
+    void master_heartbeat(int64_t t_ns)
+    {
+        out.clear();
+        EXPECT_FALSE(d.tick(t_ns, out));
+        CanFrame hb;
+        hb.id = 0x77Fu;
+        hb.dlc = 1;
+        hb.data[0] = 0x05;
+        d.on_frame(hb, out);
     }
     uint32_t read(uint16_t index, uint8_t sub)
     {
@@ -128,7 +155,112 @@ TEST(SimDrive, EnableBySdoControlword)
     EXPECT_EQ(o.read(0x603F, 0), 0x2310u);
     EXPECT_EQ(o.write_abort(0x2B, 0x6040, 0, 0x80), 0u);
     EXPECT_EQ(o.d.power(), PowerState::SwitchOnDisabled);
+    ASSERT_EQ(o.out.size(), 2u) << "SDO reply, then EMCY 0x0000 (error reset, docs/can.md)";
+    EXPECT_EQ(o.out[1].id, 0x083u);
+    EXPECT_EQ(reply_value(o.out[1]) , 0u);
+    EXPECT_EQ(o.out[1].data[0] | o.out[1].data[1] | o.out[1].data[2], 0);
     EXPECT_EQ(o.read(0x1001, 0), 0u);
+}
+
+constexpr int64_t kMs = 1000000;
+
+TEST(SimDrive, SyncEmcyAndWatchdogObjects)
+{
+    One o;
+    EXPECT_EQ(o.read(0x1005, 0), 0x00000080u) << "COB-ID SYNC: consumer of 0x080";
+    EXPECT_EQ(o.read(0x1014, 0), 0x00000083u) << "COB-ID EMCY: 0x080 + node";
+    EXPECT_EQ(o.read(0x1016, 0), 1u);
+    EXPECT_EQ(o.read(0x1016, 1), 0u) << "consumer off after reset";
+    EXPECT_EQ(o.write_abort(0x23, 0x1016, 1, 0x007F0032u), 0u);
+    EXPECT_EQ(o.read(0x1016, 1), 0x007F0032u);
+    EXPECT_EQ(o.write_abort(0x2F, 0x1016, 0, 2), WMR_SDO_ABORT_READ_ONLY);
+    EXPECT_EQ(o.write_abort(0x23, 0x1016, 1, 0x017F0032u), WMR_SDO_ABORT_VALUE_RANGE) << "reserved bits";
+    EXPECT_EQ(o.write_abort(0x23, 0x1016, 2, 0), WMR_SDO_ABORT_NO_SUBINDEX);
+    EXPECT_EQ(o.read(0x6007, 0), 2u) << "disable voltage until written";
+    EXPECT_EQ(o.write_abort(0x2B, 0x6007, 0, 3), 0u);
+    EXPECT_EQ(o.read(0x6007, 0), 3u);
+    EXPECT_EQ(o.write_abort(0x2B, 0x6007, 0, 4), WMR_SDO_ABORT_VALUE_RANGE);
+    EXPECT_EQ(o.write_abort(0x23, 0x1005, 0, 0x80), WMR_SDO_ABORT_READ_ONLY);
+    // reset communication clears 0x1016, keeps 0x6007 (application area)
+    CanFrame nmt;
+    nmt.id = 0;
+    nmt.dlc = 2;
+    nmt.data[0] = 0x82;
+    nmt.data[1] = 3;
+    o.d.on_frame(nmt, o.out);
+    EXPECT_EQ(o.read(0x1016, 1), 0u);
+    EXPECT_EQ(o.read(0x6007, 0), 3u);
+}
+
+// 0x6007 = 3: no heartbeat of the master for longer than 0x1016:01 -> EMCY
+// 0x8130 and quick stop; not a nanosecond before; once per silence.
+TEST(SimDrive, HeartbeatLossQuickStopsAfterTheConsumerTimeNotBefore)
+{
+    One o;
+    EXPECT_EQ(o.write_abort(0x23, 0x1016, 1, 0x007F0032u), 0u); // producer 127, 50 ms
+    EXPECT_EQ(o.write_abort(0x2B, 0x6007, 0, 3), 0u);
+    o.enable();
+    o.out.clear();
+    EXPECT_FALSE(o.d.tick(10 * kMs, o.out)) << "not armed before the first heartbeat";
+    EXPECT_FALSE(o.d.tick(5000 * kMs, o.out));
+    for (int64_t t = 5000; t <= 6000; t += 10) {
+        o.master_heartbeat(t * kMs); // every 10 ms for 1 s: quiet
+    }
+    EXPECT_TRUE(o.out.empty());
+    EXPECT_EQ(o.d.power(), PowerState::OperationEnabled);
+    // the master dies after its heartbeat at 6000 ms
+    EXPECT_FALSE(o.d.tick(6050 * kMs, o.out));
+    EXPECT_EQ(o.d.power(), PowerState::OperationEnabled);
+    EXPECT_EQ(o.d.consumer_deadline_ns(), 6050 * kMs);
+    EXPECT_TRUE(o.d.tick(6050 * kMs + 1, o.out));
+    EXPECT_EQ(o.d.power(), PowerState::QuickStopActive);
+    EXPECT_EQ(o.d.statusword() & 0x6Fu, 0x07u) << "Quick stop active";
+    ASSERT_EQ(o.out.size(), 1u);
+    EXPECT_EQ(o.out[0].id, 0x083u);
+    EXPECT_EQ(o.out[0].dlc, 8u);
+    EXPECT_EQ(o.out[0].data[0], 0x30u);
+    EXPECT_EQ(o.out[0].data[1], 0x81u) << "EMCY 0x8130 heartbeat error";
+    EXPECT_EQ(o.out[0].data[2], 0x11u) << "error register: generic + communication";
+    EXPECT_EQ(o.read(0x1001, 0), 0x11u);
+    EXPECT_DOUBLE_EQ(o.d.torque_nm(), 0.0) << "standing still: the quick-stop velocity loop applies nothing";
+    o.out.clear();
+    EXPECT_FALSE(o.d.tick(9000 * kMs, o.out)) << "once per silence";
+    EXPECT_TRUE(o.out.empty());
+    // the master is back: communication error over, EMCY 0x0000; the drive stays stopped
+    o.master_heartbeat(9001 * kMs);
+    ASSERT_EQ(o.out.size(), 1u);
+    EXPECT_EQ(o.out[0].id, 0x083u);
+    EXPECT_EQ(o.out[0].data[0] | o.out[0].data[1] | o.out[0].data[2], 0);
+    EXPECT_EQ(o.d.power(), PowerState::QuickStopActive);
+    EXPECT_EQ(o.read(0x1001, 0), 0u);
+}
+
+TEST(SimDrive, HeartbeatLossReactsPerAbortConnectionOption)
+{
+    for (uint32_t option : {0u, 1u, 2u}) {
+        One o;
+        EXPECT_EQ(o.write_abort(0x23, 0x1016, 1, 0x007F0064u), 0u); // 100 ms
+        EXPECT_EQ(o.write_abort(0x2B, 0x6007, 0, option), 0u);
+        EXPECT_EQ(o.write_abort(0x2B, 0x6071, 0, 500), 0u); // half the rated torque
+        o.enable();
+        EXPECT_DOUBLE_EQ(o.d.torque_nm(), 5.0);
+        o.master_heartbeat(0);
+        o.out.clear();
+        EXPECT_TRUE(o.d.tick(101 * kMs, o.out));
+        ASSERT_EQ(o.out.size(), 1u) << "EMCY 0x8130 whatever the option";
+        switch (option) {
+        case 0: EXPECT_EQ(o.d.power(), PowerState::OperationEnabled) << "no action"; break;
+        case 1:
+            EXPECT_EQ(o.d.power(), PowerState::Fault);
+            EXPECT_EQ(o.read(0x603F, 0), 0x8130u);
+            EXPECT_DOUBLE_EQ(o.d.torque_nm(), 0.0);
+            break;
+        default:
+            EXPECT_EQ(o.d.power(), PowerState::SwitchOnDisabled);
+            EXPECT_DOUBLE_EQ(o.d.torque_nm(), 0.0);
+            break;
+        }
+    }
 }
 
 namespace {
@@ -171,6 +303,9 @@ struct Sil {
     int from_master(const wmr_can_frame &c)
     {
         ++bus_frames;
+        for (auto &d : drives) {
+            (void)d.tick(now_ns, out);
+        }
         CanFrame f;
         f.id = c.id;
         f.dlc = c.dlc;
@@ -239,6 +374,9 @@ struct Sil {
     wmr_hal_feedback cycle(double tau_r, double tau_l)
     {
         now_ns += 1000000;
+        for (auto &d : drives) {
+            (void)d.tick(now_ns, out);
+        }
         if (now_ns % 50000000 == 0) {
             for (auto &d : drives) {
                 out.push_back(d.heartbeat());
@@ -325,4 +463,50 @@ TEST(SimDrive, MasterStopsTheDrives)
     EXPECT_EQ(s.m.phase, WMR_MASTER_STOPPED);
     EXPECT_EQ(s.drives[0].power(), PowerState::SwitchOnDisabled);
     EXPECT_EQ(s.drives[1].nmt(), wmr::sim::NmtState::PreOperational);
+}
+
+// The controller dies mid-run (SIGKILL: no frame at all from then on). Both
+// drives stop applying its torque once 0x1016:01 (50 ms) has passed since
+// its last heartbeat, not before, and say so by EMCY 0x8130.
+TEST(SimDrive, DeadMasterQuickStopsBothDrivesAfterTheConsumerTime)
+{
+    Sil s;
+    s.boot();
+    ASSERT_EQ(s.m.phase, WMR_MASTER_ENABLING) << s.m.error_text;
+    for (unsigned i = 0; i < 2; ++i) {
+        EXPECT_EQ(s.drives[i].consumer_heartbeat(), 0x007F0032u);
+        EXPECT_EQ(s.drives[i].abort_connection_option(), 3);
+    }
+    for (int i = 0; i < 300; ++i) {
+        (void)s.cycle(2.0, 2.0);
+    }
+    ASSERT_EQ(s.m.phase, WMR_MASTER_OPERATIONAL) << s.m.error_text;
+    EXPECT_GT(s.drives[0].torque_nm(), 1.9);
+    const int64_t last_hb = s.now_ns - (s.now_ns % (10 * kMs)); // the master's 10 ms grid from boot at 0
+    // killed: time passes, no frame from the master
+    std::vector<CanFrame> emcy;
+    int64_t reacted[2] = {-1, -1};
+    for (int64_t t = s.now_ns + 1; t <= s.now_ns + 200 * kMs; t += kMs / 10) {
+        for (unsigned i = 0; i < 2; ++i) {
+            std::vector<CanFrame> out;
+            if (s.drives[i].tick(t, out)) {
+                reacted[i] = t;
+                emcy.insert(emcy.end(), out.begin(), out.end());
+            }
+        }
+    }
+    for (unsigned i = 0; i < 2; ++i) {
+        SCOPED_TRACE(i);
+        EXPECT_GT(reacted[i], last_hb + 50 * kMs);
+        EXPECT_LE(reacted[i], last_hb + 50 * kMs + kMs / 10);
+        EXPECT_EQ(s.drives[i].power(), PowerState::QuickStopActive);
+        EXPECT_LE(s.drives[i].torque_nm(), 0.0) << "no more driving torque: the quick stop brakes";
+    }
+    ASSERT_EQ(emcy.size(), 2u);
+    EXPECT_EQ(emcy[0].id, 0x081u);
+    EXPECT_EQ(emcy[1].id, 0x082u);
+    for (const auto &e : emcy) {
+        EXPECT_EQ(e.data[0] | (e.data[1] << 8), 0x8130);
+        EXPECT_EQ(e.data[2] & 0x10u, 0x10u);
+    }
 }

@@ -85,6 +85,8 @@ typedef struct wmr_cia402_drive {
     uint32_t fault_resets;
     uint16_t emcy_code;
     uint32_t rated_torque_mnm;    /* read back from 0x6076 */
+    uint8_t watchdog_objects;     /* 1: 0x1016:01 and 0x6007 are written and read back at boot */
+    int16_t abort_connection;     /* 0x6007 written to the drive (CiA 402: 1 fault, 2 disable voltage, 3 quick stop) */
 } wmr_cia402_drive;
 
 typedef struct wmr_cia402_master {
@@ -96,6 +98,15 @@ typedef struct wmr_cia402_master {
     int64_t heartbeat_timeout_ns;
     uint32_t tpdo_timeout_cycles;
     double rated_torque_nm;
+    /* The master's own heartbeat (CiA 301 producer, 0x700 + master_node_id,
+     * state operational), which each drive consumes (0x1016:01) so that it
+     * stops by 0x6007 when the master dies or hangs (docs/can.md). */
+    uint8_t master_node_id;
+    int64_t master_heartbeat_ns;      /* producer period */
+    int64_t next_heartbeat_ns;        /* when the next one is due */
+    uint8_t heartbeat_running;        /* from boot() on */
+    uint16_t consumer_timeout_ms;     /* 0x1016:01 time written to each drive */
+    uint64_t heartbeats_sent;
     wmr_can_send_fn send;
     void *send_ctx;
     int64_t phase_start_ns;
@@ -107,12 +118,16 @@ typedef struct wmr_cia402_master {
     uint64_t tx_frames, tx_failed, rx_frames, unknown_frames, error_frames;
     int error;                    /* negative errno of the failure, 0 if none */
     char error_text[192];         /* first fault or failure, names node, object and value */
+    char warning_text[192];       /* set by init when a drive has no watchdog on the master ("" if none) */
 } wmr_cia402_master;
 
 /* Checks the drive configuration (node ids 1..127 and distinct, mode 4 or 10,
- * rated torque > 0 and finite, motor signs +-1, heartbeat settings) and
+ * rated torque > 0 and finite, motor signs +-1, heartbeat settings, the
+ * master's node id distinct from the drives', 0x6007 option 0..3) and
  * initialises *m in phase INIT. Returns 0, or -EINVAL with the reason in
- * err (which may be NULL); *m is then unusable. */
+ * err (which may be NULL); *m is then unusable. A drive configured without
+ * the watchdog objects (watchdog_objects = 0) is accepted, with the risk
+ * stated in m->warning_text, which the caller must print at every start. */
 int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_can_send_fn send,
                            void *send_ctx, char *err, size_t err_len);
 
@@ -125,12 +140,14 @@ int wmr_cia402_master_boot(wmr_cia402_master *m, int64_t now_ns);
 void wmr_cia402_master_on_frame(wmr_cia402_master *m, const wmr_can_frame *f, int64_t now_ns,
                                 uint64_t rx_stamp_ns);
 
-/* Timeouts of the boot phase (boot-up, SDO reply). Returns 0, or the negative
- * error once the master has FAILED. */
+/* Timeouts of the boot phase (boot-up, SDO reply); sends the master's
+ * heartbeat when due. Returns 0, or the negative error once the master has
+ * FAILED. */
 int wmr_cia402_master_poll(wmr_cia402_master *m, int64_t now_ns);
 
-/* Cyclic phases only: opens a cycle and sends SYNC. Returns 0, -EAGAIN outside
- * the cyclic phases, or the send error. */
+/* Cyclic phases only: opens a cycle and sends SYNC (after the master's
+ * heartbeat when it is due). Returns 0, -EAGAIN outside the cyclic phases, or
+ * the send error of the SYNC. */
 int wmr_cia402_master_sync(wmr_cia402_master *m, int64_t now_ns);
 
 /* 1 once both drives' TPDO1 and TPDO2 of this cycle have arrived. */
@@ -144,6 +161,14 @@ void wmr_cia402_master_collect(wmr_cia402_master *m, int64_t now_ns, wmr_hal_fee
  * moves to QUICK_STOP. A non-finite torque sends Quick stop and returns -EINVAL
  * (nothing of the bad command is applied). cmd may be NULL (zero torque). */
 int wmr_cia402_master_command(wmr_cia402_master *m, const wmr_hal_command *cmd, int64_t now_ns);
+
+/* The master's heartbeat (0x700 + master_node_id, 0x05 operational) if it is
+ * due at now_ns: the first at boot(), then every master_heartbeat_ms, on time
+ * or at the first call after (a late one restarts the period, no burst).
+ * poll() and sync() call it; a caller that waits elsewhere between cycles
+ * calls it too. Returns 1 sent, 0 not due (or before boot), or the negative
+ * send error (counted; the next call tries again). O(1). */
+int wmr_cia402_master_heartbeat(wmr_cia402_master *m, int64_t now_ns);
 
 /* Begin the stop sequence (Quick stop, then Disable voltage, then NMT
  * pre-operational), run by the following cycles. */
@@ -168,6 +193,9 @@ typedef struct wmr_can_port_ops {
     void (*sleep_until)(void *ctx, int64_t t_ns); /* absolute, CLOCK_MONOTONIC */
     /* Called by start() once the node ids are known, to set receive filters. May be NULL. */
     int (*set_filter)(void *ctx, const uint32_t *ids, unsigned count);
+    /* A warning the operator must see (a drive without a watchdog on the
+     * master), given by every start(). May be NULL (then nobody is told). */
+    void (*warn)(void *ctx, const char *text);
 } wmr_can_port_ops;
 
 typedef struct wmr_hal_cia402 {
@@ -188,6 +216,10 @@ unsigned wmr_cia402_rx_ids(const wmr_params *params, uint32_t *ids, unsigned max
 
 /* Text of the first fault or failure ("" if none). */
 const char *wmr_hal_cia402_error(const wmr_hal_cia402 *h);
+
+/* The master's configuration warning ("" if none), also given to port->warn
+ * by every start(). */
+const char *wmr_hal_cia402_warning(const wmr_hal_cia402 *h);
 
 #ifdef __cplusplus
 }
