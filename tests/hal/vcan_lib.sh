@@ -37,12 +37,18 @@ ip link show "$IFACE" >/dev/null 2>&1 || fail "interface $IFACE is not up (run i
 # config/default.ini with these [drive] heartbeat settings (and loop rate, TPDO timeout). The cases default to a 2 s consumer
 # timeout: in an emulated guest on a loaded host a process can stall for
 # several hundred ms, which is not what they test (203 tests the heartbeat).
+# The drives' consumer of the controller's heartbeat (master_heartbeat_timeout_ms,
+# 50 ms on the robot) is relaxed the same way, to CAN_MASTER_HB_TIMEOUT_MS
+# (default 2000 ms): emulation forces it, a stalled controller would otherwise
+# be quick-stopped by its drives in the middle of a case that tests something else.
 can_config() {
-  local rate_expr="" tpdo_expr=""
+  local rate_expr="" tpdo_expr="" master_hb="${CAN_MASTER_HB_TIMEOUT_MS:-2000}"
   if (($# >= 4)); then rate_expr="s/^rate_hz *=.*/rate_hz = $3/"; tpdo_expr="s/^tpdo_timeout_cycles *=.*/tpdo_timeout_cycles = $4/"; fi
   sed -e "s/^heartbeat_ms *=.*/heartbeat_ms = $1/" -e "s/^heartbeat_timeout_ms *=.*/heartbeat_timeout_ms = $2/" \
+    -e "s/^master_heartbeat_timeout_ms *=[^;]*/master_heartbeat_timeout_ms = $master_hb /" \
     -e "${rate_expr:-s/^\$//}" -e "${tpdo_expr:-s/^\$//}" "$can_root/config/default.ini" >"$WORK/can.ini"
   grep -q "^heartbeat_timeout_ms = $2\$" "$WORK/can.ini" || fail "could not set heartbeat_timeout_ms in $WORK/can.ini"
+  grep -q "^master_heartbeat_timeout_ms = $master_hb " "$WORK/can.ini" || fail "could not set master_heartbeat_timeout_ms in $WORK/can.ini"
   CONFIG="$WORK/can.ini"
 }
 can_config 50 2000

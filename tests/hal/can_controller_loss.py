@@ -1,0 +1,188 @@
+#!/usr/bin/env python3
+"""The drives' reaction to a dead or hung controller, measured on the bus
+(vcan case 211_can_controller_killed; docs/can.md, "Master heartbeat").
+
+  can_controller_loss.py probe IFACE PID SIGNAL SECONDS NODE...
+      sends SIGNAL (KILL, STOP) to PID, then for SECONDS: a SYNC every 1 ms,
+      each followed by an SDO upload of 0x6077 (torque actual) of every NODE.
+      The controller's SYNC is gone, and the drives' TPDOs are synchronous: this
+      SYNC of a bus observer is what lets the log show their statusword; it is
+      not the controller's heartbeat (0x77F), which the drives watch.
+  can_controller_loss.py judge LOG CONSUMER_MS NODE...
+      reads a candump -L log and judges from it alone. Exit 0 pass, 1 fail.
+
+Judged per drive n, from the controller's last frame T_last (the last of its
+ids before the probe's first 0x6077 upload; the probe never sends 0x77F or an
+RPDO1):
+  - before: the controller was driving it (TPDO1 Operation enabled, RPDO1
+    0x0F with a torque), and it keeps doing so until the consumer time;
+  - EMCY 0x8130 with error register bit 4 (communication), not earlier than
+    CONSUMER_MS after the controller's last heartbeat (2 ms of stamp jitter);
+  - the first TPDO1 that has left Operation enabled, and every later one,
+    within CONSUMER_MS + 2 SYNC periods of T_last (the SYNC period: the
+    longest gap between the probe's SYNCs, at least 1 ms: guest stalls count);
+  - torque actual (0x6077) no longer drives: 0, or braking against TPDO2's
+    velocity (the simulated quick stop), within the same bound.
+"""
+import os
+import re
+import signal
+import socket
+import struct
+import sys
+import time
+
+LINE = re.compile(r"^\((\d+\.\d+)\)\s+\S+\s+([0-9A-Fa-f]{3})#([0-9A-Fa-f]*)$")
+FMT = "=IB3x8s"
+
+
+def probe(iface, pid, sig, seconds, nodes):
+    s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+    s.bind((iface,))
+    s.setblocking(False)
+    sync = struct.pack(FMT, 0x080, 0, b"")
+    uploads = [struct.pack(FMT, 0x600 + n, 8, bytes([0x40, 0x77, 0x60, 0, 0, 0, 0, 0])) for n in nodes]
+    os.kill(pid, getattr(signal, "SIG" + sig))
+    t0 = time.monotonic()
+    nxt = t0
+    sent = dropped = 0
+    while True:
+        now = time.monotonic()
+        if now - t0 > seconds:
+            break
+        for f in [sync] + uploads:
+            try:
+                s.send(f)
+                sent += 1
+            except OSError:
+                dropped += 1
+        nxt += 0.001
+        if nxt < now - 0.005:
+            nxt = now  # a stall: no burst of SYNCs
+        time.sleep(max(0.0, nxt - time.monotonic()))
+    print("probe: SIG%s to %d, then %d frames in %.1f s (%d not sent)" % (sig, pid, sent, seconds, dropped))
+    return 0
+
+
+def parse(path):
+    frames = []
+    with open(path) as f:
+        for line in f:
+            m = LINE.match(line.strip())
+            if m:
+                frames.append((float(m.group(1)), int(m.group(2), 16), bytes.fromhex(m.group(3))))
+    frames.sort(key=lambda x: x[0])  # candump stamps: order by time
+    return frames
+
+
+def judge(path, consumer_ms, nodes):
+    frames = parse(path)
+    ok = True
+    t_probe = next((t for t, i, d in frames if i in [0x600 + n for n in nodes] and d[:4] == b"\x40\x77\x60\x00"), None)
+    if t_probe is None:
+        print("FAIL: no probe frames in the log")
+        return 1
+    ctl_ids = {0x000, 0x080, 0x77F} | {0x200 + n for n in nodes} | {0x600 + n for n in nodes}
+    before = [(t, i, d) for t, i, d in frames if t < t_probe]
+    after = [(t, i, d) for t, i, d in frames if t >= t_probe]
+    t_last = max(t for t, i, d in before if i in ctl_ids)
+    hbs = [t for t, i, d in before if i == 0x77F]
+    if not hbs:
+        print("FAIL: no controller heartbeat (0x77F) before the kill")
+        return 1
+    t_hb = hbs[-1]
+    late = [(t, i) for t, i, d in after if i == 0x77F or i in {0x200 + n for n in nodes}]
+    if late:
+        print("FAIL: the controller sent 0x%03X %.3f s after the probe started" % (late[0][1], late[0][0] - t_probe))
+        ok = False
+    syncs = [t for t, i, d in after if i == 0x080]
+    print("controller: last frame %.6f, last heartbeat %.1f ms before it; probe from +%.1f ms, %d SYNCs"
+          % (t_last, 1e3 * (t_last - t_hb), 1e3 * (t_probe - t_last), len(syncs)))
+    for n in nodes:
+        ok = judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms) and ok
+    print("PASS" if ok else "FAIL")
+    return 0 if ok else 1
+
+
+def s16(d):
+    return struct.unpack("<h", d)[0]
+
+
+def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms):
+    ok = True
+    rpdo = [(t, d) for t, i, d in before if i == 0x200 + n and len(d) == 4]
+    tp1_before = [(t, d) for t, i, d in before if i == 0x180 + n and len(d) == 6]
+    if not rpdo or not tp1_before:
+        print("drive %d: FAIL no RPDO1/TPDO1 before the kill" % n)
+        return False
+    cw, tq_cmd = struct.unpack("<Hh", rpdo[-1][1])
+    sw0 = struct.unpack("<H", tp1_before[-1][1][:2])[0]
+    if cw != 0x0F or (sw0 & 0x6F) != 0x27 or tq_cmd == 0:
+        print("drive %d: FAIL not driven at the kill: controlword 0x%02X, torque %d per mille, statusword 0x%04X"
+              % (n, cw, tq_cmd, sw0))
+        ok = False
+    tp1 = [(t, struct.unpack("<H", d[:2])[0]) for t, i, d in after if i == 0x180 + n and len(d) == 6]
+    vel = [(t, struct.unpack("<i", d)[0]) for t, i, d in after if i == 0x280 + n and len(d) == 4]
+    tq = [(t, s16(d[4:6])) for t, i, d in after if i == 0x580 + n and d[:4] == b"\x4b\x77\x60\x00"]
+    emcy = [(t, d) for t, i, d in after + before if i == 0x080 + n and len(d) == 8 and d[:2] == b"\x30\x81" and t > t_hb]
+    left = next((k for k, (t, sw) in enumerate(tp1) if (sw & 0x6F) != 0x27), None)
+    if left is None:
+        print("drive %d: FAIL its TPDO1 never left Operation enabled (%d TPDO1 after the kill)" % (n, len(tp1)))
+        return False
+    t_sw = tp1[left][0]
+    back = [sw for t, sw in tp1[left:] if (sw & 0x6F) == 0x27]
+    if back:
+        print("drive %d: FAIL Operation enabled again after leaving it" % n)
+        ok = False
+    win = [t for t in syncs if t <= t_sw + 1e-6]
+    gaps = [b - a for a, b in zip(win, win[1:])]
+    period = max([0.001] + gaps)
+    bound = consumer_ms / 1e3 + 2 * period
+    delay = t_sw - t_last
+    verdict = delay <= bound
+    print("drive %d: statusword 0x%04X -> 0x%04X %.1f ms after the controller's last frame (bound %.0f + 2 x %.1f = %.1f ms) %s"
+          % (n, sw0, tp1[left][1], 1e3 * delay, consumer_ms, 1e3 * period, 1e3 * bound, "ok" if verdict else "FAIL"))
+    ok = ok and verdict
+    if not emcy:
+        print("drive %d: FAIL no EMCY 0x8130" % n)
+        ok = False
+    else:
+        t_e, d = emcy[0]
+        early = (t_e - t_hb) * 1e3 < consumer_ms - 2.0
+        print("drive %d: EMCY 0x8130 register 0x%02X %.1f ms after the last heartbeat (consumer %d ms)%s"
+              % (n, d[2], 1e3 * (t_e - t_hb), consumer_ms, " FAIL: early" if early else ""))
+        if early or not d[2] & 0x10:
+            ok = False
+    driving = [v for t, v in tq if t < t_sw - 2 * period]
+    if driving and any(v == 0 or (v > 0) != (tq_cmd > 0) for v in driving):
+        print("drive %d: FAIL torque actual left the commanded torque before the reaction: %s" % (n, driving[:5]))
+        ok = False
+
+    def velocity_at(t):
+        v = [x for tv, x in vel if tv <= t + 1e-6]
+        return v[-1] if v else 0
+
+    stop = next(((t, v) for t, v in tq if v == 0 or (v * velocity_at(t) < 0)), None)
+    if stop is None:
+        print("drive %d: FAIL torque actual still drives: last %s" % (n, tq[-1:]))
+        return False
+    d_tq = stop[0] - t_last
+    verdict = d_tq <= bound
+    print("drive %d: torque actual %d -> %d per mille (velocity %d counts/s) %.1f ms after the last frame (bound %.1f ms) %s; "
+          "at the end %d per mille"
+          % (n, driving[-1] if driving else tq_cmd, stop[1], velocity_at(stop[0]), 1e3 * d_tq, 1e3 * bound,
+             "ok" if verdict else "FAIL", tq[-1][1]))
+    return ok and verdict
+
+
+def main(argv):
+    if len(argv) >= 6 and argv[1] == "probe":
+        return probe(argv[2], int(argv[3]), argv[4], float(argv[5]), [int(x) for x in argv[6:]])
+    if len(argv) >= 4 and argv[1] == "judge":
+        return judge(argv[2], float(argv[3]), [int(x) for x in argv[4:]])
+    print(__doc__)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

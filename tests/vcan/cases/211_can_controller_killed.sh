@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# vcan-timeout-s: 600
+# The real controller (wmr-controller --hal socketcan:vcan0 --free-run, paper
+# plan) against wmr-sim-drives --lockstep is SIGKILLed mid-run, then (a second
+# run) SIGSTOPped (a hung controller). Judged from the candump log alone
+# (tests/hal/can_controller_loss.py): both drives, which the controller was
+# driving, leave Operation enabled, send EMCY 0x8130 and stop applying its
+# torque within the consumer heartbeat time (0x1016:01) + 2 SYNC periods of
+# the controller's last frame, and not before the consumer time after its last
+# heartbeat (docs/can.md, "Master heartbeat"). The consumer time is the
+# guest's relaxed one (can_config: emulation stalls processes for hundreds of
+# ms); a bus observer sends SYNC after the kill so that the drives' synchronous
+# TPDOs show their state.
+source "$(dirname "${BASH_SOURCE[0]}")/../../hal/vcan_lib.sh"
+CTL="$WMR_BUILD_DIR/firmware/src/app/wmr-controller"
+[[ -x "$CTL" ]] || fail "$CTL is not built"
+PROBE="$can_root/tests/hal/can_controller_loss.py"
+consumer_ms=$(sed -n 's/^master_heartbeat_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")
+nodes="$(sed -n 's/^node_id_right *= *\([0-9]*\).*/\1/p' "$CONFIG") $(sed -n 's/^node_id_left *= *\([0-9]*\).*/\1/p' "$CONFIG")"
+note "consumer heartbeat time ${consumer_ms} ms (guest), nodes $nodes"
+
+# run SIGNAL: boot, drive the paper plan until 1500 SYNCs are on the bus, then
+# the probe sends SIGNAL to the controller and SYNCs for consumer + 1.5 s.
+run() {
+  local sig=$1 log="$WORK/candump-$1.log" n=0 t=0
+  start_candump "$log"
+  start_sim --lockstep --duration 500 --seed 1
+  "$CTL" --plan builtin:paper --config "$CONFIG" --mode online --hal "socketcan:$IFACE" --free-run --no-log \
+    >"$WORK/ctl-$sig.out" 2>&1 &
+  local ctl=$!
+  can_pids+=("$ctl")
+  while ((n < 1500)); do
+    sleep 0.2; t=$((t + 1))
+    kill -0 "$ctl" 2>/dev/null || { cat "$WORK/ctl-$sig.out"; fail "controller exited before the kill"; }
+    ((t < 1500)) || fail "fewer than 1500 SYNCs after 300 s"
+    n=$(grep -c ' 080#$' "$CANDUMP_TMP" || true)
+  done
+  "$PY" "$PROBE" probe "$IFACE" "$ctl" "$sig" "$("$PY" -c "print($consumer_ms / 1000 + 1.5)")" $nodes
+  kill -KILL "$ctl" 2>/dev/null || true # a stopped controller ends here
+  wait "$ctl" 2>/dev/null || true
+  kill -TERM "$SIM_PID"; wait "$SIM_PID" 2>/dev/null || true
+  stop_candump
+  grep "heartbeat event" "$WORK/sim.err" || true # the simulator's word, for the reader only
+  note "SIG$sig: judged from $(wc -l <"$log") frames of candump"
+  "$PY" "$PROBE" judge "$log" "$consumer_ms" $nodes || fail "SIG$sig: the drives did not stop in time"
+}
+run KILL
+run STOP
+echo PASS
