@@ -19,9 +19,10 @@ route="$(ip route get 239.255.76.67)"
 grep -q ' dev lo ' <<<"$route " || vcan_fail "239.255.76.67 does not route over lo: $route"
 
 # Emulated guest on a shared host: a process can stall for hundreds of ms,
-# which is not what this case tests: a 2 s heartbeat consumer timeout.
+# which is not what this case tests: a 2 s heartbeat consumer timeout (the
+# controller's of the drives, and the drives' of the controller: emulation forces it).
 cfg="$WMR_CASE_TMPDIR/sil.ini"
-sed -e 's/^heartbeat_timeout_ms *=.*/heartbeat_timeout_ms = 2000/' -e 's/^tpdo_timeout_cycles *=.*/tpdo_timeout_cycles = 100/' "$WMR_SOURCE_DIR/config/default.ini" >"$cfg"
+sed -e 's/^heartbeat_timeout_ms *=.*/heartbeat_timeout_ms = 2000/' -e 's/^master_heartbeat_timeout_ms *=[^;]*/master_heartbeat_timeout_ms = 2000 /' -e 's/^tpdo_timeout_cycles *=.*/tpdo_timeout_cycles = 100/' "$WMR_SOURCE_DIR/config/default.ini" >"$cfg"
 grep -q '^heartbeat_timeout_ms = 2000$' "$cfg" || vcan_fail "could not set heartbeat_timeout_ms in $cfg"
 
 "$sim" --iface "$WMR_VCAN_IFACE" --config "$cfg" --lockstep --exit-on-stop --duration 400 \
