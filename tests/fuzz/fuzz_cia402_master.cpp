@@ -17,7 +17,8 @@
 // Properties:
 //  - no crash, no undefined behaviour;
 //  - every frame the master sends is a valid classical frame (id <= 0x7FF,
-//    dlc <= 8) addressed to a configured node (or NMT broadcast / SYNC);
+//    dlc <= 8) addressed to a configured node (or NMT broadcast / SYNC), or
+//    its own heartbeat (0x700 + master_node_id, state 0x05);
 //  - a non-zero target torque is only ever sent in phase OPERATIONAL (faults,
 //    quick stop, enabling and stopping send zero torque);
 //  - phase stays a known enum value; error_text stays NUL-terminated;
@@ -76,6 +77,11 @@ int on_send(void *ctx, const wmr_can_frame *f) {
         WMR_FUZZ_CHECK(f->dlc <= 1);
         return 0;
     }
+    if (fn == WMR_COB_HEARTBEAT) {
+        WMR_FUZZ_CHECK(node == bus->params.drive.master_node_id && f->dlc == 1 &&
+                       f->data[0] == WMR_NMT_STATE_OPERATIONAL);
+        return 0;
+    }
     const int i = drive_index(node);
     WMR_FUZZ_CHECK(i >= 0);
     WMR_FUZZ_CHECK(fn == WMR_COB_RPDO1 || fn == WMR_COB_SDO_RX);
@@ -96,7 +102,7 @@ int on_send(void *ctx, const wmr_can_frame *f) {
 // What a healthy drive (rec[0] bit 0: which one) answers to the master: its
 // boot-up after an NMT reset (rec[0] bit 1), else the reply to its last SDO
 // request. Uploads answer the value the master expects (device type 402,
-// rated torque of the configuration) unless rec[1] bit 0 asks for the
+// rated torque of the configuration, the watchdog objects as written) unless rec[1] bit 0 asks for the
 // record's own bytes.
 bool drive_answer(const std::uint8_t *rec, wmr_can_frame *out) {
     const unsigned i = rec[0] & 1u;
@@ -125,6 +131,11 @@ bool drive_answer(const std::uint8_t *rec, wmr_can_frame *out) {
             r.value = 0x00020192u;  // CiA 402 servo drive
         } else if (s.index == 0x6076) {
             r.value = static_cast<std::uint32_t>(g_bus.params.drive.rated_torque_nm * 1000.0 + 0.5);
+        } else if (s.index == 0x1016) {
+            r.value = (static_cast<std::uint32_t>(g_bus.params.drive.master_node_id) << 16) |
+                      g_bus.params.drive.master_heartbeat_timeout_ms;
+        } else if (s.index == 0x6007) {
+            r.value = static_cast<std::uint32_t>(g_bus.params.drive.abort_connection[i]);
         } else {
             r.value = 0;
         }
