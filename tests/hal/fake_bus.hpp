@@ -173,6 +173,7 @@ public:
                     d.booted = true;
                     d.operational = false;
                     d.state_sw = 0x0240;
+                    d.consumer_1016 = 0; // a communication object: reset
                     wmr_can_frame b;
                     wmr_heartbeat_encode(&b, d.node, WMR_NMT_STATE_BOOTUP);
                     emit(b);

@@ -4,6 +4,7 @@
 
 #include <cerrno>
 #include <string>
+#include <vector>
 
 #include "fake_bus.hpp"
 
@@ -22,6 +23,7 @@ struct Port {
     int recv_calls = 0;
     unsigned filter_count = 0;
     uint32_t filter_ids[16] = {0};
+    std::vector<std::string> warnings;
 
     static Port *self(void *ctx) { return static_cast<Port *>(ctx); }
     static int send(void *ctx, const wmr_can_frame *f) { return self(ctx)->bus.on_master_frame(*f); }
@@ -57,9 +59,10 @@ struct Port {
         }
         return 0;
     }
+    static void warn(void *ctx, const char *text) { self(ctx)->warnings.emplace_back(text); }
 };
 
-const wmr_can_port_ops kOps = {Port::send, Port::recv, Port::now, Port::sleep_until, Port::set_filter, nullptr};
+const wmr_can_port_ops kOps = {Port::send, Port::recv, Port::now, Port::sleep_until, Port::set_filter, Port::warn};
 
 struct HalRig {
     wmr_params p{};
@@ -178,4 +181,24 @@ TEST(Cia402Hal, EnobufsOnWriteIsCountedNotAnError)
     EXPECT_EQ(st.tx_enobufs, 2u);
     r.tick();
     EXPECT_EQ(r.read(&fb), 2);
+}
+
+// A drive without 0x1016/0x6007 keeps its last torque when the controller
+// dies: every start says so through the port (SocketCAN: stderr, the journal).
+TEST(Cia402Hal, DriveWithoutWatchdogIsWarnedAtEveryStart)
+{
+    HalRig r;
+    ASSERT_EQ(r.start(), 0) << wmr_hal_cia402_error(&r.port.backend);
+    EXPECT_TRUE(r.port.warnings.empty());
+    r.port.hal.ops->stop(r.port.hal.ctx);
+    r.p.drive.watchdog_objects[1] = 0;
+    for (int run = 1; run <= 2; ++run) {
+        ASSERT_EQ(r.start(), 0) << wmr_hal_cia402_error(&r.port.backend);
+        ASSERT_EQ(r.port.warnings.size(), static_cast<size_t>(run));
+        EXPECT_NE(r.port.warnings.back().find("node 2 lacks 0x1016/0x6007"), std::string::npos) << r.port.warnings.back();
+        EXPECT_STREQ(wmr_hal_cia402_warning(&r.port.backend), r.port.warnings.back().c_str());
+        EXPECT_EQ(r.port.bus.drive[1].consumer_1016, 0u) << "not written";
+        EXPECT_EQ(r.port.bus.drive[0].consumer_1016, 0x007F0032u);
+        r.port.hal.ops->stop(r.port.hal.ctx);
+    }
 }
