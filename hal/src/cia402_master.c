@@ -431,8 +431,12 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
     }
     if (s->index != req.index || s->subindex != req.subindex) {
         wmr_sdo prev;
-        if (d->sdo_step > 0 && script_step(m, d, (unsigned)d->sdo_step - 1u, &prev) > 0 && s->index == prev.index &&
-            s->subindex == prev.subindex) {
+        unsigned p = d->sdo_step;
+        int k = 0;
+        while (p > 0 && (k = script_step(m, d, --p, &prev)) < 0) {
+            /* the previous step sent: skip the ones this drive leaves out */
+        }
+        if (k > 0 && s->index == prev.index && s->subindex == prev.subindex) {
             ++m->unknown_frames; /* a late reply to a retried request of the previous step */
             return;
         }

@@ -624,6 +624,39 @@ TEST(Cia402Master, DriveWithoutWatchdogObjectsIsSkippedWithAWarning)
                  "controller dies");
 }
 
+// Without the watchdog objects the step before the 0x6076 read is TPDO2's
+// 0x1801:01: a late reply to its retry is still recognised as such.
+TEST(Cia402Master, LateReplyBeforeSkippedStepsIsIgnored)
+{
+    Rig r;
+    r.p.drive.watchdog_objects[0] = 0;
+    ASSERT_EQ(r.init(), 0);
+    ASSERT_EQ(wmr_cia402_master_boot(&r.m, 0), 0);
+    wmr_can_frame late{};
+    bool held = false;
+    for (int i = 0; i < 1000 && !r.bus.to_master.empty(); ++i) {
+        const wmr_can_frame f = r.bus.to_master.front();
+        r.bus.to_master.pop_front();
+        if (!held && f.id == 0x581u && r.m.drive[0].sdo_step == 22) {
+            late = f; // the reply to 0x1801:01 = 0x281, held back
+            held = true;
+            EXPECT_EQ(wmr_cia402_master_poll(&r.m, 501 * kMs), 0); // second try
+            continue;
+        }
+        wmr_cia402_master_on_frame(&r.m, &f, held ? 502 * kMs : 0, 0);
+        if (held && r.m.drive[0].sdo_step == 27) {
+            break; // node 1 now reads 0x6076
+        }
+    }
+    ASSERT_TRUE(held);
+    ASSERT_EQ(r.m.drive[0].sdo_step, 27) << r.m.error_text;
+    const uint64_t unknown = r.m.unknown_frames;
+    wmr_cia402_master_on_frame(&r.m, &late, 503 * kMs, 0);
+    EXPECT_EQ(r.m.unknown_frames, unknown + 1);
+    r.bus.pump(&r.m);
+    EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+}
+
 TEST(Cia402Master, InitRejectsMasterIdOfADrive)
 {
     Rig r;
