@@ -657,6 +657,24 @@ TEST(Cia402Master, LateReplyBeforeSkippedStepsIsIgnored)
     EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
 }
 
+TEST(Cia402Master, AbortOptionNoActionIsWarned)
+{
+    Rig r;
+    r.p.drive.abort_connection[1] = 0;
+    r.p.drive.watchdog_objects[0] = 0;
+    ASSERT_EQ(r.init(), 0) << r.err;
+    EXPECT_STREQ(r.m.warning_text,
+                 "node 1 lacks 0x1016/0x6007 ([drive] watchdog_objects = 0): it keeps its last torque if the "
+                 "controller dies; node 2 has 0x6007 = 0 (no action): it keeps its last torque if the controller dies");
+    Rig r2;
+    r2.p.drive.watchdog_objects[0] = 0;
+    r2.p.drive.watchdog_objects[1] = 0;
+    ASSERT_EQ(r2.init(), 0) << r2.err;
+    const std::string w = r2.m.warning_text;
+    EXPECT_NE(w.find("; node 2 lacks 0x1016/0x6007"), std::string::npos) << w;
+    EXPECT_EQ(w.substr(w.size() - 15), "controller dies") << "not truncated: " << w;
+}
+
 TEST(Cia402Master, InitRejectsMasterIdOfADrive)
 {
     Rig r;

@@ -118,7 +118,7 @@ typedef struct wmr_cia402_master {
     uint64_t tx_frames, tx_failed, rx_frames, unknown_frames, error_frames;
     int error;                    /* negative errno of the failure, 0 if none */
     char error_text[192];         /* first fault or failure, names node, object and value */
-    char warning_text[192];       /* set by init when a drive has no watchdog on the master ("" if none) */
+    char warning_text[256];       /* set by init when a drive has no watchdog on the master ("" if none) */
 } wmr_cia402_master;
 
 /* Checks the drive configuration (node ids 1..127 and distinct, mode 4 or 10,
