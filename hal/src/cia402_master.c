@@ -187,6 +187,7 @@ int wmr_cia402_master_heartbeat(wmr_cia402_master *m, int64_t now_ns)
         return rc;
     }
     ++m->heartbeats_sent;
+    m->last_heartbeat_ns = now_ns;
     return 1;
 }
 
@@ -809,9 +810,18 @@ int wmr_cia402_master_command(wmr_cia402_master *m, const wmr_hal_command *cmd, 
     unsigned i;
     int rc = 0;
     int all_done = 1;
-    (void)now_ns;
     if (!cyclic_phase(m->phase)) {
         return -EAGAIN;
+    }
+    if (m->phase == WMR_MASTER_OPERATIONAL && m->heartbeat_running &&
+        now_ns - m->last_heartbeat_ns > (int64_t)m->consumer_timeout_ms * NS_PER_MS) {
+        /* resumed after a stop or stall longer than the drives' consumer time:
+         * they have reacted by 0x6007; this command is stale, never re-enable them */
+        raise_fault(m, (uint8_t)((1u << WMR_WHEELS) - 1u), WMR_HAL_FAULT_HEARTBEAT,
+                    "master: command %lld ms after its last heartbeat 0x%03X (drives' consumer time %u ms): "
+                    "stalled or stopped",
+                    (long long)((now_ns - m->last_heartbeat_ns) / NS_PER_MS),
+                    (unsigned)(WMR_COB_HEARTBEAT + m->master_node_id), (unsigned)m->consumer_timeout_ms);
     }
     if (cmd != NULL && m->phase == WMR_MASTER_OPERATIONAL) {
         for (i = 0; i < WMR_WHEELS; ++i) {

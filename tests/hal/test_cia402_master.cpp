@@ -675,6 +675,35 @@ TEST(Cia402Master, AbortOptionNoActionIsWarned)
     EXPECT_EQ(w.substr(w.size() - 15), "controller dies") << "not truncated: " << w;
 }
 
+// A controller stopped (SIGSTOP) or stalled between read() and write() for
+// longer than the drives' consumer time resumes with a stale command: the
+// drives have quick-stopped by 0x6007, and 0x0F would re-enable one whose
+// 0x605A is 5..8 (transition 16). The master latches HEARTBEAT instead.
+TEST(Cia402Master, CommandAfterTheConsumerTimeIsAQuickStop)
+{
+    Rig r;
+    r.enable();
+    wmr_hal_command cmd{{1.0, 1.0}, 0};
+    r.cycle(&cmd);
+    const int64_t last_hb = r.m.last_heartbeat_ns;
+    // a stall shorter than the consumer time: the command goes out
+    r.bus.now_ns = last_hb + 49 * kMs;
+    size_t from = r.bus.master_tx.size();
+    EXPECT_EQ(wmr_cia402_master_command(&r.m, &cmd, r.bus.now_ns), 0);
+    EXPECT_EQ(r.bus.tx_text(from), (Lines{"201#0F006400", "202#0F006400"}));
+    EXPECT_EQ(r.m.phase, WMR_MASTER_OPERATIONAL);
+    // one past it
+    r.bus.now_ns = last_hb + 50 * kMs + 1;
+    from = r.bus.master_tx.size();
+    EXPECT_EQ(wmr_cia402_master_command(&r.m, &cmd, r.bus.now_ns), 0);
+    EXPECT_EQ(r.bus.tx_text(from), (Lines{"201#02000000", "202#02000000"}));
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAULT);
+    EXPECT_EQ(r.m.fault_flags, WMR_HAL_FAULT_HEARTBEAT);
+    EXPECT_EQ(r.m.fault_drive_mask, 0x3u);
+    EXPECT_STREQ(r.m.error_text, "master: command 50 ms after its last heartbeat 0x77F (drives' consumer time 50 ms): "
+                                 "stalled or stopped");
+}
+
 TEST(Cia402Master, InitRejectsMasterIdOfADrive)
 {
     Rig r;

@@ -107,6 +107,7 @@ typedef struct wmr_cia402_master {
     uint8_t heartbeat_running;        /* from boot() on */
     uint16_t consumer_timeout_ms;     /* 0x1016:01 time written to each drive */
     uint64_t heartbeats_sent;
+    int64_t last_heartbeat_ns;        /* when the last one went out */
     wmr_can_send_fn send;
     void *send_ctx;
     int64_t phase_start_ns;
@@ -158,7 +159,10 @@ int wmr_cia402_master_cycle_complete(const wmr_cia402_master *m);
 void wmr_cia402_master_collect(wmr_cia402_master *m, int64_t now_ns, wmr_hal_feedback *fb);
 
 /* Sends both RPDO1s. Torques are used only in OPERATIONAL; cmd->quick_stop
- * moves to QUICK_STOP. A non-finite torque sends Quick stop and returns -EINVAL
+ * moves to QUICK_STOP. A command more than master_heartbeat_timeout_ms after
+ * the master's last heartbeat (the process was stopped or stalled: the
+ * drives' consumers have fired) latches HEARTBEAT for both drives and sends
+ * Quick stop instead of its torques (docs/can.md, "Master heartbeat"). A non-finite torque sends Quick stop and returns -EINVAL
  * (nothing of the bad command is applied). cmd may be NULL (zero torque). */
 int wmr_cia402_master_command(wmr_cia402_master *m, const wmr_hal_command *cmd, int64_t now_ns);
 
