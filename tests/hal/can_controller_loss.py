@@ -8,8 +8,10 @@
       The controller's SYNC is gone, and the drives' TPDOs are synchronous: this
       SYNC of a bus observer is what lets the log show their statusword; it is
       not the controller's heartbeat (0x77F), which the drives watch.
-  can_controller_loss.py judge LOG CONSUMER_MS NODE...
+  can_controller_loss.py judge LOG CONSUMER_MS NODE... [--resumed]
       reads a candump -L log and judges from it alone. Exit 0 pass, 1 fail.
+      --resumed: the stopped controller was continued (SIGCONT) after the
+      probe; what it sent then must not drive again.
 
 Judged per drive n, from the controller's last frame T_last (the last of its
 ids before the probe's first 0x6077 upload; the probe never sends 0x77F or an
@@ -22,7 +24,10 @@ RPDO1):
     within CONSUMER_MS + 2 SYNC periods of T_last (the SYNC period: the
     longest gap between the probe's SYNCs, at least 1 ms: guest stalls count);
   - torque actual (0x6077) no longer drives: 0, or braking against TPDO2's
-    velocity (the simulated quick stop), within the same bound.
+    velocity (the simulated quick stop), within the same bound;
+  - --resumed: the controller does send again after the probe, never
+    controlword 0x0F (enable operation) nor a torque, and no TPDO1 is
+    Operation enabled again.
 """
 import os
 import re
@@ -75,13 +80,14 @@ def parse(path):
     return frames
 
 
-def judge(path, consumer_ms, nodes):
+def judge(path, consumer_ms, nodes, resumed):
     frames = parse(path)
     ok = True
-    t_probe = next((t for t, i, d in frames if i in [0x600 + n for n in nodes] and d[:4] == b"\x40\x77\x60\x00"), None)
-    if t_probe is None:
+    probe_frames = [t for t, i, d in frames if i in [0x600 + n for n in nodes] and d[:4] == b"\x40\x77\x60\x00"]
+    if not probe_frames:
         print("FAIL: no probe frames in the log")
         return 1
+    t_probe, t_probe_end = probe_frames[0], probe_frames[-1]
     ctl_ids = {0x000, 0x080, 0x77F} | {0x200 + n for n in nodes} | {0x600 + n for n in nodes}
     before = [(t, i, d) for t, i, d in frames if t < t_probe]
     after = [(t, i, d) for t, i, d in frames if t >= t_probe]
@@ -91,17 +97,37 @@ def judge(path, consumer_ms, nodes):
         print("FAIL: no controller heartbeat (0x77F) before the kill")
         return 1
     t_hb = hbs[-1]
-    late = [(t, i) for t, i, d in after if i == 0x77F or i in {0x200 + n for n in nodes}]
+    late = [(t, i) for t, i, d in after if (i == 0x77F or i in {0x200 + n for n in nodes}) and t <= t_probe_end]
     if late:
         print("FAIL: the controller sent 0x%03X %.3f s after the probe started" % (late[0][1], late[0][0] - t_probe))
         ok = False
     syncs = [t for t, i, d in after if i == 0x080]
     print("controller: last frame %.6f, last heartbeat %.1f ms before it; probe from +%.1f ms, %d SYNCs"
           % (t_last, 1e3 * (t_last - t_hb), 1e3 * (t_probe - t_last), len(syncs)))
+    syncs = [t for t in syncs if t <= t_probe_end]
     for n in nodes:
         ok = judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms) and ok
+    if resumed:
+        ok = judge_resumed([(t, i, d) for t, i, d in after if t > t_probe_end], nodes) and ok
     print("PASS" if ok else "FAIL")
     return 0 if ok else 1
+
+
+def judge_resumed(frames, nodes):
+    ok = True
+    rpdo = [(t, i, struct.unpack("<Hh", d)) for t, i, d in frames if i in {0x200 + n for n in nodes} and len(d) == 4]
+    hb = [t for t, i, d in frames if i == 0x77F]
+    if not rpdo and not hb:
+        print("resumed: FAIL the controller sent nothing after SIGCONT (nothing tested)")
+        return False
+    cws = sorted({cw for t, i, (cw, tq) in rpdo})
+    driving = [(t, i, cw, tq) for t, i, (cw, tq) in rpdo if cw == 0x0F or tq != 0]
+    print("resumed: the controller sent %d heartbeats and %d RPDO1 after SIGCONT, controlwords %s%s"
+          % (len(hb), len(rpdo), ", ".join("0x%02X" % c for c in cws) or "-",
+             "" if not driving else "; FAIL: 0x%03X controlword 0x%02X torque %d" % driving[0][1:]))
+    if driving:
+        ok = False
+    return ok
 
 
 def s16(d):
@@ -179,7 +205,8 @@ def main(argv):
     if len(argv) >= 6 and argv[1] == "probe":
         return probe(argv[2], int(argv[3]), argv[4], float(argv[5]), [int(x) for x in argv[6:]])
     if len(argv) >= 4 and argv[1] == "judge":
-        return judge(argv[2], float(argv[3]), [int(x) for x in argv[4:]])
+        rest = [x for x in argv[4:] if x != "--resumed"]
+        return judge(argv[2], float(argv[3]), [int(x) for x in rest], "--resumed" in argv)
     print(__doc__)
     return 2
 

@@ -7,7 +7,8 @@
 # driving, leave Operation enabled, send EMCY 0x8130 and stop applying its
 # torque within the consumer heartbeat time (0x1016:01) + 2 SYNC periods of
 # the controller's last frame, and not before the consumer time after its last
-# heartbeat (docs/can.md, "Master heartbeat"). The consumer time is the
+# heartbeat (docs/can.md, "Master heartbeat"); the stopped controller, continued,
+# does not drive them again. The consumer time is the
 # guest's relaxed one (can_config: emulation stalls processes for hundreds of
 # ms); a bus observer sends SYNC after the kill so that the drives' synchronous
 # TPDOs show their state.
@@ -20,7 +21,9 @@ nodes="$(sed -n 's/^node_id_right *= *\([0-9]*\).*/\1/p' "$CONFIG") $(sed -n 's/
 note "consumer heartbeat time ${consumer_ms} ms (guest), nodes $nodes"
 
 # run SIGNAL: boot, drive the paper plan until 1500 SYNCs are on the bus, then
-# the probe sends SIGNAL to the controller and SYNCs for consumer + 1.5 s.
+# the probe sends SIGNAL to the controller and SYNCs for consumer + 1.5 s. A
+# stopped controller is then continued (SIGCONT): it must find the drives
+# stopped and not drive them again (it latches a fault), then it is killed.
 run() {
   local sig=$1 log="$WORK/candump-$1.log" n=0 t=0
   start_candump "$log"
@@ -36,13 +39,21 @@ run() {
     n=$(grep -c ' 080#$' "$CANDUMP_TMP" || true)
   done
   "$PY" "$PROBE" probe "$IFACE" "$ctl" "$sig" "$("$PY" -c "print($consumer_ms / 1000 + 1.5)")" $nodes
-  kill -KILL "$ctl" 2>/dev/null || true # a stopped controller ends here
+  local resumed=()
+  if [[ $sig == STOP ]]; then
+    kill -CONT "$ctl"
+    resumed=(--resumed)
+    t=0
+    while kill -0 "$ctl" 2>/dev/null && ((t < 50)); do sleep 0.2; t=$((t + 1)); done
+    grep -E "fault|FAULT" "$WORK/ctl-$sig.out" | head -n 3 || true # its word, for the reader only
+  fi
+  kill -KILL "$ctl" 2>/dev/null || true
   wait "$ctl" 2>/dev/null || true
   kill -TERM "$SIM_PID"; wait "$SIM_PID" 2>/dev/null || true
   stop_candump
   grep "heartbeat event" "$WORK/sim.err" || true # the simulator's word, for the reader only
   note "SIG$sig: judged from $(wc -l <"$log") frames of candump"
-  "$PY" "$PROBE" judge "$log" "$consumer_ms" $nodes || fail "SIG$sig: the drives did not stop in time"
+  "$PY" "$PROBE" judge "$log" "$consumer_ms" $nodes "${resumed[@]}" || fail "SIG$sig: the drives did not stop in time, or were driven again"
 }
 run KILL
 run STOP
