@@ -87,8 +87,9 @@ public:
     void on_frame(const CanFrame &f, std::vector<CanFrame> &out);
 
     /* The drive's clock (CLOCK_MONOTONIC of the server, or a test's): call it
-     * before each received frame and whenever the server wakes. Runs the
-     * heartbeat consumer; returns true when a heartbeat event happened now. */
+     * with a received frame's reception time before giving it to on_frame(),
+     * and with the time whenever the server wakes. Runs the heartbeat
+     * consumer; returns true when a heartbeat event happened now. */
     bool tick(int64_t now_ns, std::vector<CanFrame> &out);
     /* When the heartbeat consumer expires if nothing is heard (INT64_MAX when
      * it is not armed): the server wakes by then. */

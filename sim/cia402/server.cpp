@@ -71,6 +71,41 @@ int64_t mono_ns()
     return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
 }
 
+int64_t real_ns()
+{
+    timespec ts{};
+    clock_gettime(CLOCK_REALTIME, &ts);
+    return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+// One frame and its kernel receive time on CLOCK_MONOTONIC (the socket's
+// stamp is CLOCK_REALTIME: moved back by its age). Returns recv's result.
+ssize_t recv_stamped(int fd, can_frame *cf, int64_t *rx_mono_ns)
+{
+    iovec iov{cf, sizeof *cf};
+    alignas(cmsghdr) char ctrl[CMSG_SPACE(sizeof(timespec))];
+    msghdr msg{};
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    msg.msg_control = ctrl;
+    msg.msg_controllen = sizeof ctrl;
+    const ssize_t n = recvmsg(fd, &msg, MSG_DONTWAIT);
+    const int64_t now = mono_ns();
+    *rx_mono_ns = now;
+    if (n < 0) {
+        return n;
+    }
+    for (cmsghdr *c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+        if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+            timespec ts{};
+            std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+            const int64_t age = real_ns() - (static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec);
+            *rx_mono_ns = now - std::clamp<int64_t>(age, 0, 10000000000LL);
+        }
+    }
+    return n;
+}
+
 struct Injection {
     enum Kind { HeartbeatStop, Fault, DropTpdo, DelayTpdo, LateTpdo, DupTpdo, ReverseTpdo, EncoderJump } kind;
     unsigned drive = 0;
@@ -274,6 +309,11 @@ int open_can(const std::string &ifname)
     sockaddr_can addr{};
     addr.can_family = AF_CAN;
     addr.can_ifindex = ifr.ifr_ifindex;
+    const int one = 1;
+    // the kernel's receive time of each frame: the drives' heartbeat consumer
+    // times a heartbeat from its reception, as a drive's controller does, not
+    // from when this process gets round to reading it
+    (void)setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one);
     if (bind(fd, reinterpret_cast<sockaddr *>(&addr), sizeof addr) < 0) {
         std::fprintf(stderr, "wmr-sim-drives: bind '%s': %s\n", ifname.c_str(), std::strerror(errno));
         close(fd);
@@ -457,7 +497,7 @@ struct Server {
         out.insert(out.end(), behind.begin(), behind.end());
     }
 
-    void on_can(const can_frame &cf)
+    void on_can(const can_frame &cf, int64_t rx_ns)
     {
         ++rx;
         if (cf.can_id & (CAN_ERR_FLAG | CAN_RTR_FLAG | CAN_EFF_FLAG)) {
@@ -474,9 +514,8 @@ struct Server {
             }
             return;
         }
-        const int64_t now = mono_ns();
         for (unsigned i = 0; i < drives.size(); ++i) {
-            watchdog(i, now); // a heartbeat that expired before this frame counts first
+            watchdog(i, rx_ns); // the frame's own time: a consumer that expired before it fires first
             drives[i].on_frame(f, out);
         }
     }
@@ -583,7 +622,8 @@ struct Server {
             }
             for (int burst = 0; burst < 256; ++burst) {
                 can_frame cf{};
-                const ssize_t n = recv(fd, &cf, sizeof cf, MSG_DONTWAIT);
+                int64_t rx_ns = 0;
+                const ssize_t n = recv_stamped(fd, &cf, &rx_ns);
                 if (n < 0) {
                     if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
                         std::perror("wmr-sim-drives: recv");
@@ -592,7 +632,7 @@ struct Server {
                     break;
                 }
                 if (n == static_cast<ssize_t>(sizeof cf)) {
-                    on_can(cf);
+                    on_can(cf, rx_ns);
                 }
                 send_all();
             }
