@@ -151,8 +151,11 @@ int main(int argc, char **argv)
     const long done = static_cast<long>(rt_us.size()) + incomplete;
     const double frames_per_cycle =
         done > 0 ? static_cast<double>((s1.tx_frames - s0.tx_frames) + (s1.rx_frames - s0.rx_frames)) / static_cast<double>(done) : 0.0;
-    // the cycle's frames: SYNC (0 bytes), 2 x RPDO1 (4), 2 x TPDO1 (6), 2 x TPDO2 (4); heartbeats 2 x 1 byte per heartbeat_ms
-    const double hb_per_cycle = p.drive.heartbeat_ms > 0 ? 2.0 / (p.loop.rate_hz * p.drive.heartbeat_ms * 1e-3) : 0.0;
+    // the cycle's frames: SYNC (0 bytes), 2 x RPDO1 (4), 2 x TPDO1 (6), 2 x TPDO2 (4); heartbeats 2 x 1 byte per
+    // heartbeat_ms (the drives') and 1 byte per master_heartbeat_ms (the controller's, 0x77F)
+    const double hb_per_cycle =
+        (p.drive.heartbeat_ms > 0 ? 2.0 / (p.loop.rate_hz * p.drive.heartbeat_ms * 1e-3) : 0.0) +
+        (p.drive.master_heartbeat_ms > 0 ? 1.0 / (p.loop.rate_hz * p.drive.master_heartbeat_ms * 1e-3) : 0.0);
     const double bits_worst = frame_bits_worst(0) + 2 * frame_bits_worst(4) + 2 * frame_bits_worst(6) +
                               2 * frame_bits_worst(4) + hb_per_cycle * frame_bits_worst(1);
     const double bits_min = frame_bits_nostuff(0) + 2 * frame_bits_nostuff(4) + 2 * frame_bits_nostuff(6) +
