@@ -38,3 +38,11 @@ if(TARGET wmr-controller AND TARGET wmr-plan)
                    --config ${WMR_CONFIG_DIR}/default.ini --work ${_d})
   set_tests_properties(wmr_controller_planner_plan PROPERTIES LABELS "unit;firmware" TIMEOUT 300)
 endif()
+
+# The program as an operator runs it: start-up refusals and end-of-run checks
+# (test_controller_cli.cpp).
+if(TARGET wmr-controller)
+  wmr_add_gtest(test_controller_cli SOURCES test_controller_cli.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
+  target_compile_definitions(test_controller_cli PRIVATE WMR_CONTROLLER_EXE="$<TARGET_FILE:wmr-controller>")
+  add_dependencies(test_controller_cli wmr-controller)
+endif()

@@ -21,6 +21,7 @@
 #include <sys/mman.h>
 #include <time.h>
 
+#include "cli.h"
 #include "hal_ideal.h"
 #include "wmr/config.h"
 #include "wmr/hal.h"
@@ -108,147 +109,6 @@ static double lat_mean(const latency_stats *l)
     return l->n ? l->sum_ns / (double)l->n : 0.0;
 }
 
-/* ---- command line -------------------------------------------------------------------- */
-
-typedef struct options {
-    const char *config;
-    const char *plan;
-    const char *mode;
-    const char *hal;
-    double duration_s;
-    int rt;
-    int free_run;
-    int no_log;
-    const char *lcm_url;
-    const char *summary_json;
-    double read_timeout_ms; /* HAL read deadline after the wake-up; 0: default */
-} options;
-
-static void usage(FILE *f)
-{
-    fprintf(f,
-"usage: wmr-controller --plan PLAN [options]\n"
-"\n"
-"Runs the path-tracking controller of the torque-limited wheeled robot at a\n"
-"fixed rate: each cycle it reads the encoders from the HAL, computes the drive\n"
-"torques (dead-reckoning, PD on the point ahead of the axle, computed torque,\n"
-"on-board time scaling) and sends them, until the plan is done, a fault, the\n"
-"duration, or Ctrl-C (zero torque is sent and the drives are stopped).\n"
-"\n"
-"  --plan PLAN         plan file from wmr-plan, or builtin:paper (the paper's path,\n"
-"                      synthesised with the planar model: no planner needed)\n"
-"  --config FILE       robot configuration (INI, see config/default.ini);\n"
-"                      default: the built-in Table 1 values\n"
-"  --mode MODE         time scaling: off | paper | paper-exact | online |\n"
-"                      time-optimal (default: [control] scaling of the config)\n"
-"  --hal NAME[:ARG]    ideal            in-process simulated robot (default)\n"
-"                      ideal:LOAD_KG    the same with a different load than configured\n"
-"                      socketcan:IFACE  CiA 402 drives on a SocketCAN interface\n"
-"  --duration S        stop after S seconds (default: when the plan is done, at most 600 s)\n"
-"  --rt                SCHED_FIFO at [loop] rt_priority and mlockall (needs CAP_SYS_NICE)\n"
-"  --free-run          no sleeping: next cycle as soon as the previous ends (lock-step\n"
-"                      simulation; dt is the nominal period)\n"
-"  --read-timeout-ms T how long the HAL may wait for the drives' feedback after the\n"
-"                      wake-up (default: half a period; with --free-run 100 ms)\n"
-"  --lcm URL           LCM URL for the log (default " "udpm://239.255.76.67:7667?ttl=0;\n"
-"                      file://PATH?mode=w writes an LCM log file)\n"
-"  --no-log            no logging\n"
-"  --summary-json FILE write the exit summary as JSON too\n"
-"  --help              this text\n"
-"\n"
-"Exit status: 0 when the plan was completed (or --duration reached) without a\n"
-"fault, 1 on a controller fault, 2 on a usage or start-up error.\n"
-"Example: wmr-controller --plan builtin:paper --mode online --hal ideal --no-log\n");
-}
-
-static int parse_args(int argc, char **argv, options *o)
-{
-    memset(o, 0, sizeof *o);
-    o->hal = "ideal";
-    for (int i = 1; i < argc; ++i) {
-        const char *a = argv[i];
-        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
-#define TAKE(field)                                                            \
-    do {                                                                       \
-        if (v == NULL) {                                                       \
-            fprintf(stderr, "wmr-controller: %s needs a value (see --help)\n", a); \
-            return -1;                                                         \
-        }                                                                      \
-        o->field = v;                                                          \
-        ++i;                                                                   \
-    } while (0)
-        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
-            usage(stdout);
-            exit(0);
-        } else if (strcmp(a, "--config") == 0) {
-            TAKE(config);
-        } else if (strcmp(a, "--plan") == 0) {
-            TAKE(plan);
-        } else if (strcmp(a, "--mode") == 0) {
-            TAKE(mode);
-        } else if (strcmp(a, "--hal") == 0) {
-            TAKE(hal);
-        } else if (strcmp(a, "--lcm") == 0) {
-            TAKE(lcm_url);
-        } else if (strcmp(a, "--summary-json") == 0) {
-            TAKE(summary_json);
-        } else if (strcmp(a, "--duration") == 0) {
-            char *end = NULL;
-            if (v == NULL || (o->duration_s = strtod(v, &end), end == v || *end != '\0') ||
-                !(o->duration_s > 0.0)) {
-                fprintf(stderr, "wmr-controller: --duration = %s, expected seconds > 0\n",
-                        v ? v : "(missing)");
-                return -1;
-            }
-            ++i;
-        } else if (strcmp(a, "--read-timeout-ms") == 0) {
-            char *end = NULL;
-            if (v == NULL || (o->read_timeout_ms = strtod(v, &end), end == v || *end != '\0') ||
-                !(o->read_timeout_ms > 0.0 && o->read_timeout_ms <= 10000.0)) {
-                fprintf(stderr, "wmr-controller: --read-timeout-ms = %s, expected (0, 10000] ms\n",
-                        v ? v : "(missing)");
-                return -1;
-            }
-            ++i;
-        } else if (strcmp(a, "--rt") == 0) {
-            o->rt = 1;
-        } else if (strcmp(a, "--free-run") == 0) {
-            o->free_run = 1;
-        } else if (strcmp(a, "--no-log") == 0) {
-            o->no_log = 1;
-        } else {
-            fprintf(stderr, "wmr-controller: unknown option '%s' (see --help)\n", a);
-            return -1;
-        }
-#undef TAKE
-    }
-    if (o->plan == NULL) {
-        fprintf(stderr, "wmr-controller: --plan is required (a plan file, or builtin:paper; see --help)\n");
-        return -1;
-    }
-    return 0;
-}
-
-static int parse_mode(const char *s, wmr_scaling_mode *mode, uint8_t *exact)
-{
-    *exact = 0u;
-    if (strcmp(s, "off") == 0) {
-        *mode = WMR_SCALING_OFF;
-    } else if (strcmp(s, "paper") == 0) {
-        *mode = WMR_SCALING_PAPER;
-    } else if (strcmp(s, "paper-exact") == 0) {
-        *mode = WMR_SCALING_PAPER;
-        *exact = 1u;
-    } else if (strcmp(s, "online") == 0) {
-        *mode = WMR_SCALING_ONLINE;
-    } else if (strcmp(s, "time-optimal") == 0) {
-        *mode = WMR_SCALING_TIME_OPTIMAL;
-    } else {
-        return -1;
-    }
-    return 0;
-}
-
 /* ---- the program ---------------------------------------------------------------------- */
 
 typedef struct run_stats {
@@ -266,7 +126,7 @@ typedef struct run_stats {
     wmr_hal_stats hal_stats;           /* the HAL's counters at the end of the loop */
 } run_stats;
 
-static void write_json(const char *path, const options *o, const wmr_step_config *cfg,
+static void write_json(const char *path, const wmr_cli_options *o, const wmr_step_config *cfg,
                        const wmr_step_outputs *out, const run_stats *rs, const double err_f[3],
                        const double *true_err_m, double wall_s)
 {
@@ -359,11 +219,17 @@ static void print_hist(const char *what, const latency_stats *l)
 
 int main(int argc, char **argv)
 {
-    options o;
-    if (parse_args(argc, argv, &o) != 0) {
+    wmr_cli_options o;
+    char err[WMR_ERR_LEN];
+    const int prc = wmr_cli_parse(argc, argv, &o, err, sizeof err);
+    if (prc == 1) {
+        wmr_cli_usage(stdout);
+        return 0;
+    }
+    if (prc != 0) {
+        fprintf(stderr, "wmr-controller: %s\n", err);
         return 2;
     }
-    char err[WMR_ERR_LEN];
     wmr_params params;
     wmr_config_defaults(&params);
     if (o.config != NULL && wmr_config_load(o.config, &params, err, sizeof err) != 0) {
@@ -374,13 +240,9 @@ int main(int argc, char **argv)
     /* plan (storage allocated here, once, before the loop) */
     wmr_plan plan;
     wmr_plan_sample *storage = NULL;
-    if (strncmp(o.plan, "builtin:", 8) == 0) {
+    if (o.plan_builtin) {
         wmr_synth_spec spec;
         wmr_synth_paper_spec(&spec, 4001u);
-        if (strcmp(o.plan + 8, "paper") != 0) {
-            fprintf(stderr, "wmr-controller: --plan %s: unknown built-in plan, expected builtin:paper\n", o.plan);
-            return 2;
-        }
         storage = calloc(spec.sample_count, sizeof *storage);
         if (storage == NULL ||
             wmr_synth_plan(&params, &spec, storage, spec.sample_count, &plan, err, sizeof err) != 0) {
@@ -406,10 +268,9 @@ int main(int argc, char **argv)
 
     wmr_step_config cfg;
     wmr_step_config_defaults(&cfg, &params, &plan);
-    if (o.mode != NULL && parse_mode(o.mode, &cfg.mode, &cfg.paper_use_eta_exact) != 0) {
-        fprintf(stderr, "wmr-controller: --mode %s: expected off, paper, paper-exact, online or time-optimal\n",
-                o.mode);
-        return 2;
+    if (o.mode != NULL) {
+        cfg.mode = o.scaling;
+        cfg.paper_use_eta_exact = o.paper_use_eta_exact;
     }
     static wmr_step_state st; /* 6.5 kB: not on the stack */
     if (wmr_step_init(&st, &cfg, err, sizeof err) != 0) {
@@ -423,23 +284,18 @@ int main(int argc, char **argv)
     wmr_hal hal = {NULL, NULL};
     static wmr_hal_ideal ideal;
     int is_ideal = 0;
-    if (strncmp(o.hal, "ideal", 5) == 0 && (o.hal[5] == '\0' || o.hal[5] == ':')) {
+    if (o.hal_kind == WMR_CLI_HAL_IDEAL) {
         wmr_params plant = params;
-        if (o.hal[5] == ':') {
-            char *end = NULL;
-            plant.robot.load_mass_kg = strtod(o.hal + 6, &end);
-            if (end == o.hal + 6 || *end != '\0' || !(plant.robot.load_mass_kg >= 0.0)) {
-                fprintf(stderr, "wmr-controller: --hal %s: expected ideal:LOAD_KG with LOAD_KG >= 0\n", o.hal);
-                return 2;
-            }
+        if (o.has_load) {
+            plant.robot.load_mass_kg = o.load_mass_kg;
         }
         wmr_hal_ideal_init(&ideal, &plant, plan.header.start_pose, period_s);
         hal.ops = wmr_hal_ideal_ops();
         hal.ctx = &ideal;
         is_ideal = 1;
-    } else if (strncmp(o.hal, "socketcan:", 10) == 0) {
+    } else {
 #ifdef WMR_HAVE_SOCKETCAN
-        if (wmr_hal_socketcan_create(&hal, o.hal + 10, err, sizeof err) != 0) {
+        if (wmr_hal_socketcan_create(&hal, o.can_iface, err, sizeof err) != 0) {
             fprintf(stderr, "wmr-controller: --hal %s: %s\n", o.hal, err);
             return 2;
         }
@@ -447,9 +303,6 @@ int main(int argc, char **argv)
         fprintf(stderr, "wmr-controller: --hal %s: built without the SocketCAN backend\n", o.hal);
         return 2;
 #endif
-    } else {
-        fprintf(stderr, "wmr-controller: --hal %s: expected ideal, ideal:LOAD_KG or socketcan:IFACE\n", o.hal);
-        return 2;
     }
 
     /* logger */

@@ -1,0 +1,95 @@
+// The wmr-controller program run as a user runs it (docs/control.md): the
+// operator mistakes it refuses at start-up (exit 2, naming the option, the
+// file and the value) and the end-of-run checks that set its exit status.
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "wmr/config.h"
+#include "wmr/plan.h"
+#include "wmr/plan_file.h"
+#include "wmr/plan_synth.h"
+#include "wmr_run_cmd.h"
+
+namespace {
+
+const std::string kExe = WMR_CONTROLLER_EXE;
+const std::string kDefault = std::string(WMR_CONFIG_DIR) + "/default.ini";
+
+inline std::string tmp(const char *name)
+{
+    return std::string(::testing::TempDir()) + "wmr_ctl_cli_" + std::to_string(getpid()) + "_" + name;
+}
+
+inline WmrCmdResult controller(const std::string &args)
+{
+    const WmrCmdResult r = wmr_run_cmd(kExe + " " + args);
+    std::printf("$ wmr-controller %s\n%s[exit %d]\n", args.c_str(), r.out.c_str(), r.status);
+    return r;
+}
+
+/* The default configuration with one line replaced (key = value). */
+inline std::string config_with(const char *name, const std::string &key, const std::string &line)
+{
+    std::ifstream in(kDefault);
+    const std::string path = tmp(name);
+    std::ofstream out(path);
+    std::string l;
+    while (std::getline(in, l)) {
+        out << (l.rfind(key + " ", 0) == 0 ? line : l) << "\n";
+    }
+    return path;
+}
+
+/* The paper's plan for the default configuration, written as a plan file. */
+inline std::string write_paper_plan(const char *name)
+{
+    wmr_params p;
+    char err[WMR_ERR_LEN];
+    EXPECT_EQ(wmr_config_load(kDefault.c_str(), &p, err, sizeof err), 0) << err;
+    wmr_synth_spec spec;
+    wmr_synth_paper_spec(&spec, 1001u);
+    std::vector<wmr_plan_sample> s(spec.sample_count);
+    wmr_plan plan;
+    EXPECT_EQ(wmr_synth_plan(&p, &spec, s.data(), s.size(), &plan, err, sizeof err), 0) << err;
+    std::vector<uint8_t> buf(wmr_plan_file_size(spec.sample_count));
+    const long n = wmr_plan_serialize(&plan.header, s.data(), buf.data(), buf.size());
+    EXPECT_GT(n, 0);
+    const std::string path = tmp(name);
+    EXPECT_EQ(wmr_write_file_atomic(path.c_str(), buf.data(), static_cast<size_t>(n), err, sizeof err), 0) << err;
+    return path;
+}
+
+inline bool has(const std::string &s, const std::string &what)
+{
+    return s.find(what) != std::string::npos;
+}
+
+const std::string kQuick = "--plan builtin:paper --hal ideal --free-run --no-log";
+
+}  // namespace
+
+// --duration: seconds in (0, one year]; inf, nan and values whose nanoseconds
+// do not fit are refused naming the range, not run as 0 cycles.
+TEST(ControllerCli, DurationBeyondTheMaximumIsRefusedNamingTheRange)
+{
+    for (const char *v : {"inf", "1e10", "9.3e9", "31536001", "nan"}) {
+        const WmrCmdResult r = controller(kQuick + " --duration " + v);
+        EXPECT_EQ(r.status, 2) << v;
+        EXPECT_TRUE(has(r.out, std::string("--duration = ") + v)) << r.out;
+        EXPECT_TRUE(has(r.out, "31536000")) << "the message names the maximum: " << r.out;
+        EXPECT_FALSE(has(r.out, "after 0 cycles")) << r.out;
+    }
+    const WmrCmdResult ok = controller(kQuick + " --duration 0.05");
+    EXPECT_EQ(ok.status, 0) << ok.out;
+    EXPECT_FALSE(has(ok.out, "after 0 cycles")) << ok.out;
+}
