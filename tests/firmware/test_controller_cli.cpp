@@ -93,3 +93,38 @@ TEST(ControllerCli, DurationBeyondTheMaximumIsRefusedNamingTheRange)
     EXPECT_EQ(ok.status, 0) << ok.out;
     EXPECT_FALSE(has(ok.out, "after 0 cycles")) << ok.out;
 }
+
+// An output naming an input (the same path, another spelling of it, or a
+// link to it) is refused before anything is written, naming both options.
+TEST(ControllerCli, OutputNamingAnInputIsRefusedBeforeAnythingIsWritten)
+{
+    const std::string plan = write_paper_plan("plan.bin");
+    const std::string cfg = config_with("cfg.ini", "kp_1_s2", "kp_1_s2 = 100");
+    const std::string plan_before = wmr_read_text(plan), cfg_before = wmr_read_text(cfg);
+    ASSERT_FALSE(plan_before.empty());
+    const std::string link = tmp("cfg_link.ini");
+    (void)unlink(link.c_str());
+    ASSERT_EQ(symlink(cfg.c_str(), link.c_str()), 0);
+    const std::string base = "--config " + cfg + " --hal ideal --free-run ";
+    const struct {
+        std::string args, out_opt, in_opt;
+    } cases[] = {
+        {base + "--plan " + plan + " --no-log --summary-json " + plan, "--summary-json", "--plan"},
+        {base + "--plan builtin:paper --no-log --summary-json " + cfg, "--summary-json", "--config"},
+        {base + "--plan builtin:paper --no-log --summary-json " + link, "--summary-json", "--config"},
+        {base + "--plan " + plan + " --lcm file://" + plan, "--lcm", "--plan"},
+        {base + "--plan " + plan + " --lcm file://" + plan + "?mode=a", "--lcm", "--plan"},
+    };
+    for (const auto &c : cases) {
+        const WmrCmdResult r = controller(c.args);
+        EXPECT_EQ(r.status, 2);
+        EXPECT_TRUE(has(r.out, "same file")) << r.out;
+        EXPECT_TRUE(has(r.out, c.out_opt) && has(r.out, c.in_opt)) << r.out;
+        EXPECT_FALSE(has(r.out, "run:")) << "refused before the run: " << r.out;
+        EXPECT_EQ(wmr_read_text(plan), plan_before) << c.args;
+        EXPECT_EQ(wmr_read_text(cfg), cfg_before) << c.args;
+    }
+    std::remove(plan.c_str());
+    std::remove(cfg.c_str());
+    std::remove(link.c_str());
+}

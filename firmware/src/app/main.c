@@ -22,6 +22,7 @@
 #include <time.h>
 
 #include "cli.h"
+#include "file_guard.h"
 #include "hal_ideal.h"
 #include "wmr/config.h"
 #include "wmr/hal.h"
@@ -217,6 +218,29 @@ static void print_hist(const char *what, const latency_stats *l)
     }
 }
 
+/* An output that is an input (or the other output) under another spelling:
+ * cli.c has compared the spellings, this compares the files. */
+static int outputs_overwrite(const wmr_cli_options *o)
+{
+    wmr_cli_file out[2], in[2];
+    const size_t no = wmr_cli_outputs(o, out), ni = wmr_cli_inputs(o, in);
+    for (size_t a = 0; a < no; ++a) {
+        for (size_t b = 0; b < ni; ++b) {
+            if (wmr_same_file(out[a].path, in[b].path)) {
+                fprintf(stderr, "wmr-controller: %s %s and %s %s name the same file: the output would overwrite "
+                                "the input\n", out[a].option, out[a].path, in[b].option, in[b].path);
+                return 1;
+            }
+        }
+    }
+    if (no == 2u && wmr_same_file(out[0].path, out[1].path)) {
+        fprintf(stderr, "wmr-controller: %s %s and %s %s name the same file: one output would overwrite the other\n",
+                out[0].option, out[0].path, out[1].option, out[1].path);
+        return 1;
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     wmr_cli_options o;
@@ -228,6 +252,9 @@ int main(int argc, char **argv)
     }
     if (prc != 0) {
         fprintf(stderr, "wmr-controller: %s\n", err);
+        return 2;
+    }
+    if (outputs_overwrite(&o)) { /* before anything is written */
         return 2;
     }
     wmr_params params;
