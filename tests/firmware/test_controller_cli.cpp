@@ -128,3 +128,18 @@ TEST(ControllerCli, OutputNamingAnInputIsRefusedBeforeAnythingIsWritten)
     std::remove(cfg.c_str());
     std::remove(link.c_str());
 }
+
+// With the tracking check disabled (max_tracking_error_m = 0) a run that
+// ends far from the goal is still a failure: the goal tolerance.
+TEST(ControllerCli, RunEndingFarFromTheGoalFailsWithTheTrackingCheckDisabled)
+{
+    const std::string cfg = config_with("notrack.ini", "max_tracking_error_m", "max_tracking_error_m = 0");
+    const WmrCmdResult r = controller("--config " + cfg + " --plan builtin:paper --hal ideal:1000000 --free-run --no-log");
+    EXPECT_EQ(r.status, 1);
+    EXPECT_TRUE(has(r.out, "goal_tolerance_m")) << r.out;
+    EXPECT_TRUE(has(r.out, "far from the goal")) << r.out;
+    const WmrCmdResult ok = controller("--config " + cfg + " --plan builtin:paper --hal ideal --free-run --no-log");
+    EXPECT_EQ(ok.status, 0) << ok.out;
+    EXPECT_FALSE(has(ok.out, "far from the goal")) << ok.out;
+    std::remove(cfg.c_str());
+}

@@ -93,6 +93,7 @@ typedef struct wmr_control {
     int32_t paper_eta_exact;      /* paper mode: 1 uses the plan's exact eta, 0 the paper's rule */
     double settle_s;              /* at the goal the PD holds this long, then zero torque */
     double max_tracking_error_m;  /* controlled-point error that is a fault; 0 disables */
+    double goal_tolerance_m;      /* a completed run ending farther from the goal (estimate) is a failure */
     double rate_accel_1_s;        /* online scaler: max rise rate of the progress rate */
     double rate_decel_1_s;        /* online scaler: max fall rate (also the preview slope) */
     double min_rate;              /* online scaler: admissible progress rate below this -> fault */

@@ -125,6 +125,7 @@ typedef struct run_stats {
     char fault_hal_text[160];          /* the HAL's first fault text (node, id, value); "" if none */
     int has_hal_stats;
     wmr_hal_stats hal_stats;           /* the HAL's counters at the end of the loop */
+    int far_from_goal;                 /* DONE beyond [control] goal_tolerance_m of the goal (estimate) */
 } run_stats;
 
 static void write_json(const char *path, const wmr_cli_options *o, const wmr_step_config *cfg,
@@ -179,6 +180,8 @@ static void write_json(const char *path, const wmr_cli_options *o, const wmr_ste
             cfg->plan.header.goal_pose[1], cfg->plan.header.goal_pose[2]);
     fprintf(f, "  \"final_error_est\": [%.9g, %.9g, %.9g],\n", err_f[0], err_f[1], err_f[2]);
     fprintf(f, "  \"final_position_error_est_m\": %.9g,\n", hypot(err_f[0], err_f[1]));
+    fprintf(f, "  \"goal_tolerance_m\": %.9g,\n  \"far_from_goal\": %d,\n", cfg->params.control.goal_tolerance_m,
+            rs->far_from_goal);
     if (true_err_m != NULL) {
         fprintf(f, "  \"final_position_error_true_m\": %.9g,\n", *true_err_m);
     }
@@ -593,6 +596,15 @@ int main(int argc, char **argv)
            out.est_pose_f[1], out.est_pose_f[2] * 57.29577951308232, g[0], g[1], g[2] * 57.29577951308232);
     printf("final position error (estimate vs goal) %.3f mm: (%.3f, %.3f) mm, %.4f deg\n",
            1e3 * hypot(err_f[0], err_f[1]), 1e3 * err_f[0], 1e3 * err_f[1], err_f[2] * 57.29577951308232);
+    /* a completed plan is judged by where it ended: this holds with the
+     * tracking check off too (docs/control.md, "Exit") */
+    rs.far_from_goal = out.run_state == WMR_RUN_DONE && hypot(err_f[0], err_f[1]) > params.control.goal_tolerance_m;
+    if (rs.far_from_goal) {
+        fprintf(stderr,
+                "wmr-controller: plan completed far from the goal: final position error (estimate) %.3f m > "
+                "[control] goal_tolerance_m = %.3f m: a failure (exit 1)\n",
+                hypot(err_f[0], err_f[1]), params.control.goal_tolerance_m);
+    }
     if (is_ideal) {
         true_err = hypot(ideal.pose_f[0] - g[0], ideal.pose_f[1] - g[1]);
         printf("final position error (simulated truth vs goal) %.3f mm\n", 1e3 * true_err);
@@ -620,6 +632,9 @@ int main(int argc, char **argv)
 #endif
     free(storage);
     if (exit_code == 0 && !(out.run_state == WMR_RUN_DONE || o.duration_s > 0.0 || g_stop_signal)) {
+        exit_code = 1;
+    }
+    if (exit_code == 0 && rs.far_from_goal) {
         exit_code = 1;
     }
     return exit_code;

@@ -65,6 +65,7 @@ static const key_def KEYS[] = {
     {"control", "paper_eta_exact", KEY_I32, P(control.paper_eta_exact), 0, 1, "0|1"},
     {"control", "settle_s", KEY_DOUBLE, P(control.settle_s), 0.0, 60.0, "s"},
     {"control", "max_tracking_error_m", KEY_DOUBLE, P(control.max_tracking_error_m), 0.0, 10.0, "m"},
+    {"control", "goal_tolerance_m", KEY_DOUBLE, P(control.goal_tolerance_m), 0.001, 10.0, "m"},
     {"control", "rate_accel_1_s", KEY_DOUBLE, P(control.rate_accel_1_s), 0.001, 100.0, "1/s"},
     {"control", "rate_decel_1_s", KEY_DOUBLE, P(control.rate_decel_1_s), 0.001, 100.0, "1/s"},
     {"control", "min_rate", KEY_DOUBLE, P(control.min_rate), 0.0, 1.0, "-"},
@@ -134,6 +135,7 @@ void wmr_config_defaults(wmr_params *out)
     c->paper_eta_exact = 0;
     c->settle_s = 1.0;
     c->max_tracking_error_m = 0.5;
+    c->goal_tolerance_m = 0.05; /* docs/control.md, "Exit" */
     c->rate_accel_1_s = 0.5;
     c->rate_decel_1_s = 0.3;
     c->min_rate = 0.02;
