@@ -143,3 +143,48 @@ TEST(ControllerCli, RunEndingFarFromTheGoalFailsWithTheTrackingCheckDisabled)
     EXPECT_FALSE(has(ok.out, "far from the goal")) << ok.out;
     std::remove(cfg.c_str());
 }
+
+// --plan must be a regular file: /dev/null and a FIFO are refused at once
+// (a FIFO is not opened for a blocking read), saying so.
+TEST(ControllerCli, PlanThatIsNotARegularFileIsRefusedSayingSo)
+{
+    const std::string fifo = tmp("plan.fifo");
+    (void)unlink(fifo.c_str());
+    ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+    for (const std::string &p : {std::string("/dev/null"), fifo}) {
+        const WmrCmdResult r = wmr_run_cmd("timeout 10 " + kExe + " --plan " + p + " --no-log --free-run");
+        std::printf("$ wmr-controller --plan %s\n%s[exit %d]\n", p.c_str(), r.out.c_str(), r.status);
+        EXPECT_EQ(r.status, 2) << "124: blocked until timeout killed it";
+        EXPECT_TRUE(has(r.out, "not a regular file")) << r.out;
+        EXPECT_FALSE(has(r.out, "Is a directory")) << r.out;
+        EXPECT_TRUE(has(r.out, p)) << r.out;
+    }
+    std::remove(fifo.c_str());
+}
+
+// A stop signal that wakes the loop before its deadline is not a negative
+// wake-up latency in the summary.
+TEST(ControllerCli, EarlyWakeUpBySignalIsNotANegativeLatency)
+{
+    const std::string json = tmp("sig.json");
+    for (int k = 0; k < 3; ++k) {
+        std::remove(json.c_str());
+        const pid_t pid = wmr_spawn_cmd(kExe + " " + "--plan builtin:paper --hal ideal --duration 30 --no-log --summary-json " + json,
+                                        tmp("sig.out"));
+        ASSERT_GT(pid, 0);
+        usleep(300000);
+        ASSERT_EQ(kill(pid, SIGINT), 0);
+        /* 1: a late cycle on a loaded machine is a DT_RANGE fault; with
+         * --duration the loop then sleeps in the safe state, so the signal
+         * still lands in a sleep */
+        const int st = wmr_wait_cmd(pid);
+        EXPECT_TRUE(st == 0 || st == 1) << st;
+        const std::string s = wmr_read_text(json);
+        std::printf("%s\n", s.substr(s.find("\"wake_latency_ns\""), 60).c_str());
+        const size_t at = s.find("\"wake_latency_ns\": {\"min\": ");
+        ASSERT_NE(at, std::string::npos) << s;
+        const long long min_ns = std::stoll(s.substr(at + std::strlen("\"wake_latency_ns\": {\"min\": ")));
+        EXPECT_GE(min_ns, 0);
+    }
+    std::remove(json.c_str());
+}

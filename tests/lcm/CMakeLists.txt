@@ -74,3 +74,10 @@ endif()
 add_executable(bench_log bench_log.cpp)
 target_link_libraries(bench_log PRIVATE wmr_log wmr_io)
 wmr_warnings(bench_log)
+
+# The real controller's log when operators make mistakes (test_controller_log.cpp).
+if(TARGET wmr-controller)
+  wmr_add_gtest(test_controller_log SOURCES test_controller_log.cpp LIBS wmr_log wmr_lcmtypes_c LABELS lcm)
+  target_compile_definitions(test_controller_log PRIVATE WMR_CONTROLLER_EXE="$<TARGET_FILE:wmr-controller>")
+  add_dependencies(test_controller_log wmr-controller)
+endif()

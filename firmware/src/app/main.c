@@ -113,7 +113,9 @@ static double lat_mean(const latency_stats *l)
 /* ---- the program ---------------------------------------------------------------------- */
 
 typedef struct run_stats {
-    uint64_t cycles, overruns, skipped_periods, hal_read_errors, hal_write_errors, fault_cycle;
+    uint64_t cycles, overruns, skipped_periods, hal_read_errors, hal_write_errors;
+    uint64_t fault_cycle;     /* loop cycles from 0 (docs/faults.md maps them to SYNCs) */
+    uint64_t fault_log_cycle; /* the same cycle as the log and the messages number it: fault_cycle + 1 */
     latency_stats wake, exec;
     double min_rate, max_abs_torque_nm;
     double done_time_s; /* controller time when the plan was completed (DONE), 0 if never */
@@ -148,10 +150,10 @@ static void write_json(const char *path, const wmr_cli_options *o, const wmr_ste
     fprintf(f, "  \"run_duration_s\": %.9g,\n", rs->done_time_s);
     /* the fault cycle counts the loop's cycles from 0 (docs/faults.md maps it to the bus's SYNCs) */
     if (rs->has_fault) {
-        fprintf(f, "  \"fault_cycle\": %llu,\n  \"fault_time_s\": %.9g,\n", (unsigned long long)rs->fault_cycle,
-                rs->fault_time_s);
+        fprintf(f, "  \"fault_cycle\": %llu,\n  \"fault_log_cycle\": %llu,\n  \"fault_time_s\": %.9g,\n",
+                (unsigned long long)rs->fault_cycle, (unsigned long long)rs->fault_log_cycle, rs->fault_time_s);
     } else {
-        fprintf(f, "  \"fault_cycle\": -1,\n  \"fault_time_s\": -1,\n");
+        fprintf(f, "  \"fault_cycle\": -1,\n  \"fault_log_cycle\": -1,\n  \"fault_time_s\": -1,\n");
     }
     fprintf(f, "  \"fault_hal_flags\": %lu,\n  \"fault_hal_drive_mask\": %u,\n", (unsigned long)rs->fault_hal_flags,
             (unsigned)rs->fault_hal_drive_mask);
@@ -341,8 +343,15 @@ int main(int argc, char **argv)
     wmr_logger *logger = NULL;
     if (!o.no_log) {
         if (wmr_logger_open(&logger, o.lcm_url, &params, err, sizeof err) != 0) {
-            fprintf(stderr, "wmr-controller: logging disabled: %s\n", err);
-            logger = NULL;
+            /* a log asked for and not written is a start-up error, not a run without a log */
+            fprintf(stderr, "wmr-controller: %s: cannot log, not started (--no-log runs without a log)\n", err);
+#ifdef WMR_HAVE_SOCKETCAN
+            if (!is_ideal) {
+                wmr_hal_socketcan_destroy(&hal);
+            }
+#endif
+            free(storage);
+            return 2;
         } else {
             sink.fn = wmr_logger_sink;
             sink.ctx = logger;
@@ -437,8 +446,14 @@ int main(int argc, char **argv)
             }
         }
         const int64_t wake = now_ns(CLOCK_MONOTONIC);
-        if (!o.free_run) {
-            lat_add(&rs.wake, wake - next);
+        if (!o.free_run && wake < next && g_stop_signal) {
+            break; /* woken before the deadline by SIGINT/SIGTERM: no cycle (docs/control.md, "Schedule") */
+        }
+        /* the wake-up latency against this cycle's deadline; an early return of the
+         * sleep (not a stop signal) is no latency: 0, and not in the statistics */
+        const int64_t wake_latency_ns = (o.free_run || wake < next) ? 0 : wake - next;
+        if (!o.free_run && wake >= next) {
+            lat_add(&rs.wake, wake_latency_ns);
         }
         /* dt is the time between the cycles' scheduled instants: wake-up jitter
          * is latency (counted below), not a longer period; skipped periods (a
@@ -502,7 +517,7 @@ int main(int argc, char **argv)
 #ifdef WMR_HAVE_LOG
             rec.emcy_code[0] = fb.emcy_code[0];
             rec.emcy_code[1] = fb.emcy_code[1];
-            rec.loop.wake_latency_ns = o.free_run ? 0 : wake - next;
+            rec.loop.wake_latency_ns = wake_latency_ns;
             rec.loop.cycle_exec_ns = end - wake;
             rec.loop.wake_latency_min_ns = rs.wake.min_ns;
             rec.loop.wake_latency_max_ns = rs.wake.max_ns;
@@ -519,11 +534,13 @@ int main(int argc, char **argv)
             sink.fn(sink.ctx, &rec);
         }
         if (out.run_state == WMR_RUN_FAULT && exit_code == 0) {
+            /* the cycle as the log numbers it: wmr_step calls since init, from 1 (docs/control.md) */
             fprintf(stderr, "wmr-controller: FAULT %s at cycle %llu (t = %.3f s): zero torque, quick stop%s\n",
-                    wmr_fault_name(out.fault_code), (unsigned long long)c, out.time_s,
+                    wmr_fault_name(out.fault_code), (unsigned long long)out.cycle, out.time_s,
                     o.duration_s > 0.0 ? "; the loop holds the safe state until --duration ends" : "");
             exit_code = 1;
             rs.fault_cycle = c;
+            rs.fault_log_cycle = out.cycle;
             rs.has_fault = 1;
             rs.fault_time_s = out.time_s;
             rs.fault_hal_flags = in.fault_flags;
@@ -616,7 +633,7 @@ int main(int argc, char **argv)
            (unsigned long long)rs.cycles, (unsigned long long)rs.overruns, (unsigned long long)rs.skipped_periods,
            (unsigned long long)rs.hal_read_errors, (unsigned long long)rs.hal_write_errors);
     if (out.run_state == WMR_RUN_FAULT) {
-        printf("fault: %s at cycle %llu\n", wmr_fault_name(out.fault_code), (unsigned long long)rs.fault_cycle);
+        printf("fault: %s at cycle %llu\n", wmr_fault_name(out.fault_code), (unsigned long long)rs.fault_log_cycle);
     }
     print_hist("cycle execution (read + step + write + log hand-off)", &rs.exec);
     if (!o.free_run) {

@@ -41,11 +41,12 @@ static int neg_errno(void)
     return errno > 0 ? -errno : -EIO;
 }
 
-/* Open path for reading and check that it is a regular file; *size_out is its size. */
+/* Open path for reading and check that it is a regular file; *size_out is its size.
+ * O_NONBLOCK: a FIFO is refused below instead of blocking the open until a writer comes. */
 static int open_regular(const char *path, int *fd_out, size_t *size_out, char *err,
                         size_t err_len)
 {
-    const int fd = open(path, O_RDONLY | O_CLOEXEC);
+    const int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
     if (fd < 0) {
         return fail_os(err, err_len, neg_errno(), path, "cannot open the plan file for reading");
     }
@@ -55,9 +56,22 @@ static int open_regular(const char *path, int *fd_out, size_t *size_out, char *e
         (void)close(fd);
         return fail_os(err, err_len, rc, path, "cannot stat the plan file");
     }
-    if (!S_ISREG(st.st_mode)) {
+    if (S_ISDIR(st.st_mode)) {
         (void)close(fd);
         return fail_os(err, err_len, -EISDIR, path, "not a regular file");
+    }
+    if (!S_ISREG(st.st_mode)) {
+        (void)close(fd);
+        const char *kind = "a socket";
+        if (S_ISFIFO(st.st_mode)) {
+            kind = "a FIFO";
+        } else if (S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode)) {
+            kind = "a device";
+        }
+        if (err != NULL && err_len > 0u) {
+            (void)snprintf(err, err_len, "%s: field 'path': value '%s': not a regular file (%s)", path, path, kind);
+        }
+        return -EINVAL;
     }
     if (st.st_size < 0 || (unsigned long long)st.st_size > (unsigned long long)SIZE_MAX) {
         (void)close(fd);
