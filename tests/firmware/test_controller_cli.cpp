@@ -188,3 +188,33 @@ TEST(ControllerCli, EarlyWakeUpBySignalIsNotANegativeLatency)
     }
     std::remove(json.c_str());
 }
+
+// A process holding the lock of a CAN interface: a controller on the same
+// interface is refused before it opens a socket, naming that process.
+TEST(ControllerCli, SecondControllerOnTheSameCanInterfaceIsRefusedNamingThePid)
+{
+    const std::string dir = tmp("lockdir");
+    (void)mkdir(dir.c_str(), 0700);
+    const std::string lock = dir + "/wmr-can-vcan0.lock", ready = tmp("ready");
+    std::remove(ready.c_str());
+    const std::string py = "python3 -c \"import fcntl,os,sys,time; f=open('" + lock +
+                           "','a'); fcntl.lockf(f, fcntl.LOCK_EX|fcntl.LOCK_NB); open('" + ready +
+                           "','w').close(); time.sleep(20)\"";
+    const pid_t holder = wmr_spawn_cmd(py, tmp("holder.out"));
+    ASSERT_GT(holder, 0);
+    for (int i = 0; i < 200 && access(ready.c_str(), F_OK) != 0; ++i) {
+        usleep(20000);
+    }
+    ASSERT_EQ(access(ready.c_str(), F_OK), 0) << "the helper did not take the lock";
+    const WmrCmdResult r2 = wmr_run_cmd("WMR_LOCK_DIR=" + dir + " " + kExe + " --plan builtin:paper --hal socketcan:vcan0 --no-log");
+    std::printf("$ WMR_LOCK_DIR=%s wmr-controller --plan builtin:paper --hal socketcan:vcan0 --no-log\n%s[exit %d]\n",
+                dir.c_str(), r2.out.c_str(), r2.status);
+    EXPECT_EQ(r2.status, 2);
+    EXPECT_TRUE(has(r2.out, "pid " + std::to_string(holder))) << r2.out;
+    EXPECT_TRUE(has(r2.out, lock)) << r2.out;
+    kill(holder, SIGTERM);
+    wmr_wait_cmd(holder);
+    std::remove(ready.c_str());
+    std::remove(lock.c_str());
+    rmdir(dir.c_str());
+}

@@ -36,6 +36,38 @@ inline bool has(const std::string &s, const std::string &what)
 
 }  // namespace
 
+// Two controllers on one file:// log: the second is refused (exit 2) naming
+// the first one's pid, and the first one's log reads back whole.
+TEST(ControllerLog, SecondControllerOnTheSameLogFileIsRefusedNamingThePid)
+{
+    const std::string log = tmp("shared.lcm"), out1 = tmp("first.out");
+    std::remove(log.c_str());
+    const pid_t first = wmr_spawn_cmd(kExe + " --plan builtin:paper --hal ideal --duration 1.5 --lcm file://" + log, out1);
+    ASSERT_GT(first, 0);
+    struct stat st;
+    for (int i = 0; i < 200 && !(stat(log.c_str(), &st) == 0 && st.st_size > 0); ++i) {
+        usleep(10000);
+    }
+    usleep(200000);
+    const WmrCmdResult r = controller("--plan builtin:paper --hal ideal --free-run --lcm file://" + log);
+    EXPECT_EQ(r.status, 2);
+    EXPECT_TRUE(has(r.out, "pid " + std::to_string(first))) << r.out;
+    EXPECT_TRUE(has(r.out, log)) << r.out;
+    const int first_status = wmr_wait_cmd(first); /* 1: DT_RANGE on a loaded machine (a late cycle) */
+    EXPECT_TRUE(first_status == 0 || first_status == 1) << wmr_read_text(out1);
+    std::printf("first controller:\n%s", wmr_read_text(out1).c_str());
+    const DecodedLog d = read_wmr_log(log);
+    ASSERT_TRUE(d.opened);
+    EXPECT_EQ(d.undecodable, 0);
+    ASSERT_FALSE(d.state.empty());
+    for (size_t i = 1; i < d.state.size(); ++i) {
+        ASSERT_GT(d.state[i].cycle, d.state[i - 1].cycle) << "one run's cycles, in order (message " << i << ")";
+    }
+    EXPECT_GE(d.state.back().cycle, 500) << "the first run's log to its end";
+    std::remove(log.c_str());
+    std::remove(out1.c_str());
+}
+
 // A log URL that cannot be opened is a start-up error naming the URL, not a
 // run without a log.
 TEST(ControllerLog, BadLogUrlIsAStartUpError)

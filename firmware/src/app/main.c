@@ -20,6 +20,7 @@
 #include <string.h>
 #include <sys/mman.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "file_guard.h"
@@ -246,6 +247,56 @@ static int outputs_overwrite(const wmr_cli_options *o)
     return 0;
 }
 
+#ifdef WMR_HAVE_SOCKETCAN
+/* One controller per CAN interface (docs/deploy.md): the interface's lock
+ * file, taken before the socket is opened. 0: locked (*fd holds it), or no
+ * lock could be taken for another reason than a holder (warned); -1: another
+ * process holds it (said, naming its pid). */
+static int lock_can_iface(const char *iface, int *fd)
+{
+    char path[4096], msg[4200];
+    *fd = -1;
+    if (wmr_can_lock_path(iface, path, sizeof path) < 0) {
+        fprintf(stderr, "wmr-controller: --hal socketcan:%s: no lock file name for this interface (WMR_LOCK_DIR '%s')\n",
+                iface, getenv("WMR_LOCK_DIR") != NULL ? getenv("WMR_LOCK_DIR") : "");
+        return -1;
+    }
+    pid_t holder = 0;
+    const int rc = wmr_lock_file(path, fd, &holder, msg, sizeof msg);
+    if (rc == -EWOULDBLOCK) {
+        fprintf(stderr, "wmr-controller: --hal socketcan:%s: %s: another controller drives this interface; not started\n",
+                iface, msg);
+        return -1;
+    }
+    if (rc != 0) {
+        fprintf(stderr, "wmr-controller: --hal socketcan:%s: warning: %s: running without the interface lock "
+                        "(WMR_LOCK_DIR names a writable directory, docs/deploy.md)\n", iface, msg);
+    }
+    return 0;
+}
+#endif
+
+#ifdef WMR_HAVE_LOG
+/* One writer per log file (docs/logging.md): the lock is taken before the
+ * logger opens (and with mode=w truncates) the file. 0: locked (*fd holds
+ * it); -1: refused, said (naming the holder's pid). */
+static int lock_log_file(const char *url, const char *path, int *fd)
+{
+    char msg[WMR_CLI_PATH_MAX + 128u];
+    pid_t holder = 0;
+    const int rc = wmr_lock_file(path, fd, &holder, msg, sizeof msg);
+    if (rc == -EWOULDBLOCK) {
+        fprintf(stderr, "wmr-controller: --lcm %s: %s: another controller writes this log; not started\n", url, msg);
+        return -1;
+    }
+    if (rc != 0) {
+        fprintf(stderr, "wmr-controller: --lcm %s: %s: not started\n", url, msg);
+        return -1;
+    }
+    return 0;
+}
+#endif
+
 int main(int argc, char **argv)
 {
     wmr_cli_options o;
@@ -316,6 +367,7 @@ int main(int argc, char **argv)
     wmr_hal hal = {NULL, NULL};
     static wmr_hal_ideal ideal;
     int is_ideal = 0;
+    int can_lock_fd = -1; /* held to the end: docs/deploy.md */
     if (o.hal_kind == WMR_CLI_HAL_IDEAL) {
         wmr_params plant = params;
         if (o.has_load) {
@@ -327,6 +379,10 @@ int main(int argc, char **argv)
         is_ideal = 1;
     } else {
 #ifdef WMR_HAVE_SOCKETCAN
+        if (lock_can_iface(o.can_iface, &can_lock_fd) != 0) {
+            free(storage);
+            return 2;
+        }
         if (wmr_hal_socketcan_create(&hal, o.can_iface, err, sizeof err) != 0) {
             fprintf(stderr, "wmr-controller: --hal %s: %s\n", o.hal, err);
             return 2;
@@ -341,6 +397,16 @@ int main(int argc, char **argv)
     cycle_sink sink = {NULL, NULL};
 #ifdef WMR_HAVE_LOG
     wmr_logger *logger = NULL;
+    int log_lock_fd = -1; /* held to the end: docs/logging.md */
+    if (!o.no_log && o.lcm_file[0] != '\0' && lock_log_file(o.lcm_url, o.lcm_file, &log_lock_fd) != 0) {
+#ifdef WMR_HAVE_SOCKETCAN
+        if (!is_ideal) {
+            wmr_hal_socketcan_destroy(&hal);
+        }
+#endif
+        free(storage);
+        return 2;
+    }
     if (!o.no_log) {
         if (wmr_logger_open(&logger, o.lcm_url, &params, err, sizeof err) != 0) {
             /* a log asked for and not written is a start-up error, not a run without a log */
@@ -648,6 +714,14 @@ int main(int argc, char **argv)
     }
 #endif
     free(storage);
+#ifdef WMR_HAVE_LOG
+    if (log_lock_fd >= 0) {
+        (void)close(log_lock_fd);
+    }
+#endif
+    if (can_lock_fd >= 0) {
+        (void)close(can_lock_fd);
+    }
     if (exit_code == 0 && !(out.run_state == WMR_RUN_DONE || o.duration_s > 0.0 || g_stop_signal)) {
         exit_code = 1;
     }
