@@ -4,6 +4,7 @@
 #   config         wmr_config_parse (INI configuration)
 #   canopen        the CAN frame codecs: NMT, SYNC, heartbeat, EMCY, SDO, PDOs, error frames
 #   cia402_master  the CiA 402 master fed by the bus (the receive side of the CAN HAL)
+#   cli            wmr-controller's command line (firmware/src/app/cli.c)
 # Corpora: corpus/<target>/ (seeds from fuzz_make_seeds, plus every crash and
 # find of the fuzzer; tools/run-fuzz). Fuzzing itself: WMR_FUZZ=ON with clang
 # (cmake/WmrFuzz.cmake), tools/run-fuzz.
@@ -11,7 +12,8 @@ set(WMR_FUZZ_LIBS_plan wmr_io)
 set(WMR_FUZZ_LIBS_config wmr_io)
 set(WMR_FUZZ_LIBS_canopen wmr_cia402)
 set(WMR_FUZZ_LIBS_cia402_master wmr_cia402 wmr_io)
-set(WMR_FUZZ_TARGETS plan config canopen cia402_master)
+set(WMR_FUZZ_LIBS_cli wmr_cli)
+set(WMR_FUZZ_TARGETS plan config canopen cia402_master cli)
 
 foreach(t ${WMR_FUZZ_TARGETS})
   add_executable(replay_${t} fuzz_${t}.cpp fuzz_common.cpp replay_main.cpp)

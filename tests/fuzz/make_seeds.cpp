@@ -293,6 +293,37 @@ void master_seeds(const fs::path &dir) {
     write(dir, "seed-sdo-timeout", silent.b);
 }
 
+// wmr-controller command lines (fuzz_cli.cpp: NUL-separated arguments):
+// the documented uses, and one refusal of each check.
+void cli_seeds(const fs::path &dir) {
+    const struct {
+        const char *name;
+        std::vector<std::string> args;
+    } lines[] = {
+        {"seed-paper-ideal", {"--plan", "builtin:paper", "--mode", "online", "--hal", "ideal", "--no-log"}},
+        {"seed-every-option", {"--config", "config/default.ini", "--plan", "/var/lib/wmr/run.plan", "--mode",
+                               "paper-exact", "--hal", "socketcan:can0", "--duration", "12.5", "--rt", "--free-run",
+                               "--read-timeout-ms", "2", "--lcm", "file:///var/log/wmr/run.lcmlog?mode=a&flush_s=0",
+                               "--summary-json", "/var/log/wmr/summary.json"}},
+        {"seed-load", {"--plan", "builtin:paper", "--hal", "ideal:20", "--lcm", "udpm://239.255.76.67:7667?ttl=0"}},
+        {"seed-help", {"--plan", "x", "--help"}},
+        {"seed-duration-inf", {"--plan", "builtin:paper", "--duration", "inf"}},
+        {"seed-duration-max", {"--plan", "builtin:paper", "--duration", "31536000"}},
+        {"seed-output-is-input", {"--plan", "p.plan", "--lcm", "file://p.plan?mode=w"}},
+        {"seed-outputs-same", {"--plan", "builtin:paper", "--lcm", "file://s.json", "--summary-json", "s.json"}},
+        {"seed-missing-value", {"--plan", "builtin:paper", "--mode"}},
+        {"seed-unknown-builtin", {"--plan", "builtin:other"}},
+    };
+    for (const auto &l : lines) {
+        std::string s;
+        for (const std::string &a : l.args) {
+            s += a;
+            s.push_back('\0');
+        }
+        write(dir, l.name, text_bytes(s));
+    }
+}
+
 }  // namespace
 
 int main(int argc, char **argv) {
@@ -306,6 +337,7 @@ int main(int argc, char **argv) {
     config_seeds(root / "config", config_dir);
     canopen_seeds(root / "canopen");
     master_seeds(root / "cia402_master");
+    cli_seeds(root / "cli");
     std::printf("seeds written under %s (%d failures)\n", root.c_str(), g_failures);
     return g_failures == 0 ? 0 : 1;
 }

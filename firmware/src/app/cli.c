@@ -101,6 +101,9 @@ static int parse_double(const char *s, double *out)
 
 static int parse_hal(const char *s, wmr_cli_options *o, char *err, size_t err_len)
 {
+    o->has_load = 0; /* the last --hal wins whole: nothing of an earlier one stays */
+    o->load_mass_kg = 0.0;
+    o->can_iface = NULL;
     if (strncmp(s, "ideal", 5) == 0 && (s[5] == '\0' || s[5] == ':')) {
         o->hal_kind = WMR_CLI_HAL_IDEAL;
         if (s[5] == ':') {

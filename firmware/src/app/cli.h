@@ -13,6 +13,10 @@
 
 #include "wmr/params.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* The largest --duration: one year. Its nanoseconds (3.2e16) fit int64_t
  * with a factor 290 of margin for the schedule's arithmetic. */
 #define WMR_CLI_MAX_DURATION_S 31536000.0
@@ -64,5 +68,9 @@ typedef struct wmr_cli_file {
 } wmr_cli_file;
 size_t wmr_cli_outputs(const wmr_cli_options *o, wmr_cli_file out[2]);
 size_t wmr_cli_inputs(const wmr_cli_options *o, wmr_cli_file in[2]);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -11,6 +11,10 @@
 #include <stddef.h>
 #include <sys/types.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* 1 when a and b name the same file: both exist and have the same st_dev and
  * st_ino (links and other spellings included), or a does not exist yet and
  * its parent directory (realpath) and name are those of b. 0 otherwise. */
@@ -30,5 +34,9 @@ int wmr_lock_file(const char *path, int *fd_out, pid_t *holder_pid, char *err, s
  * WMR_LOCK_DIR defaulting to /run/lock. Returns the length, or -ENAMETOOLONG
  * / -EINVAL (iface empty or containing '/'). */
 int wmr_can_lock_path(const char *iface, char *path, size_t path_len);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif
