@@ -4,6 +4,7 @@
 #define WMR_RUN_CMD_H
 
 #include <signal.h>
+#include <spawn.h>
 #include <sys/types.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -39,11 +40,13 @@ inline WmrCmdResult wmr_run_cmd(const std::string &cmd)
  * output in out_path; returns the pid, or -1. */
 inline pid_t wmr_spawn_cmd(const std::string &cmd, const std::string &out_path)
 {
-    const pid_t pid = fork();
-    if (pid == 0) {
-        const std::string full = "exec " + cmd + " >" + out_path + " 2>&1";
-        execl("/bin/sh", "sh", "-c", full.c_str(), static_cast<char *>(nullptr));
-        _exit(127);
+    /* posix_spawn, not fork: it also works under qemu-user (the aarch64 tests) */
+    std::string full = "exec " + cmd + " >" + out_path + " 2>&1";
+    std::string sh = "/bin/sh", dash_c = "-c";
+    char *argv[] = {&sh[0], &dash_c[0], &full[0], nullptr};
+    pid_t pid = -1;
+    if (posix_spawn(&pid, "/bin/sh", nullptr, nullptr, argv, environ) != 0) {
+        return -1;
     }
     return pid;
 }

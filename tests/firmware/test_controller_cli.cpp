@@ -172,7 +172,7 @@ TEST(ControllerCli, EarlyWakeUpBySignalIsNotANegativeLatency)
         const pid_t pid = wmr_spawn_cmd(kExe + " " + "--plan builtin:paper --hal ideal --duration 30 --no-log --summary-json " + json,
                                         tmp("sig.out"));
         ASSERT_GT(pid, 0);
-        usleep(300000);
+        usleep(1000000); /* past the start-up (plan synthesis), also under qemu-user: in the loop */
         ASSERT_EQ(kill(pid, SIGINT), 0);
         /* 1: a late cycle on a loaded machine is a DT_RANGE fault; with
          * --duration the loop then sleeps in the safe state, so the signal
