@@ -20,7 +20,10 @@
 #include <string.h>
 #include <sys/mman.h>
 #include <time.h>
+#include <unistd.h>
 
+#include "cli.h"
+#include "file_guard.h"
 #include "hal_ideal.h"
 #include "wmr/config.h"
 #include "wmr/hal.h"
@@ -108,151 +111,12 @@ static double lat_mean(const latency_stats *l)
     return l->n ? l->sum_ns / (double)l->n : 0.0;
 }
 
-/* ---- command line -------------------------------------------------------------------- */
-
-typedef struct options {
-    const char *config;
-    const char *plan;
-    const char *mode;
-    const char *hal;
-    double duration_s;
-    int rt;
-    int free_run;
-    int no_log;
-    const char *lcm_url;
-    const char *summary_json;
-    double read_timeout_ms; /* HAL read deadline after the wake-up; 0: default */
-} options;
-
-static void usage(FILE *f)
-{
-    fprintf(f,
-"usage: wmr-controller --plan PLAN [options]\n"
-"\n"
-"Runs the path-tracking controller of the torque-limited wheeled robot at a\n"
-"fixed rate: each cycle it reads the encoders from the HAL, computes the drive\n"
-"torques (dead-reckoning, PD on the point ahead of the axle, computed torque,\n"
-"on-board time scaling) and sends them, until the plan is done, a fault, the\n"
-"duration, or Ctrl-C (zero torque is sent and the drives are stopped).\n"
-"\n"
-"  --plan PLAN         plan file from wmr-plan, or builtin:paper (the paper's path,\n"
-"                      synthesised with the planar model: no planner needed)\n"
-"  --config FILE       robot configuration (INI, see config/default.ini);\n"
-"                      default: the built-in Table 1 values\n"
-"  --mode MODE         time scaling: off | paper | paper-exact | online |\n"
-"                      time-optimal (default: [control] scaling of the config)\n"
-"  --hal NAME[:ARG]    ideal            in-process simulated robot (default)\n"
-"                      ideal:LOAD_KG    the same with a different load than configured\n"
-"                      socketcan:IFACE  CiA 402 drives on a SocketCAN interface\n"
-"  --duration S        stop after S seconds (default: when the plan is done, at most 600 s)\n"
-"  --rt                SCHED_FIFO at [loop] rt_priority and mlockall (needs CAP_SYS_NICE)\n"
-"  --free-run          no sleeping: next cycle as soon as the previous ends (lock-step\n"
-"                      simulation; dt is the nominal period)\n"
-"  --read-timeout-ms T how long the HAL may wait for the drives' feedback after the\n"
-"                      wake-up (default: half a period; with --free-run 100 ms)\n"
-"  --lcm URL           LCM URL for the log (default " "udpm://239.255.76.67:7667?ttl=0;\n"
-"                      file://PATH?mode=w writes an LCM log file)\n"
-"  --no-log            no logging\n"
-"  --summary-json FILE write the exit summary as JSON too\n"
-"  --help              this text\n"
-"\n"
-"Exit status: 0 when the plan was completed (or --duration reached) without a\n"
-"fault, 1 on a controller fault, 2 on a usage or start-up error.\n"
-"Example: wmr-controller --plan builtin:paper --mode online --hal ideal --no-log\n");
-}
-
-static int parse_args(int argc, char **argv, options *o)
-{
-    memset(o, 0, sizeof *o);
-    o->hal = "ideal";
-    for (int i = 1; i < argc; ++i) {
-        const char *a = argv[i];
-        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
-#define TAKE(field)                                                            \
-    do {                                                                       \
-        if (v == NULL) {                                                       \
-            fprintf(stderr, "wmr-controller: %s needs a value (see --help)\n", a); \
-            return -1;                                                         \
-        }                                                                      \
-        o->field = v;                                                          \
-        ++i;                                                                   \
-    } while (0)
-        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
-            usage(stdout);
-            exit(0);
-        } else if (strcmp(a, "--config") == 0) {
-            TAKE(config);
-        } else if (strcmp(a, "--plan") == 0) {
-            TAKE(plan);
-        } else if (strcmp(a, "--mode") == 0) {
-            TAKE(mode);
-        } else if (strcmp(a, "--hal") == 0) {
-            TAKE(hal);
-        } else if (strcmp(a, "--lcm") == 0) {
-            TAKE(lcm_url);
-        } else if (strcmp(a, "--summary-json") == 0) {
-            TAKE(summary_json);
-        } else if (strcmp(a, "--duration") == 0) {
-            char *end = NULL;
-            if (v == NULL || (o->duration_s = strtod(v, &end), end == v || *end != '\0') ||
-                !(o->duration_s > 0.0)) {
-                fprintf(stderr, "wmr-controller: --duration = %s, expected seconds > 0\n",
-                        v ? v : "(missing)");
-                return -1;
-            }
-            ++i;
-        } else if (strcmp(a, "--read-timeout-ms") == 0) {
-            char *end = NULL;
-            if (v == NULL || (o->read_timeout_ms = strtod(v, &end), end == v || *end != '\0') ||
-                !(o->read_timeout_ms > 0.0 && o->read_timeout_ms <= 10000.0)) {
-                fprintf(stderr, "wmr-controller: --read-timeout-ms = %s, expected (0, 10000] ms\n",
-                        v ? v : "(missing)");
-                return -1;
-            }
-            ++i;
-        } else if (strcmp(a, "--rt") == 0) {
-            o->rt = 1;
-        } else if (strcmp(a, "--free-run") == 0) {
-            o->free_run = 1;
-        } else if (strcmp(a, "--no-log") == 0) {
-            o->no_log = 1;
-        } else {
-            fprintf(stderr, "wmr-controller: unknown option '%s' (see --help)\n", a);
-            return -1;
-        }
-#undef TAKE
-    }
-    if (o->plan == NULL) {
-        fprintf(stderr, "wmr-controller: --plan is required (a plan file, or builtin:paper; see --help)\n");
-        return -1;
-    }
-    return 0;
-}
-
-static int parse_mode(const char *s, wmr_scaling_mode *mode, uint8_t *exact)
-{
-    *exact = 0u;
-    if (strcmp(s, "off") == 0) {
-        *mode = WMR_SCALING_OFF;
-    } else if (strcmp(s, "paper") == 0) {
-        *mode = WMR_SCALING_PAPER;
-    } else if (strcmp(s, "paper-exact") == 0) {
-        *mode = WMR_SCALING_PAPER;
-        *exact = 1u;
-    } else if (strcmp(s, "online") == 0) {
-        *mode = WMR_SCALING_ONLINE;
-    } else if (strcmp(s, "time-optimal") == 0) {
-        *mode = WMR_SCALING_TIME_OPTIMAL;
-    } else {
-        return -1;
-    }
-    return 0;
-}
-
 /* ---- the program ---------------------------------------------------------------------- */
 
 typedef struct run_stats {
-    uint64_t cycles, overruns, skipped_periods, hal_read_errors, hal_write_errors, fault_cycle;
+    uint64_t cycles, overruns, skipped_periods, hal_read_errors, hal_write_errors;
+    uint64_t fault_cycle;     /* loop cycles from 0 (docs/faults.md maps them to SYNCs) */
+    uint64_t fault_log_cycle; /* the same cycle as the log and the messages number it: fault_cycle + 1 */
     latency_stats wake, exec;
     double min_rate, max_abs_torque_nm;
     double done_time_s; /* controller time when the plan was completed (DONE), 0 if never */
@@ -264,9 +128,10 @@ typedef struct run_stats {
     char fault_hal_text[160];          /* the HAL's first fault text (node, id, value); "" if none */
     int has_hal_stats;
     wmr_hal_stats hal_stats;           /* the HAL's counters at the end of the loop */
+    int far_from_goal;                 /* DONE beyond [control] goal_tolerance_m of the goal (estimate) */
 } run_stats;
 
-static void write_json(const char *path, const options *o, const wmr_step_config *cfg,
+static void write_json(const char *path, const wmr_cli_options *o, const wmr_step_config *cfg,
                        const wmr_step_outputs *out, const run_stats *rs, const double err_f[3],
                        const double *true_err_m, double wall_s)
 {
@@ -286,10 +151,10 @@ static void write_json(const char *path, const options *o, const wmr_step_config
     fprintf(f, "  \"run_duration_s\": %.9g,\n", rs->done_time_s);
     /* the fault cycle counts the loop's cycles from 0 (docs/faults.md maps it to the bus's SYNCs) */
     if (rs->has_fault) {
-        fprintf(f, "  \"fault_cycle\": %llu,\n  \"fault_time_s\": %.9g,\n", (unsigned long long)rs->fault_cycle,
-                rs->fault_time_s);
+        fprintf(f, "  \"fault_cycle\": %llu,\n  \"fault_log_cycle\": %llu,\n  \"fault_time_s\": %.9g,\n",
+                (unsigned long long)rs->fault_cycle, (unsigned long long)rs->fault_log_cycle, rs->fault_time_s);
     } else {
-        fprintf(f, "  \"fault_cycle\": -1,\n  \"fault_time_s\": -1,\n");
+        fprintf(f, "  \"fault_cycle\": -1,\n  \"fault_log_cycle\": -1,\n  \"fault_time_s\": -1,\n");
     }
     fprintf(f, "  \"fault_hal_flags\": %lu,\n  \"fault_hal_drive_mask\": %u,\n", (unsigned long)rs->fault_hal_flags,
             (unsigned)rs->fault_hal_drive_mask);
@@ -318,6 +183,8 @@ static void write_json(const char *path, const options *o, const wmr_step_config
             cfg->plan.header.goal_pose[1], cfg->plan.header.goal_pose[2]);
     fprintf(f, "  \"final_error_est\": [%.9g, %.9g, %.9g],\n", err_f[0], err_f[1], err_f[2]);
     fprintf(f, "  \"final_position_error_est_m\": %.9g,\n", hypot(err_f[0], err_f[1]));
+    fprintf(f, "  \"goal_tolerance_m\": %.9g,\n  \"far_from_goal\": %d,\n", cfg->params.control.goal_tolerance_m,
+            rs->far_from_goal);
     if (true_err_m != NULL) {
         fprintf(f, "  \"final_position_error_true_m\": %.9g,\n", *true_err_m);
     }
@@ -361,13 +228,95 @@ static void print_hist(const char *what, const latency_stats *l)
     }
 }
 
+/* An output that is an input (or the other output) under another spelling:
+ * cli.c has compared the spellings, this compares the files. */
+static int outputs_overwrite(const wmr_cli_options *o)
+{
+    wmr_cli_file out[2], in[2];
+    const size_t no = wmr_cli_outputs(o, out), ni = wmr_cli_inputs(o, in);
+    for (size_t a = 0; a < no; ++a) {
+        for (size_t b = 0; b < ni; ++b) {
+            if (wmr_same_file(out[a].path, in[b].path)) {
+                fprintf(stderr, "wmr-controller: %s %s and %s %s name the same file: the output would overwrite "
+                                "the input\n", out[a].option, out[a].path, in[b].option, in[b].path);
+                return 1;
+            }
+        }
+    }
+    if (no == 2u && wmr_same_file(out[0].path, out[1].path)) {
+        fprintf(stderr, "wmr-controller: %s %s and %s %s name the same file: one output would overwrite the other\n",
+                out[0].option, out[0].path, out[1].option, out[1].path);
+        return 1;
+    }
+    return 0;
+}
+
+#ifdef WMR_HAVE_SOCKETCAN
+/* One controller per CAN interface (docs/deploy.md): the interface's lock
+ * file, taken before the socket is opened. 0: locked (*fd holds it), or no
+ * lock could be taken for another reason than a holder (warned); -1: another
+ * process holds it (said, naming its pid). */
+static int lock_can_iface(const char *iface, int *fd)
+{
+    char path[4096], msg[4200];
+    *fd = -1;
+    if (wmr_can_lock_path(iface, path, sizeof path) < 0) {
+        fprintf(stderr, "wmr-controller: --hal socketcan:%s: no lock file name for this interface (WMR_LOCK_DIR '%s')\n",
+                iface, getenv("WMR_LOCK_DIR") != NULL ? getenv("WMR_LOCK_DIR") : "");
+        return -1;
+    }
+    pid_t holder = 0;
+    const int rc = wmr_lock_file(path, fd, &holder, msg, sizeof msg);
+    if (rc == -EWOULDBLOCK) {
+        fprintf(stderr, "wmr-controller: --hal socketcan:%s: %s: another controller drives this interface; not started\n",
+                iface, msg);
+        return -1;
+    }
+    if (rc != 0) {
+        fprintf(stderr, "wmr-controller: --hal socketcan:%s: warning: %s: running without the interface lock "
+                        "(WMR_LOCK_DIR names a writable directory, docs/deploy.md)\n", iface, msg);
+    }
+    return 0;
+}
+#endif
+
+#ifdef WMR_HAVE_LOG
+/* One writer per log file (docs/logging.md): the lock is taken before the
+ * logger opens (and with mode=w truncates) the file. 0: locked (*fd holds
+ * it); -1: refused, said (naming the holder's pid). */
+static int lock_log_file(const char *url, const char *path, int *fd)
+{
+    char msg[WMR_CLI_PATH_MAX + 128u];
+    pid_t holder = 0;
+    const int rc = wmr_lock_file(path, fd, &holder, msg, sizeof msg);
+    if (rc == -EWOULDBLOCK) {
+        fprintf(stderr, "wmr-controller: --lcm %s: %s: another controller writes this log; not started\n", url, msg);
+        return -1;
+    }
+    if (rc != 0) {
+        fprintf(stderr, "wmr-controller: --lcm %s: %s: not started\n", url, msg);
+        return -1;
+    }
+    return 0;
+}
+#endif
+
 int main(int argc, char **argv)
 {
-    options o;
-    if (parse_args(argc, argv, &o) != 0) {
+    wmr_cli_options o;
+    char err[WMR_ERR_LEN];
+    const int prc = wmr_cli_parse(argc, argv, &o, err, sizeof err);
+    if (prc == 1) {
+        wmr_cli_usage(stdout);
+        return 0;
+    }
+    if (prc != 0) {
+        fprintf(stderr, "wmr-controller: %s\n", err);
         return 2;
     }
-    char err[WMR_ERR_LEN];
+    if (outputs_overwrite(&o)) { /* before anything is written */
+        return 2;
+    }
     wmr_params params;
     wmr_config_defaults(&params);
     if (o.config != NULL && wmr_config_load(o.config, &params, err, sizeof err) != 0) {
@@ -378,13 +327,9 @@ int main(int argc, char **argv)
     /* plan (storage allocated here, once, before the loop) */
     wmr_plan plan;
     wmr_plan_sample *storage = NULL;
-    if (strncmp(o.plan, "builtin:", 8) == 0) {
+    if (o.plan_builtin) {
         wmr_synth_spec spec;
         wmr_synth_paper_spec(&spec, 4001u);
-        if (strcmp(o.plan + 8, "paper") != 0) {
-            fprintf(stderr, "wmr-controller: --plan %s: unknown built-in plan, expected builtin:paper\n", o.plan);
-            return 2;
-        }
         storage = calloc(spec.sample_count, sizeof *storage);
         if (storage == NULL ||
             wmr_synth_plan(&params, &spec, storage, spec.sample_count, &plan, err, sizeof err) != 0) {
@@ -410,10 +355,9 @@ int main(int argc, char **argv)
 
     wmr_step_config cfg;
     wmr_step_config_defaults(&cfg, &params, &plan);
-    if (o.mode != NULL && parse_mode(o.mode, &cfg.mode, &cfg.paper_use_eta_exact) != 0) {
-        fprintf(stderr, "wmr-controller: --mode %s: expected off, paper, paper-exact, online or time-optimal\n",
-                o.mode);
-        return 2;
+    if (o.mode != NULL) {
+        cfg.mode = o.scaling;
+        cfg.paper_use_eta_exact = o.paper_use_eta_exact;
     }
     static wmr_step_state st; /* 6.5 kB: not on the stack */
     if (wmr_step_init(&st, &cfg, err, sizeof err) != 0) {
@@ -427,23 +371,23 @@ int main(int argc, char **argv)
     wmr_hal hal = {NULL, NULL};
     static wmr_hal_ideal ideal;
     int is_ideal = 0;
-    if (strncmp(o.hal, "ideal", 5) == 0 && (o.hal[5] == '\0' || o.hal[5] == ':')) {
+    int can_lock_fd = -1; /* held to the end: docs/deploy.md */
+    if (o.hal_kind == WMR_CLI_HAL_IDEAL) {
         wmr_params plant = params;
-        if (o.hal[5] == ':') {
-            char *end = NULL;
-            plant.robot.load_mass_kg = strtod(o.hal + 6, &end);
-            if (end == o.hal + 6 || *end != '\0' || !(plant.robot.load_mass_kg >= 0.0)) {
-                fprintf(stderr, "wmr-controller: --hal %s: expected ideal:LOAD_KG with LOAD_KG >= 0\n", o.hal);
-                return 2;
-            }
+        if (o.has_load) {
+            plant.robot.load_mass_kg = o.load_mass_kg;
         }
         wmr_hal_ideal_init(&ideal, &plant, plan.header.start_pose, period_s);
         hal.ops = wmr_hal_ideal_ops();
         hal.ctx = &ideal;
         is_ideal = 1;
-    } else if (strncmp(o.hal, "socketcan:", 10) == 0) {
+    } else {
 #ifdef WMR_HAVE_SOCKETCAN
-        if (wmr_hal_socketcan_create(&hal, o.hal + 10, err, sizeof err) != 0) {
+        if (lock_can_iface(o.can_iface, &can_lock_fd) != 0) {
+            free(storage);
+            return 2;
+        }
+        if (wmr_hal_socketcan_create(&hal, o.can_iface, err, sizeof err) != 0) {
             fprintf(stderr, "wmr-controller: --hal %s: %s\n", o.hal, err);
             return 2;
         }
@@ -451,19 +395,33 @@ int main(int argc, char **argv)
         fprintf(stderr, "wmr-controller: --hal %s: built without the SocketCAN backend\n", o.hal);
         return 2;
 #endif
-    } else {
-        fprintf(stderr, "wmr-controller: --hal %s: expected ideal, ideal:LOAD_KG or socketcan:IFACE\n", o.hal);
-        return 2;
     }
 
     /* logger */
     cycle_sink sink = {NULL, NULL};
 #ifdef WMR_HAVE_LOG
     wmr_logger *logger = NULL;
+    int log_lock_fd = -1; /* held to the end: docs/logging.md */
+    if (!o.no_log && o.lcm_file[0] != '\0' && lock_log_file(o.lcm_url, o.lcm_file, &log_lock_fd) != 0) {
+#ifdef WMR_HAVE_SOCKETCAN
+        if (!is_ideal) {
+            wmr_hal_socketcan_destroy(&hal);
+        }
+#endif
+        free(storage);
+        return 2;
+    }
     if (!o.no_log) {
         if (wmr_logger_open(&logger, o.lcm_url, &params, err, sizeof err) != 0) {
-            fprintf(stderr, "wmr-controller: logging disabled: %s\n", err);
-            logger = NULL;
+            /* a log asked for and not written is a start-up error, not a run without a log */
+            fprintf(stderr, "wmr-controller: %s: cannot log, not started (--no-log runs without a log)\n", err);
+#ifdef WMR_HAVE_SOCKETCAN
+            if (!is_ideal) {
+                wmr_hal_socketcan_destroy(&hal);
+            }
+#endif
+            free(storage);
+            return 2;
         } else {
             sink.fn = wmr_logger_sink;
             sink.ctx = logger;
@@ -559,8 +517,14 @@ int main(int argc, char **argv)
             }
         }
         const int64_t wake = now_ns(CLOCK_MONOTONIC);
-        if (!o.free_run) {
-            lat_add(&rs.wake, wake - next);
+        if (!o.free_run && wake < next && g_stop_signal) {
+            break; /* woken before the deadline by SIGINT/SIGTERM: no cycle (docs/control.md, "Schedule") */
+        }
+        /* the wake-up latency against this cycle's deadline; an early return of the
+         * sleep (not a stop signal) is no latency: 0, and not in the statistics */
+        const int64_t wake_latency_ns = (o.free_run || wake < next) ? 0 : wake - next;
+        if (!o.free_run && wake >= next) {
+            lat_add(&rs.wake, wake_latency_ns);
         }
         /* dt is the time between the cycles' scheduled instants: wake-up jitter
          * is latency (counted below), not a longer period. A late cycle (the
@@ -642,7 +606,7 @@ int main(int argc, char **argv)
 #ifdef WMR_HAVE_LOG
             rec.emcy_code[0] = fb.emcy_code[0];
             rec.emcy_code[1] = fb.emcy_code[1];
-            rec.loop.wake_latency_ns = o.free_run ? 0 : wake - next;
+            rec.loop.wake_latency_ns = wake_latency_ns;
             rec.loop.cycle_exec_ns = end - wake;
             rec.loop.wake_latency_min_ns = rs.wake.min_ns;
             rec.loop.wake_latency_max_ns = rs.wake.max_ns;
@@ -659,8 +623,9 @@ int main(int argc, char **argv)
             sink.fn(sink.ctx, &rec);
         }
         if (out.run_state == WMR_RUN_FAULT && exit_code == 0) {
+            /* the cycle as the log numbers it: wmr_step calls since init, from 1 (docs/control.md) */
             fprintf(stderr, "wmr-controller: FAULT %s at cycle %llu (t = %.3f s): zero torque, quick stop%s\n",
-                    wmr_fault_name(out.fault_code), (unsigned long long)c, out.time_s,
+                    wmr_fault_name(out.fault_code), (unsigned long long)out.cycle, out.time_s,
                     o.duration_s > 0.0 ? "; the loop holds the safe state until --duration ends" : "");
             if (out.fault_code == WMR_FAULT_CYCLE_GAP) {
                 fprintf(stderr,
@@ -675,6 +640,7 @@ int main(int argc, char **argv)
             }
             exit_code = 1;
             rs.fault_cycle = c;
+            rs.fault_log_cycle = out.cycle;
             rs.has_fault = 1;
             rs.fault_time_s = out.time_s;
             rs.fault_hal_flags = in.fault_flags;
@@ -747,6 +713,15 @@ int main(int argc, char **argv)
            out.est_pose_f[1], out.est_pose_f[2] * 57.29577951308232, g[0], g[1], g[2] * 57.29577951308232);
     printf("final position error (estimate vs goal) %.3f mm: (%.3f, %.3f) mm, %.4f deg\n",
            1e3 * hypot(err_f[0], err_f[1]), 1e3 * err_f[0], 1e3 * err_f[1], err_f[2] * 57.29577951308232);
+    /* a completed plan is judged by where it ended: this holds with the
+     * tracking check off too (docs/control.md, "Exit") */
+    rs.far_from_goal = out.run_state == WMR_RUN_DONE && hypot(err_f[0], err_f[1]) > params.control.goal_tolerance_m;
+    if (rs.far_from_goal) {
+        fprintf(stderr,
+                "wmr-controller: plan completed far from the goal: final position error (estimate) %.3f m > "
+                "[control] goal_tolerance_m = %.3f m: a failure (exit 1)\n",
+                hypot(err_f[0], err_f[1]), params.control.goal_tolerance_m);
+    }
     if (is_ideal) {
         true_err = hypot(ideal.pose_f[0] - g[0], ideal.pose_f[1] - g[1]);
         printf("final position error (simulated truth vs goal) %.3f mm\n", 1e3 * true_err);
@@ -761,7 +736,7 @@ int main(int argc, char **argv)
            "tolerance %.3f ms, at most %u per %.3g s\n",
            out.late_cycles, 1e3 * out.max_dt_s, 1e3 * out.dt_tolerance_s, cfg.max_late_cycles, cfg.late_window_s);
     if (out.run_state == WMR_RUN_FAULT) {
-        printf("fault: %s at cycle %llu\n", wmr_fault_name(out.fault_code), (unsigned long long)rs.fault_cycle);
+        printf("fault: %s at cycle %llu\n", wmr_fault_name(out.fault_code), (unsigned long long)rs.fault_log_cycle);
     }
     print_hist("cycle execution (read + step + write + log hand-off)", &rs.exec);
     if (!o.free_run) {
@@ -776,7 +751,18 @@ int main(int argc, char **argv)
     }
 #endif
     free(storage);
+#ifdef WMR_HAVE_LOG
+    if (log_lock_fd >= 0) {
+        (void)close(log_lock_fd);
+    }
+#endif
+    if (can_lock_fd >= 0) {
+        (void)close(can_lock_fd);
+    }
     if (exit_code == 0 && !(out.run_state == WMR_RUN_DONE || o.duration_s > 0.0 || g_stop_signal)) {
+        exit_code = 1;
+    }
+    if (exit_code == 0 && rs.far_from_goal) {
         exit_code = 1;
     }
     return exit_code;
