@@ -19,9 +19,9 @@ endif()
 if(TARGET wmr-controller)
   add_test(NAME config_cli_controller_long_line
            COMMAND /bin/sh ${CMAKE_CURRENT_SOURCE_DIR}/expect_refused.sh 2 "${_long_msg}"
-                   $<TARGET_FILE:wmr-controller> --config ${_long} --plan builtin:none)
+                   $<TARGET_FILE:wmr-controller> --config ${_long} --plan builtin:paper --no-log)
   add_test(NAME config_cli_controller_directory
            COMMAND /bin/sh ${CMAKE_CURRENT_SOURCE_DIR}/expect_refused.sh 2 "${_dir_msg}"
-                   $<TARGET_FILE:wmr-controller> --config ${CMAKE_CURRENT_SOURCE_DIR}/data --plan builtin:none)
+                   $<TARGET_FILE:wmr-controller> --config ${CMAKE_CURRENT_SOURCE_DIR}/data --plan builtin:paper --no-log)
   set_tests_properties(config_cli_controller_long_line config_cli_controller_directory PROPERTIES LABELS "unit;config")
 endif()
