@@ -239,6 +239,29 @@ TEST(Safety, StopCommandStopsWithinTheDocumentedCycles)
     EXPECT_LT(r.out.point_error_m, 1e-3);
 }
 
+// QUICK_STOP (the program's terminating signals): zero torque and quick stop
+// in the very cycle, from any state; an earlier fault's cause is kept.
+TEST(Safety, QuickStopCommandStopsInTheSameCycleFromAnyState)
+{
+    for (int at : {0, 1, 2000, 8000}) { /* IDLE, the START cycle, RUNNING, DONE */
+        SCOPED_TRACE(at);
+        Rig r;
+        r.run(at);
+        r.step(r.inputs(WMR_CMD_QUICK_STOP), r.dt);
+        expect_safe(r.out, WMR_FAULT_QUICK_STOP);
+        r.step(r.inputs(), r.dt);
+        expect_safe(r.out, WMR_FAULT_QUICK_STOP); /* latched */
+    }
+    Rig r;
+    r.run(100);
+    wmr_step_inputs in = r.inputs();
+    in.fault_flags = 1;
+    r.step(in, r.dt);
+    r.step(r.inputs(WMR_CMD_QUICK_STOP), r.dt);
+    expect_safe(r.out, WMR_FAULT_DRIVE);
+    EXPECT_STREQ(wmr_fault_name(WMR_FAULT_QUICK_STOP), "QUICK_STOP");
+}
+
 TEST(Safety, ResetLeavesFaultForIdle)
 {
     Rig r;

@@ -90,6 +90,8 @@ typedef enum wmr_fault_code {
                                       robot can absorb */
     WMR_FAULT_LATE_PERSISTENT = 10, /* more late cycles (dt_s > 2 / rate_hz) than
                                       max_late_cycles per late_window_s */
+    WMR_FAULT_QUICK_STOP = 11,     /* WMR_CMD_QUICK_STOP: a stop asked for from outside (the
+                                      program's terminating signals, docs/control.md) */
 } wmr_fault_code;
 
 /* Start/stop command of this cycle (edge: act on it once). */
@@ -98,6 +100,8 @@ typedef enum wmr_step_command {
     WMR_CMD_START = 1, /* IDLE -> RUNNING */
     WMR_CMD_STOP = 2,  /* RUNNING -> STOPPING (controlled stop) */
     WMR_CMD_RESET = 3, /* FAULT or DONE -> IDLE; the pose estimate is kept */
+    WMR_CMD_QUICK_STOP = 4, /* any state -> FAULT QUICK_STOP (an earlier fault's code is kept):
+                               zero torque and quick stop in this very cycle */
 } wmr_step_command;
 
 /* Which source the wheel-speed estimate used this cycle. */

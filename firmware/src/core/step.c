@@ -59,6 +59,7 @@ const char *wmr_fault_name(wmr_fault_code f)
     case WMR_FAULT_INTERNAL: return "INTERNAL";
     case WMR_FAULT_CYCLE_GAP: return "CYCLE_GAP";
     case WMR_FAULT_LATE_PERSISTENT: return "LATE_PERSISTENT";
+    case WMR_FAULT_QUICK_STOP: return "QUICK_STOP";
     }
     return "unknown";
 }
@@ -735,6 +736,9 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
             st->fault_code = WMR_FAULT_NONE;
             reset_progress(st, cfg);
         }
+        break;
+    case WMR_CMD_QUICK_STOP:
+        enter_fault(st, WMR_FAULT_QUICK_STOP);
         break;
     case WMR_CMD_NONE:
     default:

@@ -121,7 +121,7 @@ static const char *fault_name(wmr_fault_code f)
 {
     static const char *const names[] = {"NONE",     "NONFINITE_INPUT", "DT_RANGE",   "ENCODER_JUMP", "DRIVE",
                                         "VELOCITY_RANGE", "TRACKING", "INFEASIBLE", "INTERNAL",
-                                        "CYCLE_GAP", "LATE_PERSISTENT"};
+                                        "CYCLE_GAP", "LATE_PERSISTENT", "QUICK_STOP"};
     return ((unsigned)f < sizeof names / sizeof names[0]) ? names[f] : "UNKNOWN";
 }
 
