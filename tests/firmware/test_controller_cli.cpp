@@ -162,8 +162,8 @@ TEST(ControllerCli, PlanThatIsNotARegularFileIsRefusedSayingSo)
     std::remove(fifo.c_str());
 }
 
-// A stop signal that wakes the loop before its deadline is not a negative
-// wake-up latency in the summary.
+// A stop signal that lands in the loop's sleep is not a negative wake-up
+// latency in the summary.
 TEST(ControllerCli, EarlyWakeUpBySignalIsNotANegativeLatency)
 {
     const std::string json = tmp("sig.json");
@@ -174,11 +174,11 @@ TEST(ControllerCli, EarlyWakeUpBySignalIsNotANegativeLatency)
         ASSERT_GT(pid, 0);
         usleep(1000000); /* past the start-up (plan synthesis), also under qemu-user: in the loop */
         ASSERT_EQ(kill(pid, SIGINT), 0);
-        /* 1: a late cycle on a loaded machine is a DT_RANGE fault; with
-         * --duration the loop then sleeps in the safe state, so the signal
-         * still lands in a sleep */
+        /* 3: stopped by the signal (docs/control.md); 1: a late cycle on a
+         * loaded machine is a DT_RANGE fault; with --duration the loop then
+         * sleeps in the safe state, so the signal still lands in a sleep */
         const int st = wmr_wait_cmd(pid);
-        EXPECT_TRUE(st == 0 || st == 1) << st;
+        EXPECT_TRUE(st == 3 || st == 1) << st;
         const std::string s = wmr_read_text(json);
         std::printf("%s\n", s.substr(s.find("\"wake_latency_ns\""), 60).c_str());
         const size_t at = s.find("\"wake_latency_ns\": {\"min\": ");
@@ -206,7 +206,7 @@ TEST(ControllerCli, SecondControllerOnTheSameCanInterfaceIsRefusedNamingThePid)
         usleep(20000);
     }
     ASSERT_EQ(access(ready.c_str(), F_OK), 0) << "the helper did not take the lock";
-    const WmrCmdResult r2 = wmr_run_cmd("WMR_LOCK_DIR=" + dir + " " + kExe + " --plan builtin:paper --hal socketcan:vcan0 --no-log");
+    const WmrCmdResult r2 = wmr_run_cmd("WMR_LOCK_DIR=" + dir + " " + kExe + " --plan builtin:paper --hal socketcan:vcan0 --no-log --state-dir " + dir);
     std::printf("$ WMR_LOCK_DIR=%s wmr-controller --plan builtin:paper --hal socketcan:vcan0 --no-log\n%s[exit %d]\n",
                 dir.c_str(), r2.out.c_str(), r2.status);
     EXPECT_EQ(r2.status, 2);
@@ -216,5 +216,77 @@ TEST(ControllerCli, SecondControllerOnTheSameCanInterfaceIsRefusedNamingThePid)
     wmr_wait_cmd(holder);
     std::remove(ready.c_str());
     std::remove(lock.c_str());
+    rmdir(dir.c_str());
+}
+
+// The unclean-exit marker (docs/control.md, "Restart safety"): a run killed
+// with SIGKILL leaves it; the next start refuses (exit 2) naming the marker,
+// what it says and the command that acknowledges it; after that command the
+// run goes and completes; a clean run leaves no marker.
+TEST(ControllerCli, RunThatDidNotEndCleanlyBlocksTheNextStartUntilAcknowledged)
+{
+    const std::string dir = tmp("state");
+    (void)mkdir(dir.c_str(), 0700);
+    const std::string marker = dir + "/controller.running";
+    std::remove(marker.c_str());
+    const std::string with_dir = kQuick + " --state-dir " + dir;
+
+    const WmrCmdResult clean = controller(with_dir);
+    EXPECT_EQ(clean.status, 0) << clean.out;
+    EXPECT_NE(access(marker.c_str(), F_OK), 0) << "a clean run leaves no marker";
+
+    const pid_t pid = wmr_spawn_cmd(kExe + " --plan builtin:paper --hal ideal --duration 30 --no-log --state-dir " + dir,
+                                    tmp("killed.out"));
+    ASSERT_GT(pid, 0);
+    usleep(1000000); /* past the start-up, also under qemu-user: in the loop */
+    EXPECT_EQ(access(marker.c_str(), F_OK), 0) << "the marker while the run is on";
+    ASSERT_EQ(kill(pid, SIGKILL), 0);
+    (void)wmr_wait_cmd(pid);
+    ASSERT_EQ(access(marker.c_str(), F_OK), 0) << "SIGKILL leaves the marker";
+    const std::string text = wmr_read_text(marker);
+    EXPECT_TRUE(has(text, "pid " + std::to_string(pid))) << text;
+    EXPECT_TRUE(has(text, "plan builtin:paper")) << text;
+    EXPECT_TRUE(has(text, "start_time ")) << text;
+
+    const WmrCmdResult refused = controller(with_dir);
+    EXPECT_EQ(refused.status, 2) << refused.out;
+    EXPECT_TRUE(has(refused.out, marker)) << refused.out;
+    EXPECT_TRUE(has(refused.out, "pid " + std::to_string(pid))) << refused.out;
+    EXPECT_TRUE(has(refused.out, "wmr-controller --ack-unclean-exit --state-dir " + dir)) << refused.out;
+    EXPECT_FALSE(has(refused.out, "run:")) << "refused before the run: " << refused.out;
+    EXPECT_EQ(access(marker.c_str(), F_OK), 0) << "a refusal keeps the marker";
+
+    const WmrCmdResult ack = controller("--ack-unclean-exit --state-dir " + dir);
+    EXPECT_EQ(ack.status, 0) << ack.out;
+    EXPECT_TRUE(has(ack.out, marker) && has(ack.out, "pid " + std::to_string(pid))) << ack.out;
+    EXPECT_NE(access(marker.c_str(), F_OK), 0) << "acknowledged: removed";
+    const WmrCmdResult again = controller("--ack-unclean-exit --state-dir " + dir);
+    EXPECT_EQ(again.status, 0) << again.out;
+    EXPECT_TRUE(has(again.out, "nothing to acknowledge")) << again.out;
+
+    const WmrCmdResult after = controller(with_dir);
+    EXPECT_EQ(after.status, 0) << after.out;
+    EXPECT_TRUE(has(after.out, "run: DONE")) << after.out;
+    EXPECT_NE(access(marker.c_str(), F_OK), 0);
+    std::remove(tmp("killed.out").c_str());
+    rmdir(dir.c_str());
+}
+
+// The simulated robot without --state-dir neither needs nor leaves a marker
+// (every run is a new simulated robot); with SocketCAN a state directory that
+// cannot take the marker refuses the start, naming the directory.
+TEST(ControllerCli, MarkerIsKeptForTheRealRobotAndOnlyOnRequestForTheSimulatedOne)
+{
+    const WmrCmdResult ideal = wmr_run_cmd("STATE_DIRECTORY=/nonexistent-wmr-state " + kExe + " " + kQuick);
+    EXPECT_EQ(ideal.status, 0) << ideal.out;
+    const std::string dir = tmp("lockdir2");
+    (void)mkdir(dir.c_str(), 0700);
+    const WmrCmdResult can = wmr_run_cmd("WMR_LOCK_DIR=" + dir + " STATE_DIRECTORY=/nonexistent-wmr-state " + kExe +
+                                         " --plan builtin:paper --hal socketcan:wmrnosuch0 --no-log");
+    std::printf("$ STATE_DIRECTORY=/nonexistent-wmr-state wmr-controller ... --hal socketcan:wmrnosuch0\n%s[exit %d]\n",
+                can.out.c_str(), can.status);
+    EXPECT_EQ(can.status, 2);
+    EXPECT_TRUE(has(can.out, "state directory /nonexistent-wmr-state")) << can.out;
+    std::remove((dir + "/wmr-can-wmrnosuch0.lock").c_str());
     rmdir(dir.c_str());
 }

@@ -37,6 +37,10 @@ bool in_argv(const char *p, const std::vector<char *> &argv) {
 }
 
 void check_ok(const wmr_cli_options &o, const std::vector<char *> &argv) {
+    WMR_FUZZ_CHECK(o.state_dir == nullptr || (o.state_dir[0] != '\0' && in_argv(o.state_dir, argv)));
+    if (o.ack_unclean_exit) {
+        return; /* acknowledges the marker only: nothing else is checked or used */
+    }
     WMR_FUZZ_CHECK(o.plan != nullptr && in_argv(o.plan, argv));
     WMR_FUZZ_CHECK(o.plan_builtin == (std::strcmp(o.plan, "builtin:paper") == 0));
     WMR_FUZZ_CHECK((o.duration_s >= 0.0 && o.duration_s <= 0.0) || (o.duration_s > 0.0 && o.duration_s <= WMR_CLI_MAX_DURATION_S));

@@ -322,6 +322,8 @@ void cli_seeds(const fs::path &dir) {
         {"seed-outputs-same", {"--plan", "builtin:paper", "--lcm", "file://s.json", "--summary-json", "s.json"}},
         {"seed-missing-value", {"--plan", "builtin:paper", "--mode"}},
         {"seed-unknown-builtin", {"--plan", "builtin:other"}},
+        {"seed-ack-unclean-exit", {"--ack-unclean-exit", "--state-dir", "/var/lib/wmr"}},
+        {"seed-state-dir-empty", {"--plan", "builtin:paper", "--hal", "socketcan:can0", "--state-dir", ""}},
     };
     for (const auto &l : lines) {
         std::string s;

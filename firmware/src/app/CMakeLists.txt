@@ -12,7 +12,7 @@ target_link_libraries(wmr_cli PUBLIC wmr_core m)
 wmr_warnings(wmr_cli)
 
 find_package(Threads REQUIRED)
-add_executable(wmr-controller main.c file_guard.c)
+add_executable(wmr-controller main.c file_guard.c run_marker.c)
 target_link_libraries(wmr-controller PRIVATE wmr_cli wmr_hal_ideal wmr_io wmr_core Threads::Threads m)
 wmr_warnings(wmr-controller)
 

@@ -27,12 +27,14 @@ void wmr_cli_usage(FILE *f)
 {
     fprintf(f,
 "usage: wmr-controller --plan PLAN [options]\n"
+"       wmr-controller --ack-unclean-exit [--state-dir DIR]\n"
 "\n"
 "Runs the path-tracking controller of the torque-limited wheeled robot at a\n"
 "fixed rate: each cycle it reads the encoders from the HAL, computes the drive\n"
 "torques (dead-reckoning, PD on the point ahead of the axle, computed torque,\n"
 "on-board time scaling) and sends them, until the plan is done, a fault, the\n"
-"duration, or Ctrl-C (zero torque is sent and the drives are stopped).\n"
+"duration, or a signal (SIGHUP, SIGINT, SIGQUIT, SIGTERM: the next cycle sends zero\n"
+"torque and quick stop, logged, then the drives are stopped). SIGPIPE is ignored.\n"
 "\n"
 "  --plan PLAN         plan file from wmr-plan (a regular file), or builtin:paper (the\n"
 "                      paper's path, synthesised with the planar model: no planner needed)\n"
@@ -56,13 +58,21 @@ void wmr_cli_usage(FILE *f)
 "                      file://PATH?mode=w writes an LCM log file, locked: one writer)\n"
 "  --no-log            no logging\n"
 "  --summary-json FILE write the exit summary as JSON too\n"
+"  --state-dir DIR     directory of the unclean-exit marker DIR/controller.running\n"
+"                      (default $STATE_DIRECTORY, else /var/lib/wmr). With socketcan the\n"
+"                      marker is always kept there; with ideal only when --state-dir is given\n"
+"  --ack-unclean-exit  print what the marker left by a run that did not end cleanly\n"
+"                      (crash, SIGKILL, power loss) says, remove it and exit 0\n"
 "  --help              this text\n"
 "\n"
 "An output (--lcm file://, --summary-json) must not name an input (--config,\n"
 "--plan) or the other output.\n"
 "Exit status: 0 when the plan was completed within [control] goal_tolerance_m of\n"
 "the goal (or --duration reached) without a fault, 1 on a controller fault or a\n"
-"completed run that ended farther from the goal, 2 on a usage or start-up error.\n"
+"completed run that ended farther from the goal, 2 on a usage or start-up error\n"
+"(also: the marker of an unclean exit is there, the robot's pose is unknown; see\n"
+"--ack-unclean-exit), 3 when a signal stopped the run (drives stopped; 1 if a fault\n"
+"came first). docs/control.md, \"Signals and exit status\".\n"
 "Example: wmr-controller --plan builtin:paper --mode online --hal ideal --no-log\n");
 }
 
@@ -146,8 +156,8 @@ static int parse_one(int argc, char *const argv[], int *i, wmr_cli_options *o, c
 {
     const char *a = argv[*i];
     const char *v = (*i + 1 < argc) ? argv[*i + 1] : NULL;
-    static const char *const flags[] = {"--rt", "--free-run", "--no-log"};
-    int *const flag_fields[] = {&o->rt, &o->free_run, &o->no_log};
+    static const char *const flags[] = {"--rt", "--free-run", "--no-log", "--ack-unclean-exit"};
+    int *const flag_fields[] = {&o->rt, &o->free_run, &o->no_log, &o->ack_unclean_exit};
     for (size_t k = 0; k < sizeof flags / sizeof flags[0]; ++k) {
         if (strcmp(a, flags[k]) == 0) {
             *flag_fields[k] = 1;
@@ -155,7 +165,7 @@ static int parse_one(int argc, char *const argv[], int *i, wmr_cli_options *o, c
         }
     }
     static const char *const valued[] = {"--config", "--plan", "--mode", "--hal", "--lcm",
-                                         "--summary-json", "--duration", "--read-timeout-ms"};
+                                         "--summary-json", "--duration", "--read-timeout-ms", "--state-dir"};
     size_t k = 0;
     while (k < sizeof valued / sizeof valued[0] && strcmp(a, valued[k]) != 0) {
         ++k;
@@ -178,6 +188,12 @@ static int parse_one(int argc, char *const argv[], int *i, wmr_cli_options *o, c
     case 3: o->hal = v; return parse_hal(v, o, err, err_len);
     case 4: return parse_lcm(v, o, err, err_len);
     case 5: o->summary_json = v; return 0;
+    case 8:
+        if (v[0] == '\0') {
+            return fail(err, err_len, "--state-dir = '': expected a directory");
+        }
+        o->state_dir = v;
+        return 0;
     case 6:
         if (parse_double(v, &o->duration_s) != 0 || !(o->duration_s > 0.0 && o->duration_s <= WMR_CLI_MAX_DURATION_S)) {
             o->duration_s = 0.0;
@@ -260,6 +276,9 @@ int wmr_cli_parse(int argc, char *const argv[], wmr_cli_options *o, char *err, s
         if (rc != 0) {
             return rc;
         }
+    }
+    if (o->ack_unclean_exit) {
+        return 0; /* acknowledges the marker only: no plan, nothing runs */
     }
     if (o->plan == NULL) {
         return fail(err, err_len, "--plan is required (a plan file, or builtin:paper; see --help)");

@@ -49,6 +49,8 @@ typedef struct wmr_cli_options {
     const char *lcm_url;       /* --lcm URL; NULL: the logger's default */
     char lcm_file[WMR_CLI_PATH_MAX]; /* the PATH of a file:// URL; "" otherwise */
     const char *summary_json;  /* --summary-json FILE */
+    const char *state_dir;     /* --state-dir DIR (the unclean-exit marker's directory); NULL: not given */
+    int ack_unclean_exit;      /* --ack-unclean-exit: remove the marker and exit (no --plan needed) */
 } wmr_cli_options;
 
 /* Parse argv[1..argc-1] into *o. Returns 0 (run), 1 (--help: print

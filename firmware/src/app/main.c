@@ -25,6 +25,7 @@
 #include "cli.h"
 #include "file_guard.h"
 #include "hal_ideal.h"
+#include "run_marker.h"
 #include "wmr/config.h"
 #include "wmr/hal.h"
 #include "wmr/plan.h"
@@ -55,11 +56,34 @@ typedef struct cycle_sink {
     void *ctx;
 } cycle_sink;
 
+/* The exit status of a run that a terminating signal stopped (docs/control.md,
+ * "Signals and exit status"): the drives were stopped by the controller. Not
+ * 128 + signal: a shell reports a process killed by a signal so, and this one
+ * was not killed. */
+#define WMR_EXIT_SIGNAL 3
+
+/* The signals that end a run (each as SIGTERM does): the loop's next cycle
+ * sends WMR_CMD_QUICK_STOP, logs it and leaves. */
+static const int STOP_SIGNALS[] = {SIGHUP, SIGINT, SIGQUIT, SIGTERM};
+
 static volatile sig_atomic_t g_stop_signal;
 
 static void on_signal(int sig)
 {
-    g_stop_signal = sig;
+    if (g_stop_signal == 0) { /* the first one is the one reported */
+        g_stop_signal = sig;
+    }
+}
+
+static const char *stop_signal_name(int sig)
+{
+    switch (sig) {
+    case SIGHUP: return "SIGHUP";
+    case SIGINT: return "SIGINT";
+    case SIGQUIT: return "SIGQUIT";
+    case SIGTERM: return "SIGTERM";
+    default: return "signal";
+    }
 }
 
 static int64_t now_ns(clockid_t clk)
@@ -129,6 +153,8 @@ typedef struct run_stats {
     int has_hal_stats;
     wmr_hal_stats hal_stats;           /* the HAL's counters at the end of the loop */
     int far_from_goal;                 /* DONE beyond [control] goal_tolerance_m of the goal (estimate) */
+    int stop_signal;                   /* the signal whose quick-stop cycle ended the loop; 0: none */
+    uint64_t stop_log_cycle;           /* that cycle as the log numbers it (wmr_step calls, from 1) */
 } run_stats;
 
 static void write_json(const char *path, const wmr_cli_options *o, const wmr_step_config *cfg,
@@ -149,6 +175,12 @@ static void write_json(const char *path, const wmr_cli_options *o, const wmr_ste
     fprintf(f, "  \"cycles\": %llu,\n  \"controller_time_s\": %.9g,\n  \"wall_time_s\": %.9g,\n",
             (unsigned long long)rs->cycles, out->time_s, wall_s);
     fprintf(f, "  \"run_duration_s\": %.9g,\n", rs->done_time_s);
+    if (rs->stop_signal != 0) {
+        fprintf(f, "  \"stop_signal\": \"%s\",\n  \"stop_log_cycle\": %llu,\n", stop_signal_name(rs->stop_signal),
+                (unsigned long long)rs->stop_log_cycle);
+    } else {
+        fprintf(f, "  \"stop_signal\": null,\n  \"stop_log_cycle\": -1,\n");
+    }
     /* the fault cycle counts the loop's cycles from 0 (docs/faults.md maps it to the bus's SYNCs) */
     if (rs->has_fault) {
         fprintf(f, "  \"fault_cycle\": %llu,\n  \"fault_log_cycle\": %llu,\n  \"fault_time_s\": %.9g,\n",
@@ -301,6 +333,95 @@ static int lock_log_file(const char *url, const char *path, int *fd)
 }
 #endif
 
+/* ---- the unclean-exit marker (docs/control.md, "Restart safety") ------------------------- */
+
+/* The marker's text on one line: "pid 12, start_time ..., plan ..., hal ...". */
+static void marker_one_line(char *text)
+{
+    size_t n = strlen(text);
+    while (n > 0u && text[n - 1u] == '\n') {
+        text[--n] = '\0';
+    }
+    for (char *p = text; *p != '\0'; ++p) {
+        if (*p == '\n') {
+            *p = ';';
+        } else if ((unsigned char)*p < 0x20u) {
+            *p = ' ';
+        }
+    }
+}
+
+/* --ack-unclean-exit: says what the marker says, removes it. The exit status. */
+static int ack_unclean_exit(const wmr_cli_options *o)
+{
+    char path[WMR_RUN_MARKER_PATH_MAX], text[WMR_RUN_MARKER_TEXT_MAX], err[WMR_RUN_MARKER_PATH_MAX + 128u];
+    if (wmr_run_marker_path(o->state_dir, path, sizeof path) != 0) {
+        fprintf(stderr, "wmr-controller: --ack-unclean-exit: the state directory's name is too long\n");
+        return 2;
+    }
+    const int rc = wmr_run_marker_read(path, text, sizeof text);
+    if (rc == -ENOENT) {
+        printf("wmr-controller: no unclean-exit marker at %s: nothing to acknowledge\n", path);
+        return 0;
+    }
+    if (rc != 0) {
+        fprintf(stderr, "wmr-controller: --ack-unclean-exit: %s: cannot read the marker: %s\n", path, strerror(-rc));
+        return 2;
+    }
+    marker_one_line(text);
+    if (wmr_run_marker_remove(path, err, sizeof err) != 0) {
+        fprintf(stderr, "wmr-controller: --ack-unclean-exit: %s\n", err);
+        return 2;
+    }
+    printf("wmr-controller: acknowledged the unclean exit of the run recorded in %s (%s): marker removed; "
+           "the next run starts from where the robot stands\n", path, text);
+    return 0;
+}
+
+/* The marker applies with a real robot always and with the simulated one when
+ * --state-dir asks for it. 0: no marker is there (or it does not apply);
+ * 2: refused, said. */
+static int check_no_marker(const wmr_cli_options *o, int applies, char *path, size_t path_len)
+{
+    path[0] = '\0';
+    if (!applies) {
+        return 0;
+    }
+    if (wmr_run_marker_path(o->state_dir, path, path_len) != 0) {
+        fprintf(stderr, "wmr-controller: --state-dir: the state directory's name is too long\n");
+        return 2;
+    }
+    char text[WMR_RUN_MARKER_TEXT_MAX];
+    const int rc = wmr_run_marker_read(path, text, sizeof text);
+    if (rc == -ENOENT) {
+        /* the marker must be possible before anything moves: said now, not after the HAL's set-up */
+        char dir[WMR_RUN_MARKER_PATH_MAX];
+        (void)snprintf(dir, sizeof dir, "%.*s", (int)(strlen(path) - sizeof WMR_RUN_MARKER_NAME), path);
+        if (access(dir, W_OK | X_OK) != 0) {
+            fprintf(stderr,
+                    "wmr-controller: state directory %s (%s): %s: the unclean-exit marker cannot be kept there; "
+                    "not started (--state-dir DIR names a writable directory)\n",
+                    dir, o->state_dir != NULL ? "--state-dir" : "$STATE_DIRECTORY or the default", strerror(errno));
+            return 2;
+        }
+        return 0;
+    }
+    const char *dir_opt = o->state_dir != NULL ? " --state-dir " : "";
+    const char *dir = o->state_dir != NULL ? o->state_dir : "";
+    if (rc != 0) {
+        fprintf(stderr, "wmr-controller: %s: cannot read the unclean-exit marker: %s; not started\n", path,
+                strerror(-rc));
+        return 2;
+    }
+    marker_one_line(text);
+    fprintf(stderr,
+            "wmr-controller: %s: unclean-exit marker (%s): that run did not end cleanly (crash, SIGKILL or "
+            "power loss), the drives were not stopped by the controller and the robot's pose is unknown; "
+            "not started. Check the robot, then acknowledge: wmr-controller --ack-unclean-exit%s%s\n",
+            path, text, dir_opt, dir);
+    return 2;
+}
+
 int main(int argc, char **argv)
 {
     wmr_cli_options o;
@@ -313,6 +434,11 @@ int main(int argc, char **argv)
     if (prc != 0) {
         fprintf(stderr, "wmr-controller: %s\n", err);
         return 2;
+    }
+    /* a closed LCM or CAN socket's peer is an error return, not the end of the run */
+    (void)signal(SIGPIPE, SIG_IGN);
+    if (o.ack_unclean_exit) {
+        return ack_unclean_exit(&o);
     }
     if (outputs_overwrite(&o)) { /* before anything is written */
         return 2;
@@ -362,6 +488,14 @@ int main(int argc, char **argv)
     static wmr_step_state st; /* 6.5 kB: not on the stack */
     if (wmr_step_init(&st, &cfg, err, sizeof err) != 0) {
         fprintf(stderr, "wmr-controller: %s (plan %s)\n", err, o.plan);
+        return 2;
+    }
+
+    /* the last run's marker: checked before the logger truncates its log */
+    char marker[WMR_RUN_MARKER_PATH_MAX];
+    char merr[WMR_RUN_MARKER_PATH_MAX + 160u]; /* the marker's messages (a path and the cause) */
+    if (check_no_marker(&o, o.hal_kind != WMR_CLI_HAL_IDEAL || o.state_dir != NULL, marker, sizeof marker) != 0) {
+        free(storage);
         return 2;
     }
 
@@ -438,8 +572,9 @@ int main(int argc, char **argv)
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal;
     sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
+    for (size_t k = 0; k < sizeof STOP_SIGNALS / sizeof STOP_SIGNALS[0]; ++k) {
+        (void)sigaction(STOP_SIGNALS[k], &sa, NULL);
+    }
     if (o.rt) {
         struct sched_param sp;
         memset(&sp, 0, sizeof sp);
@@ -458,6 +593,22 @@ int main(int argc, char **argv)
         }
     }
 
+    /* from here until the drives are stopped, the marker says a run is on */
+    if (marker[0] != '\0' && wmr_run_marker_create(marker, o.plan, o.hal, merr, sizeof merr) != 0) {
+        fprintf(stderr, "wmr-controller: %s; not started (--state-dir DIR names a writable directory)\n", merr);
+#ifdef WMR_HAVE_LOG
+        if (logger != NULL) {
+            (void)wmr_logger_close(logger);
+        }
+#endif
+#ifdef WMR_HAVE_SOCKETCAN
+        if (!is_ideal) {
+            wmr_hal_socketcan_destroy(&hal);
+        }
+#endif
+        free(storage);
+        return 2;
+    }
     if (hal.ops->start(hal.ctx, &params) != 0) {
         fprintf(stderr, "wmr-controller: HAL %s: start failed%s%s\n", hal.ops->name,
 #ifdef WMR_HAVE_SOCKETCAN
@@ -467,6 +618,9 @@ int main(int argc, char **argv)
 #endif
         );
         hal.ops->stop(hal.ctx);
+        if (marker[0] != '\0' && wmr_run_marker_remove(marker, merr, sizeof merr) != 0) {
+            fprintf(stderr, "wmr-controller: %s\n", merr);
+        }
         return 2;
     }
     printf("wmr-controller: plan %s (%u samples, %.3f m, nominal %.3f s), mode %s%s, HAL %s, %.0f Hz%s%s\n",
@@ -510,16 +664,19 @@ int main(int argc, char **argv)
     wmr_hal_stats hal_stats_sample;
     memset(&hal_stats_sample, 0, sizeof hal_stats_sample);
 #endif
-    for (uint64_t c = 0; next - t_start <= max_ns && !g_stop_signal; ++c) {
+    /* a stop signal (or one before the loop) is answered by the next cycle,
+     * past --duration too: zero torque and quick stop, logged, then the loop
+     * ends (docs/control.md, "Signals and exit status") */
+    for (uint64_t c = 0; g_stop_signal != 0 || next - t_start <= max_ns; ++c) {
         if (!o.free_run) {
+            /* a signal does not cut the sleep short: its cycle comes at the
+             * deadline, within a period, on the schedule the drives expect */
             const struct timespec ts = to_ts(next);
-            while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR && !g_stop_signal) {
+            while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {
             }
         }
+        const int stop_sig = (int)g_stop_signal; /* read once: this cycle is the stop cycle */
         const int64_t wake = now_ns(CLOCK_MONOTONIC);
-        if (!o.free_run && wake < next && g_stop_signal) {
-            break; /* woken before the deadline by SIGINT/SIGTERM: no cycle (docs/control.md, "Schedule") */
-        }
         /* the wake-up latency against this cycle's deadline; an early return of the
          * sleep (not a stop signal) is no latency: 0, and not in the statistics */
         const int64_t wake_latency_ns = (o.free_run || wake < next) ? 0 : wake - next;
@@ -563,7 +720,7 @@ int main(int argc, char **argv)
                 in.fault_flags = 0x0080u; /* WMR_HAL_FAULT_IO */
             }
         }
-        in.command = (c == 1u) ? WMR_CMD_START : WMR_CMD_NONE;
+        in.command = (stop_sig != 0) ? WMR_CMD_QUICK_STOP : (c == 1u) ? WMR_CMD_START : WMR_CMD_NONE;
         wmr_step(&st, &cfg, &in, dt_s, &out);
         wmr_hal_command cmd;
         cmd.torque_nm[0] = out.torque_nm[0];
@@ -622,7 +779,7 @@ int main(int argc, char **argv)
 #endif
             sink.fn(sink.ctx, &rec);
         }
-        if (out.run_state == WMR_RUN_FAULT && exit_code == 0) {
+        if (out.run_state == WMR_RUN_FAULT && out.fault_code != WMR_FAULT_QUICK_STOP && exit_code == 0) {
             /* the cycle as the log numbers it: wmr_step calls since init, from 1 (docs/control.md) */
             fprintf(stderr, "wmr-controller: FAULT %s at cycle %llu (t = %.3f s): zero torque, quick stop%s\n",
                     wmr_fault_name(out.fault_code), (unsigned long long)out.cycle, out.time_s,
@@ -662,6 +819,11 @@ int main(int argc, char **argv)
             }
 #endif
         }
+        if (stop_sig != 0) {
+            rs.stop_signal = stop_sig;
+            rs.stop_log_cycle = out.cycle;
+            break; /* the quick-stop cycle is sent and logged */
+        }
         if (out.run_state == WMR_RUN_FAULT && !(o.duration_s > 0.0)) {
             break; /* without --duration the program ends in the safe state */
         }
@@ -678,12 +840,17 @@ int main(int argc, char **argv)
         hal.ops->get_stats(hal.ctx, &rs.hal_stats);
         rs.has_hal_stats = 1;
     }
-    /* clean shutdown: zero torque, then the HAL's stop */
-    const wmr_hal_command zero = {{0.0, 0.0}, 0u};
+    /* clean shutdown: zero torque (a quick stop stays one), then the HAL's stop */
+    const wmr_hal_command zero = {{0.0, 0.0}, out.quick_stop};
     (void)hal.ops->write(hal.ctx, &zero);
     hal.ops->stop(hal.ctx);
-    if (g_stop_signal) {
-        printf("wmr-controller: signal %d: zero torque sent, drives stopped\n", (int)g_stop_signal);
+    if (rs.stop_signal != 0) {
+        printf("wmr-controller: stopped by %s: zero torque and quick stop in cycle %llu (logged), drives stopped\n",
+               stop_signal_name(rs.stop_signal), (unsigned long long)rs.stop_log_cycle);
+    }
+    /* the drives are in the safe state, stopped by the controller: a clean end */
+    if (marker[0] != '\0' && wmr_run_marker_remove(marker, merr, sizeof merr) != 0) {
+        fprintf(stderr, "wmr-controller: warning: %s: the next start will refuse until it is acknowledged\n", merr);
     }
 #ifdef WMR_HAVE_LOG
     if (logger != NULL) {
@@ -759,7 +926,10 @@ int main(int argc, char **argv)
     if (can_lock_fd >= 0) {
         (void)close(can_lock_fd);
     }
-    if (exit_code == 0 && !(out.run_state == WMR_RUN_DONE || o.duration_s > 0.0 || g_stop_signal)) {
+    if (exit_code == 0 && rs.stop_signal != 0) {
+        exit_code = WMR_EXIT_SIGNAL; /* after a fault, the fault's 1 */
+    }
+    if (exit_code == 0 && !(out.run_state == WMR_RUN_DONE || o.duration_s > 0.0)) {
         exit_code = 1;
     }
     if (exit_code == 0 && rs.far_from_goal) {
