@@ -19,6 +19,10 @@ PY="$can_root/.venv/bin/python"
 [[ -x "$PY" ]] || PY=/usr/bin/python3
 DBC="$can_root/tools/wmr.dbc"
 WORK="$(mktemp -d "${TMPDIR:-/tmp}/wmr-can-case.XXXXXX")"
+# the controller's unclean-exit marker (docs/control.md, "Restart safety"):
+# the case's own state directory, as systemd's StateDirectory= is the unit's
+export STATE_DIRECTORY="$WORK/state"
+mkdir -p "$STATE_DIRECTORY"
 can_pids=()
 
 can_cleanup() {

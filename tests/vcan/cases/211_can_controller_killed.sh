@@ -49,6 +49,9 @@ run() {
   fi
   kill -KILL "$ctl" 2>/dev/null || true
   wait "$ctl" 2>/dev/null || true
+  # killed: the unclean-exit marker stays (docs/control.md, "Restart safety"); acknowledged for the next run
+  [[ -e "$STATE_DIRECTORY/controller.running" ]] || fail "SIG$sig: no unclean-exit marker left in $STATE_DIRECTORY"
+  "$CTL" --ack-unclean-exit >/dev/null || fail "SIG$sig: --ack-unclean-exit failed"
   kill -TERM "$SIM_PID"; wait "$SIM_PID" 2>/dev/null || true
   stop_candump
   grep "heartbeat event" "$WORK/sim.err" || true # the simulator's word, for the reader only

@@ -45,7 +45,7 @@ echo "udp before: $(udp_stats)"
 trap 'echo "udp after: $(udp_stats)"' EXIT
 "$WMR_PYTHON" "$WMR_SOURCE_DIR/tests/lcm/lcm_logger_e2e.py" --no-netns --logger-wait 4 \
   --logger-url 'udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608' --logger-prefix 'nice -n -15' --log-dir /dev/shm \
-  --loop "$ctl" --loop-args "--plan builtin:paper --hal socketcan:$WMR_VCAN_IFACE --free-run" \
+  --loop "$ctl" --loop-args "--plan builtin:paper --hal socketcan:$WMR_VCAN_IFACE --free-run --state-dir $WMR_CASE_TMPDIR" \
   --config "$cfg" --duration 0 --source-dir "$WMR_SOURCE_DIR" --types "$types" \
   --goal-key goal_pose \
   --summary-map "final_pose_est=final_pose_f,goal_pose=goal_pose_f,final_position_error_est_m=final_position_error_m,overruns=loop_overruns,wake_latency_ns.min=wake_latency_min_ns,wake_latency_ns.mean=wake_latency_mean_ns,wake_latency_ns.max=wake_latency_max_ns,rate_hz=loop_rate_hz,mode=scaling_mode" \
