@@ -374,7 +374,7 @@ static int ack_unclean_exit(const wmr_cli_options *o)
         return 2;
     }
     printf("wmr-controller: acknowledged the unclean exit of the run recorded in %s (%s): marker removed; "
-           "the next run starts from where the robot stands\n", path, text);
+           "the next run takes the robot to stand at its plan's start pose\n", path, text);
     return 0;
 }
 
@@ -391,12 +391,11 @@ static int check_no_marker(const wmr_cli_options *o, int applies, char *path, si
         fprintf(stderr, "wmr-controller: --state-dir: the state directory's name is too long\n");
         return 2;
     }
-    char text[WMR_RUN_MARKER_TEXT_MAX];
+    char text[WMR_RUN_MARKER_TEXT_MAX], dir[WMR_RUN_MARKER_PATH_MAX];
+    (void)snprintf(dir, sizeof dir, "%.*s", (int)(strlen(path) - sizeof WMR_RUN_MARKER_NAME), path);
     const int rc = wmr_run_marker_read(path, text, sizeof text);
     if (rc == -ENOENT) {
         /* the marker must be possible before anything moves: said now, not after the HAL's set-up */
-        char dir[WMR_RUN_MARKER_PATH_MAX];
-        (void)snprintf(dir, sizeof dir, "%.*s", (int)(strlen(path) - sizeof WMR_RUN_MARKER_NAME), path);
         if (access(dir, W_OK | X_OK) != 0) {
             fprintf(stderr,
                     "wmr-controller: state directory %s (%s): %s: the unclean-exit marker cannot be kept there; "
@@ -406,8 +405,8 @@ static int check_no_marker(const wmr_cli_options *o, int applies, char *path, si
         }
         return 0;
     }
-    const char *dir_opt = o->state_dir != NULL ? " --state-dir " : "";
-    const char *dir = o->state_dir != NULL ? o->state_dir : "";
+    /* the acknowledge command as the operator types it: --state-dir unless the default */
+    const int is_default = strcmp(dir, "/var/lib/wmr") == 0;
     if (rc != 0) {
         fprintf(stderr, "wmr-controller: %s: cannot read the unclean-exit marker: %s; not started\n", path,
                 strerror(-rc));
@@ -418,7 +417,7 @@ static int check_no_marker(const wmr_cli_options *o, int applies, char *path, si
             "wmr-controller: %s: unclean-exit marker (%s): that run did not end cleanly (crash, SIGKILL or "
             "power loss), the drives were not stopped by the controller and the robot's pose is unknown; "
             "not started. Check the robot, then acknowledge: wmr-controller --ack-unclean-exit%s%s\n",
-            path, text, dir_opt, dir);
+            path, text, is_default ? "" : " --state-dir ", is_default ? "" : dir);
     return 2;
 }
 
