@@ -238,8 +238,12 @@ TEST(ControllerCli, RunThatDidNotEndCleanlyBlocksTheNextStartUntilAcknowledged)
     const pid_t pid = wmr_spawn_cmd(kExe + " --plan builtin:paper --hal ideal --duration 30 --no-log --state-dir " + dir,
                                     tmp("killed.out"));
     ASSERT_GT(pid, 0);
-    usleep(1000000); /* past the start-up, also under qemu-user: in the loop */
-    EXPECT_EQ(access(marker.c_str(), F_OK), 0) << "the marker while the run is on";
+    /* the marker is there from just before the HAL starts (the start-up takes longer under qemu-user) */
+    for (int i = 0; i < 1000 && access(marker.c_str(), F_OK) != 0; ++i) {
+        usleep(10000);
+    }
+    ASSERT_EQ(access(marker.c_str(), F_OK), 0) << "the marker while the run is on";
+    usleep(300000); /* in the loop */
     ASSERT_EQ(kill(pid, SIGKILL), 0);
     (void)wmr_wait_cmd(pid);
     ASSERT_EQ(access(marker.c_str(), F_OK), 0) << "SIGKILL leaves the marker";

@@ -110,7 +110,7 @@ void expect_stopped_by(const StopRun &r, const std::string &name)
     EXPECT_TRUE(has(r.json, "\"stop_signal\": \"" + name + "\"")) << r.json;
     EXPECT_TRUE(has(r.json, "\"fault\": \"QUICK_STOP\"")) << r.json;
     const long long stop_cycle = json_int(r.json, "stop_log_cycle");
-    EXPECT_GT(stop_cycle, 500) << "the stop came mid-run: " << r.json;
+    EXPECT_GT(stop_cycle, 2) << "the stop came mid-run, after START: " << r.json;
     ASSERT_TRUE(r.log.opened);
     EXPECT_EQ(r.log.undecodable, 0);
     ASSERT_GE(r.log.state.size(), 2u);

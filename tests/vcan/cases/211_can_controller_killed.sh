@@ -49,8 +49,11 @@ run() {
   fi
   kill -KILL "$ctl" 2>/dev/null || true
   wait "$ctl" 2>/dev/null || true
-  # killed: the unclean-exit marker stays (docs/control.md, "Restart safety"); acknowledged for the next run
-  [[ -e "$STATE_DIRECTORY/controller.running" ]] || fail "SIG$sig: no unclean-exit marker left in $STATE_DIRECTORY"
+  # SIGKILLed: the unclean-exit marker stays (docs/control.md, "Restart safety"); a stopped controller,
+  # continued, may have ended on its fault (marker removed) before the kill. Acknowledged for the next run.
+  if [[ $sig == KILL && ! -e "$STATE_DIRECTORY/controller.running" ]]; then
+    fail "SIGKILL: no unclean-exit marker left in $STATE_DIRECTORY"
+  fi
   "$CTL" --ack-unclean-exit >/dev/null || fail "SIG$sig: --ack-unclean-exit failed"
   kill -TERM "$SIM_PID"; wait "$SIM_PID" 2>/dev/null || true
   stop_candump
