@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <string>
 
 #include "log_reader.h"
@@ -29,6 +30,27 @@ constexpr double kSlackUs = 100000.0;
 inline std::string tmp(const std::string &name)
 {
     return std::string(::testing::TempDir()) + "wmr_ctl_stop_" + std::to_string(getpid()) + "_" + name;
+}
+
+/* config/default.ini with the lateness tolerance as wide as [loop] allows: a
+ * loaded machine's late wake-ups (this test runs beside others on shared
+ * cores) are not the fault that ends the run before the signal. The stop
+ * cycle does not depend on these settings. */
+inline std::string relaxed_config()
+{
+    std::ifstream in(std::string(WMR_CONFIG_DIR) + "/default.ini");
+    const std::string path = tmp("relaxed.ini");
+    std::ofstream out(path);
+    std::string l;
+    while (std::getline(in, l)) {
+        if (l.rfind("max_cycle_gap_s ", 0) == 0) {
+            l = "max_cycle_gap_s = 1.0";
+        } else if (l.rfind("max_late_cycles ", 0) == 0) {
+            l = "max_late_cycles = 100000";
+        }
+        out << l << "\n";
+    }
+    return path;
 }
 
 inline bool has(const std::string &s, const std::string &what)
@@ -64,8 +86,9 @@ StopRun run_and_signal(int sig, const std::string &name, bool pipe_first)
     const std::string log = tmp(name + ".lcm"), json = tmp(name + ".json"), out = tmp(name + ".out");
     std::remove(log.c_str());
     std::remove(json.c_str());
-    const pid_t pid = wmr_spawn_cmd(kExe + " --plan builtin:paper --hal ideal --lcm 'file://" + log +
-                                        "?mode=w' --summary-json " + json, out);
+    const std::string cfg = relaxed_config();
+    const pid_t pid = wmr_spawn_cmd(kExe + " --config " + cfg + " --plan builtin:paper --hal ideal --lcm 'file://" +
+                                        log + "?mode=w' --summary-json " + json, out);
     EXPECT_GT(pid, 0);
     if (pid <= 0) {
         return r;
@@ -85,11 +108,12 @@ StopRun run_and_signal(int sig, const std::string &name, bool pipe_first)
     std::remove(log.c_str());
     std::remove(json.c_str());
     std::remove(out.c_str());
+    std::remove(cfg.c_str());
     return r;
 }
 
-/* A late cycle on a loaded machine is a DT_RANGE / CYCLE_GAP fault that ends
- * the run before the signal (exit 1): another try, at most three. */
+/* A fault before the signal (exit 1; a DT_RANGE on a very loaded machine,
+ * which the configuration cannot widen): another try, at most three. */
 StopRun run_until_signalled(int sig, const std::string &name, bool pipe_first = false)
 {
     StopRun r;

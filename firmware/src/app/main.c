@@ -335,20 +335,22 @@ static int lock_log_file(const char *url, const char *path, int *fd)
 
 /* ---- the unclean-exit marker (docs/control.md, "Restart safety") ------------------------- */
 
-/* The marker's text on one line: "pid 12, start_time ..., plan ..., hal ...". */
-static void marker_one_line(char *text)
+/* The marker's text on one line, "pid 12; start_time ...; plan ...; hal ...",
+ * into line (cut at line_len - 1). */
+static void marker_one_line(const char *text, char *line, size_t line_len)
 {
-    size_t n = strlen(text);
-    while (n > 0u && text[n - 1u] == '\n') {
-        text[--n] = '\0';
-    }
-    for (char *p = text; *p != '\0'; ++p) {
+    size_t n = 0u;
+    for (const char *p = text; *p != '\0' && n + 3u < line_len; ++p) {
         if (*p == '\n') {
-            *p = ';';
-        } else if ((unsigned char)*p < 0x20u) {
-            *p = ' ';
+            if (p[1] != '\0') {
+                line[n++] = ';';
+                line[n++] = ' ';
+            }
+        } else {
+            line[n++] = ((unsigned char)*p < 0x20u) ? ' ' : *p;
         }
     }
+    line[n] = '\0';
 }
 
 /* --ack-unclean-exit: says what the marker says, removes it. The exit status. */
@@ -368,13 +370,14 @@ static int ack_unclean_exit(const wmr_cli_options *o)
         fprintf(stderr, "wmr-controller: --ack-unclean-exit: %s: cannot read the marker: %s\n", path, strerror(-rc));
         return 2;
     }
-    marker_one_line(text);
+    char line[WMR_RUN_MARKER_TEXT_MAX + 64u];
+    marker_one_line(text, line, sizeof line);
     if (wmr_run_marker_remove(path, err, sizeof err) != 0) {
         fprintf(stderr, "wmr-controller: --ack-unclean-exit: %s\n", err);
         return 2;
     }
     printf("wmr-controller: acknowledged the unclean exit of the run recorded in %s (%s): marker removed; "
-           "the next run takes the robot to stand at its plan's start pose\n", path, text);
+           "the next run takes the robot to stand at its plan's start pose\n", path, line);
     return 0;
 }
 
@@ -412,12 +415,13 @@ static int check_no_marker(const wmr_cli_options *o, int applies, char *path, si
                 strerror(-rc));
         return 2;
     }
-    marker_one_line(text);
+    char line[WMR_RUN_MARKER_TEXT_MAX + 64u];
+    marker_one_line(text, line, sizeof line);
     fprintf(stderr,
             "wmr-controller: %s: unclean-exit marker (%s): that run did not end cleanly (crash, SIGKILL or "
             "power loss), the drives were not stopped by the controller and the robot's pose is unknown; "
             "not started. Check the robot, then acknowledge: wmr-controller --ack-unclean-exit%s%s\n",
-            path, text, is_default ? "" : " --state-dir ", is_default ? "" : dir);
+            path, line, is_default ? "" : " --state-dir ", is_default ? "" : dir);
     return 2;
 }
 
