@@ -235,8 +235,8 @@ TEST(ControllerCli, RunThatDidNotEndCleanlyBlocksTheNextStartUntilAcknowledged)
     EXPECT_EQ(clean.status, 0) << clean.out;
     EXPECT_NE(access(marker.c_str(), F_OK), 0) << "a clean run leaves no marker";
 
-    const pid_t pid = wmr_spawn_cmd(kExe + " --plan builtin:paper --hal ideal --duration 30 --no-log --state-dir " + dir,
-                                    tmp("killed.out"));
+    const pid_t pid =
+        wmr_spawn_cmd(kExe + " --plan builtin:paper --hal ideal --duration 30 --no-log --state-dir " + dir, tmp("killed.out"));
     ASSERT_GT(pid, 0);
     /* the marker is there from just before the HAL starts (the start-up takes longer under qemu-user) */
     for (int i = 0; i < 1000 && access(marker.c_str(), F_OK) != 0; ++i) {

@@ -681,7 +681,7 @@ int main(int argc, char **argv)
         const int stop_sig = (int)g_stop_signal; /* read once: this cycle is the stop cycle */
         const int64_t wake = now_ns(CLOCK_MONOTONIC);
         /* the wake-up latency against this cycle's deadline; an early return of the
-         * sleep (not a stop signal) is no latency: 0, and not in the statistics */
+         * sleep, should it return before the deadline, is no latency: 0, and not in the statistics */
         const int64_t wake_latency_ns = (o.free_run || wake < next) ? 0 : wake - next;
         if (!o.free_run && wake >= next) {
             lat_add(&rs.wake, wake_latency_ns);
