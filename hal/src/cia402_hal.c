@@ -56,6 +56,17 @@ static int pump(wmr_hal_cia402 *h, int64_t deadline_ns, int stop_when_complete)
     }
 }
 
+/* An EMCY the master took as a warning since the last call: told once. */
+static void tell_warnings(wmr_hal_cia402 *h)
+{
+    if (h->master.emcy_warnings != h->emcy_warnings_told) {
+        h->emcy_warnings_told = h->master.emcy_warnings;
+        if (h->port->warn != NULL) {
+            h->port->warn(h->port_ctx, h->master.emcy_warning_text);
+        }
+    }
+}
+
 /* One cycle at the backend's own pace (start and stop): drain, SYNC,
  * receive until complete or OWN_CYCLE_WINDOW_NS, collect, command. */
 static int own_cycle(wmr_hal_cia402 *h, int64_t cycle_start_ns, wmr_hal_feedback *fb)
@@ -74,6 +85,7 @@ static int own_cycle(wmr_hal_cia402 *h, int64_t cycle_start_ns, wmr_hal_feedback
     }
     wmr_cia402_master_collect(&h->master, now(h), fb);
     (void)wmr_cia402_master_command(&h->master, NULL, now(h));
+    tell_warnings(h);
     return 0;
 }
 
@@ -87,6 +99,7 @@ static int hal_start(void *ctx, const wmr_params *params)
     int rc;
     wmr_hal_feedback fb;
     h->started = 0;
+    h->emcy_warnings_told = 0;
     rc = wmr_cia402_master_init(&h->master, params, port_send, h, h->master.error_text,
                                 sizeof h->master.error_text);
     if (rc < 0) {
@@ -119,6 +132,7 @@ static int hal_start(void *ctx, const wmr_params *params)
             return rc;
         }
         rc = wmr_cia402_master_poll(&h->master, now(h));
+        tell_warnings(h);
         if (rc < 0) {
             return rc;
         }
@@ -162,6 +176,7 @@ static int hal_read(void *ctx, wmr_hal_feedback *fb, int64_t deadline_ns)
         ++h->stats.rx_deadline_misses;
     }
     wmr_cia402_master_collect(&h->master, now(h), fb);
+    tell_warnings(h); /* rare: an EMCY warning is told in the cycle that took it in */
     if (rc < 0) {
         fb->fault_flags |= WMR_HAL_FAULT_IO;
         return rc;
@@ -206,6 +221,7 @@ static void hal_get_stats(void *ctx, wmr_hal_stats *stats)
     *stats = h->stats;
     stats->error_frames = h->master.error_frames;
     stats->unknown_frames = h->master.unknown_frames;
+    stats->emcy_warnings = h->master.emcy_warnings;
 }
 
 static const wmr_hal_ops cia402_ops = {

@@ -191,6 +191,32 @@ int wmr_cia402_master_heartbeat(wmr_cia402_master *m, int64_t now_ns)
     return 1;
 }
 
+/* 0x60C2 interpolation time period (CiA 402): value u8 x 10^index s = period_us.
+ * Whole ms where it fits (index -3), else the coarsest exact unit, else the
+ * nearest value at the finest unit that fits (docs/can.md, "Boot"). */
+static void ip_period(uint32_t period_us, uint8_t *value, int8_t *index)
+{
+    static const uint32_t unit_us[] = {1000u, 100u, 10u, 1u}; /* index -3 .. -6 */
+    unsigned k;
+    for (k = 0; k < 4u; ++k) {
+        if (period_us % unit_us[k] == 0u && period_us / unit_us[k] <= 255u) {
+            *value = (uint8_t)(period_us / unit_us[k]);
+            *index = (int8_t)(-3 - (int)k);
+            return;
+        }
+    }
+    for (k = 4u; k-- > 0u;) {
+        const uint32_t v = (period_us + unit_us[k] / 2u) / unit_us[k];
+        if (v <= 255u) {
+            *value = (uint8_t)v;
+            *index = (int8_t)(-3 - (int)k);
+            return;
+        }
+    }
+    *value = 255u; /* longer than 255 ms: not reached, rate_hz >= 10 */
+    *index = -3;
+}
+
 int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_can_send_fn send,
                            void *send_ctx, char *err, size_t err_len)
 {
@@ -231,7 +257,20 @@ int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_c
     if (check_watchdog(d, err, err_len) < 0) {
         return -EINVAL;
     }
+    if (!isfinite(params->loop.rate_hz) || params->loop.rate_hz < 1.0 || params->loop.rate_hz > 1.0e6) {
+        set_text(err, err_len, "cia402: [loop] rate_hz is %g, must be 1..1e6 (0x1006 is the period in us)",
+                 params->loop.rate_hz);
+        return -EINVAL;
+    }
+    if (d->follow_timeout_cycles == 0) {
+        set_text(err, err_len, "cia402: [drive] follow_timeout_cycles is 0, must be >= 1");
+        return -EINVAL;
+    }
     memset(m, 0, sizeof *m);
+    m->period_us = (uint32_t)lround(1.0e6 / params->loop.rate_hz);
+    ip_period(m->period_us, &m->ip_period_value, &m->ip_period_index);
+    m->follow_timeout_cycles = d->follow_timeout_cycles;
+    memcpy(m->boot_emcy_allow, d->boot_emcy_allow, sizeof m->boot_emcy_allow);
     m->phase = WMR_MASTER_INIT;
     m->timeouts.bootup_ns = 2000 * NS_PER_MS;
     m->timeouts.sdo_ns = 500 * NS_PER_MS;
@@ -239,6 +278,7 @@ int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_c
     m->timeouts.enable_cycles = 500;
     m->timeouts.stop_cycles = 100;
     m->timeouts.fault_resets = 2;
+    m->timeouts.boot_restarts = 3;
     m->mode = d->mode;
     m->heartbeat_ms = d->heartbeat_ms;
     m->heartbeat_timeout_ns = (int64_t)d->heartbeat_timeout_ms * NS_PER_MS;
@@ -276,6 +316,7 @@ int wmr_cia402_master_boot(wmr_cia402_master *m, int64_t now_ns)
     m->fault_drive_mask = 0;
     m->error = 0;
     m->error_text[0] = '\0';
+    m->emcy_warning_text[0] = '\0';
     for (i = 0; i < WMR_WHEELS; ++i) {
         memset(&m->drive[i], 0, sizeof m->drive[i]);
         m->drive[i].node_id = drives[i].node_id;
@@ -304,7 +345,13 @@ int wmr_cia402_master_boot(wmr_cia402_master *m, int64_t now_ns)
 }
 
 /* ---- SDO configuration script (docs/can.md, "Boot") ---- */
-enum { STEP_WATCHDOG_FIRST = 23, STEP_WATCHDOG_LAST = 26 };
+enum {
+    STEP_IP_FIRST = 2,       /* 0x60C2 steps: CST only */
+    STEP_IP_LAST = 5,
+    STEP_HEARTBEAT = 8,      /* 0x1017: from its acknowledgement on the drive produces heartbeats */
+    STEP_WATCHDOG_FIRST = 29,
+    STEP_WATCHDOG_LAST = 32,
+};
 
 /* 0x1016:01, heartbeat consumer: producer node id in bits 16..23, time [ms] in 0..15 */
 static uint32_t consumer_entry(const wmr_cia402_master *m)
@@ -312,7 +359,8 @@ static uint32_t consumer_entry(const wmr_cia402_master *m)
     return ((uint32_t)m->master_node_id << 16) | (uint32_t)m->consumer_timeout_ms;
 }
 
-/* 1: the entry of the script, -1: skipped for this drive (no watchdog objects), 0: past the end */
+/* 1: the entry of the script, -1: skipped for this drive (no watchdog
+ * objects; 0x60C2 outside CST), 0: past the end */
 static int script_step(const wmr_cia402_master *m, const wmr_cia402_drive *d, unsigned step, wmr_sdo *s)
 {
     const uint32_t n = d->node_id;
@@ -326,36 +374,45 @@ static int script_step(const wmr_cia402_master *m, const wmr_cia402_drive *d, un
     switch (step) {
     case 0: R(0x1000, 0); break;                                   /* device type: profile 402 */
     case 1: W(0x6060, 0, 1, (uint32_t)m->mode); break;             /* modes of operation */
-    case 2: W(0x1017, 0, 2, m->heartbeat_ms); break;               /* heartbeat producer time */
+    /* interpolation time period (cyclic synchronous modes): the loop's period */
+    case 2: W(0x60C2, 1, 1, m->ip_period_value); break;
+    case 3: W(0x60C2, 2, 1, (uint8_t)m->ip_period_index); break;
+    case 4: R(0x60C2, 1); break;
+    case 5: R(0x60C2, 2); break;
+    case 6: W(0x1006, 0, 4, m->period_us); break;                  /* communication cycle period [us] */
+    case 7: R(0x1006, 0); break;
+    case 8: W(0x1017, 0, 2, m->heartbeat_ms); break;               /* heartbeat producer time */
     /* RPDO1: controlword + target torque, synchronous */
-    case 3: W(0x1400, 1, 4, 0x80000000u | (WMR_COB_RPDO1 + n)); break;
-    case 4: W(0x1400, 2, 1, 1); break;
-    case 5: W(0x1600, 0, 1, 0); break;
-    case 6: W(0x1600, 1, 4, 0x60400010u); break;
-    case 7: W(0x1600, 2, 4, 0x60710010u); break;
-    case 8: W(0x1600, 0, 1, 2); break;
-    case 9: W(0x1400, 1, 4, WMR_COB_RPDO1 + n); break;
+    case 9: W(0x1400, 1, 4, 0x80000000u | (WMR_COB_RPDO1 + n)); break;
+    case 10: W(0x1400, 2, 1, 1); break;
+    case 11: W(0x1600, 0, 1, 0); break;
+    case 12: W(0x1600, 1, 4, 0x60400010u); break;
+    case 13: W(0x1600, 2, 4, 0x60710010u); break;
+    case 14: W(0x1600, 0, 1, 2); break;
+    case 15: W(0x1400, 1, 4, WMR_COB_RPDO1 + n); break;
     /* TPDO1: statusword + position actual, on every SYNC */
-    case 10: W(0x1800, 1, 4, 0x80000000u | (WMR_COB_TPDO1 + n)); break;
-    case 11: W(0x1800, 2, 1, 1); break;
-    case 12: W(0x1A00, 0, 1, 0); break;
-    case 13: W(0x1A00, 1, 4, 0x60410010u); break;
-    case 14: W(0x1A00, 2, 4, 0x60640020u); break;
-    case 15: W(0x1A00, 0, 1, 2); break;
-    case 16: W(0x1800, 1, 4, WMR_COB_TPDO1 + n); break;
+    case 16: W(0x1800, 1, 4, 0x80000000u | (WMR_COB_TPDO1 + n)); break;
+    case 17: W(0x1800, 2, 1, 1); break;
+    case 18: W(0x1A00, 0, 1, 0); break;
+    case 19: W(0x1A00, 1, 4, 0x60410010u); break;
+    case 20: W(0x1A00, 2, 4, 0x60640020u); break;
+    case 21: W(0x1A00, 0, 1, 2); break;
+    case 22: W(0x1800, 1, 4, WMR_COB_TPDO1 + n); break;
     /* TPDO2: velocity actual, on every SYNC */
-    case 17: W(0x1801, 1, 4, 0x80000000u | (WMR_COB_TPDO2 + n)); break;
-    case 18: W(0x1801, 2, 1, 1); break;
-    case 19: W(0x1A01, 0, 1, 0); break;
-    case 20: W(0x1A01, 1, 4, 0x606C0020u); break;
-    case 21: W(0x1A01, 0, 1, 1); break;
-    case 22: W(0x1801, 1, 4, WMR_COB_TPDO2 + n); break;
+    case 23: W(0x1801, 1, 4, 0x80000000u | (WMR_COB_TPDO2 + n)); break;
+    case 24: W(0x1801, 2, 1, 1); break;
+    case 25: W(0x1A01, 0, 1, 0); break;
+    case 26: W(0x1A01, 1, 4, 0x606C0020u); break;
+    case 27: W(0x1A01, 0, 1, 1); break;
+    case 28: W(0x1801, 1, 4, WMR_COB_TPDO2 + n); break;
     /* the drive's watchdog on this master, each read back (docs/can.md, "Master heartbeat") */
-    case 23: W(0x1016, 1, 4, consumer_entry(m)); break;           /* consumer heartbeat time */
-    case 24: R(0x1016, 1); break;
-    case 25: W(0x6007, 0, 2, (uint16_t)d->abort_connection); break; /* abort connection option code */
-    case 26: R(0x6007, 0); break;
-    case 27: R(0x6076, 0); break;                                  /* motor rated torque [mN m] */
+    case 29: W(0x1016, 1, 4, consumer_entry(m)); break;           /* consumer heartbeat time */
+    case 30: R(0x1016, 1); break;
+    case 31: W(0x6007, 0, 2, (uint16_t)d->abort_connection); break; /* abort connection option code */
+    case 32: R(0x6007, 0); break;
+    /* modes of operation display, late: a drive may take a while to switch modes */
+    case 33: R(0x6061, 0); break;
+    case 34: R(0x6076, 0); break;                                  /* motor rated torque [mN m] */
     default: return 0;
     }
 #undef W
@@ -363,29 +420,83 @@ static int script_step(const wmr_cia402_master *m, const wmr_cia402_drive *d, un
     if (!d->watchdog_objects && step >= STEP_WATCHDOG_FIRST && step <= STEP_WATCHDOG_LAST) {
         return -1;
     }
+    if (m->mode != WMR_DRIVE_MODE_CYCLIC_SYNC_TORQUE && step >= STEP_IP_FIRST && step <= STEP_IP_LAST) {
+        return -1;
+    }
     return 1;
 }
 
-/* The value a read-back of (index, sub) must give, if the script wrote it. */
+/* A read-back: the value (index, sub) must give because the script wrote it
+ * (its width in bits), and its name for the message. */
+typedef struct readback {
+    uint32_t value;
+    unsigned bits;
+    const char *name;
+} readback;
+
 static int written_value(const wmr_cia402_master *m, const wmr_cia402_drive *d, uint16_t index, uint8_t sub,
-                         uint32_t *value)
+                         readback *rb)
 {
+    rb->bits = 32;
     if (index == 0x1016 && sub == 1) {
-        *value = consumer_entry(m);
+        rb->value = consumer_entry(m);
+        rb->name = "consumer heartbeat time";
+    } else if (index == 0x6007 && sub == 0) {
+        rb->value = (uint16_t)d->abort_connection;
+        rb->bits = 16;
+        rb->name = "abort connection option code";
+    } else if (index == 0x60C2 && sub == 1) {
+        rb->value = m->ip_period_value;
+        rb->bits = 8;
+        rb->name = "interpolation time period value";
+    } else if (index == 0x60C2 && sub == 2) {
+        rb->value = (uint8_t)m->ip_period_index;
+        rb->bits = 8;
+        rb->name = "interpolation time index";
+    } else if (index == 0x1006 && sub == 0) {
+        rb->value = m->period_us;
+        rb->name = "communication cycle period [us]";
+    } else {
+        return 0;
+    }
+    return 1;
+}
+
+static void send_request(wmr_cia402_master *m, wmr_cia402_drive *d, const wmr_sdo *s, int64_t now_ns)
+{
+    wmr_can_frame f;
+    wmr_sdo_encode(&f, s, 1);
+    d->sdo_pending = 1;
+    ++d->sdo_tries;
+    d->sdo_sent_ns = now_ns;
+    if (send_frame(m, &f) < 0) {
+        /* retried by the SDO timeout: fail there with a clear message */
+    }
+}
+
+/* The request a drive's reply must answer: the reboot check's read of 0x1017,
+ * or the script's step. 1, or 0 past the end of the script. */
+static int pending_request(const wmr_cia402_master *m, const wmr_cia402_drive *d, wmr_sdo *s)
+{
+    if (d->reboot_checking) {
+        memset(s, 0, sizeof *s);
+        s->node_id = d->node_id;
+        s->kind = WMR_SDO_UPLOAD_REQ;
+        s->index = 0x1017;
         return 1;
     }
-    if (index == 0x6007 && sub == 0) {
-        *value = (uint16_t)d->abort_connection;
-        return 1;
-    }
-    return 0;
+    return script_step(m, d, d->sdo_step, s) != 0 ? 1 : 0;
 }
 
 static void sdo_send_step(wmr_cia402_master *m, wmr_cia402_drive *d, int64_t now_ns)
 {
     wmr_sdo s;
-    wmr_can_frame f;
     int k;
+    if (d->reboot_checking) {
+        (void)pending_request(m, d, &s);
+        send_request(m, d, &s, now_ns);
+        return;
+    }
     while ((k = script_step(m, d, d->sdo_step, &s)) < 0) {
         ++d->sdo_step;
     }
@@ -394,13 +505,55 @@ static void sdo_send_step(wmr_cia402_master *m, wmr_cia402_drive *d, int64_t now
         d->sdo_pending = 0;
         return;
     }
-    wmr_sdo_encode(&f, &s, 1);
-    d->sdo_pending = 1;
-    ++d->sdo_tries;
-    d->sdo_sent_ns = now_ns;
-    if (send_frame(m, &f) < 0) {
-        /* retried by the SDO timeout: fail there with a clear message */
+    send_request(m, d, &s, now_ns);
+}
+
+/* The pending request is given up (a boot-up came): a late reply to it is
+ * ignored rather than taken for the next request's. */
+static void abandon_pending(const wmr_cia402_master *m, wmr_cia402_drive *d)
+{
+    wmr_sdo s;
+    if (d->sdo_pending && pending_request(m, d, &s) > 0) {
+        d->abandoned_valid = 1;
+        d->abandoned_index = s.index;
+        d->abandoned_sub = s.subindex;
     }
+    d->sdo_pending = 0;
+    d->sdo_tries = 0;
+}
+
+/* A boot-up in the middle of the script: start it again, at most
+ * timeouts.boot_restarts times (docs/can.md, "Boot"). */
+static void restart_script(wmr_cia402_master *m, wmr_cia402_drive *d, int64_t now_ns)
+{
+    wmr_sdo s;
+    const int at = pending_request(m, d, &s);
+    if (d->boot_restarts >= m->timeouts.boot_restarts) {
+        fail(m, -ECONNRESET,
+             "node %u: boot-up (0x%03X, 0x00) again during its SDO configuration%s 0x%04X:%02X after %u restarts "
+             "(limit %u)",
+             (unsigned)d->node_id, (unsigned)(WMR_COB_HEARTBEAT + d->node_id), at > 0 ? " at" : ", after",
+             (unsigned)s.index, (unsigned)s.subindex, (unsigned)d->boot_restarts,
+             (unsigned)m->timeouts.boot_restarts);
+        return;
+    }
+    abandon_pending(m, d);
+    ++d->boot_restarts;
+    d->configured = 0;
+    d->sdo_step = 0;
+    d->heartbeat_written = 0;
+    d->reboot_checking = 0;
+    sdo_send_step(m, d, now_ns);
+}
+
+/* A 0x00 after 0x1017 was written: a boot-up, or a heartbeat of a node that
+ * reports 0x00 until started. Read 0x1017 back: a reset has cleared it. */
+static void start_reboot_check(wmr_cia402_master *m, wmr_cia402_drive *d, int64_t now_ns)
+{
+    abandon_pending(m, d);
+    d->configured = 0;
+    d->reboot_checking = 1;
+    sdo_send_step(m, d, now_ns);
 }
 
 static void start_enabling(wmr_cia402_master *m, int64_t now_ns)
@@ -419,14 +572,23 @@ static void start_enabling(wmr_cia402_master *m, int64_t now_ns)
     m->phase_cycles = 0;
 }
 
+static void all_configured(wmr_cia402_master *m, int64_t now_ns)
+{
+    unsigned j;
+    for (j = 0; j < WMR_WHEELS; ++j) {
+        if (!m->drive[j].configured) {
+            return;
+        }
+    }
+    start_enabling(m, now_ns);
+}
+
 static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int64_t now_ns)
 {
     wmr_cia402_drive *d = &m->drive[i];
     wmr_sdo req;
-    unsigned j;
-    int all = 1;
-    uint32_t wrote = 0;
-    if (m->phase != WMR_MASTER_BOOT || !d->sdo_pending || script_step(m, d, d->sdo_step, &req) <= 0) {
+    readback rb;
+    if (m->phase != WMR_MASTER_BOOT || !d->sdo_pending || pending_request(m, d, &req) <= 0) {
         ++m->unknown_frames;
         return;
     }
@@ -434,6 +596,10 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
         wmr_sdo prev;
         unsigned p = d->sdo_step;
         int k = 0;
+        if (d->abandoned_valid && s->index == d->abandoned_index && s->subindex == d->abandoned_sub) {
+            ++m->unknown_frames; /* the reply to a request given up at a boot-up */
+            return;
+        }
         while (p > 0 && (k = script_step(m, d, --p, &prev)) < 0) {
             /* the previous step sent: skip the ones this drive leaves out */
         }
@@ -443,6 +609,18 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
         }
         fail(m, -EPROTO, "node %u: SDO reply for 0x%04X:%02X, expected 0x%04X:%02X", (unsigned)d->node_id,
              (unsigned)s->index, (unsigned)s->subindex, (unsigned)req.index, (unsigned)req.subindex);
+        return;
+    }
+    if (d->reboot_checking) {
+        d->reboot_checking = 0;
+        d->sdo_pending = 0;
+        d->sdo_tries = 0;
+        if (s->kind == WMR_SDO_UPLOAD_RESP && (s->value & 0xFFFFu) == m->heartbeat_ms) {
+            sdo_send_step(m, d, now_ns); /* a heartbeat of 0x00, not a reset: the script goes on */
+            all_configured(m, now_ns);
+        } else {
+            restart_script(m, d, now_ns); /* 0x1017 lost (or refused): the drive was reset */
+        }
         return;
     }
     if (s->kind == WMR_SDO_ABORT) {
@@ -462,13 +640,20 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
              (unsigned)d->node_id, (unsigned)s->value);
         return;
     }
-    if (req.kind == WMR_SDO_UPLOAD_REQ && written_value(m, d, req.index, req.subindex, &wrote)) {
-        const uint32_t got = req.index == 0x6007 ? (s->value & 0xFFFFu) : s->value;
-        if (got != wrote) {
+    if (req.kind == WMR_SDO_UPLOAD_REQ && written_value(m, d, req.index, req.subindex, &rb)) {
+        const uint32_t got = rb.bits < 32u ? (s->value & ((1u << rb.bits) - 1u)) : s->value;
+        if (got != rb.value) {
             fail(m, -EINVAL, "node %u: 0x%04X:%02X %s reads back 0x%08X after writing 0x%08X", (unsigned)d->node_id,
-                 (unsigned)req.index, (unsigned)req.subindex,
-                 req.index == 0x1016 ? "consumer heartbeat time" : "abort connection option code", (unsigned)got,
-                 (unsigned)wrote);
+                 (unsigned)req.index, (unsigned)req.subindex, rb.name, (unsigned)got, (unsigned)rb.value);
+            return;
+        }
+    }
+    if (req.index == 0x6061) {
+        const int got = (int)s32_from_u32((s->value & 0x80u) ? (s->value | 0xFFFFFF00u) : (s->value & 0xFFu));
+        if (got != (int)m->mode) {
+            fail(m, -EINVAL, "node %u: 0x6061 modes of operation display is %d after writing 0x6060 = %d (%s)",
+                 (unsigned)d->node_id, got, (int)m->mode,
+                 m->mode == WMR_DRIVE_MODE_CYCLIC_SYNC_TORQUE ? "cst" : "pt");
             return;
         }
     }
@@ -481,16 +666,14 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
             return;
         }
     }
+    if (d->sdo_step == STEP_HEARTBEAT) {
+        d->heartbeat_written = 1; /* from now on the drive's 0x00 may be a heartbeat (docs/can.md) */
+    }
     d->sdo_pending = 0;
     d->sdo_tries = 0;
     ++d->sdo_step;
     sdo_send_step(m, d, now_ns);
-    for (j = 0; j < WMR_WHEELS; ++j) {
-        all = all && m->drive[j].configured;
-    }
-    if (all) {
-        start_enabling(m, now_ns);
-    }
+    all_configured(m, now_ns);
 }
 
 static int drive_of_node(const wmr_cia402_master *m, uint8_t node)
@@ -507,16 +690,26 @@ static int drive_of_node(const wmr_cia402_master *m, uint8_t node)
 static void on_heartbeat(wmr_cia402_master *m, unsigned i, wmr_nmt_state st, int64_t now_ns)
 {
     wmr_cia402_drive *d = &m->drive[i];
+    const uint8_t prev = d->nmt_state;
     d->heartbeat_ns = now_ns;
     d->nmt_state = (uint8_t)st;
     if (m->phase == WMR_MASTER_BOOT) {
-        if (st == WMR_NMT_STATE_BOOTUP) {
-            /* first boot-up, or the drive reset during configuration: (re)start its script */
+        /* docs/can.md, "Boot": a 0x00 is a new boot-up when it follows another
+         * state or comes before 0x1017 was written (no heartbeat yet); after
+         * that it may be the heartbeat of a node that reports 0x00 until
+         * started, and the read-back of 0x1017 decides */
+        if (st != WMR_NMT_STATE_BOOTUP) {
+            return;
+        }
+        if (!d->booted) {
             d->booted = 1;
-            d->configured = 0;
             d->sdo_step = 0;
             d->sdo_tries = 0;
             sdo_send_step(m, d, now_ns);
+        } else if (prev != (uint8_t)WMR_NMT_STATE_BOOTUP || !d->heartbeat_written) {
+            restart_script(m, d, now_ns);
+        } else if (!d->reboot_checking) {
+            start_reboot_check(m, d, now_ns);
         }
         return;
     }
@@ -527,6 +720,26 @@ static void on_heartbeat(wmr_cia402_master *m, unsigned i, wmr_nmt_state st, int
                         (unsigned)d->node_id, (unsigned)st);
         }
     }
+}
+
+/* docs/can.md, "EMCY": during boot a register without error bits (0x00, or
+ * bit 7 manufacturer-specific alone) or a code of [drive] boot_emcy_allow_*
+ * is a warning; from enabling on only register 0x00. */
+static int emcy_is_warning(const wmr_cia402_master *m, const wmr_emcy *e)
+{
+    unsigned k;
+    if (m->phase != WMR_MASTER_BOOT) {
+        return e->error_register == 0u;
+    }
+    if ((e->error_register & 0x7Fu) == 0u) {
+        return 1;
+    }
+    for (k = 0; k < sizeof m->boot_emcy_allow / sizeof m->boot_emcy_allow[0]; ++k) {
+        if (m->boot_emcy_allow[k] != 0u && m->boot_emcy_allow[k] == e->error_code) {
+            return 1;
+        }
+    }
+    return 0;
 }
 
 void wmr_cia402_master_on_frame(wmr_cia402_master *m, const wmr_can_frame *f, int64_t now_ns,
@@ -591,7 +804,13 @@ void wmr_cia402_master_on_frame(wmr_cia402_master *m, const wmr_can_frame *f, in
     } else if (f->id >= WMR_COB_EMCY + 1u && f->id <= WMR_COB_EMCY + WMR_CANOPEN_NODE_MAX) {
         wmr_emcy e;
         if (wmr_emcy_decode(f, &e) == 0 && (i = drive_of_node(m, e.node_id)) >= 0) {
-            if (e.error_code != 0) {
+            if (e.error_code != 0 && emcy_is_warning(m, &e)) {
+                ++m->emcy_warnings;
+                set_text(m->emcy_warning_text, sizeof m->emcy_warning_text,
+                         "node %u: EMCY 0x%04X (error register 0x%02X) during %s: a warning, not a fault",
+                         (unsigned)e.node_id, (unsigned)e.error_code, (unsigned)e.error_register,
+                         wmr_master_phase_name(m->phase));
+            } else if (e.error_code != 0) {
                 m->drive[i].emcy_code = e.error_code;
                 if (m->phase == WMR_MASTER_BOOT) {
                     fail(m, -EIO, "node %u: EMCY 0x%04X (error register 0x%02X) during boot", (unsigned)e.node_id,
@@ -626,7 +845,7 @@ int wmr_cia402_master_poll(wmr_cia402_master *m, int64_t now_ns)
                     sdo_send_step(m, &m->drive[i], now_ns); /* try again */
                     continue;
                 }
-                (void)script_step(m, d, d->sdo_step, &s);
+                (void)pending_request(m, d, &s);
                 fail(m, -ETIMEDOUT, "node %u: no SDO reply (id 0x%03X) to 0x%04X:%02X within %lld ms, %u tries",
                      (unsigned)d->node_id, (unsigned)(WMR_COB_SDO_TX + d->node_id), (unsigned)s.index,
                      (unsigned)s.subindex, (long long)(m->timeouts.sdo_ns / NS_PER_MS), (unsigned)d->sdo_tries);
@@ -663,6 +882,27 @@ int wmr_cia402_master_cycle_complete(const wmr_cia402_master *m)
         }
     }
     return 1;
+}
+
+/* CST (CiA 402 cyclic synchronous modes): statusword bit 12 is 1 while the
+ * drive follows the command value, 0 while it ignores the target. Profile
+ * torque defines no such bit (docs/can.md, "Faults"). */
+static void check_following(wmr_cia402_master *m, wmr_cia402_drive *d, uint8_t bit)
+{
+    if (m->mode != WMR_DRIVE_MODE_CYCLIC_SYNC_TORQUE) {
+        return;
+    }
+    if (d->statusword & 0x1000u) {
+        d->not_following_cycles = 0;
+        return;
+    }
+    ++d->not_following_cycles;
+    if (d->not_following_cycles >= m->follow_timeout_cycles) {
+        raise_fault(m, bit, WMR_HAL_FAULT_NOT_FOLLOWING,
+                    "node %u: statusword 0x%04X: bit 12 clear (target torque ignored) %u cycles in CST (limit %u)",
+                    (unsigned)d->node_id, (unsigned)d->statusword, (unsigned)d->not_following_cycles,
+                    (unsigned)m->follow_timeout_cycles);
+    }
 }
 
 void wmr_cia402_master_collect(wmr_cia402_master *m, int64_t now_ns, wmr_hal_feedback *fb)
@@ -706,6 +946,8 @@ void wmr_cia402_master_collect(wmr_cia402_master *m, int64_t now_ns, wmr_hal_fee
             } else if (m->phase == WMR_MASTER_OPERATIONAL && st != WMR_CIA402_OPERATION_ENABLED) {
                 raise_fault(m, bit, WMR_HAL_FAULT_NOT_ENABLED, "node %u: left Operation enabled: statusword 0x%04X (%s)",
                             (unsigned)d->node_id, (unsigned)d->statusword, wmr_cia402_state_name(st));
+            } else if (m->phase == WMR_MASTER_OPERATIONAL) {
+                check_following(m, d, bit);
             }
         }
         if (!(d->status_known && d->tpdo1_fresh && st == WMR_CIA402_OPERATION_ENABLED)) {

@@ -87,6 +87,7 @@ Cia402Drive::Cia402Drive(const DriveSettings &s) : node_(s.node_id), s_(s)
 void Cia402Drive::reset_communication()
 {
     heartbeat_ms_ = 0;
+    cycle_us_ = 0;
     consumer_1016_ = 0;
     consumer_armed_ = false;
     heartbeat_lost_ = false;
@@ -113,6 +114,8 @@ void Cia402Drive::reset_application()
     power_ = PowerState::SwitchOnDisabled; // transition 1 (not ready -> switch on disabled) is immediate
     cw_ = 0;
     mode_ = 0;
+    ip_value_ = 1;
+    ip_index_ = -3;
     target_pm_ = 0;
     max_torque_pm_ = 3000;
     qs_option_ = 6;
@@ -124,6 +127,7 @@ void Cia402Drive::reset_application()
 void Cia402Drive::power_on(std::vector<CanFrame> &out)
 {
     nmt_ = NmtState::PreOperational;
+    sdo_replies_ = 0;
     CanFrame b = make(0x700u + node_, 1);
     b.data[0] = 0x00;
     out.push_back(b);
@@ -145,7 +149,9 @@ uint16_t Cia402Drive::statusword() const
     case PowerState::SwitchOnDisabled: sw = 0x0250; break;
     case PowerState::ReadyToSwitchOn: sw = 0x0231; break;
     case PowerState::SwitchedOn: sw = 0x0233; break;
-    case PowerState::OperationEnabled: sw = static_cast<uint16_t>(0x0237u | (mode_ == 10 ? 0x1000u : 0u)); break;
+    case PowerState::OperationEnabled:
+        sw = static_cast<uint16_t>(0x0237u | (mode_in_use() == 10 && following_ ? 0x1000u : 0u));
+        break;
     case PowerState::QuickStopActive: sw = 0x0217; break;
     case PowerState::FaultReactionActive: sw = 0x021F; break;
     case PowerState::Fault: sw = 0x0218; break;
@@ -309,6 +315,9 @@ bool Cia402Drive::tick(int64_t now_ns, std::vector<CanFrame> &out)
 double Cia402Drive::torque_nm() const
 {
     const double rated_nm = static_cast<double>(s_.rated_torque_mnm) / 1000.0;
+    if (power_ == PowerState::OperationEnabled && mode_in_use() == 10 && !following_) {
+        return 0.0; // target ignored (statusword bit 12 clear)
+    }
     if (power_ == PowerState::OperationEnabled) {
         const double lim = static_cast<double>(max_torque_pm_);
         const double pm = std::clamp(static_cast<double>(target_pm_), -lim, lim);
@@ -364,7 +373,6 @@ uint32_t Cia402Drive::read_object(uint16_t index) const
 {
     switch (index) {
     case 0x6041: return statusword();
-    case 0x6061: return static_cast<uint8_t>(mode_);
     case 0x6064: return static_cast<uint32_t>(position_);
     case 0x606C: return static_cast<uint32_t>(velocity_);
     case 0x6077: {
@@ -376,6 +384,7 @@ uint32_t Cia402Drive::read_object(uint16_t index) const
     case 0x6071: return static_cast<uint16_t>(target_pm_);
     case 0x6072: return max_torque_pm_;
     case 0x6060: return static_cast<uint8_t>(mode_);
+    case 0x6061: return static_cast<uint8_t>(mode_in_use());
     default: return 0;
     }
 }
@@ -450,6 +459,14 @@ uint32_t Cia402Drive::sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uin
     case 0x1A01: return pdo(tpdo_[1], true);
     case 0x605A: return one(static_cast<uint16_t>(qs_option_), 2);
     case 0x6076: return one(s_.rated_torque_mnm, 4);
+    case 0x1006: return one(cycle_us_, 4);
+    case 0x60C2:
+        switch (sub) {
+        case 0: *value = 2; *size = 1; return 0;
+        case 1: *value = ip_value_; *size = 1; return 0;
+        case 2: *value = static_cast<uint8_t>(ip_index_); *size = 1; return 0;
+        default: return kAbortNoSub;
+        }
     case 0x603F: case 0x6040: case 0x6041: case 0x6071: case 0x6072: case 0x6077:
         return one(read_object(index), 2);
     case 0x6060: case 0x6061:
@@ -542,6 +559,24 @@ uint32_t Cia402Drive::sdo_write(uint16_t index, uint8_t sub, uint32_t value, uin
     case 0x1017:
         heartbeat_ms_ = static_cast<uint16_t>(value);
         return 0;
+    case 0x1006:
+        cycle_us_ = value;
+        return 0;
+    case 0x60C2: {
+        if (sub == 0) {
+            return kAbortReadOnly;
+        }
+        if (sub == 1) {
+            ip_value_ = static_cast<uint8_t>(value);
+            return 0;
+        }
+        const int8_t e = as_i8(value);
+        if (e > 63) {
+            return kAbortRange; // CiA 402: index -128..+63
+        }
+        ip_index_ = e;
+        return 0;
+    }
     case 0x1016:
         if (sub == 0) {
             return kAbortReadOnly;
@@ -632,6 +667,22 @@ void Cia402Drive::sdo(const CanFrame &f, std::vector<CanFrame> &out)
         put32(&r.data[4], abort);
     }
     out.push_back(r);
+    after_sdo_reply(out);
+}
+
+// The boot-time injections, counted in SDO replies since the boot-up.
+void Cia402Drive::after_sdo_reply(std::vector<CanFrame> &out)
+{
+    ++sdo_replies_;
+    if (s_.emcy_after_sdo != 0 && sdo_replies_ == s_.emcy_after_sdo) {
+        emcy(s_.boot_emcy_code, s_.boot_emcy_register, out);
+    }
+    if (s_.reboot_after_sdo != 0 && sdo_replies_ == s_.reboot_after_sdo && reboots_done_ < s_.reboots) {
+        ++reboots_done_;
+        reset_application();
+        reset_communication();
+        power_on(out); // boot-up again, objects at their defaults
+    }
 }
 
 void Cia402Drive::rpdo_unpack(const Pdo &p, const uint8_t *data)

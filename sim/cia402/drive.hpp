@@ -37,7 +37,8 @@
  *    the communication error: EMCY 0x0000 if no other error remains).
  * Objects: 0x1000 device type 0x00020192, 0x1001, 0x1005 (SYNC 0x80), 0x1014
  * (EMCY 0x80 + node), 0x1016:0..1, 0x1017, 0x1018:0..4, 0x6007,
- * 0x603F, 0x6040, 0x6041, 0x605A, 0x6060, 0x6061, 0x6064, 0x606C, 0x6071,
+ * 0x1006 (communication cycle period, us), 0x60C2:1..2 (interpolation time
+ * period), 0x603F, 0x6040, 0x6041, 0x605A, 0x6060, 0x6061 (mirrors 0x6060), 0x6064, 0x606C, 0x6071,
  * 0x6072, 0x6076 (mN m), 0x6077, 0x1400, 0x1600, 0x1800, 0x1801, 0x1A00, 0x1A01.
  */
 #ifndef WMR_SIM_CIA402_DRIVE_HPP
@@ -73,6 +74,14 @@ struct DriveSettings {
     uint32_t rated_torque_mnm = 10000;   /* 0x6076 */
     int32_t encoder_counts_per_rev = 16384;
     uint32_t serial = 1;                 /* 0x1018:4 */
+    /* Boot-time fault injections (docs/faults.md), all off by default. */
+    bool reject_mode = false;            /* 0x6061 reads mode_display, not what 0x6060 got; the drive runs in it */
+    int8_t mode_display = 0;
+    uint32_t emcy_after_sdo = 0;         /* > 0: EMCY boot_emcy_code / _register after this SDO reply since boot-up */
+    uint16_t boot_emcy_code = 0;
+    uint8_t boot_emcy_register = 0;
+    uint32_t reboot_after_sdo = 0;       /* > 0: reset (application + communication) and boot-up after this reply */
+    uint32_t reboots = 0;                /*   this many times */
 };
 
 class Cia402Drive {
@@ -114,6 +123,10 @@ public:
 
     /* Injected fault: EMCY with code, then Fault. */
     void inject_fault(uint16_t error_code, std::vector<CanFrame> &out);
+    /* Injected: false = in CST the drive ignores the target (statusword bit 12
+     * clear, no torque) though Operation enabled. */
+    void set_following(bool f) { following_ = f; }
+    uint32_t reboots_done() const { return reboots_done_; }
 
     NmtState nmt() const { return nmt_; }
     PowerState power() const { return power_; }
@@ -147,6 +160,8 @@ private:
     void emcy(uint16_t code, uint8_t reg, std::vector<CanFrame> &out);
     void abort_connection();
     void flush_deferred(std::vector<CanFrame> &out);
+    int8_t mode_in_use() const { return s_.reject_mode ? s_.mode_display : mode_; }
+    void after_sdo_reply(std::vector<CanFrame> &out);
 
     uint8_t node_;
     DriveSettings s_;
@@ -155,6 +170,12 @@ private:
     uint16_t heartbeat_ms_ = 0;
     uint16_t cw_ = 0;
     int8_t mode_ = 0;          /* 0x6060 */
+    uint8_t ip_value_ = 1;     /* 0x60C2:01 interpolation time period value */
+    int8_t ip_index_ = -3;     /* 0x60C2:02 interpolation time index (10^index s) */
+    uint32_t cycle_us_ = 0;    /* 0x1006 communication cycle period [us], 0 = not used */
+    bool following_ = true;
+    uint32_t sdo_replies_ = 0; /* since the last boot-up */
+    uint32_t reboots_done_ = 0;
     int16_t target_pm_ = 0;    /* 0x6071 */
     uint16_t max_torque_pm_ = 3000; /* 0x6072 */
     int16_t qs_option_ = 6;    /* 0x605A */

@@ -5,7 +5,8 @@
 //                  [--duration S] [--exit-on-stop]
 //                  [--heartbeat-stop D:T] [--fault D:T[:CODE]] [--drop-tpdo D:T:K]
 //                  [--delay-tpdo D:T:K[:N]] [--late-tpdo D:T] [--dup-tpdo D:T:N]
-//                  [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS]
+//                  [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS] [--no-follow D:T]
+//                  [--reject-mode D:M] [--boot-emcy D:K:CODE[:REG]] [--reboot-at-sdo D:K[:N]]
 //                  [--rated-torque-mnm V] [--summary FILE]
 //                  [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]
 //                  [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT]
@@ -25,7 +26,13 @@
 // --dup-tpdo sends each TPDO twice for N SYNCs; --reverse-tpdo sends the SYNC's
 // four TPDOs in reverse order (drive 1 before drive 0, TPDO2 before TPDO1) for N
 // SYNCs (D is ignored: both drives); --encoder-jump adds COUNTS to drive D's
-// reported position from T on (a jump no wheel could make). Heartbeats are always on the wall clock (CLOCK_MONOTONIC).
+// reported position from T on (a jump no wheel could make); --no-follow: from T
+// on drive D ignores the target in CST (statusword bit 12 clear, no torque).
+// Boot-time (counted in SDO replies since the drive's boot-up, not in plant
+// time): --reject-mode makes 0x6061 read M (and the drive run in M);
+// --boot-emcy sends EMCY CODE with error register REG (hex, default 0) after
+// the K-th SDO reply; --reboot-at-sdo resets the drive (objects to defaults,
+// boot-up) after its K-th SDO reply, N times (default 1). Heartbeats are always on the wall clock (CLOCK_MONOTONIC).
 // Exit: --duration seconds of wall time, SIGINT/SIGTERM, or with --exit-on-stop
 // once both drives have left NMT Operational after having been in it. A JSON
 // summary goes to stdout (and to --summary FILE). --help prints the usage (exit
@@ -110,7 +117,7 @@ ssize_t recv_stamped(int fd, can_frame *cf, int64_t *rx_mono_ns)
 }
 
 struct Injection {
-    enum Kind { HeartbeatStop, Fault, DropTpdo, DelayTpdo, LateTpdo, DupTpdo, ReverseTpdo, EncoderJump } kind;
+    enum Kind { HeartbeatStop, Fault, DropTpdo, DelayTpdo, LateTpdo, DupTpdo, ReverseTpdo, EncoderJump, NoFollow } kind;
     unsigned drive = 0;
     double t_s = 0.0;
     uint32_t arg = 0;   // EMCY code, cycles to drop / duplicate / reverse, or cycles of delay
@@ -130,6 +137,7 @@ struct Options {
     std::string summary;
     std::string plant_config;
     std::vector<Injection> inject;
+    wmr::sim::DriveSettings boot[2]; // only the boot-time injection fields are used
     wmr::sim::PlantOptions plant;
 };
 
@@ -137,6 +145,7 @@ const char kUsage[] =
     "usage: wmr-sim-drives --iface IFACE --config FILE [--lockstep | --realtime] [--seed N]\n"
     "         [--duration S] [--exit-on-stop] [--heartbeat-stop D:T] [--fault D:T[:CODE]]\n"
     "         [--drop-tpdo D:T:K] [--delay-tpdo D:T:K[:N]] [--late-tpdo D:T] [--dup-tpdo D:T:N]\n"
+    "         [--no-follow D:T] [--reject-mode D:M] [--boot-emcy D:K:CODE[:REG]] [--reboot-at-sdo D:K[:N]]\n"
     "         [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS] [--rated-torque-mnm V] [--summary FILE]\n"
     "         [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]\n"
     "         [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT] [--uncertainty-random]\n";
@@ -230,6 +239,7 @@ const char *injection_form(Injection::Kind kind)
     case Injection::EncoderJump: return "D:T:COUNTS (drive 0|1, plant time >= 0 s, COUNTS != 0, |COUNTS| <= 1e9)";
     case Injection::Fault: return "D:T[:CODE] (drive 0|1, plant time >= 0 s, CODE hex in [1, FFFF])";
     case Injection::HeartbeatStop:
+    case Injection::NoFollow:
     case Injection::LateTpdo: break;
     }
     return "D:T (drive 0|1, plant time >= 0 s)";
@@ -260,6 +270,7 @@ Injection parse_injection(Injection::Kind kind, const std::string &opt, const st
         ok = ok && (n == 2 || (n == 3 && to_int(f[2], 1, 0xFFFF, 16, &a)));
         break;
     case Injection::HeartbeatStop:
+    case Injection::NoFollow:
     case Injection::LateTpdo: ok = ok && n == 2; break;
     }
     if (!ok) {
@@ -275,6 +286,47 @@ Injection parse_injection(Injection::Kind kind, const std::string &opt, const st
     }
     in.count = static_cast<uint32_t>(cnt);
     return in;
+}
+
+// The boot-time injections: D:M, D:K:CODE[:REG], D:K[:N]; each field whole and in range.
+void parse_boot_fault(Options &o, const std::string &opt, const std::string &v)
+{
+    const std::vector<std::string> f = split(v, ':');
+    const size_t n = f.size();
+    long long d = 0;
+    long long a = 0;
+    long long b = 0;
+    long long c = 0;
+    bool ok = n >= 2 && to_int(f[0], 0, 1, 10, &d);
+    const char *form = "";
+    if (opt == "--reject-mode") {
+        form = "D:M (drive 0|1, mode -128..127 that 0x6061 reads)";
+        ok = ok && n == 2 && to_int(f[1], -128, 127, 10, &a);
+        if (ok) {
+            o.boot[d].reject_mode = true;
+            o.boot[d].mode_display = static_cast<int8_t>(a);
+        }
+    } else if (opt == "--boot-emcy") {
+        form = "D:K:CODE[:REG] (drive 0|1, SDO reply 1..1000, CODE hex 1..FFFF, REG hex 0..FF)";
+        ok = ok && (n == 3 || n == 4) && to_int(f[1], 1, 1000, 10, &a) && to_int(f[2], 1, 0xFFFF, 16, &b) &&
+             (n == 3 || to_int(f[3], 0, 0xFF, 16, &c));
+        if (ok) {
+            o.boot[d].emcy_after_sdo = static_cast<uint32_t>(a);
+            o.boot[d].boot_emcy_code = static_cast<uint16_t>(b);
+            o.boot[d].boot_emcy_register = static_cast<uint8_t>(c);
+        }
+    } else {
+        form = "D:K[:N] (drive 0|1, SDO reply 1..1000, N 1..100 reboots)";
+        b = 1;
+        ok = ok && (n == 2 || n == 3) && to_int(f[1], 1, 1000, 10, &a) && (n == 2 || to_int(f[2], 1, 100, 10, &b));
+        if (ok) {
+            o.boot[d].reboot_after_sdo = static_cast<uint32_t>(a);
+            o.boot[d].reboots = static_cast<uint32_t>(b);
+        }
+    }
+    if (!ok) {
+        bad_value(opt, v, form);
+    }
 }
 
 Options parse(int argc, char **argv)
@@ -373,6 +425,10 @@ Options parse(int argc, char **argv)
             o.inject.push_back(parse_injection(Injection::ReverseTpdo, a, val()));
         } else if (a == "--encoder-jump") {
             o.inject.push_back(parse_injection(Injection::EncoderJump, a, val()));
+        } else if (a == "--no-follow") {
+            o.inject.push_back(parse_injection(Injection::NoFollow, a, val()));
+        } else if (a == "--reject-mode" || a == "--boot-emcy" || a == "--reboot-at-sdo") {
+            parse_boot_fault(o, a, val());
         } else {
             usage(("unknown option '" + a + "'").c_str());
         }
@@ -527,6 +583,10 @@ struct Server {
                 jump_counts[in.drive] += in.jump_counts;
                 feedback_from_plant(); // this SYNC's TPDO1 already carries the jump
                 what = "encoder jump";
+                break;
+            case Injection::NoFollow:
+                drives[in.drive].set_following(false);
+                what = "target ignored (statusword bit 12 clear)";
                 break;
             }
             std::fprintf(stderr,
@@ -809,7 +869,7 @@ int main(int argc, char **argv)
         return 2;
     }
     for (unsigned i = 0; i < 2; ++i) {
-        wmr::sim::DriveSettings ds;
+        wmr::sim::DriveSettings ds = s.opt.boot[i];
         ds.node_id = s.params.drive.node_id[i];
         const double mnm = s.params.drive.rated_torque_nm * 1000.0;
         ds.rated_torque_mnm = s.opt.rated_override_mnm >= 0 ? static_cast<uint32_t>(s.opt.rated_override_mnm)

@@ -25,7 +25,7 @@ using wmr_fuzz::kFrameRecordBytes;
 constexpr std::uint32_t kKnownFaults = WMR_HAL_FAULT_DRIVE_FAULT | WMR_HAL_FAULT_EMCY |
                                        WMR_HAL_FAULT_HEARTBEAT | WMR_HAL_FAULT_TPDO_TIMEOUT |
                                        WMR_HAL_FAULT_BUS_OFF | WMR_HAL_FAULT_BUS_ERROR |
-                                       WMR_HAL_FAULT_NOT_ENABLED | WMR_HAL_FAULT_IO;
+                                       WMR_HAL_FAULT_NOT_ENABLED | WMR_HAL_FAULT_IO | WMR_HAL_FAULT_NOT_FOLLOWING;
 
 bool documented_error(int rc) { return rc == -EINVAL || rc == -EMSGSIZE || rc == -EPROTO; }
 

@@ -53,6 +53,40 @@ struct MiniDrive {
     uint16_t abort_6007 = 1;     // 0x6007 (CiA 402 default: fault)
     uint32_t readback_xor = 0;   // read-backs of 0x1016/0x6007 answer the value XOR this (a drive that does not keep it)
     int32_t readback_6007 = -1;  // >= 0: a read-back of 0x6007 answers this
+    // what the master checks the drive does (docs/can.md, "Boot")
+    int8_t mode = 0;             // 0x6060 written
+    int mode_display = -1000;    // != -1000: 0x6061 reads this instead of the mode
+    uint8_t ip_value = 0;        // 0x60C2:01
+    uint8_t ip_index = 0;        // 0x60C2:02
+    uint32_t cycle_us = 0;       // 0x1006
+    bool follows = true;         // CST: statusword bit 12 in Operation enabled
+    unsigned reboot_after_sdo = 0; // > 0: reset and send boot-up after this many SDO replies since the last boot-up
+    unsigned reboots_left = 0;     //   this many times
+    unsigned sdo_replies = 0;      // since the last boot-up
+    std::vector<wmr_can_frame> after_sdo_emcy; // sent after the SDO reply numbered by emcy_after_sdo
+    unsigned emcy_after_sdo = 0;
+
+    // the statusword the drive reports: bit 12 set in CST Operation enabled while it follows
+    uint16_t statusword() const
+    {
+        const bool enabled = wmr_cia402_decode_statusword(state_sw) == WMR_CIA402_OPERATION_ENABLED;
+        return static_cast<uint16_t>(state_sw | ((enabled && mode == 10 && follows) ? 0x1000u : 0u));
+    }
+
+    // a reset: communication objects and the drive's configuration back to defaults
+    void reset_objects()
+    {
+        booted = true;
+        operational = false;
+        state_sw = 0x0240;
+        consumer_1016 = 0;
+        hb_ms = 0;
+        mode = 0;
+        ip_value = 0;
+        ip_index = 0;
+        cycle_us = 0;
+        sdo_replies = 0;
+    }
 
     static const char *name(uint16_t sw) { return wmr_cia402_state_name(wmr_cia402_decode_statusword(sw)); }
 
@@ -170,10 +204,7 @@ public:
                     continue;
                 }
                 if (cmd == WMR_NMT_RESET_COMMUNICATION || cmd == WMR_NMT_RESET_NODE) {
-                    d.booted = true;
-                    d.operational = false;
-                    d.state_sw = 0x0240;
-                    d.consumer_1016 = 0; // a communication object: reset
+                    d.reset_objects();
                     wmr_can_frame b;
                     wmr_heartbeat_encode(&b, d.node, WMR_NMT_STATE_BOOTUP);
                     emit(b);
@@ -201,7 +232,7 @@ public:
                     continue;
                 }
                 wmr_can_frame t;
-                wmr_tpdo1 p{d.state_sw, d.position};
+                wmr_tpdo1 p{d.statusword(), d.position};
                 wmr_tpdo1_encode(&t, d.node, &p);
                 emit(t);
                 wmr_tpdo2_encode(&t, d.node, d.velocity);
@@ -225,6 +256,12 @@ public:
                     d->consumer_1016 = sdo.value;
                 } else if (sdo.index == 0x6007) {
                     d->abort_6007 = static_cast<uint16_t>(sdo.value);
+                } else if (sdo.index == 0x6060) {
+                    d->mode = static_cast<int8_t>(static_cast<uint8_t>(sdo.value));
+                } else if (sdo.index == 0x60C2) {
+                    (sdo.subindex == 1 ? d->ip_value : d->ip_index) = static_cast<uint8_t>(sdo.value);
+                } else if (sdo.index == 0x1006) {
+                    d->cycle_us = sdo.value;
                 }
             } else {
                 r.kind = WMR_SDO_UPLOAD_RESP;
@@ -238,12 +275,35 @@ public:
                     r.value = d->readback_6007 >= 0 ? static_cast<uint32_t>(d->readback_6007)
                                                     : (d->abort_6007 ^ d->readback_xor) & 0xFFFFu;
                     break;
+                case 0x6061:
+                    r.size = 1;
+                    r.value = static_cast<uint8_t>(d->mode_display != -1000 ? d->mode_display : d->mode);
+                    break;
+                case 0x60C2:
+                    r.size = 1;
+                    r.value = sdo.subindex == 1 ? d->ip_value : d->ip_index;
+                    break;
+                case 0x1006: r.value = d->cycle_us; break;
+                case 0x1017: r.size = 2; r.value = d->hb_ms; break;
                 default: r.value = 0; break;
                 }
             }
             wmr_can_frame out;
             wmr_sdo_encode(&out, &r, 0);
             emit(out);
+            ++d->sdo_replies;
+            if (d->emcy_after_sdo != 0 && d->sdo_replies == d->emcy_after_sdo) {
+                for (const auto &e : d->after_sdo_emcy) {
+                    emit(e);
+                }
+            }
+            if (d->reboots_left > 0 && d->sdo_replies == d->reboot_after_sdo) {
+                --d->reboots_left;
+                d->reset_objects(); // a power glitch: the drive starts again
+                wmr_can_frame b;
+                wmr_heartbeat_encode(&b, d->node, WMR_NMT_STATE_BOOTUP);
+                emit(b);
+            }
         } else if (wmr_rpdo1_decode(&f, &node, &rp) == 0) {
             MiniDrive *d = drive_of(node);
             if (d != nullptr && d->operational) {

@@ -23,6 +23,12 @@ namespace {
 const Lines kSdoNode1 = {
     "601#4000100000000000", // read 0x1000 device type
     "601#2F6060000A000000", // 0x6060 = 10 (cyclic synchronous torque)
+    "601#2FC2600101000000", // 0x60C2:01 interpolation time period value 1
+    "601#2FC26002FD000000", // 0x60C2:02 index -3: 1 x 10^-3 s
+    "601#40C2600100000000", //   read back
+    "601#40C2600200000000",
+    "601#23061000E8030000", // 0x1006 communication cycle period 1000 us
+    "601#4006100000000000", //   read back
     "601#2B17100032000000", // 0x1017 = 50 ms
     "601#2300140101020080", // RPDO1 COB-ID 0x201, disabled
     "601#2F00140201000000", // RPDO1 transmission type 1 (synchronous)
@@ -48,17 +54,21 @@ const Lines kSdoNode1 = {
     "601#4016100100000000", //   read back
     "601#2B07600003000000", // 0x6007 abort connection option: 3 = quick stop
     "601#4007600000000000", //   read back
+    "601#4061600000000000", // read 0x6061 modes of operation display: must be 10
     "601#4076600000000000", // read 0x6076 motor rated torque
 };
 
 const Lines kSdoNode2 = {
-    "602#4000100000000000", "602#2F6060000A000000", "602#2B17100032000000", "602#2300140102020080",
+    "602#4000100000000000", "602#2F6060000A000000", "602#2FC2600101000000", "602#2FC26002FD000000",
+    "602#40C2600100000000", "602#40C2600200000000", "602#23061000E8030000", "602#4006100000000000",
+    "602#2B17100032000000", "602#2300140102020080",
     "602#2F00140201000000", "602#2F00160000000000", "602#2300160110004060", "602#2300160210007160",
     "602#2F00160002000000", "602#2300140102020000", "602#2300180182010080", "602#2F00180201000000",
     "602#2F001A0000000000", "602#23001A0110004160", "602#23001A0220006460", "602#2F001A0002000000",
     "602#2300180182010000", "602#2301180182020080", "602#2F01180201000000", "602#2F011A0000000000",
     "602#23011A0120006C60", "602#2F011A0001000000", "602#2301180182020000", "602#2316100132007F00",
-    "602#4016100100000000", "602#2B07600003000000", "602#4007600000000000", "602#4076600000000000",
+    "602#4016100100000000", "602#2B07600003000000", "602#4007600000000000", "602#4061600000000000",
+    "602#4076600000000000",
 };
 
 constexpr int64_t kMs = 1000000;
@@ -162,7 +172,7 @@ TEST(Cia402Master, EnableWalksThePowerStateMachine)
         "080#", "201#0F009600", "202#0F001FFF", // Operation enabled: +150, -225 per mille
     };
     EXPECT_EQ(r.bus.tx_text(from), expect);
-    EXPECT_EQ(r.fb.statusword[0], 0x0237);
+    EXPECT_EQ(r.fb.statusword[0], 0x1237); // bit 12: the drive follows the command value (CST)
     EXPECT_EQ(r.fb.fault_flags, 0u);
 }
 
@@ -624,7 +634,7 @@ TEST(Cia402Master, DriveWithoutWatchdogObjectsIsSkippedWithAWarning)
                  "controller dies");
 }
 
-// Without the watchdog objects the step before the 0x6076 read is TPDO2's
+// Without the watchdog objects the step before the 0x6061 read is TPDO2's
 // 0x1801:01: a late reply to its retry is still recognised as such.
 TEST(Cia402Master, LateReplyBeforeSkippedStepsIsIgnored)
 {
@@ -637,19 +647,19 @@ TEST(Cia402Master, LateReplyBeforeSkippedStepsIsIgnored)
     for (int i = 0; i < 1000 && !r.bus.to_master.empty(); ++i) {
         const wmr_can_frame f = r.bus.to_master.front();
         r.bus.to_master.pop_front();
-        if (!held && f.id == 0x581u && r.m.drive[0].sdo_step == 22) {
+        if (!held && f.id == 0x581u && r.m.drive[0].sdo_step == 28) {
             late = f; // the reply to 0x1801:01 = 0x281, held back
             held = true;
             EXPECT_EQ(wmr_cia402_master_poll(&r.m, 501 * kMs), 0); // second try
             continue;
         }
         wmr_cia402_master_on_frame(&r.m, &f, held ? 502 * kMs : 0, 0);
-        if (held && r.m.drive[0].sdo_step == 27) {
-            break; // node 1 now reads 0x6076
+        if (held && r.m.drive[0].sdo_step == 33) {
+            break; // node 1 now reads 0x6061
         }
     }
     ASSERT_TRUE(held);
-    ASSERT_EQ(r.m.drive[0].sdo_step, 27) << r.m.error_text;
+    ASSERT_EQ(r.m.drive[0].sdo_step, 33) << r.m.error_text;
     const uint64_t unknown = r.m.unknown_frames;
     wmr_cia402_master_on_frame(&r.m, &late, 503 * kMs, 0);
     EXPECT_EQ(r.m.unknown_frames, unknown + 1);

@@ -94,6 +94,11 @@ static const key_def KEYS[] = {
      "0 none|1 fault|2 disable voltage|3 quick stop"},
     {"drive", "watchdog_objects_right", KEY_U8, P(drive.watchdog_objects[0]), 0, 1, "0|1"},
     {"drive", "watchdog_objects_left", KEY_U8, P(drive.watchdog_objects[1]), 0, 1, "0|1"},
+    /* docs/can.md, "Faults" and "Boot": statusword bit 12 in CST, EMCY codes a boot lets pass */
+    {"drive", "follow_timeout_cycles", KEY_U16, P(drive.follow_timeout_cycles), 1, 1000, "cycles"},
+    {"drive", "boot_emcy_allow_1", KEY_U16, P(drive.boot_emcy_allow[0]), 0, 65535, "EMCY code (0x...), 0 unused"},
+    {"drive", "boot_emcy_allow_2", KEY_U16, P(drive.boot_emcy_allow[1]), 0, 65535, "EMCY code (0x...), 0 unused"},
+    {"drive", "boot_emcy_allow_3", KEY_U16, P(drive.boot_emcy_allow[2]), 0, 65535, "EMCY code (0x...), 0 unused"},
     /* whole Hz: config/default.ini, [loop] */
     {"loop", "rate_hz", KEY_WHOLE, P(loop.rate_hz), 10.0, 20000.0, "Hz"},
     {"loop", "rt_priority", KEY_I32, P(loop.rt_priority), 1, 99, "-"},
@@ -177,6 +182,7 @@ void wmr_config_defaults(wmr_params *out)
     d->abort_connection[1] = 3;
     d->watchdog_objects[0] = 1;
     d->watchdog_objects[1] = 1;
+    d->follow_timeout_cycles = 10; /* docs/can.md, "Faults": 10 ms at 1 kHz */
 
     out->loop.rate_hz = 1000.0;
     out->loop.rt_priority = 80;

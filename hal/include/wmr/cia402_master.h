@@ -63,6 +63,8 @@ typedef struct wmr_cia402_timeouts {
     uint32_t enable_cycles;     /* NMT start -> both Operation enabled (default 500) */
     uint32_t stop_cycles;       /* stop request -> both disabled (default 100) */
     uint32_t fault_resets;      /* fault-reset attempts per drive while enabling (default 2) */
+    uint32_t boot_restarts;     /* script restarts per drive after a new boot-up during it (default 3);
+                                   one more boot-up fails the boot (docs/can.md, "Boot") */
 } wmr_cia402_timeouts;
 
 typedef struct wmr_cia402_drive {
@@ -87,6 +89,15 @@ typedef struct wmr_cia402_drive {
     uint32_t rated_torque_mnm;    /* read back from 0x6076 */
     uint8_t watchdog_objects;     /* 1: 0x1016:01 and 0x6007 are written and read back at boot */
     int16_t abort_connection;     /* 0x6007 written to the drive (CiA 402: 1 fault, 2 disable voltage, 3 quick stop) */
+    /* a new boot-up during the SDO script (docs/can.md, "Boot": how it is told from a 0x00 heartbeat) */
+    uint8_t heartbeat_written;    /* 1: this run of the script has had 0x1017 acknowledged */
+    uint8_t reboot_check_due;     /* 1: a 0x00 after 0x1017 was written: read 0x1017 back before going on */
+    uint8_t reboot_checking;      /* 1: the pending request is that read of 0x1017 */
+    uint8_t abandoned_valid;      /* 1: abandoned_* is a request of an abandoned run; its late reply is ignored */
+    uint16_t abandoned_index;
+    uint8_t abandoned_sub;
+    uint32_t boot_restarts;       /* script restarts after a boot-up in the middle of it */
+    uint32_t not_following_cycles; /* CST: consecutive Operation enabled cycles with statusword bit 12 clear */
 } wmr_cia402_drive;
 
 typedef struct wmr_cia402_master {
@@ -98,6 +109,13 @@ typedef struct wmr_cia402_master {
     int64_t heartbeat_timeout_ns;
     uint32_t tpdo_timeout_cycles;
     double rated_torque_nm;
+    uint32_t period_us;           /* the loop's period, 1e6 / [loop] rate_hz rounded: 0x1006 */
+    uint8_t ip_period_value;      /* 0x60C2:01 (CST): ip_period_value x 10^ip_period_index s = the period */
+    int8_t ip_period_index;       /* 0x60C2:02, -3 (ms) where the period is whole ms */
+    uint32_t follow_timeout_cycles; /* CST: bit 12 clear this many cycles in a row is NOT_FOLLOWING */
+    uint16_t boot_emcy_allow[3];  /* EMCY codes a boot lets pass; 0 = unused */
+    uint64_t emcy_warnings;       /* EMCY frames taken as warnings (logged, not faults) */
+    char emcy_warning_text[160];  /* the last of them, names node, code and error register */
     /* The master's own heartbeat (CiA 301 producer, 0x700 + master_node_id,
      * state operational), which each drive consumes (0x1016:01) so that it
      * stops by 0x6007 when the master dies or hangs (docs/can.md). */
@@ -123,6 +141,7 @@ typedef struct wmr_cia402_master {
 } wmr_cia402_master;
 
 /* Checks the drive configuration (node ids 1..127 and distinct, mode 4 or 10,
+ * [loop] rate_hz 1..1e6 (its period in whole us is written to 0x1006 and 0x60C2),
  * rated torque > 0 and finite, motor signs +-1, heartbeat settings, the
  * master's node id distinct from the drives', 0x6007 option 0..3) and
  * initialises *m in phase INIT. Returns 0, or -EINVAL with the reason in
@@ -197,8 +216,10 @@ typedef struct wmr_can_port_ops {
     void (*sleep_until)(void *ctx, int64_t t_ns); /* absolute, CLOCK_MONOTONIC */
     /* Called by start() once the node ids are known, to set receive filters. May be NULL. */
     int (*set_filter)(void *ctx, const uint32_t *ids, unsigned count);
-    /* A warning the operator must see (a drive without a watchdog on the
-     * master), given by every start(). May be NULL (then nobody is told). */
+    /* A warning the operator must see: a drive without a watchdog on the
+     * master, given by every start(); an EMCY taken as a warning (docs/can.md,
+     * "EMCY"), given once, by the call that took it in. May be NULL (then
+     * nobody is told; the EMCY warnings are still counted in the stats). */
     void (*warn)(void *ctx, const char *text);
 } wmr_can_port_ops;
 
@@ -208,6 +229,7 @@ typedef struct wmr_hal_cia402 {
     void *port_ctx;
     int64_t period_ns;
     wmr_hal_stats stats;
+    uint64_t emcy_warnings_told;  /* master.emcy_warnings already given to port->warn */
     int started;
 } wmr_hal_cia402;
 

@@ -37,6 +37,7 @@ extern "C" {
 #define WMR_HAL_FAULT_BUS_ERROR       0x0020u /* controller problem, missing ACK, ... */
 #define WMR_HAL_FAULT_NOT_ENABLED     0x0040u /* drive left Operation enabled */
 #define WMR_HAL_FAULT_IO              0x0080u /* socket error */
+#define WMR_HAL_FAULT_NOT_FOLLOWING   0x0100u /* CST: statusword bit 12 clear (target ignored) after enable */
 
 /* One cycle's feedback, index as the wheels (0 right, 1 left). */
 typedef struct wmr_hal_feedback {
@@ -63,6 +64,7 @@ typedef struct wmr_hal_stats {
     uint64_t rx_deadline_misses;          /* cycles whose TPDOs did not all arrive by the deadline */
     uint64_t error_frames;
     uint64_t unknown_frames;              /* frames that got past the filters but were not understood */
+    uint64_t emcy_warnings;               /* EMCY taken as warnings, not faults (docs/can.md, "EMCY") */
 } wmr_hal_stats;
 
 typedef struct wmr_hal_ops {
