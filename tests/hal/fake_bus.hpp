@@ -65,6 +65,8 @@ struct MiniDrive {
     unsigned sdo_replies = 0;      // since the last boot-up
     std::vector<wmr_can_frame> after_sdo_emcy; // sent after the SDO reply numbered by emcy_after_sdo
     unsigned emcy_after_sdo = 0;
+    int64_t readback_1006 = -1;     // >= 0: a read-back of 0x1006 answers this
+    bool bootup_until_started = false; // heartbeats say 0x00 until NMT start (python-canopen's LocalNode)
 
     // the statusword the drive reports: bit 12 set in CST Operation enabled while it follows
     uint16_t statusword() const
@@ -283,7 +285,7 @@ public:
                     r.size = 1;
                     r.value = sdo.subindex == 1 ? d->ip_value : d->ip_index;
                     break;
-                case 0x1006: r.value = d->cycle_us; break;
+                case 0x1006: r.value = d->readback_1006 >= 0 ? static_cast<uint32_t>(d->readback_1006) : d->cycle_us; break;
                 case 0x1017: r.size = 2; r.value = d->hb_ms; break;
                 default: r.value = 0; break;
                 }
@@ -323,7 +325,10 @@ public:
                 now_ns = d.next_hb_ns;
                 if (!d.mute_heartbeat) {
                     wmr_can_frame h;
-                    wmr_heartbeat_encode(&h, d.node, d.operational ? WMR_NMT_STATE_OPERATIONAL : WMR_NMT_STATE_PREOPERATIONAL);
+                    wmr_heartbeat_encode(&h, d.node,
+                                         d.operational            ? WMR_NMT_STATE_OPERATIONAL
+                                         : d.bootup_until_started ? WMR_NMT_STATE_BOOTUP
+                                                                  : WMR_NMT_STATE_PREOPERATIONAL);
                     emit(h);
                 }
                 d.next_hb_ns += static_cast<int64_t>(d.hb_ms) * 1000000LL;

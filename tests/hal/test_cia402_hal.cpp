@@ -202,3 +202,39 @@ TEST(Cia402Hal, DriveWithoutWatchdogIsWarnedAtEveryStart)
         r.port.hal.ops->stop(r.port.hal.ctx);
     }
 }
+
+// An EMCY taken as a warning (docs/can.md, "EMCY") is told once through the
+// port's warn, in the call that took it in, and counted in the stats.
+TEST(Cia402Hal, WarningEmcyIsToldOnceAndCounted)
+{
+    HalRig r;
+    wmr_emcy e{};
+    e.node_id = 2;
+    e.error_code = 0x4210; // temperature, a warning: error register 0
+    wmr_can_frame f;
+    wmr_emcy_encode(&f, &e);
+    r.port.bus.drive[1].emcy_after_sdo = 3;
+    r.port.bus.drive[1].after_sdo_emcy = {f};
+    ASSERT_EQ(r.start(), 0) << wmr_hal_cia402_error(&r.port.backend);
+    ASSERT_EQ(r.port.warnings.size(), 1u);
+    EXPECT_EQ(r.port.warnings[0], "node 2: EMCY 0x4210 (error register 0x00) during boot: a warning, not a fault");
+    wmr_hal_feedback fb{};
+    r.tick();
+    ASSERT_EQ(r.read(&fb), 2);
+    ASSERT_EQ(r.write(0.0, 0.0), 0);
+    e.node_id = 1;
+    e.error_code = 0xFF00;
+    wmr_emcy_encode(&f, &e);
+    r.port.bus.emit(f);
+    r.tick();
+    ASSERT_EQ(r.read(&fb), 2) << "a warning is not a fault";
+    ASSERT_EQ(r.write(0.0, 0.0), 0);
+    r.tick();
+    ASSERT_EQ(r.read(&fb), 2);
+    ASSERT_EQ(r.port.warnings.size(), 2u) << "each warning told once";
+    EXPECT_EQ(r.port.warnings[1], "node 1: EMCY 0xFF00 (error register 0x00) during operational: a warning, not a fault");
+    wmr_hal_stats st{};
+    r.port.hal.ops->get_stats(r.port.hal.ctx, &st);
+    EXPECT_EQ(st.emcy_warnings, 2u);
+    r.port.hal.ops->stop(r.port.hal.ctx);
+}

@@ -762,3 +762,293 @@ TEST(Cia402Master, WritesCandumpLogOfAFullRun)
     EXPECT_TRUE(f.good());
     EXPECT_GT(r.bus.log.size(), 150u);
 }
+
+// ---- the master checks that the drive does what it was told (docs/can.md, "Boot", "Faults") ----
+
+namespace {
+
+std::string text_of(const wmr_cia402_master &m) { return m.error_text; }
+
+bool sent(const FakeBus &bus, const std::string &line)
+{
+    for (const auto &t : bus.tx_text()) {
+        if (t == line) {
+            return true;
+        }
+    }
+    return false;
+}
+
+size_t count_sent(const FakeBus &bus, const std::string &line)
+{
+    size_t n = 0;
+    for (const auto &t : bus.tx_text()) {
+        n += t == line ? 1u : 0u;
+    }
+    return n;
+}
+
+wmr_can_frame emcy_frame(uint8_t node, uint16_t code, uint8_t reg)
+{
+    wmr_emcy e{};
+    e.node_id = node;
+    e.error_code = code;
+    e.error_register = reg;
+    wmr_can_frame f;
+    wmr_emcy_encode(&f, &e);
+    return f;
+}
+
+} // namespace
+
+TEST(Cia402Master, ModeDisplayMismatchFailsBootNamingNodeValueAndMode)
+{
+    Rig r;
+    r.bus.drive[1].mode_display = 0; // the drive took 0x6060 but runs in no mode
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_EQ(r.m.error, -EINVAL);
+    EXPECT_EQ(text_of(r.m), "node 2: 0x6061 modes of operation display is 0 after writing 0x6060 = 10 (cst)");
+    EXPECT_FALSE(sent(r.bus, "000#0101")) << "no NMT start after a failed boot";
+    EXPECT_FALSE(sent(r.bus, "000#0102"));
+}
+
+TEST(Cia402Master, ModeDisplayNegativeValueIsReadAsSigned)
+{
+    Rig r;
+    r.p.drive.mode = WMR_DRIVE_MODE_PROFILE_TORQUE;
+    r.bus.drive[0].mode_display = -2; // a manufacturer-specific mode
+    r.boot();
+    EXPECT_EQ(text_of(r.m), "node 1: 0x6061 modes of operation display is -2 after writing 0x6060 = 4 (pt)");
+}
+
+TEST(Cia402Master, InterpolationPeriodAndCyclePeriodFollowTheRate)
+{
+    struct Case {
+        double rate_hz;
+        uint32_t period_us;
+        unsigned value;
+        int index;
+    };
+    const Case cases[] = {
+        {1000.0, 1000u, 1u, -3}, {250.0, 4000u, 4u, -3}, {10.0, 100000u, 100u, -3}, {2000.0, 500u, 5u, -4},
+        {20000.0, 50u, 5u, -5},  {300.0, 3333u, 33u, -4}, // 3333 us: the nearest at the finest unit that fits
+    };
+    for (const auto &c : cases) {
+        Rig r;
+        r.p.loop.rate_hz = c.rate_hz;
+        ASSERT_EQ(r.init(), 0) << r.err;
+        EXPECT_EQ(r.m.period_us, c.period_us) << c.rate_hz;
+        EXPECT_EQ(r.m.ip_period_value, c.value) << c.rate_hz;
+        EXPECT_EQ(r.m.ip_period_index, c.index) << c.rate_hz;
+    }
+    Rig r;
+    r.p.loop.rate_hz = 250.0;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    EXPECT_TRUE(sent(r.bus, "601#2FC2600104000000"));
+    EXPECT_TRUE(sent(r.bus, "601#2FC26002FD000000"));
+    EXPECT_TRUE(sent(r.bus, "601#23061000A00F0000")); // 4000 us
+    EXPECT_EQ(r.bus.drive[0].cycle_us, 4000u);
+    EXPECT_EQ(r.bus.drive[1].ip_value, 4u);
+}
+
+TEST(Cia402Master, CyclePeriodReadBackMismatchFailsBoot)
+{
+    Rig r;
+    r.bus.drive[0].readback_1006 = 0; // a drive that does not keep 0x1006
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_EQ(text_of(r.m),
+              "node 1: 0x1006:00 communication cycle period [us] reads back 0x00000000 after writing 0x000003E8");
+}
+
+TEST(Cia402Master, ProfileTorqueWritesNoInterpolationPeriodAndHasNoBit12Check)
+{
+    Rig r;
+    r.p.drive.mode = WMR_DRIVE_MODE_PROFILE_TORQUE;
+    r.enable();
+    for (const auto &t : r.bus.tx_text()) {
+        EXPECT_EQ(t.find("C260"), std::string::npos) << t << ": 0x60C2 is for the cyclic synchronous modes";
+    }
+    EXPECT_TRUE(sent(r.bus, "601#23061000E8030000"));
+    EXPECT_EQ(r.fb.statusword[0] & 0x1000u, 0u); // pt: bit 12 is reserved (the fake drive leaves it clear)
+    for (int i = 0; i < 50; ++i) {
+        r.cycle();
+    }
+    EXPECT_EQ(r.m.phase, WMR_MASTER_OPERATIONAL) << r.m.error_text;
+    EXPECT_EQ(r.fb.fault_flags, 0u);
+}
+
+TEST(Cia402Master, Bit12ClearForNCyclesFaultsNMinus1DoesNot)
+{
+    Rig r;
+    r.enable();
+    ASSERT_EQ(r.m.follow_timeout_cycles, 10u);
+    r.bus.drive[1].follows = false;
+    for (int i = 0; i < 9; ++i) {
+        r.cycle();
+        ASSERT_EQ(r.fb.fault_flags, 0u) << "cycle " << i + 1;
+    }
+    r.bus.drive[1].follows = true; // 9 cycles, then it follows again: the count starts over
+    r.cycle();
+    r.bus.drive[1].follows = false;
+    for (int i = 0; i < 9; ++i) {
+        r.cycle();
+        ASSERT_EQ(r.fb.fault_flags, 0u) << "cycle " << i + 1 << " after the restart";
+    }
+    const size_t from = r.bus.master_tx.size();
+    r.cycle();
+    EXPECT_EQ(r.fb.fault_flags, WMR_HAL_FAULT_NOT_FOLLOWING);
+    EXPECT_EQ(r.fb.fault_drive_mask, 2u);
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAULT);
+    EXPECT_EQ(text_of(r.m),
+              "node 2: statusword 0x0237: bit 12 clear (target torque ignored) 10 cycles in CST (limit 10)");
+    // the same cycle's command quick-stops both drives with zero torque
+    EXPECT_EQ(r.bus.tx_text(from), (Lines{"080#", "201#02000000", "202#02000000"}));
+}
+
+TEST(Cia402Master, FollowTimeoutIsConfigured)
+{
+    Rig r;
+    r.p.drive.follow_timeout_cycles = 1;
+    r.enable();
+    r.bus.drive[0].follows = false;
+    r.cycle();
+    EXPECT_EQ(r.fb.fault_flags, WMR_HAL_FAULT_NOT_FOLLOWING);
+    Rig z;
+    z.p.drive.follow_timeout_cycles = 0;
+    EXPECT_EQ(z.init(), -EINVAL);
+    EXPECT_STREQ(z.err, "cia402: [drive] follow_timeout_cycles is 0, must be >= 1");
+}
+
+TEST(Cia402Master, WarningEmcyDuringBootIsCountedAndTheBootGoesOn)
+{
+    const uint8_t regs[] = {0x00, 0x80}; // no error bit; manufacturer-specific bit 7 alone
+    for (const uint8_t reg : regs) {
+        Rig r;
+        r.bus.drive[0].emcy_after_sdo = 4;
+        r.bus.drive[0].after_sdo_emcy = {emcy_frame(1, 0xFF01, reg)};
+        r.boot();
+        EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+        EXPECT_EQ(r.m.emcy_warnings, 1u);
+        char want[160];
+        std::snprintf(want, sizeof want,
+                      "node 1: EMCY 0xFF01 (error register 0x%02X) during boot: a warning, not a fault",
+                      static_cast<unsigned>(reg));
+        EXPECT_STREQ(r.m.emcy_warning_text, want);
+        EXPECT_EQ(r.m.error_text[0], '\0');
+    }
+}
+
+TEST(Cia402Master, ErrorEmcyDuringBootFailsUnlessItsCodeIsAllowed)
+{
+    Rig r;
+    r.bus.drive[1].emcy_after_sdo = 4;
+    r.bus.drive[1].after_sdo_emcy = {emcy_frame(2, 0x3220, 0x05)}; // undervoltage: generic + voltage
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_EQ(text_of(r.m), "node 2: EMCY 0x3220 (error register 0x05) during boot");
+    EXPECT_EQ(r.m.emcy_warnings, 0u);
+
+    Rig a;
+    a.p.drive.boot_emcy_allow[1] = 0x3220; // the DC link still charging at power-up
+    a.bus.drive[1].emcy_after_sdo = 4;
+    a.bus.drive[1].after_sdo_emcy = {emcy_frame(2, 0x3220, 0x05)};
+    a.boot();
+    EXPECT_EQ(a.m.phase, WMR_MASTER_ENABLING) << a.m.error_text;
+    EXPECT_EQ(a.m.emcy_warnings, 1u);
+    EXPECT_STREQ(a.m.emcy_warning_text,
+                 "node 2: EMCY 0x3220 (error register 0x05) during boot: a warning, not a fault");
+}
+
+TEST(Cia402Master, AfterEnableOnlyRegisterZeroIsAWarning)
+{
+    Rig r;
+    r.enable();
+    r.bus.emit(emcy_frame(1, 0xFF01, 0x00));
+    r.bus.emit(emcy_frame(1, 0x0000, 0x00)); // error reset: neither a warning nor a fault
+    r.cycle();
+    EXPECT_EQ(r.fb.fault_flags, 0u);
+    EXPECT_EQ(r.m.phase, WMR_MASTER_OPERATIONAL);
+    EXPECT_EQ(r.m.emcy_warnings, 1u);
+    EXPECT_STREQ(r.m.emcy_warning_text,
+                 "node 1: EMCY 0xFF01 (error register 0x00) during operational: a warning, not a fault");
+    EXPECT_EQ(r.fb.emcy_code[0], 0u);
+    r.bus.emit(emcy_frame(2, 0xFF02, 0x80)); // bit 7 alone while driving: a fault
+    r.cycle();
+    EXPECT_EQ(r.fb.fault_flags, WMR_HAL_FAULT_EMCY);
+    EXPECT_EQ(r.fb.emcy_code[1], 0xFF02u);
+    EXPECT_EQ(text_of(r.m), "node 2: EMCY 0xFF02 (error register 0x80)");
+}
+
+TEST(Cia402Master, BootUpBeforeTheHeartbeatIsWrittenRestartsTheScript)
+{
+    Rig r;
+    r.bus.drive[1].reboot_after_sdo = 4; // after 0x60C2:01 read back
+    r.bus.drive[1].reboots_left = 1;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    EXPECT_EQ(r.m.drive[1].boot_restarts, 1u);
+    EXPECT_EQ(r.m.drive[0].boot_restarts, 0u);
+    EXPECT_EQ(count_sent(r.bus, "602#4000100000000000"), 2u) << "node 2's script from the start again";
+    EXPECT_EQ(count_sent(r.bus, "601#4000100000000000"), 1u);
+    EXPECT_EQ(r.bus.drive[1].mode, 10) << "the rebooted drive is configured again";
+    EXPECT_EQ(r.bus.drive[1].hb_ms, 50u);
+}
+
+TEST(Cia402Master, BootUpAfterTheHeartbeatIsWrittenIsToldByReadingItBack)
+{
+    Rig r;
+    r.bus.drive[0].reboot_after_sdo = 20; // in the RPDO1 mapping: 0x1017 was written, then lost by the reset
+    r.bus.drive[0].reboots_left = 1;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    EXPECT_EQ(r.m.drive[0].boot_restarts, 1u);
+    EXPECT_EQ(count_sent(r.bus, "601#4017100000000000"), 1u) << "0x1017 read back once";
+    EXPECT_EQ(count_sent(r.bus, "601#4000100000000000"), 2u);
+    EXPECT_EQ(r.bus.drive[0].consumer_1016, 0x007F0032u);
+}
+
+TEST(Cia402Master, ADriveThatKeepsRebootingFailsAfterTheBoundedRestarts)
+{
+    Rig r;
+    r.bus.drive[0].reboot_after_sdo = 3;
+    r.bus.drive[0].reboots_left = 100;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_EQ(r.m.error, -ECONNRESET);
+    EXPECT_EQ(r.m.drive[0].boot_restarts, 3u);
+    EXPECT_EQ(text_of(r.m), "node 1: boot-up (0x701, 0x00) again during its SDO configuration at 0x60C2:01 after 3 "
+                            "restarts (limit 3)");
+    EXPECT_FALSE(sent(r.bus, "000#0101"));
+}
+
+// A node that reports 0x00 in its heartbeats until started (python-canopen's
+// LocalNode): its heartbeats during the script are not boot-ups.
+TEST(Cia402Master, ZeroHeartbeatsWhileRepliesComeAreNotBootUps)
+{
+    Rig r;
+    r.bus.drive[0].bootup_until_started = true;
+    r.bus.drive[1].bootup_until_started = true;
+    ASSERT_EQ(r.init(), 0);
+    ASSERT_EQ(wmr_cia402_master_boot(&r.m, 0), 0);
+    int heartbeats = 0;
+    for (int i = 0; i < 2000 && r.m.phase == WMR_MASTER_BOOT; ++i) {
+        if (r.bus.to_master.empty()) {
+            break;
+        }
+        const wmr_can_frame f = r.bus.to_master.front();
+        r.bus.to_master.pop_front();
+        wmr_cia402_master_on_frame(&r.m, &f, r.bus.now_ns, 0);
+        if (f.id == 0x581u || f.id == 0x582u) {
+            r.bus.advance_to(r.bus.now_ns + 7 * kMs); // slow replies: 0x00 heartbeats (50 ms) come in between
+        }
+        heartbeats += (f.id == 0x701u || f.id == 0x702u) ? 1 : 0;
+    }
+    EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    EXPECT_GT(heartbeats, 4);
+    EXPECT_EQ(r.m.drive[0].boot_restarts, 0u);
+    EXPECT_EQ(r.m.drive[1].boot_restarts, 0u);
+    EXPECT_GE(count_sent(r.bus, "601#4017100000000000"), 1u) << "each 0x00 after 0x1017 is checked by reading it";
+}

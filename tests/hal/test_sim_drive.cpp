@@ -510,3 +510,155 @@ TEST(SimDrive, DeadMasterQuickStopsBothDrivesAfterTheConsumerTime)
         EXPECT_EQ(e.data[2] & 0x10u, 0x10u);
     }
 }
+
+// ---- what the master checks the drive does (docs/can.md, "Boot") ----
+
+TEST(SimDrive, InterpolationAndCyclePeriodObjects)
+{
+    One o;
+    EXPECT_EQ(o.read(0x60C2, 0), 2u);
+    EXPECT_EQ(o.read(0x60C2, 1), 1u);
+    EXPECT_EQ(o.read(0x60C2, 2), 0xFDu); // -3: ms
+    EXPECT_EQ(o.write_abort(0x2F, 0x60C2, 1, 4), 0u);
+    EXPECT_EQ(o.write_abort(0x2F, 0x60C2, 2, 0xFC), 0u); // -4
+    EXPECT_EQ(o.read(0x60C2, 1), 4u);
+    EXPECT_EQ(o.read(0x60C2, 2), 0xFCu);
+    EXPECT_EQ(o.write_abort(0x2F, 0x60C2, 2, 64), 0x06090030u) << "CiA 402: index -128..63";
+    EXPECT_EQ(o.write_abort(0x2F, 0x60C2, 0, 2), 0x06010002u) << "sub 0 is read-only";
+    EXPECT_EQ(o.write_abort(0x2F, 0x60C2, 3, 2), 0x06090011u);
+    EXPECT_EQ(o.read(0x1006, 0), 0u);
+    EXPECT_EQ(o.write_abort(0x23, 0x1006, 0, 1000), 0u);
+    EXPECT_EQ(o.read(0x1006, 0), 1000u);
+    EXPECT_EQ(o.write_abort(0x2B, 0x1006, 0, 1000), 0x06070010u) << "u32: a 2-byte write is refused";
+    // 0x1006 is a communication object: reset communication clears it
+    CanFrame nmt;
+    nmt.id = 0;
+    nmt.dlc = 2;
+    nmt.data[0] = 0x82;
+    nmt.data[1] = 3;
+    o.out.clear();
+    o.d.on_frame(nmt, o.out);
+    EXPECT_EQ(o.read(0x1006, 0), 0u);
+    EXPECT_EQ(o.read(0x60C2, 1), 4u) << "0x60C2 is not (reset application is)";
+}
+
+TEST(SimDrive, ModeDisplayMirrorsTheModeAndBit12ShowsFollowing)
+{
+    One o;
+    EXPECT_EQ(o.write_abort(0x2F, 0x6060, 0, 10), 0u);
+    EXPECT_EQ(o.read(0x6061, 0), 10u);
+    EXPECT_EQ(o.write_abort(0x2B, 0x6071, 0, 500), 0u);
+    o.enable();
+    EXPECT_EQ(o.d.statusword(), 0x1237u);
+    EXPECT_GT(o.d.torque_nm(), 4.9);
+    o.d.set_following(false);
+    EXPECT_EQ(o.d.statusword(), 0x0237u) << "bit 12 clear: target torque ignored";
+    EXPECT_EQ(o.d.torque_nm(), 0.0);
+    EXPECT_EQ(o.write_abort(0x2F, 0x6060, 0, 4), 0u);
+    EXPECT_EQ(o.read(0x6061, 0), 4u);
+    EXPECT_EQ(o.d.statusword() & 0x1000u, 0u) << "pt: bit 12 is not the following bit";
+}
+
+namespace {
+
+// The master against simulated drives with boot-time injections on drive `i`.
+void boot_with(Sil &s, unsigned i, const wmr::sim::DriveSettings &inj)
+{
+    wmr::sim::DriveSettings ds = inj;
+    ds.node_id = s.p.drive.node_id[i];
+    ds.rated_torque_mnm = 10000;
+    ds.encoder_counts_per_rev = s.p.drive.encoder_counts_per_rev;
+    s.drives[i] = Cia402Drive(ds);
+    s.boot();
+}
+
+} // namespace
+
+TEST(SimDrive, RejectedModeFailsTheBootAndNoDriveIsEnabled)
+{
+    Sil s;
+    wmr::sim::DriveSettings inj;
+    inj.reject_mode = true;
+    inj.mode_display = 0;
+    boot_with(s, 0, inj);
+    EXPECT_EQ(s.m.phase, WMR_MASTER_FAILED);
+    EXPECT_STREQ(s.m.error_text, "node 1: 0x6061 modes of operation display is 0 after writing 0x6060 = 10 (cst)");
+    EXPECT_EQ(s.drives[0].nmt(), wmr::sim::NmtState::PreOperational);
+    EXPECT_EQ(s.drives[1].power(), PowerState::SwitchOnDisabled);
+}
+
+TEST(SimDrive, RebootDuringTheScriptRestartsItAndADriveThatKeepsRebootingFails)
+{
+    for (uint32_t k : {3u, 12u, 30u}) { // before and after 0x1017 is written, and in the watchdog steps
+        Sil s;
+        wmr::sim::DriveSettings inj;
+        inj.reboot_after_sdo = k;
+        inj.reboots = 1;
+        boot_with(s, 1, inj);
+        ASSERT_EQ(s.m.phase, WMR_MASTER_ENABLING) << "k=" << k << ": " << s.m.error_text;
+        EXPECT_EQ(s.drives[1].reboots_done(), 1u);
+        EXPECT_EQ(s.m.drive[1].boot_restarts, 1u);
+        EXPECT_EQ(s.drives[1].heartbeat_ms(), 50u) << "configured again after its reset";
+        EXPECT_EQ(s.drives[1].consumer_heartbeat(), 0x007F0032u);
+        for (int n = 0; n < 10; ++n) {
+            (void)s.cycle(1.0, 1.0);
+        }
+        EXPECT_EQ(s.m.phase, WMR_MASTER_OPERATIONAL) << s.m.error_text;
+        // the request in flight at the reset may be refused by the reset drive
+        // (a mapping write to a valid PDO): the master has given it up, ignores it
+        EXPECT_LE(s.drives[1].sdo_aborts(), 1u);
+    }
+    Sil s;
+    wmr::sim::DriveSettings inj;
+    inj.reboot_after_sdo = 5;
+    inj.reboots = 4;
+    boot_with(s, 0, inj);
+    EXPECT_EQ(s.m.phase, WMR_MASTER_FAILED);
+    EXPECT_EQ(s.m.error, -ECONNRESET);
+    EXPECT_NE(std::string(s.m.error_text).find("node 1: boot-up (0x701, 0x00) again during its SDO configuration"),
+              std::string::npos)
+        << s.m.error_text;
+}
+
+TEST(SimDrive, WarningEmcyBeforeEnableLetsTheBootGoOnAnErrorEmcyDoesNot)
+{
+    Sil s;
+    wmr::sim::DriveSettings inj;
+    inj.emcy_after_sdo = 6;
+    inj.boot_emcy_code = 0x4210;
+    inj.boot_emcy_register = 0x00;
+    boot_with(s, 1, inj);
+    ASSERT_EQ(s.m.phase, WMR_MASTER_ENABLING) << s.m.error_text;
+    EXPECT_EQ(s.m.emcy_warnings, 1u);
+    EXPECT_STREQ(s.m.emcy_warning_text, "node 2: EMCY 0x4210 (error register 0x00) during boot: a warning, not a fault");
+    Sil e;
+    inj.boot_emcy_register = 0x09; // generic + temperature: an error
+    boot_with(e, 1, inj);
+    EXPECT_EQ(e.m.phase, WMR_MASTER_FAILED);
+    EXPECT_STREQ(e.m.error_text, "node 2: EMCY 0x4210 (error register 0x09) during boot");
+}
+
+TEST(SimDrive, DriveNotFollowingIsAFaultAfterTheFollowTimeout)
+{
+    Sil s;
+    s.boot();
+    int n = 0;
+    while (s.m.phase == WMR_MASTER_ENABLING && n < 20) {
+        (void)s.cycle(0.0, 0.0);
+        ++n;
+    }
+    ASSERT_EQ(s.m.phase, WMR_MASTER_OPERATIONAL);
+    s.drives[0].set_following(false);
+    wmr_hal_feedback fb{};
+    int cycles = 0;
+    for (; cycles < 30 && fb.fault_flags == 0; ++cycles) {
+        fb = s.cycle(1.0, 1.0);
+    }
+    EXPECT_EQ(fb.fault_flags, WMR_HAL_FAULT_NOT_FOLLOWING);
+    EXPECT_EQ(fb.fault_drive_mask, 1u);
+    // the TPDO1 of the first cycle after the injection already has bit 12 clear
+    EXPECT_EQ(cycles, 10);
+    EXPECT_EQ(s.plant->applied_torque_nm(0), 0.0) << "the drive applied nothing";
+    (void)s.cycle(1.0, 1.0);
+    EXPECT_EQ(s.drives[1].power(), PowerState::QuickStopActive);
+}
