@@ -672,7 +672,16 @@ struct Server {
         }
         for (unsigned i = 0; i < drives.size(); ++i) {
             watchdog(i, rx_ns); // the frame's own time: a consumer that expired before it fires first
+            const uint32_t reboots = drives[i].reboots_done();
             drives[i].on_frame(f, out);
+            if (drives[i].reboots_done() != reboots) {
+                std::fprintf(stderr,
+                             "wmr-sim-drives: inject boot mono_ns=%lld drive=%u node=%u: reboot after SDO reply %u "
+                             "(%u of %u)\n",
+                             static_cast<long long>(mono_ns()), i, static_cast<unsigned>(drives[i].node_id()),
+                             static_cast<unsigned>(opt.boot[i].reboot_after_sdo),
+                             static_cast<unsigned>(drives[i].reboots_done()), static_cast<unsigned>(opt.boot[i].reboots));
+            }
         }
     }
 

@@ -171,6 +171,17 @@ TEST(DriveToolsCli, SimDrivesRefusesBadInjections)
     for (const char *v : {"0,0", "0,0,x", "0,0,0,", "nan,0,0", "1e999,0,0"}) {
         expect_refused(s, "--start-pose", v, "X,Y,THETA_DEG (three numbers: m, m, degrees)");
     }
+    expect_refused(s, "--no-follow", "0", "D:T (drive 0|1, plant time >= 0 s)");
+    for (const char *v : {"0", "2:0", "0:128", "0:x"}) {
+        expect_refused(s, "--reject-mode", v, "D:M (drive 0|1, mode -128..127 that 0x6061 reads)");
+    }
+    for (const char *v : {"0:0:4210", "0:1:0", "0:1:10000", "0:1:4210:100", "0:1"}) {
+        expect_refused(s, "--boot-emcy", v,
+                       "D:K:CODE[:REG] (drive 0|1, SDO reply 1..1000, CODE hex 1..FFFF, REG hex 0..FF)");
+    }
+    for (const char *v : {"0:0", "0:1001", "0:5:0", "0:5:101", "1"}) {
+        expect_refused(s, "--reboot-at-sdo", v, "D:K[:N] (drive 0|1, SDO reply 1..1000, N 1..100 reboots)");
+    }
 }
 
 TEST(DriveToolsCli, SimDrivesAcceptsGoodInjections)
@@ -179,7 +190,8 @@ TEST(DriveToolsCli, SimDrivesAcceptsGoodInjections)
                             "--iface vcan0 --config /nonexistent.ini --drop-tpdo 1:0.2:2 --dup-tpdo 0:1:3 "
                             "--delay-tpdo 0:1:2 --delay-tpdo 1:0.5:3:4 --encoder-jump 0:1:-500 --fault 1:0.3:3210 "
                             "--fault 0:0.2 --heartbeat-stop 1:0.3 --late-tpdo 0:1 --reverse-tpdo 0:1:2 "
-                            "--start-pose 0,-1.5,90");
+                            "--start-pose 0,-1.5,90 --no-follow 1:0 --reject-mode 0:-2 --boot-emcy 1:6:4210 "
+                            "--boot-emcy 0:2:FF00:80 --reboot-at-sdo 0:12 --reboot-at-sdo 1:3:4");
     EXPECT_EQ(2, r.status) << r.out;
     EXPECT_TRUE(has(r, "/nonexistent.ini: cannot open configuration")) << r.out;
 }
