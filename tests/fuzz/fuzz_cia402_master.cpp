@@ -102,7 +102,8 @@ int on_send(void *ctx, const wmr_can_frame *f) {
 // What a healthy drive (rec[0] bit 0: which one) answers to the master: its
 // boot-up after an NMT reset (rec[0] bit 1), else the reply to its last SDO
 // request. Uploads answer the value the master expects (device type 402,
-// rated torque of the configuration, the watchdog objects as written) unless rec[1] bit 0 asks for the
+// rated torque of the configuration, the watchdog objects, mode, periods and
+// heartbeat time as written) unless rec[1] bit 0 asks for the
 // record's own bytes.
 bool drive_answer(const std::uint8_t *rec, wmr_can_frame *out) {
     const unsigned i = rec[0] & 1u;
@@ -136,6 +137,15 @@ bool drive_answer(const std::uint8_t *rec, wmr_can_frame *out) {
                       g_bus.params.drive.master_heartbeat_timeout_ms;
         } else if (s.index == 0x6007) {
             r.value = static_cast<std::uint32_t>(g_bus.params.drive.abort_connection[i]);
+        } else if (s.index == 0x6061) {
+            r.value = static_cast<std::uint32_t>(g_bus.params.drive.mode);  // the mode it was told
+        } else if (s.index == 0x60C2) {
+            r.value = s.subindex == 1 ? g_bus.master->ip_period_value
+                                      : static_cast<std::uint8_t>(g_bus.master->ip_period_index);
+        } else if (s.index == 0x1006) {
+            r.value = g_bus.master->period_us;
+        } else if (s.index == 0x1017) {
+            r.value = g_bus.params.drive.heartbeat_ms;  // the reboot check: no reset
         } else {
             r.value = 0;
         }

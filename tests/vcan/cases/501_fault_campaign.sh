@@ -3,7 +3,9 @@
 # The fault-injection SIL campaign (issue 7, docs/faults.md): tools/fault-campaign
 # runs every row (delayed, dropped, duplicated and reordered TPDOs, a drive
 # fault, an encoder glitch, heartbeat loss, bus floods) against the simulated
-# drives in lock-step on vcan0 and prints the fault table. Fails when any row
+# drives in lock-step on vcan0 and prints the fault table; the boot rows: a
+# drive that rejects the mode, one that does not follow (bit 12), a warning EMCY
+# during the boot, a drive reboot during the SDO script. Fails when any row
 # misses its bound, commands torque after detection, or (rows that must not
 # trip) faults or tracks more than 1 mm off the no-fault baseline.
 source "$WMR_SOURCE_DIR/tests/vcan/lib.sh"
