@@ -193,7 +193,7 @@ int wmr_cia402_master_heartbeat(wmr_cia402_master *m, int64_t now_ns)
 
 /* 0x60C2 interpolation time period (CiA 402): value u8 x 10^index s = period_us.
  * Whole ms where it fits (index -3), else the coarsest exact unit, else the
- * nearest value at the finest unit that fits (docs/can.md, "Boot"). */
+ * nearest value at the finest unit that fits (docs/can.md, "The drive does what it was told"). */
 static void ip_period(uint32_t period_us, uint8_t *value, int8_t *index)
 {
     static const uint32_t unit_us[] = {1000u, 100u, 10u, 1u}; /* index -3 .. -6 */
@@ -523,17 +523,18 @@ static void abandon_pending(const wmr_cia402_master *m, wmr_cia402_drive *d)
 }
 
 /* A boot-up in the middle of the script: start it again, at most
- * timeouts.boot_restarts times (docs/can.md, "Boot"). */
+ * timeouts.boot_restarts times (docs/can.md, "The drive does what it was told"). */
 static void restart_script(wmr_cia402_master *m, wmr_cia402_drive *d, int64_t now_ns)
 {
     wmr_sdo s;
-    const int at = pending_request(m, d, &s);
     if (d->boot_restarts >= m->timeouts.boot_restarts) {
-        fail(m, -ECONNRESET,
-             "node %u: boot-up (0x%03X, 0x00) again during its SDO configuration%s 0x%04X:%02X after %u restarts "
-             "(limit %u)",
-             (unsigned)d->node_id, (unsigned)(WMR_COB_HEARTBEAT + d->node_id), at > 0 ? " at" : ", after",
-             (unsigned)s.index, (unsigned)s.subindex, (unsigned)d->boot_restarts,
+        char at[24] = "at its end";
+        if (pending_request(m, d, &s) > 0) {
+            set_text(at, sizeof at, "at 0x%04X:%02X", (unsigned)s.index, (unsigned)s.subindex);
+        }
+        fail(m, -ECONNRESET, "node %u: boot-up (0x%03X, 0x00) again during its SDO configuration %s after %u restarts "
+                             "(limit %u)",
+             (unsigned)d->node_id, (unsigned)(WMR_COB_HEARTBEAT + d->node_id), at, (unsigned)d->boot_restarts,
              (unsigned)m->timeouts.boot_restarts);
         return;
     }
@@ -667,7 +668,7 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
         }
     }
     if (d->sdo_step == STEP_HEARTBEAT) {
-        d->heartbeat_written = 1; /* from now on the drive's 0x00 may be a heartbeat (docs/can.md) */
+        d->heartbeat_written = 1; /* a 0x00 may now be a heartbeat (docs/can.md, "The drive does what it was told") */
     }
     d->sdo_pending = 0;
     d->sdo_tries = 0;
@@ -694,7 +695,7 @@ static void on_heartbeat(wmr_cia402_master *m, unsigned i, wmr_nmt_state st, int
     d->heartbeat_ns = now_ns;
     d->nmt_state = (uint8_t)st;
     if (m->phase == WMR_MASTER_BOOT) {
-        /* docs/can.md, "Boot": a 0x00 is a new boot-up when it follows another
+        /* docs/can.md, "The drive does what it was told": a 0x00 is a new boot-up when it follows another
          * state or comes before 0x1017 was written (no heartbeat yet); after
          * that it may be the heartbeat of a node that reports 0x00 until
          * started, and the read-back of 0x1017 decides */
@@ -722,7 +723,7 @@ static void on_heartbeat(wmr_cia402_master *m, unsigned i, wmr_nmt_state st, int
     }
 }
 
-/* docs/can.md, "EMCY": during boot a register without error bits (0x00, or
+/* docs/can.md, "The drive does what it was told": during boot a register without error bits (0x00, or
  * bit 7 manufacturer-specific alone) or a code of [drive] boot_emcy_allow_*
  * is a warning; from enabling on only register 0x00. */
 static int emcy_is_warning(const wmr_cia402_master *m, const wmr_emcy *e)
@@ -886,7 +887,7 @@ int wmr_cia402_master_cycle_complete(const wmr_cia402_master *m)
 
 /* CST (CiA 402 cyclic synchronous modes): statusword bit 12 is 1 while the
  * drive follows the command value, 0 while it ignores the target. Profile
- * torque defines no such bit (docs/can.md, "Faults"). */
+ * torque defines no such bit (docs/can.md, "The drive does what it was told"). */
 static void check_following(wmr_cia402_master *m, wmr_cia402_drive *d, uint8_t bit)
 {
     if (m->mode != WMR_DRIVE_MODE_CYCLIC_SYNC_TORQUE) {

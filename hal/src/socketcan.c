@@ -180,7 +180,7 @@ static int sc_set_filter(void *ctx, const uint32_t *ids, unsigned count)
 static void sc_warn(void *ctx, const char *text)
 {
     const socketcan_ctx *c = (const socketcan_ctx *)ctx;
-    (void)fprintf(stderr, "wmr-hal: WARNING: %s: %s (docs/can.md, \"Master heartbeat\")\n", c->ifname, text);
+    (void)fprintf(stderr, "wmr-hal: WARNING: %s: %s (docs/can.md)\n", c->ifname, text);
 }
 
 static const wmr_can_port_ops socketcan_port = {

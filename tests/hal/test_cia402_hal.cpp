@@ -203,7 +203,7 @@ TEST(Cia402Hal, DriveWithoutWatchdogIsWarnedAtEveryStart)
     }
 }
 
-// An EMCY taken as a warning (docs/can.md, "EMCY") is told once through the
+// An EMCY taken as a warning (docs/can.md, "The drive does what it was told") is told once through the
 // port's warn, in the call that took it in, and counted in the stats.
 TEST(Cia402Hal, WarningEmcyIsToldOnceAndCounted)
 {

@@ -763,7 +763,7 @@ TEST(Cia402Master, WritesCandumpLogOfAFullRun)
     EXPECT_GT(r.bus.log.size(), 150u);
 }
 
-// ---- the master checks that the drive does what it was told (docs/can.md, "Boot", "Faults") ----
+// ---- the master checks that the drive does what it was told (docs/can.md, "The drive does what it was told") ----
 
 namespace {
 

@@ -511,7 +511,7 @@ TEST(SimDrive, DeadMasterQuickStopsBothDrivesAfterTheConsumerTime)
     }
 }
 
-// ---- what the master checks the drive does (docs/can.md, "Boot") ----
+// ---- what the master checks the drive does (docs/can.md, "The drive does what it was told") ----
 
 TEST(SimDrive, InterpolationAndCyclePeriodObjects)
 {

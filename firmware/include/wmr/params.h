@@ -116,7 +116,7 @@ typedef struct wmr_drive {
     int32_t abort_connection[WMR_WHEELS]; /* 0x6007 of each drive: 0 none, 1 fault, 2 disable voltage, 3 quick stop */
     uint8_t watchdog_objects[WMR_WHEELS]; /* 1: the drive has 0x1016 and 0x6007 (written, read back);
                                              0: it lacks them, they are skipped with a warning at every start */
-    /* The master checks that the drive does what it was told (docs/can.md, "Boot", "Faults"). */
+    /* What the master checks of the drive (docs/can.md, "The drive does what it was told"). */
     uint16_t follow_timeout_cycles;  /* CST: statusword bit 12 clear this many consecutive cycles after enable -> fault */
     uint16_t boot_emcy_allow[3];     /* EMCY error codes a drive may send during boot without failing it; 0 = unused */
 } wmr_drive;

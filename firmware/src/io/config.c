@@ -94,7 +94,7 @@ static const key_def KEYS[] = {
      "0 none|1 fault|2 disable voltage|3 quick stop"},
     {"drive", "watchdog_objects_right", KEY_U8, P(drive.watchdog_objects[0]), 0, 1, "0|1"},
     {"drive", "watchdog_objects_left", KEY_U8, P(drive.watchdog_objects[1]), 0, 1, "0|1"},
-    /* docs/can.md, "Faults" and "Boot": statusword bit 12 in CST, EMCY codes a boot lets pass */
+    /* docs/can.md, "The drive does what it was told": statusword bit 12 in CST, EMCY codes a boot lets pass */
     {"drive", "follow_timeout_cycles", KEY_U16, P(drive.follow_timeout_cycles), 1, 1000, "cycles"},
     {"drive", "boot_emcy_allow_1", KEY_U16, P(drive.boot_emcy_allow[0]), 0, 65535, "EMCY code (0x...), 0 unused"},
     {"drive", "boot_emcy_allow_2", KEY_U16, P(drive.boot_emcy_allow[1]), 0, 65535, "EMCY code (0x...), 0 unused"},
@@ -182,7 +182,7 @@ void wmr_config_defaults(wmr_params *out)
     d->abort_connection[1] = 3;
     d->watchdog_objects[0] = 1;
     d->watchdog_objects[1] = 1;
-    d->follow_timeout_cycles = 10; /* docs/can.md, "Faults": 10 ms at 1 kHz */
+    d->follow_timeout_cycles = 10; /* docs/can.md, "The drive does what it was told": 10 ms at 1 kHz */
 
     out->loop.rate_hz = 1000.0;
     out->loop.rt_priority = 80;

@@ -10,7 +10,9 @@
  *
  * Boot (wmr_cia402_master_boot, then frames and wmr_cia402_master_poll):
  *   NMT reset communication to each node; wait for its boot-up (0x700 + id);
- *   SDO configuration (docs/can.md lists every transfer); NMT start.
+ *   SDO configuration (docs/can.md lists every transfer; the mode, 0x60C2 and
+ *   0x1006 are read back; a new boot-up in the middle restarts it, at most
+ *   timeouts.boot_restarts times); NMT start.
  * Cyclic (phases ENABLING .. STOPPING), every control period:
  *   wmr_cia402_master_sync()      sends SYNC (0x080)
  *   ... on_frame() with the TPDOs; cycle_complete() tells when all are in ...
@@ -19,8 +21,11 @@
  *   wmr_cia402_master_command()   sends each drive's RPDO1 (controlword from the
  *                                 power state machine, target torque)
  * Faults (drive Fault, EMCY, heartbeat or TPDO timeout, bus-off, a drive
- * leaving Operation enabled) latch: the master goes to WMR_MASTER_FAULT and
- * sends both drives Quick stop with zero torque until stopped.
+ * leaving Operation enabled, in CST a drive whose statusword bit 12 says it
+ * ignores the target) latch; an EMCY without error bits is a warning
+ * (emcy_warnings, emcy_warning_text; docs/can.md, "The drive does what it was
+ * told"). On a fault the master goes to WMR_MASTER_FAULT and sends both
+ * drives Quick stop with zero torque until stopped.
  */
 #ifndef WMR_CIA402_MASTER_H
 #define WMR_CIA402_MASTER_H
@@ -64,7 +69,7 @@ typedef struct wmr_cia402_timeouts {
     uint32_t stop_cycles;       /* stop request -> both disabled (default 100) */
     uint32_t fault_resets;      /* fault-reset attempts per drive while enabling (default 2) */
     uint32_t boot_restarts;     /* script restarts per drive after a new boot-up during it (default 3);
-                                   one more boot-up fails the boot (docs/can.md, "Boot") */
+                                   one more boot-up fails the boot (docs/can.md, "The drive does what it was told") */
 } wmr_cia402_timeouts;
 
 typedef struct wmr_cia402_drive {
@@ -89,7 +94,7 @@ typedef struct wmr_cia402_drive {
     uint32_t rated_torque_mnm;    /* read back from 0x6076 */
     uint8_t watchdog_objects;     /* 1: 0x1016:01 and 0x6007 are written and read back at boot */
     int16_t abort_connection;     /* 0x6007 written to the drive (CiA 402: 1 fault, 2 disable voltage, 3 quick stop) */
-    /* a new boot-up during the SDO script (docs/can.md, "Boot": how it is told from a 0x00 heartbeat) */
+    /* a boot-up during the SDO script (docs/can.md, "The drive does what it was told": vs a 0x00 heartbeat) */
     uint8_t heartbeat_written;    /* 1: this run of the script has had 0x1017 acknowledged */
     uint8_t reboot_check_due;     /* 1: a 0x00 after 0x1017 was written: read 0x1017 back before going on */
     uint8_t reboot_checking;      /* 1: the pending request is that read of 0x1017 */

@@ -64,7 +64,7 @@ typedef struct wmr_hal_stats {
     uint64_t rx_deadline_misses;          /* cycles whose TPDOs did not all arrive by the deadline */
     uint64_t error_frames;
     uint64_t unknown_frames;              /* frames that got past the filters but were not understood */
-    uint64_t emcy_warnings;               /* EMCY taken as warnings, not faults (docs/can.md, "EMCY") */
+    uint64_t emcy_warnings;               /* EMCY taken as warnings (docs/can.md, "The drive does what it was told") */
 } wmr_hal_stats;
 
 typedef struct wmr_hal_ops {
