@@ -344,3 +344,28 @@ TEST(Config, ShippedAndTestConfigsPass)
         EXPECT_EQ(0, wmr_config_load(path.c_str(), &p, err, sizeof err)) << err;
     }
 }
+
+// What the master checks of the drives (docs/can.md, "The drive does what it was told").
+TEST(Config, DriveCheckKeys)
+{
+    const Parsed def = parse("");
+    ASSERT_EQ(0, def.rc) << def.err;
+    EXPECT_EQ(def.params.drive.follow_timeout_cycles, 10u);
+    for (const uint16_t code : def.params.drive.boot_emcy_allow) {
+        EXPECT_EQ(code, 0u) << "no EMCY code is let through by default";
+    }
+    const Parsed ok = parse("[drive]\nfollow_timeout_cycles = 25\nboot_emcy_allow_1 = 0x3220\nboot_emcy_allow_3 = 0xFF01\n");
+    ASSERT_EQ(0, ok.rc) << ok.err;
+    EXPECT_EQ(ok.params.drive.follow_timeout_cycles, 25u);
+    EXPECT_EQ(ok.params.drive.boot_emcy_allow[0], 0x3220u);
+    EXPECT_EQ(ok.params.drive.boot_emcy_allow[1], 0u);
+    EXPECT_EQ(ok.params.drive.boot_emcy_allow[2], 0xFF01u);
+    const Parsed zero = parse("[drive]\nfollow_timeout_cycles = 0\n");
+    EXPECT_EQ(-EINVAL, zero.rc);
+    EXPECT_NE(zero.err.find("follow_timeout_cycles"), std::string::npos) << zero.err;
+    EXPECT_EQ(-EINVAL, parse("[drive]\nfollow_timeout_cycles = 1001\n").rc);
+    const Parsed big = parse("[drive]\nboot_emcy_allow_2 = 0x10000\n");
+    EXPECT_EQ(-EINVAL, big.rc);
+    EXPECT_NE(big.err.find("boot_emcy_allow_2"), std::string::npos) << big.err;
+    EXPECT_EQ(-EINVAL, parse("[drive]\nboot_emcy_allow_1 = 0x32zz\n").rc);
+}
