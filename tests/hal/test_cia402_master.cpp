@@ -23,6 +23,12 @@ namespace {
 const Lines kSdoNode1 = {
     "601#4000100000000000", // read 0x1000 device type
     "601#2F6060000A000000", // 0x6060 = 10 (cyclic synchronous torque)
+    "601#2FC2600101000000", // 0x60C2:01 interpolation time period value 1
+    "601#2FC26002FD000000", // 0x60C2:02 index -3: 1 x 10^-3 s
+    "601#40C2600100000000", //   read back
+    "601#40C2600200000000",
+    "601#23061000E8030000", // 0x1006 communication cycle period 1000 us
+    "601#4006100000000000", //   read back
     "601#2B17100032000000", // 0x1017 = 50 ms
     "601#2300140101020080", // RPDO1 COB-ID 0x201, disabled
     "601#2F00140201000000", // RPDO1 transmission type 1 (synchronous)
@@ -48,17 +54,21 @@ const Lines kSdoNode1 = {
     "601#4016100100000000", //   read back
     "601#2B07600003000000", // 0x6007 abort connection option: 3 = quick stop
     "601#4007600000000000", //   read back
+    "601#4061600000000000", // read 0x6061 modes of operation display: must be 10
     "601#4076600000000000", // read 0x6076 motor rated torque
 };
 
 const Lines kSdoNode2 = {
-    "602#4000100000000000", "602#2F6060000A000000", "602#2B17100032000000", "602#2300140102020080",
+    "602#4000100000000000", "602#2F6060000A000000", "602#2FC2600101000000", "602#2FC26002FD000000",
+    "602#40C2600100000000", "602#40C2600200000000", "602#23061000E8030000", "602#4006100000000000",
+    "602#2B17100032000000", "602#2300140102020080",
     "602#2F00140201000000", "602#2F00160000000000", "602#2300160110004060", "602#2300160210007160",
     "602#2F00160002000000", "602#2300140102020000", "602#2300180182010080", "602#2F00180201000000",
     "602#2F001A0000000000", "602#23001A0110004160", "602#23001A0220006460", "602#2F001A0002000000",
     "602#2300180182010000", "602#2301180182020080", "602#2F01180201000000", "602#2F011A0000000000",
     "602#23011A0120006C60", "602#2F011A0001000000", "602#2301180182020000", "602#2316100132007F00",
-    "602#4016100100000000", "602#2B07600003000000", "602#4007600000000000", "602#4076600000000000",
+    "602#4016100100000000", "602#2B07600003000000", "602#4007600000000000", "602#4061600000000000",
+    "602#4076600000000000",
 };
 
 constexpr int64_t kMs = 1000000;
@@ -162,7 +172,7 @@ TEST(Cia402Master, EnableWalksThePowerStateMachine)
         "080#", "201#0F009600", "202#0F001FFF", // Operation enabled: +150, -225 per mille
     };
     EXPECT_EQ(r.bus.tx_text(from), expect);
-    EXPECT_EQ(r.fb.statusword[0], 0x0237);
+    EXPECT_EQ(r.fb.statusword[0], 0x1237); // bit 12: the drive follows the command value (CST)
     EXPECT_EQ(r.fb.fault_flags, 0u);
 }
 
@@ -624,7 +634,7 @@ TEST(Cia402Master, DriveWithoutWatchdogObjectsIsSkippedWithAWarning)
                  "controller dies");
 }
 
-// Without the watchdog objects the step before the 0x6076 read is TPDO2's
+// Without the watchdog objects the step before the 0x6061 read is TPDO2's
 // 0x1801:01: a late reply to its retry is still recognised as such.
 TEST(Cia402Master, LateReplyBeforeSkippedStepsIsIgnored)
 {
@@ -637,19 +647,19 @@ TEST(Cia402Master, LateReplyBeforeSkippedStepsIsIgnored)
     for (int i = 0; i < 1000 && !r.bus.to_master.empty(); ++i) {
         const wmr_can_frame f = r.bus.to_master.front();
         r.bus.to_master.pop_front();
-        if (!held && f.id == 0x581u && r.m.drive[0].sdo_step == 22) {
+        if (!held && f.id == 0x581u && r.m.drive[0].sdo_step == 28) {
             late = f; // the reply to 0x1801:01 = 0x281, held back
             held = true;
             EXPECT_EQ(wmr_cia402_master_poll(&r.m, 501 * kMs), 0); // second try
             continue;
         }
         wmr_cia402_master_on_frame(&r.m, &f, held ? 502 * kMs : 0, 0);
-        if (held && r.m.drive[0].sdo_step == 27) {
-            break; // node 1 now reads 0x6076
+        if (held && r.m.drive[0].sdo_step == 33) {
+            break; // node 1 now reads 0x6061
         }
     }
     ASSERT_TRUE(held);
-    ASSERT_EQ(r.m.drive[0].sdo_step, 27) << r.m.error_text;
+    ASSERT_EQ(r.m.drive[0].sdo_step, 33) << r.m.error_text;
     const uint64_t unknown = r.m.unknown_frames;
     wmr_cia402_master_on_frame(&r.m, &late, 503 * kMs, 0);
     EXPECT_EQ(r.m.unknown_frames, unknown + 1);
@@ -751,4 +761,294 @@ TEST(Cia402Master, WritesCandumpLogOfAFullRun)
     f.close();
     EXPECT_TRUE(f.good());
     EXPECT_GT(r.bus.log.size(), 150u);
+}
+
+// ---- the master checks that the drive does what it was told (docs/can.md, "The drive does what it was told") ----
+
+namespace {
+
+std::string text_of(const wmr_cia402_master &m) { return m.error_text; }
+
+bool sent(const FakeBus &bus, const std::string &line)
+{
+    for (const auto &t : bus.tx_text()) {
+        if (t == line) {
+            return true;
+        }
+    }
+    return false;
+}
+
+size_t count_sent(const FakeBus &bus, const std::string &line)
+{
+    size_t n = 0;
+    for (const auto &t : bus.tx_text()) {
+        n += t == line ? 1u : 0u;
+    }
+    return n;
+}
+
+wmr_can_frame emcy_frame(uint8_t node, uint16_t code, uint8_t reg)
+{
+    wmr_emcy e{};
+    e.node_id = node;
+    e.error_code = code;
+    e.error_register = reg;
+    wmr_can_frame f;
+    wmr_emcy_encode(&f, &e);
+    return f;
+}
+
+} // namespace
+
+TEST(Cia402Master, ModeDisplayMismatchFailsBootNamingNodeValueAndMode)
+{
+    Rig r;
+    r.bus.drive[1].mode_display = 0; // the drive took 0x6060 but runs in no mode
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_EQ(r.m.error, -EINVAL);
+    EXPECT_EQ(text_of(r.m), "node 2: 0x6061 modes of operation display is 0 after writing 0x6060 = 10 (cst)");
+    EXPECT_FALSE(sent(r.bus, "000#0101")) << "no NMT start after a failed boot";
+    EXPECT_FALSE(sent(r.bus, "000#0102"));
+}
+
+TEST(Cia402Master, ModeDisplayNegativeValueIsReadAsSigned)
+{
+    Rig r;
+    r.p.drive.mode = WMR_DRIVE_MODE_PROFILE_TORQUE;
+    r.bus.drive[0].mode_display = -2; // a manufacturer-specific mode
+    r.boot();
+    EXPECT_EQ(text_of(r.m), "node 1: 0x6061 modes of operation display is -2 after writing 0x6060 = 4 (pt)");
+}
+
+TEST(Cia402Master, InterpolationPeriodAndCyclePeriodFollowTheRate)
+{
+    struct Case {
+        double rate_hz;
+        uint32_t period_us;
+        unsigned value;
+        int index;
+    };
+    const Case cases[] = {
+        {1000.0, 1000u, 1u, -3}, {250.0, 4000u, 4u, -3}, {10.0, 100000u, 100u, -3}, {2000.0, 500u, 5u, -4},
+        {20000.0, 50u, 5u, -5},  {300.0, 3333u, 33u, -4}, // 3333 us: the nearest at the finest unit that fits
+    };
+    for (const auto &c : cases) {
+        Rig r;
+        r.p.loop.rate_hz = c.rate_hz;
+        ASSERT_EQ(r.init(), 0) << r.err;
+        EXPECT_EQ(r.m.period_us, c.period_us) << c.rate_hz;
+        EXPECT_EQ(r.m.ip_period_value, c.value) << c.rate_hz;
+        EXPECT_EQ(r.m.ip_period_index, c.index) << c.rate_hz;
+    }
+    Rig r;
+    r.p.loop.rate_hz = 250.0;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    EXPECT_TRUE(sent(r.bus, "601#2FC2600104000000"));
+    EXPECT_TRUE(sent(r.bus, "601#2FC26002FD000000"));
+    EXPECT_TRUE(sent(r.bus, "601#23061000A00F0000")); // 4000 us
+    EXPECT_EQ(r.bus.drive[0].cycle_us, 4000u);
+    EXPECT_EQ(r.bus.drive[1].ip_value, 4u);
+}
+
+TEST(Cia402Master, CyclePeriodReadBackMismatchFailsBoot)
+{
+    Rig r;
+    r.bus.drive[0].readback_1006 = 0; // a drive that does not keep 0x1006
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_EQ(text_of(r.m),
+              "node 1: 0x1006:00 communication cycle period [us] reads back 0x00000000 after writing 0x000003E8");
+}
+
+TEST(Cia402Master, ProfileTorqueWritesNoInterpolationPeriodAndHasNoBit12Check)
+{
+    Rig r;
+    r.p.drive.mode = WMR_DRIVE_MODE_PROFILE_TORQUE;
+    r.enable();
+    for (const auto &t : r.bus.tx_text()) {
+        EXPECT_EQ(t.find("C260"), std::string::npos) << t << ": 0x60C2 is for the cyclic synchronous modes";
+    }
+    EXPECT_TRUE(sent(r.bus, "601#23061000E8030000"));
+    EXPECT_EQ(r.fb.statusword[0] & 0x1000u, 0u); // pt: bit 12 is reserved (the fake drive leaves it clear)
+    for (int i = 0; i < 50; ++i) {
+        r.cycle();
+    }
+    EXPECT_EQ(r.m.phase, WMR_MASTER_OPERATIONAL) << r.m.error_text;
+    EXPECT_EQ(r.fb.fault_flags, 0u);
+}
+
+TEST(Cia402Master, Bit12ClearForNCyclesFaultsNMinus1DoesNot)
+{
+    Rig r;
+    r.enable();
+    ASSERT_EQ(r.m.follow_timeout_cycles, 10u);
+    r.bus.drive[1].follows = false;
+    for (int i = 0; i < 9; ++i) {
+        r.cycle();
+        ASSERT_EQ(r.fb.fault_flags, 0u) << "cycle " << i + 1;
+    }
+    r.bus.drive[1].follows = true; // 9 cycles, then it follows again: the count starts over
+    r.cycle();
+    r.bus.drive[1].follows = false;
+    for (int i = 0; i < 9; ++i) {
+        r.cycle();
+        ASSERT_EQ(r.fb.fault_flags, 0u) << "cycle " << i + 1 << " after the restart";
+    }
+    const size_t from = r.bus.master_tx.size();
+    r.cycle();
+    EXPECT_EQ(r.fb.fault_flags, WMR_HAL_FAULT_NOT_FOLLOWING);
+    EXPECT_EQ(r.fb.fault_drive_mask, 2u);
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAULT);
+    EXPECT_EQ(text_of(r.m),
+              "node 2: statusword 0x0237: bit 12 clear (target torque ignored) 10 cycles in CST (limit 10)");
+    // the same cycle's command quick-stops both drives with zero torque
+    EXPECT_EQ(r.bus.tx_text(from), (Lines{"080#", "201#02000000", "202#02000000"}));
+}
+
+TEST(Cia402Master, FollowTimeoutIsConfigured)
+{
+    Rig r;
+    r.p.drive.follow_timeout_cycles = 1;
+    r.enable();
+    r.bus.drive[0].follows = false;
+    r.cycle();
+    EXPECT_EQ(r.fb.fault_flags, WMR_HAL_FAULT_NOT_FOLLOWING);
+    Rig z;
+    z.p.drive.follow_timeout_cycles = 0;
+    EXPECT_EQ(z.init(), -EINVAL);
+    EXPECT_STREQ(z.err, "cia402: [drive] follow_timeout_cycles is 0, must be >= 1");
+}
+
+TEST(Cia402Master, WarningEmcyDuringBootIsCountedAndTheBootGoesOn)
+{
+    const uint8_t regs[] = {0x00, 0x80}; // no error bit; manufacturer-specific bit 7 alone
+    for (const uint8_t reg : regs) {
+        Rig r;
+        r.bus.drive[0].emcy_after_sdo = 4;
+        r.bus.drive[0].after_sdo_emcy = {emcy_frame(1, 0xFF01, reg)};
+        r.boot();
+        EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+        EXPECT_EQ(r.m.emcy_warnings, 1u);
+        char want[160];
+        std::snprintf(want, sizeof want,
+                      "node 1: EMCY 0xFF01 (error register 0x%02X) during boot: a warning, not a fault",
+                      static_cast<unsigned>(reg));
+        EXPECT_STREQ(r.m.emcy_warning_text, want);
+        EXPECT_EQ(r.m.error_text[0], '\0');
+    }
+}
+
+TEST(Cia402Master, ErrorEmcyDuringBootFailsUnlessItsCodeIsAllowed)
+{
+    Rig r;
+    r.bus.drive[1].emcy_after_sdo = 4;
+    r.bus.drive[1].after_sdo_emcy = {emcy_frame(2, 0x3220, 0x05)}; // undervoltage: generic + voltage
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_EQ(text_of(r.m), "node 2: EMCY 0x3220 (error register 0x05) during boot");
+    EXPECT_EQ(r.m.emcy_warnings, 0u);
+
+    Rig a;
+    a.p.drive.boot_emcy_allow[1] = 0x3220; // the DC link still charging at power-up
+    a.bus.drive[1].emcy_after_sdo = 4;
+    a.bus.drive[1].after_sdo_emcy = {emcy_frame(2, 0x3220, 0x05)};
+    a.boot();
+    EXPECT_EQ(a.m.phase, WMR_MASTER_ENABLING) << a.m.error_text;
+    EXPECT_EQ(a.m.emcy_warnings, 1u);
+    EXPECT_STREQ(a.m.emcy_warning_text,
+                 "node 2: EMCY 0x3220 (error register 0x05) during boot: a warning, not a fault");
+}
+
+TEST(Cia402Master, AfterEnableOnlyRegisterZeroIsAWarning)
+{
+    Rig r;
+    r.enable();
+    r.bus.emit(emcy_frame(1, 0xFF01, 0x00));
+    r.bus.emit(emcy_frame(1, 0x0000, 0x00)); // error reset: neither a warning nor a fault
+    r.cycle();
+    EXPECT_EQ(r.fb.fault_flags, 0u);
+    EXPECT_EQ(r.m.phase, WMR_MASTER_OPERATIONAL);
+    EXPECT_EQ(r.m.emcy_warnings, 1u);
+    EXPECT_STREQ(r.m.emcy_warning_text,
+                 "node 1: EMCY 0xFF01 (error register 0x00) during operational: a warning, not a fault");
+    EXPECT_EQ(r.fb.emcy_code[0], 0u);
+    r.bus.emit(emcy_frame(2, 0xFF02, 0x80)); // bit 7 alone while driving: a fault
+    r.cycle();
+    EXPECT_EQ(r.fb.fault_flags, WMR_HAL_FAULT_EMCY);
+    EXPECT_EQ(r.fb.emcy_code[1], 0xFF02u);
+    EXPECT_EQ(text_of(r.m), "node 2: EMCY 0xFF02 (error register 0x80)");
+}
+
+TEST(Cia402Master, BootUpBeforeTheHeartbeatIsWrittenRestartsTheScript)
+{
+    Rig r;
+    r.bus.drive[1].reboot_after_sdo = 4; // after 0x60C2:01 read back
+    r.bus.drive[1].reboots_left = 1;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    EXPECT_EQ(r.m.drive[1].boot_restarts, 1u);
+    EXPECT_EQ(r.m.drive[0].boot_restarts, 0u);
+    EXPECT_EQ(count_sent(r.bus, "602#4000100000000000"), 2u) << "node 2's script from the start again";
+    EXPECT_EQ(count_sent(r.bus, "601#4000100000000000"), 1u);
+    EXPECT_EQ(r.bus.drive[1].mode, 10) << "the rebooted drive is configured again";
+    EXPECT_EQ(r.bus.drive[1].hb_ms, 50u);
+}
+
+TEST(Cia402Master, BootUpAfterTheHeartbeatIsWrittenIsToldByReadingItBack)
+{
+    Rig r;
+    r.bus.drive[0].reboot_after_sdo = 20; // in the RPDO1 mapping: 0x1017 was written, then lost by the reset
+    r.bus.drive[0].reboots_left = 1;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    EXPECT_EQ(r.m.drive[0].boot_restarts, 1u);
+    EXPECT_EQ(count_sent(r.bus, "601#4017100000000000"), 1u) << "0x1017 read back once";
+    EXPECT_EQ(count_sent(r.bus, "601#4000100000000000"), 2u);
+    EXPECT_EQ(r.bus.drive[0].consumer_1016, 0x007F0032u);
+}
+
+TEST(Cia402Master, ADriveThatKeepsRebootingFailsAfterTheBoundedRestarts)
+{
+    Rig r;
+    r.bus.drive[0].reboot_after_sdo = 3;
+    r.bus.drive[0].reboots_left = 100;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_EQ(r.m.error, -ECONNRESET);
+    EXPECT_EQ(r.m.drive[0].boot_restarts, 3u);
+    EXPECT_EQ(text_of(r.m), "node 1: boot-up (0x701, 0x00) again during its SDO configuration at 0x60C2:01 after 3 "
+                            "restarts (limit 3)");
+    EXPECT_FALSE(sent(r.bus, "000#0101"));
+}
+
+// A node that reports 0x00 in its heartbeats until started (python-canopen's
+// LocalNode): its heartbeats during the script are not boot-ups.
+TEST(Cia402Master, ZeroHeartbeatsWhileRepliesComeAreNotBootUps)
+{
+    Rig r;
+    r.bus.drive[0].bootup_until_started = true;
+    r.bus.drive[1].bootup_until_started = true;
+    ASSERT_EQ(r.init(), 0);
+    ASSERT_EQ(wmr_cia402_master_boot(&r.m, 0), 0);
+    int heartbeats = 0;
+    for (int i = 0; i < 2000 && r.m.phase == WMR_MASTER_BOOT; ++i) {
+        if (r.bus.to_master.empty()) {
+            break;
+        }
+        const wmr_can_frame f = r.bus.to_master.front();
+        r.bus.to_master.pop_front();
+        wmr_cia402_master_on_frame(&r.m, &f, r.bus.now_ns, 0);
+        if (f.id == 0x581u || f.id == 0x582u) {
+            r.bus.advance_to(r.bus.now_ns + 7 * kMs); // slow replies: 0x00 heartbeats (50 ms) come in between
+        }
+        heartbeats += (f.id == 0x701u || f.id == 0x702u) ? 1 : 0;
+    }
+    EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    EXPECT_GT(heartbeats, 4);
+    EXPECT_EQ(r.m.drive[0].boot_restarts, 0u);
+    EXPECT_EQ(r.m.drive[1].boot_restarts, 0u);
+    EXPECT_GE(count_sent(r.bus, "601#4017100000000000"), 1u) << "each 0x00 after 0x1017 is checked by reading it";
 }
