@@ -159,30 +159,36 @@ TEST(LateCycles, PersistentLatenessFaults)
 {
     Paper P;
     const wmr_step_config cfg = P.cfg(WMR_SCALING_ONLINE);
-    ASSERT_EQ(cfg.max_late_cycles, 10u);
+    ASSERT_EQ(cfg.max_late_stalls, 4u);
     ASSERT_DOUBLE_EQ(cfg.late_window_s, 1.0);
-    // max_late_cycles stalls of 5 ms, 2 cycles apart: within the budget
-    const LateRun burst = run_with_clock(cfg, [](uint64_t c, double n) {
-        return (c >= 1000 && c < 1020 && c % 2 == 0) ? 0.005 : n;
-    });
+    const double tol = cfg.max_cycle_gap_s;
+    ASSERT_DOUBLE_EQ(tol, 0.040);
+    // a burst of stalls of the whole tolerance (each weighs 1), one cycle apart:
+    // n of them leave a load of about n - 0.164 (n - 1) (it drains 4 per second
+    // of the 41 ms between their starts): 4 pass, the 5th faults
+    const auto stalls = [tol](uint64_t n) {
+        return [n, tol](uint64_t c, double nominal) {
+            return (c >= 1000 && c < 1000 + 2 * n && c % 2 == 0) ? tol : nominal;
+        };
+    };
+    const LateRun burst = run_with_clock(cfg, stalls(4));
     EXPECT_TRUE(burst.r.done);
     EXPECT_EQ(burst.r.fault, WMR_FAULT_NONE) << wmr_fault_name(burst.r.fault);
-    EXPECT_EQ(burst.out.late_cycles, 10u);
-    // one more in the burst: fault (the count drains by 10 per second: 0.7 in these 70 ms)
-    const LateRun more = run_with_clock(cfg, [](uint64_t c, double n) {
-        return (c >= 1000 && c <= 1020 && c % 2 == 0) ? 0.005 : n;
-    });
+    EXPECT_EQ(burst.out.late_cycles, 4u);
+    const LateRun more = run_with_clock(cfg, stalls(8));
     EXPECT_EQ(more.r.fault, WMR_FAULT_LATE_PERSISTENT) << wmr_fault_name(more.r.fault);
-    EXPECT_EQ(more.out.late_cycles, 11u);
-    EXPECT_EQ(more.r.cycles, 1021u);
-    // sustained: one late cycle (3 ms) every 50 cycles = 19 per second > 10 per second
-    const LateRun steady = run_with_clock(cfg, [](uint64_t c, double n) { return (c % 50 == 25) ? 0.003 : n; });
+    EXPECT_GT(more.out.late_load, 4.0);
+    EXPECT_EQ(more.out.late_cycles, 5u);
+    // sustained: a 20 ms stall (0.25 each) every 20 cycles, 25.6 per second: 6.4 > 4 per second
+    const LateRun steady = run_with_clock(cfg, [](uint64_t c, double n) { return (c % 20 == 10) ? 0.020 : n; });
     EXPECT_EQ(steady.r.fault, WMR_FAULT_LATE_PERSISTENT) << wmr_fault_name(steady.r.fault);
-    // while one every 300 cycles (3.3 per second) runs through
-    const LateRun sparse = run_with_clock(cfg, [](uint64_t c, double n) { return (c % 300 == 150) ? 0.003 : n; });
-    EXPECT_TRUE(sparse.r.done);
-    EXPECT_EQ(sparse.r.fault, WMR_FAULT_NONE) << wmr_fault_name(sparse.r.fault);
-    EXPECT_GT(sparse.out.late_cycles, 20u);
+    // while many small late cycles, as a loaded host gives them (5 ms every 10
+    // cycles, 71 per second, 0.016 each: 1.1 per second), run through: their drift is small
+    const LateRun small = run_with_clock(cfg, [](uint64_t c, double n) { return (c % 10 == 5) ? 0.005 : n; });
+    EXPECT_TRUE(small.r.done);
+    EXPECT_EQ(small.r.fault, WMR_FAULT_NONE) << wmr_fault_name(small.r.fault);
+    EXPECT_GT(small.out.late_cycles, 100u);
+    EXPECT_LT(std::hypot(small.r.true_pose[0], small.r.true_pose[1]), 0.01);
 }
 
 } // namespace

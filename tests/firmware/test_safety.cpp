@@ -107,8 +107,8 @@ TEST(Safety, DtBelowHalfNominalOrBeyondTheToleranceFaults)
         r.step(r.inputs(), f * r.dt);
         expect_safe(r.out, WMR_FAULT_DT_RANGE);
     }
-    // beyond max_cycle_gap_s (25 ms by default): a late cycle the robot cannot absorb
-    for (double f : {26.0, 100.0, 1e6}) {
+    // beyond max_cycle_gap_s (40 ms by default): a late cycle the robot cannot absorb
+    for (double f : {41.0, 100.0, 1e6}) {
         Rig r;
         r.run(1500);
         r.step(r.inputs(), f * r.dt);

@@ -45,8 +45,8 @@ inline std::string relaxed_config()
     while (std::getline(in, l)) {
         if (l.rfind("max_cycle_gap_s ", 0) == 0) {
             l = "max_cycle_gap_s = 1.0";
-        } else if (l.rfind("max_late_cycles ", 0) == 0) {
-            l = "max_late_cycles = 100000";
+        } else if (l.rfind("max_late_stalls ", 0) == 0) {
+            l = "max_late_stalls = 100000";
         }
         out << l << "\n";
     }

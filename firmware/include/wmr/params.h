@@ -132,8 +132,9 @@ typedef struct wmr_loop {
      * late: run with its measured dt and counted; beyond these bounds it is a fault */
     double max_cycle_gap_s;       /* largest tolerated interval between two cycles [s]
                                      (never below 2 periods); default 0.025 */
-    int32_t max_late_cycles;      /* at most this many late cycles per late_window_s */
-    double late_window_s;         /* window of max_late_cycles (leaky count) [s] */
+    int32_t max_late_stalls;      /* at most this many stalls of max_cycle_gap_s' drift per
+                                     late_window_s, a late cycle weighing (interval / max_cycle_gap_s)^2 */
+    double late_window_s;         /* window of max_late_stalls (leaky load) [s] */
 } wmr_loop;
 
 typedef struct wmr_params {

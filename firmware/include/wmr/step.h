@@ -11,8 +11,8 @@
  * One cycle does, in order:
  *   1. input checks (non-finite, dt range, encoder jump, drive fault) -> FAULT;
  *      a late cycle (dt_s above 2 periods) runs with its dt_s and is counted,
- *      up to the tolerance max_cycle_gap_s and max_late_cycles per
- *      late_window_s (docs/control.md, "Late cycles");
+ *      up to the tolerance max_cycle_gap_s and max_late_stalls worst-case
+ *      stalls' drift per late_window_s (docs/control.md, "Late cycles");
  *   2. dead-reckoning (Fig. 4): wrap-safe count deltas, FK (2-11), exact arc
  *      integration of the pose, wheel-speed estimates;
  *   3. the path parameter s, sdot, sddot advanced by the scaler (mode off /
@@ -88,8 +88,9 @@ typedef enum wmr_fault_code {
     WMR_FAULT_CYCLE_GAP = 9,       /* one cycle interval dt_s above the tolerance
                                       max(max_cycle_gap_s, 2 / rate_hz): later than the
                                       robot can absorb */
-    WMR_FAULT_LATE_PERSISTENT = 10, /* more late cycles (dt_s > 2 / rate_hz) than
-                                      max_late_cycles per late_window_s */
+    WMR_FAULT_LATE_PERSISTENT = 10, /* late cycles (dt_s > 2 / rate_hz) whose drift adds up
+                                      to more than max_late_stalls stalls of the tolerance
+                                      per late_window_s */
     WMR_FAULT_QUICK_STOP = 11,     /* WMR_CMD_QUICK_STOP: a stop asked for from outside (the
                                       program's terminating signals, docs/control.md) */
 } wmr_fault_code;
@@ -126,8 +127,9 @@ typedef struct wmr_step_config {
     double min_rate;               /* online: below this admissible progress rate -> INFEASIBLE */
     double feedback_filter_s;      /* online guard: time constant of the feedback-torque filters */
     double max_cycle_gap_s;        /* largest tolerated dt_s [s]; below 2 / rate_hz it is 2 / rate_hz */
-    uint32_t max_late_cycles;      /* late cycles (dt_s > 2 / rate_hz) allowed per late_window_s */
-    double late_window_s;          /* the window of max_late_cycles [s] (a leaky count) */
+    uint32_t max_late_stalls;      /* drift of late cycles allowed per late_window_s, in stalls
+                                      of the tolerance (each weighs (dt_s / tolerance)^2) */
+    double late_window_s;          /* the window of max_late_stalls [s] (a leaky load) */
 } wmr_step_config;
 
 /* One cycle's inputs, index as the wheels (0 right, 1 left). Counts are in
@@ -194,9 +196,10 @@ typedef struct wmr_step_outputs {
     uint32_t late_cycles;                 /* cycles since init with dt_s > 2 / rate_hz, run with
                                              their dt_s (a fault's cycle included) */
     double max_dt_s;                      /* largest finite dt_s since init [s] */
-    double late_load;                     /* leaky count of late cycles: +1 per late cycle, leaks
-                                             max_late_cycles per late_window_s; above
-                                             max_late_cycles -> FAULT LATE_PERSISTENT */
+    double late_load;                     /* leaky load of late cycles: + (dt_s / tolerance)^2 per
+                                             late cycle, leaks max_late_stalls per
+                                             late_window_s; above max_late_stalls -> FAULT
+                                             LATE_PERSISTENT */
     double dt_tolerance_s;                /* the largest dt_s that is not CYCLE_GAP [s] */
     /* cost */
     uint32_t plan_samples_visited;        /* plan samples this cycle touched: preview evaluations
@@ -220,7 +223,7 @@ typedef struct wmr_step_state {
     uint32_t saturation_count;
     uint32_t visited;                     /* plan samples touched in this cycle */
     double dt_tolerance_s;                /* max(max_cycle_gap_s, 2 dt_nominal_s) */
-    double late_leak_1_s;                 /* max_late_cycles / late_window_s */
+    double late_leak_1_s;                 /* max_late_stalls / late_window_s */
     uint32_t late_cycles;
     double max_dt_s;
     double late_load;                     /* leaky count of late cycles */
@@ -272,8 +275,9 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
  * 1/rate_hz; the measured interval for a late cycle: the counts moved for that
  * long). Below half a period: FAULT DT_RANGE; above 2 periods: a late cycle,
  * integrated with dt_s and counted (outputs late_cycles, max_dt_s); above
- * the tolerance max(max_cycle_gap_s, 2 periods): FAULT CYCLE_GAP; more late
- * cycles than max_late_cycles per late_window_s: FAULT LATE_PERSISTENT. A
+ * the tolerance max(max_cycle_gap_s, 2 periods): FAULT CYCLE_GAP; late cycles
+ * whose drift ((dt_s / tolerance)^2 each) adds up to more than max_late_stalls
+ * per late_window_s: FAULT LATE_PERSISTENT. A
  * late cycle visits the samples its dt_s passes. Never fails: bad input sends the state to FAULT with zero
  * torque and quick stop in this same cycle; state and outputs stay finite.
  * Visits only the plan samples the cycle passes (see Complexity; a RESET

@@ -234,8 +234,8 @@ static void write_json(const char *path, const wmr_cli_options *o, const wmr_ste
             (unsigned long long)rs->hal_read_errors);
     fprintf(f,
             "  \"late_cycles\": %u,\n  \"max_cycle_interval_s\": %.9g,\n  \"max_cycle_gap_s\": %.9g,\n"
-            "  \"max_late_cycles\": %u,\n  \"late_window_s\": %.9g,\n",
-            out->late_cycles, out->max_dt_s, out->dt_tolerance_s, cfg->max_late_cycles, cfg->late_window_s);
+            "  \"max_late_stalls\": %u,\n  \"late_window_s\": %.9g,\n",
+            out->late_cycles, out->max_dt_s, out->dt_tolerance_s, cfg->max_late_stalls, cfg->late_window_s);
     fprintf(f, "  \"wake_latency_ns\": {\"min\": %lld, \"mean\": %.1f, \"max\": %lld, \"histogram_us\": [",
             (long long)rs->wake.min_ns, lat_mean(&rs->wake), (long long)rs->wake.max_ns);
     for (unsigned b = 0; b < HIST_BINS; ++b) {
@@ -794,9 +794,11 @@ int main(int argc, char **argv)
                         1e3 * dt_s, 1e3 * out.dt_tolerance_s);
             } else if (out.fault_code == WMR_FAULT_LATE_PERSISTENT) {
                 fprintf(stderr,
-                        "wmr-controller: persistent lateness beyond the tolerance: %u late cycles, more "
-                        "than %u per %.3g s (loop.max_late_cycles per loop.late_window_s)\n",
-                        out.late_cycles, cfg.max_late_cycles, cfg.late_window_s);
+                        "wmr-controller: persistent lateness beyond the tolerance: %u late cycles whose "
+                        "drift adds up to %.2f stalls of %.3f ms, more than %u per %.3g s "
+                        "(loop.max_late_stalls per loop.late_window_s)\n",
+                        out.late_cycles, out.late_load, 1e3 * out.dt_tolerance_s, cfg.max_late_stalls,
+                        cfg.late_window_s);
             }
             exit_code = 1;
             rs.fault_cycle = c;
@@ -903,8 +905,8 @@ int main(int argc, char **argv)
            (unsigned long long)rs.cycles, (unsigned long long)rs.overruns, (unsigned long long)rs.skipped_periods,
            (unsigned long long)rs.hal_read_errors, (unsigned long long)rs.hal_write_errors);
     printf("late cycles: %u (interval above 2 periods, run with the measured dt), largest interval %.3f ms, "
-           "tolerance %.3f ms, at most %u per %.3g s\n",
-           out.late_cycles, 1e3 * out.max_dt_s, 1e3 * out.dt_tolerance_s, cfg.max_late_cycles, cfg.late_window_s);
+           "tolerance %.3f ms, drift of at most %u such stalls per %.3g s\n",
+           out.late_cycles, 1e3 * out.max_dt_s, 1e3 * out.dt_tolerance_s, cfg.max_late_stalls, cfg.late_window_s);
     if (out.run_state == WMR_RUN_FAULT) {
         printf("fault: %s at cycle %llu\n", wmr_fault_name(out.fault_code), (unsigned long long)rs.fault_log_cycle);
     }

@@ -85,8 +85,8 @@ void wmr_step_config_defaults(wmr_step_config *cfg, const wmr_params *params, co
     cfg->min_rate = params->control.min_rate;
     cfg->feedback_filter_s = params->control.feedback_filter_s;
     cfg->max_cycle_gap_s = params->loop.max_cycle_gap_s;
-    cfg->max_late_cycles =
-        (params->loop.max_late_cycles > 0) ? (uint32_t)params->loop.max_late_cycles : 0u;
+    cfg->max_late_stalls =
+        (params->loop.max_late_stalls > 0) ? (uint32_t)params->loop.max_late_stalls : 0u;
     cfg->late_window_s = params->loop.late_window_s;
 }
 
@@ -207,9 +207,9 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
     if (!(cfg->max_cycle_gap_s >= 0.0) || !isfinite(cfg->max_cycle_gap_s)) {
         return bad(err, err_len, "max_cycle_gap_s", cfg->max_cycle_gap_s, ">= 0 and finite");
     }
-    if (cfg->max_late_cycles < 1u || !(cfg->late_window_s > 0.0) || !isfinite(cfg->late_window_s)) {
+    if (cfg->max_late_stalls < 1u || !(cfg->late_window_s > 0.0) || !isfinite(cfg->late_window_s)) {
         return bad(err, err_len, "late_window_s", cfg->late_window_s,
-                   "> 0 and finite, with max_late_cycles >= 1");
+                   "> 0 and finite, with max_late_stalls >= 1");
     }
     if (cfg->mode == WMR_SCALING_TIME_OPTIMAL &&
         (plan->header.flags & WMR_PLAN_FLAG_HAS_OPTIMAL) == 0u) {
@@ -250,7 +250,7 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
     s.rad_per_count = TWO_PI / ((double)p->drive.encoder_counts_per_rev * p->robot.gear_ratio);
     s.dt_nominal_s = 1.0 / p->loop.rate_hz;
     s.dt_tolerance_s = fmax(cfg->max_cycle_gap_s, 2.0 * s.dt_nominal_s);
-    s.late_leak_1_s = (double)cfg->max_late_cycles / cfg->late_window_s;
+    s.late_leak_1_s = (double)cfg->max_late_stalls / cfg->late_window_s;
     double rate = eta;
     if (peak_v > 0.0) {
         rate = fmin(rate, p->control.max_speed_m_s / peak_v);
@@ -667,7 +667,8 @@ static void advance_profile(wmr_step_state *st, const wmr_step_config *cfg)
 /* The dt checks (docs/control.md, "Late cycles"): non-finite or shorter than
  * half a period is a broken clock; longer than 2 periods is a late cycle, run
  * with its dt and counted, up to the tolerance (CYCLE_GAP beyond it) and up to
- * max_late_cycles per late_window_s (a leaky count: LATE_PERSISTENT beyond).
+ * max_late_stalls worst-case stalls' drift per late_window_s (a leaky load, each
+ * late cycle weighted by its drift, (dt / tolerance)^2: LATE_PERSISTENT beyond).
  * Returns the dt the cycle integrates with, inside [dt_nominal / 2, tolerance]. */
 static double check_dt(wmr_step_state *st, const wmr_step_config *cfg, double dt_s)
 {
@@ -684,11 +685,12 @@ static double check_dt(wmr_step_state *st, const wmr_step_config *cfg, double dt
     const double dt = fmin(dt_s, hi);
     st->late_load = fmax(0.0, st->late_load - dt * st->late_leak_1_s);
     if (dt_s > 2.0 * st->dt_nominal_s) {
+        const double w = dt / hi; /* drift ~ dt^2: a stall of the tolerance weighs 1 */
         st->late_cycles++;
-        st->late_load += 1.0;
+        st->late_load += w * w;
         if (dt_s > hi) {
             enter_fault(st, WMR_FAULT_CYCLE_GAP);
-        } else if (st->late_load > (double)cfg->max_late_cycles) {
+        } else if (st->late_load > (double)cfg->max_late_stalls) {
             enter_fault(st, WMR_FAULT_LATE_PERSISTENT);
         }
     }

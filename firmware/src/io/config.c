@@ -106,7 +106,7 @@ static const key_def KEYS[] = {
     {"loop", "log_rate_hz", KEY_DOUBLE, P(loop.log_rate_hz), 0.1, 20000.0, "Hz"},
     {"loop", "status_rate_hz", KEY_DOUBLE, P(loop.status_rate_hz), 0.1, 1000.0, "Hz"},
     {"loop", "max_cycle_gap_s", KEY_DOUBLE, P(loop.max_cycle_gap_s), 0.0, 1.0, "s"},
-    {"loop", "max_late_cycles", KEY_I32, P(loop.max_late_cycles), 1, 100000, "cycles"},
+    {"loop", "max_late_stalls", KEY_I32, P(loop.max_late_stalls), 1, 100000, "stalls"},
     {"loop", "late_window_s", KEY_DOUBLE, P(loop.late_window_s), 0.001, 3600.0, "s"},
 };
 #define KEY_COUNT (sizeof KEYS / sizeof KEYS[0])
@@ -190,12 +190,14 @@ void wmr_config_defaults(wmr_params *out)
     out->loop.rt_priority = 80;
     out->loop.log_rate_hz = 100.0;
     out->loop.status_rate_hz = 10.0;
-    /* docs/control.md, "Late cycles": a 25 ms stall with the torque held moves the
-     * controlled point off by at most 2 a_max L^2 / 2 = 3.75 mm (0.75 % of
-     * max_tracking_error_m); 10 such within the PD's 1 s settling add up to
-     * 37.5 mm, whose feedback (2.3 N m) still fits the 3 N m feedback margin */
-    out->loop.max_cycle_gap_s = 0.025;
-    out->loop.max_late_cycles = 10;
+    /* docs/control.md, "Late cycles": 40 ms is the longest stall the drives'
+     * watchdog lets pass (consumer time 50 ms less a heartbeat period); with the
+     * torque held it moves the controlled point off by at most
+     * 2 a_max L^2 / 2 = 9.6 mm (1.9 % of max_tracking_error_m); 4 such within the
+     * PD's 1 s settling add up to 38 mm, whose feedback (2.3 N m) still fits
+     * the 3 N m feedback margin */
+    out->loop.max_cycle_gap_s = 0.040;
+    out->loop.max_late_stalls = 4;
     out->loop.late_window_s = 1.0;
 }
 
