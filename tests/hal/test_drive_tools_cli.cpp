@@ -10,29 +10,13 @@
 #include <string>
 #include <vector>
 
+#include "wmr_run_cmd.h"
+
 namespace {
 
-struct CmdResult {
-    int status;
-    std::string out; // stdout + stderr
-};
+using CmdResult = WmrCmdResult;
 
-CmdResult run(const char *exe, const std::string &args)
-{
-    const std::string cmd = std::string(exe) + " " + args + " 2>&1";
-    CmdResult r{-1, ""};
-    FILE *f = popen(cmd.c_str(), "r");
-    if (f == nullptr) {
-        return r;
-    }
-    char buf[512];
-    while (fgets(buf, sizeof buf, f) != nullptr) {
-        r.out += buf;
-    }
-    const int st = pclose(f);
-    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    return r;
-}
+CmdResult run(const char *exe, const std::string &args) { return wmr_run_cmd(std::string(exe) + " " + args); }
 
 bool has(const CmdResult &r, const std::string &s) { return r.out.find(s) != std::string::npos; }
 

@@ -24,30 +24,13 @@
 #include "wmr/plan.h"
 #include "wmr/plan_file.h"
 #include "wmr/planner/cli.hpp"
+#include "wmr_run_cmd.h"
 
 namespace {
 
-struct CmdResult {
-    int status;
-    std::string out; // stdout + stderr
-};
+using CmdResult = WmrCmdResult;
 
-CmdResult run(const std::string &args)
-{
-    const std::string cmd = std::string(WMR_PLAN_EXE) + " " + args + " 2>&1";
-    CmdResult r{-1, ""};
-    FILE *f = popen(cmd.c_str(), "r");
-    if (f == nullptr) {
-        return r;
-    }
-    char buf[512];
-    while (fgets(buf, sizeof buf, f) != nullptr) {
-        r.out += buf;
-    }
-    const int st = pclose(f);
-    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    return r;
-}
+CmdResult run(const std::string &args) { return wmr_run_cmd(std::string(WMR_PLAN_EXE) + " " + args); }
 
 std::string tmp(const char *name)
 {

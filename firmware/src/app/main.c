@@ -283,6 +283,19 @@ static int outputs_overwrite(const wmr_cli_options *o)
     return 0;
 }
 
+/* The backend's resources (the ideal HAL has none of its own). */
+static void destroy_hal(wmr_hal *hal, int is_ideal)
+{
+#ifdef WMR_HAVE_SOCKETCAN
+    if (!is_ideal) {
+        wmr_hal_socketcan_destroy(hal);
+    }
+#else
+    (void)hal;
+    (void)is_ideal;
+#endif
+}
+
 #ifdef WMR_HAVE_SOCKETCAN
 /* One controller per CAN interface (docs/deploy.md): the interface's lock
  * file, taken before the socket is opened. 0: locked (*fd holds it), or no
@@ -540,11 +553,7 @@ int main(int argc, char **argv)
     wmr_logger *logger = NULL;
     int log_lock_fd = -1; /* held to the end: docs/logging.md */
     if (!o.no_log && o.lcm_file[0] != '\0' && lock_log_file(o.lcm_url, o.lcm_file, &log_lock_fd) != 0) {
-#ifdef WMR_HAVE_SOCKETCAN
-        if (!is_ideal) {
-            wmr_hal_socketcan_destroy(&hal);
-        }
-#endif
+        destroy_hal(&hal, is_ideal);
         free(storage);
         return 2;
     }
@@ -552,11 +561,7 @@ int main(int argc, char **argv)
         if (wmr_logger_open(&logger, o.lcm_url, &params, err, sizeof err) != 0) {
             /* a log asked for and not written is a start-up error, not a run without a log */
             fprintf(stderr, "wmr-controller: %s: cannot log, not started (--no-log runs without a log)\n", err);
-#ifdef WMR_HAVE_SOCKETCAN
-            if (!is_ideal) {
-                wmr_hal_socketcan_destroy(&hal);
-            }
-#endif
+            destroy_hal(&hal, is_ideal);
             free(storage);
             return 2;
         } else {
@@ -604,11 +609,7 @@ int main(int argc, char **argv)
             (void)wmr_logger_close(logger);
         }
 #endif
-#ifdef WMR_HAVE_SOCKETCAN
-        if (!is_ideal) {
-            wmr_hal_socketcan_destroy(&hal);
-        }
-#endif
+        destroy_hal(&hal, is_ideal);
         free(storage);
         return 2;
     }
@@ -917,11 +918,7 @@ int main(int argc, char **argv)
     if (o.summary_json != NULL) {
         write_json(o.summary_json, &o, &cfg, &out, &rs, err_f, is_ideal ? &true_err : NULL, wall_s);
     }
-#ifdef WMR_HAVE_SOCKETCAN
-    if (!is_ideal) {
-        wmr_hal_socketcan_destroy(&hal);
-    }
-#endif
+    destroy_hal(&hal, is_ideal);
     free(storage);
 #ifdef WMR_HAVE_LOG
     if (log_lock_fd >= 0) {
