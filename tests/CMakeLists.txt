@@ -14,6 +14,19 @@ function(wmr_add_gtest name)
   set_tests_properties(${name} PROPERTIES LABELS "unit;${T_LABELS}")
 endfunction()
 
+# wmr_define_program(test MACRO target): defines MACRO in test as the command
+# that starts target through the shell: the program's path, behind the
+# emulator (qemu-user) in a cross-build; and builds target before test.
+function(wmr_define_program test macro target)
+  set(emu "")
+  if(CMAKE_CROSSCOMPILING_EMULATOR)
+    list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " emu)
+    string(APPEND emu " ")
+  endif()
+  target_compile_definitions(${test} PRIVATE ${macro}="${emu}$<TARGET_FILE:${target}>")
+  add_dependencies(${test} ${target})
+endfunction()
+
 file(GLOB WMR_TEST_DIRS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(dir ${WMR_TEST_DIRS})
   get_filename_component(_wmr_test_area ${dir} NAME)

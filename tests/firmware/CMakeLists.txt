@@ -45,12 +45,5 @@ endif()
 # (test_controller_cli.cpp).
 if(TARGET wmr-controller)
   wmr_add_gtest(test_controller_cli SOURCES test_controller_cli.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
-  # the test starts the program through the shell: under a cross-build (qemu-user) with the emulator
-  set(_wmr_emu "")
-  if(CMAKE_CROSSCOMPILING_EMULATOR)
-    list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " _wmr_emu)
-    string(APPEND _wmr_emu " ")
-  endif()
-  target_compile_definitions(test_controller_cli PRIVATE WMR_CONTROLLER_EXE="${_wmr_emu}$<TARGET_FILE:wmr-controller>")
-  add_dependencies(test_controller_cli wmr-controller)
+  wmr_define_program(test_controller_cli WMR_CONTROLLER_EXE wmr-controller)
 endif()

@@ -83,11 +83,5 @@ if(TARGET wmr-controller)
   # stopped by a signal (test_controller_stop.cpp): started through the shell,
   # under a cross-build (qemu-user) with the emulator
   wmr_add_gtest(test_controller_stop SOURCES test_controller_stop.cpp LIBS wmr_log wmr_lcmtypes_c LABELS lcm)
-  set(_wmr_emu "")
-  if(CMAKE_CROSSCOMPILING_EMULATOR)
-    list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " _wmr_emu)
-    string(APPEND _wmr_emu " ")
-  endif()
-  target_compile_definitions(test_controller_stop PRIVATE WMR_CONTROLLER_EXE="${_wmr_emu}$<TARGET_FILE:wmr-controller>")
-  add_dependencies(test_controller_stop wmr-controller)
+  wmr_define_program(test_controller_stop WMR_CONTROLLER_EXE wmr-controller)
 endif()
