@@ -1,6 +1,6 @@
 # tests/firmware: the step function and the loop program (issue 3).
 set(WMR_FW_TEST_LIBS wmr_hal_ideal wmr_io wmr_core)
-wmr_add_gtest(test_step_odometry SOURCES test_odometry.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
+wmr_add_gtest(test_odometry SOURCES test_odometry.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
 wmr_add_gtest(test_step_pd SOURCES test_pd.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
 wmr_add_gtest(test_step_scaler SOURCES test_scaler.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
 wmr_add_gtest(test_step_safety SOURCES test_safety.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)

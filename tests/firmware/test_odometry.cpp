@@ -1,7 +1,10 @@
-// Dead-reckoning (Fig. 4) through the public step API: straight lines, arcs,
-// turns on the spot, encoder wrap-around, and the velocity sources.
+// Dead-reckoning (Fig. 4) as its own unit, without a plan (wmr/odometry.h):
+// straight lines, arcs, turns on the spot, encoder wrap-around, the velocity
+// sources and the jump and velocity checks. The step's use of it (its faults)
+// is in test_safety.cpp; one test here runs it through the step as well.
 #include <gtest/gtest.h>
 
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <random>
@@ -11,6 +14,7 @@
 
 extern "C" {
 #include "wmr/kinematics.h"
+#include "wmr/odometry.h"
 }
 
 namespace {
@@ -19,10 +23,9 @@ constexpr double kTwoPi = 6.283185307179586;
 
 struct Odo {
     wmr_params p = default_params();
-    SynthPlan sp;
-    wmr_step_config cfg{};
-    wmr_step_state st{};
-    wmr_step_outputs out{};
+    wmr_odometry_config cfg{};
+    wmr_odometry od{};
+    wmr_odometry_fault last = WMR_ODOMETRY_OK;
     double dt = 1e-3;
     double counts_per_wheel_rad = 0.0;
     // Motor counts kept as exact doubles, reported rounded and wrapped.
@@ -31,24 +34,19 @@ struct Odo {
 
     Odo()
     {
-        wmr_synth_spec spec{};
-        spec.kind = WMR_SYNTH_LINE;
-        spec.length_m = 1.0;
-        spec.duration_s = 10.0;
-        spec.accel_time_s = 1.0;
-        spec.sample_count = 101;
-        EXPECT_TRUE(sp.build(p, spec));
-        wmr_step_config_defaults(&cfg, &p, &sp.plan);
-        char err[256];
-        EXPECT_EQ(wmr_step_init(&st, &cfg, err, sizeof err), 0) << err;
         counts_per_wheel_rad = p.drive.encoder_counts_per_rev * p.robot.gear_ratio / kTwoPi;
+        cfg.wheel_radius_m = p.robot.wheel_radius_m;
+        cfg.half_width_m = p.robot.half_width_m;
+        cfg.rad_per_count = 1.0 / counts_per_wheel_rad;
+        cfg.max_wheel_speed_rad_s = 20.0;
+        const double zero[3] = {0, 0, 0};
+        EXPECT_EQ(wmr_odometry_init(&od, zero), 0);
     }
 
-    // One cycle with both wheels turning at the given wheel speeds.
-    void cycle(double w0_rad_s, double w1_rad_s, bool drive_velocity = true, uint8_t fresh = 3)
+    wmr_odometry_input input(double w0_rad_s, double w1_rad_s, bool drive_velocity, uint8_t fresh)
     {
         const double w[2] = {w0_rad_s, w1_rad_s};
-        wmr_step_inputs in{};
+        wmr_odometry_input in{};
         for (int i = 0; i < 2; ++i) {
             motor_counts[i] += w[i] * dt * counts_per_wheel_rad;
             const int64_t c = static_cast<int64_t>(std::floor(motor_counts[i])) + offset[i];
@@ -57,7 +55,14 @@ struct Odo {
         }
         in.velocity_valid = drive_velocity ? 1 : 0;
         in.fresh_mask = fresh;
-        wmr_step(&st, &cfg, &in, dt, &out);
+        return in;
+    }
+
+    // One update with both wheels turning at the given wheel speeds.
+    void cycle(double w0_rad_s, double w1_rad_s, bool drive_velocity = true, uint8_t fresh = 3)
+    {
+        const wmr_odometry_input in = input(w0_rad_s, w1_rad_s, drive_velocity, fresh);
+        last = wmr_odometry_update(&od, &cfg, &in, dt);
     }
 };
 
@@ -72,12 +77,11 @@ TEST(Odometry, StraightLine)
         o.cycle(w, w);
     }
     const double d = 0.18 * w * 3.0;
-    EXPECT_NEAR(o.out.est_pose_f[0], 0.0, 1e-9);
-    EXPECT_NEAR(o.out.est_pose_f[1], d, 2 * kCountM);
-    EXPECT_NEAR(o.out.est_pose_f[2], 0.0, 1e-9);
-    EXPECT_NEAR(o.out.est_v_m_s, 0.18 * w, 1e-3);
-    EXPECT_EQ(o.out.velocity_source, WMR_VEL_DRIVE);
-    EXPECT_EQ(o.out.run_state, WMR_RUN_IDLE); // odometry runs before START
+    EXPECT_NEAR(o.od.pose[0], 0.0, 1e-9);
+    EXPECT_NEAR(o.od.pose[1], d, 2 * kCountM);
+    EXPECT_NEAR(o.od.pose[2], 0.0, 1e-9);
+    EXPECT_NEAR(o.od.v_m_s, 0.18 * w, 1e-3);
+    EXPECT_EQ(o.od.vel_source, WMR_VEL_DRIVE);
 }
 
 TEST(Odometry, ArcMatchesCircle)
@@ -94,16 +98,16 @@ TEST(Odometry, ArcMatchesCircle)
     const double th = wz * T, rad = v / wz;
     // centre of the circle at (-rad, 0) for a left turn from theta = 0 heading +y
     const double x = -rad + rad * std::cos(th), y = rad * std::sin(th);
-    EXPECT_NEAR(o.out.est_pose_f[2], th, 1e-4);
-    EXPECT_NEAR(o.out.est_pose_f[0], x, 1e-4);
-    EXPECT_NEAR(o.out.est_pose_f[1], y, 1e-4);
-    EXPECT_NEAR(o.out.est_w_rad_s, wz, 1e-3);
+    EXPECT_NEAR(o.od.pose[2], th, 1e-4);
+    EXPECT_NEAR(o.od.pose[0], x, 1e-4);
+    EXPECT_NEAR(o.od.pose[1], y, 1e-4);
+    EXPECT_NEAR(o.od.w_rad_s, wz, 1e-3);
     // the same as H1's exact arc integration of the same increments
     const double zero[3] = {0, 0, 0};
     double pose[3];
     wmr_kin_integrate_arc(zero, v * T, th, pose);
-    EXPECT_NEAR(o.out.est_pose_f[0], pose[0], 1e-4);
-    EXPECT_NEAR(o.out.est_pose_f[1], pose[1], 1e-4);
+    EXPECT_NEAR(o.od.pose[0], pose[0], 1e-4);
+    EXPECT_NEAR(o.od.pose[1], pose[1], 1e-4);
 }
 
 TEST(Odometry, TurnOnTheSpot)
@@ -115,11 +119,11 @@ TEST(Odometry, TurnOnTheSpot)
         o.cycle(w, -w);
     }
     const double th = 0.18 * w / 0.8 * 4.0; // (2-11): R (w1 - w2) / (2 l_a)
-    EXPECT_NEAR(o.out.est_pose_f[2], th, 1e-4);
+    EXPECT_NEAR(o.od.pose[2], th, 1e-4);
     // the centre may wander by the quantisation of one count on either wheel
-    EXPECT_NEAR(o.out.est_pose_f[0], 0.0, kCountM);
-    EXPECT_NEAR(o.out.est_pose_f[1], 0.0, kCountM);
-    EXPECT_NEAR(o.out.est_v_m_s, 0.0, 1e-6);
+    EXPECT_NEAR(o.od.pose[0], 0.0, kCountM);
+    EXPECT_NEAR(o.od.pose[1], 0.0, kCountM);
+    EXPECT_NEAR(o.od.v_m_s, 0.0, 1e-6);
 }
 
 TEST(Odometry, EncoderWrapAroundChangesNothing)
@@ -134,11 +138,11 @@ TEST(Odometry, EncoderWrapAroundChangesNothing)
         b.cycle(3.0, -1.0);
     }
     for (int i = 0; i < 3; ++i) {
-        EXPECT_DOUBLE_EQ(a.out.est_pose_f[i], b.out.est_pose_f[i]) << i;
+        EXPECT_DOUBLE_EQ(a.od.pose[i], b.od.pose[i]) << i;
     }
-    EXPECT_EQ(a.out.wheel_counts[0], b.out.wheel_counts[0]);
-    EXPECT_EQ(b.out.fault_code, WMR_FAULT_NONE);
-    EXPECT_GT(b.out.wheel_counts[0], 2000); // it did cross the wrap
+    EXPECT_EQ(a.od.wheel_counts[0], b.od.wheel_counts[0]);
+    EXPECT_EQ(b.last, WMR_ODOMETRY_OK);
+    EXPECT_GT(b.od.wheel_counts[0], 2000); // it did cross the wrap
 }
 
 TEST(Odometry, VelocityFromDifferencesAndPrediction)
@@ -148,19 +152,19 @@ TEST(Odometry, VelocityFromDifferencesAndPrediction)
     for (int k = 0; k < 100; ++k) {
         o.cycle(2.0, 2.0, false);
     }
-    EXPECT_EQ(o.out.velocity_source, WMR_VEL_DIFFERENCE);
-    EXPECT_NEAR(o.out.wheel_speed_rad_s[0], 2.0, 0.2); // one count per cycle of quantisation
+    EXPECT_EQ(o.od.vel_source, WMR_VEL_DIFFERENCE);
+    EXPECT_NEAR(o.od.wheel_speed_rad_s[0], 2.0, 0.2); // one count per cycle of quantisation
     // drive 1's data missing for 5 cycles: predicted, then corrected
-    const double y_before = o.out.est_pose_f[1];
+    const double y_before = o.od.pose[1];
     for (int k = 0; k < 5; ++k) {
         o.cycle(2.0, 2.0, false, 1);
-        EXPECT_EQ(o.out.velocity_source, WMR_VEL_PREDICTED);
+        EXPECT_EQ(o.od.vel_source, WMR_VEL_PREDICTED);
     }
     for (int k = 0; k < 5; ++k) {
         o.cycle(2.0, 2.0, false);
     }
-    EXPECT_NEAR(o.out.est_pose_f[1] - y_before, 0.18 * 2.0 * 10 * 1e-3, 3 * kCountM);
-    EXPECT_NEAR(o.out.est_pose_f[2], 0.0, 1e-4);
+    EXPECT_NEAR(o.od.pose[1] - y_before, 0.18 * 2.0 * 10 * 1e-3, 3 * kCountM);
+    EXPECT_NEAR(o.od.pose[2], 0.0, 1e-4);
 }
 
 TEST(Odometry, RandomWheelSpeedsMatchReferenceIntegration)
@@ -182,9 +186,104 @@ TEST(Odometry, RandomWheelSpeedsMatchReferenceIntegration)
             pose[i] = next[i];
         }
     }
-    EXPECT_NEAR(o.out.est_pose_f[0], pose[0], 2e-4);
-    EXPECT_NEAR(o.out.est_pose_f[1], pose[1], 2e-4);
-    EXPECT_NEAR(o.out.est_pose_f[2], pose[2], 2e-4);
+    EXPECT_NEAR(o.od.pose[0], pose[0], 2e-4);
+    EXPECT_NEAR(o.od.pose[1], pose[1], 2e-4);
+    EXPECT_NEAR(o.od.pose[2], pose[2], 2e-4);
+}
+
+TEST(Odometry, FirstUpdateOnlyAnchorsTheCounts)
+{
+    Odo o;
+    o.offset[0] = 123456; // whatever the drives' counts are at boot
+    o.offset[1] = -98765;
+    o.cycle(0, 0, true, 1); // only wheel 0: not yet anchored
+    EXPECT_EQ(o.od.have_counts, 0);
+    EXPECT_EQ(o.od.vel_source, WMR_VEL_NONE);
+    o.cycle(0, 0);
+    EXPECT_EQ(o.od.have_counts, 1);
+    EXPECT_EQ(o.od.pose[1], 0.0);
+    o.cycle(2.0, 2.0);
+    EXPECT_GT(o.od.pose[1], 0.0);
+    EXPECT_LT(o.od.pose[1], 0.18 * 2.0 * 2e-3); // one update's travel, not the boot offset
+}
+
+TEST(Odometry, EncoderJumpIsReportedAndNotIntegrated)
+{
+    Odo o;
+    o.cycle(0, 0);
+    o.cycle(1.0, 1.0);
+    const double y = o.od.pose[1];
+    const int64_t counts = o.od.wheel_counts[0];
+    o.offset[0] += 100000; // no wheel turns this far in 1 ms at 20 rad/s (about 21 counts)
+    o.cycle(1.0, 1.0);
+    EXPECT_EQ(o.last, WMR_ODOMETRY_ENCODER_JUMP);
+    EXPECT_EQ(o.od.wheel_counts[0], counts);
+    EXPECT_LT(std::fabs(o.od.pose[1] - y), 0.18 * 1.0 * 2e-3); // at most the other wheel's half
+    o.cycle(1.0, 1.0); // from the new count on, it integrates again
+    EXPECT_EQ(o.last, WMR_ODOMETRY_OK);
+}
+
+TEST(Odometry, MeasuredVelocityBeyondTheLimitIsReportedAndNotUsed)
+{
+    Odo o;
+    o.cycle(0, 0);
+    o.cycle(1.0, 1.0);
+    wmr_odometry_input in = o.input(1.0, 1.0, true, 3);
+    in.velocity_counts_s[1] = static_cast<int32_t>(std::lround(25.0 * o.counts_per_wheel_rad));
+    EXPECT_EQ(wmr_odometry_update(&o.od, &o.cfg, &in, o.dt), WMR_ODOMETRY_VELOCITY_RANGE);
+    EXPECT_NEAR(o.od.wheel_speed_rad_s[1], 1.0, 1e-3); // the last good speed is kept
+}
+
+TEST(Odometry, SetPoseMovesThePoseOnlyAndRefusesNonFinite)
+{
+    Odo o;
+    o.cycle(0, 0);
+    const double at[3] = {1.0, -2.0, 0.5};
+    EXPECT_EQ(wmr_odometry_set_pose(&o.od, at), 0);
+    o.cycle(2.0, 2.0);
+    EXPECT_NEAR(o.od.pose[0], 1.0 - std::sin(0.5) * 0.18 * 2.0 * 1e-3, 2 * 0.18 * kTwoPi / (16384.0 * 4.0));
+    const double bad[3] = {NAN, 0.0, 0.0};
+    EXPECT_EQ(wmr_odometry_set_pose(&o.od, bad), -EINVAL);
+    EXPECT_EQ(o.od.pose[2], 0.5);
+}
+
+// The step runs the same estimator, before START too.
+TEST(Odometry, StepRunsItBeforeStart)
+{
+    wmr_params p = default_params();
+    wmr_synth_spec spec{};
+    spec.kind = WMR_SYNTH_LINE;
+    spec.length_m = 1.0;
+    spec.duration_s = 10.0;
+    spec.accel_time_s = 1.0;
+    spec.sample_count = 101;
+    SynthPlan sp;
+    ASSERT_TRUE(sp.build(p, spec));
+    wmr_step_config cfg{};
+    wmr_step_config_defaults(&cfg, &p, &sp.plan);
+    wmr_step_state st{};
+    char err[256];
+    ASSERT_EQ(wmr_step_init(&st, &cfg, err, sizeof err), 0) << err;
+    Odo o;
+    o.cfg = st.odo_cfg;
+    wmr_step_outputs out{};
+    for (int k = 0; k < 500; ++k) {
+        wmr_step_inputs in{};
+        const wmr_odometry_input e = o.input(k ? 2.0 : 0.0, k ? 1.5 : 0.0, true, 3);
+        for (int i = 0; i < 2; ++i) {
+            in.position_counts[i] = e.position_counts[i];
+            in.velocity_counts_s[i] = e.velocity_counts_s[i];
+        }
+        in.velocity_valid = 1;
+        in.fresh_mask = 3;
+        wmr_step(&st, &cfg, &in, o.dt, &out);
+        (void)wmr_odometry_update(&o.od, &o.cfg, &e, o.dt);
+    }
+    EXPECT_EQ(out.run_state, WMR_RUN_IDLE);
+    for (int i = 0; i < 3; ++i) {
+        EXPECT_EQ(out.est_pose_f[i], o.od.pose[i]) << i;
+    }
+    EXPECT_GT(out.est_pose_f[1], 0.1);
 }
 
 } // namespace

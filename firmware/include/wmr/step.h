@@ -1,5 +1,5 @@
 /*
- * The control core as one pure step function (issue 3, issue 8).
+ * The control core as one pure step function.
  *
  *     wmr_step(state, config, inputs, dt_s) -> outputs
  *
@@ -8,21 +8,29 @@
  * logger and the clock around it (firmware/src/app). docs/control.md explains
  * the laws, the scaler modes, the safety cases and their cycle bounds.
  *
- * One cycle does, in order:
- *   1. input checks (non-finite, dt range, encoder jump, drive fault) -> FAULT;
- *      a late cycle (dt_s above 2 periods) runs with its dt_s and is counted,
- *      up to the tolerance max_cycle_gap_s and max_late_stalls worst-case
- *      stalls' drift per late_window_s (docs/control.md, "Late cycles");
- *   2. dead-reckoning (Fig. 4): wrap-safe count deltas, FK (2-11), exact arc
- *      integration of the pose, wheel-speed estimates;
- *   3. the path parameter s, sdot, sddot advanced by the scaler (mode off /
- *      paper / online / time-optimal);
- *   4. the reference read from the plan at s (O(1) amortised cursor);
- *   5. the PD law (5-1) on the controlled point (2-13), its decoupling
- *      inverse to body accelerations, computed torque: feed-forward
- *      a sddot + b sdot^2 + c sdot + d from the plan plus the feedback
- *      acceleration correction through the effective inertia;
- *   6. saturation to [tau_min, tau_max] (last guard, flagged and counted).
+ * One cycle does, in order (each step a phase function of firmware/src/core/step.c
+ * of the name in brackets):
+ *   1. input checks (non-finite, dt range, drive fault) -> FAULT; a late
+ *      cycle (dt_s above 2 periods) runs with its dt_s and is counted, up to
+ *      the tolerance max_cycle_gap_s and max_late_stalls worst-case stalls'
+ *      drift per late_window_s (docs/control.md, "Late cycles") [check_inputs];
+ *   2. dead-reckoning (Fig. 4, wmr/odometry.h): wrap-safe count deltas, FK
+ *      (2-11), exact arc integration of the pose, wheel-speed estimates;
+ *      an encoder jump or a velocity out of range -> FAULT [dead_reckoning];
+ *   3. the command (start / stop / reset / quick stop) [apply_command]; the
+ *      path parameter s, sdot, sddot advanced by the scaler (mode off / paper
+ *      / online / time-optimal) [advance_progress], the online and
+ *      time-optimal rate held by the preview's guard [guarded_rate];
+ *   4. the reference read from the plan at s (O(1) amortised cursor) and the
+ *      controlled point (2-13) of reference and estimate [reference_points];
+ *   5. the PD law (5-1) on the controlled point, its decoupling inverse to
+ *      body accelerations, computed torque: feed-forward a sddot + b sdot^2
+ *      + c sdot + d from the plan plus the feedback acceleration correction
+ *      through the effective inertia; tracking error -> FAULT [control_law];
+ *   6. saturation to [tau_min, tau_max] (last guard, flagged and counted);
+ *      zero torque in FAULT [saturate];
+ *   7. the guard's model-mismatch estimate [update_mismatch];
+ *   8. the outputs [write_outputs].
  *
  * Frames and units as docs/architecture.md: F fixed, B body (y forward),
  * heading theta CCW, direction of travel (-sin theta, cos theta); wheel 0 is
@@ -42,6 +50,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "wmr/odometry.h"
 #include "wmr/params.h"
 #include "wmr/plan.h"
 
@@ -106,12 +115,6 @@ typedef enum wmr_step_command {
 } wmr_step_command;
 
 /* Which source the wheel-speed estimate used this cycle. */
-typedef enum wmr_velocity_source {
-    WMR_VEL_NONE = 0,        /* first cycle: no estimate yet (0) */
-    WMR_VEL_DRIVE = 1,       /* the drive's measured velocity (velocity_valid and fresh) */
-    WMR_VEL_DIFFERENCE = 2,  /* count difference / dt_s */
-    WMR_VEL_PREDICTED = 3,   /* a wheel's TPDO was not fresh: previous speed held */
-} wmr_velocity_source;
 
 /* Configuration: fixed between wmr_step_init() and the last wmr_step(). */
 typedef struct wmr_step_config {
@@ -211,10 +214,9 @@ typedef struct wmr_step_outputs {
 typedef struct wmr_step_state {
     /* derived at init */
     double m_eff_kg, i_eff_kgm2;          /* effective inertia (docs/control.md) */
-    double rad_per_count;                 /* wheel radians per motor count */
+    wmr_odometry_config odo_cfg;          /* from params.robot, params.drive, max_wheel_speed_rad_s */
     double dt_nominal_s;
     double paper_rate;                    /* paper-mode lambda after the caps */
-    double shave;                         /* time-optimal profile speed factor */
     double profile_peak_speed_m_s;
     /* run */
     wmr_run_state run_state;
@@ -228,16 +230,7 @@ typedef struct wmr_step_state {
     double max_dt_s;
     double late_load;                     /* leaky count of late cycles */
     double time_s, done_time_s;
-    /* odometry */
-    uint8_t have_counts;
-    int32_t last_counts[WMR_WHEELS];
-    int64_t wheel_counts[WMR_WHEELS];
-    double pred_rad[WMR_WHEELS];          /* wheel angle predicted while not fresh */
-    double wheel_speed_rad_s[WMR_WHEELS];
-    double pose[3];
-    double sin_th, cos_th;
-    double v_m_s, w_rad_s;
-    wmr_velocity_source vel_source;
+    wmr_odometry odo;                     /* dead-reckoning (wmr/odometry.h) */
     /* path progress */
     double s_m, sdot_m_s, sddot_m_s2;
     double tau_s;                         /* profile time: the profile's own clock */

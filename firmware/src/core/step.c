@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "wmr/odometry.h"
 #include "wmr/rigid_model.h"
 #include "wmr/scaler.h"
 #include "wmr/step.h"
@@ -100,33 +101,24 @@ static int bad(char *err, size_t err_len, const char *field, double value, const
 }
 
 /* Profile speed V_j of the mode's time law. */
-static double prof_v(const wmr_step_config *cfg, const wmr_step_state *st, uint32_t j)
+static double prof_v(const wmr_step_config *cfg, uint32_t j)
 {
     const wmr_plan_sample *k = &cfg->plan.samples[j];
-    return (cfg->mode == WMR_SCALING_TIME_OPTIMAL) ? st->shave * k->sdot_opt_m_s
-                                                   : k->sdot_nominal_m_s;
+    return (cfg->mode == WMR_SCALING_TIME_OPTIMAL) ? k->sdot_opt_m_s : k->sdot_nominal_m_s;
 }
 
 /* Profile time from sample j to j + 1. */
-static double prof_dt(const wmr_step_config *cfg, const wmr_step_state *st, uint32_t j)
+static double prof_dt(const wmr_step_config *cfg, uint32_t j)
 {
     if (cfg->mode == WMR_SCALING_TIME_OPTIMAL) {
-        return 2.0 * cfg->plan.header.ds_m / (prof_v(cfg, st, j) + prof_v(cfg, st, j + 1u));
+        return 2.0 * cfg->plan.header.ds_m / (prof_v(cfg, j) + prof_v(cfg, j + 1u));
     }
     return cfg->plan.samples[j + 1u].t_nominal_s - cfg->plan.samples[j].t_nominal_s;
 }
 
 int wmr_step_set_pose(wmr_step_state *st, const double pose_f[3])
 {
-    if (!isfinite(pose_f[0]) || !isfinite(pose_f[1]) || !isfinite(pose_f[2])) {
-        return -EINVAL;
-    }
-    st->pose[0] = pose_f[0];
-    st->pose[1] = pose_f[1];
-    st->pose[2] = pose_f[2];
-    st->sin_th = sin(pose_f[2]);
-    st->cos_th = cos(pose_f[2]);
-    return 0;
+    return wmr_odometry_set_pose(&st->odo, pose_f);
 }
 
 static void preview_fill(wmr_step_state *st, const wmr_step_config *cfg);
@@ -142,7 +134,7 @@ static void reset_progress(wmr_step_state *st, const wmr_step_config *cfg)
     st->cursor = 0u;
     st->pcursor = 0u;
     st->ptau0 = 0.0;
-    st->ptau1 = prof_dt(cfg, st, 0u);
+    st->ptau1 = prof_dt(cfg, 0u);
     st->pv_next = 0u;
     st->pv_next_tau_s = 0.0;
     st->pv_head = 0u;
@@ -247,7 +239,10 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
     wmr_rigid_model_init(&p->robot, &m);
     s.m_eff_kg = m.m_eff_kg;
     s.i_eff_kgm2 = m.i_eff_kgm2;
-    s.rad_per_count = TWO_PI / ((double)p->drive.encoder_counts_per_rev * p->robot.gear_ratio);
+    s.odo_cfg.wheel_radius_m = p->robot.wheel_radius_m;
+    s.odo_cfg.half_width_m = p->robot.half_width_m;
+    s.odo_cfg.rad_per_count = TWO_PI / ((double)p->drive.encoder_counts_per_rev * p->robot.gear_ratio);
+    s.odo_cfg.max_wheel_speed_rad_s = cfg->max_wheel_speed_rad_s;
     s.dt_nominal_s = 1.0 / p->loop.rate_hz;
     s.dt_tolerance_s = fmax(cfg->max_cycle_gap_s, 2.0 * s.dt_nominal_s);
     s.late_leak_1_s = (double)cfg->max_late_stalls / cfg->late_window_s;
@@ -261,21 +256,12 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
     s.paper_rate = rate;
     s.profile_peak_speed_m_s = peak_v;
     {
-        /* time-optimal: the profile is followed as planned (factor 1). The plan's
-         * profile uses the full limits; the feedback margin is kept by the online
-         * guard (guard_limits), only where the torque binds. A uniform shave of
-         * sqrt((limit - margin) / limit) used to slow the whole profile, also its
-         * stretches at the speed and acceleration caps, where the torque has room
-         * (docs/time-optimal.md: a 5 N m margin cost 9.7 % instead of 1.6 %). */
-        s.shave = 1.0;
-    }
-    {
         /* preview stride: the samples a look-ahead of 1 / rate_decel can span at the
          * profile's peak speed fit in half the queue */
         double vmax = 0.0;
         for (uint32_t j = 0; j < n; ++j) {
             vmax = fmax(vmax, (cfg->mode == WMR_SCALING_TIME_OPTIMAL)
-                                  ? s.shave * plan->samples[j].sdot_opt_m_s
+                                  ? plan->samples[j].sdot_opt_m_s
                                   : plan->samples[j].sdot_nominal_m_s);
         }
         const double span = vmax / (cfg->rate_decel_1_s * plan->header.ds_m) + 2.0;
@@ -308,115 +294,6 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
     return 0;
 }
 
-/* ---- dead-reckoning (Fig. 4) ---------------------------------------------------- */
-
-/* sin(x)/x and the rotation by a small angle, without libm for |x| < 0.05. */
-static double sinc(double x)
-{
-    const double x2 = x * x;
-    if (x2 < 2.5e-3) {
-        return 1.0 - x2 / 6.0 + x2 * x2 / 120.0;
-    }
-    return sin(x) / x;
-}
-
-static void rotate(double *s, double *c, double d)
-{
-    const double d2 = d * d;
-    const double cd = 1.0 - d2 / 2.0 + d2 * d2 / 24.0 - d2 * d2 * d2 / 720.0;
-    const double sd = d * (1.0 - d2 / 6.0 + d2 * d2 / 120.0 - d2 * d2 * d2 / 5040.0);
-    const double s1 = *s * cd + *c * sd;
-    const double c1 = *c * cd - *s * sd;
-    const double norm = 1.5 - 0.5 * (s1 * s1 + c1 * c1); /* one Newton step to |(s, c)| = 1 */
-    *s = s1 * norm;
-    *c = c1 * norm;
-}
-
-/* Returns a fault code (0 if none). Updates the pose and wheel speeds. */
-static wmr_fault_code odometry(wmr_step_state *st, const wmr_step_config *cfg,
-                               const wmr_step_inputs *in, double dt_s)
-{
-    const double R = cfg->params.robot.wheel_radius_m;
-    const double la = cfg->params.robot.half_width_m;
-    double dphi[WMR_WHEELS] = {0.0, 0.0};
-    wmr_fault_code fault = WMR_FAULT_NONE;
-    wmr_velocity_source src = WMR_VEL_DIFFERENCE;
-    const double max_counts = cfg->max_wheel_speed_rad_s * dt_s / st->rad_per_count + 2.0;
-    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-        const int fresh = (in->fresh_mask >> i) & 1u;
-        if (!st->have_counts) {
-            if (fresh) {
-                st->last_counts[i] = in->position_counts[i];
-            }
-            continue;
-        }
-        if (!fresh) {
-            dphi[i] = st->wheel_speed_rad_s[i] * dt_s; /* predicted, corrected when fresh */
-            st->pred_rad[i] += dphi[i];
-            src = WMR_VEL_PREDICTED;
-            continue;
-        }
-        /* wrap-safe: the difference modulo 2^32, read as signed */
-        const uint32_t du = (uint32_t)in->position_counts[i] - (uint32_t)st->last_counts[i];
-        const int32_t dc = (du <= 0x7fffffffu) ? (int32_t)du : -(int32_t)(~du) - 1;
-        st->last_counts[i] = in->position_counts[i];
-        if (fabs((double)dc) > max_counts + fabs(st->pred_rad[i]) / st->rad_per_count) {
-            fault = WMR_FAULT_ENCODER_JUMP; /* the jump is not integrated */
-            st->pred_rad[i] = 0.0;
-            continue;
-        }
-        st->wheel_counts[i] += dc;
-        dphi[i] = (double)dc * st->rad_per_count - st->pred_rad[i];
-        st->pred_rad[i] = 0.0;
-        if (in->velocity_valid) {
-            const double w = (double)in->velocity_counts_s[i] * st->rad_per_count;
-            if (fabs(w) > cfg->max_wheel_speed_rad_s) {
-                fault = WMR_FAULT_VELOCITY_RANGE;
-            } else {
-                st->wheel_speed_rad_s[i] = w;
-            }
-            if (src == WMR_VEL_DIFFERENCE) {
-                src = WMR_VEL_DRIVE;
-            }
-        } else {
-            st->wheel_speed_rad_s[i] = dphi[i] / dt_s;
-        }
-    }
-    if (!st->have_counts) {
-        st->have_counts = (uint8_t)((in->fresh_mask & 3u) == 3u);
-        st->vel_source = WMR_VEL_NONE;
-        return WMR_FAULT_NONE;
-    }
-    st->vel_source = src;
-    /* (2-11): distance and heading change of the body centre */
-    const double dd = 0.5 * R * (dphi[0] + dphi[1]);
-    const double dth = 0.5 * R * (dphi[0] - dphi[1]) / la;
-    /* exact arc: chord of length dd sinc(dth/2) along the mid heading */
-    double sm = st->sin_th, cm = st->cos_th;
-    const int big = fabs(dth) > 0.05;
-    if (big) {
-        sm = sin(st->pose[2] + 0.5 * dth);
-        cm = cos(st->pose[2] + 0.5 * dth);
-    } else {
-        rotate(&sm, &cm, 0.5 * dth);
-    }
-    const double chord = dd * sinc(0.5 * dth);
-    st->pose[0] += -chord * sm;
-    st->pose[1] += chord * cm;
-    st->pose[2] += dth;
-    if (big) {
-        st->sin_th = sin(st->pose[2]);
-        st->cos_th = cos(st->pose[2]);
-    } else {
-        st->sin_th = sm;
-        st->cos_th = cm;
-        rotate(&st->sin_th, &st->cos_th, 0.5 * dth);
-    }
-    st->v_m_s = 0.5 * R * (st->wheel_speed_rad_s[0] + st->wheel_speed_rad_s[1]);
-    st->w_rad_s = 0.5 * R * (st->wheel_speed_rad_s[0] - st->wheel_speed_rad_s[1]) / la;
-    return fault;
-}
-
 /* ---- scaler ------------------------------------------------------------------- */
 
 typedef struct limits {
@@ -424,13 +301,12 @@ typedef struct limits {
     double margin_nm;
 } limits;
 
-static void guard_limits(const wmr_step_state *st, const wmr_step_config *cfg, limits *l)
+static void guard_limits(const wmr_step_config *cfg, limits *l)
 {
     /* the configured margin only, so that the preview's entries (computed when
      * they enter the look-ahead) stay valid; the model mismatch measured by the
      * feedback is applied when the rate limit is used (wmr_step) */
     const double m = cfg->params.control.feedback_margin_nm;
-    (void)st;
     l->margin_nm = m;
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
         l->hi[i] = cfg->params.robot.tau_max_nm - m;
@@ -439,22 +315,21 @@ static void guard_limits(const wmr_step_state *st, const wmr_step_config *cfg, l
 }
 
 /* Largest progress rate at sample j (rate constant) with speed and accel caps. */
-static double rate_at_sample(const wmr_step_state *st, const wmr_step_config *cfg, uint32_t j,
-                             const limits *l)
+static double rate_at_sample(const wmr_step_config *cfg, uint32_t j, const limits *l)
 {
     const uint32_t n = cfg->plan.header.sample_count;
     const wmr_plan_sample *k = &cfg->plan.samples[j];
-    const double v = prof_v(cfg, st, j);
+    const double v = prof_v(cfg, j);
     double acc[2];
     unsigned na = 0;
     if (cfg->mode == WMR_SCALING_TIME_OPTIMAL) {
         const double inv2ds = 0.5 / cfg->plan.header.ds_m;
         if (j > 0u) {
-            const double vp = prof_v(cfg, st, j - 1u);
+            const double vp = prof_v(cfg, j - 1u);
             acc[na++] = (v * v - vp * vp) * inv2ds;
         }
         if (j + 1u < n) {
-            const double vn = prof_v(cfg, st, j + 1u);
+            const double vn = prof_v(cfg, j + 1u);
             acc[na++] = (vn * vn - v * v) * inv2ds;
         }
     } else {
@@ -499,7 +374,7 @@ static void preview_push(wmr_step_state *st, const wmr_step_config *cfg, const l
     const double g = cfg->rate_decel_1_s;
     while (st->pv_next < n && st->pv_next_tau_s <= horizon) {
         const uint32_t j = st->pv_next;
-        const double r = rate_at_sample(st, cfg, j, l);
+        const double r = rate_at_sample(cfg, j, l);
         ++st->visited;
         if (st->pv_blk_n == 0u || r < st->pv_blk_min) {
             st->pv_blk_min = r;
@@ -509,7 +384,7 @@ static void preview_push(wmr_step_state *st, const wmr_step_config *cfg, const l
         }
         ++st->pv_blk_n;
         if (j + 1u < n) {
-            st->pv_next_tau_s += prof_dt(cfg, st, j);
+            st->pv_next_tau_s += prof_dt(cfg, j);
         }
         st->pv_next = j + 1u;
         if (st->pv_blk_n < st->pv_stride && j + 1u < n) {
@@ -567,7 +442,7 @@ static void preview_fill(wmr_step_state *st, const wmr_step_config *cfg)
         return;
     }
     limits lim;
-    guard_limits(st, cfg, &lim);
+    guard_limits(cfg, &lim);
     preview_push(st, cfg, &lim, preview_horizon(cfg, 0.0));
 }
 
@@ -580,7 +455,7 @@ static void profile_eval(const wmr_step_state *st, const wmr_step_config *cfg, d
     const double h = st->ptau1 - st->ptau0;
     const double u = fmin(1.0, fmax(0.0, (st->tau_s - st->ptau0) / h));
     const double s0 = cfg->plan.samples[j].s_m, s1 = cfg->plan.samples[j + 1u].s_m;
-    const double v0 = prof_v(cfg, st, j) * h, v1 = prof_v(cfg, st, j + 1u) * h;
+    const double v0 = prof_v(cfg, j) * h, v1 = prof_v(cfg, j + 1u) * h;
     const double u2 = u * u, u3 = u2 * u;
     *s = (2.0 * u3 - 3.0 * u2 + 1.0) * s0 + (u3 - 2.0 * u2 + u) * v0 +
          (-2.0 * u3 + 3.0 * u2) * s1 + (u3 - u2) * v1;
@@ -643,7 +518,25 @@ static void point_kin(double x, double y, double tx, double ty, double L, double
     pd[1] = v * ty + L * w * tx;
 }
 
-/* ---- the step ---------------------------------------------------------------------- */
+/* ---- the step: the phases of wmr/step.h's list, in order ----------------------------- */
+
+/* What one cycle's phases hand on to the next. */
+typedef struct cycle {
+    double dt;                        /* the dt the cycle integrates with (check_dt) */
+    int guarded;                      /* online or time-optimal: the preview guards the rate */
+    limits lim;                       /* the guard's torque window */
+    double rate_limit;                /* the guard's admissible rate (logged) */
+    uint8_t limited;                  /* the guard held the rate below 1 */
+    double s_prev, sdot_prev, tau_prev, rate_prev; /* restored on a non-finite progress */
+    int active;                       /* the control law drives the wheels this cycle */
+    ref r;                            /* the reference at s */
+    double v_r, w_r;                  /* reference speed and turn rate */
+    double pr[2], pdr[2], pe[2], pde[2]; /* controlled point: reference and estimate, F */
+    double ff[WMR_WHEELS], fb[WMR_WHEELS], ff_plan[WMR_WHEELS];
+    double err_m;                     /* controlled-point error */
+    double tq[WMR_WHEELS];            /* commanded torque */
+    uint8_t sat;                      /* saturated wheels */
+} cycle;
 
 static void enter_fault(wmr_step_state *st, wmr_fault_code f)
 {
@@ -660,7 +553,7 @@ static void advance_profile(wmr_step_state *st, const wmr_step_config *cfg)
         ++st->pcursor;
         ++st->visited;
         st->ptau0 = st->ptau1;
-        st->ptau1 = st->ptau0 + prof_dt(cfg, st, st->pcursor);
+        st->ptau1 = st->ptau0 + prof_dt(cfg, st->pcursor);
     }
 }
 
@@ -697,28 +590,39 @@ static double check_dt(wmr_step_state *st, const wmr_step_config *cfg, double dt
     return dt;
 }
 
-void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inputs *in,
-              double dt_s, wmr_step_outputs *out)
+/* 1. input checks: the clock, then the drives' fault flags. */
+static double check_inputs(wmr_step_state *st, const wmr_step_config *cfg,
+                           const wmr_step_inputs *in, double dt_s)
 {
-    const wmr_params *p = &cfg->params;
-    const uint32_t n = cfg->plan.header.sample_count;
-    st->cycle++;
-    st->visited = 0u;
-
-    /* 1. input checks */
     const double dt = check_dt(st, cfg, dt_s);
     if (in->fault_flags != 0u) {
         enter_fault(st, WMR_FAULT_DRIVE);
     }
+    return dt;
+}
 
-    /* 2. dead-reckoning */
-    const wmr_fault_code of = odometry(st, cfg, in, dt);
-    if (of != WMR_FAULT_NONE) {
-        enter_fault(st, of);
+/* 2. dead-reckoning (wmr/odometry.h); its findings are faults. */
+static void dead_reckoning(wmr_step_state *st, const wmr_step_inputs *in, double dt)
+{
+    wmr_odometry_input e;
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        e.position_counts[i] = in->position_counts[i];
+        e.velocity_counts_s[i] = in->velocity_counts_s[i];
     }
+    e.velocity_valid = in->velocity_valid;
+    e.fresh_mask = in->fresh_mask;
+    const wmr_odometry_fault f = wmr_odometry_update(&st->odo, &st->odo_cfg, &e, dt);
+    if (f == WMR_ODOMETRY_ENCODER_JUMP) {
+        enter_fault(st, WMR_FAULT_ENCODER_JUMP);
+    } else if (f == WMR_ODOMETRY_VELOCITY_RANGE) {
+        enter_fault(st, WMR_FAULT_VELOCITY_RANGE);
+    }
+}
 
-    /* 3. commands and path progress */
-    switch (in->command) {
+/* 3a. the command, acted on once. */
+static void apply_command(wmr_step_state *st, const wmr_step_config *cfg, wmr_step_command cmd)
+{
+    switch (cmd) {
     case WMR_CMD_START:
         if (st->run_state == WMR_RUN_IDLE) {
             st->run_state = WMR_RUN_RUNNING;
@@ -746,163 +650,216 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
     default:
         break;
     }
+}
 
-    const double s_prev = st->s_m, sdot_prev = st->sdot_m_s, tau_prev = st->tau_s;
-    const double rate_prev = st->rate;
-    limits lim;
-    guard_limits(st, cfg, &lim);
-    double rate_limit = st->rate;
-    uint8_t limited = 0u;
-    const int guarded = cfg->mode == WMR_SCALING_ONLINE || cfg->mode == WMR_SCALING_TIME_OPTIMAL;
+/* 3b. the guarded rate (online, time-optimal): the preview's admissible rate,
+ * reduced for the model mismatch and capped by the speed limit; the rate
+ * moves toward it within the slopes the preview reserved (docs/control.md,
+ * "Online scaler"). sp is ds/dtau here. */
+static double guarded_rate(wmr_step_state *st, const wmr_step_config *cfg, cycle *c, double sp,
+                           int at_end)
+{
+    /* a robot that needs (1 + mismatch) x the planned torque: the quadratic
+     * terms dominate, so the admissible rate shrinks by sqrt(1 + mismatch) */
+    double lam = preview(st, cfg, &c->lim) / sqrt(1.0 + st->mismatch);
+    if (sp > 0.0) {
+        lam = fmin(lam, cfg->params.control.max_speed_m_s / sp);
+    }
+    c->rate_limit = lam;
+    const double target = 1.0;
+    if (lam < target) {
+        c->limited = 1u;
+    }
+    const double want = fmin(target, lam);
+    double rate = st->rate;
+    if (st->time_s <= c->dt) {
+        rate = want; /* first cycle: start at the admissible rate (speed is 0) */
+    } else if (want > rate) {
+        /* recover, slowing the approach near the limit: the rising rate adds
+         * a lambda-dot V term the preview did not reserve */
+        const double up = fmin(cfg->rate_accel_1_s, 5.0 * (lam - rate));
+        rate = fmin(want, rate + fmax(0.0, up) * c->dt);
+    } else {
+        /* down at most at the preview's slope: a faster fall would add
+         * braking torque the preview did not reserve */
+        const double fall = fmax(cfg->rate_decel_1_s * rate,
+                                 (sp > 0.0) ? FAST_FALL_M_S2 / sp : RATE_CAP);
+        rate = fmax(want, rate - fall * c->dt);
+    }
+    if (rate < cfg->min_rate && !at_end) {
+        enter_fault(st, WMR_FAULT_INFEASIBLE);
+    }
+    return rate;
+}
 
+static void finish(wmr_step_state *st)
+{
+    st->sdot_m_s = 0.0;
+    st->sddot_m_s2 = 0.0;
+    st->run_state = WMR_RUN_DONE;
+    st->done_time_s = st->time_s;
+}
+
+/* 3c. RUNNING: profile time advances by rate dt; s, sdot, sddot from the
+ * profile and the rate (sdot = rate V, sddot = rate^2 V' + rate-dot V). */
+static void advance_running(wmr_step_state *st, const wmr_step_config *cfg, cycle *c)
+{
+    const uint32_t n = cfg->plan.header.sample_count;
+    if (st->time_s > 0.0) {
+        st->tau_s += st->rate * c->dt;
+    }
+    st->time_s += c->dt;
+    advance_profile(st, cfg);
+    const int at_end = st->pcursor == n - 2u && st->tau_s >= st->ptau1;
+    double s, sp, spp;
+    profile_eval(st, cfg, &s, &sp, &spp);
+    st->s_m = s;
+    advance_cursor(st, cfg);
+    const double rate = c->guarded ? guarded_rate(st, cfg, c, sp, at_end) : st->rate;
+    st->rate_dot = (st->time_s <= c->dt) ? 0.0 : (rate - st->rate) / c->dt;
+    st->rate = rate;
+    st->sdot_m_s = rate * sp;
+    st->sddot_m_s2 = rate * rate * spp + st->rate_dot * sp;
+    if (at_end) {
+        st->s_m = cfg->plan.samples[n - 1u].s_m;
+        finish(st);
+    }
+}
+
+/* 3d. STOPPING: along the path at stop_decel_m_s2 to rest. */
+static void advance_stopping(wmr_step_state *st, const wmr_step_config *cfg, double dt)
+{
+    st->time_s += dt;
+    const double dec = cfg->params.control.stop_decel_m_s2;
+    const double v1 = st->sdot_m_s - dec * dt;
+    if (v1 <= 0.0) {
+        st->s_m += 0.5 * st->sdot_m_s * st->sdot_m_s / dec;
+        finish(st);
+    } else {
+        st->s_m += 0.5 * (st->sdot_m_s + v1) * dt;
+        st->sdot_m_s = v1;
+        st->sddot_m_s2 = -dec;
+    }
+    st->s_m = fmin(st->s_m, cfg->plan.samples[cfg->plan.header.sample_count - 1u].s_m);
+    advance_cursor(st, cfg);
+}
+
+/* 3. the path parameter s, sdot, sddot, advanced per the run state. */
+static void advance_progress(wmr_step_state *st, const wmr_step_config *cfg, cycle *c)
+{
+    c->s_prev = st->s_m;
+    c->sdot_prev = st->sdot_m_s;
+    c->tau_prev = st->tau_s;
+    c->rate_prev = st->rate;
+    guard_limits(cfg, &c->lim);
+    c->rate_limit = st->rate;
+    c->limited = 0u;
+    c->guarded = cfg->mode == WMR_SCALING_ONLINE || cfg->mode == WMR_SCALING_TIME_OPTIMAL;
     if (st->run_state == WMR_RUN_RUNNING) {
-        if (st->time_s > 0.0) {
-            st->tau_s += st->rate * dt;
-        }
-        st->time_s += dt;
-        advance_profile(st, cfg);
-        const int at_end = st->pcursor == n - 2u && st->tau_s >= st->ptau1;
-        double s, sp, spp;
-        profile_eval(st, cfg, &s, &sp, &spp);
-        st->s_m = s;
-        advance_cursor(st, cfg);
-        double rate = st->rate;
-        if (guarded) {
-            /* a robot that needs (1 + mismatch) x the planned torque: the quadratic
-             * terms dominate, so the admissible rate shrinks by sqrt(1 + mismatch) */
-            double lam = preview(st, cfg, &lim) / sqrt(1.0 + st->mismatch);
-            if (sp > 0.0) {
-                lam = fmin(lam, p->control.max_speed_m_s / sp);
-            }
-            rate_limit = lam;
-            const double target = 1.0;
-            if (lam < target) {
-                limited = 1u;
-            }
-            const double want = fmin(target, lam);
-            if (st->time_s <= dt) {
-                rate = want; /* first cycle: start at the admissible rate (speed is 0) */
-            } else if (want > rate) {
-                /* recover, slowing the approach near the limit: the rising rate adds
-                 * a lambda-dot V term the preview did not reserve */
-                const double up = fmin(cfg->rate_accel_1_s, 5.0 * (lam - rate));
-                rate = fmin(want, rate + fmax(0.0, up) * dt);
-            } else {
-                /* down at most at the preview's slope: a faster fall would add
-                 * braking torque the preview did not reserve */
-                const double fall = fmax(cfg->rate_decel_1_s * rate,
-                                         (sp > 0.0) ? FAST_FALL_M_S2 / sp : RATE_CAP);
-                rate = fmax(want, rate - fall * dt);
-            }
-            if (rate < cfg->min_rate && !at_end) {
-                enter_fault(st, WMR_FAULT_INFEASIBLE);
-            }
-        }
-        st->rate_dot = (st->time_s <= dt) ? 0.0 : (rate - st->rate) / dt;
-        st->rate = rate;
-        st->sdot_m_s = rate * sp;
-        st->sddot_m_s2 = rate * rate * spp + st->rate_dot * sp;
-        if (at_end) {
-            st->s_m = cfg->plan.samples[n - 1u].s_m;
-            st->sdot_m_s = 0.0;
-            st->sddot_m_s2 = 0.0;
-            st->run_state = WMR_RUN_DONE;
-            st->done_time_s = st->time_s;
-        }
+        advance_running(st, cfg, c);
     } else if (st->run_state == WMR_RUN_STOPPING) {
-        st->time_s += dt;
-        const double dec = p->control.stop_decel_m_s2;
-        const double v1 = st->sdot_m_s - dec * dt;
-        if (v1 <= 0.0) {
-            st->s_m += 0.5 * st->sdot_m_s * st->sdot_m_s / dec;
-            st->sdot_m_s = 0.0;
-            st->sddot_m_s2 = 0.0;
-            st->run_state = WMR_RUN_DONE;
-            st->done_time_s = st->time_s;
-        } else {
-            st->s_m += 0.5 * (st->sdot_m_s + v1) * dt;
-            st->sdot_m_s = v1;
-            st->sddot_m_s2 = -dec;
-        }
-        st->s_m = fmin(st->s_m, cfg->plan.samples[n - 1u].s_m);
-        advance_cursor(st, cfg);
+        advance_stopping(st, cfg, c->dt);
     } else if (st->run_state == WMR_RUN_DONE) {
-        st->time_s += dt;
+        st->time_s += c->dt;
         st->sdot_m_s = 0.0;
         st->sddot_m_s2 = 0.0;
     }
+}
 
-    /* 4. reference at s */
-    ref r;
-    reference_at(st, cfg, &r);
+/* 4. the reference at s, and the controlled point (2-13) of the reference and
+ * of the estimate. */
+static void reference_points(const wmr_step_state *st, const wmr_step_config *cfg, cycle *c)
+{
+    reference_at(st, cfg, &c->r);
+    const double L = cfg->params.control.control_point_m;
+    c->v_r = st->sdot_m_s;
+    c->w_r = c->r.kappa * st->sdot_m_s;
+    point_kin(c->r.x, c->r.y, c->r.tx, c->r.ty, L, c->v_r, c->w_r, c->pr, c->pdr);
+    const wmr_odometry *od = &st->odo;
+    point_kin(od->pose[0], od->pose[1], -od->sin_th, od->cos_th, L, od->v_m_s, od->w_rad_s,
+              c->pe, c->pde);
+}
+
+/* 5a. feed-forward a sddot + b sdot^2 + c sdot + d from the plan; in
+ * time-optimal mode scaled by (1 + mismatch), the guard's estimate of how
+ * much more torque the robot needs than the plan says (the guard already
+ * reserves it: rate / sqrt(1 + mismatch)); the estimate then integrates the
+ * feedback's remaining share (docs/control.md). */
+static void feed_forward(const wmr_step_state *st, const wmr_step_config *cfg, cycle *c)
+{
+    const int adapt = cfg->mode == WMR_SCALING_TIME_OPTIMAL;
+    const double sd = st->sdot_m_s, sdd = st->sddot_m_s2;
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        c->ff_plan[i] = c->r.a[i] * sdd + c->r.b[i] * sd * sd + c->r.c[i] * sd + c->r.d[i];
+        c->ff[i] = c->ff_plan[i];
+        if (adapt) {
+            /* the adapted part never eats into the feedback margin */
+            const double fa = (1.0 + st->mismatch) * c->ff_plan[i];
+            c->ff[i] = (fa >= 0.0) ? fmax(c->ff_plan[i], fmin(fa, c->lim.hi[i]))
+                                   : fmin(c->ff_plan[i], fmax(fa, c->lim.lo[i]));
+        }
+    }
+}
+
+/* 5. the PD law (5-1) in F, the decoupling inverse of (2-13) to body
+ * accelerations, computed torque: feed-forward plus the feedback acceleration
+ * correction through the effective inertia. */
+static void control_law(wmr_step_state *st, const wmr_step_config *cfg, cycle *c)
+{
+    const wmr_params *p = &cfg->params;
+    const wmr_odometry *od = &st->odo;
     const double L = p->control.control_point_m;
-    const double v_r = st->sdot_m_s, w_r = r.kappa * st->sdot_m_s;
-    const double vd_r = st->sddot_m_s2;
-    const double wd_r = r.kappa * st->sddot_m_s2 + r.dkappa * st->sdot_m_s * st->sdot_m_s;
-    double pr[2], pdr[2], pe[2], pde[2];
-    point_kin(r.x, r.y, r.tx, r.ty, L, v_r, w_r, pr, pdr);
+    const ref *r = &c->r;
+    const double v_r = c->v_r, w_r = c->w_r, vd_r = st->sddot_m_s2;
+    const double wd_r = r->kappa * st->sddot_m_s2 + r->dkappa * st->sdot_m_s * st->sdot_m_s;
     /* reference acceleration of the point: J(th_r) [vd; wd] + h(th_r, v, w) */
     const double ar[2] = {
-        vd_r * r.tx - L * wd_r * r.ty - v_r * w_r * r.ty - L * w_r * w_r * r.tx,
-        vd_r * r.ty + L * wd_r * r.tx + v_r * w_r * r.tx - L * w_r * w_r * r.ty,
+        vd_r * r->tx - L * wd_r * r->ty - v_r * w_r * r->ty - L * w_r * w_r * r->tx,
+        vd_r * r->ty + L * wd_r * r->tx + v_r * w_r * r->tx - L * w_r * w_r * r->ty,
     };
-    const double tx = -st->sin_th, ty = st->cos_th;
-    const double v = st->v_m_s, w = st->w_rad_s;
-    point_kin(st->pose[0], st->pose[1], tx, ty, L, v, w, pe, pde);
-
-    /* 5. PD (5-1) in F, decoupling inverse of (2-13), computed torque */
-    const double ex = pr[0] - pe[0], ey = pr[1] - pe[1];
+    const double tx = -od->sin_th, ty = od->cos_th, v = od->v_m_s, w = od->w_rad_s;
+    const double ex = c->pr[0] - c->pe[0], ey = c->pr[1] - c->pe[1];
     const double kp = p->control.kp_1_s2, kd = p->control.kd_1_s;
-    const double ux = ar[0] + kd * (pdr[0] - pde[0]) + kp * ex; /* (5-1) */
-    const double uy = ar[1] + kd * (pdr[1] - pde[1]) + kp * ey;
+    const double ux = ar[0] + kd * (c->pdr[0] - c->pde[0]) + kp * ex; /* (5-1) */
+    const double uy = ar[1] + kd * (c->pdr[1] - c->pde[1]) + kp * ey;
     const double rx = ux - (-v * w * ty - L * w * w * tx); /* u - h(th, v, w) */
     const double ry = uy - (v * w * tx - L * w * w * ty);
-    const double vd = tx * rx + ty * ry;       /* J^-1, det J = L */
+    const double vd = tx * rx + ty * ry; /* J^-1, det J = L */
     const double wd = (-ty * rx + tx * ry) / L;
-    double ff[WMR_WHEELS] = {0.0, 0.0}, fb[WMR_WHEELS] = {0.0, 0.0};
-    double ff_plan[WMR_WHEELS] = {0.0, 0.0};
-    /* time-optimal: the feed-forward is scaled by (1 + mismatch), the guard's
-     * estimate of how much more torque the robot needs than the plan says (the
-     * guard already reserves it: rate / sqrt(1 + mismatch)); the estimate then
-     * integrates the feedback's remaining share (docs/control.md) */
-    const int adapt = cfg->mode == WMR_SCALING_TIME_OPTIMAL;
-    const int active = st->run_state == WMR_RUN_RUNNING || st->run_state == WMR_RUN_STOPPING ||
-                       (st->run_state == WMR_RUN_DONE &&
-                        st->time_s - st->done_time_s < cfg->settle_s);
-    if (active) {
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        c->ff[i] = c->fb[i] = c->ff_plan[i] = 0.0;
+    }
+    c->active = st->run_state == WMR_RUN_RUNNING || st->run_state == WMR_RUN_STOPPING ||
+                (st->run_state == WMR_RUN_DONE && st->time_s - st->done_time_s < cfg->settle_s);
+    if (c->active) {
         const double k = p->robot.wheel_radius_m / (2.0 * p->robot.gear_ratio);
         const double fv = st->m_eff_kg * (vd - vd_r);
         const double fw = st->i_eff_kgm2 * (wd - wd_r) / p->robot.half_width_m;
-        fb[0] = k * (fv + fw);
-        fb[1] = k * (fv - fw);
+        c->fb[0] = k * (fv + fw);
+        c->fb[1] = k * (fv - fw);
         if (st->run_state != WMR_RUN_DONE) {
-            const double sd = st->sdot_m_s, sdd = st->sddot_m_s2;
-            for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-                ff_plan[i] = r.a[i] * sdd + r.b[i] * sd * sd + r.c[i] * sd + r.d[i];
-                ff[i] = ff_plan[i];
-                if (adapt) {
-                    /* the adapted part never eats into the feedback margin */
-                    const double fa = (1.0 + st->mismatch) * ff_plan[i];
-                    ff[i] = (fa >= 0.0) ? fmax(ff_plan[i], fmin(fa, lim.hi[i]))
-                                        : fmin(ff_plan[i], fmax(fa, lim.lo[i]));
-                }
-            }
+            feed_forward(st, cfg, c);
         }
     }
-    const double err_m = sqrt(ex * ex + ey * ey);
-    if (cfg->max_tracking_error_m > 0.0 && err_m > cfg->max_tracking_error_m &&
+    c->err_m = sqrt(ex * ex + ey * ey);
+    if (cfg->max_tracking_error_m > 0.0 && c->err_m > cfg->max_tracking_error_m &&
         (st->run_state == WMR_RUN_RUNNING || st->run_state == WMR_RUN_STOPPING)) {
         enter_fault(st, WMR_FAULT_TRACKING);
     }
+}
 
-    /* 6. saturation, the last guard */
-    uint8_t sat = 0u;
-    double tq[WMR_WHEELS];
+/* 6. saturation to [tau_min, tau_max], the last guard (flagged, counted); a
+ * non-finite torque or progress is an internal fault (the progress is put
+ * back); in FAULT the torque is zero. */
+static void saturate(wmr_step_state *st, const wmr_step_config *cfg, cycle *c)
+{
+    const wmr_robot *rb = &cfg->params.robot;
+    c->sat = 0u;
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-        const double t = ff[i] + fb[i];
-        tq[i] = fmin(p->robot.tau_max_nm, fmax(p->robot.tau_min_nm, t));
-        if (!(tq[i] >= t && tq[i] <= t)) {
-            sat = (uint8_t)(sat | (1u << i));
+        const double t = c->ff[i] + c->fb[i];
+        c->tq[i] = fmin(rb->tau_max_nm, fmax(rb->tau_min_nm, t));
+        if (!(c->tq[i] >= t && c->tq[i] <= t)) {
+            c->sat = (uint8_t)(c->sat | (1u << i));
         }
         if (!isfinite(t)) {
             enter_fault(st, WMR_FAULT_INTERNAL);
@@ -911,74 +868,86 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
     if (!isfinite(st->s_m) || !isfinite(st->sdot_m_s) || !isfinite(st->sddot_m_s2) ||
         !isfinite(st->tau_s) || !isfinite(st->rate)) {
         enter_fault(st, WMR_FAULT_INTERNAL);
-        st->s_m = s_prev;
-        st->sdot_m_s = sdot_prev;
+        st->s_m = c->s_prev;
+        st->sdot_m_s = c->sdot_prev;
         st->sddot_m_s2 = 0.0;
-        st->tau_s = tau_prev;
-        st->rate = rate_prev;
+        st->tau_s = c->tau_prev;
+        st->rate = c->rate_prev;
     }
     if (st->run_state == WMR_RUN_FAULT) {
-        tq[0] = tq[1] = 0.0;
-        sat = 0u;
-    } else if (sat) {
+        c->tq[0] = c->tq[1] = 0.0;
+        c->sat = 0u;
+    } else if (c->sat) {
         st->saturation_count++;
     }
-    if (guarded && active) {
-        const double alpha = dt / (cfg->feedback_filter_s + dt);
-        const double lim_nm = fmin(p->robot.tau_max_nm, -p->robot.tau_min_nm);
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            if (isfinite(fb[i])) {
-                st->fb_filt_nm[i] += alpha * (fb[i] - st->fb_filt_nm[i]);
-            }
-            if (isfinite(fb[i]) && fabs(ff_plan[i]) > MISMATCH_MIN_FF * lim_nm) {
-                const double extra = (ff[i] - ff_plan[i]) + fb[i];
-                const double ratio = fmin(1.0, fmax(-1.0, extra / ff_plan[i]));
-                st->mismatch += alpha * (ratio - st->mismatch);
-            }
-        }
-        st->mismatch = fmin(1.0, fmax(0.0, st->mismatch));
-    }
+}
 
-    /* outputs */
-    out->torque_nm[0] = tq[0];
-    out->torque_nm[1] = tq[1];
+/* 7. the guard's model-mismatch estimate and feedback filter (docs/control.md,
+ * "Online scaler"): the share of the torque beyond the plan's. */
+static void update_mismatch(wmr_step_state *st, const wmr_step_config *cfg, const cycle *c)
+{
+    if (!c->guarded || !c->active) {
+        return;
+    }
+    const double alpha = c->dt / (cfg->feedback_filter_s + c->dt);
+    const double lim_nm = fmin(cfg->params.robot.tau_max_nm, -cfg->params.robot.tau_min_nm);
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        if (isfinite(c->fb[i])) {
+            st->fb_filt_nm[i] += alpha * (c->fb[i] - st->fb_filt_nm[i]);
+        }
+        if (isfinite(c->fb[i]) && fabs(c->ff_plan[i]) > MISMATCH_MIN_FF * lim_nm) {
+            const double extra = (c->ff[i] - c->ff_plan[i]) + c->fb[i];
+            const double ratio = fmin(1.0, fmax(-1.0, extra / c->ff_plan[i]));
+            st->mismatch += alpha * (ratio - st->mismatch);
+        }
+    }
+    st->mismatch = fmin(1.0, fmax(0.0, st->mismatch));
+}
+
+/* 8. outputs: the torque command first, then what the logger records. */
+static void write_outputs(const wmr_step_state *st, const wmr_step_config *cfg, const cycle *c,
+                          wmr_step_outputs *out)
+{
+    const wmr_odometry *od = &st->odo;
+    out->torque_nm[0] = c->tq[0];
+    out->torque_nm[1] = c->tq[1];
     out->quick_stop = (uint8_t)(st->run_state == WMR_RUN_FAULT);
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-        out->torque_ff_nm[i] = ff[i];
-        out->torque_fb_nm[i] = fb[i];
-        out->wheel_speed_rad_s[i] = st->wheel_speed_rad_s[i];
-        out->wheel_counts[i] = st->wheel_counts[i];
-        out->point_ref_f[i] = pr[i];
-        out->point_ref_vel_f[i] = pdr[i];
-        out->point_est_f[i] = pe[i];
-        out->point_est_vel_f[i] = pde[i];
+        out->torque_ff_nm[i] = c->ff[i];
+        out->torque_fb_nm[i] = c->fb[i];
+        out->wheel_speed_rad_s[i] = od->wheel_speed_rad_s[i];
+        out->wheel_counts[i] = od->wheel_counts[i];
+        out->point_ref_f[i] = c->pr[i];
+        out->point_ref_vel_f[i] = c->pdr[i];
+        out->point_est_f[i] = c->pe[i];
+        out->point_est_vel_f[i] = c->pde[i];
     }
-    out->saturated_mask = sat;
+    out->saturated_mask = c->sat;
     out->saturation_count = st->saturation_count;
     out->s_m = st->s_m;
     out->sdot_m_s = st->sdot_m_s;
     out->sddot_m_s2 = st->sddot_m_s2;
-    out->ref_pose_f[0] = r.x;
-    out->ref_pose_f[1] = r.y;
-    out->ref_pose_f[2] = r.th;
-    out->ref_v_m_s = v_r;
-    out->ref_w_rad_s = w_r;
-    out->est_pose_f[0] = st->pose[0];
-    out->est_pose_f[1] = st->pose[1];
-    out->est_pose_f[2] = st->pose[2];
-    out->est_v_m_s = st->v_m_s;
-    out->est_w_rad_s = st->w_rad_s;
-    out->velocity_source = st->vel_source;
-    out->point_error_m = err_m;
+    out->ref_pose_f[0] = c->r.x;
+    out->ref_pose_f[1] = c->r.y;
+    out->ref_pose_f[2] = c->r.th;
+    out->ref_v_m_s = c->v_r;
+    out->ref_w_rad_s = c->w_r;
+    for (unsigned i = 0; i < 3; ++i) {
+        out->est_pose_f[i] = od->pose[i];
+    }
+    out->est_v_m_s = od->v_m_s;
+    out->est_w_rad_s = od->w_rad_s;
+    out->velocity_source = od->vel_source;
+    out->point_error_m = c->err_m;
     out->scaling_mode = cfg->mode;
     out->progress_rate = st->rate;
-    out->progress_rate_limit = guarded ? rate_limit : st->rate;
-    out->margin_nm = guarded ? lim.margin_nm : 0.0;
-    out->scaler_limited = limited;
+    out->progress_rate_limit = c->guarded ? c->rate_limit : st->rate;
+    out->margin_nm = c->guarded ? c->lim.margin_nm : 0.0;
+    out->scaler_limited = c->limited;
     out->torque_mismatch = st->mismatch;
     out->run_state = st->run_state;
     out->fault_code = st->fault_code;
-    out->hold_released = (uint8_t)(st->run_state == WMR_RUN_DONE && !active);
+    out->hold_released = (uint8_t)(st->run_state == WMR_RUN_DONE && !c->active);
     out->cycle = st->cycle;
     out->time_s = st->time_s;
     out->plan_samples_visited = st->visited;
@@ -986,4 +955,21 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
     out->max_dt_s = st->max_dt_s;
     out->late_load = st->late_load;
     out->dt_tolerance_s = st->dt_tolerance_s;
+}
+
+void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inputs *in,
+              double dt_s, wmr_step_outputs *out)
+{
+    cycle c;
+    st->cycle++;
+    st->visited = 0u;
+    c.dt = check_inputs(st, cfg, in, dt_s);
+    dead_reckoning(st, in, c.dt);
+    apply_command(st, cfg, in->command);
+    advance_progress(st, cfg, &c);
+    reference_points(st, cfg, &c);
+    control_law(st, cfg, &c);
+    saturate(st, cfg, &c);
+    update_mismatch(st, cfg, &c);
+    write_outputs(st, cfg, &c, out);
 }
