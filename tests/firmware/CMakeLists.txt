@@ -1,4 +1,4 @@
-# tests/firmware: the step function and the loop program (issue 3).
+# tests/firmware: the step function and the loop program.
 set(WMR_FW_TEST_LIBS wmr_hal_ideal wmr_io wmr_core)
 wmr_add_gtest(test_odometry SOURCES test_odometry.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
 wmr_add_gtest(test_step_pd SOURCES test_pd.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
@@ -12,7 +12,7 @@ wmr_add_gtest(test_hal_ideal SOURCES test_hal_ideal.cpp LIBS ${WMR_FW_TEST_LIBS}
 # Benchmark: ns and heap allocations per step (malloc & co. wrapped at link
 # time). `bench_step` prints figures; `bench_step --check` also asserts zero
 # allocations and is the CTest test. Instruction count:
-#   valgrind --tool=callgrind --toggle-collect=bench_measured_steps build/h4/tests/firmware/bench_step --callgrind [MODE]
+#   valgrind --tool=callgrind --toggle-collect=bench_measured_steps build/release/tests/firmware/bench_step --callgrind [MODE]
 #   instructions per step = "Collected" / the printed steps per run
 add_executable(bench_step bench_step.c)
 target_link_libraries(bench_step PRIVATE wmr_hal_ideal wmr_io wmr_core m)

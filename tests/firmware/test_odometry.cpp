@@ -102,7 +102,7 @@ TEST(Odometry, ArcMatchesCircle)
     EXPECT_NEAR(o.od.pose[0], x, 1e-4);
     EXPECT_NEAR(o.od.pose[1], y, 1e-4);
     EXPECT_NEAR(o.od.w_rad_s, wz, 1e-3);
-    // the same as H1's exact arc integration of the same increments
+    // the same as wmr_kin_integrate_arc's exact arc integration of the same increments
     const double zero[3] = {0, 0, 0};
     double pose[3];
     wmr_kin_integrate_arc(zero, v * T, th, pose);

@@ -41,7 +41,7 @@ if(TARGET wmr-controller)
 endif()
 
 # The real controller killed with SIGKILL mid-run: its file:// log reads back
-# to the last flush, ending on an event boundary (issue 7).
+# to the last flush, ending on an event boundary.
 if(TARGET wmr-controller)
   add_test(NAME lcm_controller_sigkill
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/controller_sigkill.py

@@ -5,7 +5,7 @@
 //   bench_log                 the full benchmark (about 8 s)
 //   bench_log --pushes N      only N hand-offs into a ring (for callgrind):
 //     valgrind --tool=callgrind --callgrind-out-file=cg.out --toggle-collect=wmr_logger_push
-//       build/h8/tests/lcm/bench_log --pushes 100000      (one command line)
+//       build/release/tests/lcm/bench_log --pushes 100000      (one command line)
 //     callgrind_annotate cg.out | head -20     # Ir / 100000 = instructions per hand-off
 #include <algorithm>
 #include <cerrno>

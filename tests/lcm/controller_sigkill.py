@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """The real controller killed with SIGKILL mid-run leaves its LCM log readable
-up to the last flush (issue 7, docs/logging.md).
+up to the last flush (docs/logging.md).
 
 wmr-controller (ideal HAL, the paper's path) logs to file://LOG?flush_s=F; after
 a while it is killed with SIGKILL. The log must then end exactly on an event

@@ -1,7 +1,7 @@
 /* Fuzz-style test of the plan parser: 20,000 random byte flips, truncations,
  * insertions and special-value overwrites (half of them with the CRC
  * recomputed so that the value checks are reached) of a valid plan. None may
- * crash (run it under build/h1-asan too); every result is either an error
+ * crash (run it under the asan preset too); every result is either an error
  * with a message naming the plan, with *out untouched, or a plan that passes
  * an independent re-check of the rules and re-serialises to the same bytes. */
 #include <gtest/gtest.h>

@@ -1,5 +1,5 @@
 /* The plan loader rejects each bad input with one message naming the file,
- * the field and the value, and leaves *out untouched (issue 2). Files are
+ * the field and the value, and leaves *out untouched. Files are
  * written to a fresh temporary directory and loaded with wmr_plan_load_file. */
 #include <gtest/gtest.h>
 

@@ -2,7 +2,7 @@
 wmr_add_gtest(test_plant SOURCES test_plant.cpp LIBS wmr_plant wmr_io LABELS sim)
 target_compile_definitions(test_plant PRIVATE WMR_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../..")
 
-# SIL acceptance (issue 4): wmr-sil on scenarios 1 and 2, the torque-bound
+# SIL acceptance: wmr-sil on scenarios 1 and 2, the torque-bound
 # variant and determinism, asserted from its JSON (tests/sim/test_sil.py).
 if(TARGET wmr-sil)
   set(_wmr_plan_tool "")

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Acceptance tests of the in-process SIL (issue 4), through wmr-sil's JSON.
+"""Acceptance tests of the in-process SIL, through wmr-sil's JSON.
 
   test_sil.py --sil PATH/wmr-sil [--plan-tool PATH/wmr-plan] --config-dir config --work DIR [CASE...]
 

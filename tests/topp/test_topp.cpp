@@ -1,4 +1,4 @@
-/* Tests of the time-optimal path parameterisation (tools/topp, issue 8).
+/* Tests of the time-optimal path parameterisation (tools/topp).
  * Optimality is checked against the brute-force reference of
  * topp_reference.hpp on a 20x finer grid; feasibility by recomputing every
  * torque from the table here, not through the library. */
@@ -115,7 +115,7 @@ void check_optimal(const tt::Path &path, const tt::Robot &robot, std::size_t n, 
                 "worst excess %.3g N m (mid-stage %.3g N m), solve %.3f ms\n",
                 path.name, n, r.duration_s, fine_factor, ref.duration_s, 100.0 * rel, peak, excess, mid_excess,
                 1e3 * r.solve_time_s);
-    EXPECT_LT(std::fabs(rel), 0.01) << path.name; /* acceptance (issue 8) */
+    EXPECT_LT(std::fabs(rel), 0.01) << path.name; /* acceptance */
     /* tighter, for the fixed paths: their discretisation error is <= 0.16 %;
      * a solver that gives away 3 % of its acceleration lands at +0.2..0.9 % */
     EXPECT_LT(std::fabs(rel), tight_rel) << path.name;

@@ -1,11 +1,11 @@
-# tools/planner: the offline planner (issue 2): the paper's inverse dynamics
+# tools/planner: the offline planner: the paper's inverse dynamics
 # (docs/model.md), path and time law (docs/path.md), plan files (docs/planner.md).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 add_library(wmr_planner STATIC src/model.cpp src/path.cpp src/planner.cpp)
 target_include_directories(wmr_planner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wmr_planner PUBLIC Eigen3::Eigen wmr_core)
-# The time-optimal solver of tools/topp (issue 8), when that folder is built.
+# The time-optimal solver of tools/topp, when that folder is built.
 # (tools/ adds its folders alphabetically, so test the folder, not the target.)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/../topp/CMakeLists.txt)
   target_link_libraries(wmr_planner PUBLIC wmr_topp)

@@ -203,7 +203,7 @@ def time_optimal_section(w, runs, find, base, out):
     scns = [scn for scn in ("tb", "tbf", "tbm") if find(scn, "time-optimal")]
     if not scns:
         return figs
-    w("## Time-optimal motion (issue 8): nominal, paper eta, exact eta, time-optimal")
+    w("## Time-optimal motion: nominal, paper eta, exact eta, time-optimal")
     w("")
     w("Planner: `wmr-plan`'s durations and peak feed-forward torques of the plan (T, T/eta_paper,")
     w("T/eta_exact, the TOPP profile's duration, full limits). SIL run: `wmr-sil` with scaling off")
@@ -257,7 +257,7 @@ def time_optimal_section(w, runs, find, base, out):
         to, pa = ref["s"], find(scn, "paper")
         if pa is not None and to.get("duration_optimal_s", 0) > 0:
             pa = pa["s"]
-            w("Time-optimal run %.1f %% shorter than the paper-eta run (issue 8 asks >= 15 %%), %.2f %% longer"
+            w("Time-optimal run %.1f %% shorter than the paper-eta run (the target is >= 15 %%), %.2f %% longer"
               % (100 * (1 - to["run_duration_s"] / pa["run_duration_s"]),
                  100 * (to["run_duration_s"] / to["duration_optimal_s"] - 1)))
             w("than the planner's time-optimal %.3f s (<= 6 %%); final error %.2f mm / %.3f deg vs paper-eta's"

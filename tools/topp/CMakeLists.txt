@@ -1,5 +1,5 @@
 # tools/topp: time-optimal path parameterisation under the drive-torque limits
-# (issue 8); docs/time-optimal.md. Used by the planner (tools/planner).
+# (docs/time-optimal.md). Used by the planner (tools/planner).
 add_library(wmr_topp STATIC src/topp.cpp)
 target_include_directories(wmr_topp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 wmr_warnings(wmr_topp)

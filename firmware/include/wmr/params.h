@@ -23,7 +23,7 @@ extern "C" {
 
 #define WMR_WHEELS 2u /* driven wheels / drives */
 
-/* Time-scaling modes of the on-board scaler (issue 3, issue 8). */
+/* Time-scaling modes of the on-board scaler. */
 typedef enum wmr_scaling_mode {
     WMR_SCALING_OFF = 0,          /* nominal time law; saturation is the only guard */
     WMR_SCALING_PAPER = 1,        /* the plan's constant eta, (4-4) */
@@ -80,7 +80,7 @@ typedef struct wmr_weights {
     double contact;               /* W_e, weight of each contact force/torque component */
 } wmr_weights;
 
-/* Controller (issue 3). */
+/* Controller. */
 typedef struct wmr_control {
     double control_point_m;       /* l_b of (2-13): controlled point ahead of the axle; > 0 */
     double kp_1_s2;               /* PD law (5-1), proportional gain */

@@ -6,7 +6,7 @@
  * A plan samples a path on a uniform grid of the body-centre arc length s
  * (sample k at s = k * ds_m). Per sample it stores the body's pose and its
  * first and second derivatives with respect to s, the nominal time law, the
- * time-optimal speed profile (issue 8) and the path-parameterised inverse
+ * time-optimal speed profile and the path-parameterised inverse
  * dynamics of each drive,
  *
  *     tau_i(s, sdot, sddot) = a_i(s) sddot + b_i(s) sdot^2 + c_i(s) sdot + d_i(s)   [N m, motor]

@@ -1,5 +1,5 @@
 /*
- * wmr-controller: the fixed-rate control loop (issue 3). It wires the HAL, the
+ * wmr-controller: the fixed-rate control loop. It wires the HAL, the
  * pure step function (wmr/step.h) and the logger around a clock:
  *
  *     every period (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)):

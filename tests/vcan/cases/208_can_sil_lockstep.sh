@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # vcan-timeout-s: 1200
-# SIL over vcan in lock-step (issue 5 acceptance): scenario 1 (Table 1 robot,
+# SIL over vcan in lock-step: scenario 1 (Table 1 robot,
 # no load, (0,0,0) -> (1.5 m, 7 m, 90 deg), 17 s nominal, online scaling, seed
 # 1, default noise, 5 % uncertainty) run by wmr-controller --hal
 # socketcan:vcan0 --free-run against wmr-sim-drives --lockstep ends with the

@@ -1,6 +1,6 @@
 /* Benchmark: planning the paper's path (default.ini, (0,0,0) -> (1.5,7,90 deg),
  * 0.5 s ramps, 17 s) with 1 ms sampling. Prints the wall time per plan, the
- * figure last; before it, the same at 1,000 and 10,000 grid points (issue 8). Not a timing test. Usage: bench_planner [repeats] [config]. */
+ * figure last; before it, the same at 1,000 and 10,000 grid points. Not a timing test. Usage: bench_planner [repeats] [config]. */
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -27,7 +27,7 @@ int main(int argc, char **argv)
     req.ramp_s = 0.5;
     req.duration_s = 17.0;
     req.dt_sampling_s = 0.001;
-    /* issue 8: the whole planner (tables, eta, time-optimal profile) on the
+    /* the whole planner (tables, eta, time-optimal profile) on the
      * paper's path at 1,000 and 10,000 grid points */
     for (const unsigned n : {1000u, 10000u}) {
         PlanRequest g = req;

@@ -1,6 +1,6 @@
 /*
  * Time-optimal path parameterisation (TOPP) under the drive-torque limits
- * (issue 8, offline part). docs/time-optimal.md explains the method.
+ * (offline part). docs/time-optimal.md explains the method.
  *
  * Input: a path sampled on a uniform grid s_k = k * ds_m, k = 0..n-1, and per
  * sample and drive i the path-parameterised inverse dynamics of the plan

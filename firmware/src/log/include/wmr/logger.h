@@ -1,5 +1,5 @@
 /*
- * The non-blocking LCM logger (issue 6, docs/logging.md).
+ * The non-blocking LCM logger (docs/logging.md).
  *
  * The control loop pushes one wmr_log_record per cycle (wmr_logger_push: O(1),
  * no syscall, no lock, no allocation; a full ring drops the record and counts
