@@ -1,5 +1,5 @@
 # tests/firmware: the step function and the loop program.
-set(WMR_FW_TEST_LIBS wmr_hal_ideal wmr_io wmr_core)
+set(WMR_FW_TEST_LIBS wmr_loop wmr_hal_ideal wmr_io wmr_core)
 wmr_add_gtest(test_odometry SOURCES test_odometry.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
 wmr_add_gtest(test_step_pd SOURCES test_pd.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)
 wmr_add_gtest(test_step_scaler SOURCES test_scaler.cpp LIBS ${WMR_FW_TEST_LIBS} LABELS firmware)

@@ -1,4 +1,5 @@
-// Closed loop of the step function and the ideal plant, in process, lock-step.
+// Closed loop of the step function and the ideal plant, in process, lock-step:
+// the loop program's cycle body (firmware/src/app/loop.h) against the ideal HAL.
 #ifndef WMR_TESTS_SIM_LOOP_HPP
 #define WMR_TESTS_SIM_LOOP_HPP
 
@@ -10,6 +11,7 @@
 
 extern "C" {
 #include "hal_ideal.h"
+#include "loop.h"
 #include "wmr/config.h"
 #include "wmr/plan_synth.h"
 #include "wmr/step.h"
@@ -49,33 +51,17 @@ inline RunResult run_closed_loop(const wmr_step_config &cfg, const wmr_params &p
     wmr_hal_ideal plant;
     wmr_hal_ideal_init(&plant, &plant_params,
                        plant_pose != nullptr ? plant_pose : cfg.plan.header.start_pose, dt);
-    const wmr_hal_ops *ops = wmr_hal_ideal_ops();
-    ops->start(&plant, &plant_params);
+    const wmr_hal hal = {wmr_hal_ideal_ops(), &plant};
+    hal.ops->start(&plant, &plant_params);
     wmr_step_outputs out{};
     const uint64_t max_cycles = static_cast<uint64_t>(max_time_s / dt);
     for (uint64_t c = 0; c < max_cycles; ++c) {
-        wmr_hal_feedback fb;
-        ops->read(&plant, &fb, 0);
-        wmr_step_inputs in{};
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            in.position_counts[i] = fb.position_counts[i];
-            in.velocity_counts_s[i] = fb.velocity_counts_s[i];
-            in.statusword[i] = fb.statusword[i];
-        }
-        in.velocity_valid = fb.velocity_valid;
-        in.fresh_mask = fb.fresh_mask;
-        in.fault_flags = fb.fault_flags;
-        in.fault_drive_mask = fb.fault_drive_mask;
-        in.command = (c == 1) ? WMR_CMD_START : WMR_CMD_NONE;
+        wmr_loop_io io;
+        wmr_loop_sense(&hal, 0, wmr_loop_command_at(c, 0), &io);
         if (hook) {
-            hook(c, in, out, plant);
+            hook(c, io.in, out, plant);
         }
-        wmr_step(&st, &cfg, &in, dt, &out);
-        wmr_hal_command cmd{};
-        cmd.torque_nm[0] = out.torque_nm[0];
-        cmd.torque_nm[1] = out.torque_nm[1];
-        cmd.quick_stop = out.quick_stop;
-        ops->write(&plant, &cmd);
+        wmr_loop_act(&hal, &st, &cfg, dt, &io, &out);
         r.cycles = c + 1;
         if (out.run_state == WMR_RUN_RUNNING || out.run_state == WMR_RUN_STOPPING) {
             for (unsigned i = 0; i < WMR_WHEELS; ++i) {

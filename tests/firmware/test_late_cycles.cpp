@@ -33,36 +33,23 @@ LateRun run_with_clock(const wmr_step_config &cfg, const Clock &clock, double ma
     const double dt = 1.0 / cfg.params.loop.rate_hz;
     wmr_hal_ideal plant;
     wmr_hal_ideal_init(&plant, &cfg.params, cfg.plan.header.start_pose, dt);
-    const wmr_hal_ops *ops = wmr_hal_ideal_ops();
-    ops->start(&plant, &cfg.params);
+    const wmr_hal hal = {wmr_hal_ideal_ops(), &plant};
+    hal.ops->start(&plant, &cfg.params);
     double t = 0.0;
     for (uint64_t c = 0; t < max_time_s; ++c) {
         const double dt_c = (c == 0) ? dt : clock(c, dt);
         t += dt_c;
         plant.dt_s = dt_c; // the plant moves for the whole interval with the held torques
-        wmr_hal_feedback fb;
-        ops->read(&plant, &fb, 0);
-        wmr_step_inputs in{};
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            in.position_counts[i] = fb.position_counts[i];
-            in.velocity_counts_s[i] = fb.velocity_counts_s[i];
-        }
-        in.velocity_valid = velocity_valid;
-        in.fresh_mask = fb.fresh_mask;
-        in.fault_flags = fb.fault_flags;
-        in.command = (c == 1) ? WMR_CMD_START : WMR_CMD_NONE;
-        wmr_step(&st, &cfg, &in, dt_c, &L.out);
+        wmr_loop_io io;
+        wmr_loop_sense(&hal, 0, wmr_loop_command_at(c, 0), &io);
+        io.in.velocity_valid = velocity_valid;
+        wmr_loop_act(&hal, &st, &cfg, dt_c, &io, &L.out);
         L.worst_dt_s = std::fmax(L.worst_dt_s, dt_c);
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {
             L.finite = L.finite && std::isfinite(L.out.torque_nm[i]) && std::isfinite(L.out.wheel_speed_rad_s[i]);
         }
         L.finite = L.finite && std::isfinite(L.out.est_pose_f[0]) && std::isfinite(L.out.s_m) &&
                    std::isfinite(L.out.progress_rate);
-        wmr_hal_command cmd{};
-        cmd.torque_nm[0] = L.out.torque_nm[0];
-        cmd.torque_nm[1] = L.out.torque_nm[1];
-        cmd.quick_stop = L.out.quick_stop;
-        ops->write(&plant, &cmd);
         L.r.cycles = c + 1;
         if (L.out.run_state == WMR_RUN_RUNNING) {
             L.r.max_point_error_m = std::fmax(L.r.max_point_error_m, L.out.point_error_m);

@@ -41,30 +41,25 @@ struct Rig {
         wmr_hal_ideal_ops()->start(&plant, &p);
     }
 
+    wmr_hal hal() { return wmr_hal{wmr_hal_ideal_ops(), &plant}; }
+
+    // The loop's first half (firmware/src/app/loop.h): a test may change the
+    // inputs before the second.
     wmr_step_inputs inputs(wmr_step_command cmd = WMR_CMD_NONE)
     {
-        wmr_hal_feedback fb;
-        wmr_hal_ideal_ops()->read(&plant, &fb, 0);
-        wmr_step_inputs in{};
-        for (int i = 0; i < 2; ++i) {
-            in.position_counts[i] = fb.position_counts[i];
-            in.velocity_counts_s[i] = fb.velocity_counts_s[i];
-        }
-        in.velocity_valid = 1;
-        in.fresh_mask = fb.fresh_mask;
-        in.fault_flags = fb.fault_flags;
-        in.command = cmd;
-        return in;
+        const wmr_hal h = hal();
+        wmr_loop_io io;
+        wmr_loop_sense(&h, 0, cmd, &io);
+        io.in.velocity_valid = 1;
+        return io.in;
     }
 
     void step(const wmr_step_inputs &in, double dt_s)
     {
-        wmr_step(&st, &cfg, &in, dt_s, &out);
-        wmr_hal_command cmd{};
-        cmd.torque_nm[0] = out.torque_nm[0];
-        cmd.torque_nm[1] = out.torque_nm[1];
-        cmd.quick_stop = out.quick_stop;
-        wmr_hal_ideal_ops()->write(&plant, &cmd);
+        const wmr_hal h = hal();
+        wmr_loop_io io{};
+        io.in = in;
+        wmr_loop_act(&h, &st, &cfg, dt_s, &io, &out);
         ++cycles;
     }
 

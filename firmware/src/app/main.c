@@ -25,6 +25,7 @@
 #include "cli.h"
 #include "file_guard.h"
 #include "hal_ideal.h"
+#include "loop.h"
 #include "run_marker.h"
 #include "wmr/config.h"
 #include "wmr/hal.h"
@@ -704,33 +705,14 @@ int main(int argc, char **argv)
         if (is_ideal) {
             ideal.dt_s = dt_s; /* the simulated robot moves on during a late cycle, as a real one does */
         }
-        wmr_hal_feedback fb;
-        memset(&fb, 0, sizeof fb);
-        const int rrc = hal.ops->read(hal.ctx, &fb, wake + read_timeout_ns);
-        wmr_step_inputs in;
-        memset(&in, 0, sizeof in);
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            in.position_counts[i] = fb.position_counts[i];
-            in.velocity_counts_s[i] = fb.velocity_counts_s[i];
-            in.statusword[i] = fb.statusword[i];
-        }
-        in.velocity_valid = fb.velocity_valid;
-        in.fresh_mask = fb.fresh_mask;
-        in.fault_flags = fb.fault_flags;
-        in.fault_drive_mask = fb.fault_drive_mask;
-        if (rrc < 0) {
+        /* the cycle's body (loop.c): read, the step's inputs, step, write */
+        wmr_loop_io io;
+        wmr_loop_sense(&hal, wake + read_timeout_ns, wmr_loop_command_at(c, stop_sig != 0), &io);
+        if (io.read_rc < 0) {
             rs.hal_read_errors++;
-            if (in.fault_flags == 0u) {
-                in.fault_flags = 0x0080u; /* WMR_HAL_FAULT_IO */
-            }
         }
-        in.command = (stop_sig != 0) ? WMR_CMD_QUICK_STOP : (c == 1u) ? WMR_CMD_START : WMR_CMD_NONE;
-        wmr_step(&st, &cfg, &in, dt_s, &out);
-        wmr_hal_command cmd;
-        cmd.torque_nm[0] = out.torque_nm[0];
-        cmd.torque_nm[1] = out.torque_nm[1];
-        cmd.quick_stop = out.quick_stop;
-        if (hal.ops->write(hal.ctx, &cmd) < 0) {
+        wmr_loop_act(&hal, &st, &cfg, dt_s, &io, &out);
+        if (io.write_rc < 0) {
             rs.hal_write_errors++;
         }
         const int64_t end = now_ns(CLOCK_MONOTONIC);
@@ -762,11 +744,11 @@ int main(int argc, char **argv)
             memset(&rec, 0, sizeof rec);
             rec.sample_utime = now_ns(CLOCK_REALTIME) / 1000;
             rec.dt_s = dt_s;
-            rec.in = in;
+            rec.in = io.in;
             rec.out = out;
 #ifdef WMR_HAVE_LOG
-            rec.emcy_code[0] = fb.emcy_code[0];
-            rec.emcy_code[1] = fb.emcy_code[1];
+            rec.emcy_code[0] = io.fb.emcy_code[0];
+            rec.emcy_code[1] = io.fb.emcy_code[1];
             rec.loop.wake_latency_ns = wake_latency_ns;
             rec.loop.cycle_exec_ns = end - wake;
             rec.loop.wake_latency_min_ns = rs.wake.min_ns;
@@ -806,8 +788,8 @@ int main(int argc, char **argv)
             rs.fault_log_cycle = out.cycle;
             rs.has_fault = 1;
             rs.fault_time_s = out.time_s;
-            rs.fault_hal_flags = in.fault_flags;
-            rs.fault_hal_drive_mask = in.fault_drive_mask;
+            rs.fault_hal_flags = io.in.fault_flags;
+            rs.fault_hal_drive_mask = io.in.fault_drive_mask;
             rs.fault_sync = -1;
 #ifdef WMR_HAVE_SOCKETCAN
             if (!is_ideal) {
