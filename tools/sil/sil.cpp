@@ -97,37 +97,11 @@ int load_plan(const std::string &spec, const wmr_params &params, std::vector<wmr
     return rc;
 }
 
-const char *mode_name(wmr_scaling_mode m)
-{
-    switch (m) {
-    case WMR_SCALING_OFF: return "off";
-    case WMR_SCALING_PAPER: return "paper";
-    case WMR_SCALING_ONLINE: return "online";
-    case WMR_SCALING_TIME_OPTIMAL: return "time-optimal";
-    }
-    return "?";
-}
-
 } /* namespace */
 
 int parse_mode(const std::string &text, wmr_scaling_mode *out)
 {
-    struct ModeName {
-        const char *name;
-        // cppcheck-suppress unusedStructMember ; read as m->mode below (cppcheck 2.10 misses it)
-        wmr_scaling_mode mode;
-    };
-    const ModeName modes[] = {{"off", WMR_SCALING_OFF},
-                 {"paper", WMR_SCALING_PAPER},
-                 {"online", WMR_SCALING_ONLINE},
-                 {"time-optimal", WMR_SCALING_TIME_OPTIMAL}};
-    const auto *const m = std::find_if(std::begin(modes), std::end(modes),
-                                       [&text](const ModeName &c) { return text == c.name; });
-    if (m == std::end(modes)) {
-        return -EINVAL;
-    }
-    *out = m->mode;
-    return 0;
+    return wmr_scaling_mode_parse(text.c_str(), out);
 }
 
 int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *err)
@@ -183,7 +157,7 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
 
     Summary s;
     s.seed = opt.seed;
-    s.mode = mode_name(cfg->mode);
+    s.mode = wmr_scaling_mode_name(cfg->mode);
     s.dt_s = 1.0 / ctrl.loop.rate_hz;
     s.plan_length_m = plan.header.length_m;
     s.nominal_duration_s = plan.header.duration_nominal_s;

@@ -148,6 +148,14 @@ typedef struct wmr_params {
 /* Total mass of the moving robot [kg]: body + load + driven wheels. */
 double wmr_total_mass_kg(const wmr_robot *robot);
 
+/* The scaling modes' names, the one table: "off", "paper", "online",
+ * "time-optimal" ("unknown" for another value). */
+const char *wmr_scaling_mode_name(wmr_scaling_mode m);
+
+/* The mode of a name of wmr_scaling_mode_name(): 0, or -EINVAL (and *out
+ * untouched) for another text. */
+int wmr_scaling_mode_parse(const char *name, wmr_scaling_mode *out);
+
 /* FNV-1a 64-bit hash of every field of *robot and *weights (the inputs of the
  * inverse dynamics), in a fixed byte order independent of the host. A plan
  * stores it; the loader refuses a plan whose hash differs. O(1), no allocation. */

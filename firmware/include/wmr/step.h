@@ -284,8 +284,8 @@ void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inp
  * Returns 0, or -EINVAL (non-finite value: state untouched). O(1). */
 int wmr_step_set_pose(wmr_step_state *st, const double pose_f[3]);
 
-/* Names for messages and logs ("online", "RUNNING", "ENCODER_JUMP"). */
-const char *wmr_scaling_mode_name(wmr_scaling_mode m);
+/* Names for messages and logs ("RUNNING", "ENCODER_JUMP"; the scaling
+ * modes' are wmr_scaling_mode_name of params.h). */
 const char *wmr_run_state_name(wmr_run_state s);
 const char *wmr_fault_name(wmr_fault_code f);
 

@@ -76,25 +76,17 @@ void wmr_cli_usage(FILE *f)
 "Example: wmr-controller --plan builtin:paper --mode online --hal ideal --no-log\n");
 }
 
+/* A scaling mode's name, or paper-exact: the paper mode with the plan's exact eta. */
 static int parse_mode(const char *s, wmr_cli_options *o)
 {
-    static const struct {
-        const char *name;
-        wmr_scaling_mode mode;
-        uint8_t exact;
-    } modes[] = {
-        {"off", WMR_SCALING_OFF, 0u},          {"paper", WMR_SCALING_PAPER, 0u},
-        {"paper-exact", WMR_SCALING_PAPER, 1u}, {"online", WMR_SCALING_ONLINE, 0u},
-        {"time-optimal", WMR_SCALING_TIME_OPTIMAL, 0u},
-    };
-    for (size_t i = 0; i < sizeof modes / sizeof modes[0]; ++i) {
-        if (strcmp(s, modes[i].name) == 0) {
-            o->scaling = modes[i].mode;
-            o->paper_use_eta_exact = modes[i].exact;
-            return 0;
-        }
+    wmr_scaling_mode m = WMR_SCALING_PAPER;
+    const uint8_t exact = strcmp(s, "paper-exact") == 0;
+    if (!exact && wmr_scaling_mode_parse(s, &m) != 0) {
+        return -1;
     }
-    return -1;
+    o->scaling = m;
+    o->paper_use_eta_exact = exact;
+    return 0;
 }
 
 /* A number filling all of s, finite; -1 otherwise. */

@@ -1,4 +1,5 @@
 /* Derived quantities of the configuration and the model hash of plan files. */
+#include <errno.h>
 #include <string.h>
 
 #include "wmr/params.h"
@@ -36,4 +37,22 @@ uint64_t wmr_model_hash(const wmr_robot *robot, const wmr_weights *weights)
         h = fnv1a_double(h, fields[i]);
     }
     return h;
+}
+
+static const char *const SCALING_NAMES[] = {"off", "paper", "online", "time-optimal"};
+
+const char *wmr_scaling_mode_name(wmr_scaling_mode m)
+{
+    return ((unsigned)m < sizeof SCALING_NAMES / sizeof SCALING_NAMES[0]) ? SCALING_NAMES[m] : "unknown";
+}
+
+int wmr_scaling_mode_parse(const char *name, wmr_scaling_mode *out)
+{
+    for (unsigned i = 0; i < sizeof SCALING_NAMES / sizeof SCALING_NAMES[0]; ++i) {
+        if (strcmp(name, SCALING_NAMES[i]) == 0) {
+            *out = (wmr_scaling_mode)i;
+            return 0;
+        }
+    }
+    return -EINVAL;
 }

@@ -23,17 +23,6 @@
 
 /* ---- names ------------------------------------------------------------------- */
 
-const char *wmr_scaling_mode_name(wmr_scaling_mode m)
-{
-    switch (m) {
-    case WMR_SCALING_OFF: return "off";
-    case WMR_SCALING_PAPER: return "paper";
-    case WMR_SCALING_ONLINE: return "online";
-    case WMR_SCALING_TIME_OPTIMAL: return "time-optimal";
-    }
-    return "unknown";
-}
-
 const char *wmr_run_state_name(wmr_run_state s)
 {
     switch (s) {

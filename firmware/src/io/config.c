@@ -238,14 +238,12 @@ static int parse_double(const char *text, double *out)
 static int parse_enum(const key_def *k, const char *value, double *out)
 {
     if (k->type == KEY_SCALING) {
-        static const char *const names[] = {"off", "paper", "online", "time-optimal"};
-        for (size_t i = 0; i < sizeof names / sizeof names[0]; ++i) {
-            if (strcmp(value, names[i]) == 0) {
-                *out = (double)i;
-                return 0;
-            }
+        wmr_scaling_mode m;
+        if (wmr_scaling_mode_parse(value, &m) != 0) {
+            return -EINVAL;
         }
-        return -EINVAL;
+        *out = (double)m;
+        return 0;
     }
     if (strcmp(value, "cst") == 0) {
         *out = (double)WMR_DRIVE_MODE_CYCLIC_SYNC_TORQUE;
@@ -615,13 +613,7 @@ int wmr_config_load(const char *path, wmr_params *out, char *err, size_t err_len
 static const char *enum_name(const key_def *k, const wmr_params *p)
 {
     if (k->type == KEY_SCALING) {
-        switch (p->control.scaling) {
-        case WMR_SCALING_OFF: return "off";
-        case WMR_SCALING_PAPER: return "paper";
-        case WMR_SCALING_ONLINE: return "online";
-        case WMR_SCALING_TIME_OPTIMAL: return "time-optimal";
-        }
-        return "?";
+        return wmr_scaling_mode_name(p->control.scaling);
     }
     return p->drive.mode == WMR_DRIVE_MODE_PROFILE_TORQUE ? "pt" : "cst";
 }

@@ -108,29 +108,6 @@ int wmr_log_cia402_state(uint16_t sw)
     return -1;
 }
 
-/* Names of step.h's enums, here rather than wmr_run_state_name() & co. so that
- * the logger does not need step.c linked (tests of the logger run without the
- * controller); the strings are the same. */
-static const char *run_state_name(wmr_run_state s)
-{
-    static const char *const names[] = {"IDLE", "RUNNING", "STOPPING", "DONE", "FAULT"};
-    return ((unsigned)s < sizeof names / sizeof names[0]) ? names[s] : "UNKNOWN";
-}
-
-static const char *fault_name(wmr_fault_code f)
-{
-    static const char *const names[] = {"NONE",     "NONFINITE_INPUT", "DT_RANGE",   "ENCODER_JUMP", "DRIVE",
-                                        "VELOCITY_RANGE", "TRACKING", "INFEASIBLE", "INTERNAL",
-                                        "CYCLE_GAP", "LATE_PERSISTENT", "QUICK_STOP"};
-    return ((unsigned)f < sizeof names / sizeof names[0]) ? names[f] : "UNKNOWN";
-}
-
-static const char *scaling_name(wmr_scaling_mode m)
-{
-    static const char *const names[] = {"off", "paper", "online", "time-optimal"};
-    return ((unsigned)m < sizeof names / sizeof names[0]) ? names[m] : "unknown";
-}
-
 const char *wmr_log_cia402_state_name(int state)
 {
     static const char *const names[] = {
@@ -288,9 +265,9 @@ static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
     st.velocity_source = (int8_t)o->velocity_source;
     st.fresh_mask = (int8_t)r->in.fresh_mask;
     st.run_state = (int8_t)o->run_state;
-    st.run_state_name = (char *)(uintptr_t)run_state_name(o->run_state); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
+    st.run_state_name = (char *)(uintptr_t)wmr_run_state_name(o->run_state); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
     st.fault_code = (int32_t)o->fault_code;
-    st.fault_name = (char *)(uintptr_t)fault_name(o->fault_code); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
+    st.fault_name = (char *)(uintptr_t)wmr_fault_name(o->fault_code); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
     WMR_PUBLISH(lg, wmr_loop_state_t, WMR_LOG_CHANNEL_STATE, &st, pub);
 
     wmr_reference_t ref;
@@ -344,7 +321,7 @@ static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
     sc.cycle = cycle;
     sc.t_s = o->time_s;
     sc.mode = (int8_t)o->scaling_mode;
-    sc.mode_name = (char *)(uintptr_t)scaling_name(o->scaling_mode); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
+    sc.mode_name = (char *)(uintptr_t)wmr_scaling_mode_name(o->scaling_mode); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
     sc.eta = o->progress_rate;
     sc.eta_limit = o->progress_rate_limit;
     sc.limited = (int8_t)(o->scaler_limited != 0u);
