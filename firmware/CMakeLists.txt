@@ -4,7 +4,7 @@
 # The control core: every .c under src/core. It may include only the C
 # standard library's <math.h>, <string.h>, <stdint.h>, <stddef.h>, <stdbool.h>,
 # <float.h>, <limits.h>, <errno.h>, <stdio.h> (snprintf of error messages) and
-# the project's headers in include/wmr. tests/model/core_includes checks this.
+# the project's headers in include/wmr. tests/arch/check_includes.py checks this.
 file(GLOB WMR_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/core/*.c)
 add_library(wmr_core STATIC ${WMR_CORE_SOURCES})
 target_include_directories(wmr_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
