@@ -56,7 +56,7 @@ LAYERS = {
     "io": (["firmware/src/io/*.c"] + ["firmware/include/" + h for h in IO_H],
            CORE_H + IO_H, ["c_std", "posix", "inih"]),
     "log": (["firmware/src/log/*.c", "firmware/src/log/include/wmr/*.h"],
-            CORE_H + ["wmr/hal.h"] + LOG_H, ["c_std", "posix", "lcm"]),
+            CORE_H + ["wmr/hal.h", "wmr/canopen.h"] + LOG_H, ["c_std", "posix", "lcm"]),
     "app": (["firmware/src/app/*.c", "firmware/src/app/*.h"],
             CORE_H + IO_H + HAL_H + LOG_H + ["cli.h", "file_guard.h", "hal_ideal.h", "loop.h", "run_marker.h"],
             ["c_std", "posix"]),

@@ -193,7 +193,7 @@ TEST(Logger, FileLogHasConfiguredRatesAndFinalState)
     EXPECT_DOUBLE_EQ(log.scaler.back().eta, 0.75);
     EXPECT_EQ(log.drives.back().cia402_state[0], 4);
     EXPECT_EQ(log.drives.back().cia402_state[1], 7);
-    EXPECT_EQ(log.drive_state_names.back(), "operation enabled");
+    EXPECT_EQ(log.drive_state_names.back(), "Operation enabled"); // hal/canopen.h's names
     EXPECT_EQ(log.drives.back().emcy_code[1], 0x2310);
     std::remove(path.c_str());
 }

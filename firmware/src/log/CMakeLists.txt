@@ -28,5 +28,5 @@ add_library(wmr_log STATIC logger.c)
 target_include_directories(wmr_log PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # wmr_lcmtypes_c is defined later (lcmtypes/ is configured after firmware/);
 # CMake resolves the name at generate time.
-target_link_libraries(wmr_log PUBLIC wmr_log_ring PRIVATE wmr_lcmtypes_c Threads::Threads m)
+target_link_libraries(wmr_log PUBLIC wmr_log_ring PRIVATE wmr_cia402 wmr_lcmtypes_c Threads::Threads m)  # wmr_cia402: the statusword decoder (hal/)
 wmr_warnings(wmr_log)

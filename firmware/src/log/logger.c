@@ -16,6 +16,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "wmr/canopen.h"
 #include "wmr/log_ring.h"
 #include "wmr_drives_t.h"
 #include "wmr_loop_state_t.h"
@@ -92,32 +93,6 @@ void wmr_logger_default_options(wmr_logger_options *out, const wmr_params *param
     out->ring_capacity = WMR_LOG_DEFAULT_RING_CAPACITY;
     out->flush_interval_s = WMR_LOG_DEFAULT_FLUSH_INTERVAL_S;
     out->poll_interval_s = WMR_LOG_DEFAULT_POLL_INTERVAL_S;
-}
-
-int wmr_log_cia402_state(uint16_t sw)
-{
-    /* CiA 402 statusword decoding (bits 0-3, 5, 6) */
-    if ((sw & 0x4Fu) == 0x00u) return 0;
-    if ((sw & 0x4Fu) == 0x40u) return 1;
-    if ((sw & 0x6Fu) == 0x21u) return 2;
-    if ((sw & 0x6Fu) == 0x23u) return 3;
-    if ((sw & 0x6Fu) == 0x27u) return 4;
-    if ((sw & 0x6Fu) == 0x07u) return 5;
-    if ((sw & 0x4Fu) == 0x0Fu) return 6;
-    if ((sw & 0x4Fu) == 0x08u) return 7;
-    return -1;
-}
-
-const char *wmr_log_cia402_state_name(int state)
-{
-    static const char *const names[] = {
-        "not ready to switch on", "switch on disabled", "ready to switch on", "switched on",
-        "operation enabled",      "quick stop active",  "fault reaction active", "fault",
-    };
-    if (state < 0 || state > 7) {
-        return "unknown";
-    }
-    return names[state];
 }
 
 /* file://PATH[?mode=w|a][&flush_s=S] -> path, mode, flush. */
@@ -342,9 +317,9 @@ static void publish_slow(wmr_logger *lg, const wmr_log_record *r)
     dr.cycle = cycle;
     dr.t_s = o->time_s;
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-        const int s = wmr_log_cia402_state(r->in.statusword[i]);
-        dr.cia402_state[i] = (int8_t)s;
-        dr.cia402_state_name[i] = (char *)(uintptr_t)wmr_log_cia402_state_name(s); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
+        const wmr_cia402_state s = wmr_cia402_decode_statusword(r->in.statusword[i]);
+        dr.cia402_state[i] = (int8_t)((s == WMR_CIA402_UNKNOWN) ? -1 : (int)s); /* drives_t.lcm */
+        dr.cia402_state_name[i] = (char *)(uintptr_t)wmr_cia402_state_name(s); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
         dr.statusword[i] = r->in.statusword[i];
         dr.emcy_code[i] = r->emcy_code[i];
     }

@@ -112,12 +112,6 @@ void wmr_logger_get_stats(const wmr_logger *lg, wmr_logger_stats *out);
  * during the run (the log is still closed cleanly). */
 int wmr_logger_close(wmr_logger *lg);
 
-/* The CiA 402 state of a statusword 0x6041 as published in WMR_DRIVES:
- * 0 not ready to switch on, 1 switch on disabled, 2 ready to switch on,
- * 3 switched on, 4 operation enabled, 5 quick stop active, 6 fault reaction
- * active, 7 fault, -1 none of these. */
-int wmr_log_cia402_state(uint16_t statusword);
-const char *wmr_log_cia402_state_name(int state);
 
 #ifdef __cplusplus
 }
