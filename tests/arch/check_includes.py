@@ -47,6 +47,7 @@ HAL_H = ["wmr/hal.h", "wmr/canopen.h", "wmr/cia402_master.h", "wmr/hal_socketcan
 LOG_H = ["wmr/log_ring.h", "wmr/log_record.h", "wmr/logger.h", "wmr_*_t.h"]
 SIM_H = ["wmr/plant.hpp"]
 TOPP_H = ["wmr/topp.hpp"]
+JSON_H = ["wmr/json.hpp"]
 
 # name: (files, project headers allowed, system groups allowed). The order
 # of the table is docs/architecture.md's.
@@ -66,10 +67,11 @@ LAYERS = {
             ["wmr/params.h", "wmr/config.h", "drive.hpp"] + SIM_H,
             ["c_std", "cpp_std", "posix", "linux_can", "eigen"]),
     "planner": (["tools/planner/src/*.cpp", "tools/planner/include/wmr/planner/*.hpp", "tools/planner/bench/*.cpp"],
-                CORE_H + IO_H + TOPP_H + ["wmr/planner/*.hpp"], ["c_std", "cpp_std", "posix", "eigen"]),
+                CORE_H + IO_H + TOPP_H + JSON_H + ["wmr/planner/*.hpp"], ["c_std", "cpp_std", "posix", "eigen"]),
     "topp": (["tools/topp/src/*.cpp", "tools/topp/src/*.hpp", "tools/topp/include/wmr/*.hpp"],
              TOPP_H + ["topp_paths.hpp"], ["cpp_std", "c_std"]),
-    "sil": (["tools/sil/*.cpp", "tools/sil/*.hpp"], CORE_H + IO_H + SIM_H + ["sil.hpp"],
+    "json": (["tools/json/include/wmr/*.hpp"], [], ["cpp_std"]),
+    "sil": (["tools/sil/*.cpp", "tools/sil/*.hpp"], CORE_H + IO_H + SIM_H + JSON_H + ["sil.hpp"],
             ["c_std", "cpp_std", "posix"]),
 }
 
@@ -79,7 +81,7 @@ WRONG = {
     "log": ('"wmr/plant.hpp"', '"wmr/step.h"'), "app": ('"wmr/plant.hpp"', '"wmr/hal.h"'),
     "hal": ('"wmr/step.h"', '"wmr/params.h"'), "hal_cli": ('"wmr/plant.hpp"', '"wmr/config.h"'),
     "sim": ('"wmr/kinematics.h"', '"wmr/params.h"'), "planner": ('"wmr/hal.h"', '"wmr/plan.h"'),
-    "topp": ('"wmr/params.h"', "<vector>"), "sil": ('"wmr/cia402_master.h"', '"wmr/step.h"'),
+    "topp": ('"wmr/params.h"', "<vector>"), "json": ('"wmr/params.h"', "<string>"), "sil": ('"wmr/cia402_master.h"', '"wmr/step.h"'),
 }
 
 

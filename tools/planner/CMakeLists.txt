@@ -4,7 +4,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 add_library(wmr_planner STATIC src/model.cpp src/path.cpp src/planner.cpp)
 target_include_directories(wmr_planner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(wmr_planner PUBLIC Eigen3::Eigen wmr_core)
+target_link_libraries(wmr_planner PUBLIC Eigen3::Eigen wmr_core PRIVATE wmr_json)
 # The time-optimal solver of tools/topp, when that folder is built.
 # (tools/ adds its folders alphabetically, so test the folder, not the target.)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/../topp/CMakeLists.txt)

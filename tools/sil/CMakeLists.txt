@@ -8,7 +8,7 @@ endif()
 
 add_library(wmr_sil STATIC sil.cpp)
 target_include_directories(wmr_sil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(wmr_sil PUBLIC wmr_plant wmr_io wmr_core)
+target_link_libraries(wmr_sil PUBLIC wmr_plant wmr_io wmr_core PRIVATE wmr_json)
 wmr_warnings(wmr_sil)
 
 add_executable(wmr-sil main.cpp)

@@ -19,6 +19,7 @@
 #include "wmr/plan_file.h"
 #include "wmr/plan_synth.h"
 #include "wmr/plant.hpp"
+#include "wmr/json.hpp"
 #include "wmr/step.h"
 
 namespace wmr::sil {
@@ -347,38 +348,6 @@ int write_csv(const std::string &path, const std::vector<Row> &rows, std::string
     return 0;
 }
 
-namespace {
-
-std::string jstr(const std::string &v)
-{
-    std::string o = "\"";
-    for (char c : v) {
-        if (c == '"' || c == '\\') {
-            o += '\\';
-            o += c;
-        } else if (static_cast<unsigned char>(c) < 0x20u) {
-            char b[8];
-            std::snprintf(b, sizeof b, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
-            o += b;
-        } else {
-            o += c;
-        }
-    }
-    return o + "\"";
-}
-
-std::string jnum(double v)
-{
-    if (!std::isfinite(v)) {
-        return "null";
-    }
-    char b[40];
-    std::snprintf(b, sizeof b, "%.17g", v);
-    return b;
-}
-
-} /* namespace */
-
 int write_json(const std::string &path, const Options &opt, const Summary &s, std::string *err)
 {
     FILE *f = std::fopen(path.c_str(), "w");
@@ -387,67 +356,60 @@ int write_json(const std::string &path, const Options &opt, const Summary &s, st
         return -errno;
     }
     const double deg = 180.0 / kPi;
-    std::string j = "{\n";
-    auto kv = [&](const char *k, const std::string &v, bool comma = true) {
-        j += "  \"";
-        j += k;
-        j += "\": ";
-        j += v;
-        j += comma ? ",\n" : "\n";
-    };
-    kv("seed", std::to_string(s.seed));
-    kv("mode", jstr(s.mode));
-    kv("config", jstr(opt.config));
-    kv("plant_config", jstr(opt.plant_config.empty() ? opt.config : opt.plant_config));
-    kv("plan", jstr(opt.plan));
-    kv("velocity_noise_rad_s", jnum(opt.velocity_noise_rad_s));
-    kv("encoder_noise_counts", jnum(opt.encoder_noise_counts));
-    kv("uncertainty_percent", jnum(opt.uncertainty_percent));
-    kv("uncertainty_random", opt.uncertainty_random ? "true" : "false");
-    kv("substeps", std::to_string(opt.substeps));
-    kv("dt_s", jnum(s.dt_s));
-    kv("plan_length_m", jnum(s.plan_length_m));
-    kv("nominal_duration_s", jnum(s.nominal_duration_s));
-    kv("nominal_peak_nm", jnum(s.nominal_peak_nm));
-    kv("eta2_torque", jnum(s.eta2_torque));
-    kv("eta_paper", jnum(s.eta_paper));
-    kv("eta_paper_squared", jnum(s.eta_paper * s.eta_paper));
-    kv("eta_exact", jnum(s.eta_exact));
-    kv("scaled_duration_paper_s", jnum(s.scaled_duration_paper_s));
-    kv("scaled_duration_exact_s", jnum(s.scaled_duration_exact_s));
-    kv("duration_optimal_s", jnum(s.duration_optimal_s));
-    kv("feedback_margin_nm", jnum(s.feedback_margin_nm));
-    kv("goal", "[" + jnum(s.goal[0]) + ", " + jnum(s.goal[1]) + ", " + jnum(s.goal[2]) + "]");
-    kv("tau_max_nm", jnum(s.tau_limit_max_nm));
-    kv("tau_min_nm", jnum(s.tau_limit_min_nm));
-    kv("run_duration_s", jnum(s.run_duration_s));
-    kv("reached_done", s.reached_done ? "true" : "false");
-    kv("final_state", jstr(s.final_state));
-    kv("fault", jstr(s.fault));
-    kv("cycles", std::to_string(s.cycles));
-    kv("peak_cmd_nm", jnum(s.peak_cmd_nm));
-    kv("peak_ff_nm", jnum(s.peak_ff_nm));
-    kv("max_cmd_nm", jnum(s.tau_max_cmd_nm));
-    kv("min_cmd_nm", jnum(s.tau_min_cmd_nm));
-    kv("saturation_count", std::to_string(s.saturation_count));
-    kv("plant_clamp_count", std::to_string(s.plant_clamp_count));
-    kv("outside_limits", std::to_string(s.outside_limits));
-    kv("final_error_x_m", jnum(s.final_error[0]));
-    kv("final_error_y_m", jnum(s.final_error[1]));
-    kv("final_error_theta_deg", jnum(s.final_error[2] * deg));
-    kv("final_position_error_m", jnum(s.final_position_error_m));
-    kv("max_tracking_error_m", jnum(s.max_tracking_error_m));
-    kv("rms_tracking_error_m", jnum(s.rms_tracking_error_m));
-    kv("final_estimate_error_m", jnum(s.final_estimate_error_m));
-    kv("loop_wall_s", jnum(s.loop_wall_s));
-    kv("loop_cpu_s", jnum(s.loop_cpu_s));
-    kv("min_normal_force_n", jnum(s.min_normal_force_n));
-    kv("lifted_cycles", std::to_string(s.lifted_cycles));
-    kv("max_lateral_accel_m_s2", jnum(s.max_lateral_accel_m_s2));
-    kv("wall_s", jnum(s.wall_s), false);
-    j += "}\n";
-    const size_t n = std::fwrite(j.data(), 1, j.size(), f);
-    if (std::fclose(f) != 0 || n != j.size()) {
+    json::Object j(17);
+    j.count("seed", s.seed);
+    j.str("mode", s.mode);
+    j.str("config", opt.config);
+    j.str("plant_config", opt.plant_config.empty() ? opt.config : opt.plant_config);
+    j.str("plan", opt.plan);
+    j.num("velocity_noise_rad_s", opt.velocity_noise_rad_s);
+    j.num("encoder_noise_counts", opt.encoder_noise_counts);
+    j.num("uncertainty_percent", opt.uncertainty_percent);
+    j.boolean("uncertainty_random", opt.uncertainty_random);
+    j.integer("substeps", opt.substeps);
+    j.num("dt_s", s.dt_s);
+    j.num("plan_length_m", s.plan_length_m);
+    j.num("nominal_duration_s", s.nominal_duration_s);
+    j.num("nominal_peak_nm", s.nominal_peak_nm);
+    j.num("eta2_torque", s.eta2_torque);
+    j.num("eta_paper", s.eta_paper);
+    j.num("eta_paper_squared", s.eta_paper * s.eta_paper);
+    j.num("eta_exact", s.eta_exact);
+    j.num("scaled_duration_paper_s", s.scaled_duration_paper_s);
+    j.num("scaled_duration_exact_s", s.scaled_duration_exact_s);
+    j.num("duration_optimal_s", s.duration_optimal_s);
+    j.num("feedback_margin_nm", s.feedback_margin_nm);
+    j.nums("goal", {s.goal[0], s.goal[1], s.goal[2]});
+    j.num("tau_max_nm", s.tau_limit_max_nm);
+    j.num("tau_min_nm", s.tau_limit_min_nm);
+    j.num("run_duration_s", s.run_duration_s);
+    j.boolean("reached_done", s.reached_done);
+    j.str("final_state", s.final_state);
+    j.str("fault", s.fault);
+    j.count("cycles", s.cycles);
+    j.num("peak_cmd_nm", s.peak_cmd_nm);
+    j.num("peak_ff_nm", s.peak_ff_nm);
+    j.num("max_cmd_nm", s.tau_max_cmd_nm);
+    j.num("min_cmd_nm", s.tau_min_cmd_nm);
+    j.count("saturation_count", s.saturation_count);
+    j.count("plant_clamp_count", s.plant_clamp_count);
+    j.count("outside_limits", s.outside_limits);
+    j.num("final_error_x_m", s.final_error[0]);
+    j.num("final_error_y_m", s.final_error[1]);
+    j.num("final_error_theta_deg", s.final_error[2] * deg);
+    j.num("final_position_error_m", s.final_position_error_m);
+    j.num("max_tracking_error_m", s.max_tracking_error_m);
+    j.num("rms_tracking_error_m", s.rms_tracking_error_m);
+    j.num("final_estimate_error_m", s.final_estimate_error_m);
+    j.num("loop_wall_s", s.loop_wall_s);
+    j.num("loop_cpu_s", s.loop_cpu_s);
+    j.num("min_normal_force_n", s.min_normal_force_n);
+    j.count("lifted_cycles", s.lifted_cycles);
+    j.num("max_lateral_accel_m_s2", s.max_lateral_accel_m_s2);
+    j.num("wall_s", s.wall_s);
+    const std::string text = j.text();
+    const size_t n = std::fwrite(text.data(), 1, text.size(), f);
+    if (std::fclose(f) != 0 || n != text.size()) {
         *err = path + ": write error";
         return -EIO;
     }

@@ -1,6 +1,8 @@
 /* The offline planner (docs/planner.md). */
 #include "wmr/planner/planner.hpp"
 
+#include "wmr/json.hpp"
+
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
@@ -464,32 +466,6 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
 
 namespace {
 
-std::string jnum(double v)
-{
-    if (!std::isfinite(v)) {
-        return "null";
-    }
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.10g", v);
-    return buf;
-}
-
-std::string jstr(const std::string &s)
-{
-    std::string o = "\"";
-    for (char c : s) {
-        if (c == '"' || c == '\\') {
-            o += '\\';
-            o += c;
-        } else if (static_cast<unsigned char>(c) < 0x20u) {
-            o += ' ';
-        } else {
-            o += c;
-        }
-    }
-    return o + "\"";
-}
-
 constexpr double kRadToDeg = 57.295779513082320876798;
 
 }  // namespace
@@ -497,57 +473,55 @@ constexpr double kRadToDeg = 57.295779513082320876798;
 std::string summary_json(const Plan &plan, const wmr_params &params, const PlanRequest &req)
 {
     const PlanSummary &s = plan.summary;
-    std::string j = "{\n";
-    const auto kv = [&](const char *k, const std::string &v, bool last = false) {
-        j += "  \"";
-        j += k;
-        j += "\": " + v + (last ? "\n" : ",\n");
-    };
+    json::Object j(10);
     char hash[24];
     std::snprintf(hash, sizeof hash, "0x%016llx", static_cast<unsigned long long>(plan.header.model_hash));
-    kv("model_hash", jstr(hash));
-    kv("start", "[" + jnum(req.start.x_m) + ", " + jnum(req.start.y_m) + ", " + jnum(req.start.theta_rad * kRadToDeg) + "]");
-    kv("goal", "[" + jnum(req.goal.x_m) + ", " + jnum(req.goal.y_m) + ", " + jnum(req.goal.theta_rad * kRadToDeg) + "]");
-    kv("load_mass_kg", jnum(params.robot.load_mass_kg));
-    kv("samples", std::to_string(s.samples));
-    kv("ds_m", jnum(s.ds_m));
-    kv("path_length_m", jnum(s.length_m));
-    kv("path_shape_m", "[" + jnum(s.shape.l0_m) + ", " + jnum(s.shape.l1_m) + ", " + jnum(s.shape.m0_m) + ", " + jnum(s.shape.m1_m) + "]");
-    kv("max_abs_dkappa_ds_1_m2", jnum(s.max_abs_dkappa_1_m2));
-    kv("max_abs_curvature_1_m", jnum(s.max_abs_kappa_1_m));
-    kv("wheel_reverses", s.wheel_reverses ? "true" : "false");
-    kv("ramp_s", jnum(req.ramp_s));
-    kv("duration_nominal_s", jnum(s.duration_nominal_s));
-    kv("cruise_speed_m_s", jnum(s.cruise_speed_m_s));
-    kv("ramp_accel_m_s2", jnum(s.accel_m_s2));
-    kv("peak_torque_nm", "[" + jnum(s.peak_torque_nm[0]) + ", " + jnum(s.peak_torque_nm[1]) + "]");
-    kv("peak_torque_signed_nm", "[" + jnum(s.peak_torque_signed_nm[0]) + ", " + jnum(s.peak_torque_signed_nm[1]) + "]");
-    kv("tau_max_nm", jnum(params.robot.tau_max_nm));
-    kv("tau_min_nm", jnum(params.robot.tau_min_nm));
-    kv("min_normal_force_n", jnum(s.min_normal_force_n));
-    kv("min_normal_force_exact_eta_n", jnum(s.min_normal_force_exact_n));
-    kv("eta_paper", jnum(s.eta.eta_paper));
-    kv("eta2_paper_torque", jnum(s.eta.eta2_torque_paper));
-    kv("eta_exact", jnum(s.eta.eta_exact));
-    kv("eta_exact_torque", jnum(s.eta.eta_torque_exact));
-    kv("eta_cap_speed", jnum(s.eta.eta_cap_speed));
-    kv("eta_cap_accel", jnum(s.eta.eta_cap_accel));
-    kv("duration_paper_s", jnum(s.duration_paper_s));
-    kv("duration_exact_s", jnum(s.duration_exact_s));
-    kv("peak_torque_paper_nm", jnum(s.peak_paper_nm));
-    kv("peak_torque_exact_nm", jnum(s.peak_exact_nm));
-    kv("paper_eta_excess_nm", jnum(s.paper_excess_nm));
-    kv("eta_paper_one_pass", jnum(s.eta.eta_paper_one_pass));
-    kv("paper_one_pass_excess_nm", jnum(s.paper_one_pass_excess_nm));
-    kv("paper_passes", jnum(static_cast<double>(s.eta.paper_passes)));
-    kv("has_optimal", s.has_optimal ? "true" : "false");
-    kv("duration_optimal_s", s.has_optimal ? jnum(s.duration_optimal_s) : "null");
-    kv("peak_torque_optimal_nm", s.has_optimal ? jnum(s.peak_optimal_nm) : "null");
-    kv("optimal_violation_nm", s.has_optimal ? jnum(s.optimal_violation_nm) : "null");
-    kv("optimal_note", jstr(s.optimal_note));
-    kv("plan_time_s", jnum(s.plan_time_s), true);
-    j += "}\n";
-    return j;
+    j.str("model_hash", hash);
+    j.nums("start", {req.start.x_m, req.start.y_m, req.start.theta_rad * kRadToDeg});
+    j.nums("goal", {req.goal.x_m, req.goal.y_m, req.goal.theta_rad * kRadToDeg});
+    j.num("load_mass_kg", params.robot.load_mass_kg);
+    j.count("samples", s.samples);
+    j.num("ds_m", s.ds_m);
+    j.num("path_length_m", s.length_m);
+    j.nums("path_shape_m", {s.shape.l0_m, s.shape.l1_m, s.shape.m0_m, s.shape.m1_m});
+    j.num("max_abs_dkappa_ds_1_m2", s.max_abs_dkappa_1_m2);
+    j.num("max_abs_curvature_1_m", s.max_abs_kappa_1_m);
+    j.boolean("wheel_reverses", s.wheel_reverses);
+    j.num("ramp_s", req.ramp_s);
+    j.num("duration_nominal_s", s.duration_nominal_s);
+    j.num("cruise_speed_m_s", s.cruise_speed_m_s);
+    j.num("ramp_accel_m_s2", s.accel_m_s2);
+    j.nums("peak_torque_nm", {s.peak_torque_nm[0], s.peak_torque_nm[1]});
+    j.nums("peak_torque_signed_nm", {s.peak_torque_signed_nm[0], s.peak_torque_signed_nm[1]});
+    j.num("tau_max_nm", params.robot.tau_max_nm);
+    j.num("tau_min_nm", params.robot.tau_min_nm);
+    j.num("min_normal_force_n", s.min_normal_force_n);
+    j.num("min_normal_force_exact_eta_n", s.min_normal_force_exact_n);
+    j.num("eta_paper", s.eta.eta_paper);
+    j.num("eta2_paper_torque", s.eta.eta2_torque_paper);
+    j.num("eta_exact", s.eta.eta_exact);
+    j.num("eta_exact_torque", s.eta.eta_torque_exact);
+    j.num("eta_cap_speed", s.eta.eta_cap_speed);
+    j.num("eta_cap_accel", s.eta.eta_cap_accel);
+    j.num("duration_paper_s", s.duration_paper_s);
+    j.num("duration_exact_s", s.duration_exact_s);
+    j.num("peak_torque_paper_nm", s.peak_paper_nm);
+    j.num("peak_torque_exact_nm", s.peak_exact_nm);
+    j.num("paper_eta_excess_nm", s.paper_excess_nm);
+    j.num("eta_paper_one_pass", s.eta.eta_paper_one_pass);
+    j.num("paper_one_pass_excess_nm", s.paper_one_pass_excess_nm);
+    j.num("paper_passes", static_cast<double>(s.eta.paper_passes));
+    j.boolean("has_optimal", s.has_optimal);
+    if (s.has_optimal) {
+        j.num("duration_optimal_s", s.duration_optimal_s);
+        j.num("peak_torque_optimal_nm", s.peak_optimal_nm);
+        j.num("optimal_violation_nm", s.optimal_violation_nm);
+    } else {
+        j.null("duration_optimal_s").null("peak_torque_optimal_nm").null("optimal_violation_nm");
+    }
+    j.str("optimal_note", s.optimal_note);
+    j.num("plan_time_s", s.plan_time_s);
+    return j.text();
 }
 
 std::string summary_text(const Plan &plan, const wmr_params &params)
