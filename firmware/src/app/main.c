@@ -155,6 +155,7 @@ typedef struct run_stats {
     wmr_hal_stats hal_stats;           /* the HAL's counters at the end of the loop */
     int far_from_goal;                 /* DONE beyond [control] goal_tolerance_m of the goal (estimate) */
     int stop_signal;                   /* the signal whose quick-stop cycle ended the loop; 0: none */
+    double wall_s;                     /* the loop's wall time */
     uint64_t stop_log_cycle;           /* that cycle as the log numbers it (wmr_step calls, from 1) */
 } run_stats;
 
@@ -439,11 +440,584 @@ static int check_no_marker(const wmr_cli_options *o, int applies, char *path, si
     return 2;
 }
 
+/* ---- main: load the plan, open the HAL and the log, set up real time, run, report ---- */
+
+/* What main() wires together. */
+typedef struct controller {
+    wmr_cli_options o;
+    wmr_params params;
+    wmr_plan plan;
+    wmr_plan_sample *storage;             /* the plan's samples, allocated once before the loop */
+    wmr_step_config cfg;
+    char marker[WMR_RUN_MARKER_PATH_MAX]; /* the unclean-exit marker's path; "" when none applies */
+    double period_s;
+    int64_t period_ns;
+    wmr_hal hal;
+    int is_ideal;
+    int can_lock_fd;                      /* held to the end: docs/deploy.md */
+    cycle_sink sink;
+#ifdef WMR_HAVE_LOG
+    wmr_logger *logger;
+    int log_lock_fd;                      /* held to the end: docs/logging.md */
+#endif
+} controller;
+
+static wmr_step_state g_step;   /* 6.5 kB: not on the stack */
+static wmr_hal_ideal g_ideal;   /* the in-process plant of --hal ideal */
+
+/* Everything main() opened, in reverse order; safe on a partly opened one. */
+static void release(controller *c)
+{
+#ifdef WMR_HAVE_LOG
+    if (c->logger != NULL) {
+        (void)wmr_logger_close(c->logger);
+        c->logger = NULL;
+    }
+    if (c->log_lock_fd >= 0) {
+        (void)close(c->log_lock_fd);
+    }
+#endif
+    if (c->hal.ops != NULL) {
+        destroy_hal(&c->hal, c->is_ideal);
+    }
+    if (c->can_lock_fd >= 0) {
+        (void)close(c->can_lock_fd);
+    }
+    free(c->storage);
+    c->storage = NULL;
+}
+
+/* The plan (the built-in one, or a file) and the step on it. 0, or -1 (said). */
+static int load_plan(controller *c)
+{
+    char err[WMR_ERR_LEN];
+    const wmr_cli_options *o = &c->o;
+    if (o->plan_builtin) {
+        wmr_synth_spec spec;
+        wmr_synth_paper_spec(&spec, 4001u);
+        c->storage = calloc(spec.sample_count, sizeof *c->storage);
+        if (c->storage == NULL ||
+            wmr_synth_plan(&c->params, &spec, c->storage, spec.sample_count, &c->plan, err, sizeof err) != 0) {
+            fprintf(stderr, "wmr-controller: %s: %s\n", o->plan, c->storage ? err : "out of memory");
+            return -1;
+        }
+    } else {
+        wmr_plan_header h;
+        if (wmr_plan_peek_file(o->plan, &h, err, sizeof err) != 0) {
+            fprintf(stderr, "wmr-controller: %s\n", err);
+            return -1;
+        }
+        c->storage = calloc(h.sample_count, sizeof *c->storage);
+        if (c->storage == NULL) {
+            fprintf(stderr, "wmr-controller: %s: out of memory for %u samples\n", o->plan, h.sample_count);
+            return -1;
+        }
+        if (wmr_plan_load_file(o->plan, &c->params, c->storage, h.sample_count, &c->plan, err, sizeof err) != 0) {
+            fprintf(stderr, "wmr-controller: %s\n", err);
+            return -1;
+        }
+    }
+    wmr_step_config_defaults(&c->cfg, &c->params, &c->plan);
+    if (o->mode != NULL) {
+        c->cfg.mode = o->scaling;
+        c->cfg.paper_use_eta_exact = o->paper_use_eta_exact;
+    }
+    if (wmr_step_init(&g_step, &c->cfg, err, sizeof err) != 0) {
+        fprintf(stderr, "wmr-controller: %s (plan %s)\n", err, o->plan);
+        return -1;
+    }
+    return 0;
+}
+
+/* The HAL backend: the in-process plant, or the CAN drives. 0, or -1 (said). */
+static int open_hal(controller *c)
+{
+    const wmr_cli_options *o = &c->o;
+    if (o->hal_kind == WMR_CLI_HAL_IDEAL) {
+        wmr_params plant = c->params;
+        if (o->has_load) {
+            plant.robot.load_mass_kg = o->load_mass_kg;
+        }
+        wmr_hal_ideal_init(&g_ideal, &plant, c->plan.header.start_pose, c->period_s);
+        c->hal.ops = wmr_hal_ideal_ops();
+        c->hal.ctx = &g_ideal;
+        c->is_ideal = 1;
+        return 0;
+    }
+#ifdef WMR_HAVE_SOCKETCAN
+    char err[WMR_ERR_LEN];
+    if (lock_can_iface(o->can_iface, &c->can_lock_fd) != 0) {
+        return -1;
+    }
+    if (wmr_hal_socketcan_create(&c->hal, o->can_iface, err, sizeof err) != 0) {
+        fprintf(stderr, "wmr-controller: --hal %s: %s\n", o->hal, err);
+        c->hal.ops = NULL;
+        return -1;
+    }
+    return 0;
+#else
+    fprintf(stderr, "wmr-controller: --hal %s: built without the SocketCAN backend\n", o->hal);
+    return -1;
+#endif
+}
+
+/* The LCM logger, unless --no-log. 0, or -1 (said): a log asked for and
+ * not written is a start-up error, not a run without a log. */
+static int open_log(controller *c)
+{
+    const wmr_cli_options *o = &c->o;
+#ifdef WMR_HAVE_LOG
+    char err[WMR_ERR_LEN];
+    if (!o->no_log && o->lcm_file[0] != '\0' && lock_log_file(o->lcm_url, o->lcm_file, &c->log_lock_fd) != 0) {
+        return -1;
+    }
+    if (!o->no_log) {
+        if (wmr_logger_open(&c->logger, o->lcm_url, &c->params, err, sizeof err) != 0) {
+            fprintf(stderr, "wmr-controller: %s: cannot log, not started (--no-log runs without a log)\n", err);
+            c->logger = NULL;
+            return -1;
+        }
+        c->sink.fn = wmr_logger_sink;
+        c->sink.ctx = c->logger;
+    }
+#else
+    if (!o->no_log) {
+        fprintf(stderr, "wmr-controller: built without LCM: no logging (--no-log to silence this)\n");
+    }
+#endif
+    return 0;
+}
+
+/* The stop signals, and with --rt SCHED_FIFO and locked memory (warned,
+ * not fatal, when not permitted). */
+static void setup_rt(const controller *c)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    for (size_t k = 0; k < sizeof STOP_SIGNALS / sizeof STOP_SIGNALS[0]; ++k) {
+        (void)sigaction(STOP_SIGNALS[k], &sa, NULL);
+    }
+    if (!c->o.rt) {
+        return;
+    }
+    struct sched_param sp;
+    memset(&sp, 0, sizeof sp);
+    sp.sched_priority = c->params.loop.rt_priority;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+        fprintf(stderr,
+                "wmr-controller: --rt: SCHED_FIFO priority %d not permitted (%s): running with the "
+                "normal scheduler. Run as root, give the binary CAP_SYS_NICE (setcap "
+                "cap_sys_nice,cap_ipc_lock+ep) or raise RLIMIT_RTPRIO (/etc/security/limits.conf).\n",
+                sp.sched_priority, strerror(errno));
+    }
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+        fprintf(stderr, "wmr-controller: --rt: mlockall not permitted (%s): memory may be paged out "
+                        "(needs CAP_IPC_LOCK or a larger RLIMIT_MEMLOCK).\n",
+                strerror(errno));
+    }
+}
+
+/* The HAL's start (the drives' boot: docs/can.md), with the marker saying a
+ * run is on from here until the drives are stopped. 0, or -1 (said). */
+static int start_drives(controller *c)
+{
+    char merr[WMR_RUN_MARKER_PATH_MAX + 160u]; /* the marker's messages (a path and the cause) */
+    if (c->marker[0] != '\0' && wmr_run_marker_create(c->marker, c->o.plan, c->o.hal, merr, sizeof merr) != 0) {
+        fprintf(stderr, "wmr-controller: %s; not started (--state-dir DIR names a writable directory)\n", merr);
+        return -1;
+    }
+    if (c->hal.ops->start(c->hal.ctx, &c->params) == 0) {
+        return 0;
+    }
+    fprintf(stderr, "wmr-controller: HAL %s: start failed%s%s\n", c->hal.ops->name,
+#ifdef WMR_HAVE_SOCKETCAN
+            c->is_ideal ? "" : ": ", c->is_ideal ? "" : wmr_hal_socketcan_error(&c->hal)
+#else
+            "", ""
+#endif
+    );
+    c->hal.ops->stop(c->hal.ctx);
+    if (c->marker[0] != '\0' && wmr_run_marker_remove(c->marker, merr, sizeof merr) != 0) {
+        fprintf(stderr, "wmr-controller: %s\n", merr);
+    }
+    return -1;
+}
+
+/* One step on a scratch copy touches the code and data pages the loop uses,
+ * so that the first cycles are not late because of page faults. */
+static void warm_up(const controller *c)
+{
+    static wmr_step_state scratch;
+    scratch = g_step;
+    wmr_step_inputs in0;
+    memset(&in0, 0, sizeof in0);
+    in0.fresh_mask = 3u;
+    wmr_step_outputs o0;
+    for (int k = 0; k < 3; ++k) {
+        in0.command = (k == 1) ? WMR_CMD_START : WMR_CMD_NONE;
+        wmr_step(&scratch, &c->cfg, &in0, c->period_s, &o0);
+    }
+}
+
+/* The loop's schedule on CLOCK_MONOTONIC: the cycles' deadlines, and the
+ * previous cycle's scheduled and actual instants. */
+typedef struct schedule {
+    int64_t t_start, next, prev_sched, prev_wake;
+} schedule;
+
+/* Waits for cycle c's deadline (not in --free-run) and returns its dt: the
+ * time between the cycles' scheduled instants (wake-up jitter is latency,
+ * counted, not a longer period), or for a late cycle (the measured interval
+ * since the previous wake-up exceeds the scheduled one by more than half a
+ * period: a late wake-up, or a cycle after a long one) the measured interval:
+ * the wheels turned for that long (docs/control.md, "Late cycles"). */
+static double wait_cycle(const controller *c, schedule *s, uint64_t cyc, run_stats *rs, int64_t *wake,
+                         int64_t *wake_latency_ns)
+{
+    const int free_run = c->o.free_run;
+    if (!free_run) {
+        /* a signal does not cut the sleep short: its cycle comes at the
+         * deadline, within a period, on the schedule the drives expect */
+        const struct timespec ts = to_ts(s->next);
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {
+        }
+    }
+    *wake = now_ns(CLOCK_MONOTONIC);
+    /* the wake-up latency against this cycle's deadline; an early return of the
+     * sleep, should it return before the deadline, is no latency: 0, and not in the statistics */
+    *wake_latency_ns = (free_run || *wake < s->next) ? 0 : *wake - s->next;
+    if (!free_run && *wake >= s->next) {
+        lat_add(&rs->wake, *wake_latency_ns);
+    }
+    const int64_t sched_ns = s->next - s->prev_sched, meas_ns = *wake - s->prev_wake;
+    const int measured = cyc > 0 && !free_run && meas_ns - sched_ns > c->period_ns / 2;
+    s->prev_sched = s->next;
+    s->prev_wake = *wake;
+    return (free_run || cyc == 0) ? c->period_s : 1e-9 * (double)(measured ? meas_ns : sched_ns);
+}
+
+/* The next deadline after a cycle that woke at wake (its deadline slot) and
+ * ended at end: an overrun is a cycle that ended after the next one was due;
+ * a late cycle re-anchors the schedule a period after its wake-up (or at its
+ * end), so that the next interval is a whole period again, never a fraction
+ * the step would take for a broken clock; the slots in between are skipped
+ * (counted). */
+static void reschedule(const controller *c, schedule *s, int64_t slot, int64_t wake, int64_t end, run_stats *rs)
+{
+    const int64_t p = c->period_ns;
+    s->next += p;
+    if (c->o.free_run) {
+        return;
+    }
+    if (end > s->next) {
+        rs->overruns++;
+    }
+    if (wake - slot > p / 2 || end > s->next + p) {
+        const int64_t anchor = (wake + p > end) ? wake + p : end;
+        if (anchor > s->next) {
+            rs->skipped_periods += (uint64_t)((anchor - s->next) / p);
+            s->next = anchor;
+            s->prev_sched = s->next - p; /* the new grid's previous instant */
+        }
+    }
+}
+
+/* The cycle's record to the logger's sink (it never blocks). */
+static void log_cycle(const controller *c, const wmr_loop_io *io, const wmr_step_outputs *out, double dt_s,
+                      const run_stats *rs, uint64_t cyc, int64_t wake_latency_ns, int64_t exec_ns,
+                      wmr_hal_stats *hal_stats_sample)
+{
+    wmr_log_record rec;
+    memset(&rec, 0, sizeof rec);
+    rec.sample_utime = now_ns(CLOCK_REALTIME) / 1000;
+    rec.dt_s = dt_s;
+    rec.in = io->in;
+    rec.out = *out;
+#ifdef WMR_HAVE_LOG
+    rec.emcy_code[0] = io->fb.emcy_code[0];
+    rec.emcy_code[1] = io->fb.emcy_code[1];
+    rec.loop.wake_latency_ns = wake_latency_ns;
+    rec.loop.cycle_exec_ns = exec_ns;
+    rec.loop.wake_latency_min_ns = rs->wake.min_ns;
+    rec.loop.wake_latency_max_ns = rs->wake.max_ns;
+    rec.loop.wake_latency_mean_ns = lat_mean(&rs->wake);
+    rec.loop.overruns = rs->overruns;
+    /* the HAL's counters are sampled every 100th cycle (they are slow-changing
+     * and the call walks the backend); every record carries the latest sample */
+    if (c->hal.ops->get_stats != NULL && (cyc % 100u) == 0u) {
+        c->hal.ops->get_stats(c->hal.ctx, hal_stats_sample);
+    }
+    rec.hal = *hal_stats_sample;
+#else
+    (void)rs;
+    (void)cyc;
+    (void)wake_latency_ns;
+    (void)exec_ns;
+    (void)hal_stats_sample;
+#endif
+    c->sink.fn(c->sink.ctx, &rec);
+}
+
+/* The first fault of the run (a quick stop asked for is not one): said,
+ * with its cause, and recorded for the summary. */
+static void note_fault(const controller *c, const wmr_loop_io *io, const wmr_step_outputs *out, double dt_s,
+                       uint64_t cyc, run_stats *rs)
+{
+    /* the cycle as the log numbers it: wmr_step calls since init, from 1 (docs/control.md) */
+    fprintf(stderr, "wmr-controller: FAULT %s at cycle %llu (t = %.3f s): zero torque, quick stop%s\n",
+            wmr_fault_name(out->fault_code), (unsigned long long)out->cycle, out->time_s,
+            c->o.duration_s > 0.0 ? "; the loop holds the safe state until --duration ends" : "");
+    if (out->fault_code == WMR_FAULT_CYCLE_GAP) {
+        fprintf(stderr,
+                "wmr-controller: lateness beyond the tolerance: a cycle interval of %.3f ms, "
+                "at most %.3f ms (loop.max_cycle_gap_s)\n",
+                1e3 * dt_s, 1e3 * out->dt_tolerance_s);
+    } else if (out->fault_code == WMR_FAULT_LATE_PERSISTENT) {
+        fprintf(stderr,
+                "wmr-controller: persistent lateness beyond the tolerance: %u late cycles whose "
+                "drift adds up to %.2f stalls of %.3f ms, more than %u per %.3g s "
+                "(loop.max_late_stalls per loop.late_window_s)\n",
+                out->late_cycles, out->late_load, 1e3 * out->dt_tolerance_s, c->cfg.max_late_stalls,
+                c->cfg.late_window_s);
+    }
+    rs->fault_cycle = cyc;
+    rs->fault_log_cycle = out->cycle;
+    rs->has_fault = 1;
+    rs->fault_time_s = out->time_s;
+    rs->fault_hal_flags = io->in.fault_flags;
+    rs->fault_hal_drive_mask = io->in.fault_drive_mask;
+    rs->fault_sync = -1;
+#ifdef WMR_HAVE_SOCKETCAN
+    if (!c->is_ideal) {
+        const struct wmr_cia402_master *cm = wmr_hal_socketcan_master(&c->hal);
+        const char *t = wmr_hal_socketcan_error(&c->hal);
+        if (cm != NULL) {
+            rs->fault_sync = (long long)cm->cycles;
+        }
+        if (t != NULL) {
+            snprintf(rs->fault_hal_text, sizeof rs->fault_hal_text, "%s", t);
+            if (t[0] != '\0') {
+                fprintf(stderr, "wmr-controller: HAL: %s\n", t);
+            }
+        }
+    }
+#endif
+}
+
+/* The run's statistics of one cycle. */
+static void account(run_stats *rs, const wmr_step_outputs *out, int64_t exec_ns)
+{
+    lat_add(&rs->exec, exec_ns);
+    rs->cycles++;
+    if (out->run_state == WMR_RUN_RUNNING && out->sdot_m_s > 0.05) {
+        rs->min_rate = fmin(rs->min_rate, out->progress_rate);
+    }
+    rs->max_abs_torque_nm = fmax(rs->max_abs_torque_nm, fmax(fabs(out->torque_nm[0]), fabs(out->torque_nm[1])));
+}
+
+/* The loop, at the fixed rate until the plan is done (and its hold released),
+ * a fault (without --duration), --duration, or a stop signal. A stop signal
+ * (or one before the loop) is answered by the next cycle, past --duration
+ * too: zero torque and quick stop, logged, then the loop ends
+ * (docs/control.md, "Signals and exit status"). Returns 1 after a fault, else 0. */
+static int run_loop(controller *c, run_stats *rs, wmr_step_outputs *out)
+{
+    const double max_s = (c->o.duration_s > 0.0) ? c->o.duration_s : 600.0;
+    /* the duration is schedule time: cycles run plus periods skipped */
+    const int64_t max_ns = (int64_t)llround(1e9 * max_s);
+    const int64_t read_timeout_ns = (c->o.read_timeout_ms > 0.0) ? (int64_t)llround(1e6 * c->o.read_timeout_ms)
+                                    : (c->o.free_run ? 100000000 : c->period_ns / 2);
+    schedule s;
+    s.t_start = now_ns(CLOCK_MONOTONIC);
+    s.next = s.t_start + c->period_ns;
+    s.prev_sched = s.prev_wake = s.t_start;
+    wmr_hal_stats hal_stats_sample;
+    memset(&hal_stats_sample, 0, sizeof hal_stats_sample);
+    int fault = 0;
+    for (uint64_t cyc = 0; g_stop_signal != 0 || s.next - s.t_start <= max_ns; ++cyc) {
+        const int64_t slot = s.next;
+        int64_t wake = 0, wake_latency_ns = 0;
+        const double dt_s = wait_cycle(c, &s, cyc, rs, &wake, &wake_latency_ns);
+        const int stop_sig = (int)g_stop_signal; /* read once: this cycle is the stop cycle */
+        if (c->is_ideal) {
+            g_ideal.dt_s = dt_s; /* the simulated robot moves on during a late cycle, as a real one does */
+        }
+        /* the cycle's body (loop.c): read, the step's inputs, step, write */
+        wmr_loop_io io;
+        wmr_loop_sense(&c->hal, wake + read_timeout_ns, wmr_loop_command_at(cyc, stop_sig != 0), &io);
+        rs->hal_read_errors += io.read_rc < 0;
+        wmr_loop_act(&c->hal, &g_step, &c->cfg, dt_s, &io, out);
+        rs->hal_write_errors += io.write_rc < 0;
+        const int64_t end = now_ns(CLOCK_MONOTONIC);
+        account(rs, out, end - wake);
+        /* before the hand-off, so that the record counts this cycle's overrun */
+        reschedule(c, &s, slot, wake, end, rs);
+        if (c->sink.fn != NULL) {
+            log_cycle(c, &io, out, dt_s, rs, cyc, wake_latency_ns, end - wake, &hal_stats_sample);
+        }
+        if (out->run_state == WMR_RUN_FAULT && out->fault_code != WMR_FAULT_QUICK_STOP && !fault) {
+            note_fault(c, &io, out, dt_s, cyc, rs);
+            fault = 1;
+        }
+        if (stop_sig != 0) {
+            rs->stop_signal = stop_sig;
+            rs->stop_log_cycle = out->cycle;
+            break; /* the quick-stop cycle is sent and logged */
+        }
+        if (out->run_state == WMR_RUN_FAULT && !(c->o.duration_s > 0.0)) {
+            break; /* without --duration the program ends in the safe state */
+        }
+        if (out->run_state == WMR_RUN_DONE && !(rs->done_time_s > 0.0)) {
+            rs->done_time_s = out->time_s;
+        }
+        if (out->run_state == WMR_RUN_DONE && out->hold_released) {
+            break;
+        }
+    }
+    rs->wall_s = 1e-9 * (double)(now_ns(CLOCK_MONOTONIC) - s.t_start);
+    return fault;
+}
+
+/* The clean shutdown: zero torque (a quick stop stays one), the HAL's stop,
+ * the marker removed (the drives are in the safe state, stopped by the
+ * controller: a clean end), the log closed. */
+static void stop_drives(controller *c, run_stats *rs, const wmr_step_outputs *out)
+{
+    if (c->hal.ops->get_stats != NULL) {
+        c->hal.ops->get_stats(c->hal.ctx, &rs->hal_stats);
+        rs->has_hal_stats = 1;
+    }
+    const wmr_hal_command zero = {{0.0, 0.0}, out->quick_stop};
+    (void)c->hal.ops->write(c->hal.ctx, &zero);
+    c->hal.ops->stop(c->hal.ctx);
+    if (rs->stop_signal != 0) {
+        printf("wmr-controller: stopped by %s: zero torque and quick stop in cycle %llu (logged), drives stopped\n",
+               stop_signal_name(rs->stop_signal), (unsigned long long)rs->stop_log_cycle);
+    }
+    char merr[WMR_RUN_MARKER_PATH_MAX + 160u];
+    if (c->marker[0] != '\0' && wmr_run_marker_remove(c->marker, merr, sizeof merr) != 0) {
+        fprintf(stderr, "wmr-controller: warning: %s: the next start will refuse until it is acknowledged\n", merr);
+    }
+#ifdef WMR_HAVE_LOG
+    if (c->logger != NULL) {
+        wmr_logger_stats ls;
+        wmr_logger_get_stats(c->logger, &ls);
+        (void)wmr_logger_close(c->logger);
+        c->logger = NULL;
+        printf("log: %llu records, %llu dropped, %llu messages published\n", (unsigned long long)ls.pushed,
+               (unsigned long long)ls.dropped, (unsigned long long)ls.published);
+    }
+#endif
+}
+
+/* The summary on stdout (and --summary-json). A completed plan is judged by
+ * where it ended: this holds with the tracking check off too (docs/control.md,
+ * "Exit"). */
+static void report(const controller *c, run_stats *rs, const wmr_step_outputs *out)
+{
+    const wmr_plan_header *ph = &c->plan.header;
+    const double *g = ph->goal_pose;
+    const double err_f[3] = {out->est_pose_f[0] - g[0], out->est_pose_f[1] - g[1], out->est_pose_f[2] - g[2]};
+    const double deg = 57.29577951308232;
+    printf("run: %s%s%s after %llu cycles, controller time %.3f s (nominal %.3f s, T/eta_paper %.3f s, "
+           "T/eta_exact %.3f s), wall %.3f s\n",
+           wmr_run_state_name(out->run_state), out->fault_code ? " " : "",
+           out->fault_code ? wmr_fault_name(out->fault_code) : "", (unsigned long long)rs->cycles, out->time_s,
+           ph->duration_nominal_s, ph->duration_nominal_s / ph->eta_paper, ph->duration_nominal_s / ph->eta_exact,
+           rs->wall_s);
+    if (rs->done_time_s > 0.0) {
+        printf("plan completed in %.3f s (%.3f x nominal)\n", rs->done_time_s, rs->done_time_s / ph->duration_nominal_s);
+    }
+    printf("final pose estimate (%.4f m, %.4f m, %.3f deg), goal (%.4f m, %.4f m, %.3f deg)\n", out->est_pose_f[0],
+           out->est_pose_f[1], out->est_pose_f[2] * deg, g[0], g[1], g[2] * deg);
+    printf("final position error (estimate vs goal) %.3f mm: (%.3f, %.3f) mm, %.4f deg\n",
+           1e3 * hypot(err_f[0], err_f[1]), 1e3 * err_f[0], 1e3 * err_f[1], err_f[2] * deg);
+    rs->far_from_goal =
+        out->run_state == WMR_RUN_DONE && hypot(err_f[0], err_f[1]) > c->params.control.goal_tolerance_m;
+    if (rs->far_from_goal) {
+        fprintf(stderr,
+                "wmr-controller: plan completed far from the goal: final position error (estimate) %.3f m > "
+                "[control] goal_tolerance_m = %.3f m: a failure (exit 1)\n",
+                hypot(err_f[0], err_f[1]), c->params.control.goal_tolerance_m);
+    }
+    double true_err = 0.0;
+    if (c->is_ideal) {
+        true_err = hypot(g_ideal.pose_f[0] - g[0], g_ideal.pose_f[1] - g[1]);
+        printf("final position error (simulated truth vs goal) %.3f mm\n", 1e3 * true_err);
+    }
+    printf("torques: max |command| %.2f N m, saturated cycles %u; scaler %s, min progress rate %.3f\n",
+           rs->max_abs_torque_nm, out->saturation_count, wmr_scaling_mode_name(c->cfg.mode),
+           isfinite(rs->min_rate) ? rs->min_rate : 1.0);
+    printf("loop: %llu cycles, %llu overruns, %llu skipped periods, HAL read errors %llu, write errors %llu\n",
+           (unsigned long long)rs->cycles, (unsigned long long)rs->overruns, (unsigned long long)rs->skipped_periods,
+           (unsigned long long)rs->hal_read_errors, (unsigned long long)rs->hal_write_errors);
+    printf("late cycles: %u (interval above 2 periods, run with the measured dt), largest interval %.3f ms, "
+           "tolerance %.3f ms, drift of at most %u such stalls per %.3g s\n",
+           out->late_cycles, 1e3 * out->max_dt_s, 1e3 * out->dt_tolerance_s, c->cfg.max_late_stalls,
+           c->cfg.late_window_s);
+    if (out->run_state == WMR_RUN_FAULT) {
+        printf("fault: %s at cycle %llu\n", wmr_fault_name(out->fault_code), (unsigned long long)rs->fault_log_cycle);
+    }
+    print_hist("cycle execution (read + step + write + log hand-off)", &rs->exec);
+    if (!c->o.free_run) {
+        print_hist("wake-up latency", &rs->wake);
+    }
+    if (c->o.summary_json != NULL) {
+        write_json(c->o.summary_json, &c->o, &c->cfg, out, rs, err_f, c->is_ideal ? &true_err : NULL, rs->wall_s);
+    }
+}
+
+/* docs/control.md, "Exit": 1 after a fault (also when a signal came
+ * after it), WMR_EXIT_SIGNAL after a stop signal, 1 when the plan was not
+ * completed (without --duration) or ended far from the goal, else 0. */
+static int exit_status(const controller *c, const run_stats *rs, const wmr_step_outputs *out, int fault)
+{
+    if (fault) {
+        return 1;
+    }
+    if (rs->stop_signal != 0) {
+        return WMR_EXIT_SIGNAL;
+    }
+    if (!(out->run_state == WMR_RUN_DONE || c->o.duration_s > 0.0) || rs->far_from_goal) {
+        return 1;
+    }
+    return 0;
+}
+
+/* The set-up before the loop: configuration, plan and step, the last run's
+ * marker (checked before the logger truncates its log), the HAL, the log.
+ * 0, or 2 (said; what was opened is released). */
+static int set_up(controller *c)
+{
+    char err[WMR_ERR_LEN];
+    wmr_config_defaults(&c->params);
+    if (c->o.config != NULL && wmr_config_load(c->o.config, &c->params, err, sizeof err) != 0) {
+        fprintf(stderr, "wmr-controller: %s\n", err);
+        return 2;
+    }
+    c->period_s = 1.0 / c->params.loop.rate_hz;
+    c->period_ns = (int64_t)llround(1e9 * c->period_s);
+    if (load_plan(c) != 0 ||
+        check_no_marker(&c->o, c->o.hal_kind != WMR_CLI_HAL_IDEAL || c->o.state_dir != NULL, c->marker,
+                        sizeof c->marker) != 0 ||
+        open_hal(c) != 0 || open_log(c) != 0) {
+        release(c);
+        return 2;
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
-    wmr_cli_options o;
+    static controller c; /* the plan's storage and the HAL: released by release() */
     char err[WMR_ERR_LEN];
-    const int prc = wmr_cli_parse(argc, argv, &o, err, sizeof err);
+    c.can_lock_fd = -1;
+#ifdef WMR_HAVE_LOG
+    c.log_lock_fd = -1;
+#endif
+    const int prc = wmr_cli_parse(argc, argv, &c.o, err, sizeof err);
     if (prc == 1) {
         wmr_cli_usage(stdout);
         return 0;
@@ -454,470 +1028,31 @@ int main(int argc, char **argv)
     }
     /* a closed LCM or CAN socket's peer is an error return, not the end of the run */
     (void)signal(SIGPIPE, SIG_IGN);
-    if (o.ack_unclean_exit) {
-        return ack_unclean_exit(&o);
+    if (c.o.ack_unclean_exit) {
+        return ack_unclean_exit(&c.o);
     }
-    if (outputs_overwrite(&o)) { /* before anything is written */
+    if (outputs_overwrite(&c.o) || set_up(&c) != 0) { /* outputs checked before anything is written */
         return 2;
     }
-    wmr_params params;
-    wmr_config_defaults(&params);
-    if (o.config != NULL && wmr_config_load(o.config, &params, err, sizeof err) != 0) {
-        fprintf(stderr, "wmr-controller: %s\n", err);
-        return 2;
-    }
-
-    /* plan (storage allocated here, once, before the loop) */
-    wmr_plan plan;
-    wmr_plan_sample *storage = NULL;
-    if (o.plan_builtin) {
-        wmr_synth_spec spec;
-        wmr_synth_paper_spec(&spec, 4001u);
-        storage = calloc(spec.sample_count, sizeof *storage);
-        if (storage == NULL ||
-            wmr_synth_plan(&params, &spec, storage, spec.sample_count, &plan, err, sizeof err) != 0) {
-            fprintf(stderr, "wmr-controller: %s: %s\n", o.plan, storage ? err : "out of memory");
-            return 2;
-        }
-    } else {
-        wmr_plan_header h;
-        if (wmr_plan_peek_file(o.plan, &h, err, sizeof err) != 0) {
-            fprintf(stderr, "wmr-controller: %s\n", err);
-            return 2;
-        }
-        storage = calloc(h.sample_count, sizeof *storage);
-        if (storage == NULL) {
-            fprintf(stderr, "wmr-controller: %s: out of memory for %u samples\n", o.plan, h.sample_count);
-            return 2;
-        }
-        if (wmr_plan_load_file(o.plan, &params, storage, h.sample_count, &plan, err, sizeof err) != 0) {
-            fprintf(stderr, "wmr-controller: %s\n", err);
-            return 2;
-        }
-    }
-
-    wmr_step_config cfg;
-    wmr_step_config_defaults(&cfg, &params, &plan);
-    if (o.mode != NULL) {
-        cfg.mode = o.scaling;
-        cfg.paper_use_eta_exact = o.paper_use_eta_exact;
-    }
-    static wmr_step_state st; /* 6.5 kB: not on the stack */
-    if (wmr_step_init(&st, &cfg, err, sizeof err) != 0) {
-        fprintf(stderr, "wmr-controller: %s (plan %s)\n", err, o.plan);
-        return 2;
-    }
-
-    /* the last run's marker: checked before the logger truncates its log */
-    char marker[WMR_RUN_MARKER_PATH_MAX];
-    char merr[WMR_RUN_MARKER_PATH_MAX + 160u]; /* the marker's messages (a path and the cause) */
-    if (check_no_marker(&o, o.hal_kind != WMR_CLI_HAL_IDEAL || o.state_dir != NULL, marker, sizeof marker) != 0) {
-        free(storage);
-        return 2;
-    }
-
-    /* HAL backend */
-    const double period_s = 1.0 / params.loop.rate_hz;
-    const int64_t period_ns = (int64_t)llround(1e9 * period_s);
-    wmr_hal hal = {NULL, NULL};
-    static wmr_hal_ideal ideal;
-    int is_ideal = 0;
-    int can_lock_fd = -1; /* held to the end: docs/deploy.md */
-    if (o.hal_kind == WMR_CLI_HAL_IDEAL) {
-        wmr_params plant = params;
-        if (o.has_load) {
-            plant.robot.load_mass_kg = o.load_mass_kg;
-        }
-        wmr_hal_ideal_init(&ideal, &plant, plan.header.start_pose, period_s);
-        hal.ops = wmr_hal_ideal_ops();
-        hal.ctx = &ideal;
-        is_ideal = 1;
-    } else {
-#ifdef WMR_HAVE_SOCKETCAN
-        if (lock_can_iface(o.can_iface, &can_lock_fd) != 0) {
-            free(storage);
-            return 2;
-        }
-        if (wmr_hal_socketcan_create(&hal, o.can_iface, err, sizeof err) != 0) {
-            fprintf(stderr, "wmr-controller: --hal %s: %s\n", o.hal, err);
-            return 2;
-        }
-#else
-        fprintf(stderr, "wmr-controller: --hal %s: built without the SocketCAN backend\n", o.hal);
-        return 2;
-#endif
-    }
-
-    /* logger */
-    cycle_sink sink = {NULL, NULL};
-#ifdef WMR_HAVE_LOG
-    wmr_logger *logger = NULL;
-    int log_lock_fd = -1; /* held to the end: docs/logging.md */
-    if (!o.no_log && o.lcm_file[0] != '\0' && lock_log_file(o.lcm_url, o.lcm_file, &log_lock_fd) != 0) {
-        destroy_hal(&hal, is_ideal);
-        free(storage);
-        return 2;
-    }
-    if (!o.no_log) {
-        if (wmr_logger_open(&logger, o.lcm_url, &params, err, sizeof err) != 0) {
-            /* a log asked for and not written is a start-up error, not a run without a log */
-            fprintf(stderr, "wmr-controller: %s: cannot log, not started (--no-log runs without a log)\n", err);
-            destroy_hal(&hal, is_ideal);
-            free(storage);
-            return 2;
-        } else {
-            sink.fn = wmr_logger_sink;
-            sink.ctx = logger;
-        }
-    }
-#else
-    if (!o.no_log) {
-        fprintf(stderr, "wmr-controller: built without LCM: no logging (--no-log to silence this)\n");
-    }
-#endif
-
-    /* signals, real time */
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    for (size_t k = 0; k < sizeof STOP_SIGNALS / sizeof STOP_SIGNALS[0]; ++k) {
-        (void)sigaction(STOP_SIGNALS[k], &sa, NULL);
-    }
-    if (o.rt) {
-        struct sched_param sp;
-        memset(&sp, 0, sizeof sp);
-        sp.sched_priority = params.loop.rt_priority;
-        if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-            fprintf(stderr,
-                    "wmr-controller: --rt: SCHED_FIFO priority %d not permitted (%s): running with the "
-                    "normal scheduler. Run as root, give the binary CAP_SYS_NICE (setcap "
-                    "cap_sys_nice,cap_ipc_lock+ep) or raise RLIMIT_RTPRIO (/etc/security/limits.conf).\n",
-                    sp.sched_priority, strerror(errno));
-        }
-        if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-            fprintf(stderr, "wmr-controller: --rt: mlockall not permitted (%s): memory may be paged out "
-                            "(needs CAP_IPC_LOCK or a larger RLIMIT_MEMLOCK).\n",
-                    strerror(errno));
-        }
-    }
-
-    /* from here until the drives are stopped, the marker says a run is on */
-    if (marker[0] != '\0' && wmr_run_marker_create(marker, o.plan, o.hal, merr, sizeof merr) != 0) {
-        fprintf(stderr, "wmr-controller: %s; not started (--state-dir DIR names a writable directory)\n", merr);
-#ifdef WMR_HAVE_LOG
-        if (logger != NULL) {
-            (void)wmr_logger_close(logger);
-        }
-#endif
-        destroy_hal(&hal, is_ideal);
-        free(storage);
-        return 2;
-    }
-    if (hal.ops->start(hal.ctx, &params) != 0) {
-        fprintf(stderr, "wmr-controller: HAL %s: start failed%s%s\n", hal.ops->name,
-#ifdef WMR_HAVE_SOCKETCAN
-                is_ideal ? "" : ": ", is_ideal ? "" : wmr_hal_socketcan_error(&hal)
-#else
-                "", ""
-#endif
-        );
-        hal.ops->stop(hal.ctx);
-        if (marker[0] != '\0' && wmr_run_marker_remove(marker, merr, sizeof merr) != 0) {
-            fprintf(stderr, "wmr-controller: %s\n", merr);
-        }
+    setup_rt(&c);
+    if (start_drives(&c) != 0) {
+        release(&c);
         return 2;
     }
     printf("wmr-controller: plan %s (%u samples, %.3f m, nominal %.3f s), mode %s%s, HAL %s, %.0f Hz%s%s\n",
-           o.plan, plan.header.sample_count, plan.header.length_m, plan.header.duration_nominal_s,
-           wmr_scaling_mode_name(cfg.mode), cfg.paper_use_eta_exact ? " (eta_exact)" : "", o.hal,
-           params.loop.rate_hz, o.free_run ? ", free-run" : "", o.rt ? ", rt" : "");
+           c.o.plan, c.plan.header.sample_count, c.plan.header.length_m, c.plan.header.duration_nominal_s,
+           wmr_scaling_mode_name(c.cfg.mode), c.cfg.paper_use_eta_exact ? " (eta_exact)" : "", c.o.hal,
+           c.params.loop.rate_hz, c.o.free_run ? ", free-run" : "", c.o.rt ? ", rt" : "");
+    warm_up(&c);
 
-    /* warm-up: one step on a scratch copy touches the code and data pages the
-     * loop uses, so that the first cycles are not late because of page faults */
-    {
-        static wmr_step_state scratch;
-        scratch = st;
-        wmr_step_inputs in0;
-        memset(&in0, 0, sizeof in0);
-        in0.fresh_mask = 3u;
-        wmr_step_outputs o0;
-        for (int k = 0; k < 3; ++k) {
-            in0.command = (k == 1) ? WMR_CMD_START : WMR_CMD_NONE;
-            wmr_step(&scratch, &cfg, &in0, period_s, &o0);
-        }
-    }
-
-    /* the loop */
     run_stats rs;
     memset(&rs, 0, sizeof rs);
     rs.min_rate = HUGE_VAL;
     wmr_step_outputs out;
     memset(&out, 0, sizeof out);
-    const double max_s = (o.duration_s > 0.0) ? o.duration_s : 600.0;
-    /* the duration is schedule time: cycles run plus periods skipped */
-    const int64_t max_ns = (int64_t)llround(1e9 * max_s);
-    const int64_t read_timeout_ns =
-        (o.read_timeout_ms > 0.0) ? (int64_t)llround(1e6 * o.read_timeout_ms)
-                                  : (o.free_run ? 100000000 : period_ns / 2);
-    const int64_t t_start = now_ns(CLOCK_MONOTONIC);
-    int64_t next = t_start + period_ns;
-    int64_t prev_sched = t_start;
-    int64_t prev_wake = t_start;
-    int exit_code = 0;
-#ifdef WMR_HAVE_LOG
-    wmr_hal_stats hal_stats_sample;
-    memset(&hal_stats_sample, 0, sizeof hal_stats_sample);
-#endif
-    /* a stop signal (or one before the loop) is answered by the next cycle,
-     * past --duration too: zero torque and quick stop, logged, then the loop
-     * ends (docs/control.md, "Signals and exit status") */
-    for (uint64_t c = 0; g_stop_signal != 0 || next - t_start <= max_ns; ++c) {
-        if (!o.free_run) {
-            /* a signal does not cut the sleep short: its cycle comes at the
-             * deadline, within a period, on the schedule the drives expect */
-            const struct timespec ts = to_ts(next);
-            while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {
-            }
-        }
-        const int stop_sig = (int)g_stop_signal; /* read once: this cycle is the stop cycle */
-        const int64_t wake = now_ns(CLOCK_MONOTONIC);
-        /* the wake-up latency against this cycle's deadline; an early return of the
-         * sleep, should it return before the deadline, is no latency: 0, and not in the statistics */
-        const int64_t wake_latency_ns = (o.free_run || wake < next) ? 0 : wake - next;
-        if (!o.free_run && wake >= next) {
-            lat_add(&rs.wake, wake_latency_ns);
-        }
-        /* dt is the time between the cycles' scheduled instants: wake-up jitter
-         * is latency (counted below), not a longer period. A late cycle (the
-         * measured interval since the previous wake-up exceeds the scheduled
-         * one by more than half a period: a late wake-up, or a cycle after a
-         * long one) gets the measured interval: the wheels turned for that
-         * long (docs/control.md, "Late cycles") */
-        const int64_t sched_ns = next - prev_sched, meas_ns = wake - prev_wake;
-        const int measured = c > 0 && !o.free_run && meas_ns - sched_ns > period_ns / 2;
-        const double dt_s =
-            (o.free_run || c == 0) ? period_s : 1e-9 * (double)(measured ? meas_ns : sched_ns);
-        const int64_t slot = next;
-        prev_sched = next;
-        prev_wake = wake;
-
-        if (is_ideal) {
-            ideal.dt_s = dt_s; /* the simulated robot moves on during a late cycle, as a real one does */
-        }
-        /* the cycle's body (loop.c): read, the step's inputs, step, write */
-        wmr_loop_io io;
-        wmr_loop_sense(&hal, wake + read_timeout_ns, wmr_loop_command_at(c, stop_sig != 0), &io);
-        if (io.read_rc < 0) {
-            rs.hal_read_errors++;
-        }
-        wmr_loop_act(&hal, &st, &cfg, dt_s, &io, &out);
-        if (io.write_rc < 0) {
-            rs.hal_write_errors++;
-        }
-        const int64_t end = now_ns(CLOCK_MONOTONIC);
-        lat_add(&rs.exec, end - wake);
-        rs.cycles++;
-        if (out.run_state == WMR_RUN_RUNNING && out.sdot_m_s > 0.05) {
-            rs.min_rate = fmin(rs.min_rate, out.progress_rate);
-        }
-        rs.max_abs_torque_nm = fmax(rs.max_abs_torque_nm, fmax(fabs(out.torque_nm[0]), fabs(out.torque_nm[1])));
-        /* schedule (before the hand-off, so the record counts this cycle's overrun): an overrun is a cycle that ended after the next one was due */
-        next += period_ns;
-        if (!o.free_run && end > next) {
-            rs.overruns++;
-        }
-        if (!o.free_run && (wake - slot > period_ns / 2 || end > next + period_ns)) {
-            /* late: re-anchor the schedule a period after this wake-up (or at the
-             * end of a long cycle), so that the next interval is a whole period
-             * again, never a fraction the step would take for a broken clock;
-             * the slots in between are skipped (counted) */
-            const int64_t anchor = (wake + period_ns > end) ? wake + period_ns : end;
-            if (anchor > next) {
-                rs.skipped_periods += (uint64_t)((anchor - next) / period_ns);
-                next = anchor;
-                prev_sched = next - period_ns; /* the new grid's previous instant */
-            }
-        }
-        if (sink.fn != NULL) {
-            wmr_log_record rec;
-            memset(&rec, 0, sizeof rec);
-            rec.sample_utime = now_ns(CLOCK_REALTIME) / 1000;
-            rec.dt_s = dt_s;
-            rec.in = io.in;
-            rec.out = out;
-#ifdef WMR_HAVE_LOG
-            rec.emcy_code[0] = io.fb.emcy_code[0];
-            rec.emcy_code[1] = io.fb.emcy_code[1];
-            rec.loop.wake_latency_ns = wake_latency_ns;
-            rec.loop.cycle_exec_ns = end - wake;
-            rec.loop.wake_latency_min_ns = rs.wake.min_ns;
-            rec.loop.wake_latency_max_ns = rs.wake.max_ns;
-            rec.loop.wake_latency_mean_ns = lat_mean(&rs.wake);
-            rec.loop.overruns = rs.overruns;
-            /* the HAL's counters are sampled every 100th cycle (they are
-             * slow-changing and the call walks the backend); every record
-             * carries the latest sample */
-            if (hal.ops->get_stats != NULL && (c % 100u) == 0u) {
-                hal.ops->get_stats(hal.ctx, &hal_stats_sample);
-            }
-            rec.hal = hal_stats_sample;
-#endif
-            sink.fn(sink.ctx, &rec);
-        }
-        if (out.run_state == WMR_RUN_FAULT && out.fault_code != WMR_FAULT_QUICK_STOP && exit_code == 0) {
-            /* the cycle as the log numbers it: wmr_step calls since init, from 1 (docs/control.md) */
-            fprintf(stderr, "wmr-controller: FAULT %s at cycle %llu (t = %.3f s): zero torque, quick stop%s\n",
-                    wmr_fault_name(out.fault_code), (unsigned long long)out.cycle, out.time_s,
-                    o.duration_s > 0.0 ? "; the loop holds the safe state until --duration ends" : "");
-            if (out.fault_code == WMR_FAULT_CYCLE_GAP) {
-                fprintf(stderr,
-                        "wmr-controller: lateness beyond the tolerance: a cycle interval of %.3f ms, "
-                        "at most %.3f ms (loop.max_cycle_gap_s)\n",
-                        1e3 * dt_s, 1e3 * out.dt_tolerance_s);
-            } else if (out.fault_code == WMR_FAULT_LATE_PERSISTENT) {
-                fprintf(stderr,
-                        "wmr-controller: persistent lateness beyond the tolerance: %u late cycles whose "
-                        "drift adds up to %.2f stalls of %.3f ms, more than %u per %.3g s "
-                        "(loop.max_late_stalls per loop.late_window_s)\n",
-                        out.late_cycles, out.late_load, 1e3 * out.dt_tolerance_s, cfg.max_late_stalls,
-                        cfg.late_window_s);
-            }
-            exit_code = 1;
-            rs.fault_cycle = c;
-            rs.fault_log_cycle = out.cycle;
-            rs.has_fault = 1;
-            rs.fault_time_s = out.time_s;
-            rs.fault_hal_flags = io.in.fault_flags;
-            rs.fault_hal_drive_mask = io.in.fault_drive_mask;
-            rs.fault_sync = -1;
-#ifdef WMR_HAVE_SOCKETCAN
-            if (!is_ideal) {
-                const struct wmr_cia402_master *cm = wmr_hal_socketcan_master(&hal);
-                const char *t = wmr_hal_socketcan_error(&hal);
-                if (cm != NULL) {
-                    rs.fault_sync = (long long)cm->cycles;
-                }
-                if (t != NULL) {
-                    snprintf(rs.fault_hal_text, sizeof rs.fault_hal_text, "%s", t);
-                    if (t[0] != '\0') {
-                        fprintf(stderr, "wmr-controller: HAL: %s\n", t);
-                    }
-                }
-            }
-#endif
-        }
-        if (stop_sig != 0) {
-            rs.stop_signal = stop_sig;
-            rs.stop_log_cycle = out.cycle;
-            break; /* the quick-stop cycle is sent and logged */
-        }
-        if (out.run_state == WMR_RUN_FAULT && !(o.duration_s > 0.0)) {
-            break; /* without --duration the program ends in the safe state */
-        }
-        if (out.run_state == WMR_RUN_DONE && !(rs.done_time_s > 0.0)) {
-            rs.done_time_s = out.time_s;
-        }
-        if (out.run_state == WMR_RUN_DONE && out.hold_released) {
-            break;
-        }
-    }
-    const double wall_s = 1e-9 * (double)(now_ns(CLOCK_MONOTONIC) - t_start);
-
-    if (hal.ops->get_stats != NULL) {
-        hal.ops->get_stats(hal.ctx, &rs.hal_stats);
-        rs.has_hal_stats = 1;
-    }
-    /* clean shutdown: zero torque (a quick stop stays one), then the HAL's stop */
-    const wmr_hal_command zero = {{0.0, 0.0}, out.quick_stop};
-    (void)hal.ops->write(hal.ctx, &zero);
-    hal.ops->stop(hal.ctx);
-    if (rs.stop_signal != 0) {
-        printf("wmr-controller: stopped by %s: zero torque and quick stop in cycle %llu (logged), drives stopped\n",
-               stop_signal_name(rs.stop_signal), (unsigned long long)rs.stop_log_cycle);
-    }
-    /* the drives are in the safe state, stopped by the controller: a clean end */
-    if (marker[0] != '\0' && wmr_run_marker_remove(marker, merr, sizeof merr) != 0) {
-        fprintf(stderr, "wmr-controller: warning: %s: the next start will refuse until it is acknowledged\n", merr);
-    }
-#ifdef WMR_HAVE_LOG
-    if (logger != NULL) {
-        wmr_logger_stats ls;
-        wmr_logger_get_stats(logger, &ls);
-        (void)wmr_logger_close(logger);
-        printf("log: %llu records, %llu dropped, %llu messages published\n", (unsigned long long)ls.pushed,
-               (unsigned long long)ls.dropped, (unsigned long long)ls.published);
-    }
-#endif
-
-    /* summary */
-    const double *g = plan.header.goal_pose;
-    const double err_f[3] = {out.est_pose_f[0] - g[0], out.est_pose_f[1] - g[1], out.est_pose_f[2] - g[2]};
-    double true_err = 0.0;
-    printf("run: %s%s%s after %llu cycles, controller time %.3f s (nominal %.3f s, T/eta_paper %.3f s, "
-           "T/eta_exact %.3f s), wall %.3f s\n",
-           wmr_run_state_name(out.run_state), out.fault_code ? " " : "",
-           out.fault_code ? wmr_fault_name(out.fault_code) : "", (unsigned long long)rs.cycles, out.time_s,
-           plan.header.duration_nominal_s, plan.header.duration_nominal_s / plan.header.eta_paper,
-           plan.header.duration_nominal_s / plan.header.eta_exact, wall_s);
-    if (rs.done_time_s > 0.0) {
-        printf("plan completed in %.3f s (%.3f x nominal)\n", rs.done_time_s,
-               rs.done_time_s / plan.header.duration_nominal_s);
-    }
-    printf("final pose estimate (%.4f m, %.4f m, %.3f deg), goal (%.4f m, %.4f m, %.3f deg)\n", out.est_pose_f[0],
-           out.est_pose_f[1], out.est_pose_f[2] * 57.29577951308232, g[0], g[1], g[2] * 57.29577951308232);
-    printf("final position error (estimate vs goal) %.3f mm: (%.3f, %.3f) mm, %.4f deg\n",
-           1e3 * hypot(err_f[0], err_f[1]), 1e3 * err_f[0], 1e3 * err_f[1], err_f[2] * 57.29577951308232);
-    /* a completed plan is judged by where it ended: this holds with the
-     * tracking check off too (docs/control.md, "Exit") */
-    rs.far_from_goal = out.run_state == WMR_RUN_DONE && hypot(err_f[0], err_f[1]) > params.control.goal_tolerance_m;
-    if (rs.far_from_goal) {
-        fprintf(stderr,
-                "wmr-controller: plan completed far from the goal: final position error (estimate) %.3f m > "
-                "[control] goal_tolerance_m = %.3f m: a failure (exit 1)\n",
-                hypot(err_f[0], err_f[1]), params.control.goal_tolerance_m);
-    }
-    if (is_ideal) {
-        true_err = hypot(ideal.pose_f[0] - g[0], ideal.pose_f[1] - g[1]);
-        printf("final position error (simulated truth vs goal) %.3f mm\n", 1e3 * true_err);
-    }
-    printf("torques: max |command| %.2f N m, saturated cycles %u; scaler %s, min progress rate %.3f\n",
-           rs.max_abs_torque_nm, out.saturation_count, wmr_scaling_mode_name(cfg.mode),
-           isfinite(rs.min_rate) ? rs.min_rate : 1.0);
-    printf("loop: %llu cycles, %llu overruns, %llu skipped periods, HAL read errors %llu, write errors %llu\n",
-           (unsigned long long)rs.cycles, (unsigned long long)rs.overruns, (unsigned long long)rs.skipped_periods,
-           (unsigned long long)rs.hal_read_errors, (unsigned long long)rs.hal_write_errors);
-    printf("late cycles: %u (interval above 2 periods, run with the measured dt), largest interval %.3f ms, "
-           "tolerance %.3f ms, drift of at most %u such stalls per %.3g s\n",
-           out.late_cycles, 1e3 * out.max_dt_s, 1e3 * out.dt_tolerance_s, cfg.max_late_stalls, cfg.late_window_s);
-    if (out.run_state == WMR_RUN_FAULT) {
-        printf("fault: %s at cycle %llu\n", wmr_fault_name(out.fault_code), (unsigned long long)rs.fault_log_cycle);
-    }
-    print_hist("cycle execution (read + step + write + log hand-off)", &rs.exec);
-    if (!o.free_run) {
-        print_hist("wake-up latency", &rs.wake);
-    }
-    if (o.summary_json != NULL) {
-        write_json(o.summary_json, &o, &cfg, &out, &rs, err_f, is_ideal ? &true_err : NULL, wall_s);
-    }
-    destroy_hal(&hal, is_ideal);
-    free(storage);
-#ifdef WMR_HAVE_LOG
-    if (log_lock_fd >= 0) {
-        (void)close(log_lock_fd);
-    }
-#endif
-    if (can_lock_fd >= 0) {
-        (void)close(can_lock_fd);
-    }
-    if (exit_code == 0 && rs.stop_signal != 0) {
-        exit_code = WMR_EXIT_SIGNAL; /* after a fault, the fault's 1 */
-    }
-    if (exit_code == 0 && !(out.run_state == WMR_RUN_DONE || o.duration_s > 0.0)) {
-        exit_code = 1;
-    }
-    if (exit_code == 0 && rs.far_from_goal) {
-        exit_code = 1;
-    }
-    return exit_code;
+    const int fault = run_loop(&c, &rs, &out);
+    stop_drives(&c, &rs, &out);
+    report(&c, &rs, &out);
+    release(&c);
+    return exit_status(&c, &rs, &out, fault);
 }
