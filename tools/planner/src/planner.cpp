@@ -218,234 +218,241 @@ double scaled_excess_nm(const std::vector<wmr_plan_sample> &samples, const wmr_r
     return worst;
 }
 
-int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::string *err)
+namespace {
+
+/* The request's checks; on success *n is the sample count. 0, or -EINVAL with
+ * the reason in *msg. */
+int check_request(const PlanRequest &req, unsigned *n, std::string *msg)
 {
-    const auto t0 = std::chrono::steady_clock::now();
-    const auto fail = [&](int code, const std::string &msg) {
-        if (err != nullptr) {
-            *err = msg;
-        }
-        return code;
-    };
     if (!finite_pose(req.start)) {
-        return fail(-EINVAL, "start pose: not finite");
+        *msg = "start pose: not finite";
+        return -EINVAL;
     }
     if (!finite_pose(req.goal)) {
-        return fail(-EINVAL, "goal pose: not finite");
+        *msg = "goal pose: not finite";
+        return -EINVAL;
     }
     if (!pose_in_bounds(req.start) || !pose_in_bounds(req.goal)) {
         const Pose2 &p = pose_in_bounds(req.start) ? req.goal : req.start;
-        return fail(-EINVAL, std::string(pose_in_bounds(req.start) ? "goal" : "start") + " pose (" + gnum(p.x_m) +
-                                 ", " + gnum(p.y_m) + "): coordinates beyond +-" + gnum(kMaxPoseCoordinateM) +
-                                 " m (docs/planner.md)");
+        *msg = std::string(pose_in_bounds(req.start) ? "goal" : "start") + " pose (" + gnum(p.x_m) + ", " +
+               gnum(p.y_m) + "): coordinates beyond +-" + gnum(kMaxPoseCoordinateM) + " m (docs/planner.md)";
+        return -EINVAL;
     }
     if (std::hypot(req.goal.x_m - req.start.x_m, req.goal.y_m - req.start.y_m) < 1e-3) {
-        return fail(-EINVAL, "goal: within 1 mm of the start; a path needs distance");
+        *msg = "goal: within 1 mm of the start; a path needs distance";
+        return -EINVAL;
     }
     if (!(req.ramp_s > 0.0) || !std::isfinite(req.ramp_s)) {
-        return fail(-EINVAL, "ramp = " + gnum(req.ramp_s) + " s: must be finite and > 0");
+        *msg = "ramp = " + gnum(req.ramp_s) + " s: must be finite and > 0";
+        return -EINVAL;
     }
     if (!(req.duration_s > 2.0 * req.ramp_s) || !std::isfinite(req.duration_s)) {
-        return fail(-EINVAL, "duration = " + gnum(req.duration_s) +
-                                 " s: must be finite and longer than two ramps (" +
-                                 gnum(2.0 * req.ramp_s) + " s)");
+        *msg = "duration = " + gnum(req.duration_s) + " s: must be finite and longer than two ramps (" +
+               gnum(2.0 * req.ramp_s) + " s)";
+        return -EINVAL;
     }
     double n_d = static_cast<double>(req.samples);
     if (req.samples == 0u) {
         if (!(req.dt_sampling_s > 0.0) || !std::isfinite(req.dt_sampling_s)) {
-            return fail(-EINVAL, "dt-sampling = " + gnum(req.dt_sampling_s) + " s: must be finite and > 0");
+            *msg = "dt-sampling = " + gnum(req.dt_sampling_s) + " s: must be finite and > 0";
+            return -EINVAL;
         }
         n_d = std::round(req.duration_s / req.dt_sampling_s) + 1.0;
     }
     if (!(n_d >= WMR_PLAN_MIN_SAMPLES && n_d <= WMR_PLAN_MAX_SAMPLES)) {
-        return fail(-EINVAL, "samples = " + fnum(n_d, 0) + ": must be in [" +
-                                 std::to_string(WMR_PLAN_MIN_SAMPLES) + ", " +
-                                 std::to_string(WMR_PLAN_MAX_SAMPLES) + "]");
+        *msg = "samples = " + fnum(n_d, 0) + ": must be in [" + std::to_string(WMR_PLAN_MIN_SAMPLES) + ", " +
+               std::to_string(WMR_PLAN_MAX_SAMPLES) + "]";
+        return -EINVAL;
     }
-    const unsigned n = static_cast<unsigned>(n_d);
+    *n = static_cast<unsigned>(n_d);
+    return 0;
+}
 
-    const Model model(params.robot, params.weights);
-    const PathShape shape = QuinticPath::best_shape(req.start, req.goal);
-    const QuinticPath path(req.start, req.goal, shape);
-    {
-        const TrapezoidProfile nominal(path.length_m(), req.duration_s, req.ramp_s);
-        std::string msg;
-        if (check_scale(params, req, n, path.length_m(), nominal.cruise_speed_m_s(), &msg) != 0) {
-            return fail(-ERANGE, msg);
-        }
+/* The sampled path must be smooth: heading steps small, and it arrives with
+ * the goal heading (a cusp would flip it by pi). 0, or -ERANGE (said in *msg). */
+int check_smooth(const std::vector<PathSample> &ps, const PlanRequest &req, std::string *msg)
+{
+    double worst_step = 0.0;
+    for (size_t k = 1; k < ps.size(); ++k) {
+        worst_step = std::fmax(worst_step, std::fabs(ps[k].theta_rad - ps[k - 1u].theta_rad));
     }
-    const std::vector<PathSample> ps = path.resample(n);
-    /* the sampled path must be smooth: heading steps small, and it arrives
-     * with the goal heading (a cusp would flip it by pi) */
-    {
-        double worst_step = 0.0;
-        for (unsigned k = 1; k < n; ++k) {
-            worst_step = std::fmax(worst_step, std::fabs(ps[k].theta_rad - ps[k - 1u].theta_rad));
-        }
-        const double two_pi = 6.283185307179586;
-        const double d_end = ps.back().theta_rad - req.goal.theta_rad;
-        const double miss = std::fabs(d_end - two_pi * std::round(d_end / two_pi));
-        if (worst_step > 0.2 || miss > 1e-6) {
-            return fail(-ERANGE, "path from (" + gnum(req.start.x_m) + ", " + gnum(req.start.y_m) + ") to (" +
-                                     gnum(req.goal.x_m) + ", " + gnum(req.goal.y_m) +
-                                     "): no smooth quintic found (heading step " + gnum(worst_step) +
-                                     " rad, goal heading missed by " + gnum(miss) + " rad): the quintic family cannot join these poses (docs/path.md)");
-        }
+    const double two_pi = 6.283185307179586;
+    const double d_end = ps.back().theta_rad - req.goal.theta_rad;
+    const double miss = std::fabs(d_end - two_pi * std::round(d_end / two_pi));
+    if (worst_step > 0.2 || miss > 1e-6) {
+        *msg = "path from (" + gnum(req.start.x_m) + ", " + gnum(req.start.y_m) + ") to (" + gnum(req.goal.x_m) +
+               ", " + gnum(req.goal.y_m) + "): no smooth quintic found (heading step " + gnum(worst_step) +
+               " rad, goal heading missed by " + gnum(miss) +
+               " rad): the quintic family cannot join these poses (docs/path.md)";
+        return -ERANGE;
     }
-    const double length = path.length_m();
-    const TrapezoidProfile prof(length, req.duration_s, req.ramp_s);
+    return 0;
+}
 
-    Plan plan;
-    PlanSummary &sum = plan.summary;
-    plan.samples.resize(n);
-    sum.min_normal_force_n = kInf;
-    std::vector<Eigen::Matrix4d> normal_tab(n); /* rows: fz right, fz left, front, rear caster */
-    const double la = params.robot.half_width_m;
-    for (unsigned k = 0; k < n; ++k) {
-        const PathSample &p = ps[k];
-        wmr_plan_sample &s = plan.samples[k];
-        s = wmr_plan_sample{};
-        s.s_m = p.s_m;
-        s.x_m = p.x_m;
-        s.y_m = p.y_m;
-        s.theta_rad = p.theta_rad;
-        s.dx_ds = p.dx_ds;
-        s.dy_ds = p.dy_ds;
-        s.dtheta_ds_1_m = p.kappa_1_m;
-        s.d2x_ds2_1_m = p.d2x_ds2_1_m;
-        s.d2y_ds2_1_m = p.d2y_ds2_1_m;
-        s.d2theta_ds2_1_m2 = p.dkappa_ds_1_m2;
-        s.t_nominal_s = (k + 1u == n) ? req.duration_s : prof.t_at(p.s_m);
-        s.sdot_nominal_m_s = (k + 1u == n) ? 0.0 : prof.sdot_at(p.s_m);
-        s.sddot_nominal_m_s2 = prof.sddot_at(p.s_m);
-        const PathTables tab = model.path_tables(p.kappa_1_m, p.dkappa_ds_1_m2);
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            const int row = static_cast<int>(i);
-            s.a_nm_s2_m[i] = tab(row, 0);
-            s.b_nm_s2_m2[i] = tab(row, 1);
-            s.c_nm_s_m[i] = tab(row, 2);
-            s.d_nm[i] = tab(row, 3);
-            const double tau = sample_torque_nm(s, i, s.sdot_nominal_m_s, s.sddot_nominal_m_s2);
-            if (std::fabs(tau) > sum.peak_torque_nm[i]) {
-                sum.peak_torque_nm[i] = std::fabs(tau);
-                sum.peak_torque_signed_nm[i] = tau;
-            }
+/* Sample k of the plan: the path's geometry, the nominal time law and the
+ * inverse-dynamics tables tau = a sddot + b sdot^2 + c sdot + d (the
+ * paper's method, section 3); the peak torques of the nominal law; and the
+ * normal-force rows of the same tables (rows: fz right, fz left, front and
+ * rear caster) with their nominal minimum. */
+void fill_sample(const Model &model, const TrapezoidProfile &prof, const PlanRequest &req, const PathSample &p,
+                 bool last, wmr_plan_sample *s, Eigen::Matrix4d *normal_rows, PlanSummary *sum)
+{
+    *s = wmr_plan_sample{};
+    s->s_m = p.s_m;
+    s->x_m = p.x_m;
+    s->y_m = p.y_m;
+    s->theta_rad = p.theta_rad;
+    s->dx_ds = p.dx_ds;
+    s->dy_ds = p.dy_ds;
+    s->dtheta_ds_1_m = p.kappa_1_m;
+    s->d2x_ds2_1_m = p.d2x_ds2_1_m;
+    s->d2y_ds2_1_m = p.d2y_ds2_1_m;
+    s->d2theta_ds2_1_m2 = p.dkappa_ds_1_m2;
+    s->t_nominal_s = last ? req.duration_s : prof.t_at(p.s_m);
+    s->sdot_nominal_m_s = last ? 0.0 : prof.sdot_at(p.s_m);
+    s->sddot_nominal_m_s2 = prof.sddot_at(p.s_m);
+    const PathTables tab = model.path_tables(p.kappa_1_m, p.dkappa_ds_1_m2);
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        const int row = static_cast<int>(i);
+        s->a_nm_s2_m[i] = tab(row, 0);
+        s->b_nm_s2_m2[i] = tab(row, 1);
+        s->c_nm_s_m[i] = tab(row, 2);
+        s->d_nm[i] = tab(row, 3);
+        const double tau = sample_torque_nm(*s, i, s->sdot_nominal_m_s, s->sddot_nominal_m_s2);
+        if (std::fabs(tau) > sum->peak_torque_nm[i]) {
+            sum->peak_torque_nm[i] = std::fabs(tau);
+            sum->peak_torque_signed_nm[i] = tau;
         }
-        /* normal forces of the nominal law, from the same tables */
-        const Eigen::Vector4d basis(s.sddot_nominal_m_s2, s.sdot_nominal_m_s * s.sdot_nominal_m_s,
-                                    s.sdot_nominal_m_s, 1.0);
-        const int normals[4] = {kFz0, kFz1, kNormalFront, kNormalRear};
-        for (int j = 0; j < 4; ++j) {
-            normal_tab[k].row(j) = tab.row(normals[j]);
-            sum.min_normal_force_n = std::fmin(sum.min_normal_force_n, tab.row(normals[j]).dot(basis));
-        }
-        sum.max_abs_kappa_1_m = std::fmax(sum.max_abs_kappa_1_m, std::fabs(p.kappa_1_m));
     }
-    sum.wheel_reverses = la * sum.max_abs_kappa_1_m >= 1.0;
-    sum.length_m = length;
-    sum.duration_nominal_s = req.duration_s;
-    sum.cruise_speed_m_s = prof.cruise_speed_m_s();
-    sum.accel_m_s2 = prof.accel_m_s2();
-    sum.shape = shape;
-    sum.max_abs_dkappa_1_m2 = path.max_abs_dkappa_1_m2();
-    sum.samples = n;
-    sum.ds_m = length / static_cast<double>(n - 1u);
+    const Eigen::Vector4d basis(s->sddot_nominal_m_s2, s->sdot_nominal_m_s * s->sdot_nominal_m_s,
+                                s->sdot_nominal_m_s, 1.0);
+    const int normals[4] = {kFz0, kFz1, kNormalFront, kNormalRear};
+    for (int j = 0; j < 4; ++j) {
+        normal_rows->row(j) = tab.row(normals[j]);
+        sum->min_normal_force_n = std::fmin(sum->min_normal_force_n, tab.row(normals[j]).dot(basis));
+    }
+    sum->max_abs_kappa_1_m = std::fmax(sum->max_abs_kappa_1_m, std::fabs(p.kappa_1_m));
+}
 
-    /* every sample must be feasible at rest: |d| inside the limits */
-    for (unsigned k = 0; k < n; ++k) {
+/* Every sample must be feasible at rest: |d| inside the limits. 0, or -ERANGE. */
+int check_at_rest(const Plan &plan, const wmr_params &params, std::string *msg)
+{
+    for (size_t k = 0; k < plan.samples.size(); ++k) {
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {
             const double d = plan.samples[k].d_nm[i];
             if (!(d < params.robot.tau_max_nm && d > params.robot.tau_min_nm)) {
-                return fail(-ERANGE, "sample " + std::to_string(k) + " (s = " + fnum(plan.samples[k].s_m, 4) +
-                                         " m), wheel " + std::to_string(i) + ": constant torque d = " +
-                                         gnum(d) + " N m outside the limits at any speed");
+                *msg = "sample " + std::to_string(k) + " (s = " + fnum(plan.samples[k].s_m, 4) + " m), wheel " +
+                       std::to_string(i) + ": constant torque d = " + gnum(d) +
+                       " N m outside the limits at any speed";
+                return -ERANGE;
             }
         }
     }
+    return 0;
+}
 
-    sum.eta = compute_eta(plan.samples, params);
-    {
-        const bool exact_low = sum.eta.eta_exact < sum.eta.eta_paper;
-        const double eta = exact_low ? sum.eta.eta_exact : sum.eta.eta_paper;
-        if (!(eta >= kMinEta)) {
-            return fail(-ERANGE, std::string(exact_low ? "eta (exact) " : "eta (paper rule) ") + gnum(eta) +
-                                     " is below the floor " + gnum(kMinEta) + ": the scaled run would take " +
-                                     gnum(req.duration_s / eta) + " s for --duration " + gnum(req.duration_s) +
-                                     " s (nominal peak torque " +
-                                     gnum(std::fmax(sum.peak_torque_nm[0], sum.peak_torque_nm[1])) +
-                                     " N m, limits " + gnum(params.robot.tau_min_nm) + " .. " +
-                                     gnum(params.robot.tau_max_nm) +
-                                     " N m): give a longer --duration or --ramp (docs/planner.md)");
-        }
+/* The eta scalers (section 4) and what they give: durations, peaks, the
+ * least normal force at the exact eta. 0, or -ERANGE when the smaller eta is
+ * below the floor kMinEta (an absurd plan: docs/planner.md). */
+int scale_plan(Plan *plan, const std::vector<Eigen::Matrix4d> &normal_tab, const wmr_params &params,
+               const PlanRequest &req, std::string *msg)
+{
+    PlanSummary &sum = plan->summary;
+    sum.eta = compute_eta(plan->samples, params);
+    const bool exact_low = sum.eta.eta_exact < sum.eta.eta_paper;
+    const double eta = exact_low ? sum.eta.eta_exact : sum.eta.eta_paper;
+    if (!(eta >= kMinEta)) {
+        *msg = std::string(exact_low ? "eta (exact) " : "eta (paper rule) ") + gnum(eta) + " is below the floor " +
+               gnum(kMinEta) + ": the scaled run would take " + gnum(req.duration_s / eta) + " s for --duration " +
+               gnum(req.duration_s) + " s (nominal peak torque " +
+               gnum(std::fmax(sum.peak_torque_nm[0], sum.peak_torque_nm[1])) + " N m, limits " +
+               gnum(params.robot.tau_min_nm) + " .. " + gnum(params.robot.tau_max_nm) +
+               " N m): give a longer --duration or --ramp (docs/planner.md)";
+        return -ERANGE;
     }
     sum.duration_paper_s = req.duration_s / sum.eta.eta_paper;
     sum.duration_exact_s = req.duration_s / sum.eta.eta_exact;
-    sum.paper_excess_nm = scaled_excess_nm(plan.samples, params.robot, sum.eta.eta_paper, &sum.peak_paper_nm);
-    sum.paper_one_pass_excess_nm =
-        scaled_excess_nm(plan.samples, params.robot, sum.eta.eta_paper_one_pass, nullptr);
-    (void)scaled_excess_nm(plan.samples, params.robot, sum.eta.eta_exact, &sum.peak_exact_nm);
+    sum.paper_excess_nm = scaled_excess_nm(plan->samples, params.robot, sum.eta.eta_paper, &sum.peak_paper_nm);
+    sum.paper_one_pass_excess_nm = scaled_excess_nm(plan->samples, params.robot, sum.eta.eta_paper_one_pass, nullptr);
+    (void)scaled_excess_nm(plan->samples, params.robot, sum.eta.eta_exact, &sum.peak_exact_nm);
     sum.min_normal_force_exact_n = kInf;
-    for (unsigned k = 0; k < n; ++k) {
+    for (size_t k = 0; k < plan->samples.size(); ++k) {
         const double e = sum.eta.eta_exact;
-        const wmr_plan_sample &s = plan.samples[k];
+        const wmr_plan_sample &s = plan->samples[k];
         const Eigen::Vector4d basis(e * e * s.sddot_nominal_m_s2, e * e * s.sdot_nominal_m_s * s.sdot_nominal_m_s,
                                     e * s.sdot_nominal_m_s, 1.0);
         sum.min_normal_force_exact_n = std::fmin(sum.min_normal_force_exact_n, (normal_tab[k] * basis).minCoeff());
     }
+    return 0;
+}
 
-    uint32_t flags = 0u;
+/* The time-optimal profile (tools/topp, docs/time-optimal.md) into the
+ * samples' sdot_opt_m_s; the header flag it earns (0 when not made, with the
+ * reason in the summary's optimal_note). */
+uint32_t add_time_optimal(Plan *plan, const wmr_params &params, const PlanRequest &req)
+{
+    PlanSummary &sum = plan->summary;
 #ifdef WMR_PLANNER_HAVE_TOPP
-    if (req.time_optimal) {
-        topp::Problem pr;
-        pr.ds_m = sum.ds_m;
-        pr.a_nm_s2_m.resize(n);
-        pr.b_nm_s2_m2.resize(n);
-        pr.c_nm_s_m.resize(n);
-        pr.d_nm.resize(n);
-        for (unsigned k = 0; k < n; ++k) {
-            for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-                pr.a_nm_s2_m[k][i] = plan.samples[k].a_nm_s2_m[i];
-                pr.b_nm_s2_m2[k][i] = plan.samples[k].b_nm_s2_m2[i];
-                pr.c_nm_s_m[k][i] = plan.samples[k].c_nm_s_m[i];
-                pr.d_nm[k][i] = plan.samples[k].d_nm[i];
-            }
-        }
-        pr.tau_min_nm = params.robot.tau_min_nm;
-        pr.tau_max_nm = params.robot.tau_max_nm;
-        pr.sdot_max_m_s = params.control.max_speed_m_s;
-        pr.sddot_max_m_s2 = params.control.max_accel_m_s2;
-        pr.margin_nm = 0.0;
-        pr.sdot_start_m_s = 0.0;
-        pr.sdot_end_m_s = 0.0;
-        topp::Result res;
-        std::string terr;
-        const int rc = topp::solve(pr, &res, &terr);
-        if (rc == 0 && res.sdot_m_s.size() == n) {
-            for (unsigned k = 0; k < n; ++k) {
-                plan.samples[k].sdot_opt_m_s = res.sdot_m_s[k];
-            }
-            flags |= WMR_PLAN_FLAG_HAS_OPTIMAL;
-            sum.has_optimal = true;
-            sum.duration_optimal_s = res.duration_s;
-            sum.peak_optimal_nm = std::fmax(res.tau_peak_nm[0], res.tau_peak_nm[1]);
-            sum.optimal_violation_nm = res.max_violation_nm;
-        } else {
-            sum.optimal_note = "time-optimal solver failed (" + std::to_string(rc) + "): " + terr;
-        }
-    } else {
+    if (!req.time_optimal) {
         sum.optimal_note = "not requested (--no-optimal)";
+        return 0u;
     }
+    const size_t n = plan->samples.size();
+    topp::Problem pr;
+    pr.ds_m = sum.ds_m;
+    pr.a_nm_s2_m.resize(n);
+    pr.b_nm_s2_m2.resize(n);
+    pr.c_nm_s_m.resize(n);
+    pr.d_nm.resize(n);
+    for (size_t k = 0; k < n; ++k) {
+        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+            pr.a_nm_s2_m[k][i] = plan->samples[k].a_nm_s2_m[i];
+            pr.b_nm_s2_m2[k][i] = plan->samples[k].b_nm_s2_m2[i];
+            pr.c_nm_s_m[k][i] = plan->samples[k].c_nm_s_m[i];
+            pr.d_nm[k][i] = plan->samples[k].d_nm[i];
+        }
+    }
+    pr.tau_min_nm = params.robot.tau_min_nm;
+    pr.tau_max_nm = params.robot.tau_max_nm;
+    pr.sdot_max_m_s = params.control.max_speed_m_s;
+    pr.sddot_max_m_s2 = params.control.max_accel_m_s2;
+    pr.margin_nm = 0.0;
+    pr.sdot_start_m_s = 0.0;
+    pr.sdot_end_m_s = 0.0;
+    topp::Result res;
+    std::string terr;
+    const int rc = topp::solve(pr, &res, &terr);
+    if (rc != 0 || res.sdot_m_s.size() != n) {
+        sum.optimal_note = "time-optimal solver failed (" + std::to_string(rc) + "): " + terr;
+        return 0u;
+    }
+    for (size_t k = 0; k < n; ++k) {
+        plan->samples[k].sdot_opt_m_s = res.sdot_m_s[k];
+    }
+    sum.has_optimal = true;
+    sum.duration_optimal_s = res.duration_s;
+    sum.peak_optimal_nm = std::fmax(res.tau_peak_nm[0], res.tau_peak_nm[1]);
+    sum.optimal_violation_nm = res.max_violation_nm;
+    return WMR_PLAN_FLAG_HAS_OPTIMAL;
 #else
+    (void)params;
+    (void)req;
     sum.optimal_note = "tools/topp not built in";
+    return 0u;
 #endif
+}
 
-    wmr_plan_header &h = plan.header;
+/* The plan file's header (wmr/plan.h). */
+void fill_header(Plan *plan, const wmr_params &params, const PlanRequest &req, uint32_t flags)
+{
+    const PlanSummary &sum = plan->summary;
+    wmr_plan_header &h = plan->header;
     wmr_plan_header_init(&h);
     h.flags = flags;
     h.model_hash = wmr_model_hash(&params.robot, &params.weights);
-    h.sample_count = n;
+    h.sample_count = sum.samples;
     h.ds_m = sum.ds_m;
-    h.length_m = static_cast<double>(n - 1u) * sum.ds_m;
+    h.length_m = static_cast<double>(sum.samples - 1u) * sum.ds_m;
     h.duration_nominal_s = req.duration_s;
     h.eta_paper = sum.eta.eta_paper;
     h.eta_exact = sum.eta.eta_exact;
@@ -458,7 +465,66 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     h.goal_pose[0] = req.goal.x_m;
     h.goal_pose[1] = req.goal.y_m;
     h.goal_pose[2] = req.goal.theta_rad;
+}
 
+}  // namespace
+
+int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::string *err)
+{
+    const auto t0 = std::chrono::steady_clock::now();
+    std::string msg;
+    const auto fail = [&](int code) {
+        if (err != nullptr) {
+            *err = msg;
+        }
+        return code;
+    };
+    unsigned n = 0;
+    int rc = check_request(req, &n, &msg);
+    if (rc != 0) {
+        return fail(rc);
+    }
+    const Model model(params.robot, params.weights);
+    const PathShape shape = QuinticPath::best_shape(req.start, req.goal);
+    const QuinticPath path(req.start, req.goal, shape);
+    {
+        const TrapezoidProfile nominal(path.length_m(), req.duration_s, req.ramp_s);
+        if (check_scale(params, req, n, path.length_m(), nominal.cruise_speed_m_s(), &msg) != 0) {
+            return fail(-ERANGE);
+        }
+    }
+    const std::vector<PathSample> ps = path.resample(n);
+    rc = check_smooth(ps, req, &msg);
+    if (rc != 0) {
+        return fail(rc);
+    }
+    const double length = path.length_m();
+    const TrapezoidProfile prof(length, req.duration_s, req.ramp_s);
+    Plan plan;
+    PlanSummary &sum = plan.summary;
+    plan.samples.resize(n);
+    sum.min_normal_force_n = kInf;
+    std::vector<Eigen::Matrix4d> normal_tab(n);
+    for (unsigned k = 0; k < n; ++k) {
+        fill_sample(model, prof, req, ps[k], k + 1u == n, &plan.samples[k], &normal_tab[k], &sum);
+    }
+    sum.wheel_reverses = params.robot.half_width_m * sum.max_abs_kappa_1_m >= 1.0;
+    sum.length_m = length;
+    sum.duration_nominal_s = req.duration_s;
+    sum.cruise_speed_m_s = prof.cruise_speed_m_s();
+    sum.accel_m_s2 = prof.accel_m_s2();
+    sum.shape = shape;
+    sum.max_abs_dkappa_1_m2 = path.max_abs_dkappa_1_m2();
+    sum.samples = n;
+    sum.ds_m = length / static_cast<double>(n - 1u);
+    rc = check_at_rest(plan, params, &msg);
+    if (rc == 0) {
+        rc = scale_plan(&plan, normal_tab, params, req, &msg);
+    }
+    if (rc != 0) {
+        return fail(rc);
+    }
+    fill_header(&plan, params, req, add_time_optimal(&plan, params, req));
     sum.plan_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     *out = std::move(plan);
     return 0;
