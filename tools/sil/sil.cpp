@@ -105,41 +105,30 @@ int parse_mode(const std::string &text, wmr_scaling_mode *out)
     return wmr_scaling_mode_parse(text.c_str(), out);
 }
 
-int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *err)
-{
-    const auto wall0 = std::chrono::steady_clock::now();
-    wmr_params ctrl;
-    wmr_params plant_params;
-    int rc = load_params(opt.config, &ctrl, err);
-    if (rc != 0) {
-        return rc;
-    }
-    rc = load_params(opt.plant_config.empty() ? opt.config : opt.plant_config, &plant_params, err);
-    if (rc != 0) {
-        return rc;
-    }
-    std::vector<wmr_plan_sample> storage;
-    wmr_plan plan;
-    rc = load_plan(opt.plan, ctrl, &storage, &plan, err);
-    if (rc != 0) {
-        return rc;
-    }
+namespace {
 
-    /* the step's configuration and state are large (preview queue): heap, once */
-    auto cfg = std::make_unique<wmr_step_config>();
-    auto st = std::make_unique<wmr_step_state>();
-    wmr_step_config_defaults(cfg.get(), &ctrl, &plan);
-    cfg->mode = opt.mode_given ? opt.mode : ctrl.control.scaling;
+/* The step on the plan, in the mode asked for; heap (the preview queue is
+ * large), once. 0, or the error code with *err. */
+int make_step(const Options &opt, const wmr_params &ctrl, const wmr_plan &plan, std::unique_ptr<wmr_step_config> *cfg,
+              std::unique_ptr<wmr_step_state> *st, std::string *err)
+{
+    *cfg = std::make_unique<wmr_step_config>();
+    *st = std::make_unique<wmr_step_state>();
+    wmr_step_config_defaults(cfg->get(), &ctrl, &plan);
+    (*cfg)->mode = opt.mode_given ? opt.mode : ctrl.control.scaling;
     if (opt.paper_eta_exact) {
-        cfg->paper_use_eta_exact = 1u; /* else the configuration's [control] paper_eta_exact */
+        (*cfg)->paper_use_eta_exact = 1u; /* else the configuration's [control] paper_eta_exact */
     }
     char msg[WMR_ERR_LEN] = "";
-    rc = wmr_step_init(st.get(), cfg.get(), msg, sizeof msg);
+    const int rc = wmr_step_init(st->get(), cfg->get(), msg, sizeof msg);
     if (rc != 0) {
         *err = std::string("step init: ") + msg;
-        return rc;
     }
+    return rc;
+}
 
+wmr::sim::PlantOptions plant_options(const Options &opt, const wmr_plan &plan)
+{
     wmr::sim::PlantOptions po;
     po.seed = opt.seed;
     po.substeps = opt.substeps;
@@ -150,40 +139,37 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
     po.initial_pose.x_m = plan.header.start_pose[0];
     po.initial_pose.y_m = plan.header.start_pose[1];
     po.initial_pose.theta_rad = plan.header.start_pose[2];
-    rc = wmr::sim::Plant::validate(plant_params, po, err);
-    if (rc != 0) {
-        return rc;
-    }
-    wmr::sim::Plant plant(plant_params, po);
+    return po;
+}
 
-    Summary s;
-    s.seed = opt.seed;
-    s.mode = wmr_scaling_mode_name(cfg->mode);
-    s.dt_s = 1.0 / ctrl.loop.rate_hz;
-    s.plan_length_m = plan.header.length_m;
-    s.nominal_duration_s = plan.header.duration_nominal_s;
-    s.eta_paper = plan.header.eta_paper;
-    s.eta_exact = plan.header.eta_exact;
-    s.scaled_duration_paper_s = plan.header.duration_nominal_s / plan.header.eta_paper;
-    s.scaled_duration_exact_s =
-        (plan.header.eta_exact > 0.0) ? plan.header.duration_nominal_s / plan.header.eta_exact : 0.0;
-    s.duration_optimal_s =
-        (plan.header.flags & WMR_PLAN_FLAG_HAS_OPTIMAL) ? plan.header.duration_optimal_s : 0.0;
-    s.feedback_margin_nm = ctrl.control.feedback_margin_nm;
+/* The plan's figures in the summary: durations, limits, the nominal peak
+ * torque and the (4-7) bound eta^2 <= tau_max / tau (tau > 0), tau_min / tau
+ * (tau < 0) of its tables. */
+void plan_figures(const wmr_plan &plan, const wmr_params &ctrl, Summary *s)
+{
+    const wmr_plan_header &h = plan.header;
+    s->dt_s = 1.0 / ctrl.loop.rate_hz;
+    s->plan_length_m = h.length_m;
+    s->nominal_duration_s = h.duration_nominal_s;
+    s->eta_paper = h.eta_paper;
+    s->eta_exact = h.eta_exact;
+    s->scaled_duration_paper_s = h.duration_nominal_s / h.eta_paper;
+    s->scaled_duration_exact_s = (h.eta_exact > 0.0) ? h.duration_nominal_s / h.eta_exact : 0.0;
+    s->duration_optimal_s = (h.flags & WMR_PLAN_FLAG_HAS_OPTIMAL) ? h.duration_optimal_s : 0.0;
+    s->feedback_margin_nm = ctrl.control.feedback_margin_nm;
     for (unsigned k = 0; k < 3u; ++k) {
-        s.goal[k] = plan.header.goal_pose[k];
+        s->goal[k] = h.goal_pose[k];
     }
-    s.tau_limit_max_nm = ctrl.robot.tau_max_nm;
-    s.tau_limit_min_nm = ctrl.robot.tau_min_nm;
+    s->tau_limit_max_nm = ctrl.robot.tau_max_nm;
+    s->tau_limit_min_nm = ctrl.robot.tau_min_nm;
     double eta2 = std::numeric_limits<double>::infinity();
-    for (uint32_t k = 0; k < plan.header.sample_count; ++k) {
+    for (uint32_t k = 0; k < h.sample_count; ++k) {
         const wmr_plan_sample &p = plan.samples[k];
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {
             const double tau = p.a_nm_s2_m[i] * p.sddot_nominal_m_s2 +
                                p.b_nm_s2_m2[i] * p.sdot_nominal_m_s * p.sdot_nominal_m_s +
                                p.c_nm_s_m[i] * p.sdot_nominal_m_s + p.d_nm[i];
-            s.nominal_peak_nm = std::fmax(s.nominal_peak_nm, std::fabs(tau));
-            /* (4-7): eta^2 <= tau_max / tau (tau > 0), tau_min / tau (tau < 0) */
+            s->nominal_peak_nm = std::fmax(s->nominal_peak_nm, std::fabs(tau));
             if (tau > 0.0) {
                 eta2 = std::fmin(eta2, ctrl.robot.tau_max_nm / tau);
             } else if (tau < 0.0) {
@@ -191,127 +177,200 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
             }
         }
     }
-    s.eta2_torque = eta2;
+    s->eta2_torque = eta2;
+}
+
+/* The step's inputs of cycle k: the plant's encoders (always fresh), START
+ * in the first cycle. */
+void sense(const wmr::sim::Plant &plant, const Options &opt, uint64_t k, wmr_step_inputs *in)
+{
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        in->position_counts[i] = plant.encoder_counts(i);
+        in->velocity_counts_s[i] = plant.motor_velocity_counts_s(i);
+    }
+    in->velocity_valid = opt.drive_velocity ? 1u : 0u;
+    in->fresh_mask = 0x3u;
+    in->command = (k == 0u) ? WMR_CMD_START : WMR_CMD_NONE;
+}
+
+/* The step's torque to the plant (zero on quick stop: the drives stop
+ * driving), with the command's figures against the plant's limits. */
+void actuate(wmr::sim::Plant *plant, const wmr_step_outputs &out, const wmr_params &plant_params, Summary *s)
+{
+    double tau[2] = {out.torque_nm[0], out.torque_nm[1]};
+    if (out.quick_stop != 0u) {
+        tau[0] = tau[1] = 0.0;
+    }
+    const double lim_hi = plant_params.robot.tau_max_nm, lim_lo = plant_params.robot.tau_min_nm;
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        if (out.torque_nm[i] > lim_hi || out.torque_nm[i] < lim_lo || !std::isfinite(out.torque_nm[i])) {
+            ++s->outside_limits;
+        }
+        s->peak_cmd_nm = std::fmax(s->peak_cmd_nm, std::fabs(out.torque_nm[i]));
+        s->peak_ff_nm = std::fmax(s->peak_ff_nm, std::fabs(out.torque_ff_nm[i]));
+        s->tau_max_cmd_nm = std::fmax(s->tau_max_cmd_nm, out.torque_nm[i]);
+        s->tau_min_cmd_nm = std::fmin(s->tau_min_cmd_nm, out.torque_nm[i]);
+    }
+    plant->apply_torque(tau);
+}
+
+/* The truth against the reference of this cycle (sensors were sampled at the
+ * start of the cycle, the torque acts over the next period), the contacts and
+ * the lateral acceleration. */
+struct Tracking {
+    double sq_sum = 0.0;
+    uint64_t sq_n = 0;
+};
+
+void judge(const wmr::sim::Plant &plant, const wmr_step_outputs &out, Tracking *tr, Summary *s)
+{
+    const wmr::sim::Pose tp = plant.pose();
+    if (out.run_state == WMR_RUN_RUNNING || out.run_state == WMR_RUN_STOPPING) {
+        const double ex = tp.x_m - out.ref_pose_f[0], ey = tp.y_m - out.ref_pose_f[1];
+        const double e = std::sqrt(ex * ex + ey * ey);
+        s->max_tracking_error_m = std::fmax(s->max_tracking_error_m, e);
+        tr->sq_sum += e * e;
+        ++tr->sq_n;
+    }
+    const double n = plant.min_normal_force_raw_n();
+    s->min_normal_force_n = std::fmin(s->min_normal_force_n, n);
+    if (n < 0.0) {
+        ++s->lifted_cycles;
+    }
+    s->max_lateral_accel_m_s2 = std::fmax(s->max_lateral_accel_m_s2, std::fabs(plant.speed_m_s() * plant.yaw_rate_rad_s()));
+    if (!s->reached_done && out.run_state == WMR_RUN_DONE) {
+        s->reached_done = true;
+        s->run_duration_s = out.time_s;
+    }
+}
+
+Row make_row(const wmr::sim::Plant &plant, const wmr_step_outputs &out, double t_s)
+{
+    const wmr::sim::Pose tp = plant.pose();
+    Row r;
+    r.t_s = t_s;
+    r.s_m = out.s_m;
+    r.sdot_m_s = out.sdot_m_s;
+    r.sddot_m_s2 = out.sddot_m_s2;
+    r.progress_rate = out.progress_rate;
+    r.ref_x_m = out.ref_pose_f[0];
+    r.ref_y_m = out.ref_pose_f[1];
+    r.ref_theta_rad = out.ref_pose_f[2];
+    r.ref_v_m_s = out.ref_v_m_s;
+    r.ref_w_rad_s = out.ref_w_rad_s;
+    r.est_x_m = out.est_pose_f[0];
+    r.est_y_m = out.est_pose_f[1];
+    r.est_theta_rad = out.est_pose_f[2];
+    r.est_v_m_s = out.est_v_m_s;
+    r.est_w_rad_s = out.est_w_rad_s;
+    r.true_x_m = tp.x_m;
+    r.true_y_m = tp.y_m;
+    r.true_theta_rad = tp.theta_rad;
+    r.true_v_m_s = plant.speed_m_s();
+    r.true_w_rad_s = plant.yaw_rate_rad_s();
+    for (unsigned i = 0; i < 2u; ++i) {
+        r.tau_ff_nm[i] = out.torque_ff_nm[i];
+        r.tau_fb_nm[i] = out.torque_fb_nm[i];
+        r.tau_cmd_nm[i] = out.torque_nm[i];
+        r.tau_applied_nm[i] = plant.applied_torque_nm(i);
+    }
+    r.saturated_mask = out.saturated_mask;
+    r.run_state = static_cast<int>(out.run_state);
+    return r;
+}
+
+/* The end of the run in the summary: the plant's truth against the goal and
+ * the estimate. */
+void final_figures(const wmr::sim::Plant &plant, const wmr_step_outputs &out, const Tracking &tr, Summary *s)
+{
+    s->saturation_count = out.saturation_count;
+    s->plant_clamp_count = plant.clamp_count();
+    s->final_state = wmr_run_state_name(out.run_state);
+    s->fault = wmr_fault_name(out.fault_code);
+    const wmr::sim::Pose tp = plant.pose();
+    s->final_error[0] = tp.x_m - s->goal[0];
+    s->final_error[1] = tp.y_m - s->goal[1];
+    s->final_error[2] = wrap_pi(tp.theta_rad - s->goal[2]);
+    s->final_position_error_m = std::hypot(s->final_error[0], s->final_error[1]);
+    s->rms_tracking_error_m = tr.sq_n > 0u ? std::sqrt(tr.sq_sum / static_cast<double>(tr.sq_n)) : 0.0;
+    s->final_estimate_error_m = std::hypot(out.est_pose_f[0] - tp.x_m, out.est_pose_f[1] - tp.y_m);
+}
+
+double cpu_s()
+{
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+} /* namespace */
+
+int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *err)
+{
+    const auto wall0 = std::chrono::steady_clock::now();
+    wmr_params ctrl;
+    wmr_params plant_params;
+    std::vector<wmr_plan_sample> storage;
+    wmr_plan plan{};
+    std::unique_ptr<wmr_step_config> cfg;
+    std::unique_ptr<wmr_step_state> st;
+    int rc = load_params(opt.config, &ctrl, err);
+    if (rc == 0) {
+        rc = load_params(opt.plant_config.empty() ? opt.config : opt.plant_config, &plant_params, err);
+    }
+    if (rc == 0) {
+        rc = load_plan(opt.plan, ctrl, &storage, &plan, err);
+    }
+    if (rc == 0) {
+        rc = make_step(opt, ctrl, plan, &cfg, &st, err);
+    }
+    if (rc != 0) {
+        return rc;
+    }
+    const wmr::sim::PlantOptions po = plant_options(opt, plan);
+    rc = wmr::sim::Plant::validate(plant_params, po, err);
+    if (rc != 0) {
+        return rc;
+    }
+    wmr::sim::Plant plant(plant_params, po);
+    Summary s;
+    s.seed = opt.seed;
+    s.mode = wmr_scaling_mode_name(cfg->mode);
+    plan_figures(plan, ctrl, &s);
 
     const double dt = s.dt_s;
     const double t_max = opt.max_time_s > 0.0 ? opt.max_time_s : 2.0 * s.nominal_duration_s + 10.0;
     const uint64_t n_max = static_cast<uint64_t>(std::ceil(t_max / dt));
-    const double lim_hi = plant_params.robot.tau_max_nm, lim_lo = plant_params.robot.tau_min_nm;
-    wmr_step_inputs in{};  // value-initialised: every field 0, as the memset before
+    wmr_step_inputs in{};  // value-initialised: every field 0
     wmr_step_outputs out{};
-    double sq_sum = 0.0;
-    uint64_t sq_n = 0;
+    Tracking tr;
     s.min_normal_force_n = plant.min_normal_force_raw_n();
+    const uint64_t every = opt.record_every > 0 ? static_cast<uint64_t>(opt.record_every) : 0u;
     if (rows != nullptr) {
         rows->clear();
-        if (opt.record_every > 0) {
-            rows->reserve(static_cast<size_t>(n_max / static_cast<uint64_t>(opt.record_every) + 2u));
+        if (every > 0u) {
+            rows->reserve(static_cast<size_t>(n_max / every + 2u));
         }
     }
     uint64_t k = 0;
     bool last = false;
     const auto loop0 = std::chrono::steady_clock::now();
-    timespec cpu0{};
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu0);
+    const double cpu0 = cpu_s();
     for (; k < n_max && !last; ++k) {
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            in.position_counts[i] = plant.encoder_counts(i);
-            in.velocity_counts_s[i] = plant.motor_velocity_counts_s(i);
-        }
-        in.velocity_valid = opt.drive_velocity ? 1u : 0u;
-        in.fresh_mask = 0x3u;
-        in.command = (k == 0u) ? WMR_CMD_START : WMR_CMD_NONE;
+        sense(plant, opt, k, &in);
         wmr_step(st.get(), cfg.get(), &in, dt, &out);
-
-        double tau[2] = {out.torque_nm[0], out.torque_nm[1]};
-        if (out.quick_stop != 0u) {
-            tau[0] = tau[1] = 0.0; /* quick stop: the drives stop driving */
-        }
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            if (out.torque_nm[i] > lim_hi || out.torque_nm[i] < lim_lo || !std::isfinite(out.torque_nm[i])) {
-                ++s.outside_limits;
-            }
-            s.peak_cmd_nm = std::fmax(s.peak_cmd_nm, std::fabs(out.torque_nm[i]));
-            s.peak_ff_nm = std::fmax(s.peak_ff_nm, std::fabs(out.torque_ff_nm[i]));
-            s.tau_max_cmd_nm = std::fmax(s.tau_max_cmd_nm, out.torque_nm[i]);
-            s.tau_min_cmd_nm = std::fmin(s.tau_min_cmd_nm, out.torque_nm[i]);
-        }
-        plant.apply_torque(tau);
-        /* the reference and the truth of this cycle: sensors were sampled at
-         * the start of the cycle, the torque acts over the next period */
-        const wmr::sim::Pose tp = plant.pose();
-        if (out.run_state == WMR_RUN_RUNNING || out.run_state == WMR_RUN_STOPPING) {
-            const double ex = tp.x_m - out.ref_pose_f[0], ey = tp.y_m - out.ref_pose_f[1];
-            const double e = std::sqrt(ex * ex + ey * ey);
-            s.max_tracking_error_m = std::fmax(s.max_tracking_error_m, e);
-            sq_sum += e * e;
-            ++sq_n;
-        }
-        {
-            const double n = plant.min_normal_force_raw_n();
-            s.min_normal_force_n = std::fmin(s.min_normal_force_n, n);
-            if (n < 0.0) {
-                ++s.lifted_cycles;
-            }
-            s.max_lateral_accel_m_s2 =
-                std::fmax(s.max_lateral_accel_m_s2, std::fabs(plant.speed_m_s() * plant.yaw_rate_rad_s()));
-        }
-        if (!s.reached_done && out.run_state == WMR_RUN_DONE) {
-            s.reached_done = true;
-            s.run_duration_s = out.time_s;
-        }
+        actuate(&plant, out, plant_params, &s);
+        judge(plant, out, &tr, &s);
         last = out.run_state == WMR_RUN_FAULT || (out.run_state == WMR_RUN_DONE && out.hold_released != 0u);
-        if (rows != nullptr && opt.record_every > 0 &&
-            (k % static_cast<uint64_t>(opt.record_every) == 0u || last || k + 1u == n_max)) {
-            Row r;
-            r.t_s = static_cast<double>(k) * dt;
-            r.s_m = out.s_m;
-            r.sdot_m_s = out.sdot_m_s;
-            r.sddot_m_s2 = out.sddot_m_s2;
-            r.progress_rate = out.progress_rate;
-            r.ref_x_m = out.ref_pose_f[0];
-            r.ref_y_m = out.ref_pose_f[1];
-            r.ref_theta_rad = out.ref_pose_f[2];
-            r.ref_v_m_s = out.ref_v_m_s;
-            r.ref_w_rad_s = out.ref_w_rad_s;
-            r.est_x_m = out.est_pose_f[0];
-            r.est_y_m = out.est_pose_f[1];
-            r.est_theta_rad = out.est_pose_f[2];
-            r.est_v_m_s = out.est_v_m_s;
-            r.est_w_rad_s = out.est_w_rad_s;
-            r.true_x_m = tp.x_m;
-            r.true_y_m = tp.y_m;
-            r.true_theta_rad = tp.theta_rad;
-            r.true_v_m_s = plant.speed_m_s();
-            r.true_w_rad_s = plant.yaw_rate_rad_s();
-            for (unsigned i = 0; i < 2u; ++i) {
-                r.tau_ff_nm[i] = out.torque_ff_nm[i];
-                r.tau_fb_nm[i] = out.torque_fb_nm[i];
-                r.tau_cmd_nm[i] = out.torque_nm[i];
-                r.tau_applied_nm[i] = plant.applied_torque_nm(i);
-            }
-            r.saturated_mask = out.saturated_mask;
-            r.run_state = static_cast<int>(out.run_state);
-            rows->push_back(r);
+        if (rows != nullptr && every > 0u && (k % every == 0u || last || k + 1u == n_max)) {
+            rows->push_back(make_row(plant, out, static_cast<double>(k) * dt));
         }
         plant.advance(dt);
     }
     s.loop_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - loop0).count();
-    timespec cpu1{};
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu1);
-    s.loop_cpu_s = static_cast<double>(cpu1.tv_sec - cpu0.tv_sec) + 1e-9 * static_cast<double>(cpu1.tv_nsec - cpu0.tv_nsec);
+    s.loop_cpu_s = cpu_s() - cpu0;
     s.cycles = k;
-    s.saturation_count = out.saturation_count;
-    s.plant_clamp_count = plant.clamp_count();
-    s.final_state = wmr_run_state_name(out.run_state);
-    s.fault = wmr_fault_name(out.fault_code);
-    const wmr::sim::Pose tp = plant.pose();
-    s.final_error[0] = tp.x_m - s.goal[0];
-    s.final_error[1] = tp.y_m - s.goal[1];
-    s.final_error[2] = wrap_pi(tp.theta_rad - s.goal[2]);
-    s.final_position_error_m = std::hypot(s.final_error[0], s.final_error[1]);
-    s.rms_tracking_error_m = sq_n > 0u ? std::sqrt(sq_sum / static_cast<double>(sq_n)) : 0.0;
-    s.final_estimate_error_m = std::hypot(out.est_pose_f[0] - tp.x_m, out.est_pose_f[1] - tp.y_m);
+    final_figures(plant, out, tr, &s);
     s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     *sum = s;
     return 0;
