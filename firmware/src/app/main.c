@@ -958,7 +958,9 @@ static void report(const controller *c, run_stats *rs, const wmr_step_outputs *o
            out->late_cycles, 1e3 * out->max_dt_s, 1e3 * out->dt_tolerance_s, c->cfg.max_late_stalls,
            c->cfg.late_window_s);
     if (out->run_state == WMR_RUN_FAULT) {
-        printf("fault: %s at cycle %llu\n", wmr_fault_name(out->fault_code), (unsigned long long)rs->fault_log_cycle);
+        /* a stop signal's quick stop is numbered by its cycle, not as a fault */
+        const uint64_t at = (rs->has_fault || rs->stop_signal == 0) ? rs->fault_log_cycle : rs->stop_log_cycle;
+        printf("fault: %s at cycle %llu\n", wmr_fault_name(out->fault_code), (unsigned long long)at);
     }
     print_hist("cycle execution (read + step + write + log hand-off)", &rs->exec);
     if (!c->o.free_run) {
