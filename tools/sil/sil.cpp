@@ -19,6 +19,7 @@
 #include "wmr/plan_file.h"
 #include "wmr/plan_synth.h"
 #include "wmr/plant.hpp"
+#include "wmr/json.hpp"
 #include "wmr/step.h"
 
 namespace wmr::sil {
@@ -97,74 +98,37 @@ int load_plan(const std::string &spec, const wmr_params &params, std::vector<wmr
     return rc;
 }
 
-const char *mode_name(wmr_scaling_mode m)
-{
-    switch (m) {
-    case WMR_SCALING_OFF: return "off";
-    case WMR_SCALING_PAPER: return "paper";
-    case WMR_SCALING_ONLINE: return "online";
-    case WMR_SCALING_TIME_OPTIMAL: return "time-optimal";
-    }
-    return "?";
-}
-
 } /* namespace */
 
 int parse_mode(const std::string &text, wmr_scaling_mode *out)
 {
-    struct ModeName {
-        const char *name;
-        // cppcheck-suppress unusedStructMember ; read as m->mode below (cppcheck 2.10 misses it)
-        wmr_scaling_mode mode;
-    };
-    const ModeName modes[] = {{"off", WMR_SCALING_OFF},
-                 {"paper", WMR_SCALING_PAPER},
-                 {"online", WMR_SCALING_ONLINE},
-                 {"time-optimal", WMR_SCALING_TIME_OPTIMAL}};
-    const auto *const m = std::find_if(std::begin(modes), std::end(modes),
-                                       [&text](const ModeName &c) { return text == c.name; });
-    if (m == std::end(modes)) {
-        return -EINVAL;
-    }
-    *out = m->mode;
-    return 0;
+    return wmr_scaling_mode_parse(text.c_str(), out);
 }
 
-int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *err)
-{
-    const auto wall0 = std::chrono::steady_clock::now();
-    wmr_params ctrl;
-    wmr_params plant_params;
-    int rc = load_params(opt.config, &ctrl, err);
-    if (rc != 0) {
-        return rc;
-    }
-    rc = load_params(opt.plant_config.empty() ? opt.config : opt.plant_config, &plant_params, err);
-    if (rc != 0) {
-        return rc;
-    }
-    std::vector<wmr_plan_sample> storage;
-    wmr_plan plan;
-    rc = load_plan(opt.plan, ctrl, &storage, &plan, err);
-    if (rc != 0) {
-        return rc;
-    }
+namespace {
 
-    /* the step's configuration and state are large (preview queue): heap, once */
-    auto cfg = std::make_unique<wmr_step_config>();
-    auto st = std::make_unique<wmr_step_state>();
-    wmr_step_config_defaults(cfg.get(), &ctrl, &plan);
-    cfg->mode = opt.mode_given ? opt.mode : ctrl.control.scaling;
+/* The step on the plan, in the mode asked for; heap (the preview queue is
+ * large), once. 0, or the error code with *err. */
+int make_step(const Options &opt, const wmr_params &ctrl, const wmr_plan &plan, std::unique_ptr<wmr_step_config> *cfg,
+              std::unique_ptr<wmr_step_state> *st, std::string *err)
+{
+    *cfg = std::make_unique<wmr_step_config>();
+    *st = std::make_unique<wmr_step_state>();
+    wmr_step_config_defaults(cfg->get(), &ctrl, &plan);
+    (*cfg)->mode = opt.mode_given ? opt.mode : ctrl.control.scaling;
     if (opt.paper_eta_exact) {
-        cfg->paper_use_eta_exact = 1u; /* else the configuration's [control] paper_eta_exact */
+        (*cfg)->paper_use_eta_exact = 1u; /* else the configuration's [control] paper_eta_exact */
     }
     char msg[WMR_ERR_LEN] = "";
-    rc = wmr_step_init(st.get(), cfg.get(), msg, sizeof msg);
+    const int rc = wmr_step_init(st->get(), cfg->get(), msg, sizeof msg);
     if (rc != 0) {
         *err = std::string("step init: ") + msg;
-        return rc;
     }
+    return rc;
+}
 
+wmr::sim::PlantOptions plant_options(const Options &opt, const wmr_plan &plan)
+{
     wmr::sim::PlantOptions po;
     po.seed = opt.seed;
     po.substeps = opt.substeps;
@@ -175,40 +139,37 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
     po.initial_pose.x_m = plan.header.start_pose[0];
     po.initial_pose.y_m = plan.header.start_pose[1];
     po.initial_pose.theta_rad = plan.header.start_pose[2];
-    rc = wmr::sim::Plant::validate(plant_params, po, err);
-    if (rc != 0) {
-        return rc;
-    }
-    wmr::sim::Plant plant(plant_params, po);
+    return po;
+}
 
-    Summary s;
-    s.seed = opt.seed;
-    s.mode = mode_name(cfg->mode);
-    s.dt_s = 1.0 / ctrl.loop.rate_hz;
-    s.plan_length_m = plan.header.length_m;
-    s.nominal_duration_s = plan.header.duration_nominal_s;
-    s.eta_paper = plan.header.eta_paper;
-    s.eta_exact = plan.header.eta_exact;
-    s.scaled_duration_paper_s = plan.header.duration_nominal_s / plan.header.eta_paper;
-    s.scaled_duration_exact_s =
-        (plan.header.eta_exact > 0.0) ? plan.header.duration_nominal_s / plan.header.eta_exact : 0.0;
-    s.duration_optimal_s =
-        (plan.header.flags & WMR_PLAN_FLAG_HAS_OPTIMAL) ? plan.header.duration_optimal_s : 0.0;
-    s.feedback_margin_nm = ctrl.control.feedback_margin_nm;
+/* The plan's figures in the summary: durations, limits, the nominal peak
+ * torque and the (4-7) bound eta^2 <= tau_max / tau (tau > 0), tau_min / tau
+ * (tau < 0) of its tables. */
+void plan_figures(const wmr_plan &plan, const wmr_params &ctrl, Summary *s)
+{
+    const wmr_plan_header &h = plan.header;
+    s->dt_s = 1.0 / ctrl.loop.rate_hz;
+    s->plan_length_m = h.length_m;
+    s->nominal_duration_s = h.duration_nominal_s;
+    s->eta_paper = h.eta_paper;
+    s->eta_exact = h.eta_exact;
+    s->scaled_duration_paper_s = h.duration_nominal_s / h.eta_paper;
+    s->scaled_duration_exact_s = (h.eta_exact > 0.0) ? h.duration_nominal_s / h.eta_exact : 0.0;
+    s->duration_optimal_s = (h.flags & WMR_PLAN_FLAG_HAS_OPTIMAL) ? h.duration_optimal_s : 0.0;
+    s->feedback_margin_nm = ctrl.control.feedback_margin_nm;
     for (unsigned k = 0; k < 3u; ++k) {
-        s.goal[k] = plan.header.goal_pose[k];
+        s->goal[k] = h.goal_pose[k];
     }
-    s.tau_limit_max_nm = ctrl.robot.tau_max_nm;
-    s.tau_limit_min_nm = ctrl.robot.tau_min_nm;
+    s->tau_limit_max_nm = ctrl.robot.tau_max_nm;
+    s->tau_limit_min_nm = ctrl.robot.tau_min_nm;
     double eta2 = std::numeric_limits<double>::infinity();
-    for (uint32_t k = 0; k < plan.header.sample_count; ++k) {
+    for (uint32_t k = 0; k < h.sample_count; ++k) {
         const wmr_plan_sample &p = plan.samples[k];
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {
             const double tau = p.a_nm_s2_m[i] * p.sddot_nominal_m_s2 +
                                p.b_nm_s2_m2[i] * p.sdot_nominal_m_s * p.sdot_nominal_m_s +
                                p.c_nm_s_m[i] * p.sdot_nominal_m_s + p.d_nm[i];
-            s.nominal_peak_nm = std::fmax(s.nominal_peak_nm, std::fabs(tau));
-            /* (4-7): eta^2 <= tau_max / tau (tau > 0), tau_min / tau (tau < 0) */
+            s->nominal_peak_nm = std::fmax(s->nominal_peak_nm, std::fabs(tau));
             if (tau > 0.0) {
                 eta2 = std::fmin(eta2, ctrl.robot.tau_max_nm / tau);
             } else if (tau < 0.0) {
@@ -216,127 +177,200 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
             }
         }
     }
-    s.eta2_torque = eta2;
+    s->eta2_torque = eta2;
+}
+
+/* The step's inputs of cycle k: the plant's encoders (always fresh), START
+ * in the first cycle. */
+void sense(const wmr::sim::Plant &plant, const Options &opt, uint64_t k, wmr_step_inputs *in)
+{
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        in->position_counts[i] = plant.encoder_counts(i);
+        in->velocity_counts_s[i] = plant.motor_velocity_counts_s(i);
+    }
+    in->velocity_valid = opt.drive_velocity ? 1u : 0u;
+    in->fresh_mask = 0x3u;
+    in->command = (k == 0u) ? WMR_CMD_START : WMR_CMD_NONE;
+}
+
+/* The step's torque to the plant (zero on quick stop: the drives stop
+ * driving), with the command's figures against the plant's limits. */
+void actuate(wmr::sim::Plant *plant, const wmr_step_outputs &out, const wmr_params &plant_params, Summary *s)
+{
+    double tau[2] = {out.torque_nm[0], out.torque_nm[1]};
+    if (out.quick_stop != 0u) {
+        tau[0] = tau[1] = 0.0;
+    }
+    const double lim_hi = plant_params.robot.tau_max_nm, lim_lo = plant_params.robot.tau_min_nm;
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        if (out.torque_nm[i] > lim_hi || out.torque_nm[i] < lim_lo || !std::isfinite(out.torque_nm[i])) {
+            ++s->outside_limits;
+        }
+        s->peak_cmd_nm = std::fmax(s->peak_cmd_nm, std::fabs(out.torque_nm[i]));
+        s->peak_ff_nm = std::fmax(s->peak_ff_nm, std::fabs(out.torque_ff_nm[i]));
+        s->tau_max_cmd_nm = std::fmax(s->tau_max_cmd_nm, out.torque_nm[i]);
+        s->tau_min_cmd_nm = std::fmin(s->tau_min_cmd_nm, out.torque_nm[i]);
+    }
+    plant->apply_torque(tau);
+}
+
+/* The truth against the reference of this cycle (sensors were sampled at the
+ * start of the cycle, the torque acts over the next period), the contacts and
+ * the lateral acceleration. */
+struct Tracking {
+    double sq_sum = 0.0;
+    uint64_t sq_n = 0;
+};
+
+void judge(const wmr::sim::Plant &plant, const wmr_step_outputs &out, Tracking *tr, Summary *s)
+{
+    const wmr::sim::Pose tp = plant.pose();
+    if (out.run_state == WMR_RUN_RUNNING || out.run_state == WMR_RUN_STOPPING) {
+        const double ex = tp.x_m - out.ref_pose_f[0], ey = tp.y_m - out.ref_pose_f[1];
+        const double e = std::sqrt(ex * ex + ey * ey);
+        s->max_tracking_error_m = std::fmax(s->max_tracking_error_m, e);
+        tr->sq_sum += e * e;
+        ++tr->sq_n;
+    }
+    const double n = plant.min_normal_force_raw_n();
+    s->min_normal_force_n = std::fmin(s->min_normal_force_n, n);
+    if (n < 0.0) {
+        ++s->lifted_cycles;
+    }
+    s->max_lateral_accel_m_s2 = std::fmax(s->max_lateral_accel_m_s2, std::fabs(plant.speed_m_s() * plant.yaw_rate_rad_s()));
+    if (!s->reached_done && out.run_state == WMR_RUN_DONE) {
+        s->reached_done = true;
+        s->run_duration_s = out.time_s;
+    }
+}
+
+Row make_row(const wmr::sim::Plant &plant, const wmr_step_outputs &out, double t_s)
+{
+    const wmr::sim::Pose tp = plant.pose();
+    Row r;
+    r.t_s = t_s;
+    r.s_m = out.s_m;
+    r.sdot_m_s = out.sdot_m_s;
+    r.sddot_m_s2 = out.sddot_m_s2;
+    r.progress_rate = out.progress_rate;
+    r.ref_x_m = out.ref_pose_f[0];
+    r.ref_y_m = out.ref_pose_f[1];
+    r.ref_theta_rad = out.ref_pose_f[2];
+    r.ref_v_m_s = out.ref_v_m_s;
+    r.ref_w_rad_s = out.ref_w_rad_s;
+    r.est_x_m = out.est_pose_f[0];
+    r.est_y_m = out.est_pose_f[1];
+    r.est_theta_rad = out.est_pose_f[2];
+    r.est_v_m_s = out.est_v_m_s;
+    r.est_w_rad_s = out.est_w_rad_s;
+    r.true_x_m = tp.x_m;
+    r.true_y_m = tp.y_m;
+    r.true_theta_rad = tp.theta_rad;
+    r.true_v_m_s = plant.speed_m_s();
+    r.true_w_rad_s = plant.yaw_rate_rad_s();
+    for (unsigned i = 0; i < 2u; ++i) {
+        r.tau_ff_nm[i] = out.torque_ff_nm[i];
+        r.tau_fb_nm[i] = out.torque_fb_nm[i];
+        r.tau_cmd_nm[i] = out.torque_nm[i];
+        r.tau_applied_nm[i] = plant.applied_torque_nm(i);
+    }
+    r.saturated_mask = out.saturated_mask;
+    r.run_state = static_cast<int>(out.run_state);
+    return r;
+}
+
+/* The end of the run in the summary: the plant's truth against the goal and
+ * the estimate. */
+void final_figures(const wmr::sim::Plant &plant, const wmr_step_outputs &out, const Tracking &tr, Summary *s)
+{
+    s->saturation_count = out.saturation_count;
+    s->plant_clamp_count = plant.clamp_count();
+    s->final_state = wmr_run_state_name(out.run_state);
+    s->fault = wmr_fault_name(out.fault_code);
+    const wmr::sim::Pose tp = plant.pose();
+    s->final_error[0] = tp.x_m - s->goal[0];
+    s->final_error[1] = tp.y_m - s->goal[1];
+    s->final_error[2] = wrap_pi(tp.theta_rad - s->goal[2]);
+    s->final_position_error_m = std::hypot(s->final_error[0], s->final_error[1]);
+    s->rms_tracking_error_m = tr.sq_n > 0u ? std::sqrt(tr.sq_sum / static_cast<double>(tr.sq_n)) : 0.0;
+    s->final_estimate_error_m = std::hypot(out.est_pose_f[0] - tp.x_m, out.est_pose_f[1] - tp.y_m);
+}
+
+double cpu_s()
+{
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+} /* namespace */
+
+int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *err)
+{
+    const auto wall0 = std::chrono::steady_clock::now();
+    wmr_params ctrl;
+    wmr_params plant_params;
+    std::vector<wmr_plan_sample> storage;
+    wmr_plan plan{};
+    std::unique_ptr<wmr_step_config> cfg;
+    std::unique_ptr<wmr_step_state> st;
+    int rc = load_params(opt.config, &ctrl, err);
+    if (rc == 0) {
+        rc = load_params(opt.plant_config.empty() ? opt.config : opt.plant_config, &plant_params, err);
+    }
+    if (rc == 0) {
+        rc = load_plan(opt.plan, ctrl, &storage, &plan, err);
+    }
+    if (rc == 0) {
+        rc = make_step(opt, ctrl, plan, &cfg, &st, err);
+    }
+    if (rc != 0) {
+        return rc;
+    }
+    const wmr::sim::PlantOptions po = plant_options(opt, plan);
+    rc = wmr::sim::Plant::validate(plant_params, po, err);
+    if (rc != 0) {
+        return rc;
+    }
+    wmr::sim::Plant plant(plant_params, po);
+    Summary s;
+    s.seed = opt.seed;
+    s.mode = wmr_scaling_mode_name(cfg->mode);
+    plan_figures(plan, ctrl, &s);
 
     const double dt = s.dt_s;
     const double t_max = opt.max_time_s > 0.0 ? opt.max_time_s : 2.0 * s.nominal_duration_s + 10.0;
     const uint64_t n_max = static_cast<uint64_t>(std::ceil(t_max / dt));
-    const double lim_hi = plant_params.robot.tau_max_nm, lim_lo = plant_params.robot.tau_min_nm;
-    wmr_step_inputs in{};  // value-initialised: every field 0, as the memset before
+    wmr_step_inputs in{};  // value-initialised: every field 0
     wmr_step_outputs out{};
-    double sq_sum = 0.0;
-    uint64_t sq_n = 0;
+    Tracking tr;
     s.min_normal_force_n = plant.min_normal_force_raw_n();
+    const uint64_t every = opt.record_every > 0 ? static_cast<uint64_t>(opt.record_every) : 0u;
     if (rows != nullptr) {
         rows->clear();
-        if (opt.record_every > 0) {
-            rows->reserve(static_cast<size_t>(n_max / static_cast<uint64_t>(opt.record_every) + 2u));
+        if (every > 0u) {
+            rows->reserve(static_cast<size_t>(n_max / every + 2u));
         }
     }
     uint64_t k = 0;
     bool last = false;
     const auto loop0 = std::chrono::steady_clock::now();
-    timespec cpu0{};
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu0);
+    const double cpu0 = cpu_s();
     for (; k < n_max && !last; ++k) {
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            in.position_counts[i] = plant.encoder_counts(i);
-            in.velocity_counts_s[i] = plant.motor_velocity_counts_s(i);
-        }
-        in.velocity_valid = opt.drive_velocity ? 1u : 0u;
-        in.fresh_mask = 0x3u;
-        in.command = (k == 0u) ? WMR_CMD_START : WMR_CMD_NONE;
+        sense(plant, opt, k, &in);
         wmr_step(st.get(), cfg.get(), &in, dt, &out);
-
-        double tau[2] = {out.torque_nm[0], out.torque_nm[1]};
-        if (out.quick_stop != 0u) {
-            tau[0] = tau[1] = 0.0; /* quick stop: the drives stop driving */
-        }
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            if (out.torque_nm[i] > lim_hi || out.torque_nm[i] < lim_lo || !std::isfinite(out.torque_nm[i])) {
-                ++s.outside_limits;
-            }
-            s.peak_cmd_nm = std::fmax(s.peak_cmd_nm, std::fabs(out.torque_nm[i]));
-            s.peak_ff_nm = std::fmax(s.peak_ff_nm, std::fabs(out.torque_ff_nm[i]));
-            s.tau_max_cmd_nm = std::fmax(s.tau_max_cmd_nm, out.torque_nm[i]);
-            s.tau_min_cmd_nm = std::fmin(s.tau_min_cmd_nm, out.torque_nm[i]);
-        }
-        plant.apply_torque(tau);
-        /* the reference and the truth of this cycle: sensors were sampled at
-         * the start of the cycle, the torque acts over the next period */
-        const wmr::sim::Pose tp = plant.pose();
-        if (out.run_state == WMR_RUN_RUNNING || out.run_state == WMR_RUN_STOPPING) {
-            const double ex = tp.x_m - out.ref_pose_f[0], ey = tp.y_m - out.ref_pose_f[1];
-            const double e = std::sqrt(ex * ex + ey * ey);
-            s.max_tracking_error_m = std::fmax(s.max_tracking_error_m, e);
-            sq_sum += e * e;
-            ++sq_n;
-        }
-        {
-            const double n = plant.min_normal_force_raw_n();
-            s.min_normal_force_n = std::fmin(s.min_normal_force_n, n);
-            if (n < 0.0) {
-                ++s.lifted_cycles;
-            }
-            s.max_lateral_accel_m_s2 =
-                std::fmax(s.max_lateral_accel_m_s2, std::fabs(plant.speed_m_s() * plant.yaw_rate_rad_s()));
-        }
-        if (!s.reached_done && out.run_state == WMR_RUN_DONE) {
-            s.reached_done = true;
-            s.run_duration_s = out.time_s;
-        }
+        actuate(&plant, out, plant_params, &s);
+        judge(plant, out, &tr, &s);
         last = out.run_state == WMR_RUN_FAULT || (out.run_state == WMR_RUN_DONE && out.hold_released != 0u);
-        if (rows != nullptr && opt.record_every > 0 &&
-            (k % static_cast<uint64_t>(opt.record_every) == 0u || last || k + 1u == n_max)) {
-            Row r;
-            r.t_s = static_cast<double>(k) * dt;
-            r.s_m = out.s_m;
-            r.sdot_m_s = out.sdot_m_s;
-            r.sddot_m_s2 = out.sddot_m_s2;
-            r.progress_rate = out.progress_rate;
-            r.ref_x_m = out.ref_pose_f[0];
-            r.ref_y_m = out.ref_pose_f[1];
-            r.ref_theta_rad = out.ref_pose_f[2];
-            r.ref_v_m_s = out.ref_v_m_s;
-            r.ref_w_rad_s = out.ref_w_rad_s;
-            r.est_x_m = out.est_pose_f[0];
-            r.est_y_m = out.est_pose_f[1];
-            r.est_theta_rad = out.est_pose_f[2];
-            r.est_v_m_s = out.est_v_m_s;
-            r.est_w_rad_s = out.est_w_rad_s;
-            r.true_x_m = tp.x_m;
-            r.true_y_m = tp.y_m;
-            r.true_theta_rad = tp.theta_rad;
-            r.true_v_m_s = plant.speed_m_s();
-            r.true_w_rad_s = plant.yaw_rate_rad_s();
-            for (unsigned i = 0; i < 2u; ++i) {
-                r.tau_ff_nm[i] = out.torque_ff_nm[i];
-                r.tau_fb_nm[i] = out.torque_fb_nm[i];
-                r.tau_cmd_nm[i] = out.torque_nm[i];
-                r.tau_applied_nm[i] = plant.applied_torque_nm(i);
-            }
-            r.saturated_mask = out.saturated_mask;
-            r.run_state = static_cast<int>(out.run_state);
-            rows->push_back(r);
+        if (rows != nullptr && every > 0u && (k % every == 0u || last || k + 1u == n_max)) {
+            rows->push_back(make_row(plant, out, static_cast<double>(k) * dt));
         }
         plant.advance(dt);
     }
     s.loop_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - loop0).count();
-    timespec cpu1{};
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu1);
-    s.loop_cpu_s = static_cast<double>(cpu1.tv_sec - cpu0.tv_sec) + 1e-9 * static_cast<double>(cpu1.tv_nsec - cpu0.tv_nsec);
+    s.loop_cpu_s = cpu_s() - cpu0;
     s.cycles = k;
-    s.saturation_count = out.saturation_count;
-    s.plant_clamp_count = plant.clamp_count();
-    s.final_state = wmr_run_state_name(out.run_state);
-    s.fault = wmr_fault_name(out.fault_code);
-    const wmr::sim::Pose tp = plant.pose();
-    s.final_error[0] = tp.x_m - s.goal[0];
-    s.final_error[1] = tp.y_m - s.goal[1];
-    s.final_error[2] = wrap_pi(tp.theta_rad - s.goal[2]);
-    s.final_position_error_m = std::hypot(s.final_error[0], s.final_error[1]);
-    s.rms_tracking_error_m = sq_n > 0u ? std::sqrt(sq_sum / static_cast<double>(sq_n)) : 0.0;
-    s.final_estimate_error_m = std::hypot(out.est_pose_f[0] - tp.x_m, out.est_pose_f[1] - tp.y_m);
+    final_figures(plant, out, tr, &s);
     s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     *sum = s;
     return 0;
@@ -373,38 +407,6 @@ int write_csv(const std::string &path, const std::vector<Row> &rows, std::string
     return 0;
 }
 
-namespace {
-
-std::string jstr(const std::string &v)
-{
-    std::string o = "\"";
-    for (char c : v) {
-        if (c == '"' || c == '\\') {
-            o += '\\';
-            o += c;
-        } else if (static_cast<unsigned char>(c) < 0x20u) {
-            char b[8];
-            std::snprintf(b, sizeof b, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
-            o += b;
-        } else {
-            o += c;
-        }
-    }
-    return o + "\"";
-}
-
-std::string jnum(double v)
-{
-    if (!std::isfinite(v)) {
-        return "null";
-    }
-    char b[40];
-    std::snprintf(b, sizeof b, "%.17g", v);
-    return b;
-}
-
-} /* namespace */
-
 int write_json(const std::string &path, const Options &opt, const Summary &s, std::string *err)
 {
     FILE *f = std::fopen(path.c_str(), "w");
@@ -413,67 +415,60 @@ int write_json(const std::string &path, const Options &opt, const Summary &s, st
         return -errno;
     }
     const double deg = 180.0 / kPi;
-    std::string j = "{\n";
-    auto kv = [&](const char *k, const std::string &v, bool comma = true) {
-        j += "  \"";
-        j += k;
-        j += "\": ";
-        j += v;
-        j += comma ? ",\n" : "\n";
-    };
-    kv("seed", std::to_string(s.seed));
-    kv("mode", jstr(s.mode));
-    kv("config", jstr(opt.config));
-    kv("plant_config", jstr(opt.plant_config.empty() ? opt.config : opt.plant_config));
-    kv("plan", jstr(opt.plan));
-    kv("velocity_noise_rad_s", jnum(opt.velocity_noise_rad_s));
-    kv("encoder_noise_counts", jnum(opt.encoder_noise_counts));
-    kv("uncertainty_percent", jnum(opt.uncertainty_percent));
-    kv("uncertainty_random", opt.uncertainty_random ? "true" : "false");
-    kv("substeps", std::to_string(opt.substeps));
-    kv("dt_s", jnum(s.dt_s));
-    kv("plan_length_m", jnum(s.plan_length_m));
-    kv("nominal_duration_s", jnum(s.nominal_duration_s));
-    kv("nominal_peak_nm", jnum(s.nominal_peak_nm));
-    kv("eta2_torque", jnum(s.eta2_torque));
-    kv("eta_paper", jnum(s.eta_paper));
-    kv("eta_paper_squared", jnum(s.eta_paper * s.eta_paper));
-    kv("eta_exact", jnum(s.eta_exact));
-    kv("scaled_duration_paper_s", jnum(s.scaled_duration_paper_s));
-    kv("scaled_duration_exact_s", jnum(s.scaled_duration_exact_s));
-    kv("duration_optimal_s", jnum(s.duration_optimal_s));
-    kv("feedback_margin_nm", jnum(s.feedback_margin_nm));
-    kv("goal", "[" + jnum(s.goal[0]) + ", " + jnum(s.goal[1]) + ", " + jnum(s.goal[2]) + "]");
-    kv("tau_max_nm", jnum(s.tau_limit_max_nm));
-    kv("tau_min_nm", jnum(s.tau_limit_min_nm));
-    kv("run_duration_s", jnum(s.run_duration_s));
-    kv("reached_done", s.reached_done ? "true" : "false");
-    kv("final_state", jstr(s.final_state));
-    kv("fault", jstr(s.fault));
-    kv("cycles", std::to_string(s.cycles));
-    kv("peak_cmd_nm", jnum(s.peak_cmd_nm));
-    kv("peak_ff_nm", jnum(s.peak_ff_nm));
-    kv("max_cmd_nm", jnum(s.tau_max_cmd_nm));
-    kv("min_cmd_nm", jnum(s.tau_min_cmd_nm));
-    kv("saturation_count", std::to_string(s.saturation_count));
-    kv("plant_clamp_count", std::to_string(s.plant_clamp_count));
-    kv("outside_limits", std::to_string(s.outside_limits));
-    kv("final_error_x_m", jnum(s.final_error[0]));
-    kv("final_error_y_m", jnum(s.final_error[1]));
-    kv("final_error_theta_deg", jnum(s.final_error[2] * deg));
-    kv("final_position_error_m", jnum(s.final_position_error_m));
-    kv("max_tracking_error_m", jnum(s.max_tracking_error_m));
-    kv("rms_tracking_error_m", jnum(s.rms_tracking_error_m));
-    kv("final_estimate_error_m", jnum(s.final_estimate_error_m));
-    kv("loop_wall_s", jnum(s.loop_wall_s));
-    kv("loop_cpu_s", jnum(s.loop_cpu_s));
-    kv("min_normal_force_n", jnum(s.min_normal_force_n));
-    kv("lifted_cycles", std::to_string(s.lifted_cycles));
-    kv("max_lateral_accel_m_s2", jnum(s.max_lateral_accel_m_s2));
-    kv("wall_s", jnum(s.wall_s), false);
-    j += "}\n";
-    const size_t n = std::fwrite(j.data(), 1, j.size(), f);
-    if (std::fclose(f) != 0 || n != j.size()) {
+    json::Object j(17);
+    j.count("seed", s.seed);
+    j.str("mode", s.mode);
+    j.str("config", opt.config);
+    j.str("plant_config", opt.plant_config.empty() ? opt.config : opt.plant_config);
+    j.str("plan", opt.plan);
+    j.num("velocity_noise_rad_s", opt.velocity_noise_rad_s);
+    j.num("encoder_noise_counts", opt.encoder_noise_counts);
+    j.num("uncertainty_percent", opt.uncertainty_percent);
+    j.boolean("uncertainty_random", opt.uncertainty_random);
+    j.integer("substeps", opt.substeps);
+    j.num("dt_s", s.dt_s);
+    j.num("plan_length_m", s.plan_length_m);
+    j.num("nominal_duration_s", s.nominal_duration_s);
+    j.num("nominal_peak_nm", s.nominal_peak_nm);
+    j.num("eta2_torque", s.eta2_torque);
+    j.num("eta_paper", s.eta_paper);
+    j.num("eta_paper_squared", s.eta_paper * s.eta_paper);
+    j.num("eta_exact", s.eta_exact);
+    j.num("scaled_duration_paper_s", s.scaled_duration_paper_s);
+    j.num("scaled_duration_exact_s", s.scaled_duration_exact_s);
+    j.num("duration_optimal_s", s.duration_optimal_s);
+    j.num("feedback_margin_nm", s.feedback_margin_nm);
+    j.nums("goal", {s.goal[0], s.goal[1], s.goal[2]});
+    j.num("tau_max_nm", s.tau_limit_max_nm);
+    j.num("tau_min_nm", s.tau_limit_min_nm);
+    j.num("run_duration_s", s.run_duration_s);
+    j.boolean("reached_done", s.reached_done);
+    j.str("final_state", s.final_state);
+    j.str("fault", s.fault);
+    j.count("cycles", s.cycles);
+    j.num("peak_cmd_nm", s.peak_cmd_nm);
+    j.num("peak_ff_nm", s.peak_ff_nm);
+    j.num("max_cmd_nm", s.tau_max_cmd_nm);
+    j.num("min_cmd_nm", s.tau_min_cmd_nm);
+    j.count("saturation_count", s.saturation_count);
+    j.count("plant_clamp_count", s.plant_clamp_count);
+    j.count("outside_limits", s.outside_limits);
+    j.num("final_error_x_m", s.final_error[0]);
+    j.num("final_error_y_m", s.final_error[1]);
+    j.num("final_error_theta_deg", s.final_error[2] * deg);
+    j.num("final_position_error_m", s.final_position_error_m);
+    j.num("max_tracking_error_m", s.max_tracking_error_m);
+    j.num("rms_tracking_error_m", s.rms_tracking_error_m);
+    j.num("final_estimate_error_m", s.final_estimate_error_m);
+    j.num("loop_wall_s", s.loop_wall_s);
+    j.num("loop_cpu_s", s.loop_cpu_s);
+    j.num("min_normal_force_n", s.min_normal_force_n);
+    j.count("lifted_cycles", s.lifted_cycles);
+    j.num("max_lateral_accel_m_s2", s.max_lateral_accel_m_s2);
+    j.num("wall_s", s.wall_s);
+    const std::string text = j.text();
+    const size_t n = std::fwrite(text.data(), 1, text.size(), f);
+    if (std::fclose(f) != 0 || n != text.size()) {
         *err = path + ": write error";
         return -EIO;
     }

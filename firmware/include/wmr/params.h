@@ -23,7 +23,7 @@ extern "C" {
 
 #define WMR_WHEELS 2u /* driven wheels / drives */
 
-/* Time-scaling modes of the on-board scaler (issue 3, issue 8). */
+/* Time-scaling modes of the on-board scaler. */
 typedef enum wmr_scaling_mode {
     WMR_SCALING_OFF = 0,          /* nominal time law; saturation is the only guard */
     WMR_SCALING_PAPER = 1,        /* the plan's constant eta, (4-4) */
@@ -80,7 +80,7 @@ typedef struct wmr_weights {
     double contact;               /* W_e, weight of each contact force/torque component */
 } wmr_weights;
 
-/* Controller (issue 3). */
+/* Controller. */
 typedef struct wmr_control {
     double control_point_m;       /* l_b of (2-13): controlled point ahead of the axle; > 0 */
     double kp_1_s2;               /* PD law (5-1), proportional gain */
@@ -147,6 +147,14 @@ typedef struct wmr_params {
 
 /* Total mass of the moving robot [kg]: body + load + driven wheels. */
 double wmr_total_mass_kg(const wmr_robot *robot);
+
+/* The scaling modes' names, the one table: "off", "paper", "online",
+ * "time-optimal" ("unknown" for another value). */
+const char *wmr_scaling_mode_name(wmr_scaling_mode m);
+
+/* The mode of a name of wmr_scaling_mode_name(): 0, or -EINVAL (and *out
+ * untouched) for another text. */
+int wmr_scaling_mode_parse(const char *name, wmr_scaling_mode *out);
 
 /* FNV-1a 64-bit hash of every field of *robot and *weights (the inputs of the
  * inverse dynamics), in a fixed byte order independent of the host. A plan

@@ -16,6 +16,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "wmr/canopen.h"
 #include "wmr/log_ring.h"
 #include "wmr_drives_t.h"
 #include "wmr_loop_state_t.h"
@@ -92,55 +93,6 @@ void wmr_logger_default_options(wmr_logger_options *out, const wmr_params *param
     out->ring_capacity = WMR_LOG_DEFAULT_RING_CAPACITY;
     out->flush_interval_s = WMR_LOG_DEFAULT_FLUSH_INTERVAL_S;
     out->poll_interval_s = WMR_LOG_DEFAULT_POLL_INTERVAL_S;
-}
-
-int wmr_log_cia402_state(uint16_t sw)
-{
-    /* CiA 402 statusword decoding (bits 0-3, 5, 6) */
-    if ((sw & 0x4Fu) == 0x00u) return 0;
-    if ((sw & 0x4Fu) == 0x40u) return 1;
-    if ((sw & 0x6Fu) == 0x21u) return 2;
-    if ((sw & 0x6Fu) == 0x23u) return 3;
-    if ((sw & 0x6Fu) == 0x27u) return 4;
-    if ((sw & 0x6Fu) == 0x07u) return 5;
-    if ((sw & 0x4Fu) == 0x0Fu) return 6;
-    if ((sw & 0x4Fu) == 0x08u) return 7;
-    return -1;
-}
-
-/* Names of step.h's enums, here rather than wmr_run_state_name() & co. so that
- * the logger does not need step.c linked (tests of the logger run without the
- * controller); the strings are the same. */
-static const char *run_state_name(wmr_run_state s)
-{
-    static const char *const names[] = {"IDLE", "RUNNING", "STOPPING", "DONE", "FAULT"};
-    return ((unsigned)s < sizeof names / sizeof names[0]) ? names[s] : "UNKNOWN";
-}
-
-static const char *fault_name(wmr_fault_code f)
-{
-    static const char *const names[] = {"NONE",     "NONFINITE_INPUT", "DT_RANGE",   "ENCODER_JUMP", "DRIVE",
-                                        "VELOCITY_RANGE", "TRACKING", "INFEASIBLE", "INTERNAL",
-                                        "CYCLE_GAP", "LATE_PERSISTENT", "QUICK_STOP"};
-    return ((unsigned)f < sizeof names / sizeof names[0]) ? names[f] : "UNKNOWN";
-}
-
-static const char *scaling_name(wmr_scaling_mode m)
-{
-    static const char *const names[] = {"off", "paper", "online", "time-optimal"};
-    return ((unsigned)m < sizeof names / sizeof names[0]) ? names[m] : "unknown";
-}
-
-const char *wmr_log_cia402_state_name(int state)
-{
-    static const char *const names[] = {
-        "not ready to switch on", "switch on disabled", "ready to switch on", "switched on",
-        "operation enabled",      "quick stop active",  "fault reaction active", "fault",
-    };
-    if (state < 0 || state > 7) {
-        return "unknown";
-    }
-    return names[state];
 }
 
 /* file://PATH[?mode=w|a][&flush_s=S] -> path, mode, flush. */
@@ -288,9 +240,9 @@ static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
     st.velocity_source = (int8_t)o->velocity_source;
     st.fresh_mask = (int8_t)r->in.fresh_mask;
     st.run_state = (int8_t)o->run_state;
-    st.run_state_name = (char *)(uintptr_t)run_state_name(o->run_state); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
+    st.run_state_name = (char *)(uintptr_t)wmr_run_state_name(o->run_state); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
     st.fault_code = (int32_t)o->fault_code;
-    st.fault_name = (char *)(uintptr_t)fault_name(o->fault_code); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
+    st.fault_name = (char *)(uintptr_t)wmr_fault_name(o->fault_code); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
     WMR_PUBLISH(lg, wmr_loop_state_t, WMR_LOG_CHANNEL_STATE, &st, pub);
 
     wmr_reference_t ref;
@@ -344,7 +296,7 @@ static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
     sc.cycle = cycle;
     sc.t_s = o->time_s;
     sc.mode = (int8_t)o->scaling_mode;
-    sc.mode_name = (char *)(uintptr_t)scaling_name(o->scaling_mode); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
+    sc.mode_name = (char *)(uintptr_t)wmr_scaling_mode_name(o->scaling_mode); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
     sc.eta = o->progress_rate;
     sc.eta_limit = o->progress_rate_limit;
     sc.limited = (int8_t)(o->scaler_limited != 0u);
@@ -365,9 +317,9 @@ static void publish_slow(wmr_logger *lg, const wmr_log_record *r)
     dr.cycle = cycle;
     dr.t_s = o->time_s;
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-        const int s = wmr_log_cia402_state(r->in.statusword[i]);
-        dr.cia402_state[i] = (int8_t)s;
-        dr.cia402_state_name[i] = (char *)(uintptr_t)wmr_log_cia402_state_name(s); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
+        const wmr_cia402_state s = wmr_cia402_decode_statusword(r->in.statusword[i]);
+        dr.cia402_state[i] = (int8_t)((s == WMR_CIA402_UNKNOWN) ? -1 : (int)s); /* drives_t.lcm */
+        dr.cia402_state_name[i] = (char *)(uintptr_t)wmr_cia402_state_name(s); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
         dr.statusword[i] = r->in.statusword[i];
         dr.emcy_code[i] = r->emcy_code[i];
     }
