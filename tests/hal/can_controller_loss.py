@@ -1,17 +1,22 @@
 #!/usr/bin/env python3
-"""The drives' reaction to a dead or hung controller, measured on the bus
-(vcan case 211_can_controller_killed; docs/can.md, "Master heartbeat").
+"""The drives' reaction to a dead or hung controller, or to a cut bus,
+measured on the bus (vcan cases 211_can_controller_killed, 212_can_bus_cut,
+tools/fault-campaign; docs/can.md, "Master heartbeat").
 
   can_controller_loss.py probe IFACE PID SIGNAL SECONDS NODE...
-      sends SIGNAL (KILL, STOP) to PID, then for SECONDS: a SYNC every 1 ms,
-      each followed by an SDO upload of 0x6077 (torque actual) of every NODE.
-      The controller's SYNC is gone, and the drives' TPDOs are synchronous: this
-      SYNC of a bus observer is what lets the log show their statusword; it is
-      not the controller's heartbeat (0x77F), which the drives watch.
-  can_controller_loss.py judge LOG CONSUMER_MS NODE... [--resumed]
+      sends SIGNAL (KILL, STOP) to PID, or with SIGNAL CUT:CTL_IFACE deletes
+      the two can-gw rules between CTL_IFACE and IFACE (cangw -D, both ways:
+      the bus is cut; PID is not signalled), then for SECONDS on IFACE: a
+      SYNC every 1 ms, each followed by an SDO upload of 0x6077 (torque
+      actual) of every NODE. The controller's SYNC is gone, and the drives'
+      TPDOs are synchronous: this SYNC of a bus observer is what lets the log
+      show their statusword; it is not the controller's heartbeat (0x77F),
+      which the drives watch.
+  can_controller_loss.py judge LOG CONSUMER_MS NODE... [--resumed] [--rest-below COUNTS_S]
       reads a candump -L log and judges from it alone. Exit 0 pass, 1 fail.
       --resumed: the stopped controller was continued (SIGCONT) after the
       probe; what it sent then must not drive again.
+      --rest-below: the plant must also come to rest (below).
 
 Judged per drive n, from the controller's last frame T_last (the last of its
 ids before the probe's first 0x6077 upload; the probe never sends 0x77F or an
@@ -27,11 +32,16 @@ RPDO1):
     velocity (the simulated quick stop), within the same bound;
   - --resumed: the controller does send again after the probe, never
     controlword 0x0F (enable operation) nor a torque, and no TPDO1 is
-    Operation enabled again.
+    Operation enabled again;
+  - --rest-below COUNTS_S: the plant comes to rest: a TPDO2 (velocity
+    actual 0x606C) below COUNTS_S in magnitude, and every later one, within
+    REST_SYNCS of the probe's SYNCs (plant time in lock-step: 1 ms each)
+    after the TPDO1 that left Operation enabled.
 """
 import os
 import re
 import signal
+import subprocess
 import socket
 import struct
 import sys
@@ -39,6 +49,24 @@ import time
 
 LINE = re.compile(r"^\((\d+\.\d+)\)\s+\S+\s+([0-9A-Fa-f]{3})#([0-9A-Fa-f]*)$")
 FMT = "=IB3x8s"
+# Plant time from the drive's reaction to rest, in the probe's SYNCs (1 ms of
+# plant time each in lock-step): the simulated quick stop brakes at up to the
+# rated torque (about 3.6 m/s^2, 0.3 s from 1 m/s, docs/can.md) and then
+# decays with a ~60 ms time constant; 1 s is a factor 2 over that.
+REST_SYNCS = 1000
+
+
+def gw_rule(src, dst):
+    return ["-s", src, "-d", dst, "-e"]
+
+
+def cut(ctl_iface, iface):
+    """Deletes the can-gw rules both ways (tests/vcan/cases/212_can_bus_cut.sh adds them)."""
+    for src, dst in ((ctl_iface, iface), (iface, ctl_iface)):
+        r = subprocess.run(["cangw", "-D"] + gw_rule(src, dst), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           text=True)
+        if r.returncode != 0:
+            raise RuntimeError("cangw -D %s: %s" % (" ".join(gw_rule(src, dst)), r.stdout.strip()))
 
 
 def probe(iface, pid, sig, seconds, nodes):
@@ -47,7 +75,10 @@ def probe(iface, pid, sig, seconds, nodes):
     s.setblocking(False)
     sync = struct.pack(FMT, 0x080, 0, b"")
     uploads = [struct.pack(FMT, 0x600 + n, 8, bytes([0x40, 0x77, 0x60, 0, 0, 0, 0, 0])) for n in nodes]
-    os.kill(pid, getattr(signal, "SIG" + sig))
+    if sig.startswith("CUT:"):
+        cut(sig[4:], iface)
+    else:
+        os.kill(pid, getattr(signal, "SIG" + sig))
     t0 = time.monotonic()
     nxt = t0
     sent = dropped = 0
@@ -65,7 +96,9 @@ def probe(iface, pid, sig, seconds, nodes):
         if nxt < now - 0.005:
             nxt = now  # a stall: no burst of SYNCs
         time.sleep(max(0.0, nxt - time.monotonic()))
-    print("probe: SIG%s to %d, then %d frames in %.1f s (%d not sent)" % (sig, pid, sent, seconds, dropped))
+    what = "bus cut (can-gw rules %s <-> %s deleted)" % (sig[4:], iface) if sig.startswith("CUT:") else \
+        "SIG%s to %d" % (sig, pid)
+    print("probe: %s, then %d frames in %.1f s (%d not sent)" % (what, sent, seconds, dropped))
     return 0
 
 
@@ -80,13 +113,19 @@ def parse(path):
     return frames
 
 
-def judge(path, consumer_ms, nodes, resumed):
-    frames = parse(path)
+def judge(path, consumer_ms, nodes, resumed, rest_below=None):
+    ok, _ = judge_frames(parse(path), consumer_ms, nodes, resumed, rest_below)
+    return 0 if ok else 1
+
+
+def judge_frames(frames, consumer_ms, nodes, resumed, rest_below=None):
+    """(verdict, figures per drive) of a log; prints one line per check."""
     ok = True
+    fig = {}
     probe_frames = [t for t, i, d in frames if i in [0x600 + n for n in nodes] and d[:4] == b"\x40\x77\x60\x00"]
     if not probe_frames:
         print("FAIL: no probe frames in the log")
-        return 1
+        return False, fig
     t_probe, t_probe_end = probe_frames[0], probe_frames[-1]
     ctl_ids = {0x000, 0x080, 0x77F} | {0x200 + n for n in nodes} | {0x600 + n for n in nodes}
     before = [(t, i, d) for t, i, d in frames if t < t_probe]
@@ -95,7 +134,7 @@ def judge(path, consumer_ms, nodes, resumed):
     hbs = [t for t, i, d in before if i == 0x77F]
     if not hbs:
         print("FAIL: no controller heartbeat (0x77F) before the kill")
-        return 1
+        return False, fig
     t_hb = hbs[-1]
     late = [(t, i) for t, i, d in after if (i == 0x77F or i in {0x200 + n for n in nodes}) and t <= t_probe_end]
     if late:
@@ -106,11 +145,39 @@ def judge(path, consumer_ms, nodes, resumed):
           % (t_last, 1e3 * (t_last - t_hb), 1e3 * (t_probe - t_last), len(syncs)))
     syncs = [t for t in syncs if t <= t_probe_end]
     for n in nodes:
-        ok = judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms) and ok
+        fig[n] = {}
+        ok = judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms, fig[n]) and ok
+        if rest_below is not None and "t_sw" in fig[n]:
+            ok = judge_rest(n, after, syncs, fig[n], rest_below) and ok
     if resumed:
         ok = judge_resumed([(t, i, d) for t, i, d in after if t > t_probe_end], nodes) and ok
     print("PASS" if ok else "FAIL")
-    return 0 if ok else 1
+    return ok, fig
+
+
+def judge_rest(n, after, syncs, fig, rest_below):
+    """The plant at rest: drive n's velocity actual below rest_below, and stays there,
+    within REST_SYNCS of the probe's SYNCs after its reaction (fig["t_sw"])."""
+    vel = [(t, struct.unpack("<i", d)[0]) for t, i, d in after if i == 0x280 + n and len(d) == 4]
+    t_sw = fig["t_sw"]
+    v_react = [v for t, v in vel if t <= t_sw + 1e-6]
+    v0 = v_react[-1] if v_react else (vel[0][1] if vel else 0)
+    later = [(t, v) for t, v in vel if t >= t_sw - 1e-6]
+    k = next((j for j, (t, v) in enumerate(later) if all(abs(x) < rest_below for _, x in later[j:])), None)
+    if k is None or not later:
+        print("drive %d: FAIL the plant is not at rest by the end of the probe: velocity actual %s counts/s at the "
+              "end (rest below %d)" % (n, later[-1][1] if later else "-", rest_below))
+        return False
+    t_rest = later[k][0]
+    n_syncs = sum(1 for t in syncs if t_sw + 1e-6 < t <= t_rest + 1e-6)
+    fig["rest_syncs"] = n_syncs
+    fig["rest_ms"] = 1e3 * (t_rest - t_sw)
+    fig["v0_counts_s"] = v0
+    verdict = n_syncs <= REST_SYNCS
+    print("drive %d: at rest (|velocity actual| < %d counts/s from then on, was %d at the reaction) %d SYNCs = %d ms "
+          "of plant time after it left Operation enabled (%.0f ms wall; bound %d SYNCs) %s"
+          % (n, rest_below, v0, n_syncs, n_syncs, fig["rest_ms"], REST_SYNCS, "ok" if verdict else "FAIL"))
+    return verdict
 
 
 def judge_resumed(frames, nodes):
@@ -134,7 +201,7 @@ def s16(d):
     return struct.unpack("<h", d)[0]
 
 
-def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms):
+def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms, fig):
     ok = True
     rpdo = [(t, d) for t, i, d in before if i == 0x200 + n and len(d) == 4]
     tp1_before = [(t, d) for t, i, d in before if i == 0x180 + n and len(d) == 6]
@@ -166,6 +233,7 @@ def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms):
     bound = consumer_ms / 1e3 + 2 * period
     delay = t_sw - t_last
     verdict = delay <= bound
+    fig.update(t_sw=t_sw, delay_ms=1e3 * delay, bound_ms=1e3 * bound)
     print("drive %d: statusword 0x%04X -> 0x%04X %.1f ms after the controller's last frame (bound %.0f + 2 x %.1f = %.1f ms) %s"
           % (n, sw0, tp1[left][1], 1e3 * delay, consumer_ms, 1e3 * period, 1e3 * bound, "ok" if verdict else "FAIL"))
     ok = ok and verdict
@@ -194,6 +262,7 @@ def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms):
         return False
     d_tq = stop[0] - t_last
     verdict = d_tq <= bound
+    fig["torque_ms"] = 1e3 * d_tq
     print("drive %d: torque actual %d -> %d per mille (velocity %d counts/s) %.1f ms after the last frame (bound %.1f ms) %s; "
           "at the end %d per mille"
           % (n, driving[-1] if driving else tq_cmd, stop[1], velocity_at(stop[0]), 1e3 * d_tq, 1e3 * bound,
@@ -205,8 +274,14 @@ def main(argv):
     if len(argv) >= 6 and argv[1] == "probe":
         return probe(argv[2], int(argv[3]), argv[4], float(argv[5]), [int(x) for x in argv[6:]])
     if len(argv) >= 4 and argv[1] == "judge":
-        rest = [x for x in argv[4:] if x != "--resumed"]
-        return judge(argv[2], float(argv[3]), [int(x) for x in rest], "--resumed" in argv)
+        rest = argv[4:]
+        rest_below = None
+        if "--rest-below" in rest:
+            k = rest.index("--rest-below")
+            rest_below = int(rest[k + 1])
+            del rest[k:k + 2]
+        nodes = [int(x) for x in rest if x != "--resumed"]
+        return judge(argv[2], float(argv[3]), nodes, "--resumed" in argv, rest_below)
     print(__doc__)
     return 2
 

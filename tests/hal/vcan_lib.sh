@@ -58,9 +58,10 @@ can_config() {
 can_config 50 2000
 
 # start_sim ARGS...: the simulated drives in the background; stdout (JSON
-# summary) to $WORK/sim.json, stderr (injections) to $WORK/sim.err.
+# summary) to $WORK/sim.json, stderr (injections) to $WORK/sim.err. On
+# $SIM_IFACE when set (drives on another bus than the controller), else $IFACE.
 start_sim() {
-  "$SIM" --iface "$IFACE" --config "$CONFIG" "$@" >"$WORK/sim.json" 2>"$WORK/sim.err" &
+  "$SIM" --iface "${SIM_IFACE:-$IFACE}" --config "$CONFIG" "$@" >"$WORK/sim.json" 2>"$WORK/sim.err" &
   can_pids+=($!)
   SIM_PID=$!
   sleep 0.3
@@ -77,7 +78,8 @@ wait_pid() {
   wait "$pid" || true
 }
 
-# start_candump FILE: candump log format (-L) of every frame on the bus. It
+# start_candump FILE [IFACE]: candump log format (-L) of every frame on the bus
+# (IFACE, default $IFACE). It
 # writes to tmpfs (/dev/shm) with an 8 MiB socket buffer and reports drops
 # (-d): in the emulated guest, writing each line to the 9p-shared file system
 # is slow enough for candump's socket queue to overflow.
@@ -85,7 +87,7 @@ start_candump() {
   CANDUMP_OUT="$1"
   CANDUMP_TMP="$WORK/candump.tmp"
   if [[ -d /dev/shm && -w /dev/shm ]]; then CANDUMP_TMP="$(mktemp /dev/shm/wmr-candump.XXXXXX)"; fi
-  candump -L -d -r 8388608 "$IFACE" >"$CANDUMP_TMP" 2>"$WORK/candump.err" &
+  candump -L -d -r 8388608 "${2:-$IFACE}" >"$CANDUMP_TMP" 2>"$WORK/candump.err" &
   can_pids+=($!)
   CANDUMP_PID=$!
   sleep 0.2

@@ -7,8 +7,10 @@
 # driving, leave Operation enabled, send EMCY 0x8130 and stop applying its
 # torque within the consumer heartbeat time (0x1016:01) + 2 SYNC periods of
 # the controller's last frame, and not before the consumer time after its last
-# heartbeat (docs/can.md, "Master heartbeat"); the stopped controller, continued,
-# does not drive them again. The consumer time is the
+# heartbeat (docs/can.md, "Master heartbeat"); the plant comes to rest (both
+# drives' velocity actual below encoder_counts_per_rev / 100 counts/s within
+# 1000 SYNCs, 1 s of plant time, of the reaction); the stopped controller,
+# continued, does not drive them again. The consumer time is the
 # guest's relaxed one (can_config: emulation stalls processes for hundreds of
 # ms); a bus observer sends SYNC after the kill so that the drives' synchronous
 # TPDOs show their state.
@@ -18,10 +20,11 @@ CTL="$WMR_BUILD_DIR/firmware/src/app/wmr-controller"
 PROBE="$can_root/tests/hal/can_controller_loss.py"
 consumer_ms=$(sed -n 's/^master_heartbeat_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")
 nodes="$(sed -n 's/^node_id_right *= *\([0-9]*\).*/\1/p' "$CONFIG") $(sed -n 's/^node_id_left *= *\([0-9]*\).*/\1/p' "$CONFIG")"
-note "consumer heartbeat time ${consumer_ms} ms (guest), nodes $nodes"
+rest_counts_s=$(($(sed -n 's/^encoder_counts_per_rev *= *\([0-9]*\).*/\1/p' "$CONFIG") / 100))
+note "consumer heartbeat time ${consumer_ms} ms (guest), nodes $nodes, at rest below $rest_counts_s counts/s"
 
 # run SIGNAL: boot, drive the paper plan until 1500 SYNCs are on the bus, then
-# the probe sends SIGNAL to the controller and SYNCs for consumer + 1.5 s. A
+# the probe sends SIGNAL to the controller and SYNCs for consumer + 2.5 s. A
 # stopped controller is then continued (SIGCONT): it must find the drives
 # stopped and not drive them again (it latches a fault), then it is killed.
 run() {
@@ -38,7 +41,7 @@ run() {
     ((t < 1500)) || fail "fewer than 1500 SYNCs after 300 s"
     n=$(grep -c ' 080#$' "$CANDUMP_TMP" || true)
   done
-  "$PY" "$PROBE" probe "$IFACE" "$ctl" "$sig" "$("$PY" -c "print($consumer_ms / 1000 + 1.5)")" $nodes
+  "$PY" "$PROBE" probe "$IFACE" "$ctl" "$sig" "$("$PY" -c "print($consumer_ms / 1000 + 2.5)")" $nodes
   local resumed=()
   if [[ $sig == STOP ]]; then
     kill -CONT "$ctl"
@@ -59,7 +62,8 @@ run() {
   stop_candump
   grep "heartbeat event" "$WORK/sim.err" || true # the simulator's word, for the reader only
   note "SIG$sig: judged from $(wc -l <"$log") frames of candump"
-  "$PY" "$PROBE" judge "$log" "$consumer_ms" $nodes "${resumed[@]}" || fail "SIG$sig: the drives did not stop in time, or were driven again"
+  "$PY" "$PROBE" judge "$log" "$consumer_ms" $nodes "${resumed[@]}" --rest-below "$rest_counts_s" ||
+    fail "SIG$sig: the drives did not stop in time, the plant did not come to rest, or they were driven again"
 }
 run KILL
 run STOP
