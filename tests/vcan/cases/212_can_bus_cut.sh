@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# vcan-timeout-s: 400
+# The bus is cut mid-run. The real controller (wmr-controller --hal
+# socketcan:vcan0 --free-run, paper plan) is on vcan0, the simulated drives
+# (wmr-sim-drives --lockstep) on vcan1; the kernel's CAN gateway (can-gw,
+# `cangw -A -s A -d B -e`, both ways, with local echo as vcan needs) joins
+# them. After 1500 SYNCs on the drives' side the probe deletes both rules
+# (the cable is cut) and, as a bus observer on vcan1, sends SYNC and SDO
+# uploads of torque actual. Judged from the drives' side candump alone
+# (tests/hal/can_controller_loss.py, as 211): both drives leave Operation
+# enabled, send EMCY 0x8130 and stop applying the controller's torque within
+# the consumer heartbeat time + 2 SYNC periods of the controller's last frame
+# that reached vcan1, not before the consumer time after its last heartbeat
+# there, and the plant comes to rest (velocity actual below
+# encoder_counts_per_rev / 100 counts/s within 1000 SYNCs of the reaction).
+# The controller, on its side, loses the drives' TPDOs and heartbeats: its
+# fault and its vcan0 frames are printed for the reader only. The consumer
+# time is the guest's relaxed one (can_config).
+source "$(dirname "${BASH_SOURCE[0]}")/../../hal/vcan_lib.sh"
+CTL="$WMR_BUILD_DIR/firmware/src/app/wmr-controller"
+[[ -x "$CTL" ]] || fail "$CTL is not built"
+command -v cangw >/dev/null || fail "cangw is not installed (can-utils, tools/debian-packages.txt)"
+PROBE="$can_root/tests/hal/can_controller_loss.py"
+SIM_IFACE="${WMR_VCAN_DRIVE_IFACE:-vcan1}"
+[[ "$SIM_IFACE" != "$IFACE" ]] || fail "the drives' interface must differ from the controller's ($IFACE)"
+ip link show "$SIM_IFACE" >/dev/null 2>&1 || fail "interface $SIM_IFACE is not up (the suite brings up vcan0,vcan1)"
+consumer_ms=$(sed -n 's/^master_heartbeat_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")
+nodes="$(sed -n 's/^node_id_right *= *\([0-9]*\).*/\1/p' "$CONFIG") $(sed -n 's/^node_id_left *= *\([0-9]*\).*/\1/p' "$CONFIG")"
+rest_counts_s=$(($(sed -n 's/^encoder_counts_per_rev *= *\([0-9]*\).*/\1/p' "$CONFIG") / 100))
+note "controller on $IFACE, drives on $SIM_IFACE; consumer heartbeat time ${consumer_ms} ms (guest), nodes $nodes"
+
+# can-gw: the module is loaded by tools/vcan-vm's guest (or modprobe on a host)
+[[ -d /sys/module/can_gw ]] || modprobe can-gw 2>/dev/null || true
+cangw -F
+cangw -A -s "$IFACE" -d "$SIM_IFACE" -e || fail "cangw -A $IFACE -> $SIM_IFACE failed (is can-gw loaded?)"
+cangw -A -s "$SIM_IFACE" -d "$IFACE" -e || fail "cangw -A $SIM_IFACE -> $IFACE failed"
+cangw -L || true # (cangw -L exits non-zero after listing)
+
+log="$WORK/candump-drives.log"
+start_candump "$log" "$SIM_IFACE"
+drives_dump="$CANDUMP_TMP"
+candump -L -r 8388608 "$IFACE" >"$WORK/candump-ctl.log" 2>/dev/null & # the controller's side, for the reader only
+ctl_dump=$!
+can_pids+=("$ctl_dump")
+SIM_IFACE="$SIM_IFACE" start_sim --lockstep --duration 500 --seed 1
+"$CTL" --plan builtin:paper --config "$CONFIG" --mode online --hal "socketcan:$IFACE" --free-run --no-log \
+  >"$WORK/ctl.out" 2>&1 &
+ctl=$!
+can_pids+=("$ctl")
+n=0 t=0
+while ((n < 1500)); do
+  sleep 0.2; t=$((t + 1))
+  kill -0 "$ctl" 2>/dev/null || { cat "$WORK/ctl.out"; fail "controller exited before the cut"; }
+  ((t < 1500)) || fail "fewer than 1500 SYNCs on $SIM_IFACE after 300 s"
+  n=$(grep -c ' 080#$' "$drives_dump" || true)
+done
+"$PY" "$PROBE" probe "$SIM_IFACE" "$ctl" "CUT:$IFACE" "$("$PY" -c "print($consumer_ms / 1000 + 2.5)")" $nodes
+[[ -z "$(cangw -L 2>/dev/null | grep -- "-s" || true)" ]] || { cangw -L || true; fail "can-gw rules left after the cut"; }
+# the controller's word, for the reader only: it lost the drives' TPDOs and heartbeats
+t=0
+while kill -0 "$ctl" 2>/dev/null && ((t < 150)); do sleep 0.2; t=$((t + 1)); done
+kill -0 "$ctl" 2>/dev/null && { note "controller still running 30 s after the cut: killed"; kill -KILL "$ctl"; }
+ctl_rc=0
+wait "$ctl" 2>/dev/null || ctl_rc=$?
+note "controller exit status $ctl_rc; its words:"
+grep -E "FAULT|fault|WARNING|error" "$WORK/ctl.out" | head -n 4 | sed 's/^/   | /' || true
+"$CTL" --ack-unclean-exit >/dev/null 2>&1 || true
+kill -TERM "$SIM_PID"; wait "$SIM_PID" 2>/dev/null || true
+kill -TERM "$ctl_dump"; wait "$ctl_dump" 2>/dev/null || true
+stop_candump
+grep "heartbeat event" "$WORK/sim.err" || true # the simulator's word, for the reader only
+note "controller side ($IFACE, reader only): $(grep -c ' 080#$' "$WORK/candump-ctl.log" || true) SYNCs, $(grep -cE ' 20[12]#02000000$' "$WORK/candump-ctl.log" || true) quick-stop RPDO1s, last RPDO1s: $(grep -E ' 20[12]#' "$WORK/candump-ctl.log" | tail -n 4 | awk '{print $3}' | tr '\n' ' ')"
+note "judged from $(wc -l <"$log") frames of candump on $SIM_IFACE"
+"$PY" "$PROBE" judge "$log" "$consumer_ms" $nodes --rest-below "$rest_counts_s" ||
+  fail "bus cut: the drives did not stop in time or the plant did not come to rest"
+echo PASS
