@@ -33,10 +33,13 @@ RPDO1):
   - --resumed: the controller does send again after the probe, never
     controlword 0x0F (enable operation) nor a torque, and no TPDO1 is
     Operation enabled again;
-  - --rest-below COUNTS_S: the plant comes to rest: a TPDO2 (velocity
-    actual 0x606C) below COUNTS_S in magnitude, and every later one, within
-    REST_SYNCS of the probe's SYNCs (plant time in lock-step: 1 ms each)
-    after the TPDO1 that left Operation enabled.
+  - --rest-below COUNTS_S: the plant comes to rest: the mean of the last
+    REST_MEAN_N TPDO2s (velocity actual 0x606C) below COUNTS_S in magnitude,
+    and every later one, within
+    REST_BASE_SYNCS + v_max / REST_DECEL_COUNTS_S2 of the probe's SYNCs
+    (plant time in lock-step: 1 ms each) after the TPDO1 that left Operation
+    enabled, v_max the largest |velocity actual| of the drives then (one
+    body: the wheels come to rest together).
 """
 import os
 import re
@@ -49,11 +52,18 @@ import time
 
 LINE = re.compile(r"^\((\d+\.\d+)\)\s+\S+\s+([0-9A-Fa-f]{3})#([0-9A-Fa-f]*)$")
 FMT = "=IB3x8s"
-# Plant time from the drive's reaction to rest, in the probe's SYNCs (1 ms of
-# plant time each in lock-step): the simulated quick stop brakes at up to the
-# rated torque (about 3.6 m/s^2, 0.3 s from 1 m/s, docs/can.md) and then
-# decays with a ~60 ms time constant; 1 s is a factor 2 over that.
-REST_SYNCS = 1000
+# The plant at rest, in the probe's SYNCs (1 ms of plant time each in
+# lock-step) after the drive's reaction: REST_BASE_SYNCS plus the fastest
+# wheel's speed at the reaction over REST_DECEL_COUNTS_S2. The simulated quick
+# stop brakes at up to the rated torque, about 3.6 m/s^2 for the Table 1 robot
+# (docs/can.md): 200 000 counts/s^2 of motor speed is 3.5 m/s^2 at the wheel
+# (R 0.18 m, gear 4, 16384 counts per revolution); then a velocity loop
+# decays with a ~60 ms time constant, which 500 SYNCs cover. The speed at the
+# reaction is what the last torque made of it during the consumer time (2 s
+# in the guest: up to 5 m/s in the campaign's plan, ~0.5 m/s in 211's).
+REST_BASE_SYNCS = 500
+REST_MEAN_N = 20  # velocity actual averaged over this many TPDO2s (20 ms) for "at rest"
+REST_DECEL_COUNTS_S2 = 200000.0
 
 
 def gw_rule(src, dst):
@@ -147,36 +157,56 @@ def judge_frames(frames, consumer_ms, nodes, resumed, rest_below=None):
     for n in nodes:
         fig[n] = {}
         ok = judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms, fig[n]) and ok
-        if rest_below is not None and "t_sw" in fig[n]:
-            ok = judge_rest(n, after, syncs, fig[n], rest_below) and ok
+    if rest_below is not None:
+        # the wheels stop together (one body): the fastest wheel at the reaction sets the bound
+        for n in nodes:
+            if "t_sw" in fig[n]:
+                fig[n]["v0_counts_s"] = velocity_before(after, n, fig[n]["t_sw"])
+        v_max = max([abs(f["v0_counts_s"]) for f in fig.values() if "v0_counts_s" in f] or [0])
+        for n in nodes:
+            if "t_sw" in fig[n]:
+                ok = judge_rest(n, after, syncs, fig[n], rest_below, v_max) and ok
     if resumed:
         ok = judge_resumed([(t, i, d) for t, i, d in after if t > t_probe_end], nodes) and ok
     print("PASS" if ok else "FAIL")
     return ok, fig
 
 
-def judge_rest(n, after, syncs, fig, rest_below):
-    """The plant at rest: drive n's velocity actual below rest_below, and stays there,
-    within REST_SYNCS of the probe's SYNCs after its reaction (fig["t_sw"])."""
+def velocity_before(after, n, t_sw):
+    """Drive n's velocity actual (TPDO2) at its reaction: the last one up to t_sw."""
+    vel = [(t, struct.unpack("<i", d)[0]) for t, i, d in after if i == 0x280 + n and len(d) == 4]
+    v = [x for t, x in vel if t <= t_sw + 1e-6]
+    return v[-1] if v else (vel[0][1] if vel else 0)
+
+
+def judge_rest(n, after, syncs, fig, rest_below, v_max):
+    """The plant at rest: drive n's velocity actual below rest_below, and stays there, within
+    REST_BASE_SYNCS + v_max / REST_DECEL_COUNTS_S2 of the probe's SYNCs after its reaction (fig["t_sw"]);
+    v_max the fastest wheel's speed at the reaction."""
     vel = [(t, struct.unpack("<i", d)[0]) for t, i, d in after if i == 0x280 + n and len(d) == 4]
     t_sw = fig["t_sw"]
-    v_react = [v for t, v in vel if t <= t_sw + 1e-6]
-    v0 = v_react[-1] if v_react else (vel[0][1] if vel else 0)
-    later = [(t, v) for t, v in vel if t >= t_sw - 1e-6]
+    v0 = fig["v0_counts_s"]
+    raw = [(t, v) for t, v in vel if t >= t_sw - 1e-6]
+    # the mean of the last REST_MEAN_N TPDO2s: the simulator's encoder noise (the campaign's --noise default,
+    # some 100 counts/s) is not motion
+    later = [(t, sum(x for _, x in raw[max(0, j - REST_MEAN_N + 1):j + 1]) / len(raw[max(0, j - REST_MEAN_N + 1):j + 1]))
+             for j, (t, _) in enumerate(raw)]
     k = next((j for j, (t, v) in enumerate(later) if all(abs(x) < rest_below for _, x in later[j:])), None)
     if k is None or not later:
         print("drive %d: FAIL the plant is not at rest by the end of the probe: velocity actual %s counts/s at the "
-              "end (rest below %d)" % (n, later[-1][1] if later else "-", rest_below))
+              "end (mean of %d; rest below %d)" % (n, "%.0f" % later[-1][1] if later else "-", REST_MEAN_N, rest_below))
         return False
     t_rest = later[k][0]
     n_syncs = sum(1 for t in syncs if t_sw + 1e-6 < t <= t_rest + 1e-6)
     fig["rest_syncs"] = n_syncs
     fig["rest_ms"] = 1e3 * (t_rest - t_sw)
-    fig["v0_counts_s"] = v0
-    verdict = n_syncs <= REST_SYNCS
-    print("drive %d: at rest (|velocity actual| < %d counts/s from then on, was %d at the reaction) %d SYNCs = %d ms "
-          "of plant time after it left Operation enabled (%.0f ms wall; bound %d SYNCs) %s"
-          % (n, rest_below, v0, n_syncs, n_syncs, fig["rest_ms"], REST_SYNCS, "ok" if verdict else "FAIL"))
+    bound = REST_BASE_SYNCS + int(1e3 * v_max / REST_DECEL_COUNTS_S2)
+    fig["rest_bound_syncs"] = bound
+    verdict = n_syncs <= bound
+    print("drive %d: at rest (|velocity actual|, mean of %d, < %d counts/s from then on, was %d at the reaction) %d SYNCs = %d ms "
+          "of plant time after it left Operation enabled (%.0f ms wall; bound %d + fastest wheel %d / %.0f = %d SYNCs) %s"
+          % (n, REST_MEAN_N, rest_below, v0, n_syncs, n_syncs, fig["rest_ms"], REST_BASE_SYNCS, v_max, REST_DECEL_COUNTS_S2 / 1e3,
+             bound, "ok" if verdict else "FAIL"))
     return verdict
 
 
@@ -256,7 +286,8 @@ def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms, fig):
         v = [x for tv, x in vel if tv <= t + 1e-6]
         return v[-1] if v else 0
 
-    stop = next(((t, v) for t, v in tq if v == 0 or (v * velocity_at(t) < 0)), None)
+    # the drive applies the commanded torque until it reacts: then 0, or braking (against the velocity)
+    stop = next(((t, v) for t, v in tq if v != tq_cmd and (v == 0 or v * velocity_at(t) < 0)), None)
     if stop is None:
         print("drive %d: FAIL torque actual still drives: last %s" % (n, tq[-1:]))
         return False

@@ -8,8 +8,9 @@
 # torque within the consumer heartbeat time (0x1016:01) + 2 SYNC periods of
 # the controller's last frame, and not before the consumer time after its last
 # heartbeat (docs/can.md, "Master heartbeat"); the plant comes to rest (both
-# drives' velocity actual below encoder_counts_per_rev / 100 counts/s within
-# 1000 SYNCs, 1 s of plant time, of the reaction); the stopped controller,
+# drives' velocity actual, mean of 20 TPDO2s, below encoder_counts_per_rev /
+# 100 counts/s within 500 SYNCs + the fastest wheel's speed at the reaction /
+# 200 counts/s per SYNC, can_controller_loss.py); the stopped controller,
 # continued, does not drive them again. The consumer time is the
 # guest's relaxed one (can_config: emulation stalls processes for hundreds of
 # ms); a bus observer sends SYNC after the kill so that the drives' synchronous
