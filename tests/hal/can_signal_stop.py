@@ -10,8 +10,10 @@
       between them (the guest's two vCPUs are shared by four busy processes).
   can_signal_stop.py judge LOG SIGNAL NODE...
       judges a candump -L log alone. Exit 0 pass, 1 fail.
-  can_signal_stop.py check LOG SIGNAL LCM_LOG TYPES_DIR SUMMARY_JSON NODE...
-      judge, then lcmlog (one interpreter start: in the guest each costs ~2 s).
+  can_signal_stop.py check TYPES_DIR NODES RUN...
+      judge and lcmlog of each RUN, LOG,SIGNAL,LCM_LOG,SUMMARY_JSON (NODES:
+      comma-separated); one interpreter start for all (in the guest each
+      costs ~2 s). Exit 0 when every run passed.
   can_signal_stop.py lcmlog LCM_LOG TYPES_DIR [SUMMARY_JSON]
       reads the controller's own LCM log (--lcm file://...) back: its last
       WMR_STATE and WMR_TORQUES records must be the stop cycle (fault
@@ -198,9 +200,16 @@ def main(argv):
         return send_signal(argv[2], int(argv[3]), argv[4])
     if len(argv) >= 5 and argv[1] == "judge":
         return judge(argv[2], argv[3], [int(x) for x in argv[4:]])
-    if len(argv) >= 8 and argv[1] == "check":
-        rc = judge(argv[2], argv[3], [int(x) for x in argv[7:]])
-        return lcmlog(argv[4], argv[5], argv[6]) or rc
+    if len(argv) >= 5 and argv[1] == "check":
+        nodes = [int(x) for x in argv[3].split(",")]
+        failed = []
+        for run in argv[4:]:
+            log, sig, lcm_log, summary = run.split(",")
+            print("== SIG%s" % sig)
+            if judge(log, sig, nodes) | lcmlog(lcm_log, argv[2], summary):
+                failed.append("SIG" + sig)
+        print("check: %d runs, failed: %s" % (len(argv) - 4, " ".join(failed) or "none"))
+        return 1 if failed else 0
     if len(argv) in (4, 5) and argv[1] == "lcmlog":
         return lcmlog(argv[2], argv[3], argv[4] if len(argv) == 5 else None)
     print(__doc__)

@@ -47,9 +47,12 @@ run() {
   stop_candump
   grep -E "stopped by|fault" "$WORK/ctl-$sig.out" | head -n 2 || true # its word, for the reader only
   ((rc == 3)) || { cat "$WORK/ctl-$sig.out"; fail "SIG$sig: exit status $rc, documented 3"; }
-  note "SIG$sig: exit status 3 ok; judged from $(wc -l <"$log") frames of candump (run $((SECONDS - t0)) s)"
-  "$PY" "$PROBE" check "$log" "$sig" "$lcmlog" "$TYPES" "$WORK/ctl-$sig.json" $nodes ||
-    fail "SIG$sig: the drives were not stopped in the next cycle, or the controller's LCM log does not end with the stop cycle"
+  note "SIG$sig: exit status 3 ok; $(wc -l <"$log") frames of candump (run $((SECONDS - t0)) s)"
+  runs+=("$log,$sig,$lcmlog,$WORK/ctl-$sig.json")
 }
+runs=()
 for sig in HUP QUIT TERM INT; do run "$sig"; done
+# judged from the candump logs and the LCM logs (one interpreter for the four)
+"$PY" "$PROBE" check "$TYPES" "${nodes/ /,}" "${runs[@]}" ||
+  fail "the drives were not stopped in the next cycle, or a controller's LCM log does not end with the stop cycle"
 echo PASS
