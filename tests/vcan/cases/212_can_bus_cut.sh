@@ -12,7 +12,8 @@
 # the consumer heartbeat time + 2 SYNC periods of the controller's last frame
 # that reached vcan1, not before the consumer time after its last heartbeat
 # there, and the plant comes to rest (velocity actual below
-# encoder_counts_per_rev / 100 counts/s within 1000 SYNCs of the reaction).
+# encoder_counts_per_rev / 100 counts/s within 500 SYNCs + the fastest wheel's
+# speed / 200 counts/s per SYNC of the reaction, as 211).
 # The controller, on its side, loses the drives' TPDOs and heartbeats: its
 # fault and its vcan0 frames are printed for the reader only. The consumer
 # time is the guest's relaxed one (can_config).
@@ -39,7 +40,10 @@ cangw -L || true # (cangw -L exits non-zero after listing)
 log="$WORK/candump-drives.log"
 start_candump "$log" "$SIM_IFACE"
 drives_dump="$CANDUMP_TMP"
-candump -L -r 8388608 "$IFACE" >"$WORK/candump-ctl.log" 2>/dev/null & # the controller's side, for the reader only
+# the controller's side, for the reader only (to tmpfs, as start_candump: 9p is too slow for candump)
+ctl_dump_tmp="$WORK/candump-ctl.tmp"
+if [[ -d /dev/shm && -w /dev/shm ]]; then ctl_dump_tmp="$(mktemp /dev/shm/wmr-candump-ctl.XXXXXX)"; fi
+candump -L -d -r 8388608 "$IFACE" >"$ctl_dump_tmp" 2>"$WORK/candump-ctl.err" &
 ctl_dump=$!
 can_pids+=("$ctl_dump")
 SIM_IFACE="$SIM_IFACE" start_sim --lockstep --duration 500 --seed 1
@@ -67,9 +71,11 @@ grep -E "FAULT|fault|WARNING|error" "$WORK/ctl.out" | head -n 4 | sed 's/^/   | 
 "$CTL" --ack-unclean-exit >/dev/null 2>&1 || true
 kill -TERM "$SIM_PID"; wait "$SIM_PID" 2>/dev/null || true
 kill -TERM "$ctl_dump"; wait "$ctl_dump" 2>/dev/null || true
+mv "$ctl_dump_tmp" "$WORK/candump-ctl.log"
+grep DROPCOUNT "$WORK/candump-ctl.err" || true # (reader only)
 stop_candump
 grep "heartbeat event" "$WORK/sim.err" || true # the simulator's word, for the reader only
-note "controller side ($IFACE, reader only): $(grep -c ' 080#$' "$WORK/candump-ctl.log" || true) SYNCs, $(grep -cE ' 20[12]#02000000$' "$WORK/candump-ctl.log" || true) quick-stop RPDO1s, last RPDO1s: $(grep -E ' 20[12]#' "$WORK/candump-ctl.log" | tail -n 4 | awk '{print $3}' | tr '\n' ' ')"
+note "controller side ($IFACE, reader only): $(grep -c ' 080#$' "$WORK/candump-ctl.log" || true) SYNCs, $(grep -cE ' 20[12]#02000000$' "$WORK/candump-ctl.log" || true) quick-stop RPDO1s (controlword 0x02, torque 0), $(grep -c ' 000#80' "$WORK/candump-ctl.log" || true) NMT pre-operational; last RPDO1s: $(grep -E ' 20[12]#' "$WORK/candump-ctl.log" | tail -n 4 | awk '{print $3}' | tr '\n' ' ')"
 note "judged from $(wc -l <"$log") frames of candump on $SIM_IFACE"
 "$PY" "$PROBE" judge "$log" "$consumer_ms" $nodes --rest-below "$rest_counts_s" ||
   fail "bus cut: the drives did not stop in time or the plant did not come to rest"
