@@ -266,7 +266,8 @@ def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms, fig):
     # counts as one of the bus observer's: the longest silence of the drive
     # between the controller's last frame and its reaction, up to
     # MAX_DRIVE_STALL_S (a drive silent for longer is judged on the SYNCs alone).
-    own = [t for t, i, d in after if (i & 0x7F) == n and i >= 0x080 and t <= t_sw + 1e-6]
+    drive_ids = {base + n for base in (0x080, 0x180, 0x280, 0x380, 0x480, 0x580, 0x700)}  # what it sends
+    own = [t for t, i, d in after if i in drive_ids and t <= t_sw + 1e-6]
     own = [t_last] + own
     silence = max([0.0] + [b - a for a, b in zip(own, own[1:])])
     period = max([0.001] + gaps + ([silence] if silence <= MAX_DRIVE_STALL_S else []))
