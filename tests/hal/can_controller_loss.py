@@ -1,17 +1,22 @@
 #!/usr/bin/env python3
-"""The drives' reaction to a dead or hung controller, measured on the bus
-(vcan case 211_can_controller_killed; docs/can.md, "Master heartbeat").
+"""The drives' reaction to a dead or hung controller, or to a cut bus,
+measured on the bus (vcan cases 211_can_controller_killed, 212_can_bus_cut,
+tools/fault-campaign; docs/can.md, "Master heartbeat").
 
   can_controller_loss.py probe IFACE PID SIGNAL SECONDS NODE...
-      sends SIGNAL (KILL, STOP) to PID, then for SECONDS: a SYNC every 1 ms,
-      each followed by an SDO upload of 0x6077 (torque actual) of every NODE.
-      The controller's SYNC is gone, and the drives' TPDOs are synchronous: this
-      SYNC of a bus observer is what lets the log show their statusword; it is
-      not the controller's heartbeat (0x77F), which the drives watch.
-  can_controller_loss.py judge LOG CONSUMER_MS NODE... [--resumed]
+      sends SIGNAL (KILL, STOP) to PID, or with SIGNAL CUT:CTL_IFACE deletes
+      the two can-gw rules between CTL_IFACE and IFACE (cangw -D, both ways:
+      the bus is cut; PID is not signalled), then for SECONDS on IFACE: a
+      SYNC every 1 ms, each followed by an SDO upload of 0x6077 (torque
+      actual) of every NODE. The controller's SYNC is gone, and the drives'
+      TPDOs are synchronous: this SYNC of a bus observer is what lets the log
+      show their statusword; it is not the controller's heartbeat (0x77F),
+      which the drives watch.
+  can_controller_loss.py judge LOG CONSUMER_MS NODE... [--resumed] [--rest-below COUNTS_S]
       reads a candump -L log and judges from it alone. Exit 0 pass, 1 fail.
       --resumed: the stopped controller was continued (SIGCONT) after the
       probe; what it sent then must not drive again.
+      --rest-below: the plant must also come to rest (below).
 
 Judged per drive n, from the controller's last frame T_last (the last of its
 ids before the probe's first 0x6077 upload; the probe never sends 0x77F or an
@@ -22,23 +27,59 @@ RPDO1):
     CONSUMER_MS after the controller's last heartbeat (2 ms of stamp jitter);
   - the first TPDO1 that has left Operation enabled, and every later one,
     within CONSUMER_MS + 2 SYNC periods of T_last (the SYNC period: the
-    longest gap between the probe's SYNCs, at least 1 ms: guest stalls count);
+    longest gap between the probe's SYNCs, or the drive's own longest
+    silence up to 250 ms, at least 1 ms: the guest's stalls of either
+    process count, a relaxation for emulation only);
   - torque actual (0x6077) no longer drives: 0, or braking against TPDO2's
     velocity (the simulated quick stop), within the same bound;
   - --resumed: the controller does send again after the probe, never
     controlword 0x0F (enable operation) nor a torque, and no TPDO1 is
-    Operation enabled again.
+    Operation enabled again;
+  - --rest-below COUNTS_S: the plant comes to rest: the mean of the last
+    REST_MEAN_N TPDO2s (velocity actual 0x606C) below COUNTS_S in magnitude,
+    and every later one, within
+    REST_BASE_SYNCS + v_max / REST_DECEL_COUNTS_S2 of the probe's SYNCs
+    (plant time in lock-step: 1 ms each) after the TPDO1 that left Operation
+    enabled, v_max the largest |velocity actual| of the drives then (one
+    body: the wheels come to rest together).
 """
 import os
 import re
 import signal
+import subprocess
 import socket
 import struct
 import sys
 import time
 
+MAX_DRIVE_STALL_S = 0.25  # the longest stall of the simulated drive counted as emulation (docs/vcan.md)
 LINE = re.compile(r"^\((\d+\.\d+)\)\s+\S+\s+([0-9A-Fa-f]{3})#([0-9A-Fa-f]*)$")
 FMT = "=IB3x8s"
+# The plant at rest, in the probe's SYNCs (1 ms of plant time each in
+# lock-step) after the drive's reaction: REST_BASE_SYNCS plus the fastest
+# wheel's speed at the reaction over REST_DECEL_COUNTS_S2. The simulated quick
+# stop brakes at up to the rated torque, about 3.6 m/s^2 for the Table 1 robot
+# (docs/can.md): 200 000 counts/s^2 of motor speed is 3.5 m/s^2 at the wheel
+# (R 0.18 m, gear 4, 16384 counts per revolution); then a velocity loop
+# decays with a ~60 ms time constant, which 500 SYNCs cover. The speed at the
+# reaction is what the last torque made of it during the consumer time (2 s
+# in the guest: up to 5 m/s in the campaign's plan, ~0.5 m/s in 211's).
+REST_BASE_SYNCS = 500
+REST_MEAN_N = 20  # velocity actual averaged over this many TPDO2s (20 ms) for "at rest"
+REST_DECEL_COUNTS_S2 = 200000.0
+
+
+def gw_rule(src, dst):
+    return ["-s", src, "-d", dst, "-e"]
+
+
+def cut(ctl_iface, iface):
+    """Deletes the can-gw rules both ways (tests/vcan/cases/212_can_bus_cut.sh adds them)."""
+    for src, dst in ((ctl_iface, iface), (iface, ctl_iface)):
+        r = subprocess.run(["cangw", "-D"] + gw_rule(src, dst), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           text=True)
+        if r.returncode != 0:
+            raise RuntimeError("cangw -D %s: %s" % (" ".join(gw_rule(src, dst)), r.stdout.strip()))
 
 
 def probe(iface, pid, sig, seconds, nodes):
@@ -47,7 +88,10 @@ def probe(iface, pid, sig, seconds, nodes):
     s.setblocking(False)
     sync = struct.pack(FMT, 0x080, 0, b"")
     uploads = [struct.pack(FMT, 0x600 + n, 8, bytes([0x40, 0x77, 0x60, 0, 0, 0, 0, 0])) for n in nodes]
-    os.kill(pid, getattr(signal, "SIG" + sig))
+    if sig.startswith("CUT:"):
+        cut(sig[4:], iface)
+    else:
+        os.kill(pid, getattr(signal, "SIG" + sig))
     t0 = time.monotonic()
     nxt = t0
     sent = dropped = 0
@@ -65,7 +109,9 @@ def probe(iface, pid, sig, seconds, nodes):
         if nxt < now - 0.005:
             nxt = now  # a stall: no burst of SYNCs
         time.sleep(max(0.0, nxt - time.monotonic()))
-    print("probe: SIG%s to %d, then %d frames in %.1f s (%d not sent)" % (sig, pid, sent, seconds, dropped))
+    what = "bus cut (can-gw rules %s <-> %s deleted)" % (sig[4:], iface) if sig.startswith("CUT:") else \
+        "SIG%s to %d" % (sig, pid)
+    print("probe: %s, then %d frames in %.1f s (%d not sent)" % (what, sent, seconds, dropped))
     return 0
 
 
@@ -80,13 +126,19 @@ def parse(path):
     return frames
 
 
-def judge(path, consumer_ms, nodes, resumed):
-    frames = parse(path)
+def judge(path, consumer_ms, nodes, resumed, rest_below=None):
+    ok, _ = judge_frames(parse(path), consumer_ms, nodes, resumed, rest_below)
+    return 0 if ok else 1
+
+
+def judge_frames(frames, consumer_ms, nodes, resumed, rest_below=None):
+    """(verdict, figures per drive) of a log; prints one line per check."""
     ok = True
+    fig = {}
     probe_frames = [t for t, i, d in frames if i in [0x600 + n for n in nodes] and d[:4] == b"\x40\x77\x60\x00"]
     if not probe_frames:
         print("FAIL: no probe frames in the log")
-        return 1
+        return False, fig
     t_probe, t_probe_end = probe_frames[0], probe_frames[-1]
     ctl_ids = {0x000, 0x080, 0x77F} | {0x200 + n for n in nodes} | {0x600 + n for n in nodes}
     before = [(t, i, d) for t, i, d in frames if t < t_probe]
@@ -95,7 +147,7 @@ def judge(path, consumer_ms, nodes, resumed):
     hbs = [t for t, i, d in before if i == 0x77F]
     if not hbs:
         print("FAIL: no controller heartbeat (0x77F) before the kill")
-        return 1
+        return False, fig
     t_hb = hbs[-1]
     late = [(t, i) for t, i, d in after if (i == 0x77F or i in {0x200 + n for n in nodes}) and t <= t_probe_end]
     if late:
@@ -106,11 +158,59 @@ def judge(path, consumer_ms, nodes, resumed):
           % (t_last, 1e3 * (t_last - t_hb), 1e3 * (t_probe - t_last), len(syncs)))
     syncs = [t for t in syncs if t <= t_probe_end]
     for n in nodes:
-        ok = judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms) and ok
+        fig[n] = {}
+        ok = judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms, fig[n]) and ok
+    if rest_below is not None:
+        # the wheels stop together (one body): the fastest wheel at the reaction sets the bound
+        for n in nodes:
+            if "t_sw" in fig[n]:
+                fig[n]["v0_counts_s"] = velocity_before(after, n, fig[n]["t_sw"])
+        v_max = max([abs(f["v0_counts_s"]) for f in fig.values() if "v0_counts_s" in f] or [0])
+        for n in nodes:
+            if "t_sw" in fig[n]:
+                ok = judge_rest(n, after, syncs, fig[n], rest_below, v_max) and ok
     if resumed:
         ok = judge_resumed([(t, i, d) for t, i, d in after if t > t_probe_end], nodes) and ok
     print("PASS" if ok else "FAIL")
-    return 0 if ok else 1
+    return ok, fig
+
+
+def velocity_before(after, n, t_sw):
+    """Drive n's velocity actual (TPDO2) at its reaction: the last one up to t_sw."""
+    vel = [(t, struct.unpack("<i", d)[0]) for t, i, d in after if i == 0x280 + n and len(d) == 4]
+    v = [x for t, x in vel if t <= t_sw + 1e-6]
+    return v[-1] if v else (vel[0][1] if vel else 0)
+
+
+def judge_rest(n, after, syncs, fig, rest_below, v_max):
+    """The plant at rest: drive n's velocity actual below rest_below, and stays there, within
+    REST_BASE_SYNCS + v_max / REST_DECEL_COUNTS_S2 of the probe's SYNCs after its reaction (fig["t_sw"]);
+    v_max the fastest wheel's speed at the reaction."""
+    vel = [(t, struct.unpack("<i", d)[0]) for t, i, d in after if i == 0x280 + n and len(d) == 4]
+    t_sw = fig["t_sw"]
+    v0 = fig["v0_counts_s"]
+    raw = [(t, v) for t, v in vel if t >= t_sw - 1e-6]
+    # the mean of the last REST_MEAN_N TPDO2s: the simulator's encoder noise (the campaign's --noise default,
+    # some 100 counts/s) is not motion
+    later = [(t, sum(x for _, x in raw[max(0, j - REST_MEAN_N + 1):j + 1]) / len(raw[max(0, j - REST_MEAN_N + 1):j + 1]))
+             for j, (t, _) in enumerate(raw)]
+    k = next((j for j, (t, v) in enumerate(later) if all(abs(x) < rest_below for _, x in later[j:])), None)
+    if k is None or not later:
+        print("drive %d: FAIL the plant is not at rest by the end of the probe: velocity actual %s counts/s at the "
+              "end (mean of %d; rest below %d)" % (n, "%.0f" % later[-1][1] if later else "-", REST_MEAN_N, rest_below))
+        return False
+    t_rest = later[k][0]
+    n_syncs = sum(1 for t in syncs if t_sw + 1e-6 < t <= t_rest + 1e-6)
+    fig["rest_syncs"] = n_syncs
+    fig["rest_ms"] = 1e3 * (t_rest - t_sw)
+    bound = REST_BASE_SYNCS + int(1e3 * v_max / REST_DECEL_COUNTS_S2)
+    fig["rest_bound_syncs"] = bound
+    verdict = n_syncs <= bound
+    print("drive %d: at rest (|velocity actual|, mean of %d, < %d counts/s from then on, was %d at the reaction) %d SYNCs = %d ms "
+          "of plant time after it left Operation enabled (%.0f ms wall; bound %d + fastest wheel %d / %.0f = %d SYNCs) %s"
+          % (n, REST_MEAN_N, rest_below, v0, n_syncs, n_syncs, fig["rest_ms"], REST_BASE_SYNCS, v_max, REST_DECEL_COUNTS_S2 / 1e3,
+             bound, "ok" if verdict else "FAIL"))
+    return verdict
 
 
 def judge_resumed(frames, nodes):
@@ -134,7 +234,7 @@ def s16(d):
     return struct.unpack("<h", d)[0]
 
 
-def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms):
+def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms, fig):
     ok = True
     rpdo = [(t, d) for t, i, d in before if i == 0x200 + n and len(d) == 4]
     tp1_before = [(t, d) for t, i, d in before if i == 0x180 + n and len(d) == 6]
@@ -162,12 +262,23 @@ def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms):
         ok = False
     win = [t for t in syncs if t <= t_sw + 1e-6]
     gaps = [b - a for a, b in zip(win, win[1:])]
-    period = max([0.001] + gaps)
+    # A stall of the drive's own process (the simulator, under emulation)
+    # counts as one of the bus observer's: the longest silence of the drive
+    # between the controller's last frame and its reaction, up to
+    # MAX_DRIVE_STALL_S (a drive silent for longer is judged on the SYNCs alone).
+    drive_ids = {base + n for base in (0x080, 0x180, 0x280, 0x380, 0x480, 0x580, 0x700)}  # what it sends
+    own = [t for t, i, d in after if i in drive_ids and t <= t_sw + 1e-6]
+    own = [t_last] + own
+    silence = max([0.0] + [b - a for a, b in zip(own, own[1:])])
+    period = max([0.001] + gaps + ([silence] if silence <= MAX_DRIVE_STALL_S else []))
     bound = consumer_ms / 1e3 + 2 * period
     delay = t_sw - t_last
     verdict = delay <= bound
-    print("drive %d: statusword 0x%04X -> 0x%04X %.1f ms after the controller's last frame (bound %.0f + 2 x %.1f = %.1f ms) %s"
-          % (n, sw0, tp1[left][1], 1e3 * delay, consumer_ms, 1e3 * period, 1e3 * bound, "ok" if verdict else "FAIL"))
+    fig.update(t_sw=t_sw, delay_ms=1e3 * delay, bound_ms=1e3 * bound)
+    print("drive %d: statusword 0x%04X -> 0x%04X %.1f ms after the controller's last frame (bound %.0f + 2 x %.1f = %.1f ms;"
+          " longest SYNC gap %.1f ms, drive silent at most %.1f ms) %s"
+          % (n, sw0, tp1[left][1], 1e3 * delay, consumer_ms, 1e3 * period, 1e3 * bound, 1e3 * max([0.0] + gaps),
+             1e3 * silence, "ok" if verdict else "FAIL"))
     ok = ok and verdict
     if not emcy:
         print("drive %d: FAIL no EMCY 0x8130" % n)
@@ -188,12 +299,14 @@ def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms):
         v = [x for tv, x in vel if tv <= t + 1e-6]
         return v[-1] if v else 0
 
-    stop = next(((t, v) for t, v in tq if v == 0 or (v * velocity_at(t) < 0)), None)
+    # the drive applies the commanded torque until it reacts: then 0, or braking (against the velocity)
+    stop = next(((t, v) for t, v in tq if v != tq_cmd and (v == 0 or v * velocity_at(t) < 0)), None)
     if stop is None:
         print("drive %d: FAIL torque actual still drives: last %s" % (n, tq[-1:]))
         return False
     d_tq = stop[0] - t_last
     verdict = d_tq <= bound
+    fig["torque_ms"] = 1e3 * d_tq
     print("drive %d: torque actual %d -> %d per mille (velocity %d counts/s) %.1f ms after the last frame (bound %.1f ms) %s; "
           "at the end %d per mille"
           % (n, driving[-1] if driving else tq_cmd, stop[1], velocity_at(stop[0]), 1e3 * d_tq, 1e3 * bound,
@@ -205,8 +318,14 @@ def main(argv):
     if len(argv) >= 6 and argv[1] == "probe":
         return probe(argv[2], int(argv[3]), argv[4], float(argv[5]), [int(x) for x in argv[6:]])
     if len(argv) >= 4 and argv[1] == "judge":
-        rest = [x for x in argv[4:] if x != "--resumed"]
-        return judge(argv[2], float(argv[3]), [int(x) for x in rest], "--resumed" in argv)
+        rest = argv[4:]
+        rest_below = None
+        if "--rest-below" in rest:
+            k = rest.index("--rest-below")
+            rest_below = int(rest[k + 1])
+            del rest[k:k + 2]
+        nodes = [int(x) for x in rest if x != "--resumed"]
+        return judge(argv[2], float(argv[3]), nodes, "--resumed" in argv, rest_below)
     print(__doc__)
     return 2
 
