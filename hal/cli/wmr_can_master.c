@@ -34,7 +34,6 @@
 #include <string.h>
 #include <time.h>
 
-#include "wmr/cia402_master.h"
 #include "wmr/config.h"
 #include "wmr/hal_socketcan.h"
 
@@ -195,7 +194,7 @@ int main(int argc, char **argv)
     t0 = mono_ns();
     rc = hal.ops->start(hal.ctx, &p);
     if (rc < 0) {
-        printf("start failed rc=%d text=\"%s\"\n", rc, wmr_hal_socketcan_error(&hal));
+        printf("start failed rc=%d text=\"%s\"\n", rc, hal.ops->error_text(hal.ctx));
         hal.ops->stop(hal.ctx);
         wmr_hal_socketcan_destroy(&hal);
         return 1;
@@ -220,11 +219,12 @@ int main(int argc, char **argv)
         flags_seen |= fb.fault_flags;
         if (r < 0 && fault_cycle < 0) {
             fault_cycle = n;
-            const wmr_cia402_master *m = wmr_hal_socketcan_master(&hal);
+            wmr_hal_stats hs;
+            hal.ops->get_stats(hal.ctx, &hs);
             printf("fault cycle=%ld sync=%" PRIu64 " mono_ns=%" PRId64 " rc=%d flags=0x%04" PRIX32 " drive_mask=0x%X emcy=0x%04X,0x%04X "
                    "text=\"%s\"\n",
-                   n, m != NULL ? m->cycles : 0u, mono_ns(), r, fb.fault_flags, (unsigned)fb.fault_drive_mask, (unsigned)fb.emcy_code[0],
-                   (unsigned)fb.emcy_code[1], wmr_hal_socketcan_error(&hal));
+                   n, hs.sync_count, mono_ns(), r, fb.fault_flags, (unsigned)fb.fault_drive_mask, (unsigned)fb.emcy_code[0],
+                   (unsigned)fb.emcy_code[1], hal.ops->error_text(hal.ctx));
             fflush(stdout);
         }
         if (fault_cycle < 0) {

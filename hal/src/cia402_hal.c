@@ -222,10 +222,16 @@ static void hal_get_stats(void *ctx, wmr_hal_stats *stats)
     stats->error_frames = h->master.error_frames;
     stats->unknown_frames = h->master.unknown_frames;
     stats->emcy_warnings = h->master.emcy_warnings;
+    stats->sync_count = h->master.cycles;
+}
+
+static const char *hal_error_text(void *ctx)
+{
+    return ((const wmr_hal_cia402 *)ctx)->master.error_text;
 }
 
 static const wmr_hal_ops cia402_ops = {
-    "cia402", hal_start, hal_read, hal_write, hal_stop, hal_get_stats,
+    "cia402", hal_start, hal_read, hal_write, hal_stop, hal_get_stats, hal_error_text,
 };
 
 void wmr_hal_cia402_init(wmr_hal_cia402 *h, const wmr_can_port_ops *port, void *port_ctx, wmr_hal *hal)

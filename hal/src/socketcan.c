@@ -259,19 +259,3 @@ void wmr_hal_socketcan_destroy(wmr_hal *hal)
     hal->ctx = NULL;
     hal->ops = NULL;
 }
-
-const char *wmr_hal_socketcan_error(const wmr_hal *hal)
-{
-    if (hal == NULL || hal->ctx == NULL) {
-        return "";
-    }
-    return wmr_hal_cia402_error(&((const socketcan_ctx *)hal->ctx)->backend);
-}
-
-const struct wmr_cia402_master *wmr_hal_socketcan_master(const wmr_hal *hal)
-{
-    if (hal == NULL || hal->ctx == NULL || hal->ops == NULL) {
-        return NULL;
-    }
-    return &((const socketcan_ctx *)hal->ctx)->backend.master;
-}

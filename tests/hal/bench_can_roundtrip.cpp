@@ -103,7 +103,7 @@ int main(int argc, char **argv)
     }
     const int64_t b0 = mono_ns();
     if (hal.ops->start(hal.ctx, &p) != 0) {
-        std::fprintf(stderr, "bench_can_roundtrip: start failed: %s\n", wmr_hal_socketcan_error(&hal));
+        std::fprintf(stderr, "bench_can_roundtrip: start failed: %s\n", hal.ops->error_text(hal.ctx));
         wmr_hal_socketcan_destroy(&hal);
         kill(pid, SIGTERM);
         waitpid(pid, nullptr, 0);
@@ -124,7 +124,7 @@ int main(int argc, char **argv)
         const int64_t t1 = mono_ns();
         if (r < 0) {
             ++faults;
-            std::printf("fault after %ld cycles: %s\n", n, wmr_hal_socketcan_error(&hal));
+            std::printf("fault after %ld cycles: %s\n", n, hal.ops->error_text(hal.ctx));
             break;
         }
         if (fb.fresh_mask == 3u && fb.velocity_valid) {

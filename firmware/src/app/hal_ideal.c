@@ -121,6 +121,12 @@ static void ideal_stats(void *ctx, wmr_hal_stats *stats)
     stats->rx_frames = h->reads;
 }
 
+static const char *ideal_error_text(void *ctx)
+{
+    (void)ctx;
+    return ""; /* the in-process plant does not fail */
+}
+
 static const wmr_hal_ops IDEAL_OPS = {
     .name = "ideal",
     .start = ideal_start,
@@ -128,6 +134,7 @@ static const wmr_hal_ops IDEAL_OPS = {
     .write = ideal_write,
     .stop = ideal_stop,
     .get_stats = ideal_stats,
+    .error_text = ideal_error_text,
 };
 
 const wmr_hal_ops *wmr_hal_ideal_ops(void)

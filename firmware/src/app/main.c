@@ -46,7 +46,6 @@ typedef struct wmr_log_record {
 } wmr_log_record;
 #endif
 #ifdef WMR_HAVE_SOCKETCAN
-#include "wmr/cia402_master.h"
 #include "wmr/hal_socketcan.h"
 #endif
 
@@ -631,13 +630,8 @@ static int start_drives(controller *c)
     if (c->hal.ops->start(c->hal.ctx, &c->params) == 0) {
         return 0;
     }
-    fprintf(stderr, "wmr-controller: HAL %s: start failed%s%s\n", c->hal.ops->name,
-#ifdef WMR_HAVE_SOCKETCAN
-            c->is_ideal ? "" : ": ", c->is_ideal ? "" : wmr_hal_socketcan_error(&c->hal)
-#else
-            "", ""
-#endif
-    );
+    const char *why = c->hal.ops->error_text(c->hal.ctx);
+    fprintf(stderr, "wmr-controller: HAL %s: start failed%s%s\n", c->hal.ops->name, why[0] ? ": " : "", why);
     c->hal.ops->stop(c->hal.ctx);
     if (c->marker[0] != '\0' && wmr_run_marker_remove(c->marker, merr, sizeof merr) != 0) {
         fprintf(stderr, "wmr-controller: %s\n", merr);
@@ -788,22 +782,17 @@ static void note_fault(const controller *c, const wmr_loop_io *io, const wmr_ste
     rs->fault_time_s = out->time_s;
     rs->fault_hal_flags = io->in.fault_flags;
     rs->fault_hal_drive_mask = io->in.fault_drive_mask;
-    rs->fault_sync = -1;
-#ifdef WMR_HAVE_SOCKETCAN
-    if (!c->is_ideal) {
-        const struct wmr_cia402_master *cm = wmr_hal_socketcan_master(&c->hal);
-        const char *t = wmr_hal_socketcan_error(&c->hal);
-        if (cm != NULL) {
-            rs->fault_sync = (long long)cm->cycles;
-        }
-        if (t != NULL) {
-            snprintf(rs->fault_hal_text, sizeof rs->fault_hal_text, "%s", t);
-            if (t[0] != '\0') {
-                fprintf(stderr, "wmr-controller: HAL: %s\n", t);
-            }
-        }
+    wmr_hal_stats hs;
+    memset(&hs, 0, sizeof hs);
+    if (c->hal.ops->get_stats != NULL) {
+        c->hal.ops->get_stats(c->hal.ctx, &hs);
     }
-#endif
+    rs->fault_sync = (hs.sync_count > 0u) ? (long long)hs.sync_count : -1;
+    const char *t = c->hal.ops->error_text(c->hal.ctx);
+    snprintf(rs->fault_hal_text, sizeof rs->fault_hal_text, "%s", t);
+    if (t[0] != '\0') {
+        fprintf(stderr, "wmr-controller: HAL: %s\n", t);
+    }
 }
 
 /* The run's statistics of one cycle. */

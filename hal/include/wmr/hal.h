@@ -65,6 +65,8 @@ typedef struct wmr_hal_stats {
     uint64_t error_frames;
     uint64_t unknown_frames;              /* frames that got past the filters but were not understood */
     uint64_t emcy_warnings;               /* EMCY taken as warnings (docs/can.md, "The drive does what it was told") */
+    uint64_t sync_count;                  /* SYNCs sent, the bus's cycle count (docs/faults.md maps
+                                             loop cycles to them); 0 for a HAL without SYNC */
 } wmr_hal_stats;
 
 typedef struct wmr_hal_ops {
@@ -80,6 +82,9 @@ typedef struct wmr_hal_ops {
     /* Quick stop both drives, then disable them; bounded time. */
     void (*stop)(void *ctx);
     void (*get_stats)(void *ctx, wmr_hal_stats *stats);
+    /* The backend's first fault or start failure in words (node, object,
+     * value), "" if none; valid until the next call into the HAL. */
+    const char *(*error_text)(void *ctx);
 } wmr_hal_ops;
 
 typedef struct wmr_hal {

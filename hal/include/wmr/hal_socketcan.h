@@ -40,14 +40,8 @@ int wmr_hal_socketcan_create(wmr_hal *out, const char *ifname, char *err, size_t
 /* Closes the socket and frees the context; *hal is cleared. NULL-safe. */
 void wmr_hal_socketcan_destroy(wmr_hal *hal);
 
-/* Text of the first fault or boot failure of the master ("" if none); valid
- * until destroy. Names the node, the object or frame id, and the value. */
-const char *wmr_hal_socketcan_error(const wmr_hal *hal);
-
-/* The master inside (read only: phase, SYNC count, per-drive state), for
- * diagnostics and tools; NULL if hal is not a SocketCAN HAL. */
-struct wmr_cia402_master;
-const struct wmr_cia402_master *wmr_hal_socketcan_master(const wmr_hal *hal);
+/* The master's fault text and SYNC count: the HAL's error_text and get_stats
+ * (wmr/hal.h). */
 
 #ifdef __cplusplus
 }
