@@ -8,3 +8,8 @@ add_test(NAME vcan_suite
 # The guest takes both cores for a while: run alone. The suite enforces its
 # own per-case timeouts; this bound is only the last resort.
 set_tests_properties(vcan_suite PROPERTIES LABELS "vcan" RUN_SERIAL TRUE TIMEOUT 3600)
+
+# The fault campaign's judge on synthetic candump logs, without a bus: each
+# row's pass and fail cases (tools/fault-campaign --selftest; docs/faults.md).
+add_test(NAME fault_campaign_selftest COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/fault-campaign --selftest)
+set_tests_properties(fault_campaign_selftest PROPERTIES LABELS "unit;faults")
