@@ -208,20 +208,24 @@ static void publish(wmr_logger *lg, const char *channel, int len, int64_t publis
     atomic_fetch_add_explicit(&lg->published, 1u, memory_order_relaxed);
 }
 
+/* Every message's header (the .lcm types of lcmtypes/): the record's time, the publish
+ * time, the cycle and the controller time. */
+#define WMR_STAMP(msg, r, pub)                                                                         \
+    do {                                                                                               \
+        (msg).sample_utime = (r)->sample_utime;                                                        \
+        (msg).publish_utime = (pub);                                                                   \
+        (msg).cycle = (int64_t)(r)->out.cycle;                                                         \
+        (msg).t_s = (r)->out.time_s;                                                                   \
+    } while (0)
+
 #define WMR_PUBLISH(lg, type, channel, msgp, utime)                                                     \
     publish((lg), (channel), type##_encode((lg)->buf, 0, (int)sizeof((lg)->buf), (msgp)), (utime))
 
-static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
+static void publish_state(wmr_logger *lg, const wmr_log_record *r, int64_t pub)
 {
-    const int64_t pub = now_ns(CLOCK_REALTIME) / 1000;
     const wmr_step_outputs *o = &r->out;
-    const int64_t cycle = (int64_t)o->cycle;
-
     wmr_loop_state_t st;
-    st.sample_utime = r->sample_utime;
-    st.publish_utime = pub;
-    st.cycle = cycle;
-    st.t_s = o->time_s;
+    WMR_STAMP(st, r, pub);
     st.dt_s = r->dt_s;
     st.pose_f_x_m = o->est_pose_f[0];
     st.pose_f_y_m = o->est_pose_f[1];
@@ -244,12 +248,13 @@ static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
     st.fault_code = (int32_t)o->fault_code;
     st.fault_name = (char *)(uintptr_t)wmr_fault_name(o->fault_code); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
     WMR_PUBLISH(lg, wmr_loop_state_t, WMR_LOG_CHANNEL_STATE, &st, pub);
+}
 
+static void publish_reference(wmr_logger *lg, const wmr_log_record *r, int64_t pub)
+{
+    const wmr_step_outputs *o = &r->out;
     wmr_reference_t ref;
-    ref.sample_utime = r->sample_utime;
-    ref.publish_utime = pub;
-    ref.cycle = cycle;
-    ref.t_s = o->time_s;
+    WMR_STAMP(ref, r, pub);
     ref.pose_f_x_m = o->ref_pose_f[0];
     ref.pose_f_y_m = o->ref_pose_f[1];
     ref.pose_f_theta_rad = o->ref_pose_f[2];
@@ -269,12 +274,13 @@ static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
     ref.error_point_f_y_m = o->point_ref_f[1] - o->point_est_f[1];
     ref.error_point_m = o->point_error_m;
     WMR_PUBLISH(lg, wmr_reference_t, WMR_LOG_CHANNEL_REFERENCE, &ref, pub);
+}
 
+static void publish_torques(wmr_logger *lg, const wmr_log_record *r, int64_t pub)
+{
+    const wmr_step_outputs *o = &r->out;
     wmr_torques_t tq;
-    tq.sample_utime = r->sample_utime;
-    tq.publish_utime = pub;
-    tq.cycle = cycle;
-    tq.t_s = o->time_s;
+    WMR_STAMP(tq, r, pub);
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
         tq.feedforward_nm[i] = o->torque_ff_nm[i];
         tq.feedback_nm[i] = o->torque_fb_nm[i];
@@ -289,12 +295,13 @@ static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
     tq.tau_max_nm = lg->opt.tau_max_nm;
     tq.tau_min_nm = lg->opt.tau_min_nm;
     WMR_PUBLISH(lg, wmr_torques_t, WMR_LOG_CHANNEL_TORQUES, &tq, pub);
+}
 
+static void publish_scaler(wmr_logger *lg, const wmr_log_record *r, int64_t pub)
+{
+    const wmr_step_outputs *o = &r->out;
     wmr_scaler_t sc;
-    sc.sample_utime = r->sample_utime;
-    sc.publish_utime = pub;
-    sc.cycle = cycle;
-    sc.t_s = o->time_s;
+    WMR_STAMP(sc, r, pub);
     sc.mode = (int8_t)o->scaling_mode;
     sc.mode_name = (char *)(uintptr_t)wmr_scaling_mode_name(o->scaling_mode); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
     sc.eta = o->progress_rate;
@@ -305,17 +312,20 @@ static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
     WMR_PUBLISH(lg, wmr_scaler_t, WMR_LOG_CHANNEL_SCALER, &sc, pub);
 }
 
-static void publish_slow(wmr_logger *lg, const wmr_log_record *r)
+/* The fast channels, at log_rate_hz. */
+static void publish_fast(wmr_logger *lg, const wmr_log_record *r)
 {
     const int64_t pub = now_ns(CLOCK_REALTIME) / 1000;
-    const wmr_step_outputs *o = &r->out;
-    const int64_t cycle = (int64_t)o->cycle;
+    publish_state(lg, r, pub);
+    publish_reference(lg, r, pub);
+    publish_torques(lg, r, pub);
+    publish_scaler(lg, r, pub);
+}
 
+static void publish_drives(wmr_logger *lg, const wmr_log_record *r, int64_t pub)
+{
     wmr_drives_t dr;
-    dr.sample_utime = r->sample_utime;
-    dr.publish_utime = pub;
-    dr.cycle = cycle;
-    dr.t_s = o->time_s;
+    WMR_STAMP(dr, r, pub);
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
         const wmr_cia402_state s = wmr_cia402_decode_statusword(r->in.statusword[i]);
         dr.cia402_state[i] = (int8_t)((s == WMR_CIA402_UNKNOWN) ? -1 : (int)s); /* drives_t.lcm */
@@ -327,14 +337,14 @@ static void publish_slow(wmr_logger *lg, const wmr_log_record *r)
     dr.fault_drive_mask = (int8_t)r->in.fault_drive_mask;
     dr.fresh_mask = (int8_t)r->in.fresh_mask;
     WMR_PUBLISH(lg, wmr_drives_t, WMR_LOG_CHANNEL_DRIVES, &dr, pub);
+}
 
+static void publish_stats(wmr_logger *lg, const wmr_log_record *r, int64_t pub)
+{
     wmr_log_ring_counters rc;
     wmr_log_ring_get_counters(lg->ring, &rc);
     wmr_stats_t s;
-    s.sample_utime = r->sample_utime;
-    s.publish_utime = pub;
-    s.cycle = cycle;
-    s.t_s = o->time_s;
+    WMR_STAMP(s, r, pub);
     s.bus_tx_frames = (int64_t)lg->hal.tx_frames;
     s.bus_rx_frames = (int64_t)lg->hal.rx_frames;
     s.bus_tx_enobufs = (int64_t)lg->hal.tx_enobufs;
@@ -355,6 +365,14 @@ static void publish_slow(wmr_logger *lg, const wmr_log_record *r)
     s.published = (int64_t)atomic_load_explicit(&lg->published, memory_order_relaxed);
     s.publish_errors = (int64_t)atomic_load_explicit(&lg->publish_errors, memory_order_relaxed);
     WMR_PUBLISH(lg, wmr_stats_t, WMR_LOG_CHANNEL_STATS, &s, pub);
+}
+
+/* The slow channels, at status_rate_hz. */
+static void publish_slow(wmr_logger *lg, const wmr_log_record *r)
+{
+    const int64_t pub = now_ns(CLOCK_REALTIME) / 1000;
+    publish_drives(lg, r, pub);
+    publish_stats(lg, r, pub);
 }
 
 static void handle(wmr_logger *lg, const wmr_log_record *r)
