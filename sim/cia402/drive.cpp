@@ -9,10 +9,13 @@ namespace wmr::sim {
 namespace {
 
 constexpr uint32_t kDeviceType = 0x00020192u;  // CiA 402, servo drive
+constexpr char kDeviceName[] = "wmr-sim-drive"; // 0x1008, longer than 4 bytes: segmented upload
+constexpr uint32_t kSupportedModes = (1u << 3) | (1u << 9); // 0x6502: tq (profile torque), cst
 constexpr uint32_t kVendorId = 0x00000ABCu;     // not a registered id: simulation only
 constexpr uint32_t kProductCode = 0x00000402u;
 constexpr uint32_t kRevision = 0x00010000u;
 
+constexpr uint32_t kAbortToggle = 0x05030000u;
 constexpr uint32_t kAbortCommand = 0x05040001u;
 constexpr uint32_t kAbortUnsupported = 0x06010000u;
 constexpr uint32_t kAbortReadOnly = 0x06010002u;
@@ -459,6 +462,7 @@ uint32_t Cia402Drive::sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uin
     case 0x1A01: return pdo(tpdo_[1], true);
     case 0x605A: return one(static_cast<uint16_t>(qs_option_), 2);
     case 0x6076: return one(s_.rated_torque_mnm, 4);
+    case 0x6502: return one(kSupportedModes, 4);
     case 0x1006: return one(cycle_us_, 4);
     case 0x60C2:
         switch (sub) {
@@ -651,23 +655,77 @@ void Cia402Drive::sdo(const CanFrame &f, std::vector<CanFrame> &out)
             }
         }
     } else if ((cs & 0xE0u) == 0x40u) { // initiate upload
-        uint32_t v = 0;
-        uint8_t size = 0;
-        abort = sdo_read(index, sub, &v, &size);
-        if (abort == 0) {
-            r.data[0] = static_cast<uint8_t>(0x43u | ((4u - size) << 2));
-            put32(&r.data[4], v);
-        }
+        abort = upload_initiate(index, sub, &r);
+    } else if ((cs & 0xE0u) == 0x60u) { // upload segment
+        abort = upload_segment(cs, &r);
     } else {
         abort = kAbortCommand; // segment, block transfers
     }
     if (abort != 0) {
         ++sdo_aborts_;
+        seg_data_ = nullptr; // an abort ends a segmented transfer
+        r = make(0x580u + node_, 8);
         r.data[0] = 0x80;
+        r.data[1] = f.data[1];
+        r.data[2] = f.data[2];
+        r.data[3] = f.data[3];
         put32(&r.data[4], abort);
     }
     out.push_back(r);
     after_sdo_reply(out);
+}
+
+// Initiate upload: expedited for objects of up to 4 bytes, segmented (the
+// size in the reply, the data in upload segments) for the longer ones.
+uint32_t Cia402Drive::upload_initiate(uint16_t index, uint8_t sub, CanFrame *r)
+{
+    seg_data_ = nullptr;
+    if (index == 0x1008) {
+        if (sub != 0) {
+            return kAbortNoSub;
+        }
+        seg_data_ = kDeviceName;
+        seg_size_ = static_cast<uint32_t>(sizeof kDeviceName - 1u);
+        seg_offset_ = 0;
+        seg_toggle_ = 0;
+        r->data[0] = 0x41; // segmented, size indicated
+        put32(&r->data[4], seg_size_);
+        return 0;
+    }
+    uint32_t v = 0;
+    uint8_t size = 0;
+    const uint32_t abort = sdo_read(index, sub, &v, &size);
+    if (abort == 0) {
+        r->data[0] = static_cast<uint8_t>(0x43u | ((4u - size) << 2));
+        put32(&r->data[4], v);
+    }
+    return abort;
+}
+
+// Upload segment request (cs 0x60 | toggle << 4): the next up to 7 bytes,
+// the toggle bit echoed, n the unused bytes, c on the last segment.
+uint32_t Cia402Drive::upload_segment(uint8_t cs, CanFrame *r)
+{
+    if (seg_data_ == nullptr) {
+        return kAbortCommand; // no upload under way
+    }
+    const uint8_t toggle = static_cast<uint8_t>((cs >> 4) & 1u);
+    if (toggle != seg_toggle_) {
+        return kAbortToggle;
+    }
+    const uint32_t n = std::min<uint32_t>(7u, seg_size_ - seg_offset_);
+    *r = make(0x580u + node_, 8);
+    for (uint32_t k = 0; k < n; ++k) {
+        r->data[1u + k] = static_cast<uint8_t>(seg_data_[seg_offset_ + k]);
+    }
+    seg_offset_ += n;
+    const bool last = seg_offset_ == seg_size_;
+    r->data[0] = static_cast<uint8_t>((toggle << 4) | ((7u - n) << 1) | (last ? 1u : 0u));
+    seg_toggle_ = static_cast<uint8_t>(toggle ^ 1u);
+    if (last) {
+        seg_data_ = nullptr;
+    }
+    return 0;
 }
 
 // The boot-time injections, counted in SDO replies since the boot-up.

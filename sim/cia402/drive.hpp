@@ -12,10 +12,12 @@
  *    (node id or 0 = all); boot-up message after a reset; heartbeat producer
  *    0x1017 (the server sends it on its clock).
  *  - SDO server, expedited upload and download (1..4 bytes, size indicated or
- *    not) for every object below; CiA 301 abort codes for unknown objects and
+ *    not) for every object below, segmented upload of the objects longer than
+ *    4 bytes (0x1008: initiate with the size, 7-byte segments, toggle bit
+ *    checked: 0x05030000); CiA 301 abort codes for unknown objects and
  *    subindices, read-only objects, wrong sizes, values out of range, mapping
- *    changes of a valid PDO; segmented and block transfers are aborted
- *    (0x05040001).
+ *    changes of a valid PDO; segmented download and block transfers are
+ *    aborted (0x05040001); a new initiate or an abort ends an upload under way.
  *  - PDOs: RPDO1 (0x1400/0x1600) and TPDO1, TPDO2 (0x1800/0x1A00,
  *    0x1801/0x1A01) with dynamic mapping (up to 8 entries, 64 bits) of the
  *    mappable objects; transmission types 0..240 synchronous (RPDO data
@@ -35,11 +37,13 @@
  *    reaction, without EMCY, when NMT leaves Operational while Operation
  *    enabled (PDOs stop). The producer's next heartbeat re-arms it (and ends
  *    the communication error: EMCY 0x0000 if no other error remains).
- * Objects: 0x1000 device type 0x00020192, 0x1001, 0x1005 (SYNC 0x80), 0x1014
+ * Objects: 0x1000 device type 0x00020192, 0x1001, 0x1008 manufacturer device
+ * name (VISIBLE_STRING "wmr-sim-drive", 13 bytes), 0x1005 (SYNC 0x80), 0x1014
  * (EMCY 0x80 + node), 0x1016:0..1, 0x1017, 0x1018:0..4, 0x6007,
  * 0x1006 (communication cycle period, us), 0x60C2:1..2 (interpolation time
  * period), 0x603F, 0x6040, 0x6041, 0x605A, 0x6060, 0x6061 (mirrors 0x6060), 0x6064, 0x606C, 0x6071,
- * 0x6072, 0x6076 (mN m), 0x6077, 0x1400, 0x1600, 0x1800, 0x1801, 0x1A00, 0x1A01.
+ * 0x6072, 0x6076 (mN m), 0x6077, 0x6502 supported drive modes (tq and cst:
+ * bits 3 and 9, 0x208), 0x1400, 0x1600, 0x1800, 0x1801, 0x1A00, 0x1A01.
  */
 #ifndef WMR_SIM_CIA402_DRIVE_HPP
 #define WMR_SIM_CIA402_DRIVE_HPP
@@ -149,6 +153,8 @@ private:
     void reset_communication();
     void reset_application();
     void sdo(const CanFrame &f, std::vector<CanFrame> &out);
+    uint32_t upload_initiate(uint16_t index, uint8_t sub, CanFrame *r);
+    uint32_t upload_segment(uint8_t cs, CanFrame *r);
     uint32_t sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uint8_t *size) const;
     uint32_t sdo_write(uint16_t index, uint8_t sub, uint32_t value, uint8_t size, bool size_given);
     uint32_t pdo_write(Pdo &p, bool rx, bool mapping, uint8_t sub, uint32_t value);
@@ -186,6 +192,11 @@ private:
     Pdo rpdo_;
     Pdo tpdo_[2];
     uint64_t sdo_aborts_ = 0;
+    /* a segmented upload under way: its object's bytes, the next offset, the
+     * toggle bit the next request must carry */
+    const char *seg_data_ = nullptr;
+    uint32_t seg_size_ = 0, seg_offset_ = 0;
+    uint8_t seg_toggle_ = 0;
     // heartbeat consumer (0x1016:01) and its reaction (0x6007)
     uint32_t consumer_1016_ = 0;
     int16_t abort_option_ = 2;  /* 0x6007: disable voltage until a master writes it */

@@ -135,6 +135,37 @@ TEST(SimDrive, SdoAbortCodes)
     EXPECT_EQ(o.d.sdo_aborts(), 9u);
 }
 
+// 0x1008 (13 bytes) by segmented upload: the size in the initiate reply,
+// then 7 + 6 bytes with the toggle bit echoed and c on the last; a wrong
+// toggle aborts 0x05030000; 0x6502 names the torque modes.
+TEST(SimDrive, DeviceNameBySegmentedUploadAndSupportedModes)
+{
+    One o;
+    const CanFrame init = o.ask(sdo_req(3, 0x40, 0x1008, 0));
+    EXPECT_EQ(init.data[0], 0x41) << "segmented, size indicated";
+    ASSERT_EQ(reply_value(init), 13u);
+    std::string name;
+    uint8_t toggle = 0;
+    for (int k = 0; k < 4; ++k) {
+        const CanFrame seg = o.ask(sdo_req(3, static_cast<uint8_t>(0x60u | (toggle << 4)), 0, 0));
+        ASSERT_NE(seg.data[0], 0x80) << "segment " << k << " aborted";
+        EXPECT_EQ((seg.data[0] >> 4) & 1u, toggle);
+        const unsigned n = 7u - ((seg.data[0] >> 1) & 7u);
+        name.append(reinterpret_cast<const char *>(&seg.data[1]), n);
+        toggle ^= 1u;
+        if (seg.data[0] & 1u) {
+            break;
+        }
+    }
+    EXPECT_EQ(name, "wmr-sim-drive");
+    EXPECT_EQ(o.write_abort(0x60, 0, 0, 0), WMR_SDO_ABORT_BAD_COMMAND) << "a segment with no upload under way";
+    (void)o.ask(sdo_req(3, 0x40, 0x1008, 0));
+    EXPECT_EQ(o.write_abort(0x70, 0, 0, 0), 0x05030000u) << "first segment with toggle 1";
+    EXPECT_EQ(o.write_abort(0x60, 0, 0, 0), WMR_SDO_ABORT_BAD_COMMAND) << "the abort ended the upload";
+    EXPECT_EQ(o.read(0x6502, 0), 0x208u) << "tq (bit 3) and cst (bit 9)";
+    EXPECT_EQ(o.write_abort(0x40, 0x1008, 1, 0), WMR_SDO_ABORT_NO_SUBINDEX);
+}
+
 // A third-party master that uses SDO only: 0x6040 = 6, 7, 15 walks the
 // state machine, read back in 0x6041.
 TEST(SimDrive, EnableBySdoControlword)
