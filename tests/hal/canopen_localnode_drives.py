@@ -53,10 +53,8 @@ import argparse
 import math
 import re
 import signal
-import struct
 import sys
 import threading
-import time
 
 import canopen
 

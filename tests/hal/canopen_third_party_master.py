@@ -499,6 +499,11 @@ def main():
             heartbeat_checks(c, net, fresh, rec, a.consumer_ms, a.slack_ms, producer)
         else:
             c.check(False, "heartbeat-loss checks not run: the drives were not enabled by BaseNode402")
+        for f in fresh.values():  # the watchdog back at its reset values before the producer stops
+            for index, sub, value, fmt, what in ((0x1016, 1, 0, "<I", "consumer heartbeat time (restore)"),
+                                                 (0x6007, 0, 2, "<h", "abort connection option code (restore)")):
+                if write(c, f, index, sub, value, fmt, what):
+                    check_read(c, f, index, sub, value, what, fmt)
         net.sync.stop()
         for f in fresh.values():
             if f.rpdo[1].enabled:
