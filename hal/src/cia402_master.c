@@ -593,6 +593,11 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
         ++m->unknown_frames;
         return;
     }
+    if (d->abandoned_valid && s->index == d->abandoned_index && s->subindex == d->abandoned_sub &&
+        s->kind == (req.kind == WMR_SDO_UPLOAD_REQ ? WMR_SDO_DOWNLOAD_RESP : WMR_SDO_UPLOAD_RESP)) {
+        ++m->unknown_frames; /* the abandoned request's late reply, of the other kind than this one's */
+        return;
+    }
     if (s->index != req.index || s->subindex != req.subindex) {
         wmr_sdo prev;
         unsigned p = d->sdo_step;
@@ -617,7 +622,13 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
         d->sdo_pending = 0;
         d->sdo_tries = 0;
         if (s->kind == WMR_SDO_UPLOAD_RESP && (s->value & 0xFFFFu) == m->heartbeat_ms) {
-            sdo_send_step(m, d, now_ns); /* a heartbeat of 0x00, not a reset: the script goes on */
+            /* a heartbeat of 0x00, not a reset: the script goes on; past the
+             * write of 0x1017 if that was the one given up for the check (it
+             * holds the value: writing it again would start the heartbeat again) */
+            if (d->sdo_step == STEP_HEARTBEAT) {
+                ++d->sdo_step;
+            }
+            sdo_send_step(m, d, now_ns);
             all_configured(m, now_ns);
         } else {
             restart_script(m, d, now_ns); /* 0x1017 lost (or refused): the drive was reset */
@@ -707,6 +718,14 @@ static void on_heartbeat(wmr_cia402_master *m, unsigned i, wmr_nmt_state st, int
             d->sdo_step = 0;
             d->sdo_tries = 0;
             sdo_send_step(m, d, now_ns);
+        } else if (prev == (uint8_t)WMR_NMT_STATE_BOOTUP && !d->heartbeat_written && !d->reboot_checking &&
+                   d->sdo_pending && d->sdo_step == STEP_HEARTBEAT) {
+            /* a 0x00 while 0x1017 is being written: the drive's first heartbeat
+             * before its reply (python canopen's LocalNode), or a reset. The
+             * script starts again with 0x1017 taken as written: its later 0x00s
+             * are told by reading 0x1017 back, and a reset loses nothing */
+            restart_script(m, d, now_ns);
+            d->heartbeat_written = 1;
         } else if (prev != (uint8_t)WMR_NMT_STATE_BOOTUP || !d->heartbeat_written) {
             restart_script(m, d, now_ns);
         } else if (!d->reboot_checking) {

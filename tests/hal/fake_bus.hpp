@@ -67,6 +67,7 @@ struct MiniDrive {
     unsigned emcy_after_sdo = 0;
     int64_t readback_1006 = -1;     // >= 0: a read-back of 0x1006 answers this
     bool bootup_until_started = false; // heartbeats say 0x00 until NMT start (python-canopen's LocalNode)
+    bool heartbeat_before_ack = false; // the first heartbeat goes out before the reply to the write of 0x1017
 
     // the statusword the drive reports: bit 12 set in CST Operation enabled while it follows
     uint16_t statusword() const
@@ -254,6 +255,12 @@ public:
                 if (sdo.index == 0x1017) {
                     d->hb_ms = static_cast<uint16_t>(sdo.value);
                     d->next_hb_ns = now_ns + static_cast<int64_t>(d->hb_ms) * 1000000LL;
+                    if (d->heartbeat_before_ack && d->hb_ms != 0) {
+                        wmr_can_frame h;
+                        wmr_heartbeat_encode(&h, d->node, d->bootup_until_started ? WMR_NMT_STATE_BOOTUP
+                                                                                  : WMR_NMT_STATE_PREOPERATIONAL);
+                        emit(h);
+                    }
                 } else if (sdo.index == 0x1016) {
                     d->consumer_1016 = sdo.value;
                 } else if (sdo.index == 0x6007) {

@@ -1052,3 +1052,22 @@ TEST(Cia402Master, ZeroHeartbeatsWhileRepliesComeAreNotBootUps)
     EXPECT_EQ(r.m.drive[1].boot_restarts, 0u);
     EXPECT_GE(count_sent(r.bus, "601#4017100000000000"), 1u) << "each 0x00 after 0x1017 is checked by reading it";
 }
+
+// python canopen's LocalNode starts its heartbeat (0x00 until started) inside
+// the write of 0x1017, before its reply: the master restarts the script once
+// with 0x1017 taken as written, then tells its 0x00s by reading 0x1017 back.
+TEST(Cia402Master, ZeroHeartbeatBeforeTheReplyTo0x1017RestartsOnceThenBoots)
+{
+    Rig r;
+    for (auto &d : r.bus.drive) {
+        d.bootup_until_started = true;
+        d.heartbeat_before_ack = true;
+    }
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    EXPECT_EQ(r.m.drive[0].boot_restarts, 1u);
+    EXPECT_EQ(r.m.drive[1].boot_restarts, 1u);
+    EXPECT_EQ(count_sent(r.bus, "601#4000100000000000"), 2u) << "node 1's script twice, not three times";
+    EXPECT_EQ(r.bus.drive[0].hb_ms, 50u);
+    EXPECT_EQ(r.bus.drive[0].consumer_1016, 0x007F0032u);
+}
