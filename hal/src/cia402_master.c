@@ -147,6 +147,63 @@ static int check_watchdog(const wmr_drive *d, char *err, size_t err_len)
     return 0;
 }
 
+static const char *wheel_name(unsigned i)
+{
+    return i == 0 ? "right" : "left";
+}
+
+/* The per-node drive description (docs/can.md, "Drive description") and the
+ * loop's torque range the rated torque read at boot is checked against. */
+static int check_description(const wmr_params *params, char *err, size_t err_len)
+{
+    const wmr_drive *d = &params->drive;
+    const double tmax = params->robot.tau_max_nm;
+    const double tmin = params->robot.tau_min_nm;
+    unsigned i;
+    unsigned k;
+    if (!isfinite(tmax) || !isfinite(tmin) || !(fmax(fabs(tmax), fabs(tmin)) > 0.0) ||
+        fmax(fabs(tmax), fabs(tmin)) > 1.0e6) {
+        set_text(err, err_len, "cia402: [robot] tau_max_nm %g, tau_min_nm %g: the loop's largest torque must be "
+                 "finite, > 0 and <= 1e6 N m", tmax, tmin);
+        return -EINVAL;
+    }
+    if (d->encoder_counts_per_rev < 1) {
+        set_text(err, err_len, "cia402: [drive] encoder_counts_per_rev is %ld, must be >= 1",
+                 (long)d->encoder_counts_per_rev);
+        return -EINVAL;
+    }
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        if (d->drive_counts_per_rev[i] != 0 && (d->drive_counts_per_rev[i] < 4 || d->drive_counts_per_rev[i] > (1 << 24))) {
+            set_text(err, err_len, "cia402: [drive] encoder_counts_per_rev_%s is %ld, must be 0 or 4..2^24",
+                     wheel_name(i), (long)d->drive_counts_per_rev[i]);
+            return -EINVAL;
+        }
+        if (d->pdo_mapping[i] != WMR_PDO_MAPPING_DYNAMIC && d->pdo_mapping[i] != WMR_PDO_MAPPING_FIXED) {
+            set_text(err, err_len, "cia402: [drive] pdo_mapping_%s is %u, must be dynamic (0) or fixed (1)",
+                     wheel_name(i), (unsigned)d->pdo_mapping[i]);
+            return -EINVAL;
+        }
+        for (k = 0; k < WMR_SDO_WRITES_MAX; ++k) {
+            const wmr_sdo_write *w = &d->sdo_write[i][k];
+            const char *reserved = wmr_sdo_index_reserved(w->index);
+            if (w->size == 0u) {
+                continue;
+            }
+            if (w->size != 1u && w->size != 2u && w->size != 4u) {
+                set_text(err, err_len, "cia402: [drive] sdo_write_%s_%u: size %u, must be 1, 2 or 4",
+                         wheel_name(i), k + 1u, (unsigned)w->size);
+                return -EINVAL;
+            }
+            if (reserved != NULL) {
+                set_text(err, err_len, "cia402: [drive] sdo_write_%s_%u: 0x%04X is %s", wheel_name(i), k + 1u,
+                         (unsigned)w->index, reserved);
+                return -EINVAL;
+            }
+        }
+    }
+    return 0;
+}
+
 static void watchdog_warning(wmr_cia402_master *m)
 {
     unsigned i;
@@ -246,8 +303,7 @@ int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_c
         set_text(err, err_len, "cia402: [drive] mode is %d, must be 10 (cst) or 4 (pt)", (int)d->mode);
         return -EINVAL;
     }
-    if (!isfinite(d->rated_torque_nm) || !(d->rated_torque_nm > 0.0) || d->rated_torque_nm > 4.0e6) {
-        set_text(err, err_len, "cia402: [drive] rated_torque_nm is %g, must be > 0", d->rated_torque_nm);
+    if (check_description(params, err, err_len) < 0) {
         return -EINVAL;
     }
     if (d->tpdo_timeout_cycles == 0) {
@@ -283,7 +339,8 @@ int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_c
     m->heartbeat_ms = d->heartbeat_ms;
     m->heartbeat_timeout_ns = (int64_t)d->heartbeat_timeout_ms * NS_PER_MS;
     m->tpdo_timeout_cycles = d->tpdo_timeout_cycles;
-    m->rated_torque_nm = d->rated_torque_nm;
+    m->loop_counts_per_rev = d->encoder_counts_per_rev;
+    m->max_torque_nm = fmax(fabs(params->robot.tau_max_nm), fabs(params->robot.tau_min_nm));
     m->master_node_id = d->master_node_id;
     m->master_heartbeat_ns = (int64_t)d->master_heartbeat_ms * NS_PER_MS;
     m->consumer_timeout_ms = d->master_heartbeat_timeout_ms;
@@ -294,6 +351,10 @@ int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_c
         m->drive[i].sign = d->motor_sign[i];
         m->drive[i].watchdog_objects = d->watchdog_objects[i];
         m->drive[i].abort_connection = (int16_t)d->abort_connection[i];
+        m->drive[i].counts_per_rev =
+            d->drive_counts_per_rev[i] != 0 ? d->drive_counts_per_rev[i] : d->encoder_counts_per_rev;
+        m->drive[i].pdo_fixed = d->pdo_mapping[i] == WMR_PDO_MAPPING_FIXED;
+        memcpy(m->drive[i].sdo_write, d->sdo_write[i], sizeof m->drive[i].sdo_write);
     }
     watchdog_warning(m);
     return 0;
@@ -323,6 +384,9 @@ int wmr_cia402_master_boot(wmr_cia402_master *m, int64_t now_ns)
         m->drive[i].sign = drives[i].sign;
         m->drive[i].watchdog_objects = drives[i].watchdog_objects;
         m->drive[i].abort_connection = drives[i].abort_connection;
+        m->drive[i].counts_per_rev = drives[i].counts_per_rev;
+        m->drive[i].pdo_fixed = drives[i].pdo_fixed;
+        memcpy(m->drive[i].sdo_write, drives[i].sdo_write, sizeof m->drive[i].sdo_write);
     }
     /* the master's heartbeat runs from boot on: a drive's consumer starts at
      * the first one it hears after 0x1016 is written */
@@ -351,7 +415,90 @@ enum {
     STEP_HEARTBEAT = 8,      /* 0x1017: from its acknowledgement on the drive produces heartbeats */
     STEP_WATCHDOG_FIRST = 29,
     STEP_WATCHDOG_LAST = 32,
+    STEP_EXTRA_FIRST = 33,   /* the description's extra writes: write, read back, per entry */
+    STEP_EXTRA_LAST = STEP_EXTRA_FIRST + 2 * WMR_SDO_WRITES_MAX - 1,
+    STEP_MODE_DISPLAY,       /* then the drive's own values: 0x6061, 0x6076, 0x6072 */
+    STEP_RATED_TORQUE,
+    STEP_MAX_TORQUE,
 };
+
+/* The mapping the loop needs (docs/can.md, "Drive description"): with a
+ * fixed mapping these are read and must match exactly; with a dynamic one
+ * they are written. */
+typedef struct mapping_entry {
+    uint16_t index;
+    uint8_t sub;
+    uint32_t value;
+    const char *what;
+} mapping_entry;
+
+static const mapping_entry kMapping[] = {
+    {0x1600, 0, 2, "RPDO1 entries"},
+    {0x1600, 1, 0x60400010u, "RPDO1 entry 1: controlword 0x6040, 16 bit"},
+    {0x1600, 2, 0x60710010u, "RPDO1 entry 2: target torque 0x6071, 16 bit"},
+    {0x1A00, 0, 2, "TPDO1 entries"},
+    {0x1A00, 1, 0x60410010u, "TPDO1 entry 1: statusword 0x6041, 16 bit"},
+    {0x1A00, 2, 0x60640020u, "TPDO1 entry 2: position actual value 0x6064, 32 bit"},
+    {0x1A01, 0, 1, "TPDO2 entries"},
+    {0x1A01, 1, 0x606C0020u, "TPDO2 entry 1: velocity actual value 0x606C, 32 bit"},
+};
+
+static const mapping_entry *mapping_needed(uint16_t index, uint8_t sub)
+{
+    unsigned k;
+    for (k = 0; k < sizeof kMapping / sizeof kMapping[0]; ++k) {
+        if (kMapping[k].index == index && kMapping[k].sub == sub) {
+            return &kMapping[k];
+        }
+    }
+    return NULL;
+}
+
+/* 1: step is a fixed-mapping read (the PDO mapping steps of a drive with
+ * pdo_mapping = fixed); *s is that read, or the step is skipped (-1). */
+static int fixed_mapping_step(unsigned step, wmr_sdo *s)
+{
+    /* the dynamic mapping's "sub 0 = count" steps (14, 21, 27) have no read */
+    static const struct { uint8_t step; uint16_t index; uint8_t sub; } reads[] = {
+        {11, 0x1600, 0}, {12, 0x1600, 1}, {13, 0x1600, 2}, {14, 0, 0},
+        {18, 0x1A00, 0}, {19, 0x1A00, 1}, {20, 0x1A00, 2}, {21, 0, 0},
+        {25, 0x1A01, 0}, {26, 0x1A01, 1}, {27, 0, 0},
+    };
+    unsigned k;
+    for (k = 0; k < sizeof reads / sizeof reads[0]; ++k) {
+        if (reads[k].step == step) {
+            if (reads[k].index == 0) {
+                return -1;
+            }
+            s->kind = WMR_SDO_UPLOAD_REQ;
+            s->index = reads[k].index;
+            s->subindex = reads[k].sub;
+            s->size = 0;
+            s->value = 0;
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* The description's extra write of step (write, then its read back); -1 for
+ * an unused entry. */
+static int extra_step(const wmr_cia402_drive *d, unsigned step, wmr_sdo *s)
+{
+    const wmr_sdo_write *w = &d->sdo_write[(step - STEP_EXTRA_FIRST) / 2u];
+    if (w->size == 0u) {
+        return -1;
+    }
+    s->index = w->index;
+    s->subindex = w->subindex;
+    if ((step - STEP_EXTRA_FIRST) % 2u == 0u) {
+        s->size = w->size;
+        s->value = w->value;
+    } else {
+        s->kind = WMR_SDO_UPLOAD_REQ;
+    }
+    return 1;
+}
 
 /* 0x1016:01, heartbeat consumer: producer node id in bits 16..23, time [ms] in 0..15 */
 static uint32_t consumer_entry(const wmr_cia402_master *m)
@@ -411,12 +558,23 @@ static int script_step(const wmr_cia402_master *m, const wmr_cia402_drive *d, un
     case 31: W(0x6007, 0, 2, (uint16_t)d->abort_connection); break; /* abort connection option code */
     case 32: R(0x6007, 0); break;
     /* modes of operation display, late: a drive may take a while to switch modes */
-    case 33: R(0x6061, 0); break;
-    case 34: R(0x6076, 0); break;                                  /* motor rated torque [mN m] */
-    default: return 0;
+    case STEP_MODE_DISPLAY: R(0x6061, 0); break;
+    case STEP_RATED_TORQUE: R(0x6076, 0); break;                   /* motor rated torque [mN m]: the scale */
+    case STEP_MAX_TORQUE: R(0x6072, 0); break;                     /* max torque [per mille of 0x6076] */
+    default:
+        if (step >= STEP_EXTRA_FIRST && step <= STEP_EXTRA_LAST) {
+            return extra_step(d, step, s);
+        }
+        return 0;
     }
 #undef W
 #undef R
+    if (d->pdo_fixed) {
+        const int k = fixed_mapping_step(step, s);
+        if (k != 0) {
+            return k;
+        }
+    }
     if (!d->watchdog_objects && step >= STEP_WATCHDOG_FIRST && step <= STEP_WATCHDOG_LAST) {
         return -1;
     }
@@ -584,6 +742,73 @@ static void all_configured(wmr_cia402_master *m, int64_t now_ns)
     start_enabling(m, now_ns);
 }
 
+/* The loop's largest torque in per mille of rated_mnm. */
+static double loop_permille(const wmr_cia402_master *m, uint32_t rated_mnm)
+{
+    return m->max_torque_nm * 1.0e6 / (double)rated_mnm;
+}
+
+/* 0x6076 and 0x6072: the scale and the range of the drive (docs/can.md,
+ * "Drive description", why these bounds). */
+static int check_torque_range(wmr_cia402_master *m, wmr_cia402_drive *d, const wmr_sdo *req, uint32_t value)
+{
+    if (req->index == 0x6076) {
+        d->rated_torque_mnm = value;
+        if (value == 0u || loop_permille(m, value) > 32767.0 || loop_permille(m, value) < 100.0) {
+            fail(m, -EINVAL, "node %u: 0x6076 motor rated torque is %u mN m: the loop's largest torque %g N m would "
+                             "be %.0f per mille of it, must be 100..32767 (int16 target 0x6071, 1 %% resolution)",
+                 (unsigned)d->node_id, (unsigned)value, m->max_torque_nm,
+                 value == 0u ? HUGE_VAL : loop_permille(m, value));
+            return -1;
+        }
+    } else if (req->index == 0x6072) {
+        const double need = loop_permille(m, d->rated_torque_mnm);
+        d->max_torque_permille = (uint16_t)(value & 0xFFFFu);
+        if ((double)d->max_torque_permille + 0.5 < need) {
+            fail(m, -EINVAL, "node %u: 0x6072 max torque is %u per mille of 0x6076 %u mN m, below the loop's largest "
+                             "torque %g N m (%.0f per mille): the drive would clip it",
+                 (unsigned)d->node_id, (unsigned)d->max_torque_permille, (unsigned)d->rated_torque_mnm,
+                 m->max_torque_nm, need);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* What a read tells of the drive description: a fixed mapping's entry, an
+ * extra write's read-back, the torque scale and range. 0, or -1 failed. */
+static int check_drive_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *req, const wmr_sdo *s)
+{
+    wmr_cia402_drive *d = &m->drive[i];
+    const mapping_entry *e = mapping_needed(req->index, req->subindex);
+    if (req->kind != WMR_SDO_UPLOAD_REQ) {
+        return 0;
+    }
+    if (d->pdo_fixed && e != NULL) {
+        const uint32_t got = req->subindex == 0 ? (s->value & 0xFFu) : s->value;
+        if (got != e->value) {
+            fail(m, -EINVAL, "node %u: fixed PDO mapping 0x%04X:%02X is 0x%08X, the loop needs 0x%08X (%s)",
+                 (unsigned)d->node_id, (unsigned)req->index, (unsigned)req->subindex, (unsigned)got,
+                 (unsigned)e->value, e->what);
+            return -1;
+        }
+        return 0;
+    }
+    if (d->sdo_step >= STEP_EXTRA_FIRST && d->sdo_step <= STEP_EXTRA_LAST) {
+        const unsigned k = (d->sdo_step - STEP_EXTRA_FIRST) / 2u;
+        const wmr_sdo_write *w = &d->sdo_write[k];
+        const uint32_t mask = w->size >= 4u ? 0xFFFFFFFFu : ((1u << (8u * w->size)) - 1u);
+        if ((s->value & mask) != w->value) {
+            fail(m, -EINVAL, "node %u: 0x%04X:%02X reads back 0x%08X after writing 0x%08X ([drive] sdo_write_%s_%u)",
+                 (unsigned)d->node_id, (unsigned)req->index, (unsigned)req->subindex, (unsigned)(s->value & mask),
+                 (unsigned)w->value, wheel_name(i), k + 1u);
+            return -1;
+        }
+        return 0;
+    }
+    return check_torque_range(m, d, req, s->value);
+}
+
 static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int64_t now_ns)
 {
     wmr_cia402_drive *d = &m->drive[i];
@@ -624,6 +849,13 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
         }
         return;
     }
+    if (s->kind == WMR_SDO_ABORT && d->sdo_step >= STEP_EXTRA_FIRST && d->sdo_step <= STEP_EXTRA_LAST) {
+        const unsigned k = (d->sdo_step - STEP_EXTRA_FIRST) / 2u;
+        fail(m, -EIO, "node %u: SDO abort 0x%08X on %s 0x%04X:%02X = 0x%08X, [drive] sdo_write_%s_%u",
+             (unsigned)d->node_id, (unsigned)s->value, req.kind == WMR_SDO_UPLOAD_REQ ? "read back of" : "write of",
+             (unsigned)req.index, (unsigned)req.subindex, (unsigned)d->sdo_write[k].value, wheel_name(i), k + 1u);
+        return;
+    }
     if (s->kind == WMR_SDO_ABORT) {
         fail(m, -EIO, "node %u: SDO abort 0x%08X on %s 0x%04X:%02X", (unsigned)d->node_id, (unsigned)s->value,
              req.kind == WMR_SDO_UPLOAD_REQ ? "read of" : "write of", (unsigned)req.index,
@@ -641,7 +873,8 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
              (unsigned)d->node_id, (unsigned)s->value);
         return;
     }
-    if (req.kind == WMR_SDO_UPLOAD_REQ && written_value(m, d, req.index, req.subindex, &rb)) {
+    if (req.kind == WMR_SDO_UPLOAD_REQ && d->sdo_step < STEP_EXTRA_FIRST &&
+        written_value(m, d, req.index, req.subindex, &rb)) {
         const uint32_t got = rb.bits < 32u ? (s->value & ((1u << rb.bits) - 1u)) : s->value;
         if (got != rb.value) {
             fail(m, -EINVAL, "node %u: 0x%04X:%02X %s reads back 0x%08X after writing 0x%08X", (unsigned)d->node_id,
@@ -658,14 +891,8 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
             return;
         }
     }
-    if (req.index == 0x6076) {
-        const long expect_mnm = lround(m->rated_torque_nm * 1000.0);
-        d->rated_torque_mnm = s->value;
-        if ((long)s->value != expect_mnm) {
-            fail(m, -EINVAL, "node %u: 0x6076 motor rated torque is %u mN m, [drive] rated_torque_nm says %ld mN m",
-                 (unsigned)d->node_id, (unsigned)s->value, expect_mnm);
-            return;
-        }
+    if (check_drive_reply(m, i, &req, s) < 0) {
+        return;
     }
     if (d->sdo_step == STEP_HEARTBEAT) {
         d->heartbeat_written = 1; /* a 0x00 may now be a heartbeat (docs/can.md, "The drive does what it was told") */
@@ -906,6 +1133,35 @@ static void check_following(wmr_cia402_master *m, wmr_cia402_drive *d, uint8_t b
     }
 }
 
+/* The drive's position in the loop's counts (encoder_counts_per_rev): the
+ * same number when the drive counts as the loop does; else the drive's
+ * position unwrapped (int64) and scaled, then wrapped to int32 as a counter
+ * (exact for 2^39 / 2^24 increments, docs/can.md "Drive description"). */
+static int32_t loop_position(const wmr_cia402_master *m, wmr_cia402_drive *d)
+{
+    if (d->counts_per_rev == m->loop_counts_per_rev) {
+        return d->position_counts;
+    }
+    if (!d->position_known) {
+        d->position_total_counts = d->position_counts;
+        d->position_known = 1;
+    } else {
+        d->position_total_counts += s32_from_u32((uint32_t)d->position_counts - (uint32_t)d->position_last_counts);
+    }
+    d->position_last_counts = d->position_counts;
+    return s32_from_u32((uint32_t)(uint64_t)(d->position_total_counts * m->loop_counts_per_rev / d->counts_per_rev));
+}
+
+static int32_t loop_velocity(const wmr_cia402_master *m, const wmr_cia402_drive *d)
+{
+    double v;
+    if (d->counts_per_rev == m->loop_counts_per_rev) {
+        return d->velocity_counts_s;
+    }
+    v = (double)d->velocity_counts_s * (double)m->loop_counts_per_rev / (double)d->counts_per_rev;
+    return v >= 2147483647.0 ? INT32_MAX : v <= -2147483648.0 ? INT32_MIN : (int32_t)lround(v);
+}
+
 void wmr_cia402_master_collect(wmr_cia402_master *m, int64_t now_ns, wmr_hal_feedback *fb)
 {
     unsigned i;
@@ -954,8 +1210,8 @@ void wmr_cia402_master_collect(wmr_cia402_master *m, int64_t now_ns, wmr_hal_fee
         if (!(d->status_known && d->tpdo1_fresh && st == WMR_CIA402_OPERATION_ENABLED)) {
             all_enabled = 0;
         }
-        fb->position_counts[i] = apply_sign(d->position_counts, d->sign);
-        fb->velocity_counts_s[i] = apply_sign(d->velocity_counts_s, d->sign);
+        fb->position_counts[i] = apply_sign(loop_position(m, d), d->sign);
+        fb->velocity_counts_s[i] = apply_sign(loop_velocity(m, d), d->sign);
         fb->statusword[i] = d->statusword;
         fb->emcy_code[i] = d->emcy_code;
     }
@@ -1093,7 +1349,8 @@ int wmr_cia402_master_command(wmr_cia402_master *m, const wmr_hal_command *cmd, 
         case WMR_MASTER_OPERATIONAL:
             p[i].controlword = WMR_CW_ENABLE_OPERATION;
             if (cmd != NULL) {
-                p[i].target_torque_permille = wmr_cia402_torque_permille(cmd->torque_nm[i], m->rated_torque_nm, d->sign);
+                p[i].target_torque_permille = wmr_cia402_torque_permille(
+                    cmd->torque_nm[i], (double)d->rated_torque_mnm / 1000.0, d->sign);
             }
             break;
         case WMR_MASTER_STOPPING:

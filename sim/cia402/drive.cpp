@@ -107,6 +107,17 @@ void Cia402Drive::reset_communication()
     tpdo_[1].count = 2;
     tpdo_[1].map[0] = 0x60410010u;
     tpdo_[1].map[1] = 0x60640020u;
+    if (s_.fixed_mapping) {
+        // a drive whose mapping is its own (read-only): what a loop of
+        // controlword + target torque / statusword + position / velocity needs
+        rpdo_.count = 2;
+        rpdo_.map[1] = 0x60710010u;
+        tpdo_[0].count = 2;
+        tpdo_[0].map[1] = 0x60640020u;
+        tpdo_[1].count = 1;
+        tpdo_[1].map[0] = 0x606C0020u;
+        tpdo_[1].map[1] = 0;
+    }
 }
 
 void Cia402Drive::reset_application()
@@ -481,6 +492,9 @@ uint32_t Cia402Drive::sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uin
 uint32_t Cia402Drive::pdo_write(Pdo &p, bool rx, bool mapping, uint8_t sub, uint32_t value)
 {
     const bool valid = (p.cob_id & 0x80000000u) == 0;
+    if (mapping && s_.fixed_mapping) {
+        return kAbortReadOnly; // the drive's own mapping
+    }
     if (mapping) {
         if (valid) {
             return kAbortState; // CiA 301: delete the PDO (COB-ID bit 31) before changing its mapping

@@ -18,7 +18,8 @@
  *    (0x05040001).
  *  - PDOs: RPDO1 (0x1400/0x1600) and TPDO1, TPDO2 (0x1800/0x1A00,
  *    0x1801/0x1A01) with dynamic mapping (up to 8 entries, 64 bits) of the
- *    mappable objects; transmission types 0..240 synchronous (RPDO data
+ *    mappable objects, or (DriveSettings::fixed_mapping) a fixed one, read-only:
+ *    RPDO1 0x6040 + 0x6071, TPDO1 0x6041 + 0x6064, TPDO2 0x606C; transmission types 0..240 synchronous (RPDO data
  *    applied at the next SYNC, TPDO every n-th SYNC), 254/255 (RPDO applied on
  *    reception; TPDO sent on every SYNC as well). A short RPDO raises EMCY 0x8210.
  *  - CiA 402: the power state machine driven by 0x6040 and reported in 0x6041
@@ -74,6 +75,7 @@ struct DriveSettings {
     uint32_t rated_torque_mnm = 10000;   /* 0x6076 */
     int32_t encoder_counts_per_rev = 16384;
     uint32_t serial = 1;                 /* 0x1018:4 */
+    bool fixed_mapping = false;          /* 0x1600, 0x1A00, 0x1A01 read-only, already what the loop needs */
     /* Boot-time fault injections (docs/faults.md), all off by default. */
     bool reject_mode = false;            /* 0x6061 reads mode_display, not what 0x6060 got; the drive runs in it */
     int8_t mode_display = 0;

@@ -7,7 +7,7 @@
 //                  [--delay-tpdo D:T:K[:N]] [--late-tpdo D:T] [--dup-tpdo D:T:N]
 //                  [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS] [--no-follow D:T]
 //                  [--reject-mode D:M] [--boot-emcy D:K:CODE[:REG]] [--reboot-at-sdo D:K[:N]]
-//                  [--rated-torque-mnm V] [--summary FILE]
+//                  [--rated-torque-mnm [D:]V] [--fixed-mapping D] [--summary FILE]
 //                  [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]
 //                  [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT]
 //                  [--uncertainty-random]
@@ -133,7 +133,7 @@ struct Options {
     uint64_t seed = 1;
     double duration_s = 0.0; // 0: no limit
     bool exit_on_stop = false;
-    long long rated_override_mnm = -1; // -1: [drive] rated_torque_nm
+    long long rated_mnm[2] = {10000, 10000}; // 0x6076 of each drive (10 N m unless --rated-torque-mnm)
     std::string summary;
     std::string plant_config;
     std::vector<Injection> inject;
@@ -146,7 +146,8 @@ const char kUsage[] =
     "         [--duration S] [--exit-on-stop] [--heartbeat-stop D:T] [--fault D:T[:CODE]]\n"
     "         [--drop-tpdo D:T:K] [--delay-tpdo D:T:K[:N]] [--late-tpdo D:T] [--dup-tpdo D:T:N]\n"
     "         [--no-follow D:T] [--reject-mode D:M] [--boot-emcy D:K:CODE[:REG]] [--reboot-at-sdo D:K[:N]]\n"
-    "         [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS] [--rated-torque-mnm V] [--summary FILE]\n"
+    "         [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS] [--rated-torque-mnm [D:]V]\n"
+    "         [--fixed-mapping D] [--summary FILE]\n"
     "         [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]\n"
     "         [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT] [--uncertainty-random]\n";
 
@@ -404,7 +405,17 @@ Options parse(int argc, char **argv)
         } else if (a == "--exit-on-stop") {
             o.exit_on_stop = true;
         } else if (a == "--rated-torque-mnm") {
-            o.rated_override_mnm = static_cast<long long>(parse_whole(a, val(), 0, UINT32_MAX)); // 0x6076, UNSIGNED32
+            // 0x6076, UNSIGNED32: V for both drives, D:V for drive D
+            const std::string v = val();
+            const std::string::size_type colon = v.find(':');
+            if (colon == std::string::npos) {
+                o.rated_mnm[0] = o.rated_mnm[1] = static_cast<long long>(parse_whole(a, v, 0, UINT32_MAX));
+            } else {
+                const unsigned d = static_cast<unsigned>(parse_whole(a, v.substr(0, colon), 0, 1));
+                o.rated_mnm[d] = static_cast<long long>(parse_whole(a, v.substr(colon + 1), 0, UINT32_MAX));
+            }
+        } else if (a == "--fixed-mapping") {
+            o.boot[parse_whole(a, val(), 0, 1)].fixed_mapping = true; // 0x1600/0x1A00/0x1A01 read-only
         } else if (a == "--summary") {
             o.summary = val();
         } else if (a == "--heartbeat-stop") {
@@ -518,15 +529,24 @@ struct Server {
         out.clear();
     }
 
+    // The plant counts in [drive] encoder_counts_per_rev, drive i in its own
+    // increments: scaled (the plant's counter is int32, well within int64 x 2^24)
+    uint32_t drive_counts(unsigned i, int32_t plant_counts) const
+    {
+        const int64_t loop = params.drive.encoder_counts_per_rev;
+        const int64_t own = params.drive.drive_counts_per_rev[i] != 0 ? params.drive.drive_counts_per_rev[i] : loop;
+        return static_cast<uint32_t>(static_cast<uint64_t>(static_cast<int64_t>(plant_counts) * own / loop));
+    }
+
     void feedback_from_plant()
     {
         for (unsigned i = 0; i < 2; ++i) {
             const int32_t sign = params.drive.motor_sign[i];
-            const uint32_t pos = static_cast<uint32_t>(plant->encoder_counts(i));
+            const uint32_t pos = drive_counts(i, plant->encoder_counts(i));
             const int32_t p0 = sign < 0 ? static_cast<int32_t>(0u - pos) : static_cast<int32_t>(pos);
             // an injected encoder glitch: wraps like the counter itself
             const int32_t p = static_cast<int32_t>(static_cast<uint32_t>(p0) + static_cast<uint32_t>(jump_counts[i]));
-            const int32_t v = sign * plant->motor_velocity_counts_s(i);
+            const int32_t v = sign * static_cast<int32_t>(drive_counts(i, plant->motor_velocity_counts_s(i)));
             drives[i].set_feedback(p, v);
         }
     }
@@ -880,10 +900,10 @@ int main(int argc, char **argv)
     for (unsigned i = 0; i < 2; ++i) {
         wmr::sim::DriveSettings ds = s.opt.boot[i];
         ds.node_id = s.params.drive.node_id[i];
-        const double mnm = s.params.drive.rated_torque_nm * 1000.0;
-        ds.rated_torque_mnm = s.opt.rated_override_mnm >= 0 ? static_cast<uint32_t>(s.opt.rated_override_mnm)
-                                                            : static_cast<uint32_t>(std::lround(mnm)); // as the master
-        ds.encoder_counts_per_rev = s.params.drive.encoder_counts_per_rev;
+        ds.rated_torque_mnm = static_cast<uint32_t>(s.opt.rated_mnm[i]);
+        // the drive counts in its own increments ([drive] encoder_counts_per_rev_right/_left)
+        ds.encoder_counts_per_rev = s.params.drive.drive_counts_per_rev[i] != 0 ? s.params.drive.drive_counts_per_rev[i]
+                                                                                : s.params.drive.encoder_counts_per_rev;
         ds.serial = 1000u + i;
         s.drives.emplace_back(ds);
     }

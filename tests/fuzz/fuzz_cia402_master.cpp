@@ -131,7 +131,9 @@ bool drive_answer(const std::uint8_t *rec, wmr_can_frame *out) {
         } else if (s.index == 0x1000) {
             r.value = 0x00020192u;  // CiA 402 servo drive
         } else if (s.index == 0x6076) {
-            r.value = static_cast<std::uint32_t>(g_bus.params.drive.rated_torque_nm * 1000.0 + 0.5);
+            r.value = 10000u;  // 10 N m: in range of the default [robot] torque limits
+        } else if (s.index == 0x6072) {
+            r.value = 3000u;  // max torque, per mille: 30 N m, the default [robot] tau_max_nm
         } else if (s.index == 0x1016) {
             r.value = (static_cast<std::uint32_t>(g_bus.params.drive.master_node_id) << 16) |
                       g_bus.params.drive.master_heartbeat_timeout_ms;

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <deque>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -67,6 +68,27 @@ struct MiniDrive {
     unsigned emcy_after_sdo = 0;
     int64_t readback_1006 = -1;     // >= 0: a read-back of 0x1006 answers this
     bool bootup_until_started = false; // heartbeats say 0x00 until NMT start (python-canopen's LocalNode)
+    // the drive description (docs/can.md, "Drive description")
+    uint16_t max_torque_pm = 3000;     // 0x6072, per mille of 0x6076
+    bool fixed_mapping = false;        // 0x1600/0x1A00/0x1A01 read-only (set_fixed_mapping)
+    std::map<uint32_t, uint32_t> od;   // other objects, key index << 8 | sub: written, read back
+    std::map<uint32_t, uint32_t> readback_wrong; // a read of key answers this, whatever was written
+
+    static uint32_t key(uint16_t index, uint8_t sub) { return (static_cast<uint32_t>(index) << 8) | sub; }
+
+    // the drive's own PDO mapping, as the loop needs it; a test may change od after
+    void set_fixed_mapping()
+    {
+        fixed_mapping = true;
+        od[key(0x1600, 0)] = 2;
+        od[key(0x1600, 1)] = 0x60400010u;
+        od[key(0x1600, 2)] = 0x60710010u;
+        od[key(0x1A00, 0)] = 2;
+        od[key(0x1A00, 1)] = 0x60410010u;
+        od[key(0x1A00, 2)] = 0x60640020u;
+        od[key(0x1A01, 0)] = 1;
+        od[key(0x1A01, 1)] = 0x606C0020u;
+    }
 
     // the statusword the drive reports: bit 12 set in CST Operation enabled while it follows
     uint16_t statusword() const
@@ -246,9 +268,13 @@ public:
                 return 0;
             }
             wmr_sdo r = sdo;
+            const bool mapping = sdo.index == 0x1600 || sdo.index == 0x1A00 || sdo.index == 0x1A01;
             if (sdo.index == d->abort_index) {
                 r.kind = WMR_SDO_ABORT;
                 r.value = WMR_SDO_ABORT_NO_OBJECT;
+            } else if (sdo.kind == WMR_SDO_DOWNLOAD_REQ && mapping && d->fixed_mapping) {
+                r.kind = WMR_SDO_ABORT;
+                r.value = WMR_SDO_ABORT_READ_ONLY;
             } else if (sdo.kind == WMR_SDO_DOWNLOAD_REQ) {
                 r.kind = WMR_SDO_DOWNLOAD_RESP;
                 if (sdo.index == 0x1017) {
@@ -264,6 +290,10 @@ public:
                     (sdo.subindex == 1 ? d->ip_value : d->ip_index) = static_cast<uint8_t>(sdo.value);
                 } else if (sdo.index == 0x1006) {
                     d->cycle_us = sdo.value;
+                } else if (sdo.index == 0x6072) {
+                    d->max_torque_pm = static_cast<uint16_t>(sdo.value);
+                } else {
+                    d->od[MiniDrive::key(sdo.index, sdo.subindex)] = sdo.value;
                 }
             } else {
                 r.kind = WMR_SDO_UPLOAD_RESP;
@@ -287,7 +317,16 @@ public:
                     break;
                 case 0x1006: r.value = d->readback_1006 >= 0 ? static_cast<uint32_t>(d->readback_1006) : d->cycle_us; break;
                 case 0x1017: r.size = 2; r.value = d->hb_ms; break;
-                default: r.value = 0; break;
+                case 0x6072: r.size = 2; r.value = d->max_torque_pm; break;
+                default: {
+                    const auto it = d->od.find(MiniDrive::key(sdo.index, sdo.subindex));
+                    r.value = it != d->od.end() ? it->second : 0;
+                    break;
+                }
+                }
+                const auto wrong = d->readback_wrong.find(MiniDrive::key(sdo.index, sdo.subindex));
+                if (wrong != d->readback_wrong.end()) {
+                    r.value = wrong->second;
                 }
             }
             wmr_can_frame out;

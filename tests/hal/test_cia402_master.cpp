@@ -55,7 +55,8 @@ const Lines kSdoNode1 = {
     "601#2B07600003000000", // 0x6007 abort connection option: 3 = quick stop
     "601#4007600000000000", //   read back
     "601#4061600000000000", // read 0x6061 modes of operation display: must be 10
-    "601#4076600000000000", // read 0x6076 motor rated torque
+    "601#4076600000000000", // read 0x6076 motor rated torque: the per-mille scale
+    "601#4072600000000000", // read 0x6072 max torque: the loop's largest torque must fit
 };
 
 const Lines kSdoNode2 = {
@@ -68,7 +69,7 @@ const Lines kSdoNode2 = {
     "602#2300180182010000", "602#2301180182020080", "602#2F01180201000000", "602#2F011A0000000000",
     "602#23011A0120006C60", "602#2F011A0001000000", "602#2301180182020000", "602#2316100132007F00",
     "602#4016100100000000", "602#2B07600003000000", "602#4007600000000000", "602#4061600000000000",
-    "602#4076600000000000",
+    "602#4076600000000000", "602#4072600000000000",
 };
 
 constexpr int64_t kMs = 1000000;
@@ -380,13 +381,228 @@ TEST(Cia402Master, SdoAbortFailsBootNamingTheObject)
     EXPECT_STREQ(r.m.error_text, "node 2: SDO abort 0x06020000 on write of 0x6060:00");
 }
 
-TEST(Cia402Master, RatedTorqueMismatchFailsBoot)
+// ---- the drive description (docs/can.md, "Drive description") ----
+
+TEST(Cia402Master, RatedTorqueReadFromEachDriveScalesItsTarget)
 {
     Rig r;
-    r.bus.drive[0].rated_mnm = 12000;
+    r.bus.drive[0].rated_mnm = 12000; // 12 N m: 0.5 N m is 41.67 per mille
+    r.enable();
+    EXPECT_EQ(r.m.drive[0].rated_torque_mnm, 12000u);
+    EXPECT_EQ(r.m.drive[1].rated_torque_mnm, 10000u);
+    wmr_hal_command cmd{};
+    cmd.torque_nm[0] = 0.5;
+    cmd.torque_nm[1] = -0.5;
+    r.cycle(&cmd);
+    EXPECT_EQ(r.bus.drive[0].torque_permille, 42);
+    EXPECT_EQ(r.bus.drive[1].torque_permille, -50);
+}
+
+TEST(Cia402Master, RatedTorqueOutsideTheLoopsRangeFailsBoot)
+{
+    // [robot] tau_max_nm 30: 0 mN m has no scale; 900 mN m makes 30 N m 33333 per mille (beyond int16);
+    // 400 N m makes it 75 per mille (a per mille step of 0.4 N m, 1.3 % of the range)
+    const struct {
+        uint32_t mnm;
+        const char *text;
+    } cases[] = {
+        {0, "node 2: 0x6076 motor rated torque is 0 mN m: the loop's largest torque 30 N m would be inf per mille of "
+            "it, must be 100..32767 (int16 target 0x6071, 1 % resolution)"},
+        {900, "node 2: 0x6076 motor rated torque is 900 mN m: the loop's largest torque 30 N m would be 33333 per "
+              "mille of it, must be 100..32767 (int16 target 0x6071, 1 % resolution)"},
+        {400000, "node 2: 0x6076 motor rated torque is 400000 mN m: the loop's largest torque 30 N m would be 75 "
+                 "per mille of it, must be 100..32767 (int16 target 0x6071, 1 % resolution)"},
+    };
+    for (const auto &c : cases) {
+        Rig r;
+        r.bus.drive[1].rated_mnm = c.mnm;
+        r.boot();
+        EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED) << c.mnm;
+        EXPECT_STREQ(r.m.error_text, c.text);
+    }
+    Rig ok; // 917 mN m: 32715 per mille, fits
+    ok.bus.drive[1].rated_mnm = 917;
+    ok.bus.drive[1].max_torque_pm = 32767;
+    ok.boot();
+    EXPECT_EQ(ok.m.phase, WMR_MASTER_ENABLING) << ok.m.error_text;
+}
+
+TEST(Cia402Master, MaxTorqueBelowTheLoopsFailsBoot)
+{
+    Rig r;
+    r.bus.drive[0].max_torque_pm = 2999; // 29.99 N m of 10 N m rated, the loop needs 30
     r.boot();
     EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
-    EXPECT_STREQ(r.m.error_text, "node 1: 0x6076 motor rated torque is 12000 mN m, [drive] rated_torque_nm says 10000 mN m");
+    EXPECT_STREQ(r.m.error_text, "node 1: 0x6072 max torque is 2999 per mille of 0x6076 10000 mN m, below the loop's "
+                                 "largest torque 30 N m (3000 per mille): the drive would clip it");
+}
+
+TEST(Cia402Master, FixedMappingIsReadNotWritten)
+{
+    Rig r;
+    r.p.drive.pdo_mapping[1] = WMR_PDO_MAPPING_FIXED;
+    r.bus.drive[1].set_fixed_mapping(); // writes of 0x1600/0x1A00/0x1A01 abort (read only)
+    r.boot();
+    ASSERT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    Lines node2;
+    for (const auto &t : r.bus.tx_text()) {
+        if (t.rfind("602#", 0) == 0) {
+            node2.push_back(t);
+        }
+    }
+    Lines expect(kSdoNode2.begin(), kSdoNode2.begin() + 11);
+    for (const char *t : {"602#4000160000000000", "602#4000160100000000", "602#4000160200000000",
+                          "602#2300140102020000", "602#2300180182010080", "602#2F00180201000000",
+                          "602#40001A0000000000", "602#40001A0100000000", "602#40001A0200000000",
+                          "602#2300180182010000", "602#2301180182020080", "602#2F01180201000000",
+                          "602#40011A0000000000", "602#40011A0100000000", "602#2301180182020000"}) {
+        expect.emplace_back(t);
+    }
+    expect.insert(expect.end(), kSdoNode2.end() - 7, kSdoNode2.end());
+    EXPECT_EQ(node2, expect);
+    r.enable();
+}
+
+TEST(Cia402Master, FixedMappingMismatchFailsBootNamingTheEntry)
+{
+    const struct {
+        uint16_t index;
+        uint8_t sub;
+        uint32_t value;
+        const char *text;
+    } cases[] = {
+        {0x1A00, 2, 0x60640010u, "node 1: fixed PDO mapping 0x1A00:02 is 0x60640010, the loop needs 0x60640020 (TPDO1 "
+                                 "entry 2: position actual value 0x6064, 32 bit)"},
+        {0x1600, 0, 3, "node 1: fixed PDO mapping 0x1600:00 is 0x00000003, the loop needs 0x00000002 (RPDO1 entries)"},
+        {0x1A01, 1, 0x60690020u, "node 1: fixed PDO mapping 0x1A01:01 is 0x60690020, the loop needs 0x606C0020 (TPDO2 "
+                                 "entry 1: velocity actual value 0x606C, 32 bit)"},
+    };
+    for (const auto &c : cases) {
+        Rig r;
+        r.p.drive.pdo_mapping[0] = WMR_PDO_MAPPING_FIXED;
+        r.bus.drive[0].set_fixed_mapping();
+        r.bus.drive[0].od[wmr_test::MiniDrive::key(c.index, c.sub)] = c.value;
+        r.boot();
+        EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+        EXPECT_EQ(r.m.error, -EINVAL);
+        EXPECT_STREQ(r.m.error_text, c.text);
+    }
+    Rig dyn; // a dynamic mapping on a drive whose mapping is fixed: the first mapping write aborts
+    dyn.bus.drive[0].set_fixed_mapping();
+    dyn.boot();
+    EXPECT_STREQ(dyn.m.error_text, "node 1: SDO abort 0x06010002 on write of 0x1600:00");
+}
+
+namespace {
+void add_writes(wmr_params &p)
+{
+    p.drive.sdo_write[1][0] = wmr_sdo_write{0x6072, 0, 2, 3200};    // max torque 320 %, read back, then checked
+    p.drive.sdo_write[1][3] = wmr_sdo_write{0x2000, 1, 4, 0xFFFFFFFEu}; // a vendor object (entries may skip)
+    p.drive.sdo_write[1][7] = wmr_sdo_write{0x3000, 0x10, 1, 0x7F};
+}
+} // namespace
+
+TEST(Cia402Master, ExtraSdoWritesAfterTheScriptEachReadBack)
+{
+    Rig r;
+    add_writes(r.p);
+    r.boot();
+    ASSERT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    Lines node2;
+    for (const auto &t : r.bus.tx_text()) {
+        if (t.rfind("602#", 0) == 0) {
+            node2.push_back(t);
+        }
+    }
+    Lines expect(kSdoNode2.begin(), kSdoNode2.end() - 3);
+    expect.emplace_back("602#2B726000800C0000"); // 0x6072:00 = 3200, 2 bytes
+    expect.emplace_back("602#4072600000000000"); //   read back
+    expect.emplace_back("602#23002001FEFFFFFF"); // 0x2000:01 = 0xFFFFFFFE, 4 bytes
+    expect.emplace_back("602#4000200100000000");
+    expect.emplace_back("602#2F0030107F000000"); // 0x3000:10 = 0x7F, 1 byte
+    expect.emplace_back("602#4000301000000000");
+    expect.insert(expect.end(), kSdoNode2.end() - 3, kSdoNode2.end());
+    EXPECT_EQ(node2, expect);
+    EXPECT_EQ(r.bus.drive[1].max_torque_pm, 3200u);
+    EXPECT_EQ(r.bus.drive[1].od[wmr_test::MiniDrive::key(0x2000, 1)], 0xFFFFFFFEu);
+    EXPECT_EQ(r.m.drive[1].max_torque_permille, 3200u) << "0x6072 is read after the extra writes";
+    EXPECT_EQ(r.m.drive[0].max_torque_permille, 3000u);
+}
+
+TEST(Cia402Master, ExtraSdoWriteReadBackDifferentFailsBoot)
+{
+    Rig r;
+    add_writes(r.p);
+    r.bus.drive[1].readback_wrong[wmr_test::MiniDrive::key(0x2000, 1)] = 0x0000FFFEu;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_STREQ(r.m.error_text,
+                 "node 2: 0x2000:01 reads back 0x0000FFFE after writing 0xFFFFFFFE ([drive] sdo_write_left_4)");
+    Rig narrow; // a 1-byte object whose reply carries more bytes: only the size's are compared
+    add_writes(narrow.p);
+    narrow.bus.drive[1].readback_wrong[wmr_test::MiniDrive::key(0x3000, 0x10)] = 0xAB7Fu;
+    narrow.boot();
+    EXPECT_EQ(narrow.m.phase, WMR_MASTER_ENABLING) << narrow.m.error_text;
+}
+
+TEST(Cia402Master, ExtraSdoWriteAbortedFailsBoot)
+{
+    Rig r;
+    add_writes(r.p);
+    r.bus.drive[1].abort_index = 0x2000;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_EQ(r.m.error, -EIO);
+    EXPECT_STREQ(r.m.error_text,
+                 "node 2: SDO abort 0x06020000 on write of 0x2000:01 = 0xFFFFFFFE, [drive] sdo_write_left_4");
+}
+
+TEST(Cia402Master, InitRejectsBadDescription)
+{
+    Rig r;
+    r.p.drive.sdo_write[0][2] = wmr_sdo_write{0x2000, 0, 3, 1};
+    EXPECT_EQ(r.init(), -EINVAL);
+    EXPECT_STREQ(r.err, "cia402: [drive] sdo_write_right_3: size 3, must be 1, 2 or 4");
+    Rig r2;
+    r2.p.drive.sdo_write[1][0] = wmr_sdo_write{0x1A00, 1, 4, 0x60410010u};
+    EXPECT_EQ(r2.init(), -EINVAL);
+    EXPECT_STREQ(r2.err, "cia402: [drive] sdo_write_left_1: 0x1A00 is PDO communication / mapping (0x1400..0x1BFF, "
+                         "set by the boot script)");
+    Rig r3;
+    r3.p.drive.drive_counts_per_rev[1] = 3;
+    EXPECT_EQ(r3.init(), -EINVAL);
+    EXPECT_STREQ(r3.err, "cia402: [drive] encoder_counts_per_rev_left is 3, must be 0 or 4..2^24");
+    Rig r4;
+    r4.p.drive.pdo_mapping[0] = 2;
+    EXPECT_EQ(r4.init(), -EINVAL);
+    EXPECT_STREQ(r4.err, "cia402: [drive] pdo_mapping_right is 2, must be dynamic (0) or fixed (1)");
+}
+
+TEST(Cia402Master, DriveIncrementsAndPolarityConvertedToTheLoopsCounts)
+{
+    Rig r;
+    r.p.drive.drive_counts_per_rev[0] = 4096; // the loop counts 16384 per revolution: x 4
+    r.p.drive.motor_sign[0] = -1;
+    r.p.drive.drive_counts_per_rev[1] = 0;    // as the loop: unchanged
+    r.enable();
+    r.bus.drive[0].position = 1000;
+    r.bus.drive[1].position = 1000;
+    wmr_hal_command cmd{};
+    cmd.torque_nm[0] = -0.5; // sign -1: +50 per mille, the fake drive's velocity 500 counts/s
+    cmd.torque_nm[1] = 0.5;
+    r.cycle(&cmd);
+    r.cycle(&cmd);
+    EXPECT_EQ(r.fb.position_counts[0], -4000);
+    EXPECT_EQ(r.fb.position_counts[1], 1000);
+    EXPECT_EQ(r.fb.velocity_counts_s[0], -2000);
+    EXPECT_EQ(r.fb.velocity_counts_s[1], 500);
+    // across the drive's int32 wrap: 0x7FFFFFF0 -> 0x80000010 is +32 increments, +128 loop counts
+    r.bus.drive[0].position = 0x7FFFFFF0;
+    r.cycle(&cmd);
+    const uint32_t before = static_cast<uint32_t>(r.fb.position_counts[0]);
+    r.bus.drive[0].position = INT32_MIN + 0x10;
+    r.cycle(&cmd);
+    EXPECT_EQ(before - static_cast<uint32_t>(r.fb.position_counts[0]), 128u) << "sign -1: the loop's count falls";
 }
 
 TEST(Cia402Master, NotA402DriveFailsBoot)
@@ -526,8 +742,10 @@ TEST(Cia402Master, InitRejectsBadDriveConfiguration)
     EXPECT_EQ(r3.init(), -EINVAL);
     EXPECT_STREQ(r3.err, "cia402: [drive] motor_sign of wheel 1 is 0, must be +1 or -1");
     Rig r4;
-    r4.p.drive.rated_torque_nm = NAN;
+    r4.p.robot.tau_max_nm = NAN;
     EXPECT_EQ(r4.init(), -EINVAL);
+    EXPECT_STREQ(r4.err, "cia402: [robot] tau_max_nm nan, tau_min_nm -30: the loop's largest torque must be finite, "
+                         "> 0 and <= 1e6 N m");
     Rig r5;
     r5.p.drive.mode = static_cast<wmr_drive_mode>(8);
     EXPECT_EQ(r5.init(), -EINVAL);
@@ -654,12 +872,12 @@ TEST(Cia402Master, LateReplyBeforeSkippedStepsIsIgnored)
             continue;
         }
         wmr_cia402_master_on_frame(&r.m, &f, held ? 502 * kMs : 0, 0);
-        if (held && r.m.drive[0].sdo_step == 33) {
-            break; // node 1 now reads 0x6061
+        if (held && r.m.drive[0].sdo_step == 49) {
+            break; // node 1 now reads 0x6061 (the unused extra writes 33..48 skipped too)
         }
     }
     ASSERT_TRUE(held);
-    ASSERT_EQ(r.m.drive[0].sdo_step, 33) << r.m.error_text;
+    ASSERT_EQ(r.m.drive[0].sdo_step, 49) << r.m.error_text;
     const uint64_t unknown = r.m.unknown_frames;
     wmr_cia402_master_on_frame(&r.m, &late, 503 * kMs, 0);
     EXPECT_EQ(r.m.unknown_frames, unknown + 1);

@@ -15,6 +15,7 @@
 #ifndef WMR_PARAMS_H
 #define WMR_PARAMS_H
 
+#include <stddef.h>
 #include <stdint.h>
 
 #ifdef __cplusplus
@@ -100,10 +101,55 @@ typedef struct wmr_control {
     double feedback_filter_s;     /* online guard: time constant of the feedback-torque filter */
 } wmr_control;
 
+/* PDO mapping of a drive (docs/can.md, "Drive description"). */
+typedef enum wmr_pdo_mapping {
+    WMR_PDO_MAPPING_DYNAMIC = 0,     /* the master writes 0x1600, 0x1A00, 0x1A01 */
+    WMR_PDO_MAPPING_FIXED = 1,       /* the drive's own mapping: read back and checked, not written */
+} wmr_pdo_mapping;
+
+#define WMR_SDO_WRITES_MAX 8u        /* extra SDO writes per drive */
+
+/* One extra SDO write of a drive's description, applied at boot after the
+ * master's own writes and read back (docs/can.md, "Drive description"). */
+typedef struct wmr_sdo_write {
+    uint16_t index;
+    uint8_t subindex;
+    uint8_t size;                    /* bytes: 1, 2 or 4; 0 = unused entry */
+    uint32_t value;                  /* the size's low bytes are sent */
+} wmr_sdo_write;
+
+/* The objects the master's own boot script writes or relies on: an extra SDO
+ * write must not touch them. Returns their name, or NULL if index is free. */
+static inline const char *wmr_sdo_index_reserved(uint16_t index)
+{
+    if (index < 0x1000u) {
+        return "a data type (below 0x1000)";
+    }
+    if (index >= 0x1400u && index <= 0x1BFFu) {
+        return "PDO communication / mapping (0x1400..0x1BFF, set by the boot script)";
+    }
+    switch (index) {
+    case 0x1006: return "communication cycle period (set by the boot script)";
+    case 0x1016: return "consumer heartbeat time (set by the boot script)";
+    case 0x1017: return "producer heartbeat time (set by the boot script)";
+    case 0x6007: return "abort connection option code (set by the boot script)";
+    case 0x6040: return "controlword (the master's RPDO1)";
+    case 0x6060: return "modes of operation (set by the boot script)";
+    case 0x6071: return "target torque (the master's RPDO1)";
+    case 0x60C2: return "interpolation time period (set by the boot script)";
+    default: return NULL;
+    }
+}
+
 /* Encoders and drives. */
 typedef struct wmr_drive {
-    int32_t encoder_counts_per_rev;  /* motor encoder counts per motor revolution */
-    double rated_torque_nm;          /* 0x6076 expected of the drive; target torque is per mille of it */
+    int32_t encoder_counts_per_rev;  /* the loop's counts per motor revolution (odometry, plant) */
+    /* Per drive (docs/can.md, "Drive description"); the rated torque is
+     * not configured: the master reads it from each drive's 0x6076. */
+    int32_t drive_counts_per_rev[WMR_WHEELS]; /* the drive's encoder increments per motor revolution;
+                                                 0: encoder_counts_per_rev (no conversion) */
+    uint8_t pdo_mapping[WMR_WHEELS]; /* wmr_pdo_mapping */
+    wmr_sdo_write sdo_write[WMR_WHEELS][WMR_SDO_WRITES_MAX];
     uint8_t node_id[WMR_WHEELS];     /* CANopen node ids, index as the wheels */
     wmr_drive_mode mode;             /* 0x6060 */
     uint16_t heartbeat_ms;           /* drive heartbeat producer time 0x1017 */

@@ -18,7 +18,18 @@
 #include <unistd.h>
 
 /* KEY_WHOLE: a double that must hold a whole number (of its unit). */
-typedef enum key_type { KEY_DOUBLE, KEY_WHOLE, KEY_I32, KEY_U8, KEY_U16, KEY_SCALING, KEY_DRIVE_MODE } key_type;
+/* KEY_SDO_WRITE: "INDEX:SUB SIZE VALUE" or "none" (a wmr_sdo_write). */
+typedef enum key_type {
+    KEY_DOUBLE,
+    KEY_WHOLE,
+    KEY_I32,
+    KEY_U8,
+    KEY_U16,
+    KEY_SCALING,
+    KEY_DRIVE_MODE,
+    KEY_PDO_MAPPING,
+    KEY_SDO_WRITE,
+} key_type;
 
 typedef struct key_def {
     const char *section;
@@ -30,6 +41,7 @@ typedef struct key_def {
 } key_def;
 
 #define P(field) offsetof(wmr_params, field)
+#define SDO_WRITE_FORM "INDEX:SUB SIZE VALUE (0x2000:01 2 1500; size 1, 2 or 4) or none"
 
 /* The one list of keys. config/default.ini documents each with its meaning. */
 static const key_def KEYS[] = {
@@ -77,7 +89,6 @@ static const key_def KEYS[] = {
     {"control", "min_rate", KEY_DOUBLE, P(control.min_rate), 0.0, 1.0, "-"},
     {"control", "feedback_filter_s", KEY_DOUBLE, P(control.feedback_filter_s), 0.0, 10.0, "s"},
     {"drive", "encoder_counts_per_rev", KEY_I32, P(drive.encoder_counts_per_rev), 4, 1 << 24, "counts"},
-    {"drive", "rated_torque_nm", KEY_DOUBLE, P(drive.rated_torque_nm), 0.001, 10000.0, "N m"},
     {"drive", "node_id_right", KEY_U8, P(drive.node_id[0]), 1, 127, "-"},
     {"drive", "node_id_left", KEY_U8, P(drive.node_id[1]), 1, 127, "-"},
     {"drive", "mode", KEY_DRIVE_MODE, P(drive.mode), 4, 10, "cst|pt"},
@@ -95,6 +106,29 @@ static const key_def KEYS[] = {
      "0 none|1 fault|2 disable voltage|3 quick stop"},
     {"drive", "watchdog_objects_right", KEY_U8, P(drive.watchdog_objects[0]), 0, 1, "0|1"},
     {"drive", "watchdog_objects_left", KEY_U8, P(drive.watchdog_objects[1]), 0, 1, "0|1"},
+    /* the drive description, per node (docs/can.md, "Drive description") */
+    {"drive", "encoder_counts_per_rev_right", KEY_I32, P(drive.drive_counts_per_rev[0]), 0, 1 << 24,
+     "counts, 0: encoder_counts_per_rev"},
+    {"drive", "encoder_counts_per_rev_left", KEY_I32, P(drive.drive_counts_per_rev[1]), 0, 1 << 24,
+     "counts, 0: encoder_counts_per_rev"},
+    {"drive", "pdo_mapping_right", KEY_PDO_MAPPING, P(drive.pdo_mapping[0]), 0, 1, "dynamic|fixed"},
+    {"drive", "pdo_mapping_left", KEY_PDO_MAPPING, P(drive.pdo_mapping[1]), 0, 1, "dynamic|fixed"},
+    {"drive", "sdo_write_right_1", KEY_SDO_WRITE, P(drive.sdo_write[0][0]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_right_2", KEY_SDO_WRITE, P(drive.sdo_write[0][1]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_right_3", KEY_SDO_WRITE, P(drive.sdo_write[0][2]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_right_4", KEY_SDO_WRITE, P(drive.sdo_write[0][3]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_right_5", KEY_SDO_WRITE, P(drive.sdo_write[0][4]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_right_6", KEY_SDO_WRITE, P(drive.sdo_write[0][5]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_right_7", KEY_SDO_WRITE, P(drive.sdo_write[0][6]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_right_8", KEY_SDO_WRITE, P(drive.sdo_write[0][7]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_left_1", KEY_SDO_WRITE, P(drive.sdo_write[1][0]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_left_2", KEY_SDO_WRITE, P(drive.sdo_write[1][1]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_left_3", KEY_SDO_WRITE, P(drive.sdo_write[1][2]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_left_4", KEY_SDO_WRITE, P(drive.sdo_write[1][3]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_left_5", KEY_SDO_WRITE, P(drive.sdo_write[1][4]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_left_6", KEY_SDO_WRITE, P(drive.sdo_write[1][5]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_left_7", KEY_SDO_WRITE, P(drive.sdo_write[1][6]), 0, 0, SDO_WRITE_FORM},
+    {"drive", "sdo_write_left_8", KEY_SDO_WRITE, P(drive.sdo_write[1][7]), 0, 0, SDO_WRITE_FORM},
     /* docs/can.md, "The drive does what it was told": statusword bit 12 in CST, EMCY codes a boot lets pass */
     {"drive", "follow_timeout_cycles", KEY_U16, P(drive.follow_timeout_cycles), 1, 1000, "cycles"},
     {"drive", "boot_emcy_allow_1", KEY_U16, P(drive.boot_emcy_allow[0]), 0, 65535, "EMCY code (0x...), 0 unused"},
@@ -167,7 +201,8 @@ void wmr_config_defaults(wmr_params *out)
 
     wmr_drive *d = &out->drive;
     d->encoder_counts_per_rev = 16384;
-    d->rated_torque_nm = 10.0;
+    /* drive_counts_per_rev 0 (as encoder_counts_per_rev), pdo_mapping dynamic,
+     * no extra SDO writes: the memset above */
     d->node_id[0] = 1;
     d->node_id[1] = 2;
     d->mode = WMR_DRIVE_MODE_CYCLIC_SYNC_TORQUE;
@@ -245,6 +280,13 @@ static int parse_enum(const key_def *k, const char *value, double *out)
         *out = (double)m;
         return 0;
     }
+    if (k->type == KEY_PDO_MAPPING) {
+        if (strcmp(value, "dynamic") == 0 || strcmp(value, "fixed") == 0) {
+            *out = value[0] == 'f' ? (double)WMR_PDO_MAPPING_FIXED : (double)WMR_PDO_MAPPING_DYNAMIC;
+            return 0;
+        }
+        return -EINVAL;
+    }
     if (strcmp(value, "cst") == 0) {
         *out = (double)WMR_DRIVE_MODE_CYCLIC_SYNC_TORQUE;
         return 0;
@@ -287,7 +329,84 @@ static void store(const key_def *k, wmr_params *p, double v)
         memcpy(base, &m, sizeof m);
         break;
     }
+    case KEY_PDO_MAPPING: *base = (uint8_t)v; break;
+    case KEY_SDO_WRITE: break; /* parse_sdo_write stores it */
     }
+}
+
+/* Hex digits only, 1..max_digits of them, then the end of text or stop. */
+static int parse_hex_field(const char *text, unsigned max_digits, char stop, unsigned long *out, const char **rest)
+{
+    char *end = NULL;
+    if (strncmp(text, "0x", 2) == 0 || strncmp(text, "0X", 2) == 0) {
+        text += 2;
+    }
+    if (!((text[0] >= '0' && text[0] <= '9') || (text[0] >= 'a' && text[0] <= 'f') ||
+          (text[0] >= 'A' && text[0] <= 'F'))) {
+        return -EINVAL;
+    }
+    errno = 0;
+    *out = strtoul(text, &end, 16);
+    if (errno != 0 || (size_t)(end - text) > max_digits || *end != stop) {
+        return -EINVAL;
+    }
+    *rest = end;
+    return 0;
+}
+
+/* "INDEX:SUB SIZE VALUE" (index and sub hex, as CiA 301 writes them; size
+ * 1, 2 or 4; value decimal or 0x hex, negative for a signed object) or
+ * "none". The reason in why on failure. */
+static int parse_sdo_write(const char *value, wmr_sdo_write *w, const char **why)
+{
+    unsigned long index = 0;
+    unsigned long sub = 0;
+    const char *p = value;
+    char *end = NULL;
+    memset(w, 0, sizeof *w);
+    if (strcmp(value, "none") == 0) {
+        return 0;
+    }
+    *why = "not of the form " SDO_WRITE_FORM;
+    if (parse_hex_field(p, 4, ':', &index, &p) != 0 || parse_hex_field(p + 1, 2, ' ', &sub, &p) != 0) {
+        return -EINVAL;
+    }
+    errno = 0;
+    const unsigned long size = strtoul(p, &end, 10);
+    if (end == p || errno != 0 || (*end != ' ' && *end != '\t')) {
+        return -EINVAL;
+    }
+    p = end;
+    while (*p == ' ' || *p == '\t') {
+        ++p;
+    }
+    if (*p == '\0') {
+        return -EINVAL;
+    }
+    errno = 0;
+    const long long v = strtoll(p, &end, 0);
+    if (*end != '\0' || errno != 0) {
+        return -EINVAL;
+    }
+    if (size != 1u && size != 2u && size != 4u) {
+        *why = "size must be 1, 2 or 4 bytes";
+        return -EINVAL;
+    }
+    const long long top = (long long)((1ull << (8u * size)) - 1u);
+    if (v > top || v < -(top / 2) - 1) {
+        *why = "value does not fit the size";
+        return -EINVAL;
+    }
+    const char *reserved = wmr_sdo_index_reserved((uint16_t)index);
+    if (reserved != NULL) {
+        *why = reserved;
+        return -EINVAL;
+    }
+    w->index = (uint16_t)index;
+    w->subindex = (uint8_t)sub;
+    w->size = (uint8_t)size;
+    w->value = (uint32_t)((unsigned long long)v & (unsigned long long)top);
+    return 0;
 }
 
 static int on_key(void *user, const char *section, const char *name, const char *value)
@@ -319,6 +438,12 @@ static int on_key(void *user, const char *section, const char *name, const char 
         set_err(ctx->msg, sizeof ctx->msg, "unknown section [%s] (key '%s')", section, name);
         return 0;
     }
+    if (k == NULL && strcmp(section, "drive") == 0 && strcmp(name, "rated_torque_nm") == 0) {
+        set_err(ctx->msg, sizeof ctx->msg,
+                "[drive] rated_torque_nm is not a key: the rated torque is each drive's 0x6076, read at boot "
+                "(docs/can.md, \"Drive description\")");
+        return 0;
+    }
     if (k == NULL) {
         set_err(ctx->msg, sizeof ctx->msg, "unknown key '%s' in section [%s]", name, section);
         return 0;
@@ -327,9 +452,22 @@ static int on_key(void *user, const char *section, const char *name, const char 
         set_err(ctx->msg, sizeof ctx->msg, "key [%s] %s given twice", section, name);
         return 0;
     }
+    if (k->type == KEY_SDO_WRITE) {
+        wmr_sdo_write w;
+        const char *why = "";
+        if (parse_sdo_write(value, &w, &why) != 0) {
+            set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = '%s': %s", section, name, value, why);
+            return 0;
+        }
+        memcpy((unsigned char *)&ctx->work + k->offset, &w, sizeof w);
+        ctx->seen[idx] = 1;
+        ctx->failed = 0;
+        return 1;
+    }
     double v = 0.0;
-    const int rc = (k->type == KEY_SCALING || k->type == KEY_DRIVE_MODE) ? parse_enum(k, value, &v)
-                                                                        : parse_double(value, &v);
+    const int rc = (k->type == KEY_SCALING || k->type == KEY_DRIVE_MODE || k->type == KEY_PDO_MAPPING)
+                       ? parse_enum(k, value, &v)
+                       : parse_double(value, &v);
     if (rc != 0) {
         set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = '%s': not a valid value (%s)", section, name,
                 value, k->unit);
@@ -399,6 +537,14 @@ int wmr_config_validate(const wmr_params *p, const char *name, char *err, size_t
         if (p->drive.motor_sign[i] != 1 && p->drive.motor_sign[i] != -1) {
             set_err(err, err_len, "%s: [drive] motor_sign_%s = %ld: must be +1 or -1", name,
                     i == 0 ? "right" : "left", (long)p->drive.motor_sign[i]);
+            return -EINVAL;
+        }
+    }
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        const int32_t cpr = p->drive.drive_counts_per_rev[i];
+        if (cpr != 0 && cpr < 4) {
+            set_err(err, err_len, "%s: [drive] encoder_counts_per_rev_%s = %ld: must be 0 (as encoder_counts_per_rev) or >= 4",
+                    name, i == 0 ? "right" : "left", (long)cpr);
             return -EINVAL;
         }
     }
@@ -615,7 +761,21 @@ static const char *enum_name(const key_def *k, const wmr_params *p)
     if (k->type == KEY_SCALING) {
         return wmr_scaling_mode_name(p->control.scaling);
     }
+    if (k->type == KEY_PDO_MAPPING) {
+        const unsigned char *base = (const unsigned char *)p + k->offset;
+        return *base == WMR_PDO_MAPPING_FIXED ? "fixed" : "dynamic";
+    }
     return p->drive.mode == WMR_DRIVE_MODE_PROFILE_TORQUE ? "pt" : "cst";
+}
+
+static void format_sdo_write(const wmr_sdo_write *w, char *value, size_t len)
+{
+    if (w->size == 0u) {
+        (void)snprintf(value, len, "none");
+        return;
+    }
+    (void)snprintf(value, len, "0x%04X:%02X %u 0x%lX", (unsigned)w->index & 0xFFFFu, (unsigned)w->subindex & 0xFFu,
+                   (unsigned)w->size & 7u, (unsigned long)w->value & 0xFFFFFFFFul);
 }
 
 int wmr_config_format(const wmr_params *p, char *buf, size_t buf_len)
@@ -648,7 +808,14 @@ int wmr_config_format(const wmr_params *p, char *buf, size_t buf_len)
             break;
         }
         case KEY_SCALING:
-        case KEY_DRIVE_MODE: (void)snprintf(value, sizeof value, "%s", enum_name(k, p)); break;
+        case KEY_DRIVE_MODE:
+        case KEY_PDO_MAPPING: (void)snprintf(value, sizeof value, "%s", enum_name(k, p)); break;
+        case KEY_SDO_WRITE: {
+            wmr_sdo_write w;
+            memcpy(&w, base, sizeof w);
+            format_sdo_write(&w, value, sizeof value);
+            break;
+        }
         }
         const int head = strcmp(section, k->section) != 0;
         const int n = snprintf(buf + used, used < buf_len ? buf_len - used : 0u, "%s%s%s%s%s = %s\n",

@@ -91,7 +91,16 @@ typedef struct wmr_cia402_drive {
     uint16_t controlword;         /* last sent */
     uint32_t fault_resets;
     uint16_t emcy_code;
-    uint32_t rated_torque_mnm;    /* read back from 0x6076 */
+    uint32_t rated_torque_mnm;    /* read from 0x6076 at boot: the per-mille scale of this drive's target */
+    uint16_t max_torque_permille; /* read from 0x6072 at boot (per mille of 0x6076) */
+    /* the drive description ([drive], docs/can.md "Drive description") */
+    int32_t counts_per_rev;       /* the drive's encoder increments per motor revolution */
+    uint8_t pdo_fixed;            /* 1: the drive's own PDO mapping, read back and checked */
+    wmr_sdo_write sdo_write[WMR_SDO_WRITES_MAX]; /* extra writes after the script's own; size 0 unused */
+    /* position in the loop's counts when counts_per_rev differs from the loop's */
+    int64_t position_total_counts; /* the drive's position, unwrapped */
+    int32_t position_last_counts;
+    uint8_t position_known;
     uint8_t watchdog_objects;     /* 1: 0x1016:01 and 0x6007 are written and read back at boot */
     int16_t abort_connection;     /* 0x6007 written to the drive (CiA 402: 1 fault, 2 disable voltage, 3 quick stop) */
     /* a boot-up during the SDO script (docs/can.md, "The drive does what it was told": vs a 0x00 heartbeat) */
@@ -113,7 +122,8 @@ typedef struct wmr_cia402_master {
     uint16_t heartbeat_ms;
     int64_t heartbeat_timeout_ns;
     uint32_t tpdo_timeout_cycles;
-    double rated_torque_nm;
+    int32_t loop_counts_per_rev;  /* [drive] encoder_counts_per_rev: the unit of the feedback */
+    double max_torque_nm;         /* the loop's largest torque, max(|tau_max_nm|, |tau_min_nm|) */
     uint32_t period_us;           /* the loop's period, 1e6 / [loop] rate_hz rounded: 0x1006 */
     uint8_t ip_period_value;      /* 0x60C2:01 (CST): ip_period_value x 10^ip_period_index s = the period */
     int8_t ip_period_index;       /* 0x60C2:02, -3 (ms) where the period is whole ms */
@@ -147,7 +157,9 @@ typedef struct wmr_cia402_master {
 
 /* Checks the drive configuration (node ids 1..127 and distinct, mode 4 or 10,
  * [loop] rate_hz 1..1e6 (its period in whole us is written to 0x1006 and 0x60C2),
- * rated torque > 0 and finite, motor signs +-1, heartbeat settings, the
+ * the loop's torque limits finite and not zero, encoder counts per revolution
+ * (loop's >= 1, each drive's 0 or >= 4), extra SDO writes (size 1, 2, 4; not an
+ * object of the script), motor signs +-1, heartbeat settings, the
  * master's node id distinct from the drives', 0x6007 option 0..3) and
  * initialises *m in phase INIT. Returns 0, or -EINVAL with the reason in
  * err (which may be NULL); *m is then unusable. A drive configured without
@@ -202,8 +214,9 @@ int wmr_cia402_master_heartbeat(wmr_cia402_master *m, int64_t now_ns);
  * pre-operational), run by the following cycles. */
 void wmr_cia402_master_request_stop(wmr_cia402_master *m, int64_t now_ns);
 
-/* Per mille of the rated torque, rounded half away from zero and clamped to
- * int16 (0x6071). motor torque * sign / rated * 1000. Non-finite -> 0. */
+/* Per mille of the rated torque (the drive's 0x6076), rounded half away from
+ * zero and clamped to int16 (0x6071). motor torque * sign / rated * 1000.
+ * Non-finite -> 0. */
 int16_t wmr_cia402_torque_permille(double torque_nm, double rated_torque_nm, int32_t sign);
 
 const char *wmr_master_phase_name(wmr_master_phase p);
