@@ -369,3 +369,92 @@ TEST(Config, DriveCheckKeys)
     EXPECT_NE(big.err.find("boot_emcy_allow_2"), std::string::npos) << big.err;
     EXPECT_EQ(-EINVAL, parse("[drive]\nboot_emcy_allow_1 = 0x32zz\n").rc);
 }
+
+// The drive description, per node (docs/can.md, "Drive description").
+TEST(Config, DriveDescriptionKeys)
+{
+    const Parsed def = parse("");
+    ASSERT_EQ(0, def.rc) << def.err;
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        EXPECT_EQ(def.params.drive.drive_counts_per_rev[i], 0) << "0: the drive counts as the loop does";
+        EXPECT_EQ(def.params.drive.pdo_mapping[i], WMR_PDO_MAPPING_DYNAMIC);
+        for (const wmr_sdo_write &w : def.params.drive.sdo_write[i]) {
+            EXPECT_EQ(w.size, 0u) << "no extra SDO write by default";
+        }
+    }
+    const Parsed ok = parse("[drive]\nencoder_counts_per_rev_left = 4096\npdo_mapping_right = fixed\n"
+                            "sdo_write_right_1 = 0x6072:00 2 3200\nsdo_write_right_8 = 0x2000:1A 4 -2\n"
+                            "sdo_write_left_2 = 0x3000:01   1   0x7F\nsdo_write_left_3 = none\n");
+    ASSERT_EQ(0, ok.rc) << ok.err;
+    const wmr_drive &d = ok.params.drive;
+    EXPECT_EQ(d.drive_counts_per_rev[0], 0);
+    EXPECT_EQ(d.drive_counts_per_rev[1], 4096);
+    EXPECT_EQ(d.pdo_mapping[0], WMR_PDO_MAPPING_FIXED);
+    EXPECT_EQ(d.pdo_mapping[1], WMR_PDO_MAPPING_DYNAMIC);
+    EXPECT_EQ(d.sdo_write[0][0].index, 0x6072u);
+    EXPECT_EQ(d.sdo_write[0][0].subindex, 0u);
+    EXPECT_EQ(d.sdo_write[0][0].size, 2u);
+    EXPECT_EQ(d.sdo_write[0][0].value, 3200u);
+    EXPECT_EQ(d.sdo_write[0][7].index, 0x2000u);
+    EXPECT_EQ(d.sdo_write[0][7].subindex, 0x1Au);
+    EXPECT_EQ(d.sdo_write[0][7].value, 0xFFFFFFFEu) << "-2 as INTEGER32";
+    EXPECT_EQ(d.sdo_write[1][1].size, 1u);
+    EXPECT_EQ(d.sdo_write[1][1].value, 0x7Fu);
+    EXPECT_EQ(d.sdo_write[1][2].size, 0u);
+    // wmr_config_format writes them back in a form the loader reads
+    std::vector<char> buf(1 << 16);
+    ASSERT_GT(wmr_config_format(&ok.params, buf.data(), buf.size()), 0);
+    const std::string text(buf.data());
+    EXPECT_NE(text.find("sdo_write_right_8 = 0x2000:1A 4 0xFFFFFFFE\n"), std::string::npos) << text;
+    EXPECT_NE(text.find("sdo_write_left_1 = none\n"), std::string::npos);
+    EXPECT_NE(text.find("pdo_mapping_right = fixed\n"), std::string::npos);
+    const Parsed back = parse(text);
+    ASSERT_EQ(0, back.rc) << back.err;
+    EXPECT_EQ(0, std::memcmp(&back.params.drive, &ok.params.drive, sizeof ok.params.drive));
+}
+
+TEST(Config, DriveDescriptionErrorsNameLineKeyAndValue)
+{
+    const struct {
+        const char *text;
+        const char *err;
+    } cases[] = {
+        {"[drive]\nnode_id_left = 2\nsdo_write_left_1 = 0x6072:00 3 1\n",
+         "t.ini:3: [drive] sdo_write_left_1 = '0x6072:00 3 1': size must be 1, 2 or 4 bytes"},
+        {"[drive]\nsdo_write_right_2 = 0x6072:00 1 256\n",
+         "t.ini:2: [drive] sdo_write_right_2 = '0x6072:00 1 256': value does not fit the size"},
+        {"[drive]\nsdo_write_right_2 = 0x6072:00 1 -129\n",
+         "t.ini:2: [drive] sdo_write_right_2 = '0x6072:00 1 -129': value does not fit the size"},
+        {"[drive]\nsdo_write_right_1 = 0x1A00:01 4 0x60410010\n",
+         "t.ini:2: [drive] sdo_write_right_1 = '0x1A00:01 4 0x60410010': PDO communication / mapping "
+         "(0x1400..0x1BFF, set by the boot script)"},
+        {"[drive]\nsdo_write_left_8 = 0x6060:00 1 4\n",
+         "t.ini:2: [drive] sdo_write_left_8 = '0x6060:00 1 4': modes of operation (set by the boot script)"},
+        {"[drive]\nsdo_write_left_8 = 6072:00 2\n",
+         "t.ini:2: [drive] sdo_write_left_8 = '6072:00 2': not of the form INDEX:SUB SIZE VALUE (0x2000:01 2 "
+         "1500; size 1, 2 or 4) or none"},
+        {"[drive]\nsdo_write_left_8 = 0x16072:00 2 1\n",
+         "t.ini:2: [drive] sdo_write_left_8 = '0x16072:00 2 1': not of the form INDEX:SUB SIZE VALUE (0x2000:01 2 "
+         "1500; size 1, 2 or 4) or none"},
+        {"[drive]\nsdo_write_left_8 = 0x6072:00 2 12x\n",
+         "t.ini:2: [drive] sdo_write_left_8 = '0x6072:00 2 12x': not of the form INDEX:SUB SIZE VALUE (0x2000:01 2 "
+         "1500; size 1, 2 or 4) or none"},
+        {"[drive]\nsdo_write_left_9 = none\n", "t.ini:2: unknown key 'sdo_write_left_9' in section [drive]"},
+        {"[drive]\npdo_mapping_left = static\n",
+         "t.ini:2: [drive] pdo_mapping_left = 'static': not a valid value (dynamic|fixed)"},
+        {"[drive]\nencoder_counts_per_rev_right = -4\n",
+         "t.ini:2: [drive] encoder_counts_per_rev_right = -4 out of range [0, 1.67772e+07] counts, 0: "
+         "encoder_counts_per_rev"},
+        {"[drive]\nencoder_counts_per_rev_right = 2\n",
+         "t.ini:2: [drive] encoder_counts_per_rev_right = 2: must be 0 (as encoder_counts_per_rev) or >= 4"},
+        {"[drive]\nrated_torque_nm = 10\n",
+         "t.ini:2: [drive] rated_torque_nm is not a key: the rated torque is each drive's 0x6076, read at boot "
+         "(docs/can.md, \"Drive description\")"},
+    };
+    for (const auto &c : cases) {
+        const Parsed p = parse(c.text);
+        EXPECT_EQ(-EINVAL, p.rc) << c.text;
+        EXPECT_EQ(c.err, p.err);
+        EXPECT_TRUE(untouched(p.params)) << "nothing half-applied: " << c.text;
+    }
+}

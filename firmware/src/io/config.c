@@ -490,6 +490,12 @@ static int on_key(void *user, const char *section, const char *name, const char 
                 value, k->min, k->max, k->unit);
         return 0;
     }
+    if ((k->offset == P(drive.drive_counts_per_rev[0]) || k->offset == P(drive.drive_counts_per_rev[1])) && v > 0.0 &&
+        v < 4.0) {
+        set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = %s: must be 0 (as encoder_counts_per_rev) or >= 4", section,
+                name, value);
+        return 0;
+    }
     store(k, &ctx->work, v);
     ctx->seen[idx] = 1;
     ctx->failed = 0;
