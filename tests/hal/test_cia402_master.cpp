@@ -981,6 +981,28 @@ TEST(Cia402Master, WritesCandumpLogOfAFullRun)
     EXPECT_GT(r.bus.log.size(), 150u);
 }
 
+// The boot of node 1 with a fixed mapping and docs/can.md's example extra
+// writes, logged for tests/hal/check_boot_table.py --fixed --extra (CTest).
+TEST(Cia402Master, WritesTheFixedMappingExtraWritesLog)
+{
+    Rig r;
+    r.p.drive.pdo_mapping[0] = WMR_PDO_MAPPING_FIXED;
+    r.p.drive.sdo_write[0][0] = wmr_sdo_write{0x6072, 0, 2, 3200};
+    r.p.drive.sdo_write[0][1] = wmr_sdo_write{0x605A, 0, 2, 2};
+    r.bus.drive[0].set_fixed_mapping();
+    r.enable();
+    const char *out = std::getenv("WMR_CANDUMP_LOG_FIXED_EXTRA");
+    const char *tmp = std::getenv("TMPDIR");
+    const std::string path =
+        out != nullptr ? out : std::string(tmp != nullptr ? tmp : "/tmp") + "/fake_bus_fixed_extra.log";
+    std::ofstream f(path);
+    for (const auto &l : r.bus.log) {
+        f << l << "\n";
+    }
+    f.close();
+    EXPECT_TRUE(f.good());
+}
+
 // ---- the master checks that the drive does what it was told (docs/can.md, "The drive does what it was told") ----
 
 namespace {

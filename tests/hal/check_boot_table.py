@@ -1,0 +1,130 @@
+#!/usr/bin/env python3
+"""Check docs/can.md's boot table against a candump log, byte for byte.
+
+The SDO requests to node 1 (id 0x601) in the log must be, in order, the
+frames of the "frame (node 1)" column of the boot table (docs/can.md,
+"Boot"); with --fixed the rows of the fixed-mapping table (section "Drive
+description") replace theirs, with --extra the example extra writes (34a..)
+follow step 33. A request sent again after the SDO timeout (the same frame
+twice in a row) counts once, and is reported. Every request must be answered
+by node 1 (0x581, same index and sub-index, not an abort) before the next,
+and every SDO frame of node 1 must decode with the DBC.
+Usage: check_boot_table.py DBC DOC LOG [--fixed] [--extra]
+Exit status 0 when the log matches, 1 otherwise (the differences are printed).
+"""
+import re
+import sys
+
+import cantools
+
+LINE = re.compile(r"^\((\d+\.\d+)\)\s+(\S+)\s+([0-9A-Fa-f]{3})#([0-9A-Fa-f]*)$")
+FRAME = re.compile(r"`(60[0-9A-F]#[0-9A-F]{16})`")
+
+
+def sections(doc):
+    """heading -> its lines, for the level-3 headings of the doc."""
+    out, name = {}, None
+    for line in doc.splitlines():
+        if line.startswith("### "):
+            name = line[4:].strip()
+            out[name] = []
+        elif name is not None:
+            out[name].append(line)
+    return out
+
+
+def rows(lines, header_start):
+    """The rows (cells) of the first table whose header starts with header_start."""
+    found, out = False, []
+    for line in lines:
+        if not found:
+            found = line.startswith(header_start)
+            continue
+        if not line.startswith("|"):
+            if out:
+                break
+            continue
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if set(cells[0]) <= set("-"):
+            continue
+        out.append(cells)
+    if not found:
+        raise SystemExit(f"check_boot_table: no table with header {header_start!r}")
+    return out
+
+
+def frame_of(cells):
+    m = FRAME.search(cells[-1])
+    return m.group(1) if m else None
+
+
+def expected(doc, fixed, extra):
+    sec = sections(doc)
+    boot = [k for k in sec if k.startswith("Boot")]
+    desc = [k for k in sec if k.startswith("Drive description")]
+    if not boot or not desc:
+        raise SystemExit("check_boot_table: sections 'Boot' and 'Drive description' not found")
+    main = [(c[0], frame_of(c)) for c in rows(sec[boot[0]], "| # | object | value | why | frame (node 1) |")]
+    repl = {c[0]: frame_of(c) for c in rows(sec[desc[0]], "| # | instead of | read | must be | frame (node 1) |")}
+    ext = [frame_of(c) for c in rows(sec[desc[0]], "| # | object | frame (node 1) |")]
+    out = []
+    for step, frame in main:
+        if fixed and step in repl:
+            frame = repl[step]
+        if frame is not None:
+            out.append((step, frame))
+        if extra and step == "33":
+            out.extend((f"34{chr(ord('a') + i)}", f) for i, f in enumerate(ext))
+    if len(out) < 30:
+        raise SystemExit(f"check_boot_table: only {len(out)} frames in the tables of {doc[:0]}docs")
+    return out
+
+
+def main(argv):
+    args = [a for a in argv[1:] if not a.startswith("--")]
+    if len(args) != 3:
+        print(__doc__)
+        return 2
+    db = cantools.database.load_file(args[0])
+    with open(args[1], encoding="utf-8") as f:
+        want = expected(f.read(), "--fixed" in argv, "--extra" in argv)
+    got, bad, retries = [], [], 0
+    pending = None
+    with open(args[2], encoding="ascii") as f:
+        for lineno, raw in enumerate(f, 1):
+            m = LINE.match(raw.strip())
+            if not m or int(m.group(3), 16) not in (0x601, 0x581):
+                continue
+            can_id, data = int(m.group(3), 16), bytes.fromhex(m.group(4))
+            text = f"{can_id:03X}#{m.group(4).upper()}"
+            try:
+                dec = db.decode_message(can_id, data)
+            except Exception as exc:  # cantools raises several kinds
+                bad.append(f"{args[2]}:{lineno}: {text} does not decode with {args[0]}: {exc}")
+                continue
+            if can_id == 0x601:
+                if got and got[-1] == text and pending is not None:
+                    retries += 1  # sent again after the SDO timeout
+                    continue
+                if pending is not None:
+                    bad.append(f"{args[2]}:{lineno}: {text} sent before {pending} was answered")
+                got.append(text)
+                pending = text
+                print(f"{len(got):3d} {text}  {dec}")
+            elif pending is not None:
+                if data[1:4] != bytes.fromhex(pending[4:])[1:4] or data[0] == 0x80:
+                    bad.append(f"{args[2]}:{lineno}: {text} does not answer {pending} ({dec})")
+                pending = None
+    for i in range(max(len(want), len(got))):
+        w = want[i] if i < len(want) else ("-", "(nothing)")
+        g = got[i] if i < len(got) else "(nothing)"
+        if w[1] != g:
+            bad.append(f"request {i + 1}: docs row {w[0]} says {w[1]}, the log has {g}")
+    print(f"requests {len(got)}, documented {len(want)}, retries {retries}, differences {len(bad)}")
+    for b in bad[:20]:
+        print(b)
+    return 0 if not bad else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
