@@ -7,9 +7,15 @@ frames of the "frame (node 1)" column of the boot table (docs/can.md,
 description") replace theirs, with --extra the example extra writes (34a..)
 follow step 33. A request sent again after the SDO timeout (the same frame
 twice in a row) counts once, and is reported. Every request must be answered
-by node 1 (0x581, same index and sub-index, not an abort) before the next,
-and every SDO frame of node 1 must decode with the DBC.
-Usage: check_boot_table.py DBC DOC LOG [--fixed] [--extra]
+by node 1 (0x581, same index and sub-index, not an abort): the replies, in
+order, answer the requests in order (not necessarily before the next request
+in the log: vcan hands each sender's frames to the receivers through that
+CPU's backlog, so candump may list two processes' frames out of their causal
+order). Every SDO frame of node 1 must decode with the DBC.
+--consumer-ms=N: the log's configuration has master_heartbeat_timeout_ms = N
+instead of the default the table shows (the vcan cases relax it in the emulated
+guest): row 30's value bytes become 0x007F0000 | N, and that is printed.
+Usage: check_boot_table.py DBC DOC LOG [--fixed] [--extra] [--consumer-ms=N]
 Exit status 0 when the log matches, 1 otherwise (the differences are printed).
 """
 import re
@@ -88,8 +94,15 @@ def main(argv):
     db = cantools.database.load_file(args[0])
     with open(args[1], encoding="utf-8") as f:
         want = expected(f.read(), "--fixed" in argv, "--extra" in argv)
-    got, bad, retries = [], [], 0
-    pending = None
+    for a in argv[1:]:
+        if a.startswith("--consumer-ms="):
+            ms = int(a.split("=", 1)[1])
+            for i, (step, frame) in enumerate(want):
+                if frame[4:12] == "23161001":  # 0x1016:01, 4 bytes: node 127 << 16 | ms
+                    new = frame[:12] + (0x007F0000 | ms).to_bytes(4, "little").hex().upper()
+                    print(f"row {step}: {frame} -> {new} (master_heartbeat_timeout_ms = {ms})")
+                    want[i] = (step, new)
+    got, bad, retries, replies, last_reply = [], [], 0, [], b""
     with open(args[2], encoding="ascii") as f:
         for lineno, raw in enumerate(f, 1):
             m = LINE.match(raw.strip())
@@ -103,24 +116,29 @@ def main(argv):
                 bad.append(f"{args[2]}:{lineno}: {text} does not decode with {args[0]}: {exc}")
                 continue
             if can_id == 0x601:
-                if got and got[-1] == text and pending is not None:
+                if got and got[-1] == text:
                     retries += 1  # sent again after the SDO timeout
                     continue
-                if pending is not None:
-                    bad.append(f"{args[2]}:{lineno}: {text} sent before {pending} was answered")
                 got.append(text)
-                pending = text
                 print(f"{len(got):3d} {text}  {dec}")
-            elif pending is not None:
-                if data[1:4] != bytes.fromhex(pending[4:])[1:4] or data[0] == 0x80:
-                    bad.append(f"{args[2]}:{lineno}: {text} does not answer {pending} ({dec})")
-                pending = None
+            else:
+                if data[0] == 0x80:
+                    bad.append(f"{args[2]}:{lineno}: {text} is an abort ({dec})")
+                if not replies or last_reply != data:  # a retry's second reply counts once
+                    replies.append(data[1:4])
+                last_reply = data
+    asked = [bytes.fromhex(g[4:])[1:4] for g in got]
+    if replies != asked:
+        first = next((i for i, (a, r) in enumerate(zip(asked, replies)) if a != r), min(len(asked), len(replies)))
+        bad.append(f"node 1's replies do not answer its requests from request {first + 1} on "
+                   f"({len(replies)} replies, {len(asked)} requests)")
     for i in range(max(len(want), len(got))):
         w = want[i] if i < len(want) else ("-", "(nothing)")
         g = got[i] if i < len(got) else "(nothing)"
         if w[1] != g:
             bad.append(f"request {i + 1}: docs row {w[0]} says {w[1]}, the log has {g}")
-    print(f"requests {len(got)}, documented {len(want)}, retries {retries}, differences {len(bad)}")
+    print(f"requests {len(got)}, documented {len(want)}, replies {len(replies)}, retries {retries}, "
+          f"differences {len(bad)}")
     for b in bad[:20]:
         print(b)
     return 0 if not bad else 1

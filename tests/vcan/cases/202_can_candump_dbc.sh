@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # vcan-timeout-s: 300
 # A candump log of a short lock-step run (boot, 300 cycles, an EMCY fault on
-# each drive, stop) decodes with tools/wmr.dbc through cantools: every frame known.
+# each drive, stop) decodes with tools/wmr.dbc through cantools: every frame known;
+# node 1's SDO requests are docs/can.md's boot table, byte for byte.
 source "$(dirname "${BASH_SOURCE[0]}")/../../hal/vcan_lib.sh"
 start_candump "$WORK/candump.log"
 start_sim --lockstep --exit-on-stop --duration 60 --fault 1:0.3:3210
@@ -16,6 +17,11 @@ note "candump lines: $n"
 "$PY" "$can_root/tests/hal/decode_candump_log.py" "$DBC" "$WORK/candump.log" >"$WORK/decode.txt" \
   || { cat "$WORK/decode.txt"; fail "frames the DBC does not know"; }
 cat "$WORK/decode.txt"
+# docs/can.md's boot table, byte for byte: node 1's SDO requests of this (default) boot
+"$PY" "$can_root/tests/hal/check_boot_table.py" "$DBC" "$can_root/docs/can.md" "$WORK/candump.log" \
+  --consumer-ms="$(sed -n 's/^master_heartbeat_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")" >"$WORK/table.txt" \
+  || { cat "$WORK/table.txt"; fail "node 1's boot differs from docs/can.md's table"; }
+tail -n 1 "$WORK/table.txt"
 for m in NMT SYNC EMCY_2 TPDO1_1 TPDO1_2 TPDO2_1 TPDO2_2 RPDO1_1 RPDO1_2 SDO_RX_1 SDO_RX_2 SDO_TX_1 SDO_TX_2 HEARTBEAT_1 HEARTBEAT_2; do
   grep -q "^$m " "$WORK/decode.txt" || fail "no $m frame in the log"
 done
