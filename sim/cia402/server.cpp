@@ -407,15 +407,25 @@ Options parse(int argc, char **argv)
         } else if (a == "--rated-torque-mnm") {
             // 0x6076, UNSIGNED32: V for both drives, D:V for drive D
             const std::string v = val();
-            const std::string::size_type colon = v.find(':');
-            if (colon == std::string::npos) {
-                o.rated_mnm[0] = o.rated_mnm[1] = static_cast<long long>(parse_whole(a, v, 0, UINT32_MAX));
-            } else {
-                const unsigned d = static_cast<unsigned>(parse_whole(a, v.substr(0, colon), 0, 1));
-                o.rated_mnm[d] = static_cast<long long>(parse_whole(a, v.substr(colon + 1), 0, UINT32_MAX));
+            const std::vector<std::string> f = split(v, ':');
+            long long d = -1;
+            long long mnm = 0;
+            if (f.size() > 2 || (f.size() == 2 && !to_int(f[0], 0, 1, 10, &d)) ||
+                !to_int(f.back(), 0, UINT32_MAX, 10, &mnm)) {
+                bad_value(a, v, "[D:]V (drive 0|1; V mN m, a whole number in [0, 4294967295])");
+            }
+            for (long long k = 0; k < 2; ++k) {
+                if (d < 0 || d == k) {
+                    o.rated_mnm[k] = mnm;
+                }
             }
         } else if (a == "--fixed-mapping") {
-            o.boot[parse_whole(a, val(), 0, 1)].fixed_mapping = true; // 0x1600/0x1A00/0x1A01 read-only
+            const std::string v = val();
+            long long d = 0;
+            if (!to_int(v, 0, 1, 10, &d)) {
+                bad_value(a, v, "D (drive 0|1)");
+            }
+            o.boot[d].fixed_mapping = true; // 0x1600/0x1A00/0x1A01 read-only
         } else if (a == "--summary") {
             o.summary = val();
         } else if (a == "--heartbeat-stop") {

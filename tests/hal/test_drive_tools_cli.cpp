@@ -109,8 +109,11 @@ TEST(DriveToolsCli, SimDrivesRefusesBadNumbers)
     for (const char *v : {"abc", "5%", "100"}) {
         expect_refused(s, "--uncertainty", v, "a number in (-50, 100) %");
     }
-    for (const char *v : {"abc", "-5", "12000.5"}) {
-        expect_refused(s, "--rated-torque-mnm", v, "a whole number in [0, 4294967295]");
+    for (const char *v : {"abc", "-5", "12000.5", "2:12000", "0:", "0:1:2", "x:12000", "1:4294967296"}) {
+        expect_refused(s, "--rated-torque-mnm", v, "[D:]V (drive 0|1; V mN m, a whole number in [0, 4294967295])");
+    }
+    for (const char *v : {"2", "-1", "x", "0:1"}) {
+        expect_refused(s, "--fixed-mapping", v, "D (drive 0|1)");
     }
     for (const char *v : {"0.01abc", "abc", "0.01,x", "-1"}) {
         expect_refused(s, "--noise", v, "off, default or VEL_RAD_S[,ENC_COUNTS] (numbers >= 0)");
@@ -175,7 +178,8 @@ TEST(DriveToolsCli, SimDrivesAcceptsGoodInjections)
                             "--delay-tpdo 0:1:2 --delay-tpdo 1:0.5:3:4 --encoder-jump 0:1:-500 --fault 1:0.3:3210 "
                             "--fault 0:0.2 --heartbeat-stop 1:0.3 --late-tpdo 0:1 --reverse-tpdo 0:1:2 "
                             "--start-pose 0,-1.5,90 --no-follow 1:0 --reject-mode 0:-2 --boot-emcy 1:6:4210 "
-                            "--boot-emcy 0:2:FF00:80 --reboot-at-sdo 0:12 --reboot-at-sdo 1:3:4");
+                            "--boot-emcy 0:2:FF00:80 --reboot-at-sdo 0:12 --reboot-at-sdo 1:3:4 "
+                            "--fixed-mapping 1 --rated-torque-mnm 0:12000 --rated-torque-mnm 1:9000");
     EXPECT_EQ(2, r.status) << r.out;
     EXPECT_TRUE(has(r, "/nonexistent.ini: cannot open configuration")) << r.out;
 }

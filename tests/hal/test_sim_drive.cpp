@@ -300,6 +300,14 @@ struct Sil {
 
     static int send_cb(void *ctx, const wmr_can_frame *f) { return static_cast<Sil *>(ctx)->from_master(*f); }
 
+    // the plant counts in encoder_counts_per_rev, drive i in drive_counts_per_rev[i] (0: the same), as wmr-sim-drives
+    uint32_t drive_counts(unsigned i, int32_t plant_counts) const
+    {
+        const int64_t loop = p.drive.encoder_counts_per_rev;
+        const int64_t own = p.drive.drive_counts_per_rev[i] != 0 ? p.drive.drive_counts_per_rev[i] : loop;
+        return static_cast<uint32_t>(static_cast<uint64_t>(static_cast<int64_t>(plant_counts) * own / loop));
+    }
+
     int from_master(const wmr_can_frame &c)
     {
         ++bus_frames;
@@ -324,9 +332,9 @@ struct Sil {
             plant->advance(dt_s);
             for (unsigned i = 0; i < 2; ++i) {
                 const int32_t s = p.drive.motor_sign[i];
-                const uint32_t pos = static_cast<uint32_t>(plant->encoder_counts(i));
+                const uint32_t pos = drive_counts(i, plant->encoder_counts(i));
                 drives[i].set_feedback(s < 0 ? static_cast<int32_t>(0u - pos) : static_cast<int32_t>(pos),
-                                       s * plant->motor_velocity_counts_s(i));
+                                       s * static_cast<int32_t>(drive_counts(i, plant->motor_velocity_counts_s(i))));
                 if (!drop_tpdo[i]) {
                     drives[i].sync_transmit(out);
                 }
@@ -661,4 +669,49 @@ TEST(SimDrive, DriveNotFollowingIsAFaultAfterTheFollowTimeout)
     EXPECT_EQ(s.plant->applied_torque_nm(0), 0.0) << "the drive applied nothing";
     (void)s.cycle(1.0, 1.0);
     EXPECT_EQ(s.drives[1].power(), PowerState::QuickStopActive);
+}
+
+// The drive description against the simulated drive: node 1 with its own
+// fixed mapping, 12 N m rated and 4096 increments per revolution; the master
+// reads the mapping back, scales by that drive's 0x6076 and reports the loop's
+// counts (docs/can.md, "Drive description").
+TEST(SimDrive, FixedMappingRatedTorqueAndIncrementsOfTheDriveDescription)
+{
+    Sil s;
+    s.p.drive.pdo_mapping[0] = WMR_PDO_MAPPING_FIXED;
+    s.p.drive.drive_counts_per_rev[0] = 4096;
+    s.drives.clear();
+    wmr::sim::DriveSettings d0{s.p.drive.node_id[0], 12000, 4096, 0};
+    d0.fixed_mapping = true;
+    s.drives.emplace_back(d0);
+    s.drives.emplace_back(wmr::sim::DriveSettings{s.p.drive.node_id[1], 10000, s.p.drive.encoder_counts_per_rev, 1});
+    s.boot();
+    ASSERT_EQ(s.m.phase, WMR_MASTER_ENABLING) << s.m.error_text;
+    EXPECT_EQ(s.drives[0].sdo_aborts(), 0u) << "no write of the fixed mapping";
+    EXPECT_EQ(s.m.drive[0].rated_torque_mnm, 12000u);
+    for (int n = 0; n < 20 && s.m.phase == WMR_MASTER_ENABLING; ++n) {
+        (void)s.cycle(0.0, 0.0);
+    }
+    ASSERT_EQ(s.m.phase, WMR_MASTER_OPERATIONAL) << s.m.error_text;
+    wmr_hal_feedback fb{};
+    for (int i = 0; i < 1000; ++i) {
+        fb = s.cycle(2.0, 2.0);
+    }
+    EXPECT_EQ(fb.fault_flags, 0u) << s.m.error_text;
+    // 2 N m: 167 per mille of 12 N m (2.004 N m), 200 of 10 N m
+    EXPECT_NEAR(s.plant->applied_torque_nm(0), 2.004, 1e-9);
+    EXPECT_NEAR(s.plant->applied_torque_nm(1), 2.0, 1e-9);
+    // the drive reports a quarter of the plant's counts, the master four times that
+    EXPECT_GT(s.plant->encoder_counts(0), 1000);
+    EXPECT_NEAR(fb.position_counts[0], s.plant->encoder_counts(0), 4.0);
+    EXPECT_EQ(fb.position_counts[1], s.plant->encoder_counts(1));
+    EXPECT_NEAR(fb.velocity_counts_s[0], s.plant->motor_velocity_counts_s(0), 4.0);
+
+    Sil dyn; // the same drive, its mapping left dynamic in the configuration
+    dyn.drives.clear();
+    dyn.drives.emplace_back(d0);
+    dyn.drives.emplace_back(wmr::sim::DriveSettings{dyn.p.drive.node_id[1], 10000, dyn.p.drive.encoder_counts_per_rev, 1});
+    dyn.boot();
+    EXPECT_EQ(dyn.m.phase, WMR_MASTER_FAILED);
+    EXPECT_STREQ(dyn.m.error_text, "node 1: SDO abort 0x06010002 on write of 0x1600:00");
 }
