@@ -11,7 +11,10 @@
  * Boot (wmr_cia402_master_boot, then frames and wmr_cia402_master_poll):
  *   NMT reset communication to each node; wait for its boot-up (0x700 + id);
  *   SDO configuration (docs/can.md lists every transfer; the mode, 0x60C2 and
- *   0x1006 are read back; a new boot-up in the middle restarts it, at most
+ *   0x1006 are read back; each drive's description: a fixed PDO mapping read
+ *   and checked instead of written, extra SDO writes each read back, the rated
+ *   torque 0x6076 read and used as the scale, 0x6072 checked, docs/can.md
+ *   "Drive description"; a new boot-up in the middle restarts it, at most
  *   timeouts.boot_restarts times); NMT start.
  * Cyclic (phases ENABLING .. STOPPING), every control period:
  *   wmr_cia402_master_sync()      sends SYNC (0x080)
