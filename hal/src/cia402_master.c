@@ -809,6 +809,33 @@ static int check_drive_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *re
     return check_torque_range(m, d, req, s->value);
 }
 
+/* 1: s answers the step sent before the pending one (a late reply to a retry
+ * of it). With same_object, only when both steps are on s's object and s is
+ * of the previous step's kind, not the pending one's (a write, then its
+ * read-back). */
+static int late_reply_of_previous(const wmr_cia402_master *m, const wmr_cia402_drive *d, const wmr_sdo *s,
+                                  int same_object)
+{
+    wmr_sdo prev;
+    wmr_sdo cur;
+    unsigned p = d->sdo_step;
+    int k = 0;
+    while (p > 0 && (k = script_step(m, d, --p, &prev)) < 0) {
+        /* the previous step sent: skip the ones this drive leaves out */
+    }
+    if (k <= 0 || s->index != prev.index || s->subindex != prev.subindex) {
+        return 0;
+    }
+    if (!same_object) {
+        return 1;
+    }
+    if (script_step(m, d, d->sdo_step, &cur) <= 0 || cur.kind == prev.kind) {
+        return 0;
+    }
+    return (prev.kind == WMR_SDO_DOWNLOAD_REQ && s->kind == WMR_SDO_DOWNLOAD_RESP) ||
+           (prev.kind == WMR_SDO_UPLOAD_REQ && s->kind == WMR_SDO_UPLOAD_RESP);
+}
+
 static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int64_t now_ns)
 {
     wmr_cia402_drive *d = &m->drive[i];
@@ -819,17 +846,11 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
         return;
     }
     if (s->index != req.index || s->subindex != req.subindex) {
-        wmr_sdo prev;
-        unsigned p = d->sdo_step;
-        int k = 0;
         if (d->abandoned_valid && s->index == d->abandoned_index && s->subindex == d->abandoned_sub) {
             ++m->unknown_frames; /* the reply to a request given up at a boot-up */
             return;
         }
-        while (p > 0 && (k = script_step(m, d, --p, &prev)) < 0) {
-            /* the previous step sent: skip the ones this drive leaves out */
-        }
-        if (k > 0 && s->index == prev.index && s->subindex == prev.subindex) {
+        if (late_reply_of_previous(m, d, s, 0)) {
             ++m->unknown_frames; /* a late reply to a retried request of the previous step */
             return;
         }
@@ -860,6 +881,10 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
         fail(m, -EIO, "node %u: SDO abort 0x%08X on %s 0x%04X:%02X", (unsigned)d->node_id, (unsigned)s->value,
              req.kind == WMR_SDO_UPLOAD_REQ ? "read of" : "write of", (unsigned)req.index,
              (unsigned)req.subindex);
+        return;
+    }
+    if (!d->reboot_checking && s->kind != WMR_SDO_ABORT && late_reply_of_previous(m, d, s, 1)) {
+        ++m->unknown_frames; /* the write's late reply while its read-back is pending (same object) */
         return;
     }
     if ((req.kind == WMR_SDO_DOWNLOAD_REQ && s->kind != WMR_SDO_DOWNLOAD_RESP) ||

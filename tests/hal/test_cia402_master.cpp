@@ -1292,3 +1292,39 @@ TEST(Cia402Master, ZeroHeartbeatsWhileRepliesComeAreNotBootUps)
     EXPECT_EQ(r.m.drive[1].boot_restarts, 0u);
     EXPECT_GE(count_sent(r.bus, "601#4017100000000000"), 1u) << "each 0x00 after 0x1017 is checked by reading it";
 }
+
+// An extra write and its read-back are on the same object: a late reply to a
+// retry of the write, arriving while the read-back is pending, is ignored,
+// not taken for the read's (nor failed as a reply of the wrong kind).
+TEST(Cia402Master, LateReplyToAnExtraWriteDuringItsReadBackIsIgnored)
+{
+    Rig r;
+    add_writes(r.p);
+    ASSERT_EQ(r.init(), 0);
+    ASSERT_EQ(wmr_cia402_master_boot(&r.m, 0), 0);
+    wmr_can_frame late{};
+    bool held = false;
+    for (int i = 0; i < 2000 && !r.bus.to_master.empty(); ++i) {
+        const wmr_can_frame f = r.bus.to_master.front();
+        r.bus.to_master.pop_front();
+        if (!held && f.id == 0x582u && f.data[0] == 0x60 && f.data[1] == 0x72 && f.data[2] == 0x60) {
+            late = f; // the acknowledgement of 0x6072:00 = 3200, held back
+            held = true;
+            EXPECT_EQ(wmr_cia402_master_poll(&r.m, 501 * kMs), 0); // the write's second try
+            continue;
+        }
+        wmr_cia402_master_on_frame(&r.m, &f, held ? 502 * kMs : 0, 0);
+        if (held && r.m.drive[1].sdo_step == 34) {
+            break; // node 2 now reads 0x6072 back
+        }
+    }
+    ASSERT_TRUE(held);
+    ASSERT_EQ(r.m.drive[1].sdo_step, 34) << r.m.error_text;
+    const uint64_t unknown = r.m.unknown_frames;
+    wmr_cia402_master_on_frame(&r.m, &late, 503 * kMs, 0);
+    EXPECT_EQ(r.m.unknown_frames, unknown + 1);
+    EXPECT_NE(r.m.phase, WMR_MASTER_FAILED) << r.m.error_text;
+    r.bus.pump(&r.m);
+    EXPECT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    EXPECT_EQ(r.m.drive[1].max_torque_permille, 3200u);
+}
