@@ -75,7 +75,7 @@ def build(node_id, rated_torque_mnm=10000):
         _var("Position actual value", 0x6064, 0, dt.INTEGER32, "ro", 0),
         _var("Velocity actual value", 0x606C, 0, dt.INTEGER32, "ro", 0),
         _var("Target torque", 0x6071, 0, dt.INTEGER16, "rw", 0),
-        _var("Max torque", 0x6072, 0, dt.UNSIGNED16, "rw", 1000),
+        _var("Max torque", 0x6072, 0, dt.UNSIGNED16, "rw", 3000),  # per mille of 0x6076: 300 %, a common peak
         _var("Motor rated torque", 0x6076, 0, dt.UNSIGNED32, "rw", rated_torque_mnm),
         _var("Torque actual value", 0x6077, 0, dt.INTEGER16, "ro", 0),
         _var("Supported drive modes", 0x6502, 0, dt.UNSIGNED32, "ro", SUPPORTED_MODES),

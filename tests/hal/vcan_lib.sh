@@ -1,12 +1,12 @@
 # Shared by the CAN cases tests/vcan/cases/2*_*.sh (sourced, bash). They run
 # where vcan0 is up: inside tools/vcan-vm's guest, or on a host with vcan.
 #   WMR_BUILD_DIR   build tree with sim/cia402/wmr-sim-drives and hal/wmr-can-master
-#                   (default: the first of build/release, build/h7 that has both)
+#                   (default: build/release)
 #   WMR_VCAN_IFACE  interface (default vcan0)
 set -euo pipefail
 can_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 if [[ -z "${WMR_BUILD_DIR:-}" ]]; then
-  for d in "$can_root/build/release" "$can_root/build/h7"; do
+  for d in "$can_root/build/release"; do
     if [[ -x "$d/sim/cia402/wmr-sim-drives" && -x "$d/hal/wmr-can-master" ]]; then WMR_BUILD_DIR="$d"; break; fi
   done
 fi

@@ -58,6 +58,7 @@ run() {
   if [[ $sig == KILL && ! -e "$STATE_DIRECTORY/controller.running" ]]; then
     fail "SIGKILL: no unclean-exit marker left in $STATE_DIRECTORY"
   fi
+  if [[ $sig == KILL ]]; then refused_start; fi
   "$CTL" --ack-unclean-exit >/dev/null || fail "SIG$sig: --ack-unclean-exit failed"
   kill -TERM "$SIM_PID"; wait "$SIM_PID" 2>/dev/null || true
   stop_candump
@@ -65,6 +66,26 @@ run() {
   note "SIG$sig: judged from $(wc -l <"$log") frames of candump"
   "$PY" "$PROBE" judge "$log" "$consumer_ms" $nodes "${resumed[@]}" --rest-below "$rest_counts_s" ||
     fail "SIG$sig: the drives did not stop in time, the plant did not come to rest, or they were driven again"
+}
+# refused_start: after the SIGKILL, before the acknowledgement, a start must
+# refuse to move (docs/control.md, "Restart safety"): exit 2, a message naming
+# the marker and the acknowledge command, and not one frame of the controller
+# on the bus (NMT, SYNC, its heartbeat 0x77F, an RPDO or an SDO request).
+refused_start() {
+  local before after rc=0 out="$WORK/ctl-refused.out"
+  sleep 0.3
+  before=$(wc -l <"$CANDUMP_TMP")
+  "$CTL" --plan builtin:paper --config "$CONFIG" --mode online --hal "socketcan:$IFACE" --free-run --no-log \
+    >"$out" 2>&1 || rc=$?
+  sleep 0.5
+  after=$(wc -l <"$CANDUMP_TMP")
+  ((rc == 2)) || { cat "$out"; fail "start after SIGKILL: exit $rc, want 2 (refused)"; }
+  grep -q "$STATE_DIRECTORY/controller.running" "$out" || { cat "$out"; fail "start after SIGKILL: the message does not name the marker"; }
+  grep -q -- "--ack-unclean-exit" "$out" || { cat "$out"; fail "start after SIGKILL: the message does not name the acknowledge command"; }
+  local sent
+  sent=$(sed -n "$((before + 1)),${after}p" "$CANDUMP_TMP" | grep -cE ' (000|080|77F|20[0-9A-F]|60[0-9A-F])#' || true)
+  ((sent == 0)) || fail "start after SIGKILL: $sent frames of the controller on the bus while it refused"
+  note "start after SIGKILL refused (exit 2, $((after - before)) frames on the bus meanwhile, none of the controller): $(head -c 200 "$out")"
 }
 run KILL
 run STOP

@@ -13,9 +13,9 @@
 # drive's reaction allowed 250 ms past it, BaseNode402's state timeouts 5 s
 # (canopen's 0.8 s): under emulation processes stall for hundreds of ms.
 source "$(dirname "${BASH_SOURCE[0]}")/../../hal/vcan_lib.sh"
-rated_mnm=$(($(sed -n 's/^rated_torque_nm *= *\([0-9]*\).*/\1/p' "$CONFIG") * 1000))
+rated_mnm=12000 # the simulated drives' 0x6076, not their default 10000: canopen must read what the drive says
 nodes="$(sed -n 's/^node_id_right *= *\([0-9]*\).*/\1/p' "$CONFIG"),$(sed -n 's/^node_id_left *= *\([0-9]*\).*/\1/p' "$CONFIG")"
-start_sim --lockstep --duration 280
+start_sim --lockstep --duration 280 --rated-torque-mnm "$rated_mnm"
 t0=$(date +%s.%N)
 set +e
 timeout 240 "$PY" "$can_root/tests/hal/canopen_third_party_master.py" --iface "$IFACE" --nodes "$nodes" \

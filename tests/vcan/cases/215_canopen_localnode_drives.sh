@@ -17,7 +17,7 @@
 # commanded by RPDO1 and integrated by the drives, the stop (quick stop, then
 # disable voltage, then NMT pre-operational); the log decodes with the DBC.
 source "$(dirname "${BASH_SOURCE[0]}")/../../hal/vcan_lib.sh"
-rated_mnm=$(($(sed -n 's/^rated_torque_nm *= *\([0-9]*\).*/\1/p' "$CONFIG") * 1000))
+rated_mnm=12000 # the LocalNode drives' 0x6076: the master scales its torque by what it reads
 nodes="$(sed -n 's/^node_id_right *= *\([0-9]*\).*/\1/p' "$CONFIG"),$(sed -n 's/^node_id_left *= *\([0-9]*\).*/\1/p' "$CONFIG")"
 mode_name=$(sed -n 's/^mode *= *\([a-z]*\).*/\1/p' "$CONFIG")
 [[ $mode_name == cst ]] || fail "the case expects [drive] mode = cst, $CONFIG has '$mode_name'"
