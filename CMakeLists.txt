@@ -30,11 +30,17 @@ set(WMR_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/config")
 option(WMR_FIRMWARE_ONLY "Build only firmware/, hal/ and their tests (the aarch64 cross-build)" OFF)
 set(WMR_FIRMWARE_ONLY_TEST_DIRS config model plan firmware hal fuzz)
 
-add_subdirectory(firmware)
-add_subdirectory(hal)
+# In the order of the layers (docs/architecture.md): each folder finds the
+# targets of those it depends on already defined.
+add_subdirectory(firmware)            # the parameters, the core, io
+add_subdirectory(hal)                 # on the parameters
+if(NOT WMR_FIRMWARE_ONLY)
+  add_subdirectory(lcmtypes)
+endif()
+add_subdirectory(firmware/src/log)    # on the core, hal's record and decoders, lcmtypes
+add_subdirectory(firmware/src/app)    # on all of the above
 if(NOT WMR_FIRMWARE_ONLY)
   add_subdirectory(sim)
-  add_subdirectory(lcmtypes)
   add_subdirectory(tools)
 endif()
 if(BUILD_TESTING)

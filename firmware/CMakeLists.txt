@@ -5,10 +5,16 @@
 # standard library's <math.h>, <string.h>, <stdint.h>, <stddef.h>, <stdbool.h>,
 # <float.h>, <limits.h>, <errno.h>, <stdio.h> (snprintf of error messages) and
 # the project's headers in include/wmr. tests/arch/check_includes.py checks this.
+# The parameters alone (wmr/params.h: the robot, controller, drive and loop
+# settings, the scaling modes' names, the model hash): what hal/ and sim/ may use.
+add_library(wmr_params STATIC src/core/params.c)
+target_include_directories(wmr_params PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+wmr_warnings(wmr_params)
+
 file(GLOB WMR_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/core/*.c)
+list(REMOVE_ITEM WMR_CORE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/core/params.c)
 add_library(wmr_core STATIC ${WMR_CORE_SOURCES})
-target_include_directories(wmr_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(wmr_core PUBLIC m)
+target_link_libraries(wmr_core PUBLIC wmr_params m)
 wmr_warnings(wmr_core)
 
 # Boundary code with I/O: configuration files (inih) and plan files.
@@ -19,11 +25,5 @@ add_library(wmr_io STATIC ${WMR_IO_SOURCES})
 target_link_libraries(wmr_io PUBLIC wmr_core PRIVATE PkgConfig::INIH)
 wmr_warnings(wmr_io)
 
-# Programs and libraries around the core, each in a subfolder of src/ with its
-# own CMakeLists.txt: src/log (cycle-record ring and LCM logger), src/app (the
-# control-loop program). log comes first: app links it.
-foreach(sub log app)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${sub}/CMakeLists.txt)
-    add_subdirectory(src/${sub})
-  endif()
-endforeach()
+# src/log (the cycle-record ring and the LCM logger) and src/app (the loop
+# program) come after hal/ and lcmtypes/, from the top-level CMakeLists.txt.

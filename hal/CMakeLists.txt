@@ -1,7 +1,7 @@
 # hal/: HAL interface (include/wmr/hal.h) and backends. See docs/architecture.md and docs/can.md.
 add_library(wmr_hal_api INTERFACE)
 target_include_directories(wmr_hal_api INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(wmr_hal_api INTERFACE wmr_core)
+target_link_libraries(wmr_hal_api INTERFACE wmr_params)  # wmr/params.h only (docs/architecture.md)
 
 # Pure CiA 402 master and CANopen codecs (no I/O, no clock), plus the backend
 # that runs the master over any CAN port (wmr/cia402_master.h).

@@ -10,7 +10,5 @@ target_link_libraries(wmr_plant PUBLIC Eigen3::Eigen)
 target_compile_features(wmr_plant PUBLIC cxx_std_17)
 wmr_warnings(wmr_plant)
 
-# The simulated CiA 402 drives (helper H7) link wmr_plant.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cia402/CMakeLists.txt)
-  add_subdirectory(cia402)
-endif()
+# The simulated CiA 402 drives link wmr_plant.
+add_subdirectory(cia402)

@@ -1,8 +1,6 @@
-# tools/: offline planner, SIL harness, report and log tools. Each subfolder
-# with a CMakeLists.txt is built.
-file(GLOB WMR_TOOL_DIRS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
-foreach(dir ${WMR_TOOL_DIRS})
-  if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})
-  endif()
+# tools/: the C++ tools, each after what it links (the other folders of tools/
+# are scripts). json and topp are self-contained; the planner links both, the
+# SIL the JSON writer.
+foreach(dir json topp planner sil)
+  add_subdirectory(${dir})
 endforeach()

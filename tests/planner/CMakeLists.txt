@@ -4,7 +4,4 @@ wmr_add_gtest(test_planner_plan SOURCES test_planner_plan.cpp LIBS wmr_planner w
 wmr_add_gtest(test_planner_cli SOURCES test_planner_cli.cpp LIBS wmr_plan_cli wmr_io LABELS planner)
 target_compile_definitions(test_planner_cli PRIVATE WMR_PLAN_EXE="$<TARGET_FILE:wmr-plan>")
 add_dependencies(test_planner_cli wmr-plan)
-if(EXISTS ${CMAKE_SOURCE_DIR}/tools/topp/CMakeLists.txt)
-  target_compile_definitions(test_planner_plan PRIVATE WMR_PLANNER_HAVE_TOPP=1)
-endif()
 wmr_add_gtest(test_json SOURCES test_json.cpp LIBS wmr_json LABELS planner)

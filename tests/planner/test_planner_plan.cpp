@@ -232,8 +232,7 @@ TEST(PlannerPlan, TorqueBoundVariantBothEtasKeepTheLimitsAndOnePassOfThePaperRul
     EXPECT_DOUBLE_EQ(s.duration_paper_s, kTorqueBoundDuration / s.eta.eta_paper);
 }
 
-#ifdef WMR_PLANNER_HAVE_TOPP
-// With tools/topp built in, the plan carries the time-optimal profile: inside
+// The plan carries the time-optimal profile (tools/topp): inside
 // the limits (with the stage accelerations), inside the caps, and faster than
 // either constant eta.
 TEST(PlannerPlan, TimeOptimalProfileIsStoredAndKeepsTheLimits)
@@ -267,7 +266,7 @@ TEST(PlannerPlan, TimeOptimalProfileIsStoredAndKeepsTheLimits)
                 plan.header.duration_optimal_s, plan.summary.duration_exact_s, plan.summary.duration_paper_s,
                 kTorqueBoundDuration);
 }
-#endif
+
 
 TEST(PlannerPlan, HeaderAndSerialisationRoundTrip)
 {

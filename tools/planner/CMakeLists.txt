@@ -4,13 +4,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 add_library(wmr_planner STATIC src/model.cpp src/path.cpp src/planner.cpp)
 target_include_directories(wmr_planner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(wmr_planner PUBLIC Eigen3::Eigen wmr_core PRIVATE wmr_json)
-# The time-optimal solver of tools/topp, when that folder is built.
-# (tools/ adds its folders alphabetically, so test the folder, not the target.)
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/../topp/CMakeLists.txt)
-  target_link_libraries(wmr_planner PUBLIC wmr_topp)
-  target_compile_definitions(wmr_planner PRIVATE WMR_PLANNER_HAVE_TOPP=1)
-endif()
+# with the time-optimal solver of tools/topp
+target_link_libraries(wmr_planner PUBLIC Eigen3::Eigen wmr_core wmr_topp PRIVATE wmr_json)
 wmr_warnings(wmr_planner)
 
 # The command line, without Eigen, planning or writing: also built by

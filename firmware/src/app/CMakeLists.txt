@@ -23,18 +23,13 @@ add_executable(wmr-controller main.c file_guard.c run_marker.c)
 target_link_libraries(wmr-controller PRIVATE wmr_cli wmr_loop wmr_hal_ideal wmr_io wmr_core Threads::Threads m)
 wmr_warnings(wmr-controller)
 
-# The logger (firmware/src/log, configured before us) and the SocketCAN HAL
-# (hal/, configured after firmware/): optional, linked when their targets
-# exist. hal/ is only known at the end of the top-level configure, hence the
-# deferred check.
+# The logger (firmware/src/log: needs LCM) and the SocketCAN HAL (hal/: Linux
+# only), both configured before us: linked where they exist.
 if(TARGET wmr_log)
   target_link_libraries(wmr-controller PRIVATE wmr_log)
   target_compile_definitions(wmr-controller PRIVATE WMR_HAVE_LOG=1)
 endif()
-function(wmr_app_link_optional)
-  if(TARGET wmr_hal_socketcan)
-    target_link_libraries(wmr-controller PRIVATE wmr_hal_socketcan)
-    set_property(TARGET wmr-controller APPEND PROPERTY COMPILE_DEFINITIONS WMR_HAVE_SOCKETCAN=1)
-  endif()
-endfunction()
-cmake_language(DEFER DIRECTORY ${CMAKE_SOURCE_DIR} CALL wmr_app_link_optional)
+if(TARGET wmr_hal_socketcan)
+  target_link_libraries(wmr-controller PRIVATE wmr_hal_socketcan)
+  target_compile_definitions(wmr-controller PRIVATE WMR_HAVE_SOCKETCAN=1)
+endif()

@@ -11,22 +11,13 @@ target_include_directories(wmr_log_ring PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(wmr_log_ring PUBLIC wmr_hal_api wmr_core)  # the record: wmr/step.h, wmr/hal.h
 wmr_warnings(wmr_log_ring)
 
-if(WMR_FIRMWARE_ONLY)
-  message(STATUS "firmware/src/log: WMR_FIRMWARE_ONLY: no lcmtypes/, so no wmr_log")
-  return()
-endif()
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(WMR_LOG_LCM QUIET lcm)
-find_program(WMR_LOG_LCM_GEN lcm-gen)
-if(NOT WMR_LOG_LCM_FOUND OR NOT WMR_LOG_LCM_GEN)
-  message(STATUS "firmware/src/log: LCM not found (liblcm-dev, liblcm-bin): no wmr_log")
+if(NOT TARGET wmr_lcmtypes_c)
+  message(STATUS "firmware/src/log: no wmr_lcmtypes_c (no LCM, or the firmware-only build): no wmr_log")
   return()
 endif()
 find_package(Threads REQUIRED)
 
 add_library(wmr_log STATIC logger.c)
 target_include_directories(wmr_log PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-# wmr_lcmtypes_c is defined later (lcmtypes/ is configured after firmware/);
-# CMake resolves the name at generate time.
 target_link_libraries(wmr_log PUBLIC wmr_log_ring PRIVATE wmr_cia402 wmr_lcmtypes_c Threads::Threads m)  # wmr_cia402: the statusword decoder (hal/)
 wmr_warnings(wmr_log)

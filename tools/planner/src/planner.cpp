@@ -12,9 +12,7 @@
 
 #include "wmr/step.h"
 
-#ifdef WMR_PLANNER_HAVE_TOPP
 #include "wmr/topp.hpp"
-#endif
 
 namespace wmr {
 namespace planner {
@@ -392,7 +390,6 @@ int scale_plan(Plan *plan, const std::vector<Eigen::Matrix4d> &normal_tab, const
 uint32_t add_time_optimal(Plan *plan, const wmr_params &params, const PlanRequest &req)
 {
     PlanSummary &sum = plan->summary;
-#ifdef WMR_PLANNER_HAVE_TOPP
     if (!req.time_optimal) {
         sum.optimal_note = "not requested (--no-optimal)";
         return 0u;
@@ -434,12 +431,6 @@ uint32_t add_time_optimal(Plan *plan, const wmr_params &params, const PlanReques
     sum.peak_optimal_nm = std::fmax(res.tau_peak_nm[0], res.tau_peak_nm[1]);
     sum.optimal_violation_nm = res.max_violation_nm;
     return WMR_PLAN_FLAG_HAS_OPTIMAL;
-#else
-    (void)params;
-    (void)req;
-    sum.optimal_note = "tools/topp not built in";
-    return 0u;
-#endif
 }
 
 /* The plan file's header (wmr/plan.h). */
