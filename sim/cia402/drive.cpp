@@ -734,7 +734,7 @@ uint32_t Cia402Drive::upload_segment(uint8_t cs, CanFrame *r)
     }
     seg_offset_ += n;
     const bool last = seg_offset_ == seg_size_;
-    r->data[0] = static_cast<uint8_t>((toggle << 4) | ((7u - n) << 1) | (last ? 1u : 0u));
+    r->data[0] = static_cast<uint8_t>((static_cast<unsigned>(toggle) << 4u) | ((7u - n) << 1u) | (last ? 1u : 0u));
     seg_toggle_ = static_cast<uint8_t>(toggle ^ 1u);
     if (last) {
         seg_data_ = nullptr;

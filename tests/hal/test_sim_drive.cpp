@@ -147,7 +147,7 @@ TEST(SimDrive, DeviceNameBySegmentedUploadAndSupportedModes)
     std::string name;
     uint8_t toggle = 0;
     for (int k = 0; k < 4; ++k) {
-        const CanFrame seg = o.ask(sdo_req(3, static_cast<uint8_t>(0x60u | (toggle << 4)), 0, 0));
+        const CanFrame seg = o.ask(sdo_req(3, static_cast<uint8_t>(0x60u | (static_cast<unsigned>(toggle) << 4u)), 0, 0));
         ASSERT_NE(seg.data[0], 0x80) << "segment " << k << " aborted";
         EXPECT_EQ((seg.data[0] >> 4) & 1u, toggle);
         const unsigned n = 7u - ((seg.data[0] >> 1) & 7u);
