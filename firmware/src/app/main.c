@@ -566,11 +566,11 @@ static int open_log(controller *c)
 {
     const wmr_cli_options *o = &c->o;
 #ifdef WMR_HAVE_LOG
-    char err[WMR_ERR_LEN];
     if (!o->no_log && o->lcm_file[0] != '\0' && lock_log_file(o->lcm_url, o->lcm_file, &c->log_lock_fd) != 0) {
         return -1;
     }
     if (!o->no_log) {
+        char err[WMR_ERR_LEN];
         if (wmr_logger_open(&c->logger, o->lcm_url, &c->params, err, sizeof err) != 0) {
             fprintf(stderr, "wmr-controller: %s: cannot log, not started (--no-log runs without a log)\n", err);
             c->logger = NULL;
