@@ -60,8 +60,8 @@ static void sleep_until(int64_t t)
     }
 }
 
-#define USAGE                                                                                       \
-    "usage: wmr-can-master --iface IFACE --config FILE [--cycles N] [--free-run] [--torque R,L]\n"  \
+#define USAGE                                                                                                          \
+    "usage: wmr-can-master --iface IFACE --config FILE [--cycles N] [--free-run] [--torque R,L]\n"                     \
     "                      [--after-fault N] [--deadline-ms D]\n"
 
 /* A usage error: the message, the usage line, exit status 2. */
@@ -221,10 +221,11 @@ int main(int argc, char **argv)
             fault_cycle = n;
             wmr_hal_stats hs;
             hal.ops->get_stats(hal.ctx, &hs);
-            printf("fault cycle=%ld sync=%" PRIu64 " mono_ns=%" PRId64 " rc=%d flags=0x%04" PRIX32 " drive_mask=0x%X emcy=0x%04X,0x%04X "
+            printf("fault cycle=%ld sync=%" PRIu64 " mono_ns=%" PRId64 " rc=%d flags=0x%04" PRIX32
+                   " drive_mask=0x%X emcy=0x%04X,0x%04X "
                    "text=\"%s\"\n",
-                   n, hs.sync_count, mono_ns(), r, fb.fault_flags, (unsigned)fb.fault_drive_mask, (unsigned)fb.emcy_code[0],
-                   (unsigned)fb.emcy_code[1], hal.ops->error_text(hal.ctx));
+                   n, hs.sync_count, mono_ns(), r, fb.fault_flags, (unsigned)fb.fault_drive_mask,
+                   (unsigned)fb.emcy_code[0], (unsigned)fb.emcy_code[1], hal.ops->error_text(hal.ctx));
             fflush(stdout);
         }
         if (fault_cycle < 0) {
@@ -248,14 +249,16 @@ int main(int argc, char **argv)
     }
     hal.ops->get_stats(hal.ctx, &st);
     hal.ops->stop(hal.ctx);
-    printf("summary {\"cycles\":%ld,\"fault_cycle\":%ld,\"flags_seen\":\"0x%04" PRIX32 "\",\"position_counts\":[%" PRId32
-           ",%" PRId32 "],\"statusword\":[\"0x%04X\",\"0x%04X\"],\"tx_frames\":%" PRIu64 ",\"rx_frames\":%" PRIu64
+    printf("summary {\"cycles\":%ld,\"fault_cycle\":%ld,\"flags_seen\":\"0x%04" PRIX32
+           "\",\"position_counts\":[%" PRId32 ",%" PRId32
+           "],\"statusword\":[\"0x%04X\",\"0x%04X\"],\"tx_frames\":%" PRIu64 ",\"rx_frames\":%" PRIu64
            ",\"tx_enobufs\":%" PRIu64 ",\"rx_deadline_misses\":%" PRIu64 ",\"error_frames\":%" PRIu64
-           ",\"unknown_frames\":%" PRIu64 ",\"rx_time_ns\":%" PRIu64 ",\"realtime_ns\":%" PRIu64 ",\"max_read_past_deadline_us\":%.1f,\"max_cycle_us\":%.1f,\"wall_s\":%.3f}\n",
+           ",\"unknown_frames\":%" PRIu64 ",\"rx_time_ns\":%" PRIu64 ",\"realtime_ns\":%" PRIu64
+           ",\"max_read_past_deadline_us\":%.1f,\"max_cycle_us\":%.1f,\"wall_s\":%.3f}\n",
            n, fault_cycle, flags_seen, fb.position_counts[0], fb.position_counts[1], (unsigned)fb.statusword[0],
-           (unsigned)fb.statusword[1], st.tx_frames, st.rx_frames, st.tx_enobufs, st.rx_deadline_misses, st.error_frames,
-           st.unknown_frames, fb.rx_time_ns, realtime_ns(), (double)max_read_over_ns * 1e-3, (double)max_cycle_ns * 1e-3,
-           (double)(mono_ns() - t0) * 1e-9);
+           (unsigned)fb.statusword[1], st.tx_frames, st.rx_frames, st.tx_enobufs, st.rx_deadline_misses,
+           st.error_frames, st.unknown_frames, fb.rx_time_ns, realtime_ns(), (double)max_read_over_ns * 1e-3,
+           (double)max_cycle_ns * 1e-3, (double)(mono_ns() - t0) * 1e-9);
     wmr_hal_socketcan_destroy(&hal);
     return fault_cycle >= 0 ? 3 : 0;
 }

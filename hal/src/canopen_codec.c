@@ -89,10 +89,8 @@ int wmr_nmt_decode(const wmr_can_frame *f, wmr_nmt_command *cmd, uint8_t *node_i
     case WMR_NMT_STOP:
     case WMR_NMT_ENTER_PREOPERATIONAL:
     case WMR_NMT_RESET_NODE:
-    case WMR_NMT_RESET_COMMUNICATION:
-        break;
-    default:
-        return -EINVAL;
+    case WMR_NMT_RESET_COMMUNICATION: break;
+    default: return -EINVAL;
     }
     if (f->data[1] > WMR_CANOPEN_NODE_MAX) {
         return -EINVAL;
@@ -140,10 +138,8 @@ int wmr_heartbeat_decode(const wmr_can_frame *f, uint8_t *node_id, wmr_nmt_state
     case WMR_NMT_STATE_BOOTUP:
     case WMR_NMT_STATE_STOPPED:
     case WMR_NMT_STATE_OPERATIONAL:
-    case WMR_NMT_STATE_PREOPERATIONAL:
-        break;
-    default:
-        return -EINVAL;
+    case WMR_NMT_STATE_PREOPERATIONAL: break;
+    default: return -EINVAL;
     }
     *node_id = node;
     *state = (wmr_nmt_state)f->data[0];
@@ -188,12 +184,8 @@ void wmr_sdo_encode(wmr_can_frame *f, const wmr_sdo *s, int to_server)
     uint32_t value = s->value;
     frame_init(f, base + s->node_id, 8);
     switch (s->kind) {
-    case WMR_SDO_DOWNLOAD_REQ:
-        f->data[0] = (uint8_t)(0x23u | ((unsigned)(4u - size) << 2));
-        break;
-    case WMR_SDO_UPLOAD_RESP:
-        f->data[0] = (uint8_t)(0x43u | ((unsigned)(4u - size) << 2));
-        break;
+    case WMR_SDO_DOWNLOAD_REQ: f->data[0] = (uint8_t)(0x23u | ((unsigned)(4u - size) << 2)); break;
+    case WMR_SDO_UPLOAD_RESP: f->data[0] = (uint8_t)(0x43u | ((unsigned)(4u - size) << 2)); break;
     case WMR_SDO_DOWNLOAD_RESP:
         f->data[0] = 0x60u;
         size = 0;
@@ -367,8 +359,8 @@ uint32_t wmr_can_error_faults(const wmr_can_error *e)
         faults |= WMR_HAL_FAULT_BUS_ERROR;
     }
     if ((e->classes & WMR_CAN_ERR_CRTL) &&
-        (e->controller & (WMR_CAN_ERR_CRTL_RX_OVERFLOW | WMR_CAN_ERR_CRTL_TX_OVERFLOW |
-                          WMR_CAN_ERR_CRTL_RX_PASSIVE | WMR_CAN_ERR_CRTL_TX_PASSIVE))) {
+        (e->controller & (WMR_CAN_ERR_CRTL_RX_OVERFLOW | WMR_CAN_ERR_CRTL_TX_OVERFLOW | WMR_CAN_ERR_CRTL_RX_PASSIVE |
+                          WMR_CAN_ERR_CRTL_TX_PASSIVE))) {
         faults |= WMR_HAL_FAULT_BUS_ERROR;
     }
     return faults;
@@ -392,41 +384,27 @@ wmr_cia402_state wmr_cia402_decode_statusword(uint16_t sw)
         return WMR_CIA402_FAULT;
     }
     switch (m6f) {
-    case 0x21u:
-        return WMR_CIA402_READY_TO_SWITCH_ON;
-    case 0x23u:
-        return WMR_CIA402_SWITCHED_ON;
-    case 0x27u:
-        return WMR_CIA402_OPERATION_ENABLED;
-    case 0x07u:
-        return WMR_CIA402_QUICK_STOP_ACTIVE;
-    default:
-        return WMR_CIA402_UNKNOWN;
+    case 0x21u: return WMR_CIA402_READY_TO_SWITCH_ON;
+    case 0x23u: return WMR_CIA402_SWITCHED_ON;
+    case 0x27u: return WMR_CIA402_OPERATION_ENABLED;
+    case 0x07u: return WMR_CIA402_QUICK_STOP_ACTIVE;
+    default: return WMR_CIA402_UNKNOWN;
     }
 }
 
 const char *wmr_cia402_state_name(wmr_cia402_state s)
 {
     switch (s) {
-    case WMR_CIA402_NOT_READY:
-        return "Not ready to switch on";
-    case WMR_CIA402_SWITCH_ON_DISABLED:
-        return "Switch on disabled";
-    case WMR_CIA402_READY_TO_SWITCH_ON:
-        return "Ready to switch on";
-    case WMR_CIA402_SWITCHED_ON:
-        return "Switched on";
-    case WMR_CIA402_OPERATION_ENABLED:
-        return "Operation enabled";
-    case WMR_CIA402_QUICK_STOP_ACTIVE:
-        return "Quick stop active";
-    case WMR_CIA402_FAULT_REACTION_ACTIVE:
-        return "Fault reaction active";
-    case WMR_CIA402_FAULT:
-        return "Fault";
+    case WMR_CIA402_NOT_READY: return "Not ready to switch on";
+    case WMR_CIA402_SWITCH_ON_DISABLED: return "Switch on disabled";
+    case WMR_CIA402_READY_TO_SWITCH_ON: return "Ready to switch on";
+    case WMR_CIA402_SWITCHED_ON: return "Switched on";
+    case WMR_CIA402_OPERATION_ENABLED: return "Operation enabled";
+    case WMR_CIA402_QUICK_STOP_ACTIVE: return "Quick stop active";
+    case WMR_CIA402_FAULT_REACTION_ACTIVE: return "Fault reaction active";
+    case WMR_CIA402_FAULT: return "Fault";
     case WMR_CIA402_UNKNOWN:
-    default:
-        return "unknown";
+    default: return "unknown";
     }
 }
 

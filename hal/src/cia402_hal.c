@@ -6,7 +6,7 @@
 #include <errno.h>
 #include <string.h>
 
-#define BOOT_GUARD_NS 15000000000LL /* whole boot bounded even if the drives keep answering */
+#define BOOT_GUARD_NS       15000000000LL /* whole boot bounded even if the drives keep answering */
 /* Receive window of the backend's own cycles (enable, stop): they are not
  * time-critical, so they wait for the TPDOs up to this long (returning as soon
  * as all are in) rather than failing on a slow host; the loop's cycles use
@@ -100,8 +100,7 @@ static int hal_start(void *ctx, const wmr_params *params)
     wmr_hal_feedback fb;
     h->started = 0;
     h->emcy_warnings_told = 0;
-    rc = wmr_cia402_master_init(&h->master, params, port_send, h, h->master.error_text,
-                                sizeof h->master.error_text);
+    rc = wmr_cia402_master_init(&h->master, params, port_send, h, h->master.error_text, sizeof h->master.error_text);
     if (rc < 0) {
         return rc;
     }

@@ -78,8 +78,7 @@ static void raise_fault(wmr_cia402_master *m, uint8_t drive_mask, uint32_t flags
         (void)vsnprintf(m->error_text, sizeof m->error_text, fmt, ap);
         va_end(ap);
     }
-    if (m->phase == WMR_MASTER_ENABLING || m->phase == WMR_MASTER_OPERATIONAL ||
-        m->phase == WMR_MASTER_QUICK_STOP) {
+    if (m->phase == WMR_MASTER_ENABLING || m->phase == WMR_MASTER_OPERATIONAL || m->phase == WMR_MASTER_QUICK_STOP) {
         m->phase = WMR_MASTER_FAULT;
         if (m->error == 0) {
             m->error = -EIO;
@@ -163,8 +162,10 @@ static int check_description(const wmr_params *params, char *err, size_t err_len
     unsigned k;
     if (!isfinite(tmax) || !isfinite(tmin) || !(fmax(fabs(tmax), fabs(tmin)) > 0.0) ||
         fmax(fabs(tmax), fabs(tmin)) > 1.0e6) {
-        set_text(err, err_len, "cia402: [robot] tau_max_nm %g, tau_min_nm %g: the loop's largest torque must be "
-                 "finite, > 0 and <= 1e6 N m", tmax, tmin);
+        set_text(err, err_len,
+                 "cia402: [robot] tau_max_nm %g, tau_min_nm %g: the loop's largest torque must be "
+                 "finite, > 0 and <= 1e6 N m",
+                 tmax, tmin);
         return -EINVAL;
     }
     if (d->encoder_counts_per_rev < 1) {
@@ -173,7 +174,8 @@ static int check_description(const wmr_params *params, char *err, size_t err_len
         return -EINVAL;
     }
     for (i = 0; i < WMR_WHEELS; ++i) {
-        if (d->drive_counts_per_rev[i] != 0 && (d->drive_counts_per_rev[i] < 4 || d->drive_counts_per_rev[i] > (1 << 24))) {
+        if (d->drive_counts_per_rev[i] != 0 &&
+            (d->drive_counts_per_rev[i] < 4 || d->drive_counts_per_rev[i] > (1 << 24))) {
             set_text(err, err_len, "cia402: [drive] encoder_counts_per_rev_%s is %ld, must be 0 or 4..2^24",
                      wheel_name(i), (long)d->drive_counts_per_rev[i]);
             return -EINVAL;
@@ -190,8 +192,8 @@ static int check_description(const wmr_params *params, char *err, size_t err_len
                 continue;
             }
             if (w->size != 1u && w->size != 2u && w->size != 4u) {
-                set_text(err, err_len, "cia402: [drive] sdo_write_%s_%u: size %u, must be 1, 2 or 4",
-                         wheel_name(i), k + 1u, (unsigned)w->size);
+                set_text(err, err_len, "cia402: [drive] sdo_write_%s_%u: size %u, must be 1, 2 or 4", wheel_name(i),
+                         k + 1u, (unsigned)w->size);
                 return -EINVAL;
             }
             if (reserved != NULL) {
@@ -274,8 +276,8 @@ static void ip_period(uint32_t period_us, uint8_t *value, int8_t *index)
     *index = -3;
 }
 
-int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_can_send_fn send,
-                           void *send_ctx, char *err, size_t err_len)
+int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_can_send_fn send, void *send_ctx,
+                           char *err, size_t err_len)
 {
     const wmr_drive *d = &params->drive;
     unsigned i;
@@ -410,14 +412,14 @@ int wmr_cia402_master_boot(wmr_cia402_master *m, int64_t now_ns)
 
 /* ---- SDO configuration script (docs/can.md, "Boot") ---- */
 enum {
-    STEP_IP_FIRST = 2,       /* 0x60C2 steps: CST only */
+    STEP_IP_FIRST = 2, /* 0x60C2 steps: CST only */
     STEP_IP_LAST = 5,
-    STEP_HEARTBEAT = 8,      /* 0x1017: from its acknowledgement on the drive produces heartbeats */
+    STEP_HEARTBEAT = 8, /* 0x1017: from its acknowledgement on the drive produces heartbeats */
     STEP_WATCHDOG_FIRST = 29,
     STEP_WATCHDOG_LAST = 32,
-    STEP_EXTRA_FIRST = 33,   /* the description's extra writes: write, read back, per entry */
+    STEP_EXTRA_FIRST = 33, /* the description's extra writes: write, read back, per entry */
     STEP_EXTRA_LAST = STEP_EXTRA_FIRST + 2 * WMR_SDO_WRITES_MAX - 1,
-    STEP_MODE_DISPLAY,       /* then the drive's own values: 0x6061, 0x6076, 0x6072 */
+    STEP_MODE_DISPLAY, /* then the drive's own values: 0x6061, 0x6076, 0x6072 */
     STEP_RATED_TORQUE,
     STEP_MAX_TORQUE,
 };
@@ -459,10 +461,13 @@ static const mapping_entry *mapping_needed(uint16_t index, uint8_t sub)
 static int fixed_mapping_step(unsigned step, wmr_sdo *s)
 {
     /* the dynamic mapping's "sub 0 = count" steps (14, 21, 27) have no read */
-    static const struct { uint8_t step; uint16_t index; uint8_t sub; } reads[] = {
-        {11, 0x1600, 0}, {12, 0x1600, 1}, {13, 0x1600, 2}, {14, 0, 0},
-        {18, 0x1A00, 0}, {19, 0x1A00, 1}, {20, 0x1A00, 2}, {21, 0, 0},
-        {25, 0x1A01, 0}, {26, 0x1A01, 1}, {27, 0, 0},
+    static const struct {
+        uint8_t step;
+        uint16_t index;
+        uint8_t sub;
+    } reads[] = {
+        {11, 0x1600, 0}, {12, 0x1600, 1}, {13, 0x1600, 2}, {14, 0, 0},      {18, 0x1A00, 0}, {19, 0x1A00, 1},
+        {20, 0x1A00, 2}, {21, 0, 0},      {25, 0x1A01, 0}, {26, 0x1A01, 1}, {27, 0, 0},
     };
     unsigned k;
     for (k = 0; k < sizeof reads / sizeof reads[0]; ++k) {
@@ -514,21 +519,34 @@ static int script_step(const wmr_cia402_master *m, const wmr_cia402_drive *d, un
     memset(s, 0, sizeof *s);
     s->node_id = d->node_id;
     s->kind = WMR_SDO_DOWNLOAD_REQ;
-#define W(idx, sub, sz, val) \
-    do { s->index = (idx); s->subindex = (sub); s->size = (sz); s->value = (val); } while (0)
-#define R(idx, sub) \
-    do { s->kind = WMR_SDO_UPLOAD_REQ; s->index = (idx); s->subindex = (sub); } while (0)
+#define W(idx, sub, sz, val)                                                                                           \
+    do {                                                                                                               \
+        s->index = (idx);                                                                                              \
+        s->subindex = (sub);                                                                                           \
+        s->size = (sz);                                                                                                \
+        s->value = (val);                                                                                              \
+    } while (0)
+#define R(idx, sub)                                                                                                    \
+    do {                                                                                                               \
+        s->kind = WMR_SDO_UPLOAD_REQ;                                                                                  \
+        s->index = (idx);                                                                                              \
+        s->subindex = (sub);                                                                                           \
+    } while (0)
     switch (step) {
-    case 0: R(0x1000, 0); break;                                   /* device type: profile 402 */
-    case 1: W(0x6060, 0, 1, (uint32_t)m->mode); break;             /* modes of operation */
+    case 0: R(0x1000, 0); break; /* device type: profile 402 */
+    case 1:
+        W(0x6060, 0, 1, (uint32_t)m->mode);
+        break; /* modes of operation */
     /* interpolation time period (cyclic synchronous modes): the loop's period */
     case 2: W(0x60C2, 1, 1, m->ip_period_value); break;
     case 3: W(0x60C2, 2, 1, (uint8_t)m->ip_period_index); break;
     case 4: R(0x60C2, 1); break;
     case 5: R(0x60C2, 2); break;
-    case 6: W(0x1006, 0, 4, m->period_us); break;                  /* communication cycle period [us] */
+    case 6: W(0x1006, 0, 4, m->period_us); break; /* communication cycle period [us] */
     case 7: R(0x1006, 0); break;
-    case 8: W(0x1017, 0, 2, m->heartbeat_ms); break;               /* heartbeat producer time */
+    case 8:
+        W(0x1017, 0, 2, m->heartbeat_ms);
+        break; /* heartbeat producer time */
     /* RPDO1: controlword + target torque, synchronous */
     case 9: W(0x1400, 1, 4, 0x80000000u | (WMR_COB_RPDO1 + n)); break;
     case 10: W(0x1400, 2, 1, 1); break;
@@ -553,14 +571,14 @@ static int script_step(const wmr_cia402_master *m, const wmr_cia402_drive *d, un
     case 27: W(0x1A01, 0, 1, 1); break;
     case 28: W(0x1801, 1, 4, WMR_COB_TPDO2 + n); break;
     /* the drive's watchdog on this master, each read back (docs/can.md, "Master heartbeat") */
-    case 29: W(0x1016, 1, 4, consumer_entry(m)); break;           /* consumer heartbeat time */
+    case 29: W(0x1016, 1, 4, consumer_entry(m)); break; /* consumer heartbeat time */
     case 30: R(0x1016, 1); break;
     case 31: W(0x6007, 0, 2, (uint16_t)d->abort_connection); break; /* abort connection option code */
     case 32: R(0x6007, 0); break;
     /* modes of operation display, late: a drive may take a while to switch modes */
     case STEP_MODE_DISPLAY: R(0x6061, 0); break;
-    case STEP_RATED_TORQUE: R(0x6076, 0); break;                   /* motor rated torque [mN m]: the scale */
-    case STEP_MAX_TORQUE: R(0x6072, 0); break;                     /* max torque [per mille of 0x6076] */
+    case STEP_RATED_TORQUE: R(0x6076, 0); break; /* motor rated torque [mN m]: the scale */
+    case STEP_MAX_TORQUE: R(0x6072, 0); break;   /* max torque [per mille of 0x6076] */
     default:
         if (step >= STEP_EXTRA_FIRST && step <= STEP_EXTRA_LAST) {
             return extra_step(d, step, s);
@@ -690,8 +708,9 @@ static void restart_script(wmr_cia402_master *m, wmr_cia402_drive *d, int64_t no
         if (pending_request(m, d, &s) > 0) {
             set_text(at, sizeof at, "at 0x%04X:%02X", (unsigned)s.index, (unsigned)s.subindex);
         }
-        fail(m, -ECONNRESET, "node %u: boot-up (0x%03X, 0x00) again during its SDO configuration %s after %u restarts "
-                             "(limit %u)",
+        fail(m, -ECONNRESET,
+             "node %u: boot-up (0x%03X, 0x00) again during its SDO configuration %s after %u restarts "
+             "(limit %u)",
              (unsigned)d->node_id, (unsigned)(WMR_COB_HEARTBEAT + d->node_id), at, (unsigned)d->boot_restarts,
              (unsigned)m->timeouts.boot_restarts);
         return;
@@ -755,8 +774,9 @@ static int check_torque_range(wmr_cia402_master *m, wmr_cia402_drive *d, const w
     if (req->index == 0x6076) {
         d->rated_torque_mnm = value;
         if (value == 0u || loop_permille(m, value) > 32767.0 || loop_permille(m, value) < 100.0) {
-            fail(m, -EINVAL, "node %u: 0x6076 motor rated torque is %u mN m: the loop's largest torque %g N m would "
-                             "be %.0f per mille of it, must be 100..32767 (int16 target 0x6071, 1 %% resolution)",
+            fail(m, -EINVAL,
+                 "node %u: 0x6076 motor rated torque is %u mN m: the loop's largest torque %g N m would "
+                 "be %.0f per mille of it, must be 100..32767 (int16 target 0x6071, 1 %% resolution)",
                  (unsigned)d->node_id, (unsigned)value, m->max_torque_nm,
                  value == 0u ? HUGE_VAL : loop_permille(m, value));
             return -1;
@@ -765,8 +785,9 @@ static int check_torque_range(wmr_cia402_master *m, wmr_cia402_drive *d, const w
         const double need = loop_permille(m, d->rated_torque_mnm);
         d->max_torque_permille = (uint16_t)(value & 0xFFFFu);
         if ((double)d->max_torque_permille + 0.5 < need) {
-            fail(m, -EINVAL, "node %u: 0x6072 max torque is %u per mille of 0x6076 %u mN m, below the loop's largest "
-                             "torque %g N m (%.0f per mille): the drive would clip it",
+            fail(m, -EINVAL,
+                 "node %u: 0x6072 max torque is %u per mille of 0x6076 %u mN m, below the loop's largest "
+                 "torque %g N m (%.0f per mille): the drive would clip it",
                  (unsigned)d->node_id, (unsigned)d->max_torque_permille, (unsigned)d->rated_torque_mnm,
                  m->max_torque_nm, need);
             return -1;
@@ -788,8 +809,8 @@ static int check_drive_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *re
         const uint32_t got = req->subindex == 0 ? (s->value & 0xFFu) : s->value;
         if (got != e->value) {
             fail(m, -EINVAL, "node %u: fixed PDO mapping 0x%04X:%02X is 0x%08X, the loop needs 0x%08X (%s)",
-                 (unsigned)d->node_id, (unsigned)req->index, (unsigned)req->subindex, (unsigned)got,
-                 (unsigned)e->value, e->what);
+                 (unsigned)d->node_id, (unsigned)req->index, (unsigned)req->subindex, (unsigned)got, (unsigned)e->value,
+                 e->what);
             return -1;
         }
         return 0;
@@ -890,8 +911,7 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
     }
     if (s->kind == WMR_SDO_ABORT) {
         fail(m, -EIO, "node %u: SDO abort 0x%08X on %s 0x%04X:%02X", (unsigned)d->node_id, (unsigned)s->value,
-             req.kind == WMR_SDO_UPLOAD_REQ ? "read of" : "write of", (unsigned)req.index,
-             (unsigned)req.subindex);
+             req.kind == WMR_SDO_UPLOAD_REQ ? "read of" : "write of", (unsigned)req.index, (unsigned)req.subindex);
         return;
     }
     if (!d->reboot_checking && s->kind != WMR_SDO_ABORT && late_reply_of_previous(m, d, s, 1)) {
@@ -900,8 +920,8 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
     }
     if ((req.kind == WMR_SDO_DOWNLOAD_REQ && s->kind != WMR_SDO_DOWNLOAD_RESP) ||
         (req.kind == WMR_SDO_UPLOAD_REQ && s->kind != WMR_SDO_UPLOAD_RESP)) {
-        fail(m, -EPROTO, "node %u: SDO reply of the wrong kind (%d) to 0x%04X:%02X", (unsigned)d->node_id,
-             (int)s->kind, (unsigned)req.index, (unsigned)req.subindex);
+        fail(m, -EPROTO, "node %u: SDO reply of the wrong kind (%d) to 0x%04X:%02X", (unsigned)d->node_id, (int)s->kind,
+             (unsigned)req.index, (unsigned)req.subindex);
         return;
     }
     if (req.index == 0x1000 && (s->value & 0xFFFFu) != 402u) {
@@ -922,8 +942,7 @@ static void on_sdo_reply(wmr_cia402_master *m, unsigned i, const wmr_sdo *s, int
         const int got = (int)s32_from_u32((s->value & 0x80u) ? (s->value | 0xFFFFFF00u) : (s->value & 0xFFu));
         if (got != (int)m->mode) {
             fail(m, -EINVAL, "node %u: 0x6061 modes of operation display is %d after writing 0x6060 = %d (%s)",
-                 (unsigned)d->node_id, got, (int)m->mode,
-                 m->mode == WMR_DRIVE_MODE_CYCLIC_SYNC_TORQUE ? "cst" : "pt");
+                 (unsigned)d->node_id, got, (int)m->mode, m->mode == WMR_DRIVE_MODE_CYCLIC_SYNC_TORQUE ? "cst" : "pt");
             return;
         }
     }
@@ -988,8 +1007,8 @@ static void on_heartbeat(wmr_cia402_master *m, unsigned i, wmr_nmt_state st, int
     if (m->phase == WMR_MASTER_OPERATIONAL || m->phase == WMR_MASTER_QUICK_STOP) {
         if (st != WMR_NMT_STATE_OPERATIONAL) {
             raise_fault(m, (uint8_t)(1u << i), WMR_HAL_FAULT_NOT_ENABLED,
-                        "node %u: heartbeat reports NMT state 0x%02X, not operational (0x05)",
-                        (unsigned)d->node_id, (unsigned)st);
+                        "node %u: heartbeat reports NMT state 0x%02X, not operational (0x05)", (unsigned)d->node_id,
+                        (unsigned)st);
         }
     }
 }
@@ -1014,8 +1033,7 @@ static int emcy_is_warning(const wmr_cia402_master *m, const wmr_emcy *e)
     return 0;
 }
 
-void wmr_cia402_master_on_frame(wmr_cia402_master *m, const wmr_can_frame *f, int64_t now_ns,
-                                uint64_t rx_stamp_ns)
+void wmr_cia402_master_on_frame(wmr_cia402_master *m, const wmr_can_frame *f, int64_t now_ns, uint64_t rx_stamp_ns)
 {
     uint8_t node = 0;
     int i;
@@ -1028,11 +1046,10 @@ void wmr_cia402_master_on_frame(wmr_cia402_master *m, const wmr_can_frame *f, in
             if (faults != 0 && cyclic_phase(m->phase)) {
                 raise_fault(m, (uint8_t)((1u << WMR_WHEELS) - 1u), faults,
                             "CAN error frame: classes 0x%03X controller 0x%02X (tx errors %u, rx errors %u)",
-                            (unsigned)e.classes, (unsigned)e.controller, (unsigned)e.tx_errors,
-                            (unsigned)e.rx_errors);
+                            (unsigned)e.classes, (unsigned)e.controller, (unsigned)e.tx_errors, (unsigned)e.rx_errors);
             } else if (faults != 0 && m->phase == WMR_MASTER_BOOT) {
-                fail(m, -ENETDOWN, "CAN error frame during boot: classes 0x%03X controller 0x%02X",
-                     (unsigned)e.classes, (unsigned)e.controller);
+                fail(m, -ENETDOWN, "CAN error frame during boot: classes 0x%03X controller 0x%02X", (unsigned)e.classes,
+                     (unsigned)e.controller);
             }
         }
         return;
@@ -1223,15 +1240,16 @@ void wmr_cia402_master_collect(wmr_cia402_master *m, int64_t now_ns, wmr_hal_fee
         } else if (checking) {
             ++d->tpdo_missing_cycles;
             if (d->tpdo_missing_cycles >= m->tpdo_timeout_cycles) {
-                raise_fault(m, bit, WMR_HAL_FAULT_TPDO_TIMEOUT, "node %u: TPDO1 (id 0x%03X) missing %u cycles (limit %u)",
-                            (unsigned)d->node_id, (unsigned)(WMR_COB_TPDO1 + d->node_id),
-                            (unsigned)d->tpdo_missing_cycles, (unsigned)m->tpdo_timeout_cycles);
+                raise_fault(m, bit, WMR_HAL_FAULT_TPDO_TIMEOUT,
+                            "node %u: TPDO1 (id 0x%03X) missing %u cycles (limit %u)", (unsigned)d->node_id,
+                            (unsigned)(WMR_COB_TPDO1 + d->node_id), (unsigned)d->tpdo_missing_cycles,
+                            (unsigned)m->tpdo_timeout_cycles);
             }
         }
         if (checking && m->heartbeat_timeout_ns > 0 && now_ns - d->heartbeat_ns > m->heartbeat_timeout_ns) {
-            raise_fault(m, bit, WMR_HAL_FAULT_HEARTBEAT, "node %u: no heartbeat (id 0x%03X) for %lld ms (limit %lld ms)",
-                        (unsigned)d->node_id, (unsigned)(WMR_COB_HEARTBEAT + d->node_id),
-                        (long long)((now_ns - d->heartbeat_ns) / NS_PER_MS),
+            raise_fault(m, bit, WMR_HAL_FAULT_HEARTBEAT,
+                        "node %u: no heartbeat (id 0x%03X) for %lld ms (limit %lld ms)", (unsigned)d->node_id,
+                        (unsigned)(WMR_COB_HEARTBEAT + d->node_id), (long long)((now_ns - d->heartbeat_ns) / NS_PER_MS),
                         (long long)(m->heartbeat_timeout_ns / NS_PER_MS));
         }
         if (checking && d->status_known && d->tpdo1_fresh) {
@@ -1245,8 +1263,9 @@ void wmr_cia402_master_collect(wmr_cia402_master *m, int64_t now_ns, wmr_hal_fee
                                 (unsigned)d->statusword, wmr_cia402_state_name(st), (unsigned)d->fault_resets);
                 }
             } else if (m->phase == WMR_MASTER_OPERATIONAL && st != WMR_CIA402_OPERATION_ENABLED) {
-                raise_fault(m, bit, WMR_HAL_FAULT_NOT_ENABLED, "node %u: left Operation enabled: statusword 0x%04X (%s)",
-                            (unsigned)d->node_id, (unsigned)d->statusword, wmr_cia402_state_name(st));
+                raise_fault(m, bit, WMR_HAL_FAULT_NOT_ENABLED,
+                            "node %u: left Operation enabled: statusword 0x%04X (%s)", (unsigned)d->node_id,
+                            (unsigned)d->statusword, wmr_cia402_state_name(st));
             } else if (m->phase == WMR_MASTER_OPERATIONAL) {
                 check_following(m, d, bit);
             }
@@ -1288,15 +1307,11 @@ void wmr_cia402_master_collect(wmr_cia402_master *m, int64_t now_ns, wmr_hal_fee
 static uint16_t enabling_controlword(wmr_cia402_drive *d, uint32_t max_resets)
 {
     switch (wmr_cia402_decode_statusword(d->statusword)) {
-    case WMR_CIA402_SWITCH_ON_DISABLED:
-        return WMR_CW_SHUTDOWN;
-    case WMR_CIA402_READY_TO_SWITCH_ON:
-        return WMR_CW_SWITCH_ON;
+    case WMR_CIA402_SWITCH_ON_DISABLED: return WMR_CW_SHUTDOWN;
+    case WMR_CIA402_READY_TO_SWITCH_ON: return WMR_CW_SWITCH_ON;
     case WMR_CIA402_SWITCHED_ON:
-    case WMR_CIA402_OPERATION_ENABLED:
-        return WMR_CW_ENABLE_OPERATION;
-    case WMR_CIA402_QUICK_STOP_ACTIVE:
-        return WMR_CW_DISABLE_VOLTAGE; /* transition 12 to Switch on disabled */
+    case WMR_CIA402_OPERATION_ENABLED: return WMR_CW_ENABLE_OPERATION;
+    case WMR_CIA402_QUICK_STOP_ACTIVE: return WMR_CW_DISABLE_VOLTAGE; /* transition 12 to Switch on disabled */
     case WMR_CIA402_FAULT:
         if (d->controlword == WMR_CW_FAULT_RESET || d->fault_resets >= max_resets) {
             return WMR_CW_DISABLE_VOLTAGE; /* bit 7 low again: the next reset is an edge */
@@ -1306,8 +1321,7 @@ static uint16_t enabling_controlword(wmr_cia402_drive *d, uint32_t max_resets)
     case WMR_CIA402_NOT_READY:
     case WMR_CIA402_FAULT_REACTION_ACTIVE:
     case WMR_CIA402_UNKNOWN:
-    default:
-        return WMR_CW_DISABLE_VOLTAGE;
+    default: return WMR_CW_DISABLE_VOLTAGE;
     }
 }
 
@@ -1316,22 +1330,16 @@ static uint16_t enabling_controlword(wmr_cia402_drive *d, uint32_t max_resets)
 static uint16_t stopping_controlword(const wmr_cia402_drive *d, int *done)
 {
     switch (wmr_cia402_decode_statusword(d->statusword)) {
-    case WMR_CIA402_OPERATION_ENABLED:
-        *done = 0;
-        return WMR_CW_QUICK_STOP;
+    case WMR_CIA402_OPERATION_ENABLED: *done = 0; return WMR_CW_QUICK_STOP;
     case WMR_CIA402_QUICK_STOP_ACTIVE:
     case WMR_CIA402_READY_TO_SWITCH_ON:
     case WMR_CIA402_SWITCHED_ON:
     case WMR_CIA402_FAULT_REACTION_ACTIVE:
-    case WMR_CIA402_UNKNOWN:
-        *done = 0;
-        return WMR_CW_DISABLE_VOLTAGE;
+    case WMR_CIA402_UNKNOWN: *done = 0; return WMR_CW_DISABLE_VOLTAGE;
     case WMR_CIA402_SWITCH_ON_DISABLED:
     case WMR_CIA402_NOT_READY:
     case WMR_CIA402_FAULT:
-    default:
-        *done = 1;
-        return WMR_CW_DISABLE_VOLTAGE;
+    default: *done = 1; return WMR_CW_DISABLE_VOLTAGE;
     }
 }
 
@@ -1387,14 +1395,12 @@ int wmr_cia402_master_command(wmr_cia402_master *m, const wmr_hal_command *cmd, 
         int done = 1;
         p[i].target_torque_permille = 0;
         switch (m->phase) {
-        case WMR_MASTER_ENABLING:
-            p[i].controlword = enabling_controlword(d, m->timeouts.fault_resets);
-            break;
+        case WMR_MASTER_ENABLING: p[i].controlword = enabling_controlword(d, m->timeouts.fault_resets); break;
         case WMR_MASTER_OPERATIONAL:
             p[i].controlword = WMR_CW_ENABLE_OPERATION;
             if (cmd != NULL) {
-                p[i].target_torque_permille = wmr_cia402_torque_permille(
-                    cmd->torque_nm[i], (double)d->rated_torque_mnm / 1000.0, d->sign);
+                p[i].target_torque_permille =
+                    wmr_cia402_torque_permille(cmd->torque_nm[i], (double)d->rated_torque_mnm / 1000.0, d->sign);
             }
             break;
         case WMR_MASTER_STOPPING:
@@ -1403,9 +1409,7 @@ int wmr_cia402_master_command(wmr_cia402_master *m, const wmr_hal_command *cmd, 
             break;
         case WMR_MASTER_QUICK_STOP:
         case WMR_MASTER_FAULT:
-        default:
-            p[i].controlword = WMR_CW_QUICK_STOP;
-            break;
+        default: p[i].controlword = WMR_CW_QUICK_STOP; break;
         }
     }
     for (i = 0; i < WMR_WHEELS; ++i) {

@@ -8,10 +8,10 @@ namespace wmr::sim {
 
 namespace {
 
-constexpr uint32_t kDeviceType = 0x00020192u;  // CiA 402, servo drive
-constexpr char kDeviceName[] = "wmr-sim-drive"; // 0x1008, longer than 4 bytes: segmented upload
+constexpr uint32_t kDeviceType = 0x00020192u;               // CiA 402, servo drive
+constexpr char kDeviceName[] = "wmr-sim-drive";             // 0x1008, longer than 4 bytes: segmented upload
 constexpr uint32_t kSupportedModes = (1u << 3) | (1u << 9); // 0x6502: tq (profile torque), cst
-constexpr uint32_t kVendorId = 0x00000ABCu;     // not a registered id: simulation only
+constexpr uint32_t kVendorId = 0x00000ABCu;                 // not a registered id: simulation only
 constexpr uint32_t kProductCode = 0x00000402u;
 constexpr uint32_t kRevision = 0x00010000u;
 
@@ -27,9 +27,9 @@ constexpr uint32_t kAbortNoSub = 0x06090011u;
 constexpr uint32_t kAbortRange = 0x06090030u;
 constexpr uint32_t kAbortState = 0x08000022u;
 
-constexpr uint16_t kEmcyHeartbeat = 0x8130u;  // CiA 301: life guard error or heartbeat error
-constexpr uint8_t kRegGeneric = 0x01u;        // 0x1001 bit 0
-constexpr uint8_t kRegCommunication = 0x10u;  // 0x1001 bit 4
+constexpr uint16_t kEmcyHeartbeat = 0x8130u; // CiA 301: life guard error or heartbeat error
+constexpr uint8_t kRegGeneric = 0x01u;       // 0x1001 bit 0
+constexpr uint8_t kRegCommunication = 0x10u; // 0x1001 bit 4
 
 uint32_t le32(const uint8_t *p)
 {
@@ -259,8 +259,7 @@ void Cia402Drive::controlword(uint16_t cw)
         break;
     case PowerState::NotReady:
     case PowerState::FaultReactionActive:
-    case PowerState::Fault:
-        break;
+    case PowerState::Fault: break;
     }
 }
 
@@ -339,7 +338,8 @@ double Cia402Drive::torque_nm() const
     }
     if (power_ == PowerState::QuickStopActive) {
         // quick stop ramp: a velocity loop to zero, saturating at the rated torque
-        const double w_motor = static_cast<double>(velocity_) * 2.0 * 3.14159265358979323846 / static_cast<double>(s_.encoder_counts_per_rev);
+        const double w_motor = static_cast<double>(velocity_) * 2.0 * 3.14159265358979323846 /
+                               static_cast<double>(s_.encoder_counts_per_rev);
         return std::clamp(-rated_nm / 4.0 * w_motor, -rated_nm, rated_nm);
     }
     return 0.0;
@@ -363,23 +363,17 @@ bool Cia402Drive::object_size(uint16_t index, uint8_t sub, bool rx, uint8_t *bit
         return false;
     }
     switch (index) {
-    case 0x6040: case 0x6071: case 0x6072:
-        *bits = 16;
-        return rx;
-    case 0x6060:
-        *bits = 8;
-        return rx;
-    case 0x6041: case 0x6077: case 0x603F:
-        *bits = 16;
-        return !rx;
-    case 0x6061:
-        *bits = 8;
-        return !rx;
-    case 0x6064: case 0x606C:
-        *bits = 32;
-        return !rx;
-    default:
-        return false;
+    case 0x6040:
+    case 0x6071:
+    case 0x6072: *bits = 16; return rx;
+    case 0x6060: *bits = 8; return rx;
+    case 0x6041:
+    case 0x6077:
+    case 0x603F: *bits = 16; return !rx;
+    case 0x6061: *bits = 8; return !rx;
+    case 0x6064:
+    case 0x606C: *bits = 32; return !rx;
+    default: return false;
     }
 }
 
@@ -432,37 +426,75 @@ uint32_t Cia402Drive::sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uin
     };
     auto pdo = [&](const Pdo &p, bool mapping) -> uint32_t {
         if (mapping) {
-            if (sub == 0) { *value = p.count; *size = 1; return 0; }
-            if (sub <= 8) { *value = p.map[sub - 1u]; *size = 4; return 0; }
+            if (sub == 0) {
+                *value = p.count;
+                *size = 1;
+                return 0;
+            }
+            if (sub <= 8) {
+                *value = p.map[sub - 1u];
+                *size = 4;
+                return 0;
+            }
             return kAbortNoSub;
         }
         switch (sub) {
-        case 0: *value = 2; *size = 1; return 0;
-        case 1: *value = p.cob_id; *size = 4; return 0;
-        case 2: *value = p.type; *size = 1; return 0;
+        case 0:
+            *value = 2;
+            *size = 1;
+            return 0;
+        case 1:
+            *value = p.cob_id;
+            *size = 4;
+            return 0;
+        case 2:
+            *value = p.type;
+            *size = 1;
+            return 0;
         default: return kAbortNoSub;
         }
     };
     switch (index) {
     case 0x1000: return one(kDeviceType, 4);
     case 0x1001: return one(error_register_, 1);
-    case 0x1005: return one(0x00000080u, 4);        // COB-ID SYNC: consumer, 0x080
-    case 0x1014: return one(0x080u + node_, 4);     // COB-ID EMCY: valid, 0x080 + node
+    case 0x1005: return one(0x00000080u, 4);    // COB-ID SYNC: consumer, 0x080
+    case 0x1014: return one(0x080u + node_, 4); // COB-ID EMCY: valid, 0x080 + node
     case 0x1016:
         switch (sub) {
-        case 0: *value = 1; *size = 1; return 0;    // one consumer entry
-        case 1: *value = consumer_1016_; *size = 4; return 0;
+        case 0:
+            *value = 1;
+            *size = 1;
+            return 0; // one consumer entry
+        case 1:
+            *value = consumer_1016_;
+            *size = 4;
+            return 0;
         default: return kAbortNoSub;
         }
     case 0x1017: return one(heartbeat_ms_, 2);
     case 0x6007: return one(static_cast<uint16_t>(abort_option_), 2);
     case 0x1018:
         switch (sub) {
-        case 0: *value = 4; *size = 1; return 0;
-        case 1: *value = kVendorId; *size = 4; return 0;
-        case 2: *value = kProductCode; *size = 4; return 0;
-        case 3: *value = kRevision; *size = 4; return 0;
-        case 4: *value = s_.serial; *size = 4; return 0;
+        case 0:
+            *value = 4;
+            *size = 1;
+            return 0;
+        case 1:
+            *value = kVendorId;
+            *size = 4;
+            return 0;
+        case 2:
+            *value = kProductCode;
+            *size = 4;
+            return 0;
+        case 3:
+            *value = kRevision;
+            *size = 4;
+            return 0;
+        case 4:
+            *value = s_.serial;
+            *size = 4;
+            return 0;
         default: return kAbortNoSub;
         }
     case 0x1400: return pdo(rpdo_, false);
@@ -477,19 +509,31 @@ uint32_t Cia402Drive::sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uin
     case 0x1006: return one(cycle_us_, 4);
     case 0x60C2:
         switch (sub) {
-        case 0: *value = 2; *size = 1; return 0;
-        case 1: *value = ip_value_; *size = 1; return 0;
-        case 2: *value = static_cast<uint8_t>(ip_index_); *size = 1; return 0;
+        case 0:
+            *value = 2;
+            *size = 1;
+            return 0;
+        case 1:
+            *value = ip_value_;
+            *size = 1;
+            return 0;
+        case 2:
+            *value = static_cast<uint8_t>(ip_index_);
+            *size = 1;
+            return 0;
         default: return kAbortNoSub;
         }
-    case 0x603F: case 0x6040: case 0x6041: case 0x6071: case 0x6072: case 0x6077:
-        return one(read_object(index), 2);
-    case 0x6060: case 0x6061:
-        return one(read_object(index), 1);
-    case 0x6064: case 0x606C:
-        return one(read_object(index), 4);
-    default:
-        return kAbortNoObject;
+    case 0x603F:
+    case 0x6040:
+    case 0x6041:
+    case 0x6071:
+    case 0x6072:
+    case 0x6077: return one(read_object(index), 2);
+    case 0x6060:
+    case 0x6061: return one(read_object(index), 1);
+    case 0x6064:
+    case 0x606C: return one(read_object(index), 4);
+    default: return kAbortNoObject;
     }
 }
 
@@ -552,10 +596,8 @@ uint32_t Cia402Drive::pdo_write(Pdo &p, bool rx, bool mapping, uint8_t sub, uint
         }
         p.type = static_cast<uint8_t>(value);
         return 0;
-    case 0:
-        return kAbortReadOnly;
-    default:
-        return kAbortNoSub;
+    case 0: return kAbortReadOnly;
+    default: return kAbortNoSub;
     }
 }
 
@@ -574,12 +616,8 @@ uint32_t Cia402Drive::sdo_write(uint16_t index, uint8_t sub, uint32_t value, uin
         value &= (1u << (8u * osize)) - 1u;
     }
     switch (index) {
-    case 0x1017:
-        heartbeat_ms_ = static_cast<uint16_t>(value);
-        return 0;
-    case 0x1006:
-        cycle_us_ = value;
-        return 0;
+    case 0x1017: heartbeat_ms_ = static_cast<uint16_t>(value); return 0;
+    case 0x1006: cycle_us_ = value; return 0;
     case 0x60C2: {
         if (sub == 0) {
             return kAbortReadOnly;
@@ -635,11 +673,10 @@ uint32_t Cia402Drive::sdo_write(uint16_t index, uint8_t sub, uint32_t value, uin
         mode_ = m;
         return 0;
     }
-    case 0x6040: case 0x6071: case 0x6072:
-        write_object(index, value);
-        return 0;
-    default:
-        return kAbortReadOnly;
+    case 0x6040:
+    case 0x6071:
+    case 0x6072: write_object(index, value); return 0;
+    default: return kAbortReadOnly;
     }
 }
 
@@ -656,7 +693,7 @@ void Cia402Drive::sdo(const CanFrame &f, std::vector<CanFrame> &out)
     if (f.dlc != 8) { // NOLINT(bugprone-branch-clone): one branch per CiA 301 case; several answer the same abort
         abort = kAbortCommand;
     } else if (cs == 0x80u) {
-        return; // the client aborted: nothing to answer
+        return;                         // the client aborted: nothing to answer
     } else if ((cs & 0xE0u) == 0x20u) { // initiate download
         if ((cs & 0x02u) == 0) {
             abort = kAbortCommand; // segmented: not supported
@@ -774,8 +811,7 @@ void Cia402Drive::rpdo_unpack(const Pdo &p, const uint8_t *data)
 void Cia402Drive::on_frame(const CanFrame &f, std::vector<CanFrame> &out)
 {
     const uint32_t producer = (consumer_1016_ >> 16) & 0xFFu;
-    if (producer >= 1 && producer <= 127 && f.id == 0x700u + producer && f.dlc == 1 &&
-        nmt_ != NmtState::Initialising) {
+    if (producer >= 1 && producer <= 127 && f.id == 0x700u + producer && f.dlc == 1 && nmt_ != NmtState::Initialising) {
         consumer_armed_ = true;
         last_hb_ns_ = now_ns_;
         if (heartbeat_lost_) {

@@ -76,18 +76,18 @@ enum class PowerState {
 
 struct DriveSettings {
     uint8_t node_id = 1;
-    uint32_t rated_torque_mnm = 10000;   /* 0x6076 */
+    uint32_t rated_torque_mnm = 10000; /* 0x6076 */
     int32_t encoder_counts_per_rev = 16384;
-    uint32_t serial = 1;                 /* 0x1018:4 */
-    bool fixed_mapping = false;          /* 0x1600, 0x1A00, 0x1A01 read-only, already what the loop needs */
+    uint32_t serial = 1;        /* 0x1018:4 */
+    bool fixed_mapping = false; /* 0x1600, 0x1A00, 0x1A01 read-only, already what the loop needs */
     /* Boot-time fault injections (docs/faults.md), all off by default. */
-    bool reject_mode = false;            /* 0x6061 reads mode_display, not what 0x6060 got; the drive runs in it */
+    bool reject_mode = false; /* 0x6061 reads mode_display, not what 0x6060 got; the drive runs in it */
     int8_t mode_display = 0;
-    uint32_t emcy_after_sdo = 0;         /* > 0: EMCY boot_emcy_code / _register after this SDO reply since boot-up */
+    uint32_t emcy_after_sdo = 0; /* > 0: EMCY boot_emcy_code / _register after this SDO reply since boot-up */
     uint16_t boot_emcy_code = 0;
     uint8_t boot_emcy_register = 0;
-    uint32_t reboot_after_sdo = 0;       /* > 0: reset (application + communication) and boot-up after this reply */
-    uint32_t reboots = 0;                /*   this many times */
+    uint32_t reboot_after_sdo = 0; /* > 0: reset (application + communication) and boot-up after this reply */
+    uint32_t reboots = 0;          /*   this many times */
 };
 
 class Cia402Drive {
@@ -109,7 +109,7 @@ public:
     /* When the heartbeat consumer expires if nothing is heard (INT64_MAX when
      * it is not armed): the server wakes by then. */
     int64_t consumer_deadline_ns() const;
-    uint32_t consumer_heartbeat() const { return consumer_1016_; } /* 0x1016:01 */
+    uint32_t consumer_heartbeat() const { return consumer_1016_; }    /* 0x1016:01 */
     int16_t abort_connection_option() const { return abort_option_; } /* 0x6007 */
 
     /* SYNC, in two halves so the server can move the plant in between:
@@ -145,10 +145,10 @@ private:
     struct Pdo {
         uint32_t cob_id = 0x80000000u;
         uint8_t type = 255;
-        uint8_t count = 0;          /* mapping entries */
+        uint8_t count = 0; /* mapping entries */
         std::array<uint32_t, 8> map{};
         uint8_t sync_counter = 0;
-        bool pending = false;       /* RPDO data waiting for SYNC */
+        bool pending = false; /* RPDO data waiting for SYNC */
         std::array<uint8_t, 8> buf{};
     };
 
@@ -177,18 +177,18 @@ private:
     PowerState power_ = PowerState::NotReady;
     uint16_t heartbeat_ms_ = 0;
     uint16_t cw_ = 0;
-    int8_t mode_ = 0;          /* 0x6060 */
-    uint8_t ip_value_ = 1;     /* 0x60C2:01 interpolation time period value */
-    int8_t ip_index_ = -3;     /* 0x60C2:02 interpolation time index (10^index s) */
-    uint32_t cycle_us_ = 0;    /* 0x1006 communication cycle period [us], 0 = not used */
+    int8_t mode_ = 0;       /* 0x6060 */
+    uint8_t ip_value_ = 1;  /* 0x60C2:01 interpolation time period value */
+    int8_t ip_index_ = -3;  /* 0x60C2:02 interpolation time index (10^index s) */
+    uint32_t cycle_us_ = 0; /* 0x1006 communication cycle period [us], 0 = not used */
     bool following_ = true;
     uint32_t sdo_replies_ = 0; /* since the last boot-up */
     uint32_t reboots_done_ = 0;
-    int16_t target_pm_ = 0;    /* 0x6071 */
+    int16_t target_pm_ = 0;         /* 0x6071 */
     uint16_t max_torque_pm_ = 3000; /* 0x6072 */
-    int16_t qs_option_ = 6;    /* 0x605A */
-    uint16_t error_code_ = 0;  /* 0x603F */
-    uint8_t error_register_ = 0; /* 0x1001 */
+    int16_t qs_option_ = 6;         /* 0x605A */
+    uint16_t error_code_ = 0;       /* 0x603F */
+    uint8_t error_register_ = 0;    /* 0x1001 */
     int32_t position_ = 0;
     int32_t velocity_ = 0;
     Pdo rpdo_;
@@ -201,12 +201,12 @@ private:
     uint8_t seg_toggle_ = 0;
     // heartbeat consumer (0x1016:01) and its reaction (0x6007)
     uint32_t consumer_1016_ = 0;
-    int16_t abort_option_ = 2;  /* 0x6007: disable voltage until a master writes it */
+    int16_t abort_option_ = 2; /* 0x6007: disable voltage until a master writes it */
     int64_t now_ns_ = 0;
     int64_t last_hb_ns_ = 0;
     bool consumer_armed_ = false;
     bool heartbeat_lost_ = false;
-    bool reset_emcy_ = false;   /* EMCY 0x0000 due (a fault reset by controlword) */
+    bool reset_emcy_ = false; /* EMCY 0x0000 due (a fault reset by controlword) */
 };
 
 const char *power_state_name(PowerState s);

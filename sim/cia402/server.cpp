@@ -72,7 +72,10 @@ namespace {
 
 volatile std::sig_atomic_t g_stop = 0;
 
-void on_signal(int) { g_stop = 1; }
+void on_signal(int)
+{
+    g_stop = 1;
+}
 
 int64_t mono_ns()
 {
@@ -710,7 +713,8 @@ struct Server {
                              "(%u of %u)\n",
                              static_cast<long long>(mono_ns()), i, static_cast<unsigned>(drives[i].node_id()),
                              static_cast<unsigned>(opt.boot[i].reboot_after_sdo),
-                             static_cast<unsigned>(drives[i].reboots_done()), static_cast<unsigned>(opt.boot[i].reboots));
+                             static_cast<unsigned>(drives[i].reboots_done()),
+                             static_cast<unsigned>(opt.boot[i].reboots));
             }
         }
     }
@@ -851,10 +855,10 @@ struct Server {
                       "{\"mode\":\"%s\",\"syncs\":%llu,\"plant_time_s\":%.9f,\"wall_s\":%.6f,\"x_m\":%.9f,"
                       "\"y_m\":%.9f,\"theta_rad\":%.9f,\"speed_m_s\":%.9f,\"rx_frames\":%llu,\"tx_frames\":%llu,"
                       "\"tx_dropped\":%llu,\"rx_other\":%llu,\"sdo_aborts\":[%llu,%llu],\"power\":[\"%s\",\"%s\"]}\n",
-                      opt.lockstep ? "lockstep" : "realtime", static_cast<unsigned long long>(syncs),
-                      plant->time_s(), wall_s, p.x_m, p.y_m, p.theta_rad, plant->speed_m_s(),
-                      static_cast<unsigned long long>(rx), static_cast<unsigned long long>(tx),
-                      static_cast<unsigned long long>(tx_dropped), static_cast<unsigned long long>(rx_other),
+                      opt.lockstep ? "lockstep" : "realtime", static_cast<unsigned long long>(syncs), plant->time_s(),
+                      wall_s, p.x_m, p.y_m, p.theta_rad, plant->speed_m_s(), static_cast<unsigned long long>(rx),
+                      static_cast<unsigned long long>(tx), static_cast<unsigned long long>(tx_dropped),
+                      static_cast<unsigned long long>(rx_other),
                       static_cast<unsigned long long>(drives[0].sdo_aborts()),
                       static_cast<unsigned long long>(drives[1].sdo_aborts()),
                       wmr::sim::power_state_name(drives[0].power()), wmr::sim::power_state_name(drives[1].power()));

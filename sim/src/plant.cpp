@@ -26,7 +26,10 @@ constexpr double kPi = 3.141592653589793238462643383279;
 constexpr size_t X = 0, Y = 1, TH = 2, PHI0 = 3, PHI1 = 4, V = 5, W = 6, UF = 7, UR = 9;
 
 /* smooth sign: x / sqrt(x^2 + eps^2), 0.71 at |x| = eps, algebraic (cheaper than tanh) */
-double smooth_sign(double x, double eps) { return x / std::sqrt(x * x + eps * eps); }
+double smooth_sign(double x, double eps)
+{
+    return x / std::sqrt(x * x + eps * eps);
+}
 
 /* Generalised coordinates q = (x, y, theta, phi_0, phi_1): 5; admissible
  * velocities nu = (v, w): 2. */
@@ -42,9 +45,15 @@ uint64_t splitmix64(uint64_t *s)
     return z ^ (z >> 31);
 }
 
-uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+uint64_t rotl(uint64_t x, int k)
+{
+    return (x << k) | (x >> (64 - k));
+}
 
-bool finite(double v) { return std::isfinite(v); }
+bool finite(double v)
+{
+    return std::isfinite(v);
+}
 
 /* Add a force f (in F) acting on the body at r (from B's origin, in F) to the
  * generalised forces of (x, y, theta). */
@@ -68,11 +77,7 @@ double wrap_pi(double a)
 Mat2 reduced_mass(double theta, double mass_kg, double yaw_kgm2, double spin_kgm2, double R, double la)
 {
     Mat52 S;
-    S << -std::sin(theta), 0.0,
-         std::cos(theta), 0.0,
-         0.0, 1.0,
-         1.0 / R, la / R,
-         1.0 / R, -la / R;
+    S << -std::sin(theta), 0.0, std::cos(theta), 0.0, 0.0, 1.0, 1.0 / R, la / R, 1.0 / R, -la / R;
     Vec5 mdiag;
     mdiag << mass_kg, mass_kg, yaw_kgm2, spin_kgm2, spin_kgm2;
     return S.transpose() * mdiag.asDiagonal() * S;
@@ -98,11 +103,16 @@ int Plant::validate(const wmr_params &p, const PlantOptions &o, std::string *err
         double v;
     };
     const Pos positive[] = {
-        {"robot.half_width_m", r.half_width_m},   {"robot.caster_y_offset_m", r.caster_y_offset_m},
-        {"robot.caster_trail_m", r.caster_trail_m}, {"robot.wheel_radius_m", r.wheel_radius_m},
-        {"robot.body_mass_kg", r.body_mass_kg},   {"robot.wheel_mass_kg", r.wheel_mass_kg},
-        {"robot.gear_ratio", r.gear_ratio},       {"robot.body_izz_kgm2", r.body_izz_kgm2},
-        {"robot.wheel_spin_kgm2", r.wheel_spin_kgm2}, {"robot.tau_max_nm", r.tau_max_nm},
+        {"robot.half_width_m", r.half_width_m},
+        {"robot.caster_y_offset_m", r.caster_y_offset_m},
+        {"robot.caster_trail_m", r.caster_trail_m},
+        {"robot.wheel_radius_m", r.wheel_radius_m},
+        {"robot.body_mass_kg", r.body_mass_kg},
+        {"robot.wheel_mass_kg", r.wheel_mass_kg},
+        {"robot.gear_ratio", r.gear_ratio},
+        {"robot.body_izz_kgm2", r.body_izz_kgm2},
+        {"robot.wheel_spin_kgm2", r.wheel_spin_kgm2},
+        {"robot.tau_max_nm", r.tau_max_nm},
         {"robot.gravity_m_s2", r.gravity_m_s2},
         {"options.coulomb_smoothing_rad_s", o.coulomb_smoothing_rad_s},
         {"options.rolling_smoothing_m_s", o.rolling_smoothing_m_s},
@@ -113,15 +123,19 @@ int Plant::validate(const wmr_params &p, const PlantOptions &o, std::string *err
         return fail(err, bad_pos->name, bad_pos->v, "must be finite and > 0");
     }
     const Pos nonneg[] = {
-        {"robot.body_height_m", r.body_height_m}, {"robot.load_height_m", r.load_height_m},
-        {"robot.load_mass_kg", r.load_mass_kg},   {"robot.viscous_kg_s", r.viscous_kg_s},
-        {"robot.coulomb_nm", r.coulomb_nm},       {"robot.rolling_coeff", r.rolling_coeff},
-        {"robot.load_izz_kgm2", r.load_izz_kgm2}, {"robot.wheel_diam_kgm2", r.wheel_diam_kgm2},
+        {"robot.body_height_m", r.body_height_m},
+        {"robot.load_height_m", r.load_height_m},
+        {"robot.load_mass_kg", r.load_mass_kg},
+        {"robot.viscous_kg_s", r.viscous_kg_s},
+        {"robot.coulomb_nm", r.coulomb_nm},
+        {"robot.rolling_coeff", r.rolling_coeff},
+        {"robot.load_izz_kgm2", r.load_izz_kgm2},
+        {"robot.wheel_diam_kgm2", r.wheel_diam_kgm2},
         {"options.encoder_noise_counts", o.encoder_noise_counts},
         {"options.velocity_noise_rad_s", o.velocity_noise_rad_s},
     };
-    const Pos *const bad_nonneg = std::find_if(std::begin(nonneg), std::end(nonneg),
-                                               [](const Pos &f) { return !(finite(f.v) && f.v >= 0.0); });
+    const Pos *const bad_nonneg =
+        std::find_if(std::begin(nonneg), std::end(nonneg), [](const Pos &f) { return !(finite(f.v) && f.v >= 0.0); });
     if (bad_nonneg != std::end(nonneg)) {
         return fail(err, bad_nonneg->name, bad_nonneg->v, "must be finite and >= 0");
     }
@@ -146,8 +160,7 @@ int Plant::validate(const wmr_params &p, const PlantOptions &o, std::string *err
         {"options.initial_swivel_rad[0]", o.initial_swivel_rad[0]},
         {"options.initial_swivel_rad[1]", o.initial_swivel_rad[1]},
     };
-    const Pos *const bad_fin =
-        std::find_if(std::begin(fin), std::end(fin), [](const Pos &f) { return !finite(f.v); });
+    const Pos *const bad_fin = std::find_if(std::begin(fin), std::end(fin), [](const Pos &f) { return !finite(f.v); });
     if (bad_fin != std::end(fin)) {
         return fail(err, bad_fin->name, bad_fin->v, "must be finite");
     }
@@ -175,10 +188,10 @@ Plant::Plant(const wmr_params &params, const PlantOptions &options)
         return (splitmix64(&us) >> 63) != 0u ? 1.0 + std::fabs(p) : 1.0 - std::fabs(p);
     };
     // cppcheck-suppress constVariable ; the array is const already and the values are written through it
-    double *const scaled[] = {&robot_.body_mass_kg,  &robot_.wheel_mass_kg,   &robot_.load_mass_kg,
-                        &robot_.body_izz_kgm2, &robot_.load_izz_kgm2,   &robot_.wheel_spin_kgm2,
-                        &robot_.wheel_diam_kgm2, &robot_.viscous_kg_s, &robot_.coulomb_nm,
-                        &robot_.rolling_coeff};
+    double *const scaled[] = {&robot_.body_mass_kg,    &robot_.wheel_mass_kg, &robot_.load_mass_kg,
+                              &robot_.body_izz_kgm2,   &robot_.load_izz_kgm2, &robot_.wheel_spin_kgm2,
+                              &robot_.wheel_diam_kgm2, &robot_.viscous_kg_s,  &robot_.coulomb_nm,
+                              &robot_.rolling_coeff};
     for (double *v : scaled) {
         *v *= factor();
     }
@@ -195,8 +208,7 @@ Plant::Plant(const wmr_params &params, const PlantOptions &options)
                 2.0 * (r.wheel_diam_kgm2 + r.wheel_mass_kg * r.half_width_m * r.half_width_m);
     /* heights: body centre of mass at l_bh, load centre at l_bh + l_lh
      * (docs/sim.md), wheel centres at R */
-    mh_kgm_ = r.body_mass_kg * r.body_height_m +
-              r.load_mass_kg * (r.body_height_m + r.load_height_m) +
+    mh_kgm_ = r.body_mass_kg * r.body_height_m + r.load_mass_kg * (r.body_height_m + r.load_height_m) +
               2.0 * r.wheel_mass_kg * r.wheel_radius_m;
 
     /* The translational block of M is isotropic (m I_2) and the wheel rows of S
@@ -217,7 +229,7 @@ Plant::Plant(const wmr_params &params, const PlantOptions &options)
     mr_inv_[3] = mi(1, 1);
 
     uint64_t s = options.seed;
-    std::generate(std::begin(rng_), std::end(rng_), [&s] { return splitmix64(&s); });  // in order, as before
+    std::generate(std::begin(rng_), std::end(rng_), [&s] { return splitmix64(&s); }); // in order, as before
 
     x_.fill(0.0);
     x_[X] = options.initial_pose.x_m;
@@ -314,11 +326,11 @@ void Plant::derivative(const State &s, State *ds)
     const double m_sdot_nu[5] = {-mass_kg_ * c * w * v, -mass_kg_ * sn * w * v, 0.0, 0.0, 0.0};
 
     /* unit vectors of B in F */
-    const double ex_x = c, ex_y = sn;   /* body x (right) */
-    const double ey_x = -sn, ey_y = c;  /* body y (forward) */
+    const double ex_x = c, ex_y = sn;  /* body x (right) */
+    const double ey_x = -sn, ey_y = c; /* body y (forward) */
     /* velocity in F of the body point (px, py) given in B */
     auto point_velocity = [&](double px, double py, double *vx, double *vy) {
-        const double bx = -w * py;     /* in B */
+        const double bx = -w * py; /* in B */
         const double by = v + w * px;
         *vx = bx * ex_x + by * ey_x;
         *vy = bx * ex_y + by * ey_y;
@@ -341,8 +353,8 @@ void Plant::derivative(const State &s, State *ds)
     for (size_t i = 0; i < 2u; ++i) {
         const double phid = qdot[3u + i];
         const double motor_rad_s = beta * phid;
-        double q = beta * tau_nm_[i];                                  /* drive (3-3) */
-        q -= beta * r.coulomb_nm * smooth_sign(motor_rad_s, eps_c);     /* Coulomb at the motor */
+        double q = beta * tau_nm_[i];                                           /* drive (3-3) */
+        q -= beta * r.coulomb_nm * smooth_sign(motor_rad_s, eps_c);             /* Coulomb at the motor */
         q -= r.rolling_coeff * normal_n_[i] * R * smooth_sign(R * phid, eps_r); /* rolling resistance */
         Q(static_cast<Eigen::Index>(3u + i)) = q;
         /* viscous friction of the body, half at each axle point */
@@ -435,14 +447,20 @@ void Plant::sample_sensors()
     }
 }
 
-int32_t Plant::encoder_counts(unsigned i) const { return enc_counts_[i & 1u]; }
+int32_t Plant::encoder_counts(unsigned i) const
+{
+    return enc_counts_[i & 1u];
+}
 
-double Plant::wheel_velocity_rad_s(unsigned i) const { return vel_meas_rad_s_[i & 1u]; }
+double Plant::wheel_velocity_rad_s(unsigned i) const
+{
+    return vel_meas_rad_s_[i & 1u];
+}
 
 int32_t Plant::motor_velocity_counts_s(unsigned i) const
 {
-    const double c = vel_meas_rad_s_[i & 1u] * robot_.gear_ratio *
-                     static_cast<double>(drive_.encoder_counts_per_rev) / kTwoPi;
+    const double c =
+        vel_meas_rad_s_[i & 1u] * robot_.gear_ratio * static_cast<double>(drive_.encoder_counts_per_rev) / kTwoPi;
     const double lim = 2147483647.0;
     return static_cast<int32_t>(std::nearbyint(std::fmax(-lim, std::fmin(lim, c))));
 }
@@ -456,11 +474,20 @@ Pose Plant::pose() const
     return p;
 }
 
-double Plant::speed_m_s() const { return x_[V]; }
+double Plant::speed_m_s() const
+{
+    return x_[V];
+}
 
-double Plant::yaw_rate_rad_s() const { return x_[W]; }
+double Plant::yaw_rate_rad_s() const
+{
+    return x_[W];
+}
 
-double Plant::wheel_angle_rad(unsigned i) const { return x_[PHI0 + (i & 1u)]; }
+double Plant::wheel_angle_rad(unsigned i) const
+{
+    return x_[PHI0 + (i & 1u)];
+}
 
 double Plant::wheel_speed_true_rad_s(unsigned i) const
 {
@@ -484,8 +511,14 @@ double Plant::kinetic_energy_j() const
     return 0.5 * (m_v * x_[V] * x_[V] + i_w * x_[W] * x_[W]);
 }
 
-double Plant::applied_torque_nm(unsigned i) const { return tau_nm_[i & 1u]; }
+double Plant::applied_torque_nm(unsigned i) const
+{
+    return tau_nm_[i & 1u];
+}
 
-bool Plant::clamped(unsigned i) const { return clamped_[i & 1u]; }
+bool Plant::clamped(unsigned i) const
+{
+    return clamped_[i & 1u];
+}
 
 } /* namespace wmr::sim */

@@ -15,7 +15,7 @@
 #include <string>
 
 struct WmrCmdResult {
-    int status; /* exit status; -1 if it did not exit normally */
+    int status;      /* exit status; -1 if it did not exit normally */
     std::string out; /* stdout + stderr */
 };
 

@@ -213,8 +213,7 @@ TEST(Config, LongCommentLineIsRefusedNotSplit)
     ASSERT_EQ(214u, line.size());
     const Parsed p = parse("[robot]\ngear_ratio = 4\n" + line + "\nwheel_radius_m = 0.2\n");
     EXPECT_EQ(-EINVAL, p.rc);
-    EXPECT_EQ("t.ini:3: line is 214 bytes long; the longest line the INI parser reads whole is 197 bytes",
-              p.err);
+    EXPECT_EQ("t.ini:3: line is 214 bytes long; the longest line the INI parser reads whole is 197 bytes", p.err);
     EXPECT_TRUE(untouched(p.params));
 }
 
@@ -316,7 +315,8 @@ TEST(Config, RateIsAWholeNumberOfHz)
     const Parsed p = parse("[loop]\n\nrate_hz = 1000.5\n");
     EXPECT_EQ(-EINVAL, p.rc);
     EXPECT_EQ("t.ini:3: [loop] rate_hz = '1000.5': not a whole number of Hz (the loop rate is set in whole Hz: "
-              "config/default.ini)", p.err);
+              "config/default.ini)",
+              p.err);
     EXPECT_TRUE(untouched(p.params));
     const Parsed ok = parse("[loop]\nrate_hz = 250.0\n");
     EXPECT_EQ(0, ok.rc) << ok.err;
@@ -354,7 +354,8 @@ TEST(Config, DriveCheckKeys)
     for (const uint16_t code : def.params.drive.boot_emcy_allow) {
         EXPECT_EQ(code, 0u) << "no EMCY code is let through by default";
     }
-    const Parsed ok = parse("[drive]\nfollow_timeout_cycles = 25\nboot_emcy_allow_1 = 0x3220\nboot_emcy_allow_3 = 0xFF01\n");
+    const Parsed ok =
+        parse("[drive]\nfollow_timeout_cycles = 25\nboot_emcy_allow_1 = 0x3220\nboot_emcy_allow_3 = 0xFF01\n");
     ASSERT_EQ(0, ok.rc) << ok.err;
     EXPECT_EQ(ok.params.drive.follow_timeout_cycles, 25u);
     EXPECT_EQ(ok.params.drive.boot_emcy_allow[0], 0x3220u);

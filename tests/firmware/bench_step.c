@@ -64,7 +64,7 @@ void __wrap_free(void *p)
 
 /* ---- recording and replay ------------------------------------------------------ */
 
-#define SAMPLES 4001u
+#define SAMPLES   4001u
 #define MAX_STEPS 40000u
 
 static wmr_plan_sample g_samples[SAMPLES];
@@ -148,8 +148,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "bench_step: %s\n", err);
         return 2;
     }
-    const wmr_scaling_mode modes[] = {WMR_SCALING_OFF, WMR_SCALING_PAPER,
-                                      WMR_SCALING_TIME_OPTIMAL, WMR_SCALING_ONLINE};
+    const wmr_scaling_mode modes[] = {WMR_SCALING_OFF, WMR_SCALING_PAPER, WMR_SCALING_TIME_OPTIMAL, WMR_SCALING_ONLINE};
     uint64_t total_allocs = 0;
     double ns_online = 0.0;
     for (size_t m = 0; m < sizeof modes / sizeof modes[0]; ++m) {
@@ -184,13 +183,12 @@ int main(int argc, char **argv)
             ns_online = 1e9 * best;
         }
     }
-    printf("state %zu bytes, config %zu bytes, outputs %zu bytes\n", sizeof(wmr_step_state),
-           sizeof(wmr_step_config), sizeof(wmr_step_outputs));
+    printf("state %zu bytes, config %zu bytes, outputs %zu bytes\n", sizeof(wmr_step_state), sizeof(wmr_step_config),
+           sizeof(wmr_step_outputs));
     printf("heap allocations while stepping, all modes: %llu\n", (unsigned long long)total_allocs);
     printf("ns per step (online mode): %.1f\n", ns_online);
     if (check && total_allocs != 0u) {
-        fprintf(stderr, "bench_step: FAIL: %llu heap allocations while stepping\n",
-                (unsigned long long)total_allocs);
+        fprintf(stderr, "bench_step: FAIL: %llu heap allocations while stepping\n", (unsigned long long)total_allocs);
         return 1;
     }
     return 0;

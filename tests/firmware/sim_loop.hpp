@@ -21,7 +21,7 @@ struct RunResult {
     bool done = false;
     double done_time_s = 0.0;
     uint32_t saturations = 0;
-    double max_cmd_nm = 0.0;       // max |ff + fb| before saturation
+    double max_cmd_nm = 0.0; // max |ff + fb| before saturation
     double max_ff_nm = 0.0;
     double max_point_error_m = 0.0;
     double true_pose[3] = {0, 0, 0};
@@ -32,12 +32,11 @@ struct RunResult {
     double min_rate = 1e9;
 };
 
-using StepHook = std::function<void(uint64_t cycle, wmr_step_inputs &in, const wmr_step_outputs &out,
-                                    wmr_hal_ideal &plant)>;
+using StepHook =
+    std::function<void(uint64_t cycle, wmr_step_inputs &in, const wmr_step_outputs &out, wmr_hal_ideal &plant)>;
 
-inline RunResult run_closed_loop(const wmr_step_config &cfg, const wmr_params &plant_params,
-                                 double max_time_s, const StepHook &hook = {},
-                                 const double *plant_pose = nullptr)
+inline RunResult run_closed_loop(const wmr_step_config &cfg, const wmr_params &plant_params, double max_time_s,
+                                 const StepHook &hook = {}, const double *plant_pose = nullptr)
 {
     wmr_step_state st;
     char err[256];
@@ -49,8 +48,7 @@ inline RunResult run_closed_loop(const wmr_step_config &cfg, const wmr_params &p
     }
     const double dt = 1.0 / cfg.params.loop.rate_hz;
     wmr_hal_ideal plant;
-    wmr_hal_ideal_init(&plant, &plant_params,
-                       plant_pose != nullptr ? plant_pose : cfg.plan.header.start_pose, dt);
+    wmr_hal_ideal_init(&plant, &plant_params, plant_pose != nullptr ? plant_pose : cfg.plan.header.start_pose, dt);
     const wmr_hal hal = {wmr_hal_ideal_ops(), &plant};
     hal.ops->start(&plant, &plant_params);
     wmr_step_outputs out{};

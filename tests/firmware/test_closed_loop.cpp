@@ -34,10 +34,10 @@ TEST_P(ClosedLoop, PaperStartToGoalWithinOneMillimetre)
     const double eth_deg = (r.true_pose[2] - goal[2]) * 180.0 / M_PI;
     std::printf("mode %s%s: done at %.3f s (nominal %.3f s), final error (%.4f, %.4f) mm %.5f deg, "
                 "|e| %.4f mm, est-vs-true %.4f mm, peak |tau| %.2f N m, saturations %u\n",
-                wmr_scaling_mode_name(cfg.mode), GetParam().exact ? " (eta_exact)" : "",
-                r.done_time_s, spec.duration_s, 1e3 * ex, 1e3 * ey, eth_deg, err_mm,
-                1e3 * std::hypot(r.est_pose[0] - r.true_pose[0], r.est_pose[1] - r.true_pose[1]),
-                r.max_cmd_nm, r.saturations);
+                wmr_scaling_mode_name(cfg.mode), GetParam().exact ? " (eta_exact)" : "", r.done_time_s, spec.duration_s,
+                1e3 * ex, 1e3 * ey, eth_deg, err_mm,
+                1e3 * std::hypot(r.est_pose[0] - r.true_pose[0], r.est_pose[1] - r.true_pose[1]), r.max_cmd_nm,
+                r.saturations);
     EXPECT_TRUE(r.done);
     EXPECT_EQ(r.fault, WMR_FAULT_NONE) << wmr_fault_name(r.fault);
     EXPECT_LT(err_mm, 1.0);

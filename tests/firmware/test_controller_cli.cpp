@@ -76,7 +76,7 @@ inline bool has(const std::string &s, const std::string &what)
 
 const std::string kQuick = "--plan builtin:paper --hal ideal --free-run --no-log";
 
-}  // namespace
+} // namespace
 
 // --duration: seconds in (0, one year]; inf, nan and values whose nanoseconds
 // do not fit are refused naming the range, not run as 0 cycles.
@@ -134,7 +134,8 @@ TEST(ControllerCli, OutputNamingAnInputIsRefusedBeforeAnythingIsWritten)
 TEST(ControllerCli, RunEndingFarFromTheGoalFailsWithTheTrackingCheckDisabled)
 {
     const std::string cfg = config_with("notrack.ini", "max_tracking_error_m", "max_tracking_error_m = 0");
-    const WmrCmdResult r = controller("--config " + cfg + " --plan builtin:paper --hal ideal:1000000 --free-run --no-log");
+    const WmrCmdResult r =
+        controller("--config " + cfg + " --plan builtin:paper --hal ideal:1000000 --free-run --no-log");
     EXPECT_EQ(r.status, 1);
     EXPECT_TRUE(has(r.out, "goal_tolerance_m")) << r.out;
     EXPECT_TRUE(has(r.out, "far from the goal")) << r.out;
@@ -169,8 +170,9 @@ TEST(ControllerCli, EarlyWakeUpBySignalIsNotANegativeLatency)
     const std::string json = tmp("sig.json");
     for (int k = 0; k < 3; ++k) {
         std::remove(json.c_str());
-        const pid_t pid = wmr_spawn_cmd(kExe + " " + "--plan builtin:paper --hal ideal --duration 30 --no-log --summary-json " + json,
-                                        tmp("sig.out"));
+        const pid_t pid =
+            wmr_spawn_cmd(kExe + " " + "--plan builtin:paper --hal ideal --duration 30 --no-log --summary-json " + json,
+                          tmp("sig.out"));
         ASSERT_GT(pid, 0);
         usleep(1000000); /* past the start-up (plan synthesis), also under qemu-user: in the loop */
         ASSERT_EQ(kill(pid, SIGINT), 0);
@@ -206,7 +208,8 @@ TEST(ControllerCli, SecondControllerOnTheSameCanInterfaceIsRefusedNamingThePid)
         usleep(20000);
     }
     ASSERT_EQ(access(ready.c_str(), F_OK), 0) << "the helper did not take the lock";
-    const WmrCmdResult r2 = wmr_run_cmd("WMR_LOCK_DIR=" + dir + " " + kExe + " --plan builtin:paper --hal socketcan:vcan0 --no-log --state-dir " + dir);
+    const WmrCmdResult r2 = wmr_run_cmd("WMR_LOCK_DIR=" + dir + " " + kExe +
+                                        " --plan builtin:paper --hal socketcan:vcan0 --no-log --state-dir " + dir);
     std::printf("$ WMR_LOCK_DIR=%s wmr-controller --plan builtin:paper --hal socketcan:vcan0 --no-log\n%s[exit %d]\n",
                 dir.c_str(), r2.out.c_str(), r2.status);
     EXPECT_EQ(r2.status, 2);
@@ -235,8 +238,8 @@ TEST(ControllerCli, RunThatDidNotEndCleanlyBlocksTheNextStartUntilAcknowledged)
     EXPECT_EQ(clean.status, 0) << clean.out;
     EXPECT_NE(access(marker.c_str(), F_OK), 0) << "a clean run leaves no marker";
 
-    const pid_t pid =
-        wmr_spawn_cmd(kExe + " --plan builtin:paper --hal ideal --duration 30 --no-log --state-dir " + dir, tmp("killed.out"));
+    const pid_t pid = wmr_spawn_cmd(
+        kExe + " --plan builtin:paper --hal ideal --duration 30 --no-log --state-dir " + dir, tmp("killed.out"));
     ASSERT_GT(pid, 0);
     /* the marker is there from just before the HAL starts (the start-up takes longer under qemu-user) */
     for (int i = 0; i < 1000 && access(marker.c_str(), F_OK) != 0; ++i) {

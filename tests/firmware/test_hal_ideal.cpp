@@ -38,8 +38,8 @@ TEST(HalIdeal, EqualTorquesAccelerateAsFEqualsMa)
     EXPECT_NEAR(h.pose_f[0], 0.0, 1e-12);
     EXPECT_NEAR(h.w_rad_s, 0.0, 1e-12);
     // counts: distance / R x gear x counts per rev / 2 pi
-    const double counts = 0.5 * a / p.robot.wheel_radius_m * p.robot.gear_ratio * p.drive.encoder_counts_per_rev /
-                          (2.0 * M_PI);
+    const double counts =
+        0.5 * a / p.robot.wheel_radius_m * p.robot.gear_ratio * p.drive.encoder_counts_per_rev / (2.0 * M_PI);
     ops->read(&h, &fb, 0);
     EXPECT_NEAR(fb.position_counts[0], counts, 0.02 * counts);
     EXPECT_EQ(fb.fresh_mask, 3);
@@ -60,8 +60,8 @@ TEST(HalIdeal, OppositeTorquesTurnOnTheSpot)
         ops->read(&h, &fb, 0);
         ops->write(&h, &cmd);
     }
-    const double wdot = p.robot.half_width_m * 2.0 * p.robot.gear_ratio * 1.0 / p.robot.wheel_radius_m /
-                        h.model.i_eff_kgm2;
+    const double wdot =
+        p.robot.half_width_m * 2.0 * p.robot.gear_ratio * 1.0 / p.robot.wheel_radius_m / h.model.i_eff_kgm2;
     EXPECT_NEAR(h.w_rad_s, wdot * 0.5, 1e-9);
     EXPECT_NEAR(h.v_m_s, 0.0, 1e-12);
     EXPECT_GT(h.pose_f[2], 0.0); // wheel 0 (right) forward: left turn

@@ -69,9 +69,10 @@ LateRun run_with_clock(const wmr_step_config &cfg, const Clock &clock, double ma
     L.r.true_pose[1] = plant.pose_f[1] - g[1];
     std::printf("    %-12s cycles %llu, %s %s, late cycles %u, largest dt %.1f ms (tolerance %.1f ms), "
                 "max point error %.3f mm, final error %.3f mm\n",
-                wmr_scaling_mode_name(cfg.mode), static_cast<unsigned long long>(L.r.cycles), wmr_run_state_name(L.r.state),
-                wmr_fault_name(L.r.fault), L.out.late_cycles, 1e3 * L.out.max_dt_s, 1e3 * L.out.dt_tolerance_s,
-                1e3 * L.r.max_point_error_m, 1e3 * std::hypot(L.r.true_pose[0], L.r.true_pose[1]));
+                wmr_scaling_mode_name(cfg.mode), static_cast<unsigned long long>(L.r.cycles),
+                wmr_run_state_name(L.r.state), wmr_fault_name(L.r.fault), L.out.late_cycles, 1e3 * L.out.max_dt_s,
+                1e3 * L.out.dt_tolerance_s, 1e3 * L.r.max_point_error_m,
+                1e3 * std::hypot(L.r.true_pose[0], L.r.true_pose[1]));
     return L;
 }
 

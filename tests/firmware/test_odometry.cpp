@@ -71,7 +71,7 @@ const double kCountM = 0.18 * kTwoPi / (16384.0 * 4.0); // ground metres per mot
 TEST(Odometry, StraightLine)
 {
     Odo o;
-    o.cycle(0, 0); // baseline counts
+    o.cycle(0, 0);        // baseline counts
     const double w = 2.0; // rad/s wheel -> 0.36 m/s
     for (int k = 0; k < 3000; ++k) {
         o.cycle(w, w);
@@ -89,7 +89,7 @@ TEST(Odometry, ArcMatchesCircle)
     Odo o;
     o.cycle(0, 0);
     const double R = 0.18, la = 0.8;
-    const double v = 0.5, wz = 0.25; // radius 2 m, left turn
+    const double v = 0.5, wz = 0.25;                             // radius 2 m, left turn
     const double w0 = (v + la * wz) / R, w1 = (v - la * wz) / R; // (2-7)
     const double T = 6.0;
     for (int k = 0; k < 6000; ++k) {
@@ -219,7 +219,7 @@ TEST(Odometry, EncoderJumpIsReportedAndNotIntegrated)
     EXPECT_EQ(o.last, WMR_ODOMETRY_ENCODER_JUMP);
     EXPECT_EQ(o.od.wheel_counts[0], counts);
     EXPECT_LT(std::fabs(o.od.pose[1] - y), 0.18 * 1.0 * 2e-3); // at most the other wheel's half
-    o.cycle(1.0, 1.0); // from the new count on, it integrates again
+    o.cycle(1.0, 1.0);                                         // from the new count on, it integrates again
     EXPECT_EQ(o.last, WMR_ODOMETRY_OK);
 }
 

@@ -39,17 +39,18 @@ Trace run_offset(double dx_m, double dy_m, double kp, double kd)
     const double plant_pose[3] = {dx_m, dy_m, 0.0};
     Trace tr;
     bool fixed = false;
-    run_closed_loop(cfg, p, 4.0,
-                    [&](uint64_t c, wmr_step_inputs &, const wmr_step_outputs &out, wmr_hal_ideal &) {
-                        (void)c;
-                        if (out.run_state == WMR_RUN_RUNNING) {
-                            tr.t.push_back(out.time_s);
-                            tr.ex.push_back(out.point_ref_f[0] - out.point_est_f[0]);
-                            tr.ey.push_back(out.point_ref_f[1] - out.point_est_f[1]);
-                        }
-                        fixed = true;
-                    },
-                    plant_pose);
+    run_closed_loop(
+        cfg, p, 4.0,
+        [&](uint64_t c, wmr_step_inputs &, const wmr_step_outputs &out, wmr_hal_ideal &) {
+            (void)c;
+            if (out.run_state == WMR_RUN_RUNNING) {
+                tr.t.push_back(out.time_s);
+                tr.ex.push_back(out.point_ref_f[0] - out.point_est_f[0]);
+                tr.ey.push_back(out.point_ref_f[1] - out.point_est_f[1]);
+            }
+            fixed = true;
+        },
+        plant_pose);
     EXPECT_TRUE(fixed);
     return tr;
 }

@@ -47,9 +47,8 @@ struct Binding {
         const double *g = sp.plan.header.goal_pose;
         std::printf("  %-12s%s: duration %.3f s, peak |ff + fb| %.2f N m, saturated cycles %u, "
                     "min rate %.3f, final error %.3f mm\n",
-                    wmr_scaling_mode_name(mode), exact ? " (exact)" : "        ", r.done_time_s,
-                    r.max_cmd_nm, r.saturations, r.min_rate,
-                    1e3 * std::hypot(r.true_pose[0] - g[0], r.true_pose[1] - g[1]));
+                    wmr_scaling_mode_name(mode), exact ? " (exact)" : "        ", r.done_time_s, r.max_cmd_nm,
+                    r.saturations, r.min_rate, 1e3 * std::hypot(r.true_pose[0] - g[0], r.true_pose[1] - g[1]));
         return r;
     }
 };

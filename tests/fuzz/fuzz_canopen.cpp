@@ -22,30 +22,39 @@ namespace {
 
 using wmr_fuzz::kFrameRecordBytes;
 
-constexpr std::uint32_t kKnownFaults = WMR_HAL_FAULT_DRIVE_FAULT | WMR_HAL_FAULT_EMCY |
-                                       WMR_HAL_FAULT_HEARTBEAT | WMR_HAL_FAULT_TPDO_TIMEOUT |
-                                       WMR_HAL_FAULT_BUS_OFF | WMR_HAL_FAULT_BUS_ERROR |
+constexpr std::uint32_t kKnownFaults = WMR_HAL_FAULT_DRIVE_FAULT | WMR_HAL_FAULT_EMCY | WMR_HAL_FAULT_HEARTBEAT |
+                                       WMR_HAL_FAULT_TPDO_TIMEOUT | WMR_HAL_FAULT_BUS_OFF | WMR_HAL_FAULT_BUS_ERROR |
                                        WMR_HAL_FAULT_NOT_ENABLED | WMR_HAL_FAULT_IO | WMR_HAL_FAULT_NOT_FOLLOWING;
 
-bool documented_error(int rc) { return rc == -EINVAL || rc == -EMSGSIZE || rc == -EPROTO; }
+bool documented_error(int rc)
+{
+    return rc == -EINVAL || rc == -EMSGSIZE || rc == -EPROTO;
+}
 
-template <typename T>
-void fill(T *v) {
+template <typename T> void fill(T *v)
+{
     std::memset(static_cast<void *>(v), 0xA5, sizeof *v);
 }
 
-template <typename T>
-bool untouched(const T *v) {
+template <typename T> bool untouched(const T *v)
+{
     T ref;
     fill(&ref);
     return std::memcmp(static_cast<const void *>(v), static_cast<const void *>(&ref), sizeof *v) == 0;
 }
 
-void check_result(int rc) { WMR_FUZZ_CHECK(rc == 0 || documented_error(rc)); }
+void check_result(int rc)
+{
+    WMR_FUZZ_CHECK(rc == 0 || documented_error(rc));
+}
 
-void check_frame_sane(const wmr_can_frame &g) { WMR_FUZZ_CHECK(g.dlc <= 8 && g.id <= 0x7FFu); }
+void check_frame_sane(const wmr_can_frame &g)
+{
+    WMR_FUZZ_CHECK(g.dlc <= 8 && g.id <= 0x7FFu);
+}
 
-void nmt(const wmr_can_frame &f) {
+void nmt(const wmr_can_frame &f)
+{
     wmr_nmt_command cmd;
     std::uint8_t node;
     fill(&cmd);
@@ -65,7 +74,8 @@ void nmt(const wmr_can_frame &f) {
     WMR_FUZZ_CHECK(cmd2 == cmd && node2 == node);
 }
 
-void sync(const wmr_can_frame &f) {
+void sync(const wmr_can_frame &f)
+{
     const int rc = wmr_sync_decode(&f);
     check_result(rc);
     if (rc == 0) {
@@ -76,7 +86,8 @@ void sync(const wmr_can_frame &f) {
     }
 }
 
-void heartbeat(const wmr_can_frame &f) {
+void heartbeat(const wmr_can_frame &f)
+{
     std::uint8_t node;
     wmr_nmt_state state;
     fill(&node);
@@ -97,7 +108,8 @@ void heartbeat(const wmr_can_frame &f) {
     WMR_FUZZ_CHECK(node2 == node && state2 == state);
 }
 
-void emcy(const wmr_can_frame &f) {
+void emcy(const wmr_can_frame &f)
+{
     wmr_emcy e;
     fill(&e);
     const int rc = wmr_emcy_decode(&f, &e);
@@ -112,12 +124,12 @@ void emcy(const wmr_can_frame &f) {
     check_frame_sane(g);
     wmr_emcy e2;
     WMR_FUZZ_CHECK(wmr_emcy_decode(&g, &e2) == 0);
-    WMR_FUZZ_CHECK(e2.node_id == e.node_id && e2.error_code == e.error_code &&
-                   e2.error_register == e.error_register &&
+    WMR_FUZZ_CHECK(e2.node_id == e.node_id && e2.error_code == e.error_code && e2.error_register == e.error_register &&
                    std::memcmp(e2.manufacturer, e.manufacturer, sizeof e.manufacturer) == 0);
 }
 
-void sdo(const wmr_can_frame &f) {
+void sdo(const wmr_can_frame &f)
+{
     wmr_sdo s;
     int to_server;
     fill(&s);
@@ -140,12 +152,12 @@ void sdo(const wmr_can_frame &f) {
     wmr_sdo s2;
     int to_server2 = -1;
     WMR_FUZZ_CHECK(wmr_sdo_decode(&g, &s2, &to_server2) == 0);
-    WMR_FUZZ_CHECK(to_server2 == to_server && s2.kind == s.kind && s2.node_id == s.node_id &&
-                   s2.index == s.index && s2.subindex == s.subindex && s2.size == s.size &&
-                   s2.value == s.value);
+    WMR_FUZZ_CHECK(to_server2 == to_server && s2.kind == s.kind && s2.node_id == s.node_id && s2.index == s.index &&
+                   s2.subindex == s.subindex && s2.size == s.size && s2.value == s.value);
 }
 
-void pdos(const wmr_can_frame &f) {
+void pdos(const wmr_can_frame &f)
+{
     {
         std::uint8_t node;
         wmr_rpdo1 p;
@@ -182,8 +194,7 @@ void pdos(const wmr_can_frame &f) {
             std::uint8_t node2;
             wmr_tpdo1 p2;
             WMR_FUZZ_CHECK(wmr_tpdo1_decode(&g, &node2, &p2) == 0);
-            WMR_FUZZ_CHECK(node2 == node && p2.statusword == p.statusword &&
-                           p2.position_counts == p.position_counts);
+            WMR_FUZZ_CHECK(node2 == node && p2.statusword == p.statusword && p2.position_counts == p.position_counts);
         }
     }
     {
@@ -207,7 +218,8 @@ void pdos(const wmr_can_frame &f) {
     }
 }
 
-void error_frame(const wmr_can_frame &f) {
+void error_frame(const wmr_can_frame &f)
+{
     wmr_can_error e;
     fill(&e);
     const int rc = wmr_can_error_decode(&f, &e);
@@ -220,27 +232,30 @@ void error_frame(const wmr_can_frame &f) {
     WMR_FUZZ_CHECK((wmr_can_error_faults(&e) & ~kKnownFaults) == 0);
 }
 
-void text(const wmr_can_frame &f) {
+void text(const wmr_can_frame &f)
+{
     char buf[32 + 8];
     std::memset(buf, 0x5A, sizeof buf);
     const int n = wmr_can_frame_format(&f, buf, 32u);
     WMR_FUZZ_CHECK(n >= 0 && n < 32);
     WMR_FUZZ_CHECK(std::strlen(buf) == static_cast<std::size_t>(n));
     for (std::size_t i = 32; i < sizeof buf; ++i) {
-        WMR_FUZZ_CHECK(buf[i] == 0x5A);  // nothing written past the declared length
+        WMR_FUZZ_CHECK(buf[i] == 0x5A); // nothing written past the declared length
     }
 }
 
-void statusword(const wmr_can_frame &f) {
+void statusword(const wmr_can_frame &f)
+{
     const std::uint16_t sw = static_cast<std::uint16_t>(f.data[0] | f.data[1] << 8u);
     const wmr_cia402_state s = wmr_cia402_decode_statusword(sw);
     WMR_FUZZ_CHECK(s >= WMR_CIA402_NOT_READY && s <= WMR_CIA402_UNKNOWN);
     WMR_FUZZ_CHECK(wmr_cia402_state_name(s) != nullptr);
 }
 
-}  // namespace
+} // namespace
 
-extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size) {
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size)
+{
     for (std::size_t off = 0; off + kFrameRecordBytes <= size; off += kFrameRecordBytes) {
         const wmr_can_frame f = wmr_fuzz::frame_from(data + off);
         nmt(f);

@@ -10,13 +10,13 @@ namespace wmr_fuzz {
 // property of the decoder does not hold.
 [[noreturn]] void property_failed(const char *what);
 
-#define WMR_FUZZ_CHECK(cond)                                                                       \
-    do {                                                                                           \
-        if (!(cond)) {                                                                             \
-            ::wmr_fuzz::property_failed(__FILE__ ": " #cond);                                      \
-        }                                                                                          \
+#define WMR_FUZZ_CHECK(cond)                                                                                           \
+    do {                                                                                                               \
+        if (!(cond)) {                                                                                                 \
+            ::wmr_fuzz::property_failed(__FILE__ ": " #cond);                                                          \
+        }                                                                                                              \
     } while (0)
 
-}  // namespace wmr_fuzz
+} // namespace wmr_fuzz
 
 #endif

@@ -38,21 +38,21 @@
 
 namespace {
 
-constexpr std::uint32_t kKnownFaults = WMR_HAL_FAULT_DRIVE_FAULT | WMR_HAL_FAULT_EMCY |
-                                       WMR_HAL_FAULT_HEARTBEAT | WMR_HAL_FAULT_TPDO_TIMEOUT |
-                                       WMR_HAL_FAULT_BUS_OFF | WMR_HAL_FAULT_BUS_ERROR |
+constexpr std::uint32_t kKnownFaults = WMR_HAL_FAULT_DRIVE_FAULT | WMR_HAL_FAULT_EMCY | WMR_HAL_FAULT_HEARTBEAT |
+                                       WMR_HAL_FAULT_TPDO_TIMEOUT | WMR_HAL_FAULT_BUS_OFF | WMR_HAL_FAULT_BUS_ERROR |
                                        WMR_HAL_FAULT_NOT_ENABLED | WMR_HAL_FAULT_IO | WMR_HAL_FAULT_NOT_FOLLOWING;
 
 struct Bus {
     const wmr_cia402_master *master = nullptr;
     wmr_params params{};
-    wmr_can_frame last_sdo[WMR_WHEELS]{};  // the master's last SDO request to each drive
+    wmr_can_frame last_sdo[WMR_WHEELS]{}; // the master's last SDO request to each drive
     bool have_sdo[WMR_WHEELS]{};
-    bool reset_sent = false;                // an NMT reset went out
+    bool reset_sent = false; // an NMT reset went out
 };
 Bus g_bus;
 
-int drive_index(std::uint32_t node) {
+int drive_index(std::uint32_t node)
+{
     for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
         if (node == g_bus.params.drive.node_id[i]) {
             return i;
@@ -61,7 +61,8 @@ int drive_index(std::uint32_t node) {
     return -1;
 }
 
-int on_send(void *ctx, const wmr_can_frame *f) {
+int on_send(void *ctx, const wmr_can_frame *f)
+{
     Bus *bus = static_cast<Bus *>(ctx);
     WMR_FUZZ_CHECK(f->dlc <= 8 && f->id <= 0x7FFu);
     const std::uint32_t fn = f->id & 0x780u;
@@ -105,7 +106,8 @@ int on_send(void *ctx, const wmr_can_frame *f) {
 // rated torque of the configuration, the watchdog objects, mode, periods and
 // heartbeat time as written) unless rec[1] bit 0 asks for the
 // record's own bytes.
-bool drive_answer(const std::uint8_t *rec, wmr_can_frame *out) {
+bool drive_answer(const std::uint8_t *rec, wmr_can_frame *out)
+{
     const unsigned i = rec[0] & 1u;
     const std::uint8_t node = g_bus.params.drive.node_id[i];
     if (g_bus.reset_sent && (rec[0] & 2u) != 0) {
@@ -129,25 +131,25 @@ bool drive_answer(const std::uint8_t *rec, wmr_can_frame *out) {
             r.size = static_cast<std::uint8_t>(1u + (rec[4] & 3u));
             std::memcpy(&r.value, rec + 5, sizeof r.value);
         } else if (s.index == 0x1000) {
-            r.value = 0x00020192u;  // CiA 402 servo drive
+            r.value = 0x00020192u; // CiA 402 servo drive
         } else if (s.index == 0x6076) {
-            r.value = 10000u;  // 10 N m: in range of the default [robot] torque limits
+            r.value = 10000u; // 10 N m: in range of the default [robot] torque limits
         } else if (s.index == 0x6072) {
-            r.value = 3000u;  // max torque, per mille: 30 N m, the default [robot] tau_max_nm
+            r.value = 3000u; // max torque, per mille: 30 N m, the default [robot] tau_max_nm
         } else if (s.index == 0x1016) {
             r.value = (static_cast<std::uint32_t>(g_bus.params.drive.master_node_id) << 16) |
                       g_bus.params.drive.master_heartbeat_timeout_ms;
         } else if (s.index == 0x6007) {
             r.value = static_cast<std::uint32_t>(g_bus.params.drive.abort_connection[i]);
         } else if (s.index == 0x6061) {
-            r.value = static_cast<std::uint32_t>(g_bus.params.drive.mode);  // the mode it was told
+            r.value = static_cast<std::uint32_t>(g_bus.params.drive.mode); // the mode it was told
         } else if (s.index == 0x60C2) {
             r.value = s.subindex == 1 ? g_bus.master->ip_period_value
                                       : static_cast<std::uint8_t>(g_bus.master->ip_period_index);
         } else if (s.index == 0x1006) {
             r.value = g_bus.master->period_us;
         } else if (s.index == 0x1017) {
-            r.value = g_bus.params.drive.heartbeat_ms;  // the reboot check: no reset
+            r.value = g_bus.params.drive.heartbeat_ms; // the reboot check: no reset
         } else {
             r.value = 0;
         }
@@ -158,15 +160,17 @@ bool drive_answer(const std::uint8_t *rec, wmr_can_frame *out) {
     return true;
 }
 
-void check_master(const wmr_cia402_master &m) {
+void check_master(const wmr_cia402_master &m)
+{
     WMR_FUZZ_CHECK(m.phase >= WMR_MASTER_INIT && m.phase <= WMR_MASTER_FAILED);
     WMR_FUZZ_CHECK(std::memchr(m.error_text, '\0', sizeof m.error_text) != nullptr);
     WMR_FUZZ_CHECK((m.fault_flags & ~kKnownFaults) == 0);
 }
 
-}  // namespace
+} // namespace
 
-extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size) {
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size)
+{
     static wmr_cia402_master m;
     g_bus = Bus{};
     g_bus.master = &m;
@@ -195,12 +199,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size
             }
             break;
         }
-        case 3:
-            (void)wmr_cia402_master_poll(&m, now_ns);
-            break;
-        case 4:
-            (void)wmr_cia402_master_sync(&m, now_ns);
-            break;
+        case 3: (void)wmr_cia402_master_poll(&m, now_ns); break;
+        case 4: (void)wmr_cia402_master_sync(&m, now_ns); break;
         case 5: {
             wmr_hal_feedback fb;
             std::memset(&fb, 0, sizeof fb);
@@ -222,13 +222,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size
             WMR_FUZZ_CHECK(rc == 0 || rc == -EINVAL || rc == -EAGAIN);
             break;
         }
-        default:
-            wmr_cia402_master_request_stop(&m, now_ns);
-            break;
+        default: wmr_cia402_master_request_stop(&m, now_ns); break;
         }
         check_master(m);
     }
-    if (std::getenv("WMR_FUZZ_TRACE") != nullptr) {  // how far an input gets (seeds: tools/run-fuzz)
+    if (std::getenv("WMR_FUZZ_TRACE") != nullptr) { // how far an input gets (seeds: tools/run-fuzz)
         std::fprintf(stderr, "master: phase %s, %llu cycles, %llu frames sent, error \"%s\"\n",
                      wmr_master_phase_name(m.phase), static_cast<unsigned long long>(m.cycles),
                      static_cast<unsigned long long>(m.tx_frames), m.error_text);

@@ -27,7 +27,8 @@
 
 namespace {
 
-bool in_argv(const char *p, const std::vector<char *> &argv) {
+bool in_argv(const char *p, const std::vector<char *> &argv)
+{
     for (char *a : argv) {
         if (p >= a && p <= a + std::strlen(a)) {
             return true;
@@ -36,14 +37,16 @@ bool in_argv(const char *p, const std::vector<char *> &argv) {
     return false;
 }
 
-void check_ok(const wmr_cli_options &o, const std::vector<char *> &argv) {
+void check_ok(const wmr_cli_options &o, const std::vector<char *> &argv)
+{
     WMR_FUZZ_CHECK(o.state_dir == nullptr || (o.state_dir[0] != '\0' && in_argv(o.state_dir, argv)));
     if (o.ack_unclean_exit) {
         return; /* acknowledges the marker only: nothing else is checked or used */
     }
     WMR_FUZZ_CHECK(o.plan != nullptr && in_argv(o.plan, argv));
     WMR_FUZZ_CHECK(o.plan_builtin == (std::strcmp(o.plan, "builtin:paper") == 0));
-    WMR_FUZZ_CHECK((o.duration_s >= 0.0 && o.duration_s <= 0.0) || (o.duration_s > 0.0 && o.duration_s <= WMR_CLI_MAX_DURATION_S));
+    WMR_FUZZ_CHECK((o.duration_s >= 0.0 && o.duration_s <= 0.0) ||
+                   (o.duration_s > 0.0 && o.duration_s <= WMR_CLI_MAX_DURATION_S));
     WMR_FUZZ_CHECK((o.read_timeout_ms >= 0.0 && o.read_timeout_ms <= 0.0) ||
                    (o.read_timeout_ms > 0.0 && o.read_timeout_ms <= WMR_CLI_MAX_READ_TIMEOUT_MS));
     WMR_FUZZ_CHECK(!o.has_load || (std::isfinite(o.load_mass_kg) && o.load_mass_kg >= 0.0));
@@ -70,9 +73,10 @@ void check_ok(const wmr_cli_options &o, const std::vector<char *> &argv) {
     WMR_FUZZ_CHECK(no < 2u || std::strcmp(out[0].path, out[1].path) != 0);
 }
 
-}  // namespace
+} // namespace
 
-extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size) {
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size)
+{
     std::vector<std::string> args;
     std::string cur;
     for (std::size_t i = 0; i < size && args.size() < 64u; ++i) {

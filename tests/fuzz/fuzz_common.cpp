@@ -6,8 +6,9 @@
 #include "fuzz_check.h"
 
 namespace wmr_fuzz {
-[[noreturn]] void property_failed(const char *what) {
+[[noreturn]] void property_failed(const char *what)
+{
     std::fprintf(stderr, "fuzz property failed: %s\n", what);
     std::abort();
 }
-}  // namespace wmr_fuzz
+} // namespace wmr_fuzz

@@ -21,9 +21,10 @@
 namespace {
 char g_text1[1 << 16];
 char g_text2[1 << 16];
-}  // namespace
+} // namespace
 
-extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size) {
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size)
+{
     const std::string text(reinterpret_cast<const char *>(data), size);
 
     wmr_params out;
@@ -36,8 +37,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size
     const int rc = wmr_config_parse(text.c_str(), "fuzz.ini", &out, err, sizeof err);
     WMR_FUZZ_CHECK(rc == 0 || rc == -EINVAL);
     if (rc != 0) {
-        WMR_FUZZ_CHECK(std::memcmp(static_cast<const void *>(&out), static_cast<const void *>(&ref),
-                                   sizeof out) == 0);
+        WMR_FUZZ_CHECK(std::memcmp(static_cast<const void *>(&out), static_cast<const void *>(&ref), sizeof out) == 0);
         WMR_FUZZ_CHECK(std::memchr(err, '\0', sizeof err) != nullptr);
         WMR_FUZZ_CHECK(err[0] != '\0');
         return 0;

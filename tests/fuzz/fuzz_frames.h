@@ -16,7 +16,8 @@ namespace wmr_fuzz {
 
 constexpr std::size_t kFrameRecordBytes = 13;
 
-inline wmr_can_frame frame_from(const std::uint8_t *rec) {
+inline wmr_can_frame frame_from(const std::uint8_t *rec)
+{
     wmr_can_frame f;
     std::memset(&f, 0, sizeof f);
     f.id = static_cast<std::uint32_t>(rec[0]) | static_cast<std::uint32_t>(rec[1]) << 8u |
@@ -26,7 +27,8 @@ inline wmr_can_frame frame_from(const std::uint8_t *rec) {
     return f;
 }
 
-inline void frame_to(const wmr_can_frame &f, std::uint8_t *rec) {
+inline void frame_to(const wmr_can_frame &f, std::uint8_t *rec)
+{
     for (unsigned i = 0; i < 4; ++i) {
         rec[i] = static_cast<std::uint8_t>(f.id >> (8u * i));
     }
@@ -34,6 +36,6 @@ inline void frame_to(const wmr_can_frame &f, std::uint8_t *rec) {
     std::memcpy(rec + 5, f.data, 8);
 }
 
-}  // namespace wmr_fuzz
+} // namespace wmr_fuzz
 
 #endif

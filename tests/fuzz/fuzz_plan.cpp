@@ -26,16 +26,18 @@
 
 namespace {
 
-constexpr std::size_t kCapacity = 4096;  // samples; larger plans must give -E2BIG
+constexpr std::size_t kCapacity = 4096; // samples; larger plans must give -E2BIG
 wmr_plan_sample g_storage[kCapacity];
 std::uint8_t g_reserialised[WMR_PLAN_HEADER_BYTES + kCapacity * WMR_PLAN_SAMPLE_BYTES + 4];
 
-bool documented(int rc) {
-    return rc == 0 || rc == -EBADMSG || rc == -EPROTO || rc == -ENODATA || rc == -E2BIG ||
-           rc == -ESTALE || rc == -EINVAL;
+bool documented(int rc)
+{
+    return rc == 0 || rc == -EBADMSG || rc == -EPROTO || rc == -ENODATA || rc == -E2BIG || rc == -ESTALE ||
+           rc == -EINVAL;
 }
 
-void parse_once(const std::uint8_t *buf, std::size_t len, const wmr_params *expect) {
+void parse_once(const std::uint8_t *buf, std::size_t len, const wmr_params *expect)
+{
     wmr_plan out;
     std::memset(static_cast<void *>(&out), 0xA5, sizeof out);
     wmr_plan ref;
@@ -43,12 +45,10 @@ void parse_once(const std::uint8_t *buf, std::size_t len, const wmr_params *expe
     char err[WMR_ERR_LEN];
     std::memset(err, 0x5A, sizeof err);
 
-    const int rc = wmr_plan_parse(buf, len, expect, "fuzz.plan", g_storage, kCapacity, &out, err,
-                                  sizeof err);
+    const int rc = wmr_plan_parse(buf, len, expect, "fuzz.plan", g_storage, kCapacity, &out, err, sizeof err);
     WMR_FUZZ_CHECK(documented(rc));
     if (rc != 0) {
-        WMR_FUZZ_CHECK(std::memcmp(static_cast<const void *>(&out), static_cast<const void *>(&ref),
-                                   sizeof out) == 0);
+        WMR_FUZZ_CHECK(std::memcmp(static_cast<const void *>(&out), static_cast<const void *>(&ref), sizeof out) == 0);
         WMR_FUZZ_CHECK(std::memchr(err, '\0', sizeof err) != nullptr);
         WMR_FUZZ_CHECK(err[0] != '\0');
         return;
@@ -58,13 +58,11 @@ void parse_once(const std::uint8_t *buf, std::size_t len, const wmr_params *expe
     WMR_FUZZ_CHECK(out.samples == g_storage);
     WMR_FUZZ_CHECK(wmr_plan_file_size(n) == len);
 
-    const long written = wmr_plan_serialize(&out.header, out.samples, g_reserialised,
-                                            sizeof g_reserialised);
+    const long written = wmr_plan_serialize(&out.header, out.samples, g_reserialised, sizeof g_reserialised);
     WMR_FUZZ_CHECK(written == static_cast<long>(len));
-    constexpr std::size_t kLengthAt = 40;  // offset of length_m in the file (wmr/plan.h layout)
+    constexpr std::size_t kLengthAt = 40; // offset of length_m in the file (wmr/plan.h layout)
     WMR_FUZZ_CHECK(std::memcmp(g_reserialised, buf, kLengthAt) == 0);
-    WMR_FUZZ_CHECK(std::memcmp(g_reserialised + kLengthAt + 8, buf + kLengthAt + 8,
-                               len - kLengthAt - 8 - 4) == 0);
+    WMR_FUZZ_CHECK(std::memcmp(g_reserialised + kLengthAt + 8, buf + kLengthAt + 8, len - kLengthAt - 8 - 4) == 0);
     const double exact_m = static_cast<double>(n - 1u) * out.header.ds_m;
     WMR_FUZZ_CHECK(std::fabs(out.header.length_m - exact_m) <= 1e-9 * std::fabs(exact_m));
 
@@ -74,9 +72,10 @@ void parse_once(const std::uint8_t *buf, std::size_t len, const wmr_params *expe
                    peek.flags == out.header.flags);
 }
 
-}  // namespace
+} // namespace
 
-extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size) {
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size)
+{
     parse_once(data, size, nullptr);
 
     // The header alone, as a loader reads it before it allocates.

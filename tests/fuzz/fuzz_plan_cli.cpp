@@ -48,7 +48,7 @@ bool same(const wmr::planner::CliOptions &a, const wmr::planner::CliOptions &b)
            std::memcmp(&a.dt_sampling_s, &b.dt_sampling_s, sizeof a.dt_sampling_s) == 0;
 }
 
-}  // namespace
+} // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size)
 {

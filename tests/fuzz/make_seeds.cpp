@@ -27,7 +27,8 @@ namespace {
 
 int g_failures = 0;
 
-void write(const fs::path &dir, const std::string &name, const Bytes &b) {
+void write(const fs::path &dir, const std::string &name, const Bytes &b)
+{
     fs::create_directories(dir);
     std::ofstream out(dir / name, std::ios::binary | std::ios::trunc);
     out.write(reinterpret_cast<const char *>(b.data()), static_cast<std::streamsize>(b.size()));
@@ -37,16 +38,21 @@ void write(const fs::path &dir, const std::string &name, const Bytes &b) {
     }
 }
 
-Bytes text_bytes(const std::string &s) { return Bytes(s.begin(), s.end()); }
+Bytes text_bytes(const std::string &s)
+{
+    return Bytes(s.begin(), s.end());
+}
 
-void add(Bytes *b, const wmr_can_frame &f) {
+void add(Bytes *b, const wmr_can_frame &f)
+{
     std::uint8_t rec[wmr_fuzz::kFrameRecordBytes];
     wmr_fuzz::frame_to(f, rec);
     b->insert(b->end(), rec, rec + sizeof rec);
 }
 
 // ---- plan ----
-void plan_seed(const fs::path &dir, const std::string &name, const wmr_synth_spec &spec) {
+void plan_seed(const fs::path &dir, const std::string &name, const wmr_synth_spec &spec)
+{
     wmr_params p;
     wmr_config_defaults(&p);
     std::vector<wmr_plan_sample> storage(spec.sample_count);
@@ -66,7 +72,8 @@ void plan_seed(const fs::path &dir, const std::string &name, const wmr_synth_spe
     write(dir, name, b);
 }
 
-void plan_seeds(const fs::path &dir) {
+void plan_seeds(const fs::path &dir)
+{
     wmr_synth_spec s;
     wmr_synth_paper_spec(&s, 24);
     plan_seed(dir, "seed-paper-24.plan", s);
@@ -91,7 +98,8 @@ void plan_seeds(const fs::path &dir) {
 }
 
 // ---- config ----
-void config_seeds(const fs::path &dir, const fs::path &config_dir) {
+void config_seeds(const fs::path &dir, const fs::path &config_dir)
+{
     for (const char *name : {"default.ini", "load20.ini"}) {
         std::ifstream in(config_dir / name, std::ios::binary);
         const Bytes b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -112,15 +120,14 @@ void config_seeds(const fs::path &dir, const fs::path &config_dir) {
     // too long, whose tail past the buffer reads as a key, and the longest
     // accepted, with LF and CRLF.
     const std::string tail = "tau_max_nm = 25";
-    write(dir, "seed-long-line.ini",
-          text_bytes("[robot]\n;" + std::string(213 - tail.size(), 'x') + tail + "\n"));
+    write(dir, "seed-long-line.ini", text_bytes("[robot]\n;" + std::string(213 - tail.size(), 'x') + tail + "\n"));
     write(dir, "seed-longest-line.ini",
-          text_bytes("[robot]\r\n;" + std::string(196, 'x') + "\r\ntau_max_nm = 25" + std::string(180, ' ') +
-                     "\r\n"));
+          text_bytes("[robot]\r\n;" + std::string(196, 'x') + "\r\ntau_max_nm = 25" + std::string(180, ' ') + "\r\n"));
 }
 
 // ---- CAN frames ----
-void canopen_seeds(const fs::path &dir) {
+void canopen_seeds(const fs::path &dir)
+{
     wmr_can_frame f;
     Bytes all;
     auto one = [&](const std::string &name) {
@@ -196,8 +203,8 @@ void canopen_seeds(const fs::path &dir) {
 // ---- the master: a healthy boot to Operation enabled, then cycles ----
 struct Script {
     Bytes b;
-    void op(unsigned code, unsigned advance_ms, const wmr_can_frame *f = nullptr,
-            const std::uint8_t *raw = nullptr) {
+    void op(unsigned code, unsigned advance_ms, const wmr_can_frame *f = nullptr, const std::uint8_t *raw = nullptr)
+    {
         b.push_back(static_cast<std::uint8_t>((advance_ms << 3u) | code));
         std::uint8_t rec[wmr_fuzz::kFrameRecordBytes] = {};
         if (f != nullptr) {
@@ -207,20 +214,23 @@ struct Script {
         }
         b.insert(b.end(), rec, rec + sizeof rec);
     }
-    void answer(unsigned drive, bool bootup) {
+    void answer(unsigned drive, bool bootup)
+    {
         std::uint8_t rec[wmr_fuzz::kFrameRecordBytes] = {};
         rec[0] = static_cast<std::uint8_t>(drive | (bootup ? 2u : 0u));
         op(2, 0, nullptr, rec);
     }
-    void command(float t0, float t1, bool quick_stop) {
+    void command(float t0, float t1, bool quick_stop)
+    {
         std::uint8_t rec[wmr_fuzz::kFrameRecordBytes] = {};
         std::memcpy(rec, &t0, sizeof t0);
         rec[4] = quick_stop ? 1 : 0;
         std::memcpy(rec + 5, &t1, sizeof t1);
         op(6, 0, nullptr, rec);
     }
-    void cycle(std::uint16_t statusword, std::int32_t pos, bool heartbeat) {
-        op(4, 1);  // 1 ms later: SYNC
+    void cycle(std::uint16_t statusword, std::int32_t pos, bool heartbeat)
+    {
+        op(4, 1); // 1 ms later: SYNC
         for (std::uint8_t node = 1; node <= 2; ++node) {
             wmr_can_frame f;
             wmr_tpdo1 t{};
@@ -235,20 +245,22 @@ struct Script {
                 op(1, 0, &f);
             }
         }
-        op(5, 0);  // collect
+        op(5, 0); // collect
     }
-    void boot() {
+    void boot()
+    {
         answer(0, true);
         answer(1, true);
         for (int k = 0; k < 24; ++k) {
             answer(0, false);
             answer(1, false);
         }
-        op(3, 1);  // poll
+        op(3, 1); // poll
     }
 };
 
-void master_seeds(const fs::path &dir) {
+void master_seeds(const fs::path &dir)
+{
     Script s;
     s.boot();
     const std::uint16_t walk[] = {0x0040, 0x0021, 0x0023, 0x0027};
@@ -266,7 +278,7 @@ void master_seeds(const fs::path &dir) {
     write(dir, "seed-boot-operational", s.b);
 
     Script stop = s;
-    stop.op(7, 0);  // request_stop: quick stop, disable voltage, pre-operational
+    stop.op(7, 0); // request_stop: quick stop, disable voltage, pre-operational
     for (int k = 0; k < 10; ++k, ++c) {
         stop.cycle(k < 3 ? 0x0007 : 0x0040, c * 10, false);
         stop.command(0.0f, 0.0f, false);
@@ -277,7 +289,7 @@ void master_seeds(const fs::path &dir) {
     wmr_can_frame f;
     wmr_emcy e{};
     e.node_id = 2;
-    e.error_code = 0x4310;  // temperature
+    e.error_code = 0x4310; // temperature
     wmr_emcy_encode(&f, &e);
     fault.op(0, 0, &f);
     for (int k = 0; k < 5; ++k, ++c) {
@@ -292,7 +304,7 @@ void master_seeds(const fs::path &dir) {
     qs.command(1.0f, 1.0f, true);
     write(dir, "seed-boot-nan-torque", qs.b);
 
-    Script silent;  // boot-ups only, then nothing: SDO timeout
+    Script silent; // boot-ups only, then nothing: SDO timeout
     silent.answer(0, true);
     silent.answer(1, true);
     silent.op(3, 31);
@@ -304,16 +316,17 @@ void master_seeds(const fs::path &dir) {
 
 // wmr-controller command lines (fuzz_cli.cpp: NUL-separated arguments):
 // the documented uses, and one refusal of each check.
-void cli_seeds(const fs::path &dir) {
+void cli_seeds(const fs::path &dir)
+{
     const struct {
         const char *name;
         std::vector<std::string> args;
     } lines[] = {
         {"seed-paper-ideal", {"--plan", "builtin:paper", "--mode", "online", "--hal", "ideal", "--no-log"}},
-        {"seed-every-option", {"--config", "config/default.ini", "--plan", "/var/lib/wmr/run.plan", "--mode",
-                               "paper-exact", "--hal", "socketcan:can0", "--duration", "12.5", "--rt", "--free-run",
-                               "--read-timeout-ms", "2", "--lcm", "file:///var/log/wmr/run.lcmlog?mode=a&flush_s=0",
-                               "--summary-json", "/var/log/wmr/summary.json"}},
+        {"seed-every-option",
+         {"--config", "config/default.ini", "--plan", "/var/lib/wmr/run.plan", "--mode", "paper-exact", "--hal",
+          "socketcan:can0", "--duration", "12.5", "--rt", "--free-run", "--read-timeout-ms", "2", "--lcm",
+          "file:///var/log/wmr/run.lcmlog?mode=a&flush_s=0", "--summary-json", "/var/log/wmr/summary.json"}},
         {"seed-load", {"--plan", "builtin:paper", "--hal", "ideal:20", "--lcm", "udpm://239.255.76.67:7667?ttl=0"}},
         {"seed-help", {"--plan", "x", "--help"}},
         {"seed-duration-inf", {"--plan", "builtin:paper", "--duration", "inf"}},
@@ -335,9 +348,10 @@ void cli_seeds(const fs::path &dir) {
     }
 }
 
-}  // namespace
+} // namespace
 
-int main(int argc, char **argv) {
+int main(int argc, char **argv)
+{
     if (argc < 2) {
         std::fprintf(stderr, "usage: %s CORPUS_DIR [CONFIG_DIR]\n", argv[0]);
         return 2;

@@ -15,7 +15,8 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size);
 
-int main(int argc, char **argv) {
+int main(int argc, char **argv)
+{
     if (argc < 2) {
         std::fprintf(stderr, "usage: %s CORPUS_DIR|FILE...\n", argv[0]);
         return 2;
@@ -41,8 +42,7 @@ int main(int argc, char **argv) {
         std::sort(files.begin(), files.end());
         for (const auto &f : files) {
             std::ifstream in(f, std::ios::binary);
-            const std::vector<char> bytes((std::istreambuf_iterator<char>(in)),
-                                          std::istreambuf_iterator<char>());
+            const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
             if (!in.good() && !in.eof()) {
                 std::fprintf(stderr, "%s: cannot read\n", f.c_str());
                 return 1;

@@ -39,8 +39,14 @@ int64_t mono_ns()
 }
 
 // Classical CAN, 11-bit id, n data bytes, incl. 3-bit interframe space.
-double frame_bits_worst(int n) { return 47.0 + 8.0 * n + static_cast<double>((33 + 8 * n) / 4); }
-double frame_bits_nostuff(int n) { return 47.0 + 8.0 * n; }
+double frame_bits_worst(int n)
+{
+    return 47.0 + 8.0 * n + static_cast<double>((33 + 8 * n) / 4);
+}
+double frame_bits_nostuff(int n)
+{
+    return 47.0 + 8.0 * n;
+}
 
 double percentile(std::vector<double> v, double q)
 {
@@ -81,8 +87,8 @@ int main(int argc, char **argv)
         std::fprintf(stderr, "bench_can_roundtrip: %s\n", err);
         return 2;
     }
-    std::vector<std::string> sargs = {sim, "--iface", iface, "--config", config, "--lockstep", "--exit-on-stop",
-                                      "--duration", "300"};
+    std::vector<std::string> sargs = {sim,          "--iface",        iface,        "--config", config,
+                                      "--lockstep", "--exit-on-stop", "--duration", "300"};
     std::vector<char *> sv;
     for (auto &s : sargs) {
         sv.push_back(s.data());
@@ -150,7 +156,9 @@ int main(int argc, char **argv)
     }
     const long done = static_cast<long>(rt_us.size()) + incomplete;
     const double frames_per_cycle =
-        done > 0 ? static_cast<double>((s1.tx_frames - s0.tx_frames) + (s1.rx_frames - s0.rx_frames)) / static_cast<double>(done) : 0.0;
+        done > 0 ? static_cast<double>((s1.tx_frames - s0.tx_frames) + (s1.rx_frames - s0.rx_frames)) /
+                       static_cast<double>(done)
+                 : 0.0;
     // the cycle's frames: SYNC (0 bytes), 2 x RPDO1 (4), 2 x TPDO1 (6), 2 x TPDO2 (4); heartbeats 2 x 1 byte per
     // heartbeat_ms (the drives') and 1 byte per master_heartbeat_ms (the controller's, 0x77F)
     const double hb_per_cycle =

@@ -50,29 +50,29 @@ struct MiniDrive {
     int drop_tpdo_cycles = 0;
     uint32_t abort_index = 0; // answer an SDO on this index with an abort
     // the watchdog objects: what the master wrote, and what a read-back answers
-    uint32_t consumer_1016 = 0;  // 0x1016:01
-    uint16_t abort_6007 = 1;     // 0x6007 (CiA 402 default: fault)
-    uint32_t readback_xor = 0;   // read-backs of 0x1016/0x6007 answer the value XOR this (a drive that does not keep it)
-    int32_t readback_6007 = -1;  // >= 0: a read-back of 0x6007 answers this
+    uint32_t consumer_1016 = 0; // 0x1016:01
+    uint16_t abort_6007 = 1;    // 0x6007 (CiA 402 default: fault)
+    uint32_t readback_xor = 0;  // read-backs of 0x1016/0x6007 answer the value XOR this (a drive that does not keep it)
+    int32_t readback_6007 = -1; // >= 0: a read-back of 0x6007 answers this
     // what the master checks the drive does (docs/can.md, "Boot")
-    int8_t mode = 0;             // 0x6060 written
-    int mode_display = -1000;    // != -1000: 0x6061 reads this instead of the mode
-    uint8_t ip_value = 0;        // 0x60C2:01
-    uint8_t ip_index = 0;        // 0x60C2:02
-    uint32_t cycle_us = 0;       // 0x1006
-    bool follows = true;         // CST: statusword bit 12 in Operation enabled
+    int8_t mode = 0;               // 0x6060 written
+    int mode_display = -1000;      // != -1000: 0x6061 reads this instead of the mode
+    uint8_t ip_value = 0;          // 0x60C2:01
+    uint8_t ip_index = 0;          // 0x60C2:02
+    uint32_t cycle_us = 0;         // 0x1006
+    bool follows = true;           // CST: statusword bit 12 in Operation enabled
     unsigned reboot_after_sdo = 0; // > 0: reset and send boot-up after this many SDO replies since the last boot-up
     unsigned reboots_left = 0;     //   this many times
     unsigned sdo_replies = 0;      // since the last boot-up
     std::vector<wmr_can_frame> after_sdo_emcy; // sent after the SDO reply numbered by emcy_after_sdo
     unsigned emcy_after_sdo = 0;
-    int64_t readback_1006 = -1;     // >= 0: a read-back of 0x1006 answers this
+    int64_t readback_1006 = -1;        // >= 0: a read-back of 0x1006 answers this
     bool bootup_until_started = false; // heartbeats say 0x00 until NMT start (python-canopen's LocalNode)
     bool heartbeat_before_ack = false; // the first heartbeat goes out before the reply to the write of 0x1017
     // the drive description (docs/can.md, "Drive description")
-    uint16_t max_torque_pm = 3000;     // 0x6072, per mille of 0x6076
-    bool fixed_mapping = false;        // 0x1600/0x1A00/0x1A01 read-only (set_fixed_mapping)
-    std::map<uint32_t, uint32_t> od;   // other objects, key index << 8 | sub: written, read back
+    uint16_t max_torque_pm = 3000;               // 0x6072, per mille of 0x6076
+    bool fixed_mapping = false;                  // 0x1600/0x1A00/0x1A01 read-only (set_fixed_mapping)
+    std::map<uint32_t, uint32_t> od;             // other objects, key index << 8 | sub: written, read back
     std::map<uint32_t, uint32_t> readback_wrong; // a read of key answers this, whatever was written
 
     static uint32_t key(uint16_t index, uint8_t sub) { return (static_cast<uint32_t>(index) << 8) | sub; }
@@ -143,7 +143,8 @@ struct MiniDrive {
             }
             break;
         case 0x07u:
-            if (s == WMR_CIA402_READY_TO_SWITCH_ON || s == WMR_CIA402_OPERATION_ENABLED || s == WMR_CIA402_SWITCHED_ON) {
+            if (s == WMR_CIA402_READY_TO_SWITCH_ON || s == WMR_CIA402_OPERATION_ENABLED ||
+                s == WMR_CIA402_SWITCHED_ON) {
                 state_sw = 0x0223;
             }
             break;
@@ -152,8 +153,7 @@ struct MiniDrive {
                 state_sw = 0x0237;
             }
             break;
-        default:
-            break;
+        default: break;
         }
     }
 };
@@ -161,14 +161,14 @@ struct MiniDrive {
 class FakeBus {
 public:
     int64_t now_ns = 0;
-    std::vector<wmr_can_frame> master_tx;  // what the master sent, in order (its heartbeats apart:)
-    std::vector<int64_t> master_hb_ns;     // when the master sent its heartbeat 0x77F (id checked: hb_bad)
-    int hb_bad = 0;                        // heartbeats with another id or state than 0x77F / 0x05
-    std::deque<wmr_can_frame> to_master;   // drives' frames not yet delivered
-    std::vector<std::string> log;          // candump -l lines, both directions
+    std::vector<wmr_can_frame> master_tx; // what the master sent, in order (its heartbeats apart:)
+    std::vector<int64_t> master_hb_ns;    // when the master sent its heartbeat 0x77F (id checked: hb_bad)
+    int hb_bad = 0;                       // heartbeats with another id or state than 0x77F / 0x05
+    std::deque<wmr_can_frame> to_master;  // drives' frames not yet delivered
+    std::vector<std::string> log;         // candump -l lines, both directions
     MiniDrive drive[2];
-    int send_error = 0;                    // returned by the next sends when != 0
-    int enobufs_left = 0;                  // this many sends fail with -ENOBUFS
+    int send_error = 0;   // returned by the next sends when != 0
+    int enobufs_left = 0; // this many sends fail with -ENOBUFS
 
     FakeBus(uint8_t node0 = 1, uint8_t node1 = 2)
     {
@@ -283,8 +283,8 @@ public:
                     d->next_hb_ns = now_ns + static_cast<int64_t>(d->hb_ms) * 1000000LL;
                     if (d->heartbeat_before_ack && d->hb_ms != 0) {
                         wmr_can_frame h;
-                        wmr_heartbeat_encode(&h, d->node, d->bootup_until_started ? WMR_NMT_STATE_BOOTUP
-                                                                                  : WMR_NMT_STATE_PREOPERATIONAL);
+                        wmr_heartbeat_encode(
+                            &h, d->node, d->bootup_until_started ? WMR_NMT_STATE_BOOTUP : WMR_NMT_STATE_PREOPERATIONAL);
                         emit(h);
                     }
                 } else if (sdo.index == 0x1016) {
@@ -322,9 +322,17 @@ public:
                     r.size = 1;
                     r.value = sdo.subindex == 1 ? d->ip_value : d->ip_index;
                     break;
-                case 0x1006: r.value = d->readback_1006 >= 0 ? static_cast<uint32_t>(d->readback_1006) : d->cycle_us; break;
-                case 0x1017: r.size = 2; r.value = d->hb_ms; break;
-                case 0x6072: r.size = 2; r.value = d->max_torque_pm; break;
+                case 0x1006:
+                    r.value = d->readback_1006 >= 0 ? static_cast<uint32_t>(d->readback_1006) : d->cycle_us;
+                    break;
+                case 0x1017:
+                    r.size = 2;
+                    r.value = d->hb_ms;
+                    break;
+                case 0x6072:
+                    r.size = 2;
+                    r.value = d->max_torque_pm;
+                    break;
                 default: {
                     const auto it = d->od.find(MiniDrive::key(sdo.index, sdo.subindex));
                     r.value = it != d->od.end() ? it->second : 0;

@@ -158,12 +158,18 @@ TEST(CanopenCodec, StatuswordStates)
         wmr_cia402_state st;
     };
     const Case cases[] = {
-        {0x0000, WMR_CIA402_NOT_READY},         {0x0250, WMR_CIA402_SWITCH_ON_DISABLED},
-        {0x0240, WMR_CIA402_SWITCH_ON_DISABLED}, {0x0231, WMR_CIA402_READY_TO_SWITCH_ON},
-        {0x0233, WMR_CIA402_SWITCHED_ON},        {0x0237, WMR_CIA402_OPERATION_ENABLED},
-        {0x1637, WMR_CIA402_OPERATION_ENABLED},  {0x0217, WMR_CIA402_QUICK_STOP_ACTIVE},
-        {0x021F, WMR_CIA402_FAULT_REACTION_ACTIVE}, {0x0218, WMR_CIA402_FAULT},
-        {0x0238, WMR_CIA402_FAULT},              {0x0001, WMR_CIA402_UNKNOWN},
+        {0x0000, WMR_CIA402_NOT_READY},
+        {0x0250, WMR_CIA402_SWITCH_ON_DISABLED},
+        {0x0240, WMR_CIA402_SWITCH_ON_DISABLED},
+        {0x0231, WMR_CIA402_READY_TO_SWITCH_ON},
+        {0x0233, WMR_CIA402_SWITCHED_ON},
+        {0x0237, WMR_CIA402_OPERATION_ENABLED},
+        {0x1637, WMR_CIA402_OPERATION_ENABLED},
+        {0x0217, WMR_CIA402_QUICK_STOP_ACTIVE},
+        {0x021F, WMR_CIA402_FAULT_REACTION_ACTIVE},
+        {0x0218, WMR_CIA402_FAULT},
+        {0x0238, WMR_CIA402_FAULT},
+        {0x0001, WMR_CIA402_UNKNOWN},
     };
     for (const auto &c : cases) {
         EXPECT_EQ(wmr_cia402_decode_statusword(c.sw), c.st) << std::hex << c.sw;
@@ -210,7 +216,8 @@ TEST(CanopenCodec, RandomFramesRoundTrip)
         wmr_can_frame f{};
         // bias towards the ids the codecs know
         const uint32_t bases[] = {0x000, 0x080, 0x180, 0x200, 0x280, 0x580, 0x600, 0x700};
-        f.id = (n % 2) ? id_dist(rng) : bases[static_cast<size_t>(n / 2) % 8] + (static_cast<uint32_t>(byte_dist(rng)) & 0x7Fu);
+        f.id = (n % 2) ? id_dist(rng)
+                       : bases[static_cast<size_t>(n / 2) % 8] + (static_cast<uint32_t>(byte_dist(rng)) & 0x7Fu);
         f.dlc = static_cast<uint8_t>(dlc_dist(rng));
         for (int i = 0; i < f.dlc; ++i) {
             f.data[i] = static_cast<uint8_t>(byte_dist(rng));

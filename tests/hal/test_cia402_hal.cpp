@@ -195,7 +195,8 @@ TEST(Cia402Hal, DriveWithoutWatchdogIsWarnedAtEveryStart)
     for (int run = 1; run <= 2; ++run) {
         ASSERT_EQ(r.start(), 0) << wmr_hal_cia402_error(&r.port.backend);
         ASSERT_EQ(r.port.warnings.size(), static_cast<size_t>(run));
-        EXPECT_NE(r.port.warnings.back().find("node 2 lacks 0x1016/0x6007"), std::string::npos) << r.port.warnings.back();
+        EXPECT_NE(r.port.warnings.back().find("node 2 lacks 0x1016/0x6007"), std::string::npos)
+            << r.port.warnings.back();
         EXPECT_STREQ(wmr_hal_cia402_warning(&r.port.backend), r.port.warnings.back().c_str());
         EXPECT_EQ(r.port.bus.drive[1].consumer_1016, 0u) << "not written";
         EXPECT_EQ(r.port.bus.drive[0].consumer_1016, 0x007F0032u);
@@ -232,7 +233,8 @@ TEST(Cia402Hal, WarningEmcyIsToldOnceAndCounted)
     r.tick();
     ASSERT_EQ(r.read(&fb), 2);
     ASSERT_EQ(r.port.warnings.size(), 2u) << "each warning told once";
-    EXPECT_EQ(r.port.warnings[1], "node 1: EMCY 0xFF00 (error register 0x00) during operational: a warning, not a fault");
+    EXPECT_EQ(r.port.warnings[1],
+              "node 1: EMCY 0xFF00 (error register 0x00) during operational: a warning, not a fault");
     wmr_hal_stats st{};
     r.port.hal.ops->get_stats(r.port.hal.ctx, &st);
     EXPECT_EQ(st.emcy_warnings, 2u);

@@ -42,14 +42,11 @@ const Lines kSdoNode1 = {
     "601#2F001A0000000000",
     "601#23001A0110004160", //   0x6041:00, 16 bit
     "601#23001A0220006460", //   0x6064:00, 32 bit
-    "601#2F001A0002000000",
-    "601#2300180181010000",
+    "601#2F001A0002000000", "601#2300180181010000",
     "601#2301180181020080", // TPDO2 COB-ID 0x281, disabled
-    "601#2F01180201000000",
-    "601#2F011A0000000000",
+    "601#2F01180201000000", "601#2F011A0000000000",
     "601#23011A0120006C60", //   0x606C:00, 32 bit
-    "601#2F011A0001000000",
-    "601#2301180181020000",
+    "601#2F011A0001000000", "601#2301180181020000",
     "601#2316100132007F00", // 0x1016:01 consumer heartbeat: producer 127 (0x7F), 50 ms
     "601#4016100100000000", //   read back
     "601#2B07600003000000", // 0x6007 abort connection option: 3 = quick stop
@@ -62,14 +59,13 @@ const Lines kSdoNode1 = {
 const Lines kSdoNode2 = {
     "602#4000100000000000", "602#2F6060000A000000", "602#2FC2600101000000", "602#2FC26002FD000000",
     "602#40C2600100000000", "602#40C2600200000000", "602#23061000E8030000", "602#4006100000000000",
-    "602#2B17100032000000", "602#2300140102020080",
-    "602#2F00140201000000", "602#2F00160000000000", "602#2300160110004060", "602#2300160210007160",
-    "602#2F00160002000000", "602#2300140102020000", "602#2300180182010080", "602#2F00180201000000",
-    "602#2F001A0000000000", "602#23001A0110004160", "602#23001A0220006460", "602#2F001A0002000000",
-    "602#2300180182010000", "602#2301180182020080", "602#2F01180201000000", "602#2F011A0000000000",
-    "602#23011A0120006C60", "602#2F011A0001000000", "602#2301180182020000", "602#2316100132007F00",
-    "602#4016100100000000", "602#2B07600003000000", "602#4007600000000000", "602#4061600000000000",
-    "602#4076600000000000", "602#4072600000000000",
+    "602#2B17100032000000", "602#2300140102020080", "602#2F00140201000000", "602#2F00160000000000",
+    "602#2300160110004060", "602#2300160210007160", "602#2F00160002000000", "602#2300140102020000",
+    "602#2300180182010080", "602#2F00180201000000", "602#2F001A0000000000", "602#23001A0110004160",
+    "602#23001A0220006460", "602#2F001A0002000000", "602#2300180182010000", "602#2301180182020080",
+    "602#2F01180201000000", "602#2F011A0000000000", "602#23011A0120006C60", "602#2F011A0001000000",
+    "602#2301180182020000", "602#2316100132007F00", "602#4016100100000000", "602#2B07600003000000",
+    "602#4007600000000000", "602#4061600000000000", "602#4076600000000000", "602#4072600000000000",
 };
 
 constexpr int64_t kMs = 1000000;
@@ -451,11 +447,11 @@ TEST(Cia402Master, FixedMappingIsReadNotWritten)
         }
     }
     Lines expect(kSdoNode2.begin(), kSdoNode2.begin() + 11);
-    for (const char *t : {"602#4000160000000000", "602#4000160100000000", "602#4000160200000000",
-                          "602#2300140102020000", "602#2300180182010080", "602#2F00180201000000",
-                          "602#40001A0000000000", "602#40001A0100000000", "602#40001A0200000000",
-                          "602#2300180182010000", "602#2301180182020080", "602#2F01180201000000",
-                          "602#40011A0000000000", "602#40011A0100000000", "602#2301180182020000"}) {
+    for (const char *t :
+         {"602#4000160000000000", "602#4000160100000000", "602#4000160200000000", "602#2300140102020000",
+          "602#2300180182010080", "602#2F00180201000000", "602#40001A0000000000", "602#40001A0100000000",
+          "602#40001A0200000000", "602#2300180182010000", "602#2301180182020080", "602#2F01180201000000",
+          "602#40011A0000000000", "602#40011A0100000000", "602#2301180182020000"}) {
         expect.emplace_back(t);
     }
     expect.insert(expect.end(), kSdoNode2.end() - 7, kSdoNode2.end());
@@ -471,11 +467,13 @@ TEST(Cia402Master, FixedMappingMismatchFailsBootNamingTheEntry)
         uint32_t value;
         const char *text;
     } cases[] = {
-        {0x1A00, 2, 0x60640010u, "node 1: fixed PDO mapping 0x1A00:02 is 0x60640010, the loop needs 0x60640020 (TPDO1 "
-                                 "entry 2: position actual value 0x6064, 32 bit)"},
+        {0x1A00, 2, 0x60640010u,
+         "node 1: fixed PDO mapping 0x1A00:02 is 0x60640010, the loop needs 0x60640020 (TPDO1 "
+         "entry 2: position actual value 0x6064, 32 bit)"},
         {0x1600, 0, 3, "node 1: fixed PDO mapping 0x1600:00 is 0x00000003, the loop needs 0x00000002 (RPDO1 entries)"},
-        {0x1A01, 1, 0x60690020u, "node 1: fixed PDO mapping 0x1A01:01 is 0x60690020, the loop needs 0x606C0020 (TPDO2 "
-                                 "entry 1: velocity actual value 0x606C, 32 bit)"},
+        {0x1A01, 1, 0x60690020u,
+         "node 1: fixed PDO mapping 0x1A01:01 is 0x60690020, the loop needs 0x606C0020 (TPDO2 "
+         "entry 1: velocity actual value 0x606C, 32 bit)"},
     };
     for (const auto &c : cases) {
         Rig r;
@@ -496,7 +494,7 @@ TEST(Cia402Master, FixedMappingMismatchFailsBootNamingTheEntry)
 namespace {
 void add_writes(wmr_params &p)
 {
-    p.drive.sdo_write[1][0] = wmr_sdo_write{0x6072, 0, 2, 3200};    // max torque 320 %, read back, then checked
+    p.drive.sdo_write[1][0] = wmr_sdo_write{0x6072, 0, 2, 3200};        // max torque 320 %, read back, then checked
     p.drive.sdo_write[1][3] = wmr_sdo_write{0x2000, 1, 4, 0xFFFFFFFEu}; // a vendor object (entries may skip)
     p.drive.sdo_write[1][7] = wmr_sdo_write{0x3000, 0x10, 1, 0x7F};
 }
@@ -583,7 +581,7 @@ TEST(Cia402Master, DriveIncrementsAndPolarityConvertedToTheLoopsCounts)
     Rig r;
     r.p.drive.drive_counts_per_rev[0] = 4096; // the loop counts 16384 per revolution: x 4
     r.p.drive.motor_sign[0] = -1;
-    r.p.drive.drive_counts_per_rev[1] = 0;    // as the loop: unchanged
+    r.p.drive.drive_counts_per_rev[1] = 0; // as the loop: unchanged
     r.enable();
     r.bus.drive[0].position = 1000;
     r.bus.drive[1].position = 1000;
@@ -666,7 +664,7 @@ TEST(Cia402Master, LateReplyToARetriedRequestIsIgnored)
     r.bus.to_master.clear();
     wmr_cia402_master_on_frame(&r.m, &second, 502 * kMs, 0); // -> step 2 (0x6060), its reply queued
     const uint64_t unknown = r.m.unknown_frames;
-    wmr_cia402_master_on_frame(&r.m, &late, 503 * kMs, 0);  // the late reply to 0x1000
+    wmr_cia402_master_on_frame(&r.m, &late, 503 * kMs, 0); // the late reply to 0x1000
     EXPECT_EQ(r.m.phase, WMR_MASTER_BOOT) << r.m.error_text;
     EXPECT_EQ(r.m.unknown_frames, unknown + 1);
     r.bus.pump(&r.m);
@@ -812,7 +810,8 @@ TEST(Cia402Master, ConsumerTimeReadBackMismatchFailsBoot)
     r.boot();
     EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
     EXPECT_EQ(r.m.error, -EINVAL);
-    EXPECT_STREQ(r.m.error_text, "node 2: 0x1016:01 consumer heartbeat time reads back 0x007F0033 after writing 0x007F0032");
+    EXPECT_STREQ(r.m.error_text,
+                 "node 2: 0x1016:01 consumer heartbeat time reads back 0x007F0033 after writing 0x007F0032");
 }
 
 TEST(Cia402Master, AbortOptionReadBackMismatchFailsBoot)
@@ -1007,7 +1006,10 @@ TEST(Cia402Master, WritesTheFixedMappingExtraWritesLog)
 
 namespace {
 
-std::string text_of(const wmr_cia402_master &m) { return m.error_text; }
+std::string text_of(const wmr_cia402_master &m)
+{
+    return m.error_text;
+}
 
 bool sent(const FakeBus &bus, const std::string &line)
 {
@@ -1071,7 +1073,7 @@ TEST(Cia402Master, InterpolationPeriodAndCyclePeriodFollowTheRate)
         int index;
     };
     const Case cases[] = {
-        {1000.0, 1000u, 1u, -3}, {250.0, 4000u, 4u, -3}, {10.0, 100000u, 100u, -3}, {2000.0, 500u, 5u, -4},
+        {1000.0, 1000u, 1u, -3}, {250.0, 4000u, 4u, -3},  {10.0, 100000u, 100u, -3}, {2000.0, 500u, 5u, -4},
         {20000.0, 50u, 5u, -5},  {300.0, 3333u, 33u, -4}, // 3333 us: the nearest at the finest unit that fits
     };
     for (const auto &c : cases) {

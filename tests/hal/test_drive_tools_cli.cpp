@@ -16,9 +16,15 @@ namespace {
 
 using CmdResult = WmrCmdResult;
 
-CmdResult run(const char *exe, const std::string &args) { return wmr_run_cmd(std::string(exe) + " " + args); }
+CmdResult run(const char *exe, const std::string &args)
+{
+    return wmr_run_cmd(std::string(exe) + " " + args);
+}
 
-bool has(const CmdResult &r, const std::string &s) { return r.out.find(s) != std::string::npos; }
+bool has(const CmdResult &r, const std::string &s)
+{
+    return r.out.find(s) != std::string::npos;
+}
 
 struct Tool {
     const char *exe;
@@ -73,8 +79,8 @@ void expect_refused(const Tool &t, const std::string &opt, const std::string &va
 {
     const CmdResult r = run(t.exe, "--iface vcan0 " + kConfig + " " + opt + " '" + value + "'");
     EXPECT_EQ(2, r.status) << t.name << " " << opt << " " << value << ":\n" << r.out;
-    EXPECT_TRUE(has(r, opt + " '" + value + "': expected " + expected))
-        << t.name << " " << opt << " " << value << ":\n" << r.out;
+    EXPECT_TRUE(has(r, opt + " '" + value + "': expected " + expected)) << t.name << " " << opt << " " << value << ":\n"
+                                                                        << r.out;
 }
 
 } // namespace
@@ -147,7 +153,8 @@ TEST(DriveToolsCli, SimDrivesRefusesBadInjections)
                        "D:T:K[:N] (drive 0|1, plant time >= 0 s, delay in [1, 1000] cycles, N in [1, 100000] SYNCs)");
     }
     for (const char *v : {"0:1:0", "0:1:1e3", "0:1:1000000001"}) {
-        expect_refused(s, "--encoder-jump", v, "D:T:COUNTS (drive 0|1, plant time >= 0 s, COUNTS != 0, |COUNTS| <= 1e9)");
+        expect_refused(s, "--encoder-jump", v,
+                       "D:T:COUNTS (drive 0|1, plant time >= 0 s, COUNTS != 0, |COUNTS| <= 1e9)");
     }
     for (const char *v : {"0:1:0", "0:1:10000", "0:1:xyz", "0:1:-1"}) {
         expect_refused(s, "--fault", v, "D:T[:CODE] (drive 0|1, plant time >= 0 s, CODE hex in [1, FFFF])");
@@ -173,13 +180,13 @@ TEST(DriveToolsCli, SimDrivesRefusesBadInjections)
 
 TEST(DriveToolsCli, SimDrivesAcceptsGoodInjections)
 {
-    const CmdResult r = run(WMR_SIM_DRIVES_EXE,
-                            "--iface vcan0 --config /nonexistent.ini --drop-tpdo 1:0.2:2 --dup-tpdo 0:1:3 "
-                            "--delay-tpdo 0:1:2 --delay-tpdo 1:0.5:3:4 --encoder-jump 0:1:-500 --fault 1:0.3:3210 "
-                            "--fault 0:0.2 --heartbeat-stop 1:0.3 --late-tpdo 0:1 --reverse-tpdo 0:1:2 "
-                            "--start-pose 0,-1.5,90 --no-follow 1:0 --reject-mode 0:-2 --boot-emcy 1:6:4210 "
-                            "--boot-emcy 0:2:FF00:80 --reboot-at-sdo 0:12 --reboot-at-sdo 1:3:4 "
-                            "--fixed-mapping 1 --rated-torque-mnm 0:12000 --rated-torque-mnm 1:9000");
+    const CmdResult r =
+        run(WMR_SIM_DRIVES_EXE, "--iface vcan0 --config /nonexistent.ini --drop-tpdo 1:0.2:2 --dup-tpdo 0:1:3 "
+                                "--delay-tpdo 0:1:2 --delay-tpdo 1:0.5:3:4 --encoder-jump 0:1:-500 --fault 1:0.3:3210 "
+                                "--fault 0:0.2 --heartbeat-stop 1:0.3 --late-tpdo 0:1 --reverse-tpdo 0:1:2 "
+                                "--start-pose 0,-1.5,90 --no-follow 1:0 --reject-mode 0:-2 --boot-emcy 1:6:4210 "
+                                "--boot-emcy 0:2:FF00:80 --reboot-at-sdo 0:12 --reboot-at-sdo 1:3:4 "
+                                "--fixed-mapping 1 --rated-torque-mnm 0:12000 --rated-torque-mnm 1:9000");
     EXPECT_EQ(2, r.status) << r.out;
     EXPECT_TRUE(has(r, "/nonexistent.ini: cannot open configuration")) << r.out;
 }

@@ -29,9 +29,14 @@ CanFrame sdo_req(uint8_t node, uint8_t cs, uint16_t index, uint8_t sub, uint32_t
     CanFrame f;
     f.id = 0x600u + node;
     f.dlc = 8;
-    f.data = {cs, static_cast<uint8_t>(index & 0xFF), static_cast<uint8_t>(index >> 8), sub,
-              static_cast<uint8_t>(v & 0xFF), static_cast<uint8_t>((v >> 8) & 0xFF),
-              static_cast<uint8_t>((v >> 16) & 0xFF), static_cast<uint8_t>(v >> 24)};
+    f.data = {cs,
+              static_cast<uint8_t>(index & 0xFF),
+              static_cast<uint8_t>(index >> 8),
+              sub,
+              static_cast<uint8_t>(v & 0xFF),
+              static_cast<uint8_t>((v >> 8) & 0xFF),
+              static_cast<uint8_t>((v >> 16) & 0xFF),
+              static_cast<uint8_t>(v >> 24)};
     return f;
 }
 
@@ -147,7 +152,8 @@ TEST(SimDrive, DeviceNameBySegmentedUploadAndSupportedModes)
     std::string name;
     uint8_t toggle = 0;
     for (int k = 0; k < 4; ++k) {
-        const CanFrame seg = o.ask(sdo_req(3, static_cast<uint8_t>(0x60u | (static_cast<unsigned>(toggle) << 4u)), 0, 0));
+        const CanFrame seg =
+            o.ask(sdo_req(3, static_cast<uint8_t>(0x60u | (static_cast<unsigned>(toggle) << 4u)), 0, 0));
         ASSERT_NE(seg.data[0], 0x80) << "segment " << k << " aborted";
         EXPECT_EQ((seg.data[0] >> 4) & 1u, toggle);
         const unsigned n = 7u - ((seg.data[0] >> 1) & 7u);
@@ -188,7 +194,7 @@ TEST(SimDrive, EnableBySdoControlword)
     EXPECT_EQ(o.d.power(), PowerState::SwitchOnDisabled);
     ASSERT_EQ(o.out.size(), 2u) << "SDO reply, then EMCY 0x0000 (error reset, docs/can.md)";
     EXPECT_EQ(o.out[1].id, 0x083u);
-    EXPECT_EQ(reply_value(o.out[1]) , 0u);
+    EXPECT_EQ(reply_value(o.out[1]), 0u);
     EXPECT_EQ(o.out[1].data[0] | o.out[1].data[1] | o.out[1].data[2], 0);
     EXPECT_EQ(o.read(0x1001, 0), 0u);
 }
@@ -669,7 +675,8 @@ TEST(SimDrive, WarningEmcyBeforeEnableLetsTheBootGoOnAnErrorEmcyDoesNot)
     boot_with(s, 1, inj);
     ASSERT_EQ(s.m.phase, WMR_MASTER_ENABLING) << s.m.error_text;
     EXPECT_EQ(s.m.emcy_warnings, 1u);
-    EXPECT_STREQ(s.m.emcy_warning_text, "node 2: EMCY 0x4210 (error register 0x00) during boot: a warning, not a fault");
+    EXPECT_STREQ(s.m.emcy_warning_text,
+                 "node 2: EMCY 0x4210 (error register 0x00) during boot: a warning, not a fault");
     Sil e;
     inj.boot_emcy_register = 0x09; // generic + temperature: an error
     boot_with(e, 1, inj);
@@ -741,7 +748,8 @@ TEST(SimDrive, FixedMappingRatedTorqueAndIncrementsOfTheDriveDescription)
     Sil dyn; // the same drive, its mapping left dynamic in the configuration
     dyn.drives.clear();
     dyn.drives.emplace_back(d0);
-    dyn.drives.emplace_back(wmr::sim::DriveSettings{dyn.p.drive.node_id[1], 10000, dyn.p.drive.encoder_counts_per_rev, 1});
+    dyn.drives.emplace_back(
+        wmr::sim::DriveSettings{dyn.p.drive.node_id[1], 10000, dyn.p.drive.encoder_counts_per_rev, 1});
     dyn.boot();
     EXPECT_EQ(dyn.m.phase, WMR_MASTER_FAILED);
     EXPECT_STREQ(dyn.m.error_text, "node 1: SDO abort 0x06010002 on write of 0x1600:00");

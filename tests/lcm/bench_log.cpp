@@ -84,9 +84,15 @@ LoopFigures run_loop(wmr_logger *lg, uint64_t cycles)
     for (int64_t v : lat) {
         sum += static_cast<double>(v);
     }
-    return LoopFigures{*std::min_element(lat.begin(), lat.end()), pct(lat, 0.5), pct(lat, 0.99),
-                       *std::max_element(lat.begin(), lat.end()), sum / static_cast<double>(lat.size()), overruns,
-                       pct(push, 0.5), pct(push, 0.99), push.empty() ? 0 : *std::max_element(push.begin(), push.end())};
+    return LoopFigures{*std::min_element(lat.begin(), lat.end()),
+                       pct(lat, 0.5),
+                       pct(lat, 0.99),
+                       *std::max_element(lat.begin(), lat.end()),
+                       sum / static_cast<double>(lat.size()),
+                       overruns,
+                       pct(push, 0.5),
+                       pct(push, 0.99),
+                       push.empty() ? 0 : *std::max_element(push.begin(), push.end())};
 }
 
 void print_loop(const char *what, const LoopFigures &f)
@@ -170,7 +176,8 @@ int main(int argc, char **argv)
         wmr_logger_close(lg);
         std::sort(per.begin(), per.end());
         std::printf("bulk hand-off (ring not full, consumer idle): median %.1f ns, best %.1f ns per record; "
-                    "%llu drops\n", per[per.size() / 2], per.front(), static_cast<unsigned long long>(st.dropped));
+                    "%llu drops\n",
+                    per[per.size() / 2], per.front(), static_cast<unsigned long long>(st.dropped));
     }
     // 2. drop path: a full ring
     {

@@ -73,7 +73,7 @@ static void synth(wmr_log_record *r, uint64_t cycle, double dt_s, const wmr_para
             r->out.saturated_mask = (uint8_t)(r->out.saturated_mask | (1u << i));
         }
         r->in.position_counts[i] = (int32_t)(int64_t)(r->out.wheel_speed_rad_s[i] * t * p->robot.gear_ratio *
-                                                     p->drive.encoder_counts_per_rev / (2.0 * M_PI));
+                                                      p->drive.encoder_counts_per_rev / (2.0 * M_PI));
         r->in.statusword[i] = 0x0637; /* operation enabled */
     }
     r->in.fresh_mask = 3u;
@@ -82,8 +82,8 @@ static void synth(wmr_log_record *r, uint64_t cycle, double dt_s, const wmr_para
     r->out.point_est_f[1] = r->out.est_pose_f[1] + lb * cos(th);
     r->out.point_ref_f[0] = r->out.ref_pose_f[0] - lb * sin(th);
     r->out.point_ref_f[1] = r->out.ref_pose_f[1] + lb * cos(th);
-    r->out.point_error_m = hypot(r->out.point_ref_f[0] - r->out.point_est_f[0],
-                                 r->out.point_ref_f[1] - r->out.point_est_f[1]);
+    r->out.point_error_m =
+        hypot(r->out.point_ref_f[0] - r->out.point_est_f[0], r->out.point_ref_f[1] - r->out.point_est_f[1]);
     r->out.progress_rate = 1.0;
     r->out.progress_rate_limit = 1.0;
     r->out.margin_nm = p->control.feedback_margin_nm;
@@ -108,8 +108,10 @@ int main(int argc, char **argv)
         } else if (strcmp(argv[i], "--stall-logger") == 0) {
             stall = 1;
         } else {
-            fprintf(stderr, "usage: %s [--config INI] [--lcm URL | --no-log] [--duration S] [--stall-logger] "
-                            "[--summary-json FILE]\n", argv[0]);
+            fprintf(stderr,
+                    "usage: %s [--config INI] [--lcm URL | --no-log] [--duration S] [--stall-logger] "
+                    "[--summary-json FILE]\n",
+                    argv[0]);
             return 2;
         }
     }

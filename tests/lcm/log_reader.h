@@ -20,9 +20,9 @@
 #include "wmr_torques_t.h"
 
 struct DecodedLog {
-    std::map<std::string, int> count;   // messages per channel
+    std::map<std::string, int> count; // messages per channel
     int undecodable = 0;
-    std::vector<wmr_loop_state_t> state;   // strings are not kept (pointers cleared)
+    std::vector<wmr_loop_state_t> state; // strings are not kept (pointers cleared)
     std::vector<wmr_reference_t> reference;
     std::vector<wmr_torques_t> torques;
     std::vector<wmr_scaler_t> scaler;

@@ -34,7 +34,7 @@ inline bool has(const std::string &s, const std::string &what)
     return s.find(what) != std::string::npos;
 }
 
-}  // namespace
+} // namespace
 
 // Two controllers on one file:// log: the second is refused (exit 2) naming
 // the first one's pid, and the first one's log reads back whole.
@@ -42,7 +42,8 @@ TEST(ControllerLog, SecondControllerOnTheSameLogFileIsRefusedNamingThePid)
 {
     const std::string log = tmp("shared.lcm"), out1 = tmp("first.out");
     std::remove(log.c_str());
-    const pid_t first = wmr_spawn_cmd(kExe + " --plan builtin:paper --hal ideal --duration 1.5 --lcm file://" + log, out1);
+    const pid_t first =
+        wmr_spawn_cmd(kExe + " --plan builtin:paper --hal ideal --duration 1.5 --lcm file://" + log, out1);
     ASSERT_GT(first, 0);
     struct stat st;
     for (int i = 0; i < 200 && !(stat(log.c_str(), &st) == 0 && st.st_size > 0); ++i) {
@@ -73,7 +74,7 @@ TEST(ControllerLog, SecondControllerOnTheSameLogFileIsRefusedNamingThePid)
 TEST(ControllerLog, BadLogUrlIsAStartUpError)
 {
     for (const std::string &url : {std::string("nosuch://x"), std::string("file:///nonexistent-dir/x.lcm"),
-                                  std::string("file://") + tmp("x.lcm") + "?mode=q"}) {
+                                   std::string("file://") + tmp("x.lcm") + "?mode=q"}) {
         const WmrCmdResult r = controller("--plan builtin:paper --hal ideal --free-run --lcm '" + url + "'");
         EXPECT_EQ(r.status, 2);
         EXPECT_TRUE(has(r.out, url)) << r.out;

@@ -21,7 +21,7 @@
 namespace {
 
 const std::string kExe = WMR_CONTROLLER_EXE;
-constexpr int kExitSignal = 3; /* docs/control.md */
+constexpr int kExitSignal = 3;       /* docs/control.md */
 constexpr double kPeriodUs = 1000.0; /* config/default.ini [loop] rate_hz = 1000 */
 /* a wake-up can be late by this much on a loaded machine (or under qemu-user);
  * the stop cycle is then late too, but still the first cycle after the signal */
@@ -88,7 +88,8 @@ StopRun run_and_signal(int sig, const std::string &name, bool pipe_first)
     std::remove(json.c_str());
     const std::string cfg = relaxed_config();
     const pid_t pid = wmr_spawn_cmd(kExe + " --config " + cfg + " --plan builtin:paper --hal ideal --lcm 'file://" +
-                                        log + "?mode=w' --summary-json " + json, out);
+                                        log + "?mode=w' --summary-json " + json,
+                                    out);
     EXPECT_GT(pid, 0);
     if (pid <= 0) {
         return r;
@@ -161,7 +162,7 @@ void expect_stopped_by(const StopRun &r, const std::string &name)
     EXPECT_LE(delay_us, kPeriodUs + kSlackUs);
 }
 
-}  // namespace
+} // namespace
 
 // SIGHUP, SIGINT, SIGQUIT and SIGTERM each end the run as SIGTERM does.
 TEST(ControllerStop, EachTerminatingSignalStopsWithALoggedQuickStopCycle)

@@ -110,7 +110,8 @@ TEST(Logger, BadOptionsNameTheFieldAndOpenNothing)
         {"negative flush", [](wmr_logger_options *o) { o->flush_interval_s = -1.0; }, "flush_interval_s = -1"},
         {"empty file path", [](wmr_logger_options *o) { o->url = "file://?mode=w"; }, "path: empty"},
         {"bad file mode", [](wmr_logger_options *o) { o->url = "file:///tmp/x.lcmlog?mode=r"; }, "mode = 'r'"},
-        {"unknown option", [](wmr_logger_options *o) { o->url = "file:///tmp/x.lcmlog?speed=2"; }, "unknown option 'speed'"},
+        {"unknown option", [](wmr_logger_options *o) { o->url = "file:///tmp/x.lcmlog?speed=2"; },
+         "unknown option 'speed'"},
         {"bad flush_s", [](wmr_logger_options *o) { o->url = "file:///tmp/x.lcmlog?flush_s=abc"; }, "flush_s = 'abc'"},
         {"bad lcm url", [](wmr_logger_options *o) { o->url = "nosuchprovider://x"; }, "lcm_create failed"},
     };
@@ -248,17 +249,16 @@ TEST(Logger, StalledLoggerDropsAndCountsWithoutSlowingTheLoop)
     EXPECT_EQ(st.dropped, n - o.ring_capacity);
     EXPECT_EQ(refused, n - o.ring_capacity);
     EXPECT_EQ(st.high_water, o.ring_capacity);
-    std::printf("stalled logger, 1 kHz loop, %llu cycles: push p50 %lld ns / max %lld ns while filling, "
-                "p50 %lld ns / p99 %lld ns / max %lld ns while full; wake-up latency p50 %lld ns max %lld ns; "
-                "overruns %llu; loop took %.3f s; drops %llu\n",
-                static_cast<unsigned long long>(n), static_cast<long long>(percentile(push_ns_filling, 0.5)),
-                static_cast<long long>(percentile(push_ns_filling, 1.0)),
-                static_cast<long long>(percentile(push_ns_full, 0.5)),
-                static_cast<long long>(percentile(push_ns_full, 0.99)),
-                static_cast<long long>(percentile(push_ns_full, 1.0)),
-                static_cast<long long>(percentile(latency_ns, 0.5)),
-                static_cast<long long>(percentile(latency_ns, 1.0)), static_cast<unsigned long long>(overruns),
-                static_cast<double>(loop_ns) * 1e-9, static_cast<unsigned long long>(st.dropped));
+    std::printf(
+        "stalled logger, 1 kHz loop, %llu cycles: push p50 %lld ns / max %lld ns while filling, "
+        "p50 %lld ns / p99 %lld ns / max %lld ns while full; wake-up latency p50 %lld ns max %lld ns; "
+        "overruns %llu; loop took %.3f s; drops %llu\n",
+        static_cast<unsigned long long>(n), static_cast<long long>(percentile(push_ns_filling, 0.5)),
+        static_cast<long long>(percentile(push_ns_filling, 1.0)), static_cast<long long>(percentile(push_ns_full, 0.5)),
+        static_cast<long long>(percentile(push_ns_full, 0.99)), static_cast<long long>(percentile(push_ns_full, 1.0)),
+        static_cast<long long>(percentile(latency_ns, 0.5)), static_cast<long long>(percentile(latency_ns, 1.0)),
+        static_cast<unsigned long long>(overruns), static_cast<double>(loop_ns) * 1e-9,
+        static_cast<unsigned long long>(st.dropped));
     // A drop costs no more than a push (no wait, no retry): the full ring's
     // median is of the same order as the filling one's and far below a period.
     EXPECT_LT(percentile(push_ns_full, 0.5), 20000) << "a push onto a full ring must not wait";
@@ -329,8 +329,7 @@ TEST(Logger, SigkilledWriterLeavesReadableLog)
     const DecodedLog log = read_wmr_log(path);
     EXPECT_EQ(log.undecodable, 0);
     const int fast = log.count.count("WMR_STATE") ? log.count.at("WMR_STATE") : 0;
-    std::printf("killed after 0.7 s: %d events on disk, %d on WMR_STATE, file %zu bytes\n", events, fast,
-                bytes.size());
+    std::printf("killed after 0.7 s: %d events on disk, %d on WMR_STATE, file %zu bytes\n", events, fast, bytes.size());
     // 0.7 s at ~1 kHz (nanosleep-paced) and 100 Hz: at least 0.3 s of messages flushed
     EXPECT_GE(fast, 30);
     std::remove(path.c_str());

@@ -54,8 +54,8 @@ TEST(Controllability, BodyCentreIsControllableButNotDecoupled)
         ASSERT_EQ(wmr_controllability_check(&r, 0.0, th, &c), 0);
         std::printf("l_b = 0, theta = %+.3f: [f1,f2] = (%+.12f, %+.12f, %+.3g), lie rank %d "
                     "(measure %.3f), decoupling rank %d (det %.3g)\n",
-                    th, c.bracket[0], c.bracket[1], c.bracket[2], c.lie_rank, c.lie_measure,
-                    c.decoupling_rank, c.decoupling_det);
+                    th, c.bracket[0], c.bracket[1], c.bracket[2], c.lie_rank, c.lie_measure, c.decoupling_rank,
+                    c.decoupling_det);
         /* the paper prints [f1, f2] = 0 and rank 2 here; the check finds: */
         const double k = R * R / (2.0 * la);
         EXPECT_NEAR(c.bracket[0], -k * std::cos(th), 1e-9);
@@ -85,8 +85,8 @@ TEST(Controllability, ControlledPointIsControllableAndDecoupled)
         if (i == 0) {
             std::printf("l_b = %.2f, theta = %+.3f: [f1,f2] = (%+.12f, %+.12f, %+.3g), lie rank "
                         "%d, decoupling rank %d (det %.6f)\n",
-                        lb, th, c.bracket[0], c.bracket[1], c.bracket[2], c.lie_rank,
-                        c.decoupling_rank, c.decoupling_det);
+                        lb, th, c.bracket[0], c.bracket[1], c.bracket[2], c.lie_rank, c.decoupling_rank,
+                        c.decoupling_det);
         }
         /* the same bracket as at the centre: the l_b terms cancel */
         const double k = R * R / (2.0 * la);

@@ -109,7 +109,8 @@ TEST_F(Kinematics, FrameSigns)
         double b[3];
         wmr_kin_body_to_f(th, vb, f);
         wmr_kin_f_to_body(th, f, b);
-        for (int k = 0; k < 3; ++k) EXPECT_NEAR(b[k], vb[k], 1e-14);
+        for (int k = 0; k < 3; ++k)
+            EXPECT_NEAR(b[k], vb[k], 1e-14);
         /* (2-12) with v_x = 0 */
         const double vb0[3] = {0.0, vb[1], vb[2]};
         wmr_kin_body_to_f(th, vb0, f);
@@ -141,7 +142,8 @@ TEST_F(Kinematics, InputFieldsAtCentreAreThePrintedTwoTwelve)
         double vf[3];
         wmr_kin_forward(&p_.robot, w, vb);
         wmr_kin_body_to_f(th, vb, vf);
-        for (int c = 0; c < 3; ++c) EXPECT_NEAR(f1[c] * w[0] + f2[c] * w[1], vf[c], 1e-13);
+        for (int c = 0; c < 3; ++c)
+            EXPECT_NEAR(f1[c] * w[0] + f2[c] * w[1], vf[c], 1e-13);
         /* for l_b > 0 the fields move the point: f1 w0 + f2 w1 = (pdot, thdot) */
         const double lb = uni(0.1, 1.5);
         wmr_kin_input_fields(&p_.robot, lb, th, f1, f2);
@@ -244,9 +246,12 @@ TEST_F(Kinematics, ArcIntegrationMatchesFineEuler)
         const double pose[3] = {uni(-3, 3), uni(-3, 3), uni(-4, 4)};
         const double ds = uni(-2.0, 2.0);
         double dth = uni(-3.0, 3.0);
-        if (i == 0) dth = 0.0;
-        if (i == 1) dth = 1e-12;
-        if (i == 2) dth = -1e-7;
+        if (i == 0)
+            dth = 0.0;
+        if (i == 1)
+            dth = 1e-12;
+        if (i == 2)
+            dth = -1e-7;
         double exact[3];
         wmr_kin_integrate_arc(pose, ds, dth, exact);
         double e[3] = {pose[0], pose[1], pose[2]};
@@ -300,12 +305,14 @@ TEST_F(Kinematics, DeadReckoningOfConstantWheelRates)
     /* 1000 steps of constant wheel increments = one arc of the summed increments */
     const double dphi[2] = {0.021, 0.013};
     double pose[3] = {0.0, 0.0, 0.0};
-    for (int k = 0; k < 1000; ++k) wmr_kin_dead_reckon(&p_.robot, pose, dphi, pose);
+    for (int k = 0; k < 1000; ++k)
+        wmr_kin_dead_reckon(&p_.robot, pose, dphi, pose);
     const double total[2] = {1000 * dphi[0], 1000 * dphi[1]};
     double once[3];
     const double start[3] = {0.0, 0.0, 0.0};
     wmr_kin_dead_reckon(&p_.robot, start, total, once);
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(pose[c], once[c], 1e-12);
+    for (int c = 0; c < 3; ++c)
+        EXPECT_NEAR(pose[c], once[c], 1e-12);
     /* a left turn: theta grows, x goes negative */
     EXPECT_GT(once[2], 0.0);
     EXPECT_LT(once[0], 0.0);

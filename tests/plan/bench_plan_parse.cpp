@@ -26,8 +26,8 @@ int main()
         wmr_plan out{};
         char err[WMR_ERR_LEN];
         const auto t0 = std::chrono::steady_clock::now();
-        const int rc = wmr_plan_parse(tp.bytes.data(), tp.bytes.size(), &p, "bench", storage.data(),
-                                      n, &out, err, sizeof err);
+        const int rc =
+            wmr_plan_parse(tp.bytes.data(), tp.bytes.size(), &p, "bench", storage.data(), n, &out, err, sizeof err);
         const auto t1 = std::chrono::steady_clock::now();
         if (rc != 0) {
             std::fprintf(stderr, "%s\n", err);

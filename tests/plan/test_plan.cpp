@@ -23,7 +23,10 @@ wmr_params defaults()
     return p;
 }
 
-bool same_bits(const void *a, const void *b, size_t n) { return std::memcmp(a, b, n) == 0; }
+bool same_bits(const void *a, const void *b, size_t n)
+{
+    return std::memcmp(a, b, n) == 0;
+}
 
 } // namespace
 
@@ -53,8 +56,8 @@ TEST(PlanRoundTrip, SerializeParseBitForBit)
         std::vector<wmr_plan_sample> storage(501u);
         wmr_plan out{};
         char err[WMR_ERR_LEN] = "x";
-        ASSERT_EQ(wmr_plan_parse(tp.bytes.data(), tp.bytes.size(), &p, "rt.plan", storage.data(),
-                                 storage.size(), &out, err, sizeof err),
+        ASSERT_EQ(wmr_plan_parse(tp.bytes.data(), tp.bytes.size(), &p, "rt.plan", storage.data(), storage.size(), &out,
+                                 err, sizeof err),
                   0)
             << err;
         EXPECT_STREQ(err, "");

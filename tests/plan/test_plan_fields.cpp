@@ -61,21 +61,31 @@ TEST(PlanFields, EachRuleNamesItsField)
     const std::vector<mutation> cases = {
         {"ds_m zero", -EBADMSG, "ds_m", [](auto &h, auto &, auto &) { h.ds_m = 0.0; }, true},
         {"length_m off", -EBADMSG, "length_m", [](auto &h, auto &, auto &) { h.length_m *= 1.001; }, true},
-        {"duration <= 0", -EBADMSG, "duration_nominal_s", [](auto &h, auto &, auto &) { h.duration_nominal_s = -1.0; }, false},
+        {"duration <= 0", -EBADMSG, "duration_nominal_s", [](auto &h, auto &, auto &) { h.duration_nominal_s = -1.0; },
+         false},
         {"eta_paper 0", -EBADMSG, "eta_paper", [](auto &h, auto &, auto &) { h.eta_paper = 0.0; }, false},
         {"eta_exact nan", -EBADMSG, "eta_exact", [nan](auto &h, auto &, auto &) { h.eta_exact = nan; }, false},
-        {"optimal without flag", -EBADMSG, "duration_optimal_s", [](auto &h, auto &, auto &) { h.duration_optimal_s = 3.0; }, false},
+        {"optimal without flag", -EBADMSG, "duration_optimal_s",
+         [](auto &h, auto &, auto &) { h.duration_optimal_s = 3.0; }, false},
         {"tau_max <= 0", -EBADMSG, "tau_max_nm", [](auto &h, auto &, auto &) { h.tau_max_nm = 0.0; }, false},
         {"tau_min >= 0", -EBADMSG, "tau_min_nm", [](auto &h, auto &, auto &) { h.tau_min_nm = 1.0; }, false},
         {"goal inf", -EBADMSG, "goal_pose[2]", [](auto &h, auto &, auto &) { h.goal_pose[2] = HUGE_VAL; }, false},
         {"s_m off grid", -EBADMSG, "samples[5].s_m", [](auto &, auto &s, auto &) { s[5].s_m += 1e-6; }, false},
         {"s_0 not 0", -EBADMSG, "samples[0].s_m", [](auto &, auto &s, auto &) { s[0].s_m = 1e-3; }, false},
-        {"t not increasing", -EBADMSG, "samples[9].t_nominal_s", [](auto &, auto &s, auto &) { s[9].t_nominal_s = s[8].t_nominal_s; }, false},
-        {"speed < 0", -EBADMSG, "samples[3].sdot_nominal_m_s", [](auto &, auto &s, auto &) { s[3].sdot_nominal_m_s = -0.1; }, false},
-        {"opt speed < 0", -EBADMSG, "samples[4].sdot_opt_m_s", [](auto &, auto &s, auto &) { s[4].sdot_opt_m_s = -0.1; }, false},
+        {"t not increasing", -EBADMSG, "samples[9].t_nominal_s",
+         [](auto &, auto &s, auto &) { s[9].t_nominal_s = s[8].t_nominal_s; }, false},
+        {"speed < 0", -EBADMSG, "samples[3].sdot_nominal_m_s",
+         [](auto &, auto &s, auto &) { s[3].sdot_nominal_m_s = -0.1; }, false},
+        {"opt speed < 0", -EBADMSG, "samples[4].sdot_opt_m_s",
+         [](auto &, auto &s, auto &) { s[4].sdot_opt_m_s = -0.1; }, false},
         {"table nan", -EBADMSG, "samples[15].d_nm[1]", [nan](auto &, auto &s, auto &) { s[15].d_nm[1] = nan; }, false},
         {"limits differ", -ESTALE, "tau_max_nm", [](auto &h, auto &, auto &) { h.tau_max_nm = 25.0; }, false},
-        {"tau_min differs", -ESTALE, "tau_min_nm", [](auto &, auto &, auto &q) { q.robot.tau_min_nm = -29.0; q.robot.tau_max_nm = 30.0; }, false},
+        {"tau_min differs", -ESTALE, "tau_min_nm",
+         [](auto &, auto &, auto &q) {
+             q.robot.tau_min_nm = -29.0;
+             q.robot.tau_max_nm = 30.0;
+         },
+         false},
     };
     for (const mutation &m : cases) {
         SCOPED_TRACE(m.what);
@@ -108,8 +118,7 @@ TEST(PlanFields, EachRuleNamesItsField)
         wmr_plan before;
         std::memcpy(&before, &out, sizeof out);
         char err[WMR_ERR_LEN] = "";
-        EXPECT_EQ(wmr_plan_parse(b.data(), b.size(), &expect, "mem.plan", storage.data(), kN, &out,
-                                 err, sizeof err),
+        EXPECT_EQ(wmr_plan_parse(b.data(), b.size(), &expect, "mem.plan", storage.data(), kN, &out, err, sizeof err),
                   m.code)
             << err;
         std::printf("%s\n", err);
@@ -124,7 +133,12 @@ TEST(PlanFields, HeaderIntegerFields)
     wmr_params p;
     wmr_config_defaults(&p);
     const test_plan tp = make_test_plan(p, kN);
-    struct c { size_t off; uint32_t v; int code; const char *field; };
+    struct c {
+        size_t off;
+        uint32_t v;
+        int code;
+        const char *field;
+    };
     const c cases[] = {
         {12u, 0x6u, -EBADMSG, "flags"},
         {28u, 7u, -EBADMSG, "reserved"},
@@ -137,12 +151,9 @@ TEST(PlanFields, HeaderIntegerFields)
         std::vector<wmr_plan_sample> storage(kN);
         wmr_plan out{};
         char err[WMR_ERR_LEN] = "";
-        EXPECT_EQ(wmr_plan_parse(b.data(), b.size(), &p, "int.plan", storage.data(), kN, &out, err,
-                                 sizeof err),
-                  k.code)
+        EXPECT_EQ(wmr_plan_parse(b.data(), b.size(), &p, "int.plan", storage.data(), kN, &out, err, sizeof err), k.code)
             << err;
-        EXPECT_NE(std::string(err).find("field '" + std::string(k.field) + "'"), std::string::npos)
-            << err;
+        EXPECT_NE(std::string(err).find("field '" + std::string(k.field) + "'"), std::string::npos) << err;
         wmr_plan_header h;
         EXPECT_EQ(wmr_plan_peek_header(b.data(), b.size(), "int.plan", &h, err, sizeof err), k.code);
     }
@@ -168,15 +179,14 @@ TEST(PlanFields, SerializeRefusesBadHeaders)
     h = tp.header;
     h.version = 9u;
     h.magic[0] = 'Z';
-    EXPECT_EQ(wmr_plan_serialize(&h, tp.samples.data(), b.data(), b.size()),
-              static_cast<long>(b.size()));
+    EXPECT_EQ(wmr_plan_serialize(&h, tp.samples.data(), b.data(), b.size()), static_cast<long>(b.size()));
     EXPECT_EQ(b, tp.bytes);
 }
 
 /* Parse the text of a generated header back to its bytes: the array between
  * "{" and "};", and the value of SYMBOL_LEN. */
-static bool parse_c_header(const std::string &text, const std::string &symbol,
-                           std::vector<uint8_t> &bytes, size_t &declared_len)
+static bool parse_c_header(const std::string &text, const std::string &symbol, std::vector<uint8_t> &bytes,
+                           size_t &declared_len)
 {
     std::string upper = symbol;
     for (char &ch : upper) {
@@ -226,9 +236,8 @@ TEST(PlanCHeader, SameBytesSamePlan)
     ASSERT_NE(mkdtemp(tmpl), nullptr);
     const std::string path = std::string(tmpl) + "/plan_data.h";
     char err[WMR_ERR_LEN] = "";
-    ASSERT_EQ(wmr_plan_write_c_header(path.c_str(), "wmr_plan_bytes", tp.bytes.data(),
-                                      tp.bytes.size(), err, sizeof err),
-              0)
+    ASSERT_EQ(
+        wmr_plan_write_c_header(path.c_str(), "wmr_plan_bytes", tp.bytes.data(), tp.bytes.size(), err, sizeof err), 0)
         << err;
     std::ifstream f(path);
     std::stringstream ss;
@@ -242,8 +251,7 @@ TEST(PlanCHeader, SameBytesSamePlan)
     EXPECT_NE(text.find("#ifndef WMR_PLAN_BYTES_PLAN_H"), std::string::npos);
     std::vector<wmr_plan_sample> storage(37u);
     wmr_plan out{};
-    ASSERT_EQ(wmr_plan_parse(bytes.data(), bytes.size(), &p, "plan_data.h", storage.data(), 37u,
-                             &out, err, sizeof err),
+    ASSERT_EQ(wmr_plan_parse(bytes.data(), bytes.size(), &p, "plan_data.h", storage.data(), 37u, &out, err, sizeof err),
               0)
         << err;
     EXPECT_EQ(std::memcmp(storage.data(), tp.samples.data(), 37u * sizeof(wmr_plan_sample)), 0);
@@ -253,13 +261,11 @@ TEST(PlanCHeader, SameBytesSamePlan)
     EXPECT_EQ(rmdir(tmpl), 0) << "directory not empty after the atomic write";
 
     /* refusals: a bad symbol, bytes that are not a plan */
-    EXPECT_EQ(wmr_plan_write_c_header(path.c_str(), "9bad", tp.bytes.data(), tp.bytes.size(), err,
-                                      sizeof err),
+    EXPECT_EQ(wmr_plan_write_c_header(path.c_str(), "9bad", tp.bytes.data(), tp.bytes.size(), err, sizeof err),
               -EINVAL);
     EXPECT_NE(std::string(err).find("field 'symbol'"), std::string::npos) << err;
     const uint8_t junk[200] = {1, 2, 3};
-    EXPECT_EQ(wmr_plan_write_c_header(path.c_str(), "ok", junk, sizeof junk, err, sizeof err),
-              -EINVAL);
+    EXPECT_EQ(wmr_plan_write_c_header(path.c_str(), "ok", junk, sizeof junk, err, sizeof err), -EINVAL);
     EXPECT_NE(std::string(err).find("magic"), std::string::npos) << err;
 }
 
@@ -290,22 +296,18 @@ TEST(PlanFields, ZeroCapacityAndNullArguments)
     wmr_plan_sample one{};
     wmr_plan out{};
     char err[WMR_ERR_LEN] = "";
-    EXPECT_EQ(wmr_plan_parse(tp.bytes.data(), tp.bytes.size(), &p, "cap.plan", &one, 0u, &out, err,
-                             sizeof err),
+    EXPECT_EQ(wmr_plan_parse(tp.bytes.data(), tp.bytes.size(), &p, "cap.plan", &one, 0u, &out, err, sizeof err),
               -E2BIG);
     EXPECT_NE(std::string(err).find("field 'sample_count': value 16"), std::string::npos) << err;
     /* the length check still comes first */
-    EXPECT_EQ(wmr_plan_parse(tp.bytes.data(), 10u, &p, "cap.plan", &one, 0u, &out, err, sizeof err),
-              -ENODATA);
+    EXPECT_EQ(wmr_plan_parse(tp.bytes.data(), 10u, &p, "cap.plan", &one, 0u, &out, err, sizeof err), -ENODATA);
     EXPECT_EQ(wmr_plan_parse(nullptr, 5u, &p, "cap.plan", &one, 1u, &out, err, sizeof err), -EINVAL);
-    EXPECT_EQ(wmr_plan_parse(tp.bytes.data(), tp.bytes.size(), &p, "cap.plan", nullptr, kN, &out,
-                             err, sizeof err),
+    EXPECT_EQ(wmr_plan_parse(tp.bytes.data(), tp.bytes.size(), &p, "cap.plan", nullptr, kN, &out, err, sizeof err),
               -EINVAL);
     /* err may be NULL or empty: still the code */
     EXPECT_EQ(wmr_plan_parse(tp.bytes.data(), 10u, &p, nullptr, &one, 1u, &out, nullptr, 0u), -ENODATA);
     /* a tiny err buffer is truncated, never overrun */
     char small[8];
-    EXPECT_EQ(wmr_plan_parse(tp.bytes.data(), 10u, &p, "cap.plan", &one, 1u, &out, small, sizeof small),
-              -ENODATA);
+    EXPECT_EQ(wmr_plan_parse(tp.bytes.data(), 10u, &p, "cap.plan", &one, 1u, &out, small, sizeof small), -ENODATA);
     EXPECT_EQ(std::strlen(small), 7u);
 }

@@ -33,32 +33,45 @@ bool plan_obeys_rules(const wmr_plan &pl, const wmr_params &p, std::string &why)
         why = w;
         return false;
     };
-    if (std::memcmp(h.magic, WMR_PLAN_MAGIC, 8u) != 0 || h.version != WMR_PLAN_VERSION) return bad("magic/version");
-    if ((h.flags & ~WMR_PLAN_FLAG_HAS_OPTIMAL) != 0u || h.reserved != 0u) return bad("flags/reserved");
-    if (h.sample_count < 2u || h.sample_count > kN) return bad("sample_count");
-    if (h.model_hash != wmr_model_hash(&p.robot, &p.weights)) return bad("hash");
-    const double hd[] = {h.ds_m, h.length_m, h.duration_nominal_s, h.eta_paper, h.eta_exact,
-                         h.duration_optimal_s, h.tau_max_nm, h.tau_min_nm, h.start_pose[0],
-                         h.start_pose[1], h.start_pose[2], h.goal_pose[0], h.goal_pose[1],
-                         h.goal_pose[2]};
+    if (std::memcmp(h.magic, WMR_PLAN_MAGIC, 8u) != 0 || h.version != WMR_PLAN_VERSION)
+        return bad("magic/version");
+    if ((h.flags & ~WMR_PLAN_FLAG_HAS_OPTIMAL) != 0u || h.reserved != 0u)
+        return bad("flags/reserved");
+    if (h.sample_count < 2u || h.sample_count > kN)
+        return bad("sample_count");
+    if (h.model_hash != wmr_model_hash(&p.robot, &p.weights))
+        return bad("hash");
+    const double hd[] = {h.ds_m,          h.length_m,           h.duration_nominal_s, h.eta_paper,
+                         h.eta_exact,     h.duration_optimal_s, h.tau_max_nm,         h.tau_min_nm,
+                         h.start_pose[0], h.start_pose[1],      h.start_pose[2],      h.goal_pose[0],
+                         h.goal_pose[1],  h.goal_pose[2]};
     for (double v : hd) {
-        if (!std::isfinite(v)) return bad("header finite");
+        if (!std::isfinite(v))
+            return bad("header finite");
     }
-    if (!(h.ds_m > 0.0) || !(h.duration_nominal_s > 0.0) || !(h.eta_paper > 0.0) || !(h.eta_exact > 0.0)) return bad("header > 0");
+    if (!(h.ds_m > 0.0) || !(h.duration_nominal_s > 0.0) || !(h.eta_paper > 0.0) || !(h.eta_exact > 0.0))
+        return bad("header > 0");
     const double len = static_cast<double>(h.sample_count - 1u) * h.ds_m;
-    if (std::fabs(h.length_m - len) > 1e-9 * len) return bad("length_m");
-    if (std::isgreater(h.tau_max_nm, p.robot.tau_max_nm) || std::isless(h.tau_max_nm, p.robot.tau_max_nm)) return bad("tau_max");
-    if (std::isgreater(h.tau_min_nm, p.robot.tau_min_nm) || std::isless(h.tau_min_nm, p.robot.tau_min_nm)) return bad("tau_min");
+    if (std::fabs(h.length_m - len) > 1e-9 * len)
+        return bad("length_m");
+    if (std::isgreater(h.tau_max_nm, p.robot.tau_max_nm) || std::isless(h.tau_max_nm, p.robot.tau_max_nm))
+        return bad("tau_max");
+    if (std::isgreater(h.tau_min_nm, p.robot.tau_min_nm) || std::isless(h.tau_min_nm, p.robot.tau_min_nm))
+        return bad("tau_min");
     for (uint32_t k = 0; k < h.sample_count; ++k) {
         const wmr_plan_sample &s = pl.samples[k];
         const double *d = &s.s_m;
         for (size_t i = 0; i < WMR_PLAN_SAMPLE_DOUBLES; ++i) {
-            if (!std::isfinite(d[i])) return bad("sample finite");
+            if (!std::isfinite(d[i]))
+                return bad("sample finite");
         }
         const double want = static_cast<double>(k) * h.ds_m;
-        if (std::fabs(s.s_m - want) > 1e-9 * std::fmax(want, h.ds_m)) return bad("s_m");
-        if (k > 0u && !(s.t_nominal_s > pl.samples[k - 1u].t_nominal_s)) return bad("t");
-        if (!(s.sdot_nominal_m_s >= 0.0) || !(s.sdot_opt_m_s >= 0.0)) return bad("speed");
+        if (std::fabs(s.s_m - want) > 1e-9 * std::fmax(want, h.ds_m))
+            return bad("s_m");
+        if (k > 0u && !(s.t_nominal_s > pl.samples[k - 1u].t_nominal_s))
+            return bad("t");
+        if (!(s.sdot_nominal_m_s >= 0.0) || !(s.sdot_opt_m_s >= 0.0))
+            return bad("speed");
     }
     return true;
 }
@@ -75,8 +88,12 @@ TEST(PlanFuzz, RandomMutationsNeverCrashAndAreJudgedConsistently)
     std::mt19937_64 rng(wmr_test_seed(20261213u));
     const double specials[] = {std::numeric_limits<double>::quiet_NaN(),
                                std::numeric_limits<double>::infinity(),
-                               -std::numeric_limits<double>::infinity(), -0.0, 0.0, -1.0,
-                               1e308, std::numeric_limits<double>::denorm_min()};
+                               -std::numeric_limits<double>::infinity(),
+                               -0.0,
+                               0.0,
+                               -1.0,
+                               1e308,
+                               std::numeric_limits<double>::denorm_min()};
     int accepted = 0;
     int rejected = 0;
     int crc_fixed = 0;
@@ -95,7 +112,8 @@ TEST(PlanFuzz, RandomMutationsNeverCrashAndAreJudgedConsistently)
             const size_t at = rng() % (b.size() + 1u);
             const size_t n = 1u + rng() % 16u;
             std::vector<uint8_t> ins(n);
-            for (uint8_t &x : ins) x = static_cast<uint8_t>(rng());
+            for (uint8_t &x : ins)
+                x = static_cast<uint8_t>(rng());
             b.insert(b.begin() + static_cast<std::ptrdiff_t>(at), ins.begin(), ins.end());
         } else { /* a special value over a random aligned double (header or samples) */
             const size_t slots = (b.size() - 4u - 32u) / 8u;
@@ -105,7 +123,8 @@ TEST(PlanFuzz, RandomMutationsNeverCrashAndAreJudgedConsistently)
         }
         if (b.size() >= 4u && (rng() & 1u) != 0u) {
             const uint32_t c = wmr_crc32(0u, b.data(), b.size() - 4u);
-            for (unsigned i = 0; i < 4u; ++i) b[b.size() - 4u + i] = static_cast<uint8_t>(c >> (8u * i));
+            for (unsigned i = 0; i < 4u; ++i)
+                b[b.size() - 4u + i] = static_cast<uint8_t>(c >> (8u * i));
             ++crc_fixed;
         }
         wmr_plan out;
@@ -114,8 +133,8 @@ TEST(PlanFuzz, RandomMutationsNeverCrashAndAreJudgedConsistently)
         std::memcpy(&before, &out, sizeof out);
         char err[WMR_ERR_LEN];
         std::memset(err, 0, sizeof err);
-        const int rc = wmr_plan_parse(b.empty() ? nullptr : b.data(), b.size(), &p, "fuzz.plan",
-                                      storage.data(), kN, &out, err, sizeof err);
+        const int rc = wmr_plan_parse(b.empty() ? nullptr : b.data(), b.size(), &p, "fuzz.plan", storage.data(), kN,
+                                      &out, err, sizeof err);
         if (rc != 0) {
             ++rejected;
             ASSERT_LT(rc, 0);
@@ -136,8 +155,8 @@ TEST(PlanFuzz, RandomMutationsNeverCrashAndAreJudgedConsistently)
             ASSERT_EQ(again, b) << "iter " << iter;
         }
     }
-    std::printf("20000 mutations: %d rejected, %d accepted (still valid), %d with CRC recomputed\n",
-                rejected, accepted, crc_fixed);
+    std::printf("20000 mutations: %d rejected, %d accepted (still valid), %d with CRC recomputed\n", rejected, accepted,
+                crc_fixed);
     EXPECT_GT(rejected, 0);
     EXPECT_EQ(rejected + accepted, 20000);
 }

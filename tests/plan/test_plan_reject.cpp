@@ -80,20 +80,18 @@ protected:
     {
         const std::string path = dir_ + "/" + name;
         char err[WMR_ERR_LEN];
-        EXPECT_EQ(wmr_write_file_atomic(path.c_str(), bytes.data(), bytes.size(), err, sizeof err), 0)
-            << err;
+        EXPECT_EQ(wmr_write_file_atomic(path.c_str(), bytes.data(), bytes.size(), err, sizeof err), 0) << err;
         files_.push_back(path);
         return path;
     }
 
     /* load path; expect code and a message holding the path, the field and the value */
-    void expect_reject(const std::string &path, int code, const std::string &field,
-                       const std::string &value, size_t capacity = kSamples,
-                       const wmr_params *expect = nullptr)
+    void expect_reject(const std::string &path, int code, const std::string &field, const std::string &value,
+                       size_t capacity = kSamples, const wmr_params *expect = nullptr)
     {
         char err[WMR_ERR_LEN] = "";
-        const int rc = wmr_plan_load_file(path.c_str(), expect != nullptr ? expect : &params_,
-                                          storage_.data(), capacity, &out_, err, sizeof err);
+        const int rc = wmr_plan_load_file(path.c_str(), expect != nullptr ? expect : &params_, storage_.data(),
+                                          capacity, &out_, err, sizeof err);
         EXPECT_EQ(rc, code) << err;
         const std::string msg = err;
         std::printf("message: %s\n", err);
@@ -118,10 +116,7 @@ TEST_F(PlanReject, ValidFileLoads)
 {
     const std::string path = write("good.plan", plan_.bytes);
     char err[WMR_ERR_LEN] = "";
-    ASSERT_EQ(wmr_plan_load_file(path.c_str(), &params_, storage_.data(), kSamples, &out_, err,
-                                 sizeof err),
-              0)
-        << err;
+    ASSERT_EQ(wmr_plan_load_file(path.c_str(), &params_, storage_.data(), kSamples, &out_, err, sizeof err), 0) << err;
     EXPECT_EQ(out_.header.sample_count, kSamples);
     EXPECT_EQ(std::memcmp(storage_.data(), plan_.samples.data(), kSamples * sizeof(wmr_plan_sample)), 0);
     wmr_plan_header h;
@@ -182,8 +177,8 @@ TEST_F(PlanReject, CrcMismatch)
     b[sample_off(10u, 1u) + 3u] ^= 0x10u;
     const std::string path = write("crc.plan", b);
     char want[16];
-    std::snprintf(want, sizeof want, "0x%02x%02x%02x%02x", b[b.size() - 1u], b[b.size() - 2u],
-                  b[b.size() - 3u], b[b.size() - 4u]);
+    std::snprintf(want, sizeof want, "0x%02x%02x%02x%02x", b[b.size() - 1u], b[b.size() - 2u], b[b.size() - 3u],
+                  b[b.size() - 4u]);
     expect_reject(path, -EBADMSG, "crc32", want);
 }
 
@@ -211,8 +206,7 @@ TEST_F(PlanReject, MadeForAnotherConfiguration)
     wmr_params loaded = params_;
     loaded.robot.load_mass_kg = 20.0;
     char want[32];
-    std::snprintf(want, sizeof want, "0x%016llx",
-                  static_cast<unsigned long long>(plan_.header.model_hash));
+    std::snprintf(want, sizeof want, "0x%016llx", static_cast<unsigned long long>(plan_.header.model_hash));
     expect_reject(path, -ESTALE, "model_hash", want, kSamples, &loaded);
 }
 

@@ -30,7 +30,10 @@ namespace {
 
 using CmdResult = WmrCmdResult;
 
-CmdResult run(const std::string &args) { return wmr_run_cmd(std::string(WMR_PLAN_EXE) + " " + args); }
+CmdResult run(const std::string &args)
+{
+    return wmr_run_cmd(std::string(WMR_PLAN_EXE) + " " + args);
+}
 
 std::string tmp(const char *name)
 {
@@ -89,8 +92,9 @@ std::vector<std::string> temporaries(const std::string &dir)
 TEST(PlannerCli, PaperScenarioWritesAPlanThatLoadsAndASummary)
 {
     const std::string out = tmp("plan.bin"), json = tmp("summary.json"), hdr = tmp("plan.h");
-    const CmdResult r = run("--config " + kDefault + " --start 0,0,0 --goal 1.5,7,90 --ramp 0.5 --duration 17 --samples 3001 --out " +
-                      out + " --json " + json + " --c-header " + hdr + " --no-optimal");
+    const CmdResult r =
+        run("--config " + kDefault + " --start 0,0,0 --goal 1.5,7,90 --ramp 0.5 --duration 17 --samples 3001 --out " +
+            out + " --json " + json + " --c-header " + hdr + " --no-optimal");
     std::printf("%s", r.out.c_str());
     ASSERT_EQ(r.status, 0) << r.out;
     EXPECT_NE(r.out.find("path length"), std::string::npos);
@@ -195,8 +199,8 @@ TEST(PlannerCli, WrongOptionOrMissingValuePrintsTheUsageLine)
         const CmdResult r = run(c);
         std::printf("$ wmr-plan %s -> exit %d\n%s", c.c_str(), r.status, r.out.c_str());
         EXPECT_EQ(r.status, 2) << c << "\n" << r.out;
-        EXPECT_NE(r.out.find("usage: wmr-plan --config FILE --out PLAN.bin [options]"), std::string::npos)
-            << c << "\n" << r.out;
+        EXPECT_NE(r.out.find("usage: wmr-plan --config FILE --out PLAN.bin [options]"), std::string::npos) << c << "\n"
+                                                                                                           << r.out;
     }
     const CmdResult h = run("--help");
     EXPECT_EQ(h.status, 0);
@@ -221,8 +225,8 @@ TEST(PlannerCli, AnOutputEqualToAnInputOrAnotherOutputIsRefusedBeforeWriting)
         {base + " --out " + other + " --c-header " + cfg, "--c-header", "--config", cfg},
         {base + " --out " + other + " --json " + other, "--json", "--out", other},
         {base + " --out " + other + " --c-header " + dir + "/./other.bin", "--c-header", "--out", other},
-        {base + " --out " + other + " --json " + dir + "/j.json --c-header " + dir + "/j.json", "--c-header",
-         "--json", dir + "/j.json"},
+        {base + " --out " + other + " --json " + dir + "/j.json --c-header " + dir + "/j.json", "--c-header", "--json",
+         dir + "/j.json"},
     };
     for (const auto &c : cases) {
         const CmdResult r = run(c.args);
@@ -309,13 +313,17 @@ void kill_while_planning(int sig, const char *dir_name)
             ended = true;
             break;
         }
-        const struct timespec ms{0, 1000000};
+        const struct timespec ms {
+            0, 1000000
+        };
         ::nanosleep(&ms, nullptr);
     }
     const double waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!ended) {
         /* well inside the planning work (seconds for 2 000 000 samples) */
-        const struct timespec pause{0, 300000000};
+        const struct timespec pause {
+            0, 300000000
+        };
         ::nanosleep(&pause, nullptr);
         ended = ::waitpid(pid, &status, WNOHANG) == pid;
     }
@@ -323,8 +331,8 @@ void kill_while_planning(int sig, const char *dir_name)
         ::kill(pid, sig);
         ASSERT_EQ(::waitpid(pid, &status, 0), pid);
     }
-    std::printf("signal %d (%s): temporary file seen: %s after %.3f s; the program %s\n", sig, strsignal(sig), seen ? "yes" : "no", waited_s,
-                ended ? "had ended by itself" : "was sent the signal");
+    std::printf("signal %d (%s): temporary file seen: %s after %.3f s; the program %s\n", sig, strsignal(sig),
+                seen ? "yes" : "no", waited_s, ended ? "had ended by itself" : "was sent the signal");
     std::printf("status: %s %d\n", WIFSIGNALED(status) ? "killed by signal" : "exited",
                 WIFSIGNALED(status) ? WTERMSIG(status) : WEXITSTATUS(status));
     for (const auto &n : temporaries(dir)) {
@@ -358,8 +366,8 @@ TEST(PlannerCliParse, ReturnsInsteadOfExitingAndCreatesNothing)
     CliOptions o;
     std::string err;
     {
-        const char *argv[] = {"wmr-plan", "--config", cfg.c_str(), "--out", out.c_str(), "--goal", "2,3,45",
-                              "--samples", "1001", "--quiet", nullptr};
+        const char *argv[] = {"wmr-plan", "--config",  cfg.c_str(), "--out",   out.c_str(), "--goal",
+                              "2,3,45",   "--samples", "1001",      "--quiet", nullptr};
         ASSERT_EQ(parse_cli(10, argv, &o, &err), 0) << err;
         EXPECT_FALSE(o.help);
         EXPECT_EQ(o.out_path, out);
@@ -426,4 +434,4 @@ TEST(PlannerCli, PlansAbsurdForTheRobotAreRefusedNamingTheOptionAndValue)
     std::remove(out.c_str());
 }
 
-}  // namespace
+} // namespace

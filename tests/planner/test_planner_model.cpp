@@ -163,8 +163,9 @@ TEST(PlannerModel, PureRotationGivesEqualAndOppositeTorquesSetByTheYawInertia)
     const double la = r.half_width_m, R = r.wheel_radius_m;
     const double i_yaw = r.body_izz_kgm2 + r.load_izz_kgm2 + 2.0 * (r.wheel_diam_kgm2 + r.wheel_mass_kg * la * la);
     EXPECT_NEAR(model.yaw_inertia_kgm2(), i_yaw, 1e-12 * i_yaw);
-    const double hand = R * (i_yaw * m.alpha_rad_s2 + r.viscous_kg_s * la * la * m.w_rad_s) / (2.0 * la * r.gear_ratio) +
-                        r.wheel_spin_kgm2 * (la * m.alpha_rad_s2 / R) / r.gear_ratio;
+    const double hand =
+        R * (i_yaw * m.alpha_rad_s2 + r.viscous_kg_s * la * la * m.w_rad_s) / (2.0 * la * r.gear_ratio) +
+        r.wheel_spin_kgm2 * (la * m.alpha_rad_s2 / R) / r.gear_ratio;
     std::printf("pure rotation w = %g, alpha = %g: tau = %.6f / %.6f N m, hand %.6f N m\n", m.w_rad_s, m.alpha_rad_s2,
                 sol.torque_nm[0], sol.torque_nm[1], hand);
     EXPECT_GT(sol.torque_nm[0], 0.0); // a left (counter-clockwise) turn drives the right wheel forward
@@ -207,7 +208,8 @@ TEST(PlannerModel, SteadyTurnLoadsTheOuterWheel)
     const double lateral = sol.X(kFx0) + sol.X(kFx1);
     const double m_total = wmr_total_mass_kg(&p.robot);
     // centripetal force towards the centre (-x) = m v w (casters carry none)
-    EXPECT_NEAR(lateral, -m_total * m.v_m_s * m.w_rad_s, 1e-3 * m_total * m.v_m_s * m.w_rad_s); // caster rolling resistance: tiny x part
+    EXPECT_NEAR(lateral, -m_total * m.v_m_s * m.w_rad_s,
+                1e-3 * m_total * m.v_m_s * m.w_rad_s); // caster rolling resistance: tiny x part
 }
 
 TEST(PlannerModel, WrenchTransformMovesTorqueByTheLeverArm)
@@ -227,7 +229,7 @@ TEST(PlannerModel, WrenchTransformMovesTorqueByTheLeverArm)
     EXPECT_DOUBLE_EQ(C(0, 0), 1.0);
 }
 
-}  // namespace
+} // namespace
 
 // Cross-check with the firmware's lumped planar model (firmware/include/wmr/
 // rigid_model.h, written independently): the same conventions (wheel 0 right,

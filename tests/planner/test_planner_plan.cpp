@@ -138,8 +138,8 @@ TEST(PlannerPlan, TablesReproduceTheDirectInverseDynamics)
                                      std::fabs(s.c_nm_s_m[i] * v) + std::fabs(s.d_nm[i]);
                 const double rel = std::fabs(table - sol.torque_nm[i]) / scale;
                 worst = std::fmax(worst, rel);
-                ASSERT_LE(rel, 1e-9) << cfg << " s = " << s.s_m << " sdot = " << v << " sddot = " << a << " wheel "
-                                     << i << ": table " << table << " direct " << sol.torque_nm[i];
+                ASSERT_LE(rel, 1e-9) << cfg << " s = " << s.s_m << " sdot = " << v << " sddot = " << a << " wheel " << i
+                                     << ": table " << table << " direct " << sol.torque_nm[i];
             }
         }
         std::printf("%s: worst relative table error %.3g\n", cfg, worst);
@@ -165,8 +165,7 @@ void expect_scaled_inside(const Plan &plan, const wmr_params &p, const Model &mo
     // the scaled time law s(eta t) takes T / eta
     double t = 0.0;
     for (std::size_t k = 1; k < plan.samples.size(); ++k) {
-        t += 2.0 * plan.header.ds_m /
-             (eta * (plan.samples[k].sdot_nominal_m_s + plan.samples[k - 1].sdot_nominal_m_s));
+        t += 2.0 * plan.header.ds_m / (eta * (plan.samples[k].sdot_nominal_m_s + plan.samples[k - 1].sdot_nominal_m_s));
     }
     EXPECT_NEAR(t, plan.header.duration_nominal_s / eta, 1e-5 * t) << what;
 }
@@ -179,8 +178,8 @@ TEST(PlannerPlan, PaperScenarioBothEtaKeepTheLimitsAndDivideTheDuration)
         const Plan plan = plan_or_die(p, paper_request(17.0, 0));
         const PlanSummary &s = plan.summary;
         std::printf("%s: peak %.4f / %.4f N m, eta paper %.4f, exact %.4f (torque %.4f), T/eta %.3f / %.3f s\n", cfg,
-                    s.peak_torque_nm[0], s.peak_torque_nm[1], s.eta.eta_paper, s.eta.eta_exact,
-                    s.eta.eta_torque_exact, s.duration_paper_s, s.duration_exact_s);
+                    s.peak_torque_nm[0], s.peak_torque_nm[1], s.eta.eta_paper, s.eta.eta_exact, s.eta.eta_torque_exact,
+                    s.duration_paper_s, s.duration_exact_s);
         EXPECT_GT(s.eta.eta_paper, 1.0); // the limits leave room: faster than nominal
         EXPECT_DOUBLE_EQ(plan.header.eta_paper, s.eta.eta_paper);
         EXPECT_DOUBLE_EQ(plan.header.eta_exact, s.eta.eta_exact);
@@ -267,7 +266,6 @@ TEST(PlannerPlan, TimeOptimalProfileIsStoredAndKeepsTheLimits)
                 kTorqueBoundDuration);
 }
 
-
 TEST(PlannerPlan, HeaderAndSerialisationRoundTrip)
 {
     const wmr_params p = load_config("default.ini");
@@ -286,8 +284,9 @@ TEST(PlannerPlan, HeaderAndSerialisationRoundTrip)
     EXPECT_DOUBLE_EQ(out.header.goal_pose[2], 90.0 * kDeg);
     // the plan is for this configuration only
     const wmr_params other = load_config("load20.ini");
-    EXPECT_EQ(wmr_plan_parse(bytes.data(), size, &other, "t.bin", storage.data(), storage.size(), &out, err, sizeof err),
-              -ESTALE);
+    EXPECT_EQ(
+        wmr_plan_parse(bytes.data(), size, &other, "t.bin", storage.data(), storage.size(), &out, err, sizeof err),
+        -ESTALE);
 }
 
 TEST(PlannerPlan, BadRequestsAreRejectedWithTheFieldAndValue)
@@ -344,4 +343,4 @@ TEST(PlannerPlan, PlansAbsurdForTheRobotAreRefusedWithTheReason)
     EXPECT_EQ(err.find("nan"), std::string::npos) << err;
 }
 
-}  // namespace
+} // namespace

@@ -41,7 +41,10 @@ wmr_params load(const char *file)
     return p;
 }
 
-double total_mass(const wmr_robot &r) { return r.body_mass_kg + r.load_mass_kg + 2.0 * r.wheel_mass_kg; }
+double total_mass(const wmr_robot &r)
+{
+    return r.body_mass_kg + r.load_mass_kg + 2.0 * r.wheel_mass_kg;
+}
 
 /* hand formulas, written from the free-body diagram, not from the plant */
 double m_eff(const wmr_robot &r)
@@ -163,8 +166,8 @@ TEST(Plant, PowerBalanceWithoutFriction)
         p.advance(dt);
         /* trapezoid of the power over the step (torque held) */
         const double b = prm.robot.gear_ratio;
-        work_j += 0.5 * dt * b *
-                  (tau[0] * (w0 + p.wheel_speed_true_rad_s(0)) + tau[1] * (w1 + p.wheel_speed_true_rad_s(1)));
+        work_j +=
+            0.5 * dt * b * (tau[0] * (w0 + p.wheel_speed_true_rad_s(0)) + tau[1] * (w1 + p.wheel_speed_true_rad_s(1)));
     }
     const double ke = p.kinetic_energy_j();
     ASSERT_GT(ke, 1.0);
@@ -197,7 +200,8 @@ TEST(Plant, StraightLineAccelerationMatchesHandFormula)
         Plant q(prm, PlantOptions{});
         run(&q, tau, tau, 60.0);
         const double v_term = (2.0 * r.gear_ratio * (tau - r.coulomb_nm) / r.wheel_radius_m -
-                               r.rolling_coeff * total_mass(r) * r.gravity_m_s2) / r.viscous_kg_s;
+                               r.rolling_coeff * total_mass(r) * r.gravity_m_s2) /
+                              r.viscous_kg_s;
         EXPECT_NEAR(q.speed_m_s(), v_term, 1e-3 * v_term);
         EXPECT_NEAR(q.pose().x_m, 0.0, 1e-9);
     }
@@ -297,8 +301,8 @@ TEST(Plant, EncoderQuantisationAndWrap)
     EXPECT_EQ(p.encoder_counts(0), static_cast<int32_t>(std::floor(motor_rev * cpr)));
     EXPECT_EQ(p.encoder_counts(1), p.encoder_counts(0));
     EXPECT_NEAR(p.wheel_velocity_rad_s(0), 1.0 / prm.robot.wheel_radius_m, 1e-12);
-    EXPECT_EQ(p.motor_velocity_counts_s(0),
-              static_cast<int32_t>(std::nearbyint(prm.robot.gear_ratio * cpr / (2.0 * kPi * prm.robot.wheel_radius_m))));
+    EXPECT_EQ(p.motor_velocity_counts_s(0), static_cast<int32_t>(std::nearbyint(
+                                                prm.robot.gear_ratio * cpr / (2.0 * kPi * prm.robot.wheel_radius_m))));
     /* backwards: counts go negative (floor) */
     PlantOptions ob = o;
     ob.initial_speed_m_s = -1.0;

@@ -21,9 +21,9 @@ namespace tt = wmr::topp::testing;
 
 namespace {
 
-constexpr double kTau = 4.0;     /* torque-bound variant of the paper's +-30 N m */
-constexpr double kSdot = 2.0;    /* m/s */
-constexpr double kSddot = 3.0;   /* m/s^2 */
+constexpr double kTau = 4.0;   /* torque-bound variant of the paper's +-30 N m */
+constexpr double kSdot = 2.0;  /* m/s */
+constexpr double kSddot = 3.0; /* m/s^2 */
 
 /* Worst excess over [lo, hi] of the profile's torques at samples 0..n-2,
  * computed from the table (independent of the library). */
@@ -80,8 +80,8 @@ void expect_basic_shape(const tp::Problem &p, const tp::Result &r)
 }
 
 /* Solve on n samples and compare with the reference on a finer grid. */
-void check_optimal(const tt::Path &path, const tt::Robot &robot, std::size_t n, std::size_t fine_factor,
-                   double tau_nm, double margin_nm, bool expect_torque_binds, double tight_rel = 0.005,
+void check_optimal(const tt::Path &path, const tt::Robot &robot, std::size_t n, std::size_t fine_factor, double tau_nm,
+                   double margin_nm, bool expect_torque_binds, double tight_rel = 0.005,
                    tp::Collocation collocation = tp::Collocation::kStageStart, double *midstage_nm = nullptr)
 {
     tp::Problem p = tt::make_problem(robot, path, n, tau_nm, kSdot, kSddot);
@@ -109,7 +109,8 @@ void check_optimal(const tt::Path &path, const tt::Robot &robot, std::size_t n, 
             mid_excess = std::max(mid_excess, std::max(tau - lim.hi_nm, lim.lo_nm - tau));
         }
     }
-    if (midstage_nm != nullptr) *midstage_nm = mid_excess;
+    if (midstage_nm != nullptr)
+        *midstage_nm = mid_excess;
     std::printf("%s", collocation == tp::Collocation::kBothEnds ? "[both ends] " : "");
     std::printf("%-28s n=%zu: topp %.5f s, reference (%zux) %.5f s, diff %+.4f %%, peak |tau| %.4f N m, "
                 "worst excess %.3g N m (mid-stage %.3g N m), solve %.3f ms\n",
@@ -141,15 +142,30 @@ tp::Problem synthetic(std::size_t n, double length_m)
     return p;
 }
 
-}  // namespace
+} // namespace
 
 /* Acceptance: three paths (and the paper-like one) within 1 % of the
  * reference, torques inside the limits within 0.1 %. */
-TEST(ToppOptimal, StraightLine) { check_optimal(tt::straight_path(), tt::Robot{}, 1001, 20, kTau, 0.0, true); }
-TEST(ToppOptimal, Arc) { check_optimal(tt::arc_path(), tt::Robot{}, 1001, 20, kTau, 0.0, true); }
-TEST(ToppOptimal, SCurveWithZeroInertiaCrossing) { check_optimal(tt::s_curve_path(), tt::Robot{}, 1001, 20, kTau, 0.0, true); }
-TEST(ToppOptimal, PaperLikePath) { check_optimal(tt::paper_like_path(), tt::Robot{}, 1001, 20, kTau, 0.0, true); }
-TEST(ToppOptimal, CoarseGridFiftyTimesFinerReference) { check_optimal(tt::s_curve_path(), tt::Robot{}, 301, 50, kTau, 0.0, true); }
+TEST(ToppOptimal, StraightLine)
+{
+    check_optimal(tt::straight_path(), tt::Robot{}, 1001, 20, kTau, 0.0, true);
+}
+TEST(ToppOptimal, Arc)
+{
+    check_optimal(tt::arc_path(), tt::Robot{}, 1001, 20, kTau, 0.0, true);
+}
+TEST(ToppOptimal, SCurveWithZeroInertiaCrossing)
+{
+    check_optimal(tt::s_curve_path(), tt::Robot{}, 1001, 20, kTau, 0.0, true);
+}
+TEST(ToppOptimal, PaperLikePath)
+{
+    check_optimal(tt::paper_like_path(), tt::Robot{}, 1001, 20, kTau, 0.0, true);
+}
+TEST(ToppOptimal, CoarseGridFiftyTimesFinerReference)
+{
+    check_optimal(tt::s_curve_path(), tt::Robot{}, 301, 50, kTau, 0.0, true);
+}
 TEST(ToppOptimal, PaperLimitsWithLoad)
 {
     tt::Robot loaded;
@@ -180,7 +196,8 @@ TEST(ToppOptimal, SCurveHasZeroInertiaPoints)
     int changes = 0;
     for (std::size_t k = 0; k + 1 < p.a_nm_s2_m.size(); ++k) {
         for (std::size_t i = 0; i < tp::kDrives; ++i) {
-            if ((p.a_nm_s2_m[k][i] > 0.0) != (p.a_nm_s2_m[k + 1][i] > 0.0)) ++changes;
+            if ((p.a_nm_s2_m[k][i] > 0.0) != (p.a_nm_s2_m[k + 1][i] > 0.0))
+                ++changes;
         }
     }
     EXPECT_GE(changes, 2);
@@ -216,8 +233,10 @@ TEST_P(ToppCollocation, ZeroInertiaDriveIsAVelocityLimit)
 {
     tp::Problem p = synthetic(2001, 10.0);
     p.collocation = GetParam();
-    for (auto &a : p.a_nm_s2_m) a[0] = 0.0;
-    for (auto &c : p.c_nm_s_m) c[0] = 1.0;
+    for (auto &a : p.a_nm_s2_m)
+        a[0] = 0.0;
+    for (auto &c : p.c_nm_s_m)
+        c[0] = 1.0;
     tp::Result r;
     std::string err;
     ASSERT_EQ(tp::solve(p, &r, &err), 0) << err;
@@ -339,7 +358,8 @@ TEST(ToppInfeasible, DrivesNeedConflictingAccelerations)
 TEST(ToppInfeasible, CannotLeaveRest)
 {
     tp::Problem p = synthetic(101, 1.0);
-    for (auto &d : p.d_nm) d[0] = 2.0; /* tau_0 = sddot + 2 <= 2: no forward acceleration anywhere */
+    for (auto &d : p.d_nm)
+        d[0] = 2.0; /* tau_0 = sddot + 2 <= 2: no forward acceleration anywhere */
     tp::Result r;
     std::string err;
     EXPECT_EQ(tp::solve(p, &r, &err), -ERANGE);

@@ -62,7 +62,8 @@ inline bool admissible(const wmr::topp::testing::Coeffs &c, double y, const Limi
 
 inline double mvc(const wmr::topp::testing::Coeffs &c, const Limits &l)
 {
-    if (!admissible(c, 0.0, l)) return 0.0;
+    if (!admissible(c, 0.0, l))
+        return 0.0;
     constexpr int kScan = 64;
     double ok = 0.0;
     for (int j = 1; j <= kScan; ++j) {
@@ -86,8 +87,8 @@ struct Profile {
     double duration_s;
 };
 
-inline Profile solve(const CoeffFn &coeffs, double length_m, std::size_t fine_n, const Limits &l,
-                     double sdot_start_m_s, double sdot_end_m_s)
+inline Profile solve(const CoeffFn &coeffs, double length_m, std::size_t fine_n, const Limits &l, double sdot_start_m_s,
+                     double sdot_end_m_s)
 {
     const double h = length_m / static_cast<double>(fine_n - 1);
     std::vector<wmr::topp::testing::Coeffs> c(fine_n);
@@ -113,11 +114,13 @@ inline Profile solve(const CoeffFn &coeffs, double length_m, std::size_t fine_n,
     p.h_m = h;
     p.sdot_m_s.resize(fine_n);
     p.duration_s = 0.0;
-    for (std::size_t j = 0; j < fine_n; ++j) p.sdot_m_s[j] = std::sqrt(xf[j]);
-    for (std::size_t j = 0; j + 1 < fine_n; ++j) p.duration_s += 2.0 * h / (p.sdot_m_s[j] + p.sdot_m_s[j + 1]);
+    for (std::size_t j = 0; j < fine_n; ++j)
+        p.sdot_m_s[j] = std::sqrt(xf[j]);
+    for (std::size_t j = 0; j + 1 < fine_n; ++j)
+        p.duration_s += 2.0 * h / (p.sdot_m_s[j] + p.sdot_m_s[j + 1]);
     return p;
 }
 
-}  // namespace reference
+} // namespace reference
 
 #endif

@@ -53,12 +53,13 @@ int main(int argc, char **argv)
                 static_cast<unsigned long long>(s.seed));
     std::printf("simulated time per run     %.3f s (%llu cycles of %.3f ms, %d RK4 substeps)\n", sim_s,
                 static_cast<unsigned long long>(s.cycles), s.dt_s * 1e3, opt.substeps);
-    std::printf("wall time per run (loop)   min %.4f s, median %.4f s, max %.4f s (%d runs)\n", wall.front(),
-                median, wall.back(), repeat);
+    std::printf("wall time per run (loop)   min %.4f s, median %.4f s, max %.4f s (%d runs)\n", wall.front(), median,
+                wall.back(), repeat);
     std::printf("CPU time per run (loop)    min %.4f s, median %.4f s (thread CPU time)\n", cpu.front(),
                 cpu[cpu.size() / 2]);
     std::printf("per control cycle          %.0f ns wall, %.0f ns CPU (step + plant)\n",
-                median / static_cast<double>(s.cycles) * 1e9, cpu[cpu.size() / 2] / static_cast<double>(s.cycles) * 1e9);
+                median / static_cast<double>(s.cycles) * 1e9,
+                cpu[cpu.size() / 2] / static_cast<double>(s.cycles) * 1e9);
     double load1 = -1.0;
     if (FILE *f = std::fopen("/proc/loadavg", "r")) {
         if (std::fscanf(f, "%lf", &load1) != 1) { // NOLINT(cert-err34-c): /proc/loadavg, kernel-written, count checked

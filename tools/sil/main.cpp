@@ -16,40 +16,39 @@ constexpr double kPi = 3.14159265358979323846;
 
 void usage(FILE *f)
 {
-    std::fprintf(f,
-        "usage: wmr-sil --plan PLAN [options]\n"
-        "\n"
-        "Runs the controller's step function (firmware, wmr_step) against the plant\n"
-        "simulator (sim/, an independent multibody model) in lock-step, one control\n"
-        "period at a time, as fast as the machine allows. Prints the seed, the run\n"
-        "duration, the peak commanded torque, the saturation count and the final error\n"
-        "of the TRUE plant pose against the plan's goal.\n"
-        "\n"
-        "  --plan PLAN           plan file from wmr-plan, or builtin:paper[:DURATION_S]\n"
-        "                        (the firmware's synthesised paper path, for tests)\n"
-        "  --config C            controller configuration (INI); default: built-in Table 1\n"
-        "  --plant-config P      the robot the plant is (default: C); e.g. a load the\n"
-        "                        controller does not know about\n"
-        "  --mode M              scaling: off | paper | online | time-optimal\n"
-        "                        (default: [control] scaling of C)\n"
-        "  --paper-eta-exact     paper mode: the plan's exact eta instead of (4-7)'s\n"
-        "                        (default: [control] paper_eta_exact of C)\n"
-        "  --seed N              seed of the sensor noise (default 1)\n"
-        "  --noise N             off | default | VEL_RAD_S[,ENC_COUNTS]: std of the wheel\n"
-        "                        speed noise and of the encoder jitter (default: 0.01,1)\n"
-        "  --uncertainty PCT     plant masses, inertias, friction off by PCT %% (default 5)\n"
-        "  --uncertainty-random  each quantity +-PCT %% with a sign drawn from the seed\n"
-        "  --substeps N          RK4 steps per control period (default 2)\n"
-        "  --no-drive-velocity   the step differentiates counts instead of using 0x606C\n"
-        "  --max-time S          stop after S simulated seconds (default 2 T + 10 s)\n"
-        "  --csv FILE            time series (t, reference / estimate / true pose and\n"
-        "                        speeds, torques ff/fb/commanded/applied, s, sdot, scaler)\n"
-        "  --csv-every N         one row per N cycles (default 1)\n"
-        "  --json FILE           the summary as JSON\n"
-        "  --quiet               no summary on stdout\n"
-        "  --help\n"
-        "\n"
-        "Exit status: 0 ran (whatever the result), 1 configuration/plan error, 2 bad argument.\n");
+    std::fprintf(f, "usage: wmr-sil --plan PLAN [options]\n"
+                    "\n"
+                    "Runs the controller's step function (firmware, wmr_step) against the plant\n"
+                    "simulator (sim/, an independent multibody model) in lock-step, one control\n"
+                    "period at a time, as fast as the machine allows. Prints the seed, the run\n"
+                    "duration, the peak commanded torque, the saturation count and the final error\n"
+                    "of the TRUE plant pose against the plan's goal.\n"
+                    "\n"
+                    "  --plan PLAN           plan file from wmr-plan, or builtin:paper[:DURATION_S]\n"
+                    "                        (the firmware's synthesised paper path, for tests)\n"
+                    "  --config C            controller configuration (INI); default: built-in Table 1\n"
+                    "  --plant-config P      the robot the plant is (default: C); e.g. a load the\n"
+                    "                        controller does not know about\n"
+                    "  --mode M              scaling: off | paper | online | time-optimal\n"
+                    "                        (default: [control] scaling of C)\n"
+                    "  --paper-eta-exact     paper mode: the plan's exact eta instead of (4-7)'s\n"
+                    "                        (default: [control] paper_eta_exact of C)\n"
+                    "  --seed N              seed of the sensor noise (default 1)\n"
+                    "  --noise N             off | default | VEL_RAD_S[,ENC_COUNTS]: std of the wheel\n"
+                    "                        speed noise and of the encoder jitter (default: 0.01,1)\n"
+                    "  --uncertainty PCT     plant masses, inertias, friction off by PCT %% (default 5)\n"
+                    "  --uncertainty-random  each quantity +-PCT %% with a sign drawn from the seed\n"
+                    "  --substeps N          RK4 steps per control period (default 2)\n"
+                    "  --no-drive-velocity   the step differentiates counts instead of using 0x606C\n"
+                    "  --max-time S          stop after S simulated seconds (default 2 T + 10 s)\n"
+                    "  --csv FILE            time series (t, reference / estimate / true pose and\n"
+                    "                        speeds, torques ff/fb/commanded/applied, s, sdot, scaler)\n"
+                    "  --csv-every N         one row per N cycles (default 1)\n"
+                    "  --json FILE           the summary as JSON\n"
+                    "  --quiet               no summary on stdout\n"
+                    "  --help\n"
+                    "\n"
+                    "Exit status: 0 ran (whatever the result), 1 configuration/plan error, 2 bad argument.\n");
 }
 
 bool parse_double(const char *s, double *out)
@@ -99,8 +98,8 @@ int main(int argc, char **argv)
             usage(stdout);
             return 0;
         }
-        const bool flag = a == "--uncertainty-random" || a == "--no-drive-velocity" || a == "--quiet" ||
-                          a == "--paper-eta-exact";
+        const bool flag =
+            a == "--uncertainty-random" || a == "--no-drive-velocity" || a == "--quiet" || a == "--paper-eta-exact";
         if (flag) {
             if (a == "--uncertainty-random") {
                 opt.uncertainty_random = true;
@@ -216,8 +215,8 @@ int main(int argc, char **argv)
         }
         std::printf("run duration         %.3f s (%s%s%s)\n", s.run_duration_s, s.final_state.c_str(),
                     s.fault == "NONE" ? "" : ", fault ", s.fault == "NONE" ? "" : s.fault.c_str());
-        std::printf("peak commanded       %.3f N m (limits %.1f .. %.1f), peak feed-forward %.3f N m\n",
-                    s.peak_cmd_nm, s.tau_limit_min_nm, s.tau_limit_max_nm, s.peak_ff_nm);
+        std::printf("peak commanded       %.3f N m (limits %.1f .. %.1f), peak feed-forward %.3f N m\n", s.peak_cmd_nm,
+                    s.tau_limit_min_nm, s.tau_limit_max_nm, s.peak_ff_nm);
         std::printf("saturation           %u cycles clipped by the step, %llu demands clamped by the drives\n",
                     s.saturation_count, static_cast<unsigned long long>(s.plant_clamp_count));
         std::printf("tracking             max %.4f m, rms %.4f m (true body position vs reference)\n",

@@ -53,8 +53,8 @@ int load_params(const std::string &path, wmr_params *out, std::string *err)
 
 /* "builtin:paper[:DURATION_S]": the firmware's synthesised plan of the paper's
  * experiment (wmr/plan_synth.h), until the planner's plan files are at hand. */
-int load_plan(const std::string &spec, const wmr_params &params, std::vector<wmr_plan_sample> *storage,
-              wmr_plan *plan, std::string *err)
+int load_plan(const std::string &spec, const wmr_params &params, std::vector<wmr_plan_sample> *storage, wmr_plan *plan,
+              std::string *err)
 {
     char msg[WMR_ERR_LEN] = "";
     const std::string builtin = "builtin:paper";
@@ -237,7 +237,8 @@ void judge(const wmr::sim::Plant &plant, const wmr_step_outputs &out, Tracking *
     if (n < 0.0) {
         ++s->lifted_cycles;
     }
-    s->max_lateral_accel_m_s2 = std::fmax(s->max_lateral_accel_m_s2, std::fabs(plant.speed_m_s() * plant.yaw_rate_rad_s()));
+    s->max_lateral_accel_m_s2 =
+        std::fmax(s->max_lateral_accel_m_s2, std::fabs(plant.speed_m_s() * plant.yaw_rate_rad_s()));
     if (!s->reached_done && out.run_state == WMR_RUN_DONE) {
         s->reached_done = true;
         s->run_duration_s = out.time_s;
@@ -341,7 +342,7 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
     const double dt = s.dt_s;
     const double t_max = opt.max_time_s > 0.0 ? opt.max_time_s : 2.0 * s.nominal_duration_s + 10.0;
     const uint64_t n_max = static_cast<uint64_t>(std::ceil(t_max / dt));
-    wmr_step_inputs in{};  // value-initialised: every field 0
+    wmr_step_inputs in{}; // value-initialised: every field 0
     wmr_step_outputs out{};
     Tracking tr;
     s.min_normal_force_n = plant.min_normal_force_raw_n();
@@ -393,12 +394,11 @@ int write_csv(const std::string &path, const std::vector<Row> &rows, std::string
         std::fprintf(f,
                      "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,"
                      "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d,%d\n",
-                     r.t_s, r.s_m, r.sdot_m_s, r.sddot_m_s2, r.progress_rate, r.ref_x_m, r.ref_y_m,
-                     r.ref_theta_rad, r.ref_v_m_s, r.ref_w_rad_s, r.est_x_m, r.est_y_m, r.est_theta_rad,
-                     r.est_v_m_s, r.est_w_rad_s, r.true_x_m, r.true_y_m, r.true_theta_rad, r.true_v_m_s,
-                     r.true_w_rad_s, r.tau_ff_nm[0], r.tau_ff_nm[1], r.tau_fb_nm[0], r.tau_fb_nm[1],
-                     r.tau_cmd_nm[0], r.tau_cmd_nm[1], r.tau_applied_nm[0], r.tau_applied_nm[1],
-                     r.saturated_mask, r.run_state);
+                     r.t_s, r.s_m, r.sdot_m_s, r.sddot_m_s2, r.progress_rate, r.ref_x_m, r.ref_y_m, r.ref_theta_rad,
+                     r.ref_v_m_s, r.ref_w_rad_s, r.est_x_m, r.est_y_m, r.est_theta_rad, r.est_v_m_s, r.est_w_rad_s,
+                     r.true_x_m, r.true_y_m, r.true_theta_rad, r.true_v_m_s, r.true_w_rad_s, r.tau_ff_nm[0],
+                     r.tau_ff_nm[1], r.tau_fb_nm[0], r.tau_fb_nm[1], r.tau_cmd_nm[0], r.tau_cmd_nm[1],
+                     r.tau_applied_nm[0], r.tau_applied_nm[1], r.saturated_mask, r.run_state);
     }
     if (std::fclose(f) != 0) {
         *err = path + ": write error: " + std::strerror(errno);

@@ -20,13 +20,12 @@
 extern "C" {
 #endif
 
-
 /* Where the wheel speeds of the last update came from. */
 typedef enum wmr_velocity_source {
-    WMR_VEL_NONE = 0,        /* first cycle: no estimate yet (0) */
-    WMR_VEL_DRIVE = 1,       /* the drive's measured velocity (velocity_valid and fresh) */
-    WMR_VEL_DIFFERENCE = 2,  /* count difference / dt_s */
-    WMR_VEL_PREDICTED = 3,   /* a wheel's TPDO was not fresh: previous speed held */
+    WMR_VEL_NONE = 0,       /* first cycle: no estimate yet (0) */
+    WMR_VEL_DRIVE = 1,      /* the drive's measured velocity (velocity_valid and fresh) */
+    WMR_VEL_DIFFERENCE = 2, /* count difference / dt_s */
+    WMR_VEL_PREDICTED = 3,  /* a wheel's TPDO was not fresh: previous speed held */
 } wmr_velocity_source;
 
 /* What an update found wrong (the step latches it as its fault). */
@@ -39,28 +38,28 @@ typedef enum wmr_odometry_fault {
 /* Fixed for a run. */
 typedef struct wmr_odometry_config {
     double wheel_radius_m;
-    double half_width_m;           /* la: half the distance between the driven wheels */
-    double rad_per_count;          /* wheel radians per motor count (encoder and gear) */
-    double max_wheel_speed_rad_s;  /* no wheel turns faster: the jump and velocity checks */
+    double half_width_m;          /* la: half the distance between the driven wheels */
+    double rad_per_count;         /* wheel radians per motor count (encoder and gear) */
+    double max_wheel_speed_rad_s; /* no wheel turns faster: the jump and velocity checks */
 } wmr_odometry_config;
 
 /* One update's encoder data, index as the wheels. */
 typedef struct wmr_odometry_input {
     int32_t position_counts[WMR_WHEELS];   /* wrap around freely */
     int32_t velocity_counts_s[WMR_WHEELS]; /* drive-measured [counts/s] */
-    uint8_t velocity_valid;                         /* 1: velocity_counts_s is measured */
-    uint8_t fresh_mask;                             /* bit i: wheel i's data is new */
+    uint8_t velocity_valid;                /* 1: velocity_counts_s is measured */
+    uint8_t fresh_mask;                    /* bit i: wheel i's data is new */
 } wmr_odometry_input;
 
 typedef struct wmr_odometry {
-    uint8_t have_counts;                            /* both wheels seen once */
+    uint8_t have_counts; /* both wheels seen once */
     int32_t last_counts[WMR_WHEELS];
-    int64_t wheel_counts[WMR_WHEELS];      /* integrated, unwrapped */
-    double pred_rad[WMR_WHEELS];           /* wheel angle predicted while not fresh */
+    int64_t wheel_counts[WMR_WHEELS]; /* integrated, unwrapped */
+    double pred_rad[WMR_WHEELS];      /* wheel angle predicted while not fresh */
     double wheel_speed_rad_s[WMR_WHEELS];
-    double pose[3];                                 /* x, y [m], theta [rad] in F */
-    double sin_th, cos_th;                          /* of pose[2], kept by small rotations */
-    double v_m_s, w_rad_s;                          /* body speed and turn rate */
+    double pose[3];        /* x, y [m], theta [rad] in F */
+    double sin_th, cos_th; /* of pose[2], kept by small rotations */
+    double v_m_s, w_rad_s; /* body speed and turn rate */
     wmr_velocity_source vel_source;
 } wmr_odometry;
 
@@ -74,8 +73,8 @@ int wmr_odometry_set_pose(wmr_odometry *od, const double pose_f[3]);
 /* One update over dt_s > 0. The first update that has both wheels fresh
  * only anchors the counts. A wheel that is not fresh is predicted with its
  * last speed and corrected when fresh again. */
-wmr_odometry_fault wmr_odometry_update(wmr_odometry *od, const wmr_odometry_config *cfg,
-                                       const wmr_odometry_input *in, double dt_s);
+wmr_odometry_fault wmr_odometry_update(wmr_odometry *od, const wmr_odometry_config *cfg, const wmr_odometry_input *in,
+                                       double dt_s);
 
 #ifdef __cplusplus
 }

@@ -43,32 +43,32 @@ typedef enum wmr_drive_mode {
  * was not made for. */
 typedef struct wmr_robot {
     /* Table 1 geometry [m] */
-    double body_height_m;         /* l_bh: height of the body's centre of mass above the floor */
-    double load_height_m;         /* l_lh: height of the load's centre above the body's top */
-    double half_width_m;          /* l_a: axle half track, B origin to each driven wheel */
-    double half_length_m;         /* l_b: B origin to the front caster contact; controlled point */
-    double caster_y_offset_m;     /* l_c: B origin to each caster steering axis along y */
-    double wheel_z_offset_m;      /* l_d: driven-wheel centre below the body's reference plane */
-    double caster_x_offset_m;     /* l_e: Table 1 value, kept for completeness (docs/model.md) */
-    double caster_z_offset_m;     /* l_f: caster steering joint above the caster wheel centre */
-    double caster_trail_m;        /* l_g: caster trail, steering axis to caster wheel centre */
-    double wheel_radius_m;        /* R: driven-wheel radius */
-    double caster_radius_m;       /* r: caster wheel radius */
+    double body_height_m;     /* l_bh: height of the body's centre of mass above the floor */
+    double load_height_m;     /* l_lh: height of the load's centre above the body's top */
+    double half_width_m;      /* l_a: axle half track, B origin to each driven wheel */
+    double half_length_m;     /* l_b: B origin to the front caster contact; controlled point */
+    double caster_y_offset_m; /* l_c: B origin to each caster steering axis along y */
+    double wheel_z_offset_m;  /* l_d: driven-wheel centre below the body's reference plane */
+    double caster_x_offset_m; /* l_e: Table 1 value, kept for completeness (docs/model.md) */
+    double caster_z_offset_m; /* l_f: caster steering joint above the caster wheel centre */
+    double caster_trail_m;    /* l_g: caster trail, steering axis to caster wheel centre */
+    double wheel_radius_m;    /* R: driven-wheel radius */
+    double caster_radius_m;   /* r: caster wheel radius */
     /* Table 1 masses [kg] */
-    double body_mass_kg;          /* m_b */
-    double wheel_mass_kg;         /* m_w, each driven wheel */
-    double load_mass_kg;          /* m_L: 0 or 20 in the paper */
+    double body_mass_kg;  /* m_b */
+    double wheel_mass_kg; /* m_w, each driven wheel */
+    double load_mass_kg;  /* m_L: 0 or 20 in the paper */
     /* drive train */
-    double gear_ratio;            /* beta: wheel torque = beta * motor torque */
+    double gear_ratio; /* beta: wheel torque = beta * motor torque */
     /* Table 1 friction */
-    double viscous_kg_s;          /* xi_v: viscous friction of the body, split over the two driven wheels */
-    double coulomb_nm;            /* xi_c: Coulomb friction torque of each drive, at the motor [N m] */
-    double rolling_coeff;         /* xi_r: rolling-resistance coefficient of every wheel [-] */
+    double viscous_kg_s;  /* xi_v: viscous friction of the body, split over the two driven wheels */
+    double coulomb_nm;    /* xi_c: Coulomb friction torque of each drive, at the motor [N m] */
+    double rolling_coeff; /* xi_r: rolling-resistance coefficient of every wheel [-] */
     /* inertias the paper does not give (derived in docs/model.md) [kg m^2] */
-    double body_izz_kgm2;         /* body yaw inertia about its centre of mass */
-    double load_izz_kgm2;         /* load yaw inertia about its own centre */
-    double wheel_spin_kgm2;       /* driven wheel about its axle */
-    double wheel_diam_kgm2;       /* driven wheel about a diameter */
+    double body_izz_kgm2;   /* body yaw inertia about its centre of mass */
+    double load_izz_kgm2;   /* load yaw inertia about its own centre */
+    double wheel_spin_kgm2; /* driven wheel about its axle */
+    double wheel_diam_kgm2; /* driven wheel about a diameter */
     /* drive limits [N m], at the motor shaft */
     double tau_max_nm;
     double tau_min_nm;
@@ -77,45 +77,45 @@ typedef struct wmr_robot {
 
 /* Weighted minimum-norm solution (3-15): W = diag(W_a I_2, W_e I_n). */
 typedef struct wmr_weights {
-    double actuator;              /* W_a, weight of each drive torque */
-    double contact;               /* W_e, weight of each contact force/torque component */
+    double actuator; /* W_a, weight of each drive torque */
+    double contact;  /* W_e, weight of each contact force/torque component */
 } wmr_weights;
 
 /* Controller. */
 typedef struct wmr_control {
-    double control_point_m;       /* l_b of (2-13): controlled point ahead of the axle; > 0 */
-    double kp_1_s2;               /* PD law (5-1), proportional gain */
-    double kd_1_s;                /* PD law (5-1), derivative gain */
-    wmr_scaling_mode scaling;     /* default scaling mode */
-    double feedback_margin_nm;    /* torque reserved for the feedback term by the scaler */
-    double max_speed_m_s;         /* cap on the path speed, any mode (eta > 1 included) */
-    double max_accel_m_s2;        /* cap on the path acceleration, any mode */
-    double stop_decel_m_s2;       /* deceleration of a controlled stop */
-    int32_t paper_eta_exact;      /* paper mode: 1 uses the plan's exact eta, 0 the paper's rule */
-    double settle_s;              /* at the goal the PD holds this long, then zero torque */
-    double max_tracking_error_m;  /* controlled-point error that is a fault; 0 disables */
-    double goal_tolerance_m;      /* a completed run ending farther from the goal (estimate) is a failure */
-    double rate_accel_1_s;        /* online scaler: max rise rate of the progress rate */
-    double rate_decel_1_s;        /* online scaler: max fall rate (also the preview slope) */
-    double min_rate;              /* online scaler: admissible progress rate below this -> fault */
-    double feedback_filter_s;     /* online guard: time constant of the feedback-torque filter */
+    double control_point_m;      /* l_b of (2-13): controlled point ahead of the axle; > 0 */
+    double kp_1_s2;              /* PD law (5-1), proportional gain */
+    double kd_1_s;               /* PD law (5-1), derivative gain */
+    wmr_scaling_mode scaling;    /* default scaling mode */
+    double feedback_margin_nm;   /* torque reserved for the feedback term by the scaler */
+    double max_speed_m_s;        /* cap on the path speed, any mode (eta > 1 included) */
+    double max_accel_m_s2;       /* cap on the path acceleration, any mode */
+    double stop_decel_m_s2;      /* deceleration of a controlled stop */
+    int32_t paper_eta_exact;     /* paper mode: 1 uses the plan's exact eta, 0 the paper's rule */
+    double settle_s;             /* at the goal the PD holds this long, then zero torque */
+    double max_tracking_error_m; /* controlled-point error that is a fault; 0 disables */
+    double goal_tolerance_m;     /* a completed run ending farther from the goal (estimate) is a failure */
+    double rate_accel_1_s;       /* online scaler: max rise rate of the progress rate */
+    double rate_decel_1_s;       /* online scaler: max fall rate (also the preview slope) */
+    double min_rate;             /* online scaler: admissible progress rate below this -> fault */
+    double feedback_filter_s;    /* online guard: time constant of the feedback-torque filter */
 } wmr_control;
 
 /* PDO mapping of a drive (docs/can.md, "Drive description"). */
 typedef enum wmr_pdo_mapping {
-    WMR_PDO_MAPPING_DYNAMIC = 0,     /* the master writes 0x1600, 0x1A00, 0x1A01 */
-    WMR_PDO_MAPPING_FIXED = 1,       /* the drive's own mapping: read back and checked, not written */
+    WMR_PDO_MAPPING_DYNAMIC = 0, /* the master writes 0x1600, 0x1A00, 0x1A01 */
+    WMR_PDO_MAPPING_FIXED = 1,   /* the drive's own mapping: read back and checked, not written */
 } wmr_pdo_mapping;
 
-#define WMR_SDO_WRITES_MAX 8u        /* extra SDO writes per drive */
+#define WMR_SDO_WRITES_MAX 8u /* extra SDO writes per drive */
 
 /* One extra SDO write of a drive's description, applied at boot after the
  * master's own writes and read back (docs/can.md, "Drive description"). */
 typedef struct wmr_sdo_write {
     uint16_t index;
     uint8_t subindex;
-    uint8_t size;                    /* bytes: 1, 2 or 4; 0 = unused entry */
-    uint32_t value;                  /* the size's low bytes are sent */
+    uint8_t size;   /* bytes: 1, 2 or 4; 0 = unused entry */
+    uint32_t value; /* the size's low bytes are sent */
 } wmr_sdo_write;
 
 /* The objects the master's own boot script writes or relies on: an extra SDO
@@ -143,44 +143,45 @@ static inline const char *wmr_sdo_index_reserved(uint16_t index)
 
 /* Encoders and drives. */
 typedef struct wmr_drive {
-    int32_t encoder_counts_per_rev;  /* the loop's counts per motor revolution (odometry, plant) */
+    int32_t encoder_counts_per_rev; /* the loop's counts per motor revolution (odometry, plant) */
     /* Per drive (docs/can.md, "Drive description"); the rated torque is
      * not configured: the master reads it from each drive's 0x6076. */
     int32_t drive_counts_per_rev[WMR_WHEELS]; /* the drive's encoder increments per motor revolution;
                                                  0: encoder_counts_per_rev (no conversion) */
-    uint8_t pdo_mapping[WMR_WHEELS]; /* wmr_pdo_mapping */
+    uint8_t pdo_mapping[WMR_WHEELS];          /* wmr_pdo_mapping */
     wmr_sdo_write sdo_write[WMR_WHEELS][WMR_SDO_WRITES_MAX];
-    uint8_t node_id[WMR_WHEELS];     /* CANopen node ids, index as the wheels */
-    wmr_drive_mode mode;             /* 0x6060 */
-    uint16_t heartbeat_ms;           /* drive heartbeat producer time 0x1017 */
-    uint16_t heartbeat_timeout_ms;   /* consumer: a drive silent this long is a fault */
-    uint16_t tpdo_timeout_cycles;    /* a drive whose TPDO is missing this many cycles is a fault */
-    int32_t motor_sign[WMR_WHEELS];  /* +1 or -1: drive's positive direction vs. the wheel's forward */
+    uint8_t node_id[WMR_WHEELS];    /* CANopen node ids, index as the wheels */
+    wmr_drive_mode mode;            /* 0x6060 */
+    uint16_t heartbeat_ms;          /* drive heartbeat producer time 0x1017 */
+    uint16_t heartbeat_timeout_ms;  /* consumer: a drive silent this long is a fault */
+    uint16_t tpdo_timeout_cycles;   /* a drive whose TPDO is missing this many cycles is a fault */
+    int32_t motor_sign[WMR_WHEELS]; /* +1 or -1: drive's positive direction vs. the wheel's forward */
     /* The drives' watchdog on the master (docs/can.md, "Master heartbeat"). */
-    uint8_t master_node_id;          /* the master's own node id: heartbeat 0x700 + id; not a drive's id */
-    uint16_t master_heartbeat_ms;    /* the master's heartbeat producer period */
+    uint8_t master_node_id;               /* the master's own node id: heartbeat 0x700 + id; not a drive's id */
+    uint16_t master_heartbeat_ms;         /* the master's heartbeat producer period */
     uint16_t master_heartbeat_timeout_ms; /* 0x1016:01 of each drive: no master heartbeat this long -> 0x6007 */
     int32_t abort_connection[WMR_WHEELS]; /* 0x6007 of each drive: 0 none, 1 fault, 2 disable voltage, 3 quick stop */
     uint8_t watchdog_objects[WMR_WHEELS]; /* 1: the drive has 0x1016 and 0x6007 (written, read back);
                                              0: it lacks them, they are skipped with a warning at every start */
     /* What the master checks of the drive (docs/can.md, "The drive does what it was told"). */
-    uint16_t follow_timeout_cycles;  /* CST: statusword bit 12 clear this many consecutive cycles after enable -> fault */
-    uint16_t boot_emcy_allow[3];     /* EMCY error codes a drive may send during boot without failing it; 0 = unused */
+    uint16_t
+        follow_timeout_cycles;   /* CST: statusword bit 12 clear this many consecutive cycles after enable -> fault */
+    uint16_t boot_emcy_allow[3]; /* EMCY error codes a drive may send during boot without failing it; 0 = unused */
 } wmr_drive;
 
 /* Fixed-rate loop and logging. */
 typedef struct wmr_loop {
-    double rate_hz;               /* control rate, default 1000 */
-    int32_t rt_priority;          /* SCHED_FIFO priority with --rt */
-    double log_rate_hz;           /* LCM publish rate of the fast channels */
-    double status_rate_hz;        /* LCM publish rate of the slow channels */
+    double rate_hz;        /* control rate, default 1000 */
+    int32_t rt_priority;   /* SCHED_FIFO priority with --rt */
+    double log_rate_hz;    /* LCM publish rate of the fast channels */
+    double status_rate_hz; /* LCM publish rate of the slow channels */
     /* late cycles (docs/control.md, "Late cycles"): a cycle interval above 2 periods is
      * late: run with its measured dt and counted; beyond these bounds it is a fault */
-    double max_cycle_gap_s;       /* largest tolerated interval between two cycles [s]
+    double max_cycle_gap_s;  /* largest tolerated interval between two cycles [s]
                                      (never below 2 periods); default 0.025 */
-    int32_t max_late_stalls;      /* at most this many stalls of max_cycle_gap_s' drift per
+    int32_t max_late_stalls; /* at most this many stalls of max_cycle_gap_s' drift per
                                      late_window_s, a late cycle weighing (interval / max_cycle_gap_s)^2 */
-    double late_window_s;         /* window of max_late_stalls (leaky load) [s] */
+    double late_window_s;    /* window of max_late_stalls (leaky load) [s] */
 } wmr_loop;
 
 typedef struct wmr_params {

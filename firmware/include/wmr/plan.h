@@ -32,8 +32,8 @@
 extern "C" {
 #endif
 
-#define WMR_PLAN_MAGIC "WMRPLAN\x1a" /* 8 bytes, no NUL stored */
-#define WMR_PLAN_VERSION 1u
+#define WMR_PLAN_MAGIC       "WMRPLAN\x1a" /* 8 bytes, no NUL stored */
+#define WMR_PLAN_VERSION     1u
 #define WMR_PLAN_MAX_SAMPLES 2000000u
 #define WMR_PLAN_MIN_SAMPLES 2u
 
@@ -41,45 +41,45 @@ extern "C" {
 #define WMR_PLAN_FLAG_HAS_OPTIMAL 0x1u /* sdot_opt_m_s is filled in */
 
 typedef struct wmr_plan_header {
-    char magic[8];                 /* WMR_PLAN_MAGIC */
-    uint32_t version;              /* WMR_PLAN_VERSION */
-    uint32_t flags;                /* WMR_PLAN_FLAG_* ; unknown bits are an error */
-    uint64_t model_hash;           /* wmr_model_hash() of the configuration it was made for */
-    uint32_t sample_count;         /* samples that follow, in [WMR_PLAN_MIN_SAMPLES, WMR_PLAN_MAX_SAMPLES] */
-    uint32_t reserved;             /* 0 */
-    double ds_m;                   /* grid spacing in s, > 0 */
-    double length_m;               /* (sample_count - 1) * ds_m */
-    double duration_nominal_s;     /* T of the nominal time law */
-    double eta_paper;              /* constant eta of the paper's rule (4-7): sqrt of the min eta^2 */
-    double eta_exact;              /* largest constant eta keeping every sample inside the limits */
-    double duration_optimal_s;     /* time-optimal duration, 0 without WMR_PLAN_FLAG_HAS_OPTIMAL */
-    double tau_max_nm;             /* the limits the plan was made for */
+    char magic[8];             /* WMR_PLAN_MAGIC */
+    uint32_t version;          /* WMR_PLAN_VERSION */
+    uint32_t flags;            /* WMR_PLAN_FLAG_* ; unknown bits are an error */
+    uint64_t model_hash;       /* wmr_model_hash() of the configuration it was made for */
+    uint32_t sample_count;     /* samples that follow, in [WMR_PLAN_MIN_SAMPLES, WMR_PLAN_MAX_SAMPLES] */
+    uint32_t reserved;         /* 0 */
+    double ds_m;               /* grid spacing in s, > 0 */
+    double length_m;           /* (sample_count - 1) * ds_m */
+    double duration_nominal_s; /* T of the nominal time law */
+    double eta_paper;          /* constant eta of the paper's rule (4-7): sqrt of the min eta^2 */
+    double eta_exact;          /* largest constant eta keeping every sample inside the limits */
+    double duration_optimal_s; /* time-optimal duration, 0 without WMR_PLAN_FLAG_HAS_OPTIMAL */
+    double tau_max_nm;         /* the limits the plan was made for */
     double tau_min_nm;
-    double start_pose[3];          /* x_m, y_m, theta_rad in F */
+    double start_pose[3]; /* x_m, y_m, theta_rad in F */
     double goal_pose[3];
 } wmr_plan_header;
 
 typedef struct wmr_plan_sample {
-    double s_m;                    /* arc length of the body centre, = k * ds_m */
-    double x_m, y_m, theta_rad;    /* body pose in F */
-    double dx_ds, dy_ds;           /* d(x, y)/ds [-] (unit vector (-sin th, cos th)) */
-    double dtheta_ds_1_m;          /* curvature kappa [1/m] */
+    double s_m;                      /* arc length of the body centre, = k * ds_m */
+    double x_m, y_m, theta_rad;      /* body pose in F */
+    double dx_ds, dy_ds;             /* d(x, y)/ds [-] (unit vector (-sin th, cos th)) */
+    double dtheta_ds_1_m;            /* curvature kappa [1/m] */
     double d2x_ds2_1_m, d2y_ds2_1_m; /* second derivatives of the position [1/m] */
-    double d2theta_ds2_1_m2;       /* d kappa / ds [1/m^2] */
-    double t_nominal_s;            /* nominal time at which the path reaches s (strictly increasing) */
-    double sdot_nominal_m_s;       /* nominal speed at s */
-    double sddot_nominal_m_s2;     /* nominal acceleration at s */
-    double sdot_opt_m_s;           /* time-optimal speed at s (0 if not computed) */
-    double a_nm_s2_m[WMR_WHEELS];  /* inverse dynamics coefficient of sddot [N m s^2/m] */
-    double b_nm_s2_m2[WMR_WHEELS]; /* coefficient of sdot^2 [N m s^2/m^2] */
-    double c_nm_s_m[WMR_WHEELS];   /* coefficient of sdot [N m s/m] */
-    double d_nm[WMR_WHEELS];       /* constant part [N m] */
+    double d2theta_ds2_1_m2;         /* d kappa / ds [1/m^2] */
+    double t_nominal_s;              /* nominal time at which the path reaches s (strictly increasing) */
+    double sdot_nominal_m_s;         /* nominal speed at s */
+    double sddot_nominal_m_s2;       /* nominal acceleration at s */
+    double sdot_opt_m_s;             /* time-optimal speed at s (0 if not computed) */
+    double a_nm_s2_m[WMR_WHEELS];    /* inverse dynamics coefficient of sddot [N m s^2/m] */
+    double b_nm_s2_m2[WMR_WHEELS];   /* coefficient of sdot^2 [N m s^2/m^2] */
+    double c_nm_s_m[WMR_WHEELS];     /* coefficient of sdot [N m s/m] */
+    double d_nm[WMR_WHEELS];         /* constant part [N m] */
 } wmr_plan_sample;
 
 #define WMR_PLAN_HEADER_DOUBLES 14u
-#define WMR_PLAN_HEADER_BYTES (8u + 4u + 4u + 8u + 4u + 4u + 8u * WMR_PLAN_HEADER_DOUBLES)
+#define WMR_PLAN_HEADER_BYTES   (8u + 4u + 4u + 8u + 4u + 4u + 8u * WMR_PLAN_HEADER_DOUBLES)
 #define WMR_PLAN_SAMPLE_DOUBLES 22u
-#define WMR_PLAN_SAMPLE_BYTES (8u * WMR_PLAN_SAMPLE_DOUBLES)
+#define WMR_PLAN_SAMPLE_BYTES   (8u * WMR_PLAN_SAMPLE_DOUBLES)
 
 /* A loaded plan. samples points at caller-owned storage (no heap in the
  * loader). */
@@ -107,16 +107,15 @@ void wmr_plan_header_init(wmr_plan_header *header);
  * (sample_count - 1) * ds_m and appends the CRC; the caller fills the rest
  * (the writer does not run the parser's value checks: parse the result to
  * check it). O(n), no allocation. */
-long wmr_plan_serialize(const wmr_plan_header *header, const wmr_plan_sample *samples,
-                        uint8_t *buf, size_t buf_len);
+long wmr_plan_serialize(const wmr_plan_header *header, const wmr_plan_sample *samples, uint8_t *buf, size_t buf_len);
 
 /* Check and decode only the header (the first WMR_PLAN_HEADER_BYTES of buf):
  * length, magic, version, flags, reserved and the sample_count range; no CRC
  * and no value checks (the file is not validated: use wmr_plan_parse). For a
  * loader that must learn sample_count before it allocates storage. Same codes
  * and messages as wmr_plan_parse; *out untouched on error. O(1). */
-int wmr_plan_peek_header(const uint8_t *buf, size_t len, const char *name, wmr_plan_header *out,
-                         char *err, size_t err_len);
+int wmr_plan_peek_header(const uint8_t *buf, size_t len, const char *name, wmr_plan_header *out, char *err,
+                         size_t err_len);
 
 /* Validate and decode a serialised plan. storage must hold at least
  * header.sample_count samples (capacity given in samples). expect, if not
@@ -132,9 +131,8 @@ int wmr_plan_peek_header(const uint8_t *buf, size_t len, const char *name, wmr_p
  * capacity), exact length (short: -ENODATA, long: -EBADMSG), CRC, header
  * values, each sample, then expect. storage may be partly written on a
  * failing sample check. name NULL means "<plan>". O(n), no allocation. */
-int wmr_plan_parse(const uint8_t *buf, size_t len, const wmr_params *expect, const char *name,
-                   wmr_plan_sample *storage, size_t capacity, wmr_plan *out, char *err,
-                   size_t err_len);
+int wmr_plan_parse(const uint8_t *buf, size_t len, const wmr_params *expect, const char *name, wmr_plan_sample *storage,
+                   size_t capacity, wmr_plan *out, char *err, size_t err_len);
 
 #ifdef __cplusplus
 }

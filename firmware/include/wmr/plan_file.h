@@ -35,16 +35,15 @@ int wmr_plan_peek_file(const char *path, wmr_plan_header *out, char *err, size_t
  * open/read codes of wmr_plan_peek_file, or the codes of wmr_plan_parse; on
  * error *out is untouched. O(n). Writers must replace plan files with
  * wmr_write_file_atomic (a file truncated in place while mapped would fault). */
-int wmr_plan_load_file(const char *path, const wmr_params *expect, wmr_plan_sample *storage,
-                       size_t capacity, wmr_plan *out, char *err, size_t err_len);
+int wmr_plan_load_file(const char *path, const wmr_params *expect, wmr_plan_sample *storage, size_t capacity,
+                       wmr_plan *out, char *err, size_t err_len);
 
 /* Write len bytes to path atomically: a temporary file in the same directory
  * is written, fsync'ed and renamed over path, then the directory is fsync'ed.
  * Readers see the old file or the new one, never a part. On error the
  * temporary file is removed, path is unchanged, and the message names the
  * path, the step and the reason. Returns 0 or -errno. */
-int wmr_write_file_atomic(const char *path, const void *data, size_t len, char *err,
-                          size_t err_len);
+int wmr_write_file_atomic(const char *path, const void *data, size_t len, char *err, size_t err_len);
 
 /* Write a C header holding the serialised plan bytes, atomically:
  *     static const uint8_t SYMBOL[LEN] = { 0x57, ... };
@@ -54,15 +53,15 @@ int wmr_write_file_atomic(const char *path, const void *data, size_t len, char *
  * wmr_plan_parse. symbol must be a C identifier; bytes must start with a
  * valid plan header (wmr_plan_peek_header), else -EINVAL with a message.
  * Returns 0 or -errno. */
-int wmr_plan_write_c_header(const char *path, const char *symbol, const uint8_t *bytes,
-                            size_t len, char *err, size_t err_len);
+int wmr_plan_write_c_header(const char *path, const char *symbol, const uint8_t *bytes, size_t len, char *err,
+                            size_t err_len);
 
 /* The text of wmr_plan_write_c_header, printed to out (and fflush'ed), for
  * a caller that owns the file (wmr-plan writes its outputs all or none:
  * docs/planner.md). path names the file in messages. The same checks of
  * symbol and bytes; returns 0, -EINVAL, or -errno of the write. */
-int wmr_plan_print_c_header(FILE *out, const char *path, const char *symbol, const uint8_t *bytes,
-                            size_t len, char *err, size_t err_len);
+int wmr_plan_print_c_header(FILE *out, const char *path, const char *symbol, const uint8_t *bytes, size_t len,
+                            char *err, size_t err_len);
 
 #ifdef __cplusplus
 }

@@ -29,15 +29,15 @@ typedef enum wmr_synth_path_kind {
 
 typedef struct wmr_synth_spec {
     wmr_synth_path_kind kind;
-    double start_pose[3];      /* x_m, y_m, theta_rad in F */
-    double goal_pose[3];       /* BEZIER only */
-    double length_m;           /* LINE, ARC */
-    double curvature_1_m;      /* ARC */
-    double handle_m[2];        /* BEZIER: start and goal handle lengths */
-    double duration_s;         /* nominal T */
-    double accel_time_s;       /* trapezoid ramp time (< T / 2) */
-    uint32_t sample_count;     /* grid points */
-    uint8_t with_optimal;      /* 1: fill sdot_opt_m_s (grid forward-backward pass) */
+    double start_pose[3];  /* x_m, y_m, theta_rad in F */
+    double goal_pose[3];   /* BEZIER only */
+    double length_m;       /* LINE, ARC */
+    double curvature_1_m;  /* ARC */
+    double handle_m[2];    /* BEZIER: start and goal handle lengths */
+    double duration_s;     /* nominal T */
+    double accel_time_s;   /* trapezoid ramp time (< T / 2) */
+    uint32_t sample_count; /* grid points */
+    uint8_t with_optimal;  /* 1: fill sdot_opt_m_s (grid forward-backward pass) */
 } wmr_synth_spec;
 
 /* The paper's experiment: (0, 0, 0) to (1.5 m, 7 m, 90 deg), T = 17 s,
@@ -48,8 +48,8 @@ void wmr_synth_paper_spec(wmr_synth_spec *spec, uint32_t sample_count);
  * storage: capacity samples. Returns 0, or -EINVAL (bad spec: message in
  * err) / -E2BIG (capacity). header.eta_paper follows (4-7) on the peak
  * torque ratio, eta_exact is wmr_max_rate's minimum over samples. */
-int wmr_synth_plan(const wmr_params *params, const wmr_synth_spec *spec, wmr_plan_sample *storage,
-                   size_t capacity, wmr_plan *out, char *err, size_t err_len);
+int wmr_synth_plan(const wmr_params *params, const wmr_synth_spec *spec, wmr_plan_sample *storage, size_t capacity,
+                   wmr_plan *out, char *err, size_t err_len);
 
 /* Peak |feed-forward torque| of the nominal time law over the plan [N m]. */
 double wmr_plan_nominal_peak_nm(const wmr_plan *plan);

@@ -26,22 +26,22 @@ extern "C" {
 #endif
 
 typedef struct wmr_rigid_model {
-    double m_eff_kg;        /* translational effective mass */
-    double i_eff_kgm2;      /* yaw effective inertia about B */
-    double wheel_radius_m;  /* R */
-    double half_width_m;    /* l_a */
-    double gear_ratio;      /* beta */
-    double coulomb_nm;      /* xi_c, at the motor */
-    double viscous_kg_s;    /* xi_v, whole body */
-    double rolling_n;       /* xi_r m_tot g, whole robot [N] */
+    double m_eff_kg;       /* translational effective mass */
+    double i_eff_kgm2;     /* yaw effective inertia about B */
+    double wheel_radius_m; /* R */
+    double half_width_m;   /* l_a */
+    double gear_ratio;     /* beta */
+    double coulomb_nm;     /* xi_c, at the motor */
+    double viscous_kg_s;   /* xi_v, whole body */
+    double rolling_n;      /* xi_r m_tot g, whole robot [N] */
 } wmr_rigid_model;
 
 void wmr_rigid_model_init(const wmr_robot *robot, wmr_rigid_model *m);
 
 /* Motor torques giving body accelerations (vdot, wdot) at speeds (v, w),
  * friction included; sgn(0) = +1 (forward), as the plan's sdot >= 0. */
-void wmr_rigid_inverse(const wmr_rigid_model *m, double v_m_s, double w_rad_s, double vdot_m_s2,
-                       double wdot_rad_s2, double torque_nm[WMR_WHEELS]);
+void wmr_rigid_inverse(const wmr_rigid_model *m, double v_m_s, double w_rad_s, double vdot_m_s2, double wdot_rad_s2,
+                       double torque_nm[WMR_WHEELS]);
 
 /* Motor torques of the pure inertia part for an acceleration change
  * (dvdot, dwdot): the computed-torque feedback map. */
@@ -51,9 +51,8 @@ void wmr_rigid_inertia_torque(const wmr_rigid_model *m, double dvdot_m_s2, doubl
 /* Forward dynamics: body accelerations from motor torques. Friction signs use
  * a regularised sign (linear below sign_eps_rad_s of wheel speed) so that a
  * plant at rest does not chatter. */
-void wmr_rigid_forward(const wmr_rigid_model *m, double v_m_s, double w_rad_s,
-                       const double torque_nm[WMR_WHEELS], double sign_eps_rad_s,
-                       double *vdot_m_s2, double *wdot_rad_s2);
+void wmr_rigid_forward(const wmr_rigid_model *m, double v_m_s, double w_rad_s, const double torque_nm[WMR_WHEELS],
+                       double sign_eps_rad_s, double *vdot_m_s2, double *wdot_rad_s2);
 
 #ifdef __cplusplus
 }

@@ -22,8 +22,7 @@ double wmr_max_rate(double q, double p, double d, double lo, double hi, double c
  * c sdot + d). Narrows *sddot_min / *sddot_max (the caller initialises them,
  * e.g. to -/+ a cap). Returns 0, or -1 if no sddot satisfies the constraint
  * (|a| negligible and rest outside [lo, hi]); the bounds are then untouched. */
-int wmr_sddot_interval(double a, double rest, double lo, double hi, double *sddot_min,
-                       double *sddot_max);
+int wmr_sddot_interval(double a, double rest, double lo, double hi, double *sddot_min, double *sddot_max);
 
 #ifdef __cplusplus
 }

@@ -84,32 +84,32 @@ typedef enum wmr_run_state {
 /* Why the controller is in FAULT (latched; the first cause wins). */
 typedef enum wmr_fault_code {
     WMR_FAULT_NONE = 0,
-    WMR_FAULT_NONFINITE_INPUT = 1, /* dt_s not finite */
-    WMR_FAULT_DT_RANGE = 2,        /* dt_s below 0.5 x 1/rate_hz (a clock running backwards or
+    WMR_FAULT_NONFINITE_INPUT = 1,  /* dt_s not finite */
+    WMR_FAULT_DT_RANGE = 2,         /* dt_s below 0.5 x 1/rate_hz (a clock running backwards or
                                       twice as fast) */
-    WMR_FAULT_ENCODER_JUMP = 3,    /* a count delta above max_wheel_speed_rad_s x dt_s */
-    WMR_FAULT_DRIVE = 4,           /* fault_flags != 0 in the inputs */
-    WMR_FAULT_VELOCITY_RANGE = 5,  /* drive-measured velocity above max_wheel_speed_rad_s */
-    WMR_FAULT_TRACKING = 6,        /* controlled-point error above max_tracking_error_m */
-    WMR_FAULT_INFEASIBLE = 7,      /* scaler cannot keep the torque inside the limits at any
+    WMR_FAULT_ENCODER_JUMP = 3,     /* a count delta above max_wheel_speed_rad_s x dt_s */
+    WMR_FAULT_DRIVE = 4,            /* fault_flags != 0 in the inputs */
+    WMR_FAULT_VELOCITY_RANGE = 5,   /* drive-measured velocity above max_wheel_speed_rad_s */
+    WMR_FAULT_TRACKING = 6,         /* controlled-point error above max_tracking_error_m */
+    WMR_FAULT_INFEASIBLE = 7,       /* scaler cannot keep the torque inside the limits at any
                                       progress rate >= min_rate (plan infeasible for this robot) */
-    WMR_FAULT_INTERNAL = 8,        /* a computed value became non-finite (state kept finite) */
-    WMR_FAULT_CYCLE_GAP = 9,       /* one cycle interval dt_s above the tolerance
+    WMR_FAULT_INTERNAL = 8,         /* a computed value became non-finite (state kept finite) */
+    WMR_FAULT_CYCLE_GAP = 9,        /* one cycle interval dt_s above the tolerance
                                       max(max_cycle_gap_s, 2 / rate_hz): later than the
                                       robot can absorb */
     WMR_FAULT_LATE_PERSISTENT = 10, /* late cycles (dt_s > 2 / rate_hz) whose drift adds up
                                       to more than max_late_stalls stalls of the tolerance
                                       per late_window_s */
-    WMR_FAULT_QUICK_STOP = 11,     /* WMR_CMD_QUICK_STOP: a stop asked for from outside (the
+    WMR_FAULT_QUICK_STOP = 11,      /* WMR_CMD_QUICK_STOP: a stop asked for from outside (the
                                       program's terminating signals, docs/control.md) */
 } wmr_fault_code;
 
 /* Start/stop command of this cycle (edge: act on it once). */
 typedef enum wmr_step_command {
     WMR_CMD_NONE = 0,
-    WMR_CMD_START = 1, /* IDLE -> RUNNING */
-    WMR_CMD_STOP = 2,  /* RUNNING -> STOPPING (controlled stop) */
-    WMR_CMD_RESET = 3, /* FAULT or DONE -> IDLE; the pose estimate is kept */
+    WMR_CMD_START = 1,      /* IDLE -> RUNNING */
+    WMR_CMD_STOP = 2,       /* RUNNING -> STOPPING (controlled stop) */
+    WMR_CMD_RESET = 3,      /* FAULT or DONE -> IDLE; the pose estimate is kept */
     WMR_CMD_QUICK_STOP = 4, /* any state -> FAULT QUICK_STOP (an earlier fault's code is kept):
                                zero torque and quick stop in this very cycle */
 } wmr_step_command;
@@ -118,21 +118,21 @@ typedef enum wmr_step_command {
 
 /* Configuration: fixed between wmr_step_init() and the last wmr_step(). */
 typedef struct wmr_step_config {
-    wmr_params params;             /* the robot, controller, drive and loop settings (copied) */
-    wmr_plan plan;                 /* the loaded plan; plan.samples must outlive the state */
-    wmr_scaling_mode mode;         /* scaler mode (default params.control.scaling) */
-    uint8_t paper_use_eta_exact;   /* paper mode: 1 uses header.eta_exact, 0 eta_paper */
-    double settle_s;               /* DONE: PD keeps holding the goal this long, then 0 torque [s] */
-    double max_wheel_speed_rad_s;  /* no wheel can turn faster: encoder-jump / velocity check */
-    double max_tracking_error_m;   /* controlled-point error that is a fault; <= 0 disables */
-    double rate_accel_1_s;         /* online: max increase rate of the progress rate [1/s] */
-    double rate_decel_1_s;         /* online: max decrease rate, also the preview slope [1/s] */
-    double min_rate;               /* online: below this admissible progress rate -> INFEASIBLE */
-    double feedback_filter_s;      /* online guard: time constant of the feedback-torque filters */
-    double max_cycle_gap_s;        /* largest tolerated dt_s [s]; below 2 / rate_hz it is 2 / rate_hz */
-    uint32_t max_late_stalls;      /* drift of late cycles allowed per late_window_s, in stalls
+    wmr_params params;            /* the robot, controller, drive and loop settings (copied) */
+    wmr_plan plan;                /* the loaded plan; plan.samples must outlive the state */
+    wmr_scaling_mode mode;        /* scaler mode (default params.control.scaling) */
+    uint8_t paper_use_eta_exact;  /* paper mode: 1 uses header.eta_exact, 0 eta_paper */
+    double settle_s;              /* DONE: PD keeps holding the goal this long, then 0 torque [s] */
+    double max_wheel_speed_rad_s; /* no wheel can turn faster: encoder-jump / velocity check */
+    double max_tracking_error_m;  /* controlled-point error that is a fault; <= 0 disables */
+    double rate_accel_1_s;        /* online: max increase rate of the progress rate [1/s] */
+    double rate_decel_1_s;        /* online: max decrease rate, also the preview slope [1/s] */
+    double min_rate;              /* online: below this admissible progress rate -> INFEASIBLE */
+    double feedback_filter_s;     /* online guard: time constant of the feedback-torque filters */
+    double max_cycle_gap_s;       /* largest tolerated dt_s [s]; below 2 / rate_hz it is 2 / rate_hz */
+    uint32_t max_late_stalls;     /* drift of late cycles allowed per late_window_s, in stalls
                                       of the tolerance (each weighs (dt_s / tolerance)^2) */
-    double late_window_s;          /* the window of max_late_stalls [s] (a leaky load) */
+    double late_window_s;         /* the window of max_late_stalls [s] (a leaky load) */
 } wmr_step_config;
 
 /* One cycle's inputs, index as the wheels (0 right, 1 left). Counts are in
@@ -151,19 +151,19 @@ typedef struct wmr_step_inputs {
 /* One cycle's outputs (the cycle record the logger takes). */
 typedef struct wmr_step_outputs {
     /* commands to the drives */
-    double torque_nm[WMR_WHEELS];         /* motor torque command, after saturation */
-    uint8_t quick_stop;                   /* 1: send the drives to quick stop */
-    double torque_ff_nm[WMR_WHEELS];      /* feed-forward part a sddot + b sdot^2 + c sdot + d */
-    double torque_fb_nm[WMR_WHEELS];      /* feedback part (PD correction through the inertia) */
-    uint8_t saturated_mask;               /* bit i: wheel i's torque was clipped this cycle */
-    uint32_t saturation_count;            /* cycles with any clipping since init */
+    double torque_nm[WMR_WHEELS];    /* motor torque command, after saturation */
+    uint8_t quick_stop;              /* 1: send the drives to quick stop */
+    double torque_ff_nm[WMR_WHEELS]; /* feed-forward part a sddot + b sdot^2 + c sdot + d */
+    double torque_fb_nm[WMR_WHEELS]; /* feedback part (PD correction through the inertia) */
+    uint8_t saturated_mask;          /* bit i: wheel i's torque was clipped this cycle */
+    uint32_t saturation_count;       /* cycles with any clipping since init */
     /* reference */
-    double s_m;                           /* path parameter: body-centre arc length */
-    double sdot_m_s;                      /* ds/dt */
-    double sddot_m_s2;                    /* d2s/dt2 */
-    double ref_pose_f[3];                 /* x_m, y_m, theta_rad of the body at s */
-    double ref_v_m_s;                     /* body forward speed of the reference */
-    double ref_w_rad_s;                   /* body yaw rate of the reference */
+    double s_m;           /* path parameter: body-centre arc length */
+    double sdot_m_s;      /* ds/dt */
+    double sddot_m_s2;    /* d2s/dt2 */
+    double ref_pose_f[3]; /* x_m, y_m, theta_rad of the body at s */
+    double ref_v_m_s;     /* body forward speed of the reference */
+    double ref_w_rad_s;   /* body yaw rate of the reference */
     /* estimate (dead-reckoning) */
     double est_pose_f[3];                 /* x_m, y_m, theta_rad */
     double est_v_m_s;                     /* forward speed, FK (2-11) */
@@ -172,40 +172,40 @@ typedef struct wmr_step_outputs {
     int64_t wheel_counts[WMR_WHEELS];     /* unwrapped encoder counts since init */
     wmr_velocity_source velocity_source;  /* where wheel_speed_rad_s came from */
     /* controlled point (2-13), control_point_m ahead of the axle, in F */
-    double point_ref_f[2];                /* reference position [m] */
-    double point_ref_vel_f[2];            /* reference velocity [m/s] */
-    double point_est_f[2];                /* estimated position [m] */
-    double point_est_vel_f[2];            /* estimated velocity [m/s] */
-    double point_error_m;                 /* |reference - estimate| */
+    double point_ref_f[2];     /* reference position [m] */
+    double point_ref_vel_f[2]; /* reference velocity [m/s] */
+    double point_est_f[2];     /* estimated position [m] */
+    double point_est_vel_f[2]; /* estimated velocity [m/s] */
+    double point_error_m;      /* |reference - estimate| */
     /* scaler */
-    wmr_scaling_mode scaling_mode;        /* mode in use */
-    double progress_rate;                 /* lambda: ds/dt over the profile's speed at s; for
+    wmr_scaling_mode scaling_mode; /* mode in use */
+    double progress_rate;          /* lambda: ds/dt over the profile's speed at s; for
                                              off 1, for paper the constant eta */
-    double progress_rate_limit;           /* admissible lambda from the preview (online and
+    double progress_rate_limit;    /* admissible lambda from the preview (online and
                                              time-optimal), else = progress_rate */
-    double margin_nm;                     /* torque kept free for feedback this cycle */
-    uint8_t scaler_limited;               /* 1: the torque limits, not the target, set lambda */
-    double torque_mismatch;               /* online guard: filtered feedback / feed-forward ratio
+    double margin_nm;              /* torque kept free for feedback this cycle */
+    uint8_t scaler_limited;        /* 1: the torque limits, not the target, set lambda */
+    double torque_mismatch;        /* online guard: filtered feedback / feed-forward ratio
                                              (>= 0; 0.16 = the robot needs 16 % more torque than
                                              the plan says); the rate limit is divided by
                                              sqrt(1 + torque_mismatch) */
     /* run state */
     wmr_run_state run_state;
     wmr_fault_code fault_code;
-    uint8_t hold_released;                /* DONE: settle time over, torque is zero */
-    uint64_t cycle;                       /* wmr_step calls since init */
-    double time_s;                        /* sum of dt_s since START */
+    uint8_t hold_released; /* DONE: settle time over, torque is zero */
+    uint64_t cycle;        /* wmr_step calls since init */
+    double time_s;         /* sum of dt_s since START */
     /* late cycles (docs/control.md, "Late cycles") */
-    uint32_t late_cycles;                 /* cycles since init with dt_s > 2 / rate_hz, run with
+    uint32_t late_cycles;  /* cycles since init with dt_s > 2 / rate_hz, run with
                                              their dt_s (a fault's cycle included) */
-    double max_dt_s;                      /* largest finite dt_s since init [s] */
-    double late_load;                     /* leaky load of late cycles: + (dt_s / tolerance)^2 per
+    double max_dt_s;       /* largest finite dt_s since init [s] */
+    double late_load;      /* leaky load of late cycles: + (dt_s / tolerance)^2 per
                                              late cycle, leaks max_late_stalls per
                                              late_window_s; above max_late_stalls -> FAULT
                                              LATE_PERSISTENT */
-    double dt_tolerance_s;                /* the largest dt_s that is not CYCLE_GAP [s] */
+    double dt_tolerance_s; /* the largest dt_s that is not CYCLE_GAP [s] */
     /* cost */
-    uint32_t plan_samples_visited;        /* plan samples this cycle touched: preview evaluations
+    uint32_t plan_samples_visited; /* plan samples this cycle touched: preview evaluations
                                              and cursor steps (bounded at init: wmr_step_init) */
 } wmr_step_outputs;
 
@@ -213,43 +213,43 @@ typedef struct wmr_step_outputs {
  * Fields are private to step.c; read the outputs instead. */
 typedef struct wmr_step_state {
     /* derived at init */
-    double m_eff_kg, i_eff_kgm2;          /* effective inertia (docs/control.md) */
-    wmr_odometry_config odo_cfg;          /* from params.robot, params.drive, max_wheel_speed_rad_s */
+    double m_eff_kg, i_eff_kgm2; /* effective inertia (docs/control.md) */
+    wmr_odometry_config odo_cfg; /* from params.robot, params.drive, max_wheel_speed_rad_s */
     double dt_nominal_s;
-    double paper_rate;                    /* paper-mode lambda after the caps */
+    double paper_rate; /* paper-mode lambda after the caps */
     double profile_peak_speed_m_s;
     /* run */
     wmr_run_state run_state;
     wmr_fault_code fault_code;
     uint64_t cycle;
     uint32_t saturation_count;
-    uint32_t visited;                     /* plan samples touched in this cycle */
-    double dt_tolerance_s;                /* max(max_cycle_gap_s, 2 dt_nominal_s) */
-    double late_leak_1_s;                 /* max_late_stalls / late_window_s */
+    uint32_t visited;      /* plan samples touched in this cycle */
+    double dt_tolerance_s; /* max(max_cycle_gap_s, 2 dt_nominal_s) */
+    double late_leak_1_s;  /* max_late_stalls / late_window_s */
     uint32_t late_cycles;
     double max_dt_s;
-    double late_load;                     /* leaky count of late cycles */
+    double late_load; /* leaky count of late cycles */
     double time_s, done_time_s;
-    wmr_odometry odo;                     /* dead-reckoning (wmr/odometry.h) */
+    wmr_odometry odo; /* dead-reckoning (wmr/odometry.h) */
     /* path progress */
     double s_m, sdot_m_s, sddot_m_s2;
-    double tau_s;                         /* profile time: the profile's own clock */
-    double rate, rate_dot;                /* lambda and its derivative */
-    uint32_t cursor;                      /* sample index k with s_k <= s < s_{k+1} */
-    uint32_t pcursor;                     /* profile interval of tau_s */
-    double ptau0, ptau1;                  /* profile times of pcursor, pcursor + 1 */
+    double tau_s;          /* profile time: the profile's own clock */
+    double rate, rate_dot; /* lambda and its derivative */
+    uint32_t cursor;       /* sample index k with s_k <= s < s_{k+1} */
+    uint32_t pcursor;      /* profile interval of tau_s */
+    double ptau0, ptau1;   /* profile times of pcursor, pcursor + 1 */
     /* preview queue (online and time-optimal): monotonic min-queue */
-    uint32_t pv_next;                     /* next sample to push */
-    double pv_next_tau_s;                 /* profile time of pv_next */
+    uint32_t pv_next;     /* next sample to push */
+    double pv_next_tau_s; /* profile time of pv_next */
     uint32_t pv_head, pv_count;
-    uint32_t pv_stride;                   /* samples per queue entry (block minimum) */
-    uint32_t pv_blk_n;                    /* samples in the block being gathered */
-    double pv_blk_min, pv_blk_tau_s;      /* its minimum rate and its first sample's time */
+    uint32_t pv_stride;              /* samples per queue entry (block minimum) */
+    uint32_t pv_blk_n;               /* samples in the block being gathered */
+    double pv_blk_min, pv_blk_tau_s; /* its minimum rate and its first sample's time */
     uint32_t pv_idx[WMR_STEP_PREVIEW_CAP];
-    double pv_key[WMR_STEP_PREVIEW_CAP];  /* lambda_max_j + rate_decel * tau_j */
+    double pv_key[WMR_STEP_PREVIEW_CAP]; /* lambda_max_j + rate_decel * tau_j */
     /* feedback filter of the online guard */
     double fb_filt_nm[WMR_WHEELS];
-    double mismatch;                      /* torque_mismatch */
+    double mismatch; /* torque_mismatch */
 } wmr_step_state;
 
 /* Fill *cfg with the defaults for params and plan (both copied; plan->samples
@@ -276,8 +276,8 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
  * Visits only the plan samples the cycle passes (see Complexity; a RESET
  * cycle refills the first look-ahead, O(look-ahead)), no allocation, no
  * syscall. */
-void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inputs *in,
-              double dt_s, wmr_step_outputs *out);
+void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inputs *in, double dt_s,
+              wmr_step_outputs *out);
 
 /* Replace the dead-reckoning pose (x_m, y_m, theta_rad in F), e.g. with a
  * localisation fix or a test's initial offset. The wheel speeds are kept.

@@ -19,11 +19,11 @@ extern "C" {
 
 /* The largest --duration: one year. Its nanoseconds (3.2e16) fit int64_t
  * with a factor 290 of margin for the schedule's arithmetic. */
-#define WMR_CLI_MAX_DURATION_S 31536000.0
+#define WMR_CLI_MAX_DURATION_S      31536000.0
 /* --read-timeout-ms range (0, this] */
 #define WMR_CLI_MAX_READ_TIMEOUT_MS 10000.0
 /* Longest file:// path of --lcm (the logger's WMR_LOG_URL_MAX). */
-#define WMR_CLI_PATH_MAX 1024u
+#define WMR_CLI_PATH_MAX            1024u
 
 typedef enum wmr_cli_hal_kind {
     WMR_CLI_HAL_IDEAL = 0,     /* in-process simulated robot */
@@ -32,25 +32,25 @@ typedef enum wmr_cli_hal_kind {
 
 /* The options. Strings point into argv (not copied), NULL when not given. */
 typedef struct wmr_cli_options {
-    const char *config;        /* --config FILE */
-    const char *plan;          /* --plan PLAN (required) */
-    int plan_builtin;          /* 1: --plan builtin:paper (no file) */
-    const char *mode;          /* --mode as given; NULL: the config's */
-    wmr_scaling_mode scaling;  /* --mode, valid when mode != NULL */
+    const char *config;          /* --config FILE */
+    const char *plan;            /* --plan PLAN (required) */
+    int plan_builtin;            /* 1: --plan builtin:paper (no file) */
+    const char *mode;            /* --mode as given; NULL: the config's */
+    wmr_scaling_mode scaling;    /* --mode, valid when mode != NULL */
     uint8_t paper_use_eta_exact; /* --mode paper-exact */
-    const char *hal;           /* --hal as given (default "ideal") */
+    const char *hal;             /* --hal as given (default "ideal") */
     wmr_cli_hal_kind hal_kind;
-    int has_load;              /* --hal ideal:LOAD_KG given */
-    double load_mass_kg;       /* that load, >= 0 and finite [kg] */
-    const char *can_iface;     /* --hal socketcan:IFACE: IFACE (non-empty) */
-    double duration_s;         /* --duration, (0, WMR_CLI_MAX_DURATION_S]; 0: not given */
-    double read_timeout_ms;    /* --read-timeout-ms, (0, 10000]; 0: default */
+    int has_load;           /* --hal ideal:LOAD_KG given */
+    double load_mass_kg;    /* that load, >= 0 and finite [kg] */
+    const char *can_iface;  /* --hal socketcan:IFACE: IFACE (non-empty) */
+    double duration_s;      /* --duration, (0, WMR_CLI_MAX_DURATION_S]; 0: not given */
+    double read_timeout_ms; /* --read-timeout-ms, (0, 10000]; 0: default */
     int rt, free_run, no_log;
-    const char *lcm_url;       /* --lcm URL; NULL: the logger's default */
+    const char *lcm_url;             /* --lcm URL; NULL: the logger's default */
     char lcm_file[WMR_CLI_PATH_MAX]; /* the PATH of a file:// URL; "" otherwise */
-    const char *summary_json;  /* --summary-json FILE */
-    const char *state_dir;     /* --state-dir DIR (the unclean-exit marker's directory); NULL: not given */
-    int ack_unclean_exit;      /* --ack-unclean-exit: remove the marker and exit (no --plan needed) */
+    const char *summary_json;        /* --summary-json FILE */
+    const char *state_dir;           /* --state-dir DIR (the unclean-exit marker's directory); NULL: not given */
+    int ack_unclean_exit;            /* --ack-unclean-exit: remove the marker and exit (no --plan needed) */
 } wmr_cli_options;
 
 /* Parse argv[1..argc-1] into *o. Returns 0 (run), 1 (--help: print

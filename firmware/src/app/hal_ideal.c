@@ -6,8 +6,7 @@
 
 #define TWO_PI 6.28318530717958647692
 
-void wmr_hal_ideal_init(wmr_hal_ideal *h, const wmr_params *plant, const double pose_f[3],
-                        double dt_s)
+void wmr_hal_ideal_init(wmr_hal_ideal *h, const wmr_params *plant, const double pose_f[3], double dt_s)
 {
     memset(h, 0, sizeof *h);
     h->plant = *plant;

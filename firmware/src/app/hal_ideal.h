@@ -26,9 +26,9 @@ extern "C" {
 #endif
 
 typedef struct wmr_hal_ideal {
-    wmr_params plant;             /* the plant's parameters (may differ from the controller's) */
+    wmr_params plant; /* the plant's parameters (may differ from the controller's) */
     wmr_rigid_model model;
-    double dt_s;                  /* plant advance per read() */
+    double dt_s; /* plant advance per read() */
     uint32_t substeps;
     double pose_f[3];             /* true pose x_m, y_m, theta_rad */
     double v_m_s, w_rad_s;        /* true body speeds */
@@ -40,15 +40,14 @@ typedef struct wmr_hal_ideal {
     uint64_t reads, writes;
     double time_s;
     /* fault injection */
-    uint32_t fault_flags;         /* copied into every feedback */
-    uint8_t drop_mask;            /* bit i: drive i's data not fresh */
+    uint32_t fault_flags;           /* copied into every feedback */
+    uint8_t drop_mask;              /* bit i: drive i's data not fresh */
     int32_t count_jump[WMR_WHEELS]; /* added once to the next counts, then cleared */
 } wmr_hal_ideal;
 
 /* plant: parameters of the simulated robot; pose_f: its start pose; dt_s:
  * the control period. Cannot fail (the caller validated plant). */
-void wmr_hal_ideal_init(wmr_hal_ideal *h, const wmr_params *plant, const double pose_f[3],
-                        double dt_s);
+void wmr_hal_ideal_init(wmr_hal_ideal *h, const wmr_params *plant, const double pose_f[3], double dt_s);
 
 /* The ops table (static, shared); ctx is a wmr_hal_ideal *. */
 const wmr_hal_ops *wmr_hal_ideal_ops(void);

@@ -13,8 +13,7 @@ wmr_step_command wmr_loop_command_at(uint64_t c, int stop_requested)
     return (c == 1u) ? WMR_CMD_START : WMR_CMD_NONE;
 }
 
-void wmr_loop_inputs(const wmr_hal_feedback *fb, int read_rc, wmr_step_command command,
-                     wmr_step_inputs *in)
+void wmr_loop_inputs(const wmr_hal_feedback *fb, int read_rc, wmr_step_command command, wmr_step_inputs *in)
 {
     memset(in, 0, sizeof *in);
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
@@ -32,16 +31,15 @@ void wmr_loop_inputs(const wmr_hal_feedback *fb, int read_rc, wmr_step_command c
     in->command = command;
 }
 
-void wmr_loop_sense(const wmr_hal *hal, int64_t deadline_ns, wmr_step_command command,
-                    wmr_loop_io *io)
+void wmr_loop_sense(const wmr_hal *hal, int64_t deadline_ns, wmr_step_command command, wmr_loop_io *io)
 {
     memset(&io->fb, 0, sizeof io->fb);
     io->read_rc = hal->ops->read(hal->ctx, &io->fb, deadline_ns);
     wmr_loop_inputs(&io->fb, io->read_rc, command, &io->in);
 }
 
-void wmr_loop_act(const wmr_hal *hal, wmr_step_state *st, const wmr_step_config *cfg, double dt_s,
-                  wmr_loop_io *io, wmr_step_outputs *out)
+void wmr_loop_act(const wmr_hal *hal, wmr_step_state *st, const wmr_step_config *cfg, double dt_s, wmr_loop_io *io,
+                  wmr_step_outputs *out)
 {
     wmr_step(st, cfg, &io->in, dt_s, out);
     io->cmd.torque_nm[0] = out->torque_nm[0];

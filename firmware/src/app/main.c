@@ -143,19 +143,19 @@ typedef struct run_stats {
     uint64_t fault_log_cycle; /* the same cycle as the log and the messages number it: fault_cycle + 1 */
     latency_stats wake, exec;
     double min_rate, max_abs_torque_nm;
-    double done_time_s; /* controller time when the plan was completed (DONE), 0 if never */
-    int has_fault;      /* fault_cycle and the fields below are valid */
-    double fault_time_s;               /* controller time of the fault cycle */
-    uint32_t fault_hal_flags;          /* the step's fault_flags input in that cycle (WMR_HAL_FAULT_*) */
-    uint8_t fault_hal_drive_mask;      /* the step's fault_drive_mask input in that cycle */
-    long long fault_sync;              /* the CAN master's SYNC count in that cycle; -1: not a CAN HAL */
-    char fault_hal_text[160];          /* the HAL's first fault text (node, id, value); "" if none */
+    double done_time_s;           /* controller time when the plan was completed (DONE), 0 if never */
+    int has_fault;                /* fault_cycle and the fields below are valid */
+    double fault_time_s;          /* controller time of the fault cycle */
+    uint32_t fault_hal_flags;     /* the step's fault_flags input in that cycle (WMR_HAL_FAULT_*) */
+    uint8_t fault_hal_drive_mask; /* the step's fault_drive_mask input in that cycle */
+    long long fault_sync;         /* the CAN master's SYNC count in that cycle; -1: not a CAN HAL */
+    char fault_hal_text[160];     /* the HAL's first fault text (node, id, value); "" if none */
     int has_hal_stats;
-    wmr_hal_stats hal_stats;           /* the HAL's counters at the end of the loop */
-    int far_from_goal;                 /* DONE beyond [control] goal_tolerance_m of the goal (estimate) */
-    int stop_signal;                   /* the signal whose quick-stop cycle ended the loop; 0: none */
-    double wall_s;                     /* the loop's wall time */
-    uint64_t stop_log_cycle;           /* that cycle as the log numbers it (wmr_step calls, from 1) */
+    wmr_hal_stats hal_stats; /* the HAL's counters at the end of the loop */
+    int far_from_goal;       /* DONE beyond [control] goal_tolerance_m of the goal (estimate) */
+    int stop_signal;         /* the signal whose quick-stop cycle ended the loop; 0: none */
+    double wall_s;           /* the loop's wall time */
+    uint64_t stop_log_cycle; /* that cycle as the log numbers it (wmr_step calls, from 1) */
 } run_stats;
 
 static void write_json(const char *path, const wmr_cli_options *o, const wmr_step_config *cfg,
@@ -212,8 +212,8 @@ static void write_json(const char *path, const wmr_cli_options *o, const wmr_ste
     }
     fprintf(f, "  \"final_pose_est\": [%.9g, %.9g, %.9g],\n", out->est_pose_f[0], out->est_pose_f[1],
             out->est_pose_f[2]);
-    fprintf(f, "  \"goal_pose\": [%.9g, %.9g, %.9g],\n", cfg->plan.header.goal_pose[0],
-            cfg->plan.header.goal_pose[1], cfg->plan.header.goal_pose[2]);
+    fprintf(f, "  \"goal_pose\": [%.9g, %.9g, %.9g],\n", cfg->plan.header.goal_pose[0], cfg->plan.header.goal_pose[1],
+            cfg->plan.header.goal_pose[2]);
     fprintf(f, "  \"final_error_est\": [%.9g, %.9g, %.9g],\n", err_f[0], err_f[1], err_f[2]);
     fprintf(f, "  \"final_position_error_est_m\": %.9g,\n", hypot(err_f[0], err_f[1]));
     fprintf(f, "  \"goal_tolerance_m\": %.9g,\n  \"far_from_goal\": %d,\n", cfg->params.control.goal_tolerance_m,
@@ -270,8 +270,10 @@ static int outputs_overwrite(const wmr_cli_options *o)
     for (size_t a = 0; a < no; ++a) {
         for (size_t b = 0; b < ni; ++b) {
             if (wmr_same_file(out[a].path, in[b].path)) {
-                fprintf(stderr, "wmr-controller: %s %s and %s %s name the same file: the output would overwrite "
-                                "the input\n", out[a].option, out[a].path, in[b].option, in[b].path);
+                fprintf(stderr,
+                        "wmr-controller: %s %s and %s %s name the same file: the output would overwrite "
+                        "the input\n",
+                        out[a].option, out[a].path, in[b].option, in[b].path);
                 return 1;
             }
         }
@@ -307,20 +309,24 @@ static int lock_can_iface(const char *iface, int *fd)
     char path[4096], msg[4200];
     *fd = -1;
     if (wmr_can_lock_path(iface, path, sizeof path) < 0) {
-        fprintf(stderr, "wmr-controller: --hal socketcan:%s: no lock file name for this interface (WMR_LOCK_DIR '%s')\n",
-                iface, getenv("WMR_LOCK_DIR") != NULL ? getenv("WMR_LOCK_DIR") : "");
+        fprintf(stderr,
+                "wmr-controller: --hal socketcan:%s: no lock file name for this interface (WMR_LOCK_DIR '%s')\n", iface,
+                getenv("WMR_LOCK_DIR") != NULL ? getenv("WMR_LOCK_DIR") : "");
         return -1;
     }
     pid_t holder = 0;
     const int rc = wmr_lock_file(path, fd, &holder, msg, sizeof msg);
     if (rc == -EWOULDBLOCK) {
-        fprintf(stderr, "wmr-controller: --hal socketcan:%s: %s: another controller drives this interface; not started\n",
+        fprintf(stderr,
+                "wmr-controller: --hal socketcan:%s: %s: another controller drives this interface; not started\n",
                 iface, msg);
         return -1;
     }
     if (rc != 0) {
-        fprintf(stderr, "wmr-controller: --hal socketcan:%s: warning: %s: running without the interface lock "
-                        "(WMR_LOCK_DIR names a writable directory, docs/deploy.md)\n", iface, msg);
+        fprintf(stderr,
+                "wmr-controller: --hal socketcan:%s: warning: %s: running without the interface lock "
+                "(WMR_LOCK_DIR names a writable directory, docs/deploy.md)\n",
+                iface, msg);
     }
     return 0;
 }
@@ -391,7 +397,8 @@ static int ack_unclean_exit(const wmr_cli_options *o)
         return 2;
     }
     printf("wmr-controller: acknowledged the unclean exit of the run recorded in %s (%s): marker removed; "
-           "the next run takes the robot to stand at its plan's start pose\n", path, line);
+           "the next run takes the robot to stand at its plan's start pose\n",
+           path, line);
     return 0;
 }
 
@@ -446,23 +453,23 @@ typedef struct controller {
     wmr_cli_options o;
     wmr_params params;
     wmr_plan plan;
-    wmr_plan_sample *storage;             /* the plan's samples, allocated once before the loop */
+    wmr_plan_sample *storage; /* the plan's samples, allocated once before the loop */
     wmr_step_config cfg;
     char marker[WMR_RUN_MARKER_PATH_MAX]; /* the unclean-exit marker's path; "" when none applies */
     double period_s;
     int64_t period_ns;
     wmr_hal hal;
     int is_ideal;
-    int can_lock_fd;                      /* held to the end: docs/deploy.md */
+    int can_lock_fd; /* held to the end: docs/deploy.md */
     cycle_sink sink;
 #ifdef WMR_HAVE_LOG
     wmr_logger *logger;
-    int log_lock_fd;                      /* held to the end: docs/logging.md */
+    int log_lock_fd; /* held to the end: docs/logging.md */
 #endif
 } controller;
 
-static wmr_step_state g_step;   /* 6.5 kB: not on the stack */
-static wmr_hal_ideal g_ideal;   /* the in-process plant of --hal ideal */
+static wmr_step_state g_step; /* 6.5 kB: not on the stack */
+static wmr_hal_ideal g_ideal; /* the in-process plant of --hal ideal */
 
 /* Everything main() opened, in reverse order; safe on a partly opened one. */
 static void release(controller *c)
@@ -612,8 +619,9 @@ static void setup_rt(const controller *c)
                 sp.sched_priority, strerror(errno));
     }
     if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-        fprintf(stderr, "wmr-controller: --rt: mlockall not permitted (%s): memory may be paged out "
-                        "(needs CAP_IPC_LOCK or a larger RLIMIT_MEMLOCK).\n",
+        fprintf(stderr,
+                "wmr-controller: --rt: mlockall not permitted (%s): memory may be paged out "
+                "(needs CAP_IPC_LOCK or a larger RLIMIT_MEMLOCK).\n",
                 strerror(errno));
     }
 }
@@ -817,7 +825,7 @@ static int run_loop(controller *c, run_stats *rs, wmr_step_outputs *out)
     /* the duration is schedule time: cycles run plus periods skipped */
     const int64_t max_ns = (int64_t)llround(1e9 * max_s);
     const int64_t read_timeout_ns = (c->o.read_timeout_ms > 0.0) ? (int64_t)llround(1e6 * c->o.read_timeout_ms)
-                                    : (c->o.free_run ? 100000000 : c->period_ns / 2);
+                                                                 : (c->o.free_run ? 100000000 : c->period_ns / 2);
     schedule s;
     s.t_start = now_ns(CLOCK_MONOTONIC);
     s.next = s.t_start + c->period_ns;
@@ -917,7 +925,8 @@ static void report(const controller *c, run_stats *rs, const wmr_step_outputs *o
            ph->duration_nominal_s, ph->duration_nominal_s / ph->eta_paper, ph->duration_nominal_s / ph->eta_exact,
            rs->wall_s);
     if (rs->done_time_s > 0.0) {
-        printf("plan completed in %.3f s (%.3f x nominal)\n", rs->done_time_s, rs->done_time_s / ph->duration_nominal_s);
+        printf("plan completed in %.3f s (%.3f x nominal)\n", rs->done_time_s,
+               rs->done_time_s / ph->duration_nominal_s);
     }
     printf("final pose estimate (%.4f m, %.4f m, %.3f deg), goal (%.4f m, %.4f m, %.3f deg)\n", out->est_pose_f[0],
            out->est_pose_f[1], out->est_pose_f[2] * deg, g[0], g[1], g[2] * deg);
@@ -1030,8 +1039,8 @@ int main(int argc, char **argv)
         release(&c);
         return 2;
     }
-    printf("wmr-controller: plan %s (%u samples, %.3f m, nominal %.3f s), mode %s%s, HAL %s, %.0f Hz%s%s\n",
-           c.o.plan, c.plan.header.sample_count, c.plan.header.length_m, c.plan.header.duration_nominal_s,
+    printf("wmr-controller: plan %s (%u samples, %.3f m, nominal %.3f s), mode %s%s, HAL %s, %.0f Hz%s%s\n", c.o.plan,
+           c.plan.header.sample_count, c.plan.header.length_m, c.plan.header.duration_nominal_s,
            wmr_scaling_mode_name(c.cfg.mode), c.cfg.paper_use_eta_exact ? " (eta_exact)" : "", c.o.hal,
            c.params.loop.rate_hz, c.o.free_run ? ", free-run" : "", c.o.rt ? ", rt" : "");
     warm_up(&c);

@@ -108,8 +108,8 @@ int wmr_run_marker_create(const char *path, const char *plan, const char *hal, c
     if (gmtime_r(&now, &tm) != NULL) {
         (void)strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tm);
     }
-    const int n = snprintf(text, sizeof text, "pid %ld\nstart_time %s\nplan %s\nhal %s\n", (long)getpid(), when,
-                           plan, hal);
+    const int n =
+        snprintf(text, sizeof text, "pid %ld\nstart_time %s\nplan %s\nhal %s\n", (long)getpid(), when, plan, hal);
     const size_t len = (n < 0) ? 0u : ((size_t)n < sizeof text ? (size_t)n : sizeof text - 1u);
     int rc = write_all(fd, text, len);
     if (rc == 0 && fsync(fd) != 0) {

@@ -15,7 +15,7 @@ extern "C" {
 #endif
 
 /* The marker's file name inside the state directory. */
-#define WMR_RUN_MARKER_NAME "controller.running"
+#define WMR_RUN_MARKER_NAME     "controller.running"
 /* Room for a marker path and for its text. */
 #define WMR_RUN_MARKER_PATH_MAX 4096u
 #define WMR_RUN_MARKER_TEXT_MAX 2048u

@@ -23,8 +23,8 @@ static void cross3(const double a[3], const double b[3], double out[3])
 }
 
 /* D_v g (q) by central differences with a probe of length step. */
-static int directional(wmr_vector_field_fn g, const void *ctx, const double q[3],
-                       const double v[3], double step, double out[3])
+static int directional(wmr_vector_field_fn g, const void *ctx, const double q[3], const double v[3], double step,
+                       double out[3])
 {
     const double nv = norm3(v);
     if (!isfinite(nv)) {
@@ -51,8 +51,8 @@ static int directional(wmr_vector_field_fn g, const void *ctx, const double q[3]
     return 0;
 }
 
-int wmr_lie_bracket(wmr_vector_field_fn f1, const void *ctx1, wmr_vector_field_fn f2,
-                    const void *ctx2, const double q[3], double step, double out[3])
+int wmr_lie_bracket(wmr_vector_field_fn f1, const void *ctx1, wmr_vector_field_fn f2, const void *ctx2,
+                    const double q[3], double step, double out[3])
 {
     if (f1 == NULL || f2 == NULL || !isfinite(step) || !(step > 0.0)) {
         return -EINVAL;
@@ -80,8 +80,7 @@ int wmr_lie_bracket(wmr_vector_field_fn f1, const void *ctx1, wmr_vector_field_f
     return 0;
 }
 
-int wmr_rank3(const double c0[3], const double c1[3], const double c2[3], double rel_tol,
-              double *measure)
+int wmr_rank3(const double c0[3], const double c1[3], const double c2[3], double rel_tol, double *measure)
 {
     const double *cols[3] = {c0, c1, c2};
     double n[3];
@@ -162,12 +161,10 @@ static void field2(const void *ctx, const double q[3], double out[3])
     wmr_kin_input_fields(c->robot, c->l_b_m, q[2], other, out);
 }
 
-int wmr_controllability_check(const wmr_robot *robot, double l_b_m, double theta_rad,
-                              wmr_controllability *out)
+int wmr_controllability_check(const wmr_robot *robot, double l_b_m, double theta_rad, wmr_controllability *out)
 {
-    if (robot == NULL || out == NULL || !isfinite(l_b_m) || !(l_b_m >= 0.0) ||
-        !isfinite(theta_rad) || !isfinite(robot->wheel_radius_m) ||
-        !(robot->wheel_radius_m > 0.0) || !isfinite(robot->half_width_m) ||
+    if (robot == NULL || out == NULL || !isfinite(l_b_m) || !(l_b_m >= 0.0) || !isfinite(theta_rad) ||
+        !isfinite(robot->wheel_radius_m) || !(robot->wheel_radius_m > 0.0) || !isfinite(robot->half_width_m) ||
         !(robot->half_width_m > 0.0)) {
         return -EINVAL;
     }

@@ -7,8 +7,7 @@
 #include <errno.h>
 #include <math.h>
 
-void wmr_kin_inverse(const wmr_robot *robot, const double vel_b[3],
-                     double wheel_rad_s[WMR_WHEELS])
+void wmr_kin_inverse(const wmr_robot *robot, const double vel_b[3], double wheel_rad_s[WMR_WHEELS])
 {
     const double r = robot->wheel_radius_m;
     const double la = robot->half_width_m;
@@ -20,8 +19,7 @@ void wmr_kin_inverse(const wmr_robot *robot, const double vel_b[3],
     wheel_rad_s[1] = (-vx + vy - la * wz) / r;
 }
 
-void wmr_kin_forward(const wmr_robot *robot, const double wheel_rad_s[WMR_WHEELS],
-                     double vel_b[3])
+void wmr_kin_forward(const wmr_robot *robot, const double wheel_rad_s[WMR_WHEELS], double vel_b[3])
 {
     const double r = robot->wheel_radius_m;
     const double la = robot->half_width_m;
@@ -58,8 +56,7 @@ void wmr_kin_f_to_body(double theta_rad, const double vel_f[3], double vel_b[3])
     vel_b[2] = td;
 }
 
-void wmr_kin_input_fields(const wmr_robot *robot, double l_b_m, double theta_rad, double f1[3],
-                          double f2[3])
+void wmr_kin_input_fields(const wmr_robot *robot, double l_b_m, double theta_rad, double f1[3], double f2[3])
 {
     const double r = robot->wheel_radius_m;
     const double la = robot->half_width_m;
@@ -94,8 +91,7 @@ void wmr_kin_decoupling_matrix(double l_b_m, double theta_rad, double a[2][2])
     a[1][1] = -l_b_m * s;
 }
 
-void wmr_kin_point_velocity(double l_b_m, double theta_rad, double v_m_s, double w_rad_s,
-                            double pdot_f_m_s[2])
+void wmr_kin_point_velocity(double l_b_m, double theta_rad, double v_m_s, double w_rad_s, double pdot_f_m_s[2])
 {
     double a[2][2];
     wmr_kin_decoupling_matrix(l_b_m, theta_rad, a);
@@ -104,8 +100,7 @@ void wmr_kin_point_velocity(double l_b_m, double theta_rad, double v_m_s, double
 }
 
 /* The velocity-product part b of the point's acceleration. */
-static void point_accel_bias(double l_b_m, double theta_rad, double v_m_s, double w_rad_s,
-                             double b[2])
+static void point_accel_bias(double l_b_m, double theta_rad, double v_m_s, double w_rad_s, double b[2])
 {
     const double c = cos(theta_rad);
     const double s = sin(theta_rad);
@@ -114,8 +109,8 @@ static void point_accel_bias(double l_b_m, double theta_rad, double v_m_s, doubl
     b[1] = -w_rad_s * v_m_s * s - l_b_m * w2 * c;
 }
 
-void wmr_kin_point_acceleration(double l_b_m, double theta_rad, double v_m_s, double w_rad_s,
-                                double vdot_m_s2, double wdot_rad_s2, double pddot_f_m_s2[2])
+void wmr_kin_point_acceleration(double l_b_m, double theta_rad, double v_m_s, double w_rad_s, double vdot_m_s2,
+                                double wdot_rad_s2, double pddot_f_m_s2[2])
 {
     double a[2][2];
     double b[2];
@@ -125,8 +120,7 @@ void wmr_kin_point_acceleration(double l_b_m, double theta_rad, double v_m_s, do
     pddot_f_m_s2[1] = a[1][0] * vdot_m_s2 + a[1][1] * wdot_rad_s2 + b[1];
 }
 
-void wmr_kin_point_wheel_jacobian(const wmr_robot *robot, double l_b_m, double theta_rad,
-                                  double j[2][2])
+void wmr_kin_point_wheel_jacobian(const wmr_robot *robot, double l_b_m, double theta_rad, double j[2][2])
 {
     const double r = robot->wheel_radius_m;
     const double la = robot->half_width_m;
@@ -141,8 +135,7 @@ void wmr_kin_point_wheel_jacobian(const wmr_robot *robot, double l_b_m, double t
 }
 
 /* A(theta)^-1 y, A of wmr_kin_decoupling_matrix; l_b already checked. */
-static void solve_decoupling(double l_b_m, double theta_rad, const double y[2], double *u0,
-                             double *u1)
+static void solve_decoupling(double l_b_m, double theta_rad, const double y[2], double *u0, double *u1)
 {
     const double c = cos(theta_rad);
     const double s = sin(theta_rad);
@@ -151,8 +144,7 @@ static void solve_decoupling(double l_b_m, double theta_rad, const double y[2], 
 }
 
 int wmr_kin_point_accel_to_body(double l_b_m, double theta_rad, double v_m_s, double w_rad_s,
-                                const double pddot_f_m_s2[2], double *vdot_m_s2,
-                                double *wdot_rad_s2)
+                                const double pddot_f_m_s2[2], double *vdot_m_s2, double *wdot_rad_s2)
 {
     if (!isfinite(l_b_m) || !(l_b_m > 0.0)) {
         return -EDOM;
@@ -164,8 +156,8 @@ int wmr_kin_point_accel_to_body(double l_b_m, double theta_rad, double v_m_s, do
     return 0;
 }
 
-int wmr_kin_point_vel_to_body(double l_b_m, double theta_rad, const double pdot_f_m_s[2],
-                              double *v_m_s, double *w_rad_s)
+int wmr_kin_point_vel_to_body(double l_b_m, double theta_rad, const double pdot_f_m_s[2], double *v_m_s,
+                              double *w_rad_s)
 {
     if (!isfinite(l_b_m) || !(l_b_m > 0.0)) {
         return -EDOM;
@@ -185,8 +177,7 @@ static double sinc(double u)
     return sin(u) / u;
 }
 
-void wmr_kin_integrate_arc(const double pose_f[3], double ds_m, double dtheta_rad,
-                           double out_f[3])
+void wmr_kin_integrate_arc(const double pose_f[3], double ds_m, double dtheta_rad, double out_f[3])
 {
     /* integral over the step of ds (-sin, cos)(theta + u dtheta) du, u in [0, 1]:
      * the chord has length ds sinc(dth/2) along the mid-step heading */
@@ -201,8 +192,8 @@ void wmr_kin_integrate_arc(const double pose_f[3], double ds_m, double dtheta_ra
     out_f[2] = th;
 }
 
-void wmr_kin_dead_reckon(const wmr_robot *robot, const double pose_f[3],
-                         const double dphi_rad[WMR_WHEELS], double out_f[3])
+void wmr_kin_dead_reckon(const wmr_robot *robot, const double pose_f[3], const double dphi_rad[WMR_WHEELS],
+                         double out_f[3])
 {
     double d[3];
     wmr_kin_forward(robot, dphi_rad, d); /* (2-11) applied to angle increments */

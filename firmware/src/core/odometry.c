@@ -59,9 +59,8 @@ int wmr_odometry_init(wmr_odometry *od, const double pose_f[3])
 
 /* Wheel i's angle change over dt_s from a fresh count (wrap-safe: the
  * difference modulo 2^32, read as signed), and its speed. */
-static wmr_odometry_fault fresh_wheel(wmr_odometry *od, const wmr_odometry_config *cfg,
-                                      const wmr_odometry_input *in, unsigned i, double dt_s,
-                                      double *dphi)
+static wmr_odometry_fault fresh_wheel(wmr_odometry *od, const wmr_odometry_config *cfg, const wmr_odometry_input *in,
+                                      unsigned i, double dt_s, double *dphi)
 {
     const double max_counts = cfg->max_wheel_speed_rad_s * dt_s / cfg->rad_per_count + 2.0;
     const uint32_t du = (uint32_t)in->position_counts[i] - (uint32_t)od->last_counts[i];
@@ -117,8 +116,8 @@ static void integrate_pose(wmr_odometry *od, const wmr_odometry_config *cfg, con
     od->w_rad_s = 0.5 * R * (od->wheel_speed_rad_s[0] - od->wheel_speed_rad_s[1]) / la;
 }
 
-wmr_odometry_fault wmr_odometry_update(wmr_odometry *od, const wmr_odometry_config *cfg,
-                                       const wmr_odometry_input *in, double dt_s)
+wmr_odometry_fault wmr_odometry_update(wmr_odometry *od, const wmr_odometry_config *cfg, const wmr_odometry_input *in,
+                                       double dt_s)
 {
     if (!od->have_counts) {
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {

@@ -23,14 +23,13 @@ static uint64_t fnv1a_double(uint64_t h, double v)
 uint64_t wmr_model_hash(const wmr_robot *robot, const wmr_weights *weights)
 {
     const double fields[] = {
-        robot->body_height_m, robot->load_height_m, robot->half_width_m, robot->half_length_m,
-        robot->caster_y_offset_m, robot->wheel_z_offset_m, robot->caster_x_offset_m,
-        robot->caster_z_offset_m, robot->caster_trail_m, robot->wheel_radius_m,
-        robot->caster_radius_m, robot->body_mass_kg, robot->wheel_mass_kg, robot->load_mass_kg,
-        robot->gear_ratio, robot->viscous_kg_s, robot->coulomb_nm, robot->rolling_coeff,
-        robot->body_izz_kgm2, robot->load_izz_kgm2, robot->wheel_spin_kgm2,
-        robot->wheel_diam_kgm2, robot->tau_max_nm, robot->tau_min_nm, robot->gravity_m_s2,
-        weights->actuator, weights->contact,
+        robot->body_height_m,     robot->load_height_m,    robot->half_width_m,      robot->half_length_m,
+        robot->caster_y_offset_m, robot->wheel_z_offset_m, robot->caster_x_offset_m, robot->caster_z_offset_m,
+        robot->caster_trail_m,    robot->wheel_radius_m,   robot->caster_radius_m,   robot->body_mass_kg,
+        robot->wheel_mass_kg,     robot->load_mass_kg,     robot->gear_ratio,        robot->viscous_kg_s,
+        robot->coulomb_nm,        robot->rolling_coeff,    robot->body_izz_kgm2,     robot->load_izz_kgm2,
+        robot->wheel_spin_kgm2,   robot->wheel_diam_kgm2,  robot->tau_max_nm,        robot->tau_min_nm,
+        robot->gravity_m_s2,      weights->actuator,       weights->contact,
     };
     uint64_t h = 0xcbf29ce484222325ull;
     for (size_t i = 0; i < sizeof fields / sizeof fields[0]; ++i) {

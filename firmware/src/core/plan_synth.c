@@ -36,8 +36,7 @@ typedef struct bezier {
     double p[4][2];
 } bezier;
 
-static void bez_derivs(const bezier *b, double u, double pos[2], double d1[2], double d2[2],
-                       double d3[2])
+static void bez_derivs(const bezier *b, double u, double pos[2], double d1[2], double d2[2], double d3[2])
 {
     const double v = 1.0 - u;
     for (unsigned i = 0; i < 2u; ++i) {
@@ -128,8 +127,8 @@ static void trapezoid(double L, double T, double ta, double s, double *t, double
 
 /* ---- time-optimal profile (grid forward-backward pass) --------------------------- */
 
-static int accel_bounds(const wmr_plan_sample *k, double sdot, double lo, double hi, double acap,
-                        double *mn, double *mx)
+static int accel_bounds(const wmr_plan_sample *k, double sdot, double lo, double hi, double acap, double *mn,
+                        double *mx)
 {
     *mn = -acap;
     *mx = acap;
@@ -163,8 +162,8 @@ static double mvc(const wmr_plan_sample *k, double lo, double hi, double acap, d
     return a;
 }
 
-static double optimal_profile(wmr_plan_sample *smp, uint32_t n, double ds, double lo, double hi,
-                              double acap, double vcap)
+static double optimal_profile(wmr_plan_sample *smp, uint32_t n, double ds, double lo, double hi, double acap,
+                              double vcap)
 {
     for (uint32_t k = 0; k < n; ++k) {
         smp[k].sdot_opt_m_s = mvc(&smp[k], lo, hi, acap, vcap);
@@ -202,24 +201,22 @@ static double optimal_profile(wmr_plan_sample *smp, uint32_t n, double ds, doubl
 
 /* ---- plan ---------------------------------------------------------------------- */
 
-int wmr_synth_plan(const wmr_params *params, const wmr_synth_spec *spec, wmr_plan_sample *storage,
-                   size_t capacity, wmr_plan *out, char *err, size_t err_len)
+int wmr_synth_plan(const wmr_params *params, const wmr_synth_spec *spec, wmr_plan_sample *storage, size_t capacity,
+                   wmr_plan *out, char *err, size_t err_len)
 {
     const uint32_t n = spec->sample_count;
     if (n < WMR_PLAN_MIN_SAMPLES || n > WMR_PLAN_MAX_SAMPLES) {
-        (void)snprintf(err, err_len, "synth plan: sample_count = %lu, expected [%u, %u]",
-                       (unsigned long)n, WMR_PLAN_MIN_SAMPLES, WMR_PLAN_MAX_SAMPLES);
+        (void)snprintf(err, err_len, "synth plan: sample_count = %lu, expected [%u, %u]", (unsigned long)n,
+                       WMR_PLAN_MIN_SAMPLES, WMR_PLAN_MAX_SAMPLES);
         return -EINVAL;
     }
     if ((size_t)n > capacity) {
-        (void)snprintf(err, err_len, "synth plan: sample_count = %lu > storage capacity %lu",
-                       (unsigned long)n, (unsigned long)capacity);
+        (void)snprintf(err, err_len, "synth plan: sample_count = %lu > storage capacity %lu", (unsigned long)n,
+                       (unsigned long)capacity);
         return -E2BIG;
     }
-    if (!(spec->duration_s > 0.0) || !(spec->accel_time_s > 0.0) ||
-        !(2.0 * spec->accel_time_s < spec->duration_s)) {
-        (void)snprintf(err, err_len,
-                       "synth plan: duration_s = %g, accel_time_s = %g, expected 0 < 2 ramp < T",
+    if (!(spec->duration_s > 0.0) || !(spec->accel_time_s > 0.0) || !(2.0 * spec->accel_time_s < spec->duration_s)) {
+        (void)snprintf(err, err_len, "synth plan: duration_s = %g, accel_time_s = %g, expected 0 < 2 ramp < T",
                        spec->duration_s, spec->accel_time_s);
         return -EINVAL;
     }
@@ -316,8 +313,8 @@ int wmr_synth_plan(const wmr_params *params, const wmr_synth_spec *spec, wmr_pla
     for (uint32_t k = 0; k < n; ++k) {
         const wmr_plan_sample *o = &storage[k];
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            const double q = o->a_nm_s2_m[i] * o->sddot_nominal_m_s2 +
-                             o->b_nm_s2_m2[i] * o->sdot_nominal_m_s * o->sdot_nominal_m_s;
+            const double q =
+                o->a_nm_s2_m[i] * o->sddot_nominal_m_s2 + o->b_nm_s2_m2[i] * o->sdot_nominal_m_s * o->sdot_nominal_m_s;
             const double p = o->c_nm_s_m[i] * o->sdot_nominal_m_s;
             const double tau = q + p + o->d_nm[i];
             if (tau > 0.0) { /* (4-7) */
@@ -331,8 +328,7 @@ int wmr_synth_plan(const wmr_params *params, const wmr_synth_spec *spec, wmr_pla
     h->eta_paper = isfinite(eta2) ? sqrt(eta2) : 1.0;
     h->eta_exact = isfinite(eta) ? eta : 1.0;
     if (spec->with_optimal) {
-        const double t = optimal_profile(storage, n, ds, h->tau_min_nm, h->tau_max_nm,
-                                         params->control.max_accel_m_s2,
+        const double t = optimal_profile(storage, n, ds, h->tau_min_nm, h->tau_max_nm, params->control.max_accel_m_s2,
                                          params->control.max_speed_m_s);
         if (t > 0.0) {
             h->flags = WMR_PLAN_FLAG_HAS_OPTIMAL;

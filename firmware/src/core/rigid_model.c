@@ -8,8 +8,7 @@ void wmr_rigid_model_init(const wmr_robot *r, wmr_rigid_model *m)
     const double R = r->wheel_radius_m;
     const double la = r->half_width_m;
     m->m_eff_kg = wmr_total_mass_kg(r) + 2.0 * r->wheel_spin_kgm2 / (R * R);
-    m->i_eff_kgm2 = r->body_izz_kgm2 + r->load_izz_kgm2 +
-                    2.0 * (r->wheel_mass_kg * la * la + r->wheel_diam_kgm2) +
+    m->i_eff_kgm2 = r->body_izz_kgm2 + r->load_izz_kgm2 + 2.0 * (r->wheel_mass_kg * la * la + r->wheel_diam_kgm2) +
                     2.0 * r->wheel_spin_kgm2 * la * la / (R * R);
     m->wheel_radius_m = R;
     m->half_width_m = la;
@@ -37,8 +36,8 @@ static double friction_per_wheel_nm(const wmr_rigid_model *m, double wheel_rad_s
     return m->coulomb_nm * sgn + R * contact_n / m->gear_ratio;
 }
 
-void wmr_rigid_inverse(const wmr_rigid_model *m, double v_m_s, double w_rad_s, double vdot_m_s2,
-                       double wdot_rad_s2, double torque_nm[WMR_WHEELS])
+void wmr_rigid_inverse(const wmr_rigid_model *m, double v_m_s, double w_rad_s, double vdot_m_s2, double wdot_rad_s2,
+                       double torque_nm[WMR_WHEELS])
 {
     wmr_rigid_inertia_torque(m, vdot_m_s2, wdot_rad_s2, torque_nm);
     const double R = m->wheel_radius_m;
@@ -50,9 +49,8 @@ void wmr_rigid_inverse(const wmr_rigid_model *m, double v_m_s, double w_rad_s, d
     }
 }
 
-void wmr_rigid_forward(const wmr_rigid_model *m, double v_m_s, double w_rad_s,
-                       const double torque_nm[WMR_WHEELS], double sign_eps_rad_s,
-                       double *vdot_m_s2, double *wdot_rad_s2)
+void wmr_rigid_forward(const wmr_rigid_model *m, double v_m_s, double w_rad_s, const double torque_nm[WMR_WHEELS],
+                       double sign_eps_rad_s, double *vdot_m_s2, double *wdot_rad_s2)
 {
     const double R = m->wheel_radius_m;
     const double la = m->half_width_m;

@@ -43,8 +43,7 @@ double wmr_max_rate(double q, double p, double d, double lo, double hi, double c
     return fmin(cap, fmin(up, down));
 }
 
-int wmr_sddot_interval(double a, double rest, double lo, double hi, double *sddot_min,
-                       double *sddot_max)
+int wmr_sddot_interval(double a, double rest, double lo, double hi, double *sddot_min, double *sddot_max)
 {
     if (fabs(a) < 1e-12) {
         return (rest >= lo && rest <= hi) ? 0 : -1;

@@ -12,11 +12,11 @@
 #include "wmr/scaler.h"
 #include "wmr/step.h"
 
-#define TWO_PI 6.28318530717958647692
-#define RATE_CAP 1e3 /* no progress rate is ever larger (unbounded constraints) */
+#define TWO_PI          6.28318530717958647692
+#define RATE_CAP        1e3 /* no progress rate is ever larger (unbounded constraints) */
 /* The rate may also fall as fast as a braking term lambda-dot V of this size
  * allows (a fraction of the feedback margin: docs/control.md). */
-#define FAST_FALL_M_S2 0.5
+#define FAST_FALL_M_S2  0.5
 /* Feed-forward torques below this fraction of the limit do not update the
  * mismatch estimate (the ratio is noise there). */
 #define MISMATCH_MIN_FF 0.3
@@ -67,24 +67,21 @@ void wmr_step_config_defaults(wmr_step_config *cfg, const wmr_params *params, co
     cfg->paper_use_eta_exact = (uint8_t)(params->control.paper_eta_exact != 0);
     cfg->settle_s = params->control.settle_s;
     /* three times the wheel speed of the path-speed cap, and never below 20 rad/s */
-    cfg->max_wheel_speed_rad_s =
-        fmax(20.0, 3.0 * params->control.max_speed_m_s / params->robot.wheel_radius_m);
+    cfg->max_wheel_speed_rad_s = fmax(20.0, 3.0 * params->control.max_speed_m_s / params->robot.wheel_radius_m);
     cfg->max_tracking_error_m = params->control.max_tracking_error_m;
     cfg->rate_accel_1_s = params->control.rate_accel_1_s;
     cfg->rate_decel_1_s = params->control.rate_decel_1_s;
     cfg->min_rate = params->control.min_rate;
     cfg->feedback_filter_s = params->control.feedback_filter_s;
     cfg->max_cycle_gap_s = params->loop.max_cycle_gap_s;
-    cfg->max_late_stalls =
-        (params->loop.max_late_stalls > 0) ? (uint32_t)params->loop.max_late_stalls : 0u;
+    cfg->max_late_stalls = (params->loop.max_late_stalls > 0) ? (uint32_t)params->loop.max_late_stalls : 0u;
     cfg->late_window_s = params->loop.late_window_s;
 }
 
 static int bad(char *err, size_t err_len, const char *field, double value, const char *expected)
 {
     if (err != NULL && err_len > 0u) {
-        (void)snprintf(err, err_len, "step config: %s = %.17g, expected %s", field, value,
-                       expected);
+        (void)snprintf(err, err_len, "step config: %s = %.17g, expected %s", field, value, expected);
     }
     return -EINVAL;
 }
@@ -159,28 +156,25 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
         return bad(err, err_len, "control.control_point_m", p->control.control_point_m,
                    "> 0 (the decoupling matrix of (2-13) is singular at 0)");
     }
-    if (!(p->robot.wheel_radius_m > 0.0) || !(p->robot.half_width_m > 0.0) ||
-        !(p->robot.gear_ratio > 0.0)) {
+    if (!(p->robot.wheel_radius_m > 0.0) || !(p->robot.half_width_m > 0.0) || !(p->robot.gear_ratio > 0.0)) {
         return bad(err, err_len, "robot.wheel_radius_m", p->robot.wheel_radius_m,
                    "> 0, with half_width_m > 0 and gear_ratio > 0");
     }
     if (p->drive.encoder_counts_per_rev <= 0) {
-        return bad(err, err_len, "drive.encoder_counts_per_rev",
-                   (double)p->drive.encoder_counts_per_rev, "> 0");
+        return bad(err, err_len, "drive.encoder_counts_per_rev", (double)p->drive.encoder_counts_per_rev, "> 0");
     }
     if (!(p->control.kp_1_s2 >= 0.0) || !(p->control.kd_1_s >= 0.0)) {
         return bad(err, err_len, "control.kp_1_s2", p->control.kp_1_s2, ">= 0 (and kd_1_s >= 0)");
     }
     if (!(p->robot.tau_min_nm < 0.0) || !(p->robot.tau_max_nm > 0.0)) {
-        return bad(err, err_len, "robot.tau_max_nm", p->robot.tau_max_nm,
-                   "> 0 with tau_min_nm < 0");
+        return bad(err, err_len, "robot.tau_max_nm", p->robot.tau_max_nm, "> 0 with tau_min_nm < 0");
     }
     if ((unsigned)cfg->mode > (unsigned)WMR_SCALING_TIME_OPTIMAL) {
         return bad(err, err_len, "mode", (double)cfg->mode, "off, paper, online or time-optimal");
     }
-    if (!(cfg->max_wheel_speed_rad_s > 0.0) || !(cfg->rate_decel_1_s > 0.0) ||
-        !(cfg->rate_accel_1_s > 0.0) || !(cfg->settle_s >= 0.0) || !(cfg->min_rate >= 0.0) ||
-        !(cfg->feedback_filter_s >= 0.0) || !isfinite(cfg->max_tracking_error_m)) {
+    if (!(cfg->max_wheel_speed_rad_s > 0.0) || !(cfg->rate_decel_1_s > 0.0) || !(cfg->rate_accel_1_s > 0.0) ||
+        !(cfg->settle_s >= 0.0) || !(cfg->min_rate >= 0.0) || !(cfg->feedback_filter_s >= 0.0) ||
+        !isfinite(cfg->max_tracking_error_m)) {
         return bad(err, err_len, "max_wheel_speed_rad_s", cfg->max_wheel_speed_rad_s,
                    "> 0, with rate_accel_1_s, rate_decel_1_s > 0 and settle_s, min_rate, "
                    "feedback_filter_s >= 0");
@@ -189,19 +183,15 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
         return bad(err, err_len, "max_cycle_gap_s", cfg->max_cycle_gap_s, ">= 0 and finite");
     }
     if (cfg->max_late_stalls < 1u || !(cfg->late_window_s > 0.0) || !isfinite(cfg->late_window_s)) {
-        return bad(err, err_len, "late_window_s", cfg->late_window_s,
-                   "> 0 and finite, with max_late_stalls >= 1");
+        return bad(err, err_len, "late_window_s", cfg->late_window_s, "> 0 and finite, with max_late_stalls >= 1");
     }
-    if (cfg->mode == WMR_SCALING_TIME_OPTIMAL &&
-        (plan->header.flags & WMR_PLAN_FLAG_HAS_OPTIMAL) == 0u) {
-        return bad(err, err_len, "plan.header.flags", (double)plan->header.flags,
-                   "HAS_OPTIMAL for mode time-optimal");
+    if (cfg->mode == WMR_SCALING_TIME_OPTIMAL && (plan->header.flags & WMR_PLAN_FLAG_HAS_OPTIMAL) == 0u) {
+        return bad(err, err_len, "plan.header.flags", (double)plan->header.flags, "HAS_OPTIMAL for mode time-optimal");
     }
     const double eta = cfg->paper_use_eta_exact ? plan->header.eta_exact : plan->header.eta_paper;
     if (cfg->mode == WMR_SCALING_PAPER && !(eta > 0.0 && isfinite(eta))) {
-        return bad(err, err_len, cfg->paper_use_eta_exact ? "plan.header.eta_exact"
-                                                          : "plan.header.eta_paper",
-                   eta, "> 0");
+        return bad(err, err_len, cfg->paper_use_eta_exact ? "plan.header.eta_exact" : "plan.header.eta_paper", eta,
+                   "> 0");
     }
     double peak_v = 0.0, peak_a = 0.0;
     for (uint32_t j = 0; j < n; ++j) {
@@ -211,8 +201,7 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
         if (j + 1u < n) {
             const double dtn = plan->samples[j + 1u].t_nominal_s - k->t_nominal_s;
             if (!(dtn > 0.0)) {
-                return bad(err, err_len, "plan.samples[].t_nominal_s", k->t_nominal_s,
-                           "strictly increasing");
+                return bad(err, err_len, "plan.samples[].t_nominal_s", k->t_nominal_s, "strictly increasing");
             }
             if (cfg->mode == WMR_SCALING_TIME_OPTIMAL &&
                 !(k->sdot_opt_m_s + plan->samples[j + 1u].sdot_opt_m_s > 0.0)) {
@@ -249,9 +238,8 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
          * profile's peak speed fit in half the queue */
         double vmax = 0.0;
         for (uint32_t j = 0; j < n; ++j) {
-            vmax = fmax(vmax, (cfg->mode == WMR_SCALING_TIME_OPTIMAL)
-                                  ? plan->samples[j].sdot_opt_m_s
-                                  : plan->samples[j].sdot_nominal_m_s);
+            vmax = fmax(vmax, (cfg->mode == WMR_SCALING_TIME_OPTIMAL) ? plan->samples[j].sdot_opt_m_s
+                                                                      : plan->samples[j].sdot_nominal_m_s);
         }
         const double span = vmax / (cfg->rate_decel_1_s * plan->header.ds_m) + 2.0;
         const double stride = ceil(span / (0.5 * (double)WMR_STEP_PREVIEW_CAP));
@@ -267,10 +255,9 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
                                "profile's peak speed %.3g m/s one %.3g s period passes %.0f samples, "
                                "at most %u (WMR_STEP_MAX_SAMPLES_PER_PERIOD): resample the plan to "
                                "at most %.0f samples",
-                               (unsigned long)n, plan->header.ds_m, rate_max * vmax, s.dt_nominal_s,
-                               per_period, WMR_STEP_MAX_SAMPLES_PER_PERIOD,
-                               floor((double)(n - 1u) * (double)WMR_STEP_MAX_SAMPLES_PER_PERIOD /
-                                     per_period) + 1.0);
+                               (unsigned long)n, plan->header.ds_m, rate_max * vmax, s.dt_nominal_s, per_period,
+                               WMR_STEP_MAX_SAMPLES_PER_PERIOD,
+                               floor((double)(n - 1u) * (double)WMR_STEP_MAX_SAMPLES_PER_PERIOD / per_period) + 1.0);
             }
             return -EINVAL;
         }
@@ -356,8 +343,7 @@ static double rate_at_sample(const wmr_step_config *cfg, uint32_t j, const limit
 /* Push the samples whose profile time is within horizon into the monotonic
  * min-queue. Each sample is pushed once per run: O(1) amortised, and per cycle
  * the samples the horizon passes in that cycle (bounded at init). */
-static void preview_push(wmr_step_state *st, const wmr_step_config *cfg, const limits *l,
-                         double horizon)
+static void preview_push(wmr_step_state *st, const wmr_step_config *cfg, const limits *l, double horizon)
 {
     const uint32_t n = cfg->plan.header.sample_count;
     const double g = cfg->rate_decel_1_s;
@@ -437,8 +423,8 @@ static void preview_fill(wmr_step_state *st, const wmr_step_config *cfg)
 
 /* Profile s(tau) on interval pcursor: cubic Hermite through (tau_j, s_j, V_j)
  * and (tau_j+1, s_j+1, V_j+1); exact for constant acceleration. */
-static void profile_eval(const wmr_step_state *st, const wmr_step_config *cfg, double *s,
-                         double *ds_dtau, double *d2s_dtau2)
+static void profile_eval(const wmr_step_state *st, const wmr_step_config *cfg, double *s, double *ds_dtau,
+                         double *d2s_dtau2)
 {
     const uint32_t j = st->pcursor;
     const double h = st->ptau1 - st->ptau0;
@@ -446,14 +432,11 @@ static void profile_eval(const wmr_step_state *st, const wmr_step_config *cfg, d
     const double s0 = cfg->plan.samples[j].s_m, s1 = cfg->plan.samples[j + 1u].s_m;
     const double v0 = prof_v(cfg, j) * h, v1 = prof_v(cfg, j + 1u) * h;
     const double u2 = u * u, u3 = u2 * u;
-    *s = (2.0 * u3 - 3.0 * u2 + 1.0) * s0 + (u3 - 2.0 * u2 + u) * v0 +
-         (-2.0 * u3 + 3.0 * u2) * s1 + (u3 - u2) * v1;
+    *s = (2.0 * u3 - 3.0 * u2 + 1.0) * s0 + (u3 - 2.0 * u2 + u) * v0 + (-2.0 * u3 + 3.0 * u2) * s1 + (u3 - u2) * v1;
     *s = fmin(s1, fmax(s0, *s));
-    *ds_dtau = ((6.0 * u2 - 6.0 * u) * (s0 - s1) + (3.0 * u2 - 4.0 * u + 1.0) * v0 +
-                (3.0 * u2 - 2.0 * u) * v1) / h;
+    *ds_dtau = ((6.0 * u2 - 6.0 * u) * (s0 - s1) + (3.0 * u2 - 4.0 * u + 1.0) * v0 + (3.0 * u2 - 2.0 * u) * v1) / h;
     *ds_dtau = fmax(0.0, *ds_dtau);
-    *d2s_dtau2 = ((12.0 * u - 6.0) * (s0 - s1) + (6.0 * u - 4.0) * v0 + (6.0 * u - 2.0) * v1) /
-                 (h * h);
+    *d2s_dtau2 = ((12.0 * u - 6.0) * (s0 - s1) + (6.0 * u - 4.0) * v0 + (6.0 * u - 2.0) * v1) / (h * h);
 }
 
 /* ---- reference at s ------------------------------------------------------------- */
@@ -498,8 +481,7 @@ static void reference_at(const wmr_step_state *st, const wmr_step_config *cfg, r
 
 /* The controlled point (2-13) at distance L ahead, its velocity and, for the
  * reference, acceleration: p = (x, y) + L t, t = (-sin th, cos th), n = (-cos th, -sin th). */
-static void point_kin(double x, double y, double tx, double ty, double L, double v, double w,
-                      double p[2], double pd[2])
+static void point_kin(double x, double y, double tx, double ty, double L, double v, double w, double p[2], double pd[2])
 {
     p[0] = x + L * tx;
     p[1] = y + L * ty;
@@ -511,20 +493,20 @@ static void point_kin(double x, double y, double tx, double ty, double L, double
 
 /* What one cycle's phases hand on to the next. */
 typedef struct cycle {
-    double dt;                        /* the dt the cycle integrates with (check_dt) */
-    int guarded;                      /* online or time-optimal: the preview guards the rate */
-    limits lim;                       /* the guard's torque window */
-    double rate_limit;                /* the guard's admissible rate (logged) */
-    uint8_t limited;                  /* the guard held the rate below 1 */
+    double dt;                                     /* the dt the cycle integrates with (check_dt) */
+    int guarded;                                   /* online or time-optimal: the preview guards the rate */
+    limits lim;                                    /* the guard's torque window */
+    double rate_limit;                             /* the guard's admissible rate (logged) */
+    uint8_t limited;                               /* the guard held the rate below 1 */
     double s_prev, sdot_prev, tau_prev, rate_prev; /* restored on a non-finite progress */
-    int active;                       /* the control law drives the wheels this cycle */
-    ref r;                            /* the reference at s */
-    double v_r, w_r;                  /* reference speed and turn rate */
-    double pr[2], pdr[2], pe[2], pde[2]; /* controlled point: reference and estimate, F */
+    int active;                                    /* the control law drives the wheels this cycle */
+    ref r;                                         /* the reference at s */
+    double v_r, w_r;                               /* reference speed and turn rate */
+    double pr[2], pdr[2], pe[2], pde[2];           /* controlled point: reference and estimate, F */
     double ff[WMR_WHEELS], fb[WMR_WHEELS], ff_plan[WMR_WHEELS];
-    double err_m;                     /* controlled-point error */
-    double tq[WMR_WHEELS];            /* commanded torque */
-    uint8_t sat;                      /* saturated wheels */
+    double err_m;          /* controlled-point error */
+    double tq[WMR_WHEELS]; /* commanded torque */
+    uint8_t sat;           /* saturated wheels */
 } cycle;
 
 static void enter_fault(wmr_step_state *st, wmr_fault_code f)
@@ -580,8 +562,7 @@ static double check_dt(wmr_step_state *st, const wmr_step_config *cfg, double dt
 }
 
 /* 1. input checks: the clock, then the drives' fault flags. */
-static double check_inputs(wmr_step_state *st, const wmr_step_config *cfg,
-                           const wmr_step_inputs *in, double dt_s)
+static double check_inputs(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inputs *in, double dt_s)
 {
     const double dt = check_dt(st, cfg, dt_s);
     if (in->fault_flags != 0u) {
@@ -632,12 +613,9 @@ static void apply_command(wmr_step_state *st, const wmr_step_config *cfg, wmr_st
             reset_progress(st, cfg);
         }
         break;
-    case WMR_CMD_QUICK_STOP:
-        enter_fault(st, WMR_FAULT_QUICK_STOP);
-        break;
+    case WMR_CMD_QUICK_STOP: enter_fault(st, WMR_FAULT_QUICK_STOP); break;
     case WMR_CMD_NONE:
-    default:
-        break;
+    default: break;
     }
 }
 
@@ -645,8 +623,7 @@ static void apply_command(wmr_step_state *st, const wmr_step_config *cfg, wmr_st
  * reduced for the model mismatch and capped by the speed limit; the rate
  * moves toward it within the slopes the preview reserved (docs/control.md,
  * "Online scaler"). sp is ds/dtau here. */
-static double guarded_rate(wmr_step_state *st, const wmr_step_config *cfg, cycle *c, double sp,
-                           int at_end)
+static double guarded_rate(wmr_step_state *st, const wmr_step_config *cfg, cycle *c, double sp, int at_end)
 {
     /* a robot that needs (1 + mismatch) x the planned torque: the quadratic
      * terms dominate, so the admissible rate shrinks by sqrt(1 + mismatch) */
@@ -671,8 +648,7 @@ static double guarded_rate(wmr_step_state *st, const wmr_step_config *cfg, cycle
     } else {
         /* down at most at the preview's slope: a faster fall would add
          * braking torque the preview did not reserve */
-        const double fall = fmax(cfg->rate_decel_1_s * rate,
-                                 (sp > 0.0) ? FAST_FALL_M_S2 / sp : RATE_CAP);
+        const double fall = fmax(cfg->rate_decel_1_s * rate, (sp > 0.0) ? FAST_FALL_M_S2 / sp : RATE_CAP);
         rate = fmax(want, rate - fall * c->dt);
     }
     if (rate < cfg->min_rate && !at_end) {
@@ -765,8 +741,7 @@ static void reference_points(const wmr_step_state *st, const wmr_step_config *cf
     c->w_r = c->r.kappa * st->sdot_m_s;
     point_kin(c->r.x, c->r.y, c->r.tx, c->r.ty, L, c->v_r, c->w_r, c->pr, c->pdr);
     const wmr_odometry *od = &st->odo;
-    point_kin(od->pose[0], od->pose[1], -od->sin_th, od->cos_th, L, od->v_m_s, od->w_rad_s,
-              c->pe, c->pde);
+    point_kin(od->pose[0], od->pose[1], -od->sin_th, od->cos_th, L, od->v_m_s, od->w_rad_s, c->pe, c->pde);
 }
 
 /* 5a. feed-forward a sddot + b sdot^2 + c sdot + d from the plan; in
@@ -784,8 +759,8 @@ static void feed_forward(const wmr_step_state *st, const wmr_step_config *cfg, c
         if (adapt) {
             /* the adapted part never eats into the feedback margin */
             const double fa = (1.0 + st->mismatch) * c->ff_plan[i];
-            c->ff[i] = (fa >= 0.0) ? fmax(c->ff_plan[i], fmin(fa, c->lim.hi[i]))
-                                   : fmin(c->ff_plan[i], fmax(fa, c->lim.lo[i]));
+            c->ff[i] =
+                (fa >= 0.0) ? fmax(c->ff_plan[i], fmin(fa, c->lim.hi[i])) : fmin(c->ff_plan[i], fmax(fa, c->lim.lo[i]));
         }
     }
 }
@@ -854,8 +829,8 @@ static void saturate(wmr_step_state *st, const wmr_step_config *cfg, cycle *c)
             enter_fault(st, WMR_FAULT_INTERNAL);
         }
     }
-    if (!isfinite(st->s_m) || !isfinite(st->sdot_m_s) || !isfinite(st->sddot_m_s2) ||
-        !isfinite(st->tau_s) || !isfinite(st->rate)) {
+    if (!isfinite(st->s_m) || !isfinite(st->sdot_m_s) || !isfinite(st->sddot_m_s2) || !isfinite(st->tau_s) ||
+        !isfinite(st->rate)) {
         enter_fault(st, WMR_FAULT_INTERNAL);
         st->s_m = c->s_prev;
         st->sdot_m_s = c->sdot_prev;
@@ -894,8 +869,7 @@ static void update_mismatch(wmr_step_state *st, const wmr_step_config *cfg, cons
 }
 
 /* 8. outputs: the torque command first, then what the logger records. */
-static void write_outputs(const wmr_step_state *st, const wmr_step_config *cfg, const cycle *c,
-                          wmr_step_outputs *out)
+static void write_outputs(const wmr_step_state *st, const wmr_step_config *cfg, const cycle *c, wmr_step_outputs *out)
 {
     const wmr_odometry *od = &st->odo;
     out->torque_nm[0] = c->tq[0];
@@ -946,8 +920,8 @@ static void write_outputs(const wmr_step_state *st, const wmr_step_config *cfg, 
     out->dt_tolerance_s = st->dt_tolerance_s;
 }
 
-void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inputs *in,
-              double dt_s, wmr_step_outputs *out)
+void wmr_step(wmr_step_state *st, const wmr_step_config *cfg, const wmr_step_inputs *in, double dt_s,
+              wmr_step_outputs *out)
 {
     cycle c;
     st->cycle++;

@@ -35,12 +35,12 @@ typedef struct key_def {
     const char *section;
     const char *key;
     key_type type;
-    size_t offset;     /* in wmr_params */
-    double min, max;   /* inclusive range of the numeric value */
+    size_t offset;   /* in wmr_params */
+    double min, max; /* inclusive range of the numeric value */
     const char *unit;
 } key_def;
 
-#define P(field) offsetof(wmr_params, field)
+#define P(field)       offsetof(wmr_params, field)
 #define SDO_WRITE_FORM "INDEX:SUB SIZE VALUE (0x2000:01 2 1500; size 1, 2 or 4) or none"
 
 /* The one list of keys. config/default.ini documents each with its meaning. */
@@ -249,13 +249,13 @@ static void set_err(char *err, size_t err_len, const char *fmt, ...)
 }
 
 typedef struct parse_ctx {
-    wmr_params work;          /* parsed into a copy: nothing half-applied */
+    wmr_params work; /* parsed into a copy: nothing half-applied */
     unsigned char seen[KEY_COUNT];
-    char msg[WMR_ERR_LEN];    /* first error, without the line prefix */
+    char msg[WMR_ERR_LEN]; /* first error, without the line prefix */
     int failed;
-    const char *next;         /* the text not yet handed to inih (read_line) */
-    int lineno;               /* number of the line inih is parsing */
-    int err_line;             /* line of msg */
+    const char *next; /* the text not yet handed to inih (read_line) */
+    int lineno;       /* number of the line inih is parsing */
+    int err_line;     /* line of msg */
 } parse_ctx;
 
 static int parse_double(const char *text, double *out)
@@ -469,8 +469,7 @@ static int on_key(void *user, const char *section, const char *name, const char 
                        ? parse_enum(k, value, &v)
                        : parse_double(value, &v);
     if (rc != 0) {
-        set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = '%s': not a valid value (%s)", section, name,
-                value, k->unit);
+        set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = '%s': not a valid value (%s)", section, name, value, k->unit);
         return 0;
     }
     const int integral = k->type == KEY_I32 || k->type == KEY_U8 || k->type == KEY_U16;
@@ -486,14 +485,14 @@ static int on_key(void *user, const char *section, const char *name, const char 
         return 0;
     }
     if (v < k->min || v > k->max) {
-        set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = %s out of range [%g, %g] %s", section, name,
-                value, k->min, k->max, k->unit);
+        set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = %s out of range [%g, %g] %s", section, name, value, k->min,
+                k->max, k->unit);
         return 0;
     }
     if ((k->offset == P(drive.drive_counts_per_rev[0]) || k->offset == P(drive.drive_counts_per_rev[1])) && v > 0.0 &&
         v < 4.0) {
-        set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = %s: must be 0 (as encoder_counts_per_rev) or >= 4", section,
-                name, value);
+        set_err(ctx->msg, sizeof ctx->msg, "[%s] %s = %s: must be 0 (as encoder_counts_per_rev) or >= 4", section, name,
+                value);
         return 0;
     }
     store(k, &ctx->work, v);
@@ -506,18 +505,16 @@ int wmr_config_validate(const wmr_params *p, const char *name, char *err, size_t
 {
     const wmr_robot *r = &p->robot;
     if (!(r->tau_min_nm < 0.0 && r->tau_max_nm > 0.0)) {
-        set_err(err, err_len, "%s: [robot] tau_min_nm = %g, tau_max_nm = %g: need tau_min < 0 < tau_max",
-                name, r->tau_min_nm, r->tau_max_nm);
+        set_err(err, err_len, "%s: [robot] tau_min_nm = %g, tau_max_nm = %g: need tau_min < 0 < tau_max", name,
+                r->tau_min_nm, r->tau_max_nm);
         return -EINVAL;
     }
     if (r->load_mass_kg <= 0.0 && r->load_izz_kgm2 > 0.0) {
-        set_err(err, err_len, "%s: [robot] load_izz_kgm2 = %g with load_mass_kg = 0", name,
-                r->load_izz_kgm2);
+        set_err(err, err_len, "%s: [robot] load_izz_kgm2 = %g with load_mass_kg = 0", name, r->load_izz_kgm2);
         return -EINVAL;
     }
     if (p->drive.heartbeat_timeout_ms <= p->drive.heartbeat_ms) {
-        set_err(err, err_len,
-                "%s: [drive] heartbeat_timeout_ms = %u must exceed heartbeat_ms = %u", name,
+        set_err(err, err_len, "%s: [drive] heartbeat_timeout_ms = %u must exceed heartbeat_ms = %u", name,
                 (unsigned)p->drive.heartbeat_timeout_ms, (unsigned)p->drive.heartbeat_ms);
         return -EINVAL;
     }
@@ -528,35 +525,36 @@ int wmr_config_validate(const wmr_params *p, const char *name, char *err, size_t
     }
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
         if (p->drive.master_node_id == p->drive.node_id[i]) {
-            set_err(err, err_len, "%s: [drive] master_node_id = node_id_%s = %u: the master's id must differ from the drives'",
-                    name, i == 0 ? "right" : "left", (unsigned)p->drive.master_node_id);
+            set_err(err, err_len,
+                    "%s: [drive] master_node_id = node_id_%s = %u: the master's id must differ from the drives'", name,
+                    i == 0 ? "right" : "left", (unsigned)p->drive.master_node_id);
             return -EINVAL;
         }
     }
     if (p->drive.master_heartbeat_timeout_ms <= p->drive.master_heartbeat_ms) {
-        set_err(err, err_len,
-                "%s: [drive] master_heartbeat_timeout_ms = %u must exceed master_heartbeat_ms = %u", name,
+        set_err(err, err_len, "%s: [drive] master_heartbeat_timeout_ms = %u must exceed master_heartbeat_ms = %u", name,
                 (unsigned)p->drive.master_heartbeat_timeout_ms, (unsigned)p->drive.master_heartbeat_ms);
         return -EINVAL;
     }
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
         if (p->drive.motor_sign[i] != 1 && p->drive.motor_sign[i] != -1) {
-            set_err(err, err_len, "%s: [drive] motor_sign_%s = %ld: must be +1 or -1", name,
-                    i == 0 ? "right" : "left", (long)p->drive.motor_sign[i]);
+            set_err(err, err_len, "%s: [drive] motor_sign_%s = %ld: must be +1 or -1", name, i == 0 ? "right" : "left",
+                    (long)p->drive.motor_sign[i]);
             return -EINVAL;
         }
     }
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
         const int32_t cpr = p->drive.drive_counts_per_rev[i];
         if (cpr != 0 && cpr < 4) {
-            set_err(err, err_len, "%s: [drive] encoder_counts_per_rev_%s = %ld: must be 0 (as encoder_counts_per_rev) or >= 4",
-                    name, i == 0 ? "right" : "left", (long)cpr);
+            set_err(err, err_len,
+                    "%s: [drive] encoder_counts_per_rev_%s = %ld: must be 0 (as encoder_counts_per_rev) or >= 4", name,
+                    i == 0 ? "right" : "left", (long)cpr);
             return -EINVAL;
         }
     }
     if (p->loop.log_rate_hz > p->loop.rate_hz) {
-        set_err(err, err_len, "%s: [loop] log_rate_hz = %g exceeds rate_hz = %g", name,
-                p->loop.log_rate_hz, p->loop.rate_hz);
+        set_err(err, err_len, "%s: [loop] log_rate_hz = %g exceeds rate_hz = %g", name, p->loop.log_rate_hz,
+                p->loop.rate_hz);
         return -EINVAL;
     }
     return 0;
@@ -637,12 +635,11 @@ static void malformed(const char *text, int lineno, const char *name, char *err,
     }
     if (line != NULL && *line == '[') {
         const int len = (int)strcspn(line, "\r\n");
-        set_err(err, err_len, "%s:%d: section header '%.*s' lacks its closing ']'", name, lineno,
-                len > 64 ? 64 : len, line);
+        set_err(err, err_len, "%s:%d: section header '%.*s' lacks its closing ']'", name, lineno, len > 64 ? 64 : len,
+                line);
         return;
     }
-    set_err(err, err_len, "%s:%d: malformed line (expected 'key = value' or '[section]')", name,
-            lineno);
+    set_err(err, err_len, "%s:%d: malformed line (expected 'key = value' or '[section]')", name, lineno);
 }
 
 int wmr_config_parse(const char *text, const char *name, wmr_params *out, char *err, size_t err_len)
@@ -736,8 +733,7 @@ int wmr_config_load(const char *path, wmr_params *out, char *err, size_t err_len
     }
     if (!S_ISREG(st.st_mode)) {
         (void)close(fd);
-        set_err(err, err_len, "%s: not a regular file (%s): not a configuration file", path,
-                file_kind(st.st_mode));
+        set_err(err, err_len, "%s: not a regular file (%s): not a configuration file", path, file_kind(st.st_mode));
         return -EINVAL;
     }
     enum { MAX_CONFIG_BYTES = 1 << 20 };
@@ -750,8 +746,7 @@ int wmr_config_load(const char *path, wmr_params *out, char *err, size_t err_len
     }
     const size_t n = (size_t)got;
     if (n > MAX_CONFIG_BYTES) {
-        set_err(err, err_len, "%s: larger than %d bytes: not a configuration file", path,
-                MAX_CONFIG_BYTES);
+        set_err(err, err_len, "%s: larger than %d bytes: not a configuration file", path, MAX_CONFIG_BYTES);
         return -EINVAL;
     }
     if (memchr(text, '\0', n) != NULL) {
@@ -824,9 +819,9 @@ int wmr_config_format(const wmr_params *p, char *buf, size_t buf_len)
         }
         }
         const int head = strcmp(section, k->section) != 0;
-        const int n = snprintf(buf + used, used < buf_len ? buf_len - used : 0u, "%s%s%s%s%s = %s\n",
-                               head && i > 0 ? "\n" : "", head ? "[" : "", head ? k->section : "",
-                               head ? "]\n" : "", k->key, value);
+        const int n =
+            snprintf(buf + used, used < buf_len ? buf_len - used : 0u, "%s%s%s%s%s = %s\n", head && i > 0 ? "\n" : "",
+                     head ? "[" : "", head ? k->section : "", head ? "]\n" : "", k->key, value);
         if (n < 0) {
             return -EINVAL;
         }

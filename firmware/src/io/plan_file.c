@@ -21,14 +21,13 @@
 static int fail_os(char *err, size_t err_len, int code, const char *path, const char *what)
 {
     if (err != NULL && err_len > 0u) {
-        (void)snprintf(err, err_len, "%s: field 'path': value '%s': %s: %s", path, path, what,
-                       strerror(-code));
+        (void)snprintf(err, err_len, "%s: field 'path': value '%s': %s: %s", path, path, what, strerror(-code));
     }
     return code;
 }
 
-static int fail_msg(char *err, size_t err_len, int code, const char *path, const char *field,
-                    const char *value, const char *what)
+static int fail_msg(char *err, size_t err_len, int code, const char *path, const char *field, const char *value,
+                    const char *what)
 {
     if (err != NULL && err_len > 0u) {
         (void)snprintf(err, err_len, "%s: field '%s': value %s: %s", path, field, value, what);
@@ -43,8 +42,7 @@ static int neg_errno(void)
 
 /* Open path for reading and check that it is a regular file; *size_out is its size.
  * O_NONBLOCK: a FIFO is refused below instead of blocking the open until a writer comes. */
-static int open_regular(const char *path, int *fd_out, size_t *size_out, char *err,
-                        size_t err_len)
+static int open_regular(const char *path, int *fd_out, size_t *size_out, char *err, size_t err_len)
 {
     const int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
     if (fd < 0) {
@@ -122,8 +120,8 @@ int wmr_plan_peek_file(const char *path, wmr_plan_header *out, char *err, size_t
     return wmr_plan_peek_header(head, (size_t)got, path, out, err, err_len);
 }
 
-int wmr_plan_load_file(const char *path, const wmr_params *expect, wmr_plan_sample *storage,
-                       size_t capacity, wmr_plan *out, char *err, size_t err_len)
+int wmr_plan_load_file(const char *path, const wmr_params *expect, wmr_plan_sample *storage, size_t capacity,
+                       wmr_plan *out, char *err, size_t err_len)
 {
     if (path == NULL) {
         return fail_msg(err, err_len, -EINVAL, "<plan>", "path", "NULL", "expected a path");
@@ -146,8 +144,7 @@ int wmr_plan_load_file(const char *path, const wmr_params *expect, wmr_plan_samp
         return fail_os(err, err_len, rc, path, "cannot map the plan file");
     }
     (void)close(fd); /* the mapping stays valid */
-    rc = wmr_plan_parse((const uint8_t *)map, size, expect, path, storage, capacity, out, err,
-                        err_len);
+    rc = wmr_plan_parse((const uint8_t *)map, size, expect, path, storage, capacity, out, err, err_len);
     (void)munmap(map, size);
     return rc;
 }
@@ -182,8 +179,7 @@ static int atomic_begin(atomic_file *f, const char *path, char *err, size_t err_
         memcpy(f->dir, path, d);
         f->dir[d] = '\0';
     }
-    (void)snprintf(f->tmp, sizeof f->tmp, "%.*s.%s.tmp.%ld", (int)(base - path), path, base,
-                   (long)getpid());
+    (void)snprintf(f->tmp, sizeof f->tmp, "%.*s.%s.tmp.%ld", (int)(base - path), path, base, (long)getpid());
     f->fd = open(f->tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (f->fd < 0) {
         return fail_os(err, err_len, neg_errno(), path, "cannot create the temporary file");
@@ -238,8 +234,7 @@ static int atomic_commit(atomic_file *f, char *err, size_t err_len)
     }
     const int dfd = open(f->dir, O_RDONLY | O_CLOEXEC);
     if (dfd < 0) {
-        return fail_os(err, err_len, neg_errno(), f->path,
-                       "renamed, but cannot open the directory to fsync it");
+        return fail_os(err, err_len, neg_errno(), f->path, "renamed, but cannot open the directory to fsync it");
     }
     if (fsync(dfd) != 0) {
         const int rc = neg_errno();
@@ -250,8 +245,7 @@ static int atomic_commit(atomic_file *f, char *err, size_t err_len)
     return 0;
 }
 
-int wmr_write_file_atomic(const char *path, const void *data, size_t len, char *err,
-                          size_t err_len)
+int wmr_write_file_atomic(const char *path, const void *data, size_t len, char *err, size_t err_len)
 {
     if (path == NULL || (data == NULL && len > 0u)) {
         return fail_msg(err, err_len, -EINVAL, "<file>", "path", "NULL", "expected a path and data");
@@ -285,16 +279,15 @@ static int is_identifier(const char *s)
 }
 
 /* Check symbol and bytes for a C header; 0 or -EINVAL with the message. */
-static int c_header_check(const char *path, const char *symbol, const uint8_t *bytes, size_t len,
-                          wmr_plan_header *h, char *err, size_t err_len)
+static int c_header_check(const char *path, const char *symbol, const uint8_t *bytes, size_t len, wmr_plan_header *h,
+                          char *err, size_t err_len)
 {
     if (!is_identifier(symbol)) {
         return fail_msg(err, err_len, -EINVAL, path, "symbol", symbol != NULL ? symbol : "NULL",
                         "expected a C identifier ([A-Za-z_][A-Za-z0-9_]*, < 200 characters)");
     }
     char perr[320];
-    const int rc = wmr_plan_peek_header(bytes, bytes != NULL ? len : 0u, "<bytes>", h, perr,
-                                        sizeof perr);
+    const int rc = wmr_plan_peek_header(bytes, bytes != NULL ? len : 0u, "<bytes>", h, perr, sizeof perr);
     if (rc != 0) {
         return fail_msg(err, err_len, -EINVAL, path, "bytes", "(plan)", perr);
     }
@@ -305,8 +298,7 @@ static int c_header_check(const char *path, const char *symbol, const uint8_t *b
 }
 
 /* The header text; symbol and bytes checked by c_header_check. 0 or -errno. */
-static int c_header_print(FILE *out, const char *symbol, const uint8_t *bytes, size_t len,
-                          const wmr_plan_header *h)
+static int c_header_print(FILE *out, const char *symbol, const uint8_t *bytes, size_t len, const wmr_plan_header *h)
 {
     char upper[208];
     size_t i = 0;
@@ -314,10 +306,8 @@ static int c_header_print(FILE *out, const char *symbol, const uint8_t *bytes, s
         upper[i] = (char)toupper((unsigned char)symbol[i]);
     }
     upper[i] = '\0';
-    const unsigned long crc = (unsigned long)bytes[len - 4u] |
-                              ((unsigned long)bytes[len - 3u] << 8u) |
-                              ((unsigned long)bytes[len - 2u] << 16u) |
-                              ((unsigned long)bytes[len - 1u] << 24u);
+    const unsigned long crc = (unsigned long)bytes[len - 4u] | ((unsigned long)bytes[len - 3u] << 8u) |
+                              ((unsigned long)bytes[len - 2u] << 16u) | ((unsigned long)bytes[len - 1u] << 24u);
     int bad = 0;
     bad |= fprintf(out,
                    "/* Generated by wmr_plan_write_c_header() (firmware/src/io/plan_file.c): a\n"
@@ -327,12 +317,11 @@ static int c_header_print(FILE *out, const char *symbol, const uint8_t *bytes, s
                    "#ifndef %s_PLAN_H\n#define %s_PLAN_H\n\n#include <stddef.h>\n"
                    "#include <stdint.h>\n\n#define %s_LEN ((size_t)%zuu)\n\n"
                    "static const uint8_t %s[%zuu] = {\n",
-                   (unsigned long)h->sample_count, (unsigned long long)h->model_hash, crc, len,
-                   symbol, upper, upper, upper, upper, len, symbol, len) < 0;
+                   (unsigned long)h->sample_count, (unsigned long long)h->model_hash, crc, len, symbol, upper, upper,
+                   upper, upper, len, symbol, len) < 0;
     for (size_t k = 0; k < len && !bad; ++k) {
         const char *sep = ((k % 12u) == 11u || k + 1u == len) ? ",\n" : ", ";
-        bad |= fprintf(out, "%s0x%02x%s", (k % 12u) == 0u ? "    " : "", (unsigned)bytes[k], sep) <
-               0;
+        bad |= fprintf(out, "%s0x%02x%s", (k % 12u) == 0u ? "    " : "", (unsigned)bytes[k], sep) < 0;
     }
     bad |= fprintf(out, "};\n\n#endif\n") < 0;
     if (fflush(out) != 0) {
@@ -341,8 +330,8 @@ static int c_header_print(FILE *out, const char *symbol, const uint8_t *bytes, s
     return bad ? neg_errno() : 0;
 }
 
-int wmr_plan_print_c_header(FILE *out, const char *path, const char *symbol, const uint8_t *bytes,
-                            size_t len, char *err, size_t err_len)
+int wmr_plan_print_c_header(FILE *out, const char *path, const char *symbol, const uint8_t *bytes, size_t len,
+                            char *err, size_t err_len)
 {
     if (out == NULL || path == NULL) {
         return fail_msg(err, err_len, -EINVAL, "<header>", "out", "NULL", "expected a stream");
@@ -356,8 +345,8 @@ int wmr_plan_print_c_header(FILE *out, const char *path, const char *symbol, con
     return (rc != 0) ? fail_os(err, err_len, rc, path, "write of the C header failed") : 0;
 }
 
-int wmr_plan_write_c_header(const char *path, const char *symbol, const uint8_t *bytes,
-                            size_t len, char *err, size_t err_len)
+int wmr_plan_write_c_header(const char *path, const char *symbol, const uint8_t *bytes, size_t len, char *err,
+                            size_t err_len)
 {
     if (path == NULL) {
         return fail_msg(err, err_len, -EINVAL, "<header>", "path", "NULL", "expected a path");

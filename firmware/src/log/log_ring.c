@@ -109,7 +109,8 @@ void wmr_log_ring_get_counters(const wmr_log_ring *ring, wmr_log_ring_counters *
 {
     /* atomic loads of a const object: the C11 generic functions take a
      * non-const pointer in some libcs, so cast through the documented type */
-    wmr_log_ring *r = (wmr_log_ring *)(uintptr_t)ring; /* NOLINT(performance-no-int-to-ptr): const dropped, not pointer arithmetic */
+    wmr_log_ring *r =
+        (wmr_log_ring *)(uintptr_t)ring; /* NOLINT(performance-no-int-to-ptr): const dropped, not pointer arithmetic */
     const uint64_t tail = atomic_load_explicit(&r->tail, memory_order_acquire);
     const uint64_t head = atomic_load_explicit(&r->head, memory_order_acquire);
     out->pushed = head;

@@ -46,14 +46,14 @@ struct wmr_logger {
     atomic_uint_fast64_t consumed, published, publish_errors, flushes;
     int have_last;
     wmr_log_record last;
-    uint64_t fast_bucket, slow_bucket;  /* bucket of the last publish */
-    int fast_sent, slow_sent;           /* any publish yet */
+    uint64_t fast_bucket, slow_bucket; /* bucket of the last publish */
+    int fast_sent, slow_sent;          /* any publish yet */
     uint64_t last_fast_cycle, last_slow_cycle;
-    int dirty;                          /* file: written since the last flush */
-    size_t pending_bytes;               /* file: bytes in the stdio buffer since the last flush */
+    int dirty;            /* file: written since the last flush */
+    size_t pending_bytes; /* file: bytes in the stdio buffer since the last flush */
     int64_t last_flush_ns;
     double peak_command_nm[WMR_WHEELS], peak_demand_nm[WMR_WHEELS]; /* over every record received */
-    wmr_hal_stats hal;                  /* per counter, the largest value received */
+    wmr_hal_stats hal;                                              /* per counter, the largest value received */
     int error_reported;
     uint8_t buf[WMR_LOG_MSG_MAX];
     /* file: the stdio buffer of the log. stdio writes a full buffer out by
@@ -96,8 +96,8 @@ void wmr_logger_default_options(wmr_logger_options *out, const wmr_params *param
 }
 
 /* file://PATH[?mode=w|a][&flush_s=S] -> path, mode, flush. */
-static int parse_file_url(const char *url, char *path, size_t path_len, char *mode, double *flush_s,
-                          char *err, size_t err_len)
+static int parse_file_url(const char *url, char *path, size_t path_len, char *mode, double *flush_s, char *err,
+                          size_t err_len)
 {
     char msg[WMR_LOG_URL_MAX + 128u];
     const char *p = url + strlen("file://");
@@ -142,8 +142,7 @@ static int parse_file_url(const char *url, char *path, size_t path_len, char *mo
             char *end = NULL;
             const double v = strtod(val, &end);
             if (end == val || *end != '\0' || !isfinite(v) || v < 0.0 || v > 3600.0) {
-                snprintf(msg, sizeof msg, "logger: url '%s': flush_s = '%s': expected seconds in [0, 3600]", url,
-                         val);
+                snprintf(msg, sizeof msg, "logger: url '%s': flush_s = '%s': expected seconds in [0, 3600]", url, val);
                 set_err(err, err_len, msg);
                 return -EINVAL;
             }
@@ -169,6 +168,13 @@ static int check_rate(const char *field, double v, double loop_rate_hz, char *er
     return 0;
 }
 
+/* A text for an LCM type's char * field: LCM takes char * for what it only
+ * reads (the names, the channel), so the const is dropped here, once. */
+static char *lcm_text(const char *s)
+{
+    return (char *)(uintptr_t)s; /* NOLINT(performance-no-int-to-ptr): not written through */
+}
+
 static void publish(wmr_logger *lg, const char *channel, int len, int64_t publish_utime)
 {
     int rc = len;
@@ -181,7 +187,7 @@ static void publish(wmr_logger *lg, const char *channel, int len, int64_t publis
             ev.timestamp = publish_utime;
             ev.channellen = (int32_t)strlen(channel);
             ev.datalen = len;
-            ev.channel = (char *)(uintptr_t)channel; /* NOLINT(performance-no-int-to-ptr): const dropped for LCM's char *, not written through */
+            ev.channel = lcm_text(channel);
             ev.data = lg->buf;
             /* the on-disk size of an event: 28 bytes of header, channel, data */
             const size_t event_bytes = 28u + (size_t)ev.channellen + (size_t)len;
@@ -210,15 +216,15 @@ static void publish(wmr_logger *lg, const char *channel, int len, int64_t publis
 
 /* Every message's header (the .lcm types of lcmtypes/): the record's time, the publish
  * time, the cycle and the controller time. */
-#define WMR_STAMP(msg, r, pub)                                                                         \
-    do {                                                                                               \
-        (msg).sample_utime = (r)->sample_utime;                                                        \
-        (msg).publish_utime = (pub);                                                                   \
-        (msg).cycle = (int64_t)(r)->out.cycle;                                                         \
-        (msg).t_s = (r)->out.time_s;                                                                   \
+#define WMR_STAMP(msg, r, pub)                                                                                         \
+    do {                                                                                                               \
+        (msg).sample_utime = (r)->sample_utime;                                                                        \
+        (msg).publish_utime = (pub);                                                                                   \
+        (msg).cycle = (int64_t)(r)->out.cycle;                                                                         \
+        (msg).t_s = (r)->out.time_s;                                                                                   \
     } while (0)
 
-#define WMR_PUBLISH(lg, type, channel, msgp, utime)                                                     \
+#define WMR_PUBLISH(lg, type, channel, msgp, utime)                                                                    \
     publish((lg), (channel), type##_encode((lg)->buf, 0, (int)sizeof((lg)->buf), (msgp)), (utime))
 
 static void publish_state(wmr_logger *lg, const wmr_log_record *r, int64_t pub)
@@ -244,9 +250,9 @@ static void publish_state(wmr_logger *lg, const wmr_log_record *r, int64_t pub)
     st.velocity_source = (int8_t)o->velocity_source;
     st.fresh_mask = (int8_t)r->in.fresh_mask;
     st.run_state = (int8_t)o->run_state;
-    st.run_state_name = (char *)(uintptr_t)wmr_run_state_name(o->run_state); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
+    st.run_state_name = lcm_text(wmr_run_state_name(o->run_state));
     st.fault_code = (int32_t)o->fault_code;
-    st.fault_name = (char *)(uintptr_t)wmr_fault_name(o->fault_code); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
+    st.fault_name = lcm_text(wmr_fault_name(o->fault_code));
     WMR_PUBLISH(lg, wmr_loop_state_t, WMR_LOG_CHANNEL_STATE, &st, pub);
 }
 
@@ -303,7 +309,7 @@ static void publish_scaler(wmr_logger *lg, const wmr_log_record *r, int64_t pub)
     wmr_scaler_t sc;
     WMR_STAMP(sc, r, pub);
     sc.mode = (int8_t)o->scaling_mode;
-    sc.mode_name = (char *)(uintptr_t)wmr_scaling_mode_name(o->scaling_mode); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
+    sc.mode_name = lcm_text(wmr_scaling_mode_name(o->scaling_mode));
     sc.eta = o->progress_rate;
     sc.eta_limit = o->progress_rate_limit;
     sc.limited = (int8_t)(o->scaler_limited != 0u);
@@ -329,7 +335,7 @@ static void publish_drives(wmr_logger *lg, const wmr_log_record *r, int64_t pub)
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
         const wmr_cia402_state s = wmr_cia402_decode_statusword(r->in.statusword[i]);
         dr.cia402_state[i] = (int8_t)((s == WMR_CIA402_UNKNOWN) ? -1 : (int)s); /* drives_t.lcm */
-        dr.cia402_state_name[i] = (char *)(uintptr_t)wmr_cia402_state_name(s); /* NOLINT(performance-no-int-to-ptr): LCM's types take char *; the name is only read */
+        dr.cia402_state_name[i] = lcm_text(wmr_cia402_state_name(s));
         dr.statusword[i] = r->in.statusword[i];
         dr.emcy_code[i] = r->emcy_code[i];
     }
@@ -557,8 +563,7 @@ int wmr_logger_open_options(wmr_logger **out, const wmr_logger_options *opt, cha
         lg->log = lcm_eventlog_create(path, mode_str);
         if (lg->log == NULL) {
             rc = (errno != 0) ? -errno : -EIO;
-            snprintf(msg, sizeof msg, "logger: url '%s': cannot open '%s' for writing: %s", url, path,
-                     strerror(-rc));
+            snprintf(msg, sizeof msg, "logger: url '%s': cannot open '%s' for writing: %s", url, path, strerror(-rc));
             set_err(err, err_len, msg);
             free(lg);
             return rc;
@@ -574,8 +579,10 @@ int wmr_logger_open_options(wmr_logger **out, const wmr_logger_options *opt, cha
     } else {
         lg->lcm = lcm_create(url);
         if (lg->lcm == NULL) {
-            snprintf(msg, sizeof msg, "logger: url '%s': lcm_create failed (bad URL, or no multicast route: "
-                     "see docs/logging.md)", url);
+            snprintf(msg, sizeof msg,
+                     "logger: url '%s': lcm_create failed (bad URL, or no multicast route: "
+                     "see docs/logging.md)",
+                     url);
             set_err(err, err_len, msg);
             free(lg);
             return -EINVAL;
@@ -622,7 +629,8 @@ void wmr_logger_pause(wmr_logger *lg, int paused)
 
 void wmr_logger_get_stats(const wmr_logger *lg, wmr_logger_stats *out)
 {
-    wmr_logger *l = (wmr_logger *)(uintptr_t)lg; /* NOLINT(performance-no-int-to-ptr): const dropped for C11 atomic loads only */
+    wmr_logger *l =
+        (wmr_logger *)(uintptr_t)lg; /* NOLINT(performance-no-int-to-ptr): const dropped for C11 atomic loads only */
     wmr_log_ring_counters rc;
     wmr_log_ring_get_counters(l->ring, &rc);
     out->pushed = rc.pushed;

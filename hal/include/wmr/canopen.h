@@ -26,21 +26,21 @@ extern "C" {
  * frame from the controller (the values are Linux's <linux/can/error.h>). */
 typedef struct wmr_can_frame {
     uint32_t id;
-    uint8_t dlc;     /* 0..8 */
+    uint8_t dlc; /* 0..8 */
     uint8_t data[8];
 } wmr_can_frame;
 
-#define WMR_CAN_ERR_FLAG        0x20000000u /* CAN_ERR_FLAG */
-#define WMR_CAN_ERR_MASK        0x1FFFFFFFu
-#define WMR_CAN_ERR_TX_TIMEOUT  0x00000001u
-#define WMR_CAN_ERR_LOSTARB     0x00000002u
-#define WMR_CAN_ERR_CRTL        0x00000004u
-#define WMR_CAN_ERR_PROT        0x00000008u
-#define WMR_CAN_ERR_TRX         0x00000010u
-#define WMR_CAN_ERR_ACK         0x00000020u
-#define WMR_CAN_ERR_BUSOFF      0x00000040u
-#define WMR_CAN_ERR_BUSERROR    0x00000080u
-#define WMR_CAN_ERR_RESTARTED   0x00000100u
+#define WMR_CAN_ERR_FLAG             0x20000000u /* CAN_ERR_FLAG */
+#define WMR_CAN_ERR_MASK             0x1FFFFFFFu
+#define WMR_CAN_ERR_TX_TIMEOUT       0x00000001u
+#define WMR_CAN_ERR_LOSTARB          0x00000002u
+#define WMR_CAN_ERR_CRTL             0x00000004u
+#define WMR_CAN_ERR_PROT             0x00000008u
+#define WMR_CAN_ERR_TRX              0x00000010u
+#define WMR_CAN_ERR_ACK              0x00000020u
+#define WMR_CAN_ERR_BUSOFF           0x00000040u
+#define WMR_CAN_ERR_BUSERROR         0x00000080u
+#define WMR_CAN_ERR_RESTARTED        0x00000100u
 /* data[1] of a CRTL error frame */
 #define WMR_CAN_ERR_CRTL_RX_OVERFLOW 0x01u
 #define WMR_CAN_ERR_CRTL_TX_OVERFLOW 0x02u
@@ -48,15 +48,15 @@ typedef struct wmr_can_frame {
 #define WMR_CAN_ERR_CRTL_TX_PASSIVE  0x20u
 
 /* CANopen function codes (CiA 301 predefined connection set), + node id. */
-#define WMR_COB_NMT        0x000u
-#define WMR_COB_SYNC       0x080u
-#define WMR_COB_EMCY       0x080u /* 0x081..0x0FF */
-#define WMR_COB_TPDO1      0x180u
-#define WMR_COB_RPDO1      0x200u
-#define WMR_COB_TPDO2      0x280u
-#define WMR_COB_SDO_TX     0x580u /* server (drive) -> client (master) */
-#define WMR_COB_SDO_RX     0x600u /* client -> server */
-#define WMR_COB_HEARTBEAT  0x700u
+#define WMR_COB_NMT       0x000u
+#define WMR_COB_SYNC      0x080u
+#define WMR_COB_EMCY      0x080u /* 0x081..0x0FF */
+#define WMR_COB_TPDO1     0x180u
+#define WMR_COB_RPDO1     0x200u
+#define WMR_COB_TPDO2     0x280u
+#define WMR_COB_SDO_TX    0x580u /* server (drive) -> client (master) */
+#define WMR_COB_SDO_RX    0x600u /* client -> server */
+#define WMR_COB_HEARTBEAT 0x700u
 
 #define WMR_CANOPEN_NODE_MIN 1u
 #define WMR_CANOPEN_NODE_MAX 127u
@@ -93,7 +93,7 @@ int wmr_heartbeat_decode(const wmr_can_frame *f, uint8_t *node_id, wmr_nmt_state
 typedef struct wmr_emcy {
     uint8_t node_id;
     uint16_t error_code;
-    uint8_t error_register;  /* 0x1001 */
+    uint8_t error_register; /* 0x1001 */
     uint8_t manufacturer[5];
 } wmr_emcy;
 
@@ -103,11 +103,11 @@ int wmr_emcy_decode(const wmr_can_frame *f, wmr_emcy *e);
 /* ---- SDO, expedited transfers only (id 0x600 + node requests, 0x580 + node
  * replies, dlc 8: command byte, index u16, subindex, data u32). ---- */
 typedef enum wmr_sdo_kind {
-    WMR_SDO_DOWNLOAD_REQ = 1,   /* client writes: ccs 1, expedited, size given */
-    WMR_SDO_DOWNLOAD_RESP = 2,  /* server acknowledges a write: 0x60 */
-    WMR_SDO_UPLOAD_REQ = 3,     /* client reads: 0x40 */
-    WMR_SDO_UPLOAD_RESP = 4,    /* server answers a read, expedited, size given */
-    WMR_SDO_ABORT = 5,          /* either side: 0x80, data = abort code */
+    WMR_SDO_DOWNLOAD_REQ = 1,  /* client writes: ccs 1, expedited, size given */
+    WMR_SDO_DOWNLOAD_RESP = 2, /* server acknowledges a write: 0x60 */
+    WMR_SDO_UPLOAD_REQ = 3,    /* client reads: 0x40 */
+    WMR_SDO_UPLOAD_RESP = 4,   /* server answers a read, expedited, size given */
+    WMR_SDO_ABORT = 5,         /* either side: 0x80, data = abort code */
 } wmr_sdo_kind;
 
 typedef struct wmr_sdo {
@@ -115,23 +115,23 @@ typedef struct wmr_sdo {
     uint8_t node_id;
     uint16_t index;
     uint8_t subindex;
-    uint8_t size;     /* data bytes 1..4 for DOWNLOAD_REQ / UPLOAD_RESP, else 0 */
-    uint32_t value;   /* the data (little-endian on the bus), or the abort code */
+    uint8_t size;   /* data bytes 1..4 for DOWNLOAD_REQ / UPLOAD_RESP, else 0 */
+    uint32_t value; /* the data (little-endian on the bus), or the abort code */
 } wmr_sdo;
 
 /* Abort codes (CiA 301) used by the drive server and reported by the master. */
-#define WMR_SDO_ABORT_TIMEOUT         0x05040000u
-#define WMR_SDO_ABORT_BAD_COMMAND     0x05040001u
-#define WMR_SDO_ABORT_READ_ONLY       0x06010002u
-#define WMR_SDO_ABORT_WRITE_ONLY      0x06010001u
-#define WMR_SDO_ABORT_NO_OBJECT       0x06020000u
-#define WMR_SDO_ABORT_CANNOT_MAP      0x06040041u
-#define WMR_SDO_ABORT_MAP_TOO_LONG    0x06040042u
-#define WMR_SDO_ABORT_LENGTH          0x06070010u
-#define WMR_SDO_ABORT_NO_SUBINDEX     0x06090011u
-#define WMR_SDO_ABORT_VALUE_RANGE     0x06090030u
-#define WMR_SDO_ABORT_GENERAL         0x08000000u
-#define WMR_SDO_ABORT_STATE           0x08000022u
+#define WMR_SDO_ABORT_TIMEOUT      0x05040000u
+#define WMR_SDO_ABORT_BAD_COMMAND  0x05040001u
+#define WMR_SDO_ABORT_READ_ONLY    0x06010002u
+#define WMR_SDO_ABORT_WRITE_ONLY   0x06010001u
+#define WMR_SDO_ABORT_NO_OBJECT    0x06020000u
+#define WMR_SDO_ABORT_CANNOT_MAP   0x06040041u
+#define WMR_SDO_ABORT_MAP_TOO_LONG 0x06040042u
+#define WMR_SDO_ABORT_LENGTH       0x06070010u
+#define WMR_SDO_ABORT_NO_SUBINDEX  0x06090011u
+#define WMR_SDO_ABORT_VALUE_RANGE  0x06090030u
+#define WMR_SDO_ABORT_GENERAL      0x08000000u
+#define WMR_SDO_ABORT_STATE        0x08000022u
 
 /* to_server: 1 for a request frame (0x600 + node), 0 for a reply (0x580 + node).
  * s->size must be 1..4 for DOWNLOAD_REQ and UPLOAD_RESP. */
@@ -164,11 +164,11 @@ int wmr_tpdo2_decode(const wmr_can_frame *f, uint8_t *node_id, int32_t *velocity
 
 /* ---- Linux CAN error frames ---- */
 typedef struct wmr_can_error {
-    uint32_t classes;     /* WMR_CAN_ERR_* bits of the id */
-    uint8_t controller;   /* data[1]: WMR_CAN_ERR_CRTL_* */
-    uint8_t protocol;     /* data[2] */
-    uint8_t tx_errors;    /* data[6] */
-    uint8_t rx_errors;    /* data[7] */
+    uint32_t classes;   /* WMR_CAN_ERR_* bits of the id */
+    uint8_t controller; /* data[1]: WMR_CAN_ERR_CRTL_* */
+    uint8_t protocol;   /* data[2] */
+    uint8_t tx_errors;  /* data[6] */
+    uint8_t rx_errors;  /* data[7] */
 } wmr_can_error;
 
 /* The WMR_HAL_FAULT_* bits (wmr/hal.h) an error frame stands for: bus-off ->
@@ -179,15 +179,15 @@ int wmr_can_error_decode(const wmr_can_frame *f, wmr_can_error *e);
 
 /* ---- CiA 402 statusword states (mask/value pairs of the standard) ---- */
 typedef enum wmr_cia402_state {
-    WMR_CIA402_NOT_READY = 0,          /* mask 0x4F value 0x00 */
-    WMR_CIA402_SWITCH_ON_DISABLED,     /* 0x4F / 0x40 */
-    WMR_CIA402_READY_TO_SWITCH_ON,     /* 0x6F / 0x21 */
-    WMR_CIA402_SWITCHED_ON,            /* 0x6F / 0x23 */
-    WMR_CIA402_OPERATION_ENABLED,      /* 0x6F / 0x27 */
-    WMR_CIA402_QUICK_STOP_ACTIVE,      /* 0x6F / 0x07 */
-    WMR_CIA402_FAULT_REACTION_ACTIVE,  /* 0x4F / 0x0F */
-    WMR_CIA402_FAULT,                  /* 0x4F / 0x08 */
-    WMR_CIA402_UNKNOWN,                /* no pair matches */
+    WMR_CIA402_NOT_READY = 0,         /* mask 0x4F value 0x00 */
+    WMR_CIA402_SWITCH_ON_DISABLED,    /* 0x4F / 0x40 */
+    WMR_CIA402_READY_TO_SWITCH_ON,    /* 0x6F / 0x21 */
+    WMR_CIA402_SWITCHED_ON,           /* 0x6F / 0x23 */
+    WMR_CIA402_OPERATION_ENABLED,     /* 0x6F / 0x27 */
+    WMR_CIA402_QUICK_STOP_ACTIVE,     /* 0x6F / 0x07 */
+    WMR_CIA402_FAULT_REACTION_ACTIVE, /* 0x4F / 0x0F */
+    WMR_CIA402_FAULT,                 /* 0x4F / 0x08 */
+    WMR_CIA402_UNKNOWN,               /* no pair matches */
 } wmr_cia402_state;
 
 #define WMR_CW_SHUTDOWN         0x0006u

@@ -29,43 +29,43 @@ extern "C" {
 #endif
 
 /* wmr_hal_feedback.fault_flags: why a drive or the bus is not usable. */
-#define WMR_HAL_FAULT_DRIVE_FAULT     0x0001u /* statusword says Fault (CiA 402) */
-#define WMR_HAL_FAULT_EMCY            0x0002u /* an EMCY frame arrived */
-#define WMR_HAL_FAULT_HEARTBEAT       0x0004u /* heartbeat missing past the timeout */
-#define WMR_HAL_FAULT_TPDO_TIMEOUT    0x0008u /* TPDO missing for tpdo_timeout_cycles */
-#define WMR_HAL_FAULT_BUS_OFF         0x0010u /* CAN controller bus-off */
-#define WMR_HAL_FAULT_BUS_ERROR       0x0020u /* controller problem, missing ACK, ... */
-#define WMR_HAL_FAULT_NOT_ENABLED     0x0040u /* drive left Operation enabled */
-#define WMR_HAL_FAULT_IO              0x0080u /* socket error */
-#define WMR_HAL_FAULT_NOT_FOLLOWING   0x0100u /* CST: statusword bit 12 clear (target ignored) after enable */
+#define WMR_HAL_FAULT_DRIVE_FAULT   0x0001u /* statusword says Fault (CiA 402) */
+#define WMR_HAL_FAULT_EMCY          0x0002u /* an EMCY frame arrived */
+#define WMR_HAL_FAULT_HEARTBEAT     0x0004u /* heartbeat missing past the timeout */
+#define WMR_HAL_FAULT_TPDO_TIMEOUT  0x0008u /* TPDO missing for tpdo_timeout_cycles */
+#define WMR_HAL_FAULT_BUS_OFF       0x0010u /* CAN controller bus-off */
+#define WMR_HAL_FAULT_BUS_ERROR     0x0020u /* controller problem, missing ACK, ... */
+#define WMR_HAL_FAULT_NOT_ENABLED   0x0040u /* drive left Operation enabled */
+#define WMR_HAL_FAULT_IO            0x0080u /* socket error */
+#define WMR_HAL_FAULT_NOT_FOLLOWING 0x0100u /* CST: statusword bit 12 clear (target ignored) after enable */
 
 /* One cycle's feedback, index as the wheels (0 right, 1 left). */
 typedef struct wmr_hal_feedback {
-    int32_t position_counts[WMR_WHEELS];  /* 0x6064 position actual, motor encoder counts, wraps */
-    int32_t velocity_counts_s[WMR_WHEELS];/* 0x606C velocity actual [counts/s] */
-    uint16_t statusword[WMR_WHEELS];      /* 0x6041 */
-    uint16_t emcy_code[WMR_WHEELS];       /* last EMCY error code, 0 if none */
-    uint8_t fresh_mask;                   /* bit i: drive i's TPDO arrived this cycle */
-    uint8_t velocity_valid;               /* 1 if velocity_counts_s is measured by the drive */
+    int32_t position_counts[WMR_WHEELS];   /* 0x6064 position actual, motor encoder counts, wraps */
+    int32_t velocity_counts_s[WMR_WHEELS]; /* 0x606C velocity actual [counts/s] */
+    uint16_t statusword[WMR_WHEELS];       /* 0x6041 */
+    uint16_t emcy_code[WMR_WHEELS];        /* last EMCY error code, 0 if none */
+    uint8_t fresh_mask;                    /* bit i: drive i's TPDO arrived this cycle */
+    uint8_t velocity_valid;                /* 1 if velocity_counts_s is measured by the drive */
     uint16_t reserved;
-    uint32_t fault_flags;                 /* WMR_HAL_FAULT_*, any drive or the bus */
-    uint8_t fault_drive_mask;             /* bit i: the fault concerns drive i */
-    uint64_t rx_time_ns;                  /* receive time of the newest TPDO (kernel, CLOCK_REALTIME) */
+    uint32_t fault_flags;     /* WMR_HAL_FAULT_*, any drive or the bus */
+    uint8_t fault_drive_mask; /* bit i: the fault concerns drive i */
+    uint64_t rx_time_ns;      /* receive time of the newest TPDO (kernel, CLOCK_REALTIME) */
 } wmr_hal_feedback;
 
 typedef struct wmr_hal_command {
-    double torque_nm[WMR_WHEELS];         /* motor torque demand, + drives the wheel forward */
-    uint8_t quick_stop;                   /* 1: send the drives to Quick stop active */
+    double torque_nm[WMR_WHEELS]; /* motor torque demand, + drives the wheel forward */
+    uint8_t quick_stop;           /* 1: send the drives to Quick stop active */
 } wmr_hal_command;
 
 typedef struct wmr_hal_stats {
     uint64_t tx_frames, rx_frames;
-    uint64_t tx_enobufs;                  /* sends dropped because the socket queue was full */
-    uint64_t rx_deadline_misses;          /* cycles whose TPDOs did not all arrive by the deadline */
+    uint64_t tx_enobufs;         /* sends dropped because the socket queue was full */
+    uint64_t rx_deadline_misses; /* cycles whose TPDOs did not all arrive by the deadline */
     uint64_t error_frames;
-    uint64_t unknown_frames;              /* frames that got past the filters but were not understood */
-    uint64_t emcy_warnings;               /* EMCY taken as warnings (docs/can.md, "The drive does what it was told") */
-    uint64_t sync_count;                  /* SYNCs sent, the bus's cycle count (docs/faults.md maps
+    uint64_t unknown_frames; /* frames that got past the filters but were not understood */
+    uint64_t emcy_warnings;  /* EMCY taken as warnings (docs/can.md, "The drive does what it was told") */
+    uint64_t sync_count;     /* SYNCs sent, the bus's cycle count (docs/faults.md maps
                                              loop cycles to them); 0 for a HAL without SYNC */
 } wmr_hal_stats;
 

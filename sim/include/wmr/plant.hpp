@@ -39,24 +39,24 @@ struct Pose {
 };
 
 struct PlantOptions {
-    uint64_t seed = 1;                  /* seeds sensor noise and random uncertainty signs */
-    int substeps = 4;                   /* RK4 steps per advance() call, >= 1 */
-    double encoder_noise_counts = 0.0;  /* std of Gaussian count jitter added to each reading,
+    uint64_t seed = 1;                 /* seeds sensor noise and random uncertainty signs */
+    int substeps = 4;                  /* RK4 steps per advance() call, >= 1 */
+    double encoder_noise_counts = 0.0; /* std of Gaussian count jitter added to each reading,
                                            rounded, not accumulated; >= 0 */
-    double velocity_noise_rad_s = 0.0;  /* std of Gaussian noise on the measured wheel speed; >= 0 */
+    double velocity_noise_rad_s = 0.0; /* std of Gaussian noise on the measured wheel speed; >= 0 */
     /* Modelling uncertainty: the plant's masses, inertias and friction
      * coefficients differ from the configuration by this percent, in (-50, 100).
      * With random_uncertainty_signs each quantity gets +-|percent| with a sign
      * drawn from the seed; otherwise all are scaled by (1 + percent / 100). */
     double uncertainty_percent = 0.0;
     bool random_uncertainty_signs = false;
-    bool friction = true;               /* false: viscous, Coulomb and rolling friction all off */
+    bool friction = true;                  /* false: viscous, Coulomb and rolling friction all off */
     double coulomb_smoothing_rad_s = 0.05; /* motor speed at which the smoothed Coulomb torque
                                               reaches 71 % (x / sqrt(x^2 + eps^2)), > 0 */
     double rolling_smoothing_m_s = 1e-3;   /* the same for the rolling resistance, contact speed, > 0 */
     Pose initial_pose{};
-    double initial_speed_m_s = 0.0;      /* body forward speed v_y at t = 0 */
-    double initial_yaw_rate_rad_s = 0.0; /* w_z at t = 0 */
+    double initial_speed_m_s = 0.0;                       /* body forward speed v_y at t = 0 */
+    double initial_yaw_rate_rad_s = 0.0;                  /* w_z at t = 0 */
     std::array<double, 2> initial_swivel_rad{{0.0, 0.0}}; /* caster rolling direction minus theta */
 };
 
@@ -92,11 +92,11 @@ public:
     /* ---- truth ---- */
     double time_s() const { return t_s_; }
     Pose pose() const;
-    double speed_m_s() const;        /* body forward speed v_y (B), v_x = 0 by the constraint */
-    double yaw_rate_rad_s() const;   /* w_z */
-    double wheel_angle_rad(unsigned i) const;       /* true wheel angle since start */
+    double speed_m_s() const;                        /* body forward speed v_y (B), v_x = 0 by the constraint */
+    double yaw_rate_rad_s() const;                   /* w_z */
+    double wheel_angle_rad(unsigned i) const;        /* true wheel angle since start */
     double wheel_speed_true_rad_s(unsigned i) const; /* true wheel speed */
-    double caster_swivel_rad(unsigned k) const;     /* rolling direction minus theta, wrapped to (-pi, pi] */
+    double caster_swivel_rad(unsigned k) const;      /* rolling direction minus theta, wrapped to (-pi, pi] */
     double kinetic_energy_j() const;
     /* Normal forces of the last evaluation [N]: 0 right, 1 left, 2 front caster, 3 rear caster. */
     std::array<double, 4> normal_forces_n() const { return normal_n_; }
@@ -106,7 +106,7 @@ public:
     double min_normal_force_raw_n() const { return min_normal_raw_n_; }
     /* Torque the drives actually apply after the clamp [N m, motor]. */
     double applied_torque_nm(unsigned i) const;
-    bool clamped(unsigned i) const;   /* the last demand of drive i was clamped */
+    bool clamped(unsigned i) const;                       /* the last demand of drive i was clamped */
     uint64_t clamp_count() const { return clamp_count_; } /* demands clamped since start, per drive summed */
     /* The robot the plant really is (after the modelling uncertainty). */
     const wmr_robot &true_robot() const { return robot_; }
@@ -120,12 +120,12 @@ private:
     double gauss();
     uint64_t next_u64();
 
-    wmr_robot robot_{};       /* true plant */
+    wmr_robot robot_{}; /* true plant */
     wmr_drive drive_{};
     PlantOptions opt_{};
-    double mass_kg_ = 0.0;     /* total translating mass */
-    double yaw_kgm2_ = 0.0;    /* total yaw inertia about B's z axis */
-    double mh_kgm_ = 0.0;      /* sum of mass x height (lateral load transfer) */
+    double mass_kg_ = 0.0;            /* total translating mass */
+    double yaw_kgm2_ = 0.0;           /* total yaw inertia about B's z axis */
+    double mh_kgm_ = 0.0;             /* sum of mass x height (lateral load transfer) */
     double mr_inv_[4] = {0, 0, 0, 0}; /* (S^T M S)^-1, row-major */
     State x_{};
     double t_s_ = 0.0;

@@ -64,8 +64,8 @@ int main(int argc, char **argv)
         }
         std::sort(t.begin(), t.end());
         std::printf("%s: %u samples, %d runs, min %.2f ms, median %.2f ms, max %.2f ms\n",
-                    pass == 0 ? "tables + eta           " : "tables + eta + optimal ",
-                    plan.summary.samples, repeats, 1e3 * t.front(), 1e3 * t[t.size() / 2], 1e3 * t.back());
+                    pass == 0 ? "tables + eta           " : "tables + eta + optimal ", plan.summary.samples, repeats,
+                    1e3 * t.front(), 1e3 * t[t.size() / 2], 1e3 * t.back());
         if (pass == 1) {
             std::printf("wall time per plan (paper path, 1 ms sampling, median): %.2f ms\n", 1e3 * t[t.size() / 2]);
         }

@@ -21,48 +21,47 @@ namespace planner {
 
 const char kCliUsageLine[] = "usage: wmr-plan --config FILE --out PLAN.bin [options]\n";
 
-const char kCliUsage[] =
-    "usage: wmr-plan --config FILE --out PLAN.bin [options]\n"
-    "\n"
-    "Plans a path from a start pose to a goal pose for the robot of a configuration,\n"
-    "with a trapezoidal speed profile, computes the inverse-dynamics torque tables\n"
-    "tau = a sddot + b sdot^2 + c sdot + d of both drives along it, the constant\n"
-    "time-scalers eta (the paper's rule and the exact one) and, when built with\n"
-    "tools/topp, the time-optimal speed profile; writes the plan file the firmware\n"
-    "loads and prints a summary.\n"
-    "\n"
-    "  --config FILE        robot configuration (INI, e.g. config/default.ini)   [required]\n"
-    "  --out FILE           plan file to write                                  [required]\n"
-    "  --start X,Y,DEG      start pose in F: metres, metres, degrees     [default 0,0,0]\n"
-    "  --goal X,Y,DEG       goal pose in F                               [default 1.5,7,90]\n"
-    "                       (|X|, |Y| <= 1000 m)\n"
-    "  --ramp S             acceleration and deceleration time, seconds  [default 0.5]\n"
-    "  --duration S         nominal duration T, seconds, > 2 ramps       [default 17]\n"
-    "  --samples N          grid points along the path, in [2, 2000000]\n"
-    "  --dt-sampling S      or: N = round(T / S) + 1 (the paper's 1 ms)  [default 0.001]\n"
-    "  --c-header FILE      also write the plan as a C header (for targets without a filesystem)\n"
-    "  --symbol NAME        C identifier of the array in --c-header      [default wmr_plan_data]\n"
-    "  --json FILE          also write the summary as JSON\n"
-    "  --max-speed M_S      override [control] max_speed_m_s (the cap on eta), in [0.01, 20]\n"
-    "  --max-accel M_S2     override [control] max_accel_m_s2, in [0.01, 50]\n"
-    "  --no-optimal         skip the time-optimal profile\n"
-    "  --quiet              no summary on stdout\n"
-    "  --help               this text\n"
-    "\n"
-    "Outputs: all of --out, --c-header and --json are written, or none: each goes to a\n"
-    "temporary file beside it first (created before planning, removed on error and on\n"
-    "SIGINT/SIGTERM/SIGHUP), and they are renamed into place only when all are written.\n"
-    "An output may not name the same file as --config or another output.\n"
-    "Refused as absurd for the robot (docs/planner.md): a sample spacing above 20 control\n"
-    "cycles at the wheel-speed limit, a cruise speed above the wheel-speed limit, and an\n"
-    "eta below 0.05 (the scaled run would take more than 20 x T).\n"
-    "\n"
-    "Headings: 0 deg moves along +y of F, counter-clockwise positive (docs/architecture.md).\n"
-    "Exit status: 0 done, 1 configuration/planning/write error, 2 bad argument;\n"
-    "killed by the signal on SIGINT/SIGTERM/SIGHUP (after removing the temporary files).\n"
-    "Example (the paper's scenario):\n"
-    "  wmr-plan --config config/default.ini --start 0,0,0 --goal 1.5,7,90 --ramp 0.5 \\\n"
-    "           --duration 17 --dt-sampling 0.001 --out plan.bin --json summary.json\n";
+const char kCliUsage[] = "usage: wmr-plan --config FILE --out PLAN.bin [options]\n"
+                         "\n"
+                         "Plans a path from a start pose to a goal pose for the robot of a configuration,\n"
+                         "with a trapezoidal speed profile, computes the inverse-dynamics torque tables\n"
+                         "tau = a sddot + b sdot^2 + c sdot + d of both drives along it, the constant\n"
+                         "time-scalers eta (the paper's rule and the exact one) and, when built with\n"
+                         "tools/topp, the time-optimal speed profile; writes the plan file the firmware\n"
+                         "loads and prints a summary.\n"
+                         "\n"
+                         "  --config FILE        robot configuration (INI, e.g. config/default.ini)   [required]\n"
+                         "  --out FILE           plan file to write                                  [required]\n"
+                         "  --start X,Y,DEG      start pose in F: metres, metres, degrees     [default 0,0,0]\n"
+                         "  --goal X,Y,DEG       goal pose in F                               [default 1.5,7,90]\n"
+                         "                       (|X|, |Y| <= 1000 m)\n"
+                         "  --ramp S             acceleration and deceleration time, seconds  [default 0.5]\n"
+                         "  --duration S         nominal duration T, seconds, > 2 ramps       [default 17]\n"
+                         "  --samples N          grid points along the path, in [2, 2000000]\n"
+                         "  --dt-sampling S      or: N = round(T / S) + 1 (the paper's 1 ms)  [default 0.001]\n"
+                         "  --c-header FILE      also write the plan as a C header (for targets without a filesystem)\n"
+                         "  --symbol NAME        C identifier of the array in --c-header      [default wmr_plan_data]\n"
+                         "  --json FILE          also write the summary as JSON\n"
+                         "  --max-speed M_S      override [control] max_speed_m_s (the cap on eta), in [0.01, 20]\n"
+                         "  --max-accel M_S2     override [control] max_accel_m_s2, in [0.01, 50]\n"
+                         "  --no-optimal         skip the time-optimal profile\n"
+                         "  --quiet              no summary on stdout\n"
+                         "  --help               this text\n"
+                         "\n"
+                         "Outputs: all of --out, --c-header and --json are written, or none: each goes to a\n"
+                         "temporary file beside it first (created before planning, removed on error and on\n"
+                         "SIGINT/SIGTERM/SIGHUP), and they are renamed into place only when all are written.\n"
+                         "An output may not name the same file as --config or another output.\n"
+                         "Refused as absurd for the robot (docs/planner.md): a sample spacing above 20 control\n"
+                         "cycles at the wheel-speed limit, a cruise speed above the wheel-speed limit, and an\n"
+                         "eta below 0.05 (the scaled run would take more than 20 x T).\n"
+                         "\n"
+                         "Headings: 0 deg moves along +y of F, counter-clockwise positive (docs/architecture.md).\n"
+                         "Exit status: 0 done, 1 configuration/planning/write error, 2 bad argument;\n"
+                         "killed by the signal on SIGINT/SIGTERM/SIGHUP (after removing the temporary files).\n"
+                         "Example (the paper's scenario):\n"
+                         "  wmr-plan --config config/default.ini --start 0,0,0 --goal 1.5,7,90 --ramp 0.5 \\\n"
+                         "           --duration 17 --dt-sampling 0.001 --out plan.bin --json summary.json\n";
 
 namespace {
 
@@ -166,10 +165,8 @@ struct NamedPath {
  * read back, or written twice): refused before anything is created. */
 int check_distinct_files(const CliOptions &o, std::string *err)
 {
-    const NamedPath files[] = {{"--config", &o.config_path},
-                               {"--out", &o.out_path},
-                               {"--json", &o.json_path},
-                               {"--c-header", &o.header_path}};
+    const NamedPath files[] = {
+        {"--config", &o.config_path}, {"--out", &o.out_path}, {"--json", &o.json_path}, {"--c-header", &o.header_path}};
     constexpr std::size_t kCount = sizeof files / sizeof files[0];
     FileId ids[kCount];
     for (std::size_t i = 0; i < kCount; ++i) {
@@ -182,8 +179,7 @@ int check_distinct_files(const CliOptions &o, std::string *err)
             if (!files[j].path->empty() && same_file(ids[i], ids[j])) {
                 *err = std::string(files[i].option) + " '" + *files[i].path + "' and " + files[j].option + " '" +
                        *files[j].path + "' name the same file (" + ids[i].resolved + "): " +
-                       ((j == 0u) ? "the output would replace the configuration"
-                                  : "two outputs may not share a file");
+                       ((j == 0u) ? "the output would replace the configuration" : "two outputs may not share a file");
                 return -EINVAL;
             }
         }
@@ -194,10 +190,9 @@ int check_distinct_files(const CliOptions &o, std::string *err)
 bool takes_value(const std::string &a)
 {
     /* --max-accel last: parse_value's final branch */
-    static const char *const kWithValue[] = {"--config",     "--out",      "--start",  "--goal",
-                                             "--ramp",       "--duration", "--samples", "--dt-sampling",
-                                             "--c-header",   "--symbol",   "--json",    "--max-speed",
-                                             "--max-accel"};
+    static const char *const kWithValue[] = {"--config",   "--out",       "--start",       "--goal",     "--ramp",
+                                             "--duration", "--samples",   "--dt-sampling", "--c-header", "--symbol",
+                                             "--json",     "--max-speed", "--max-accel"};
     return std::any_of(std::begin(kWithValue), std::end(kWithValue), [&a](const char *k) { return a == k; });
 }
 
@@ -268,7 +263,7 @@ int parse_value(const std::string &a, const std::string &v, CliOptions *o, bool 
     return 0;
 }
 
-}  // namespace
+} // namespace
 
 int parse_cli(int argc, const char *const *argv, CliOptions *out, std::string *err)
 {
@@ -326,5 +321,5 @@ int parse_cli(int argc, const char *const *argv, CliOptions *out, std::string *e
     return 0;
 }
 
-}  // namespace planner
-}  // namespace wmr
+} // namespace planner
+} // namespace wmr

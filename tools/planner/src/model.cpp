@@ -17,17 +17,26 @@ Mat3 hat(const Vec3 &p)
     return m;
 }
 
-double sign_of(double x) { return (x > 0.0) ? 1.0 : ((x < 0.0) ? -1.0 : 0.0); }
+double sign_of(double x)
+{
+    return (x > 0.0) ? 1.0 : ((x < 0.0) ? -1.0 : 0.0);
+}
 
 /* Wheel i's lateral position factor: +1 right (x = +l_a), -1 left. */
-double side(int i) { return (i == 0) ? 1.0 : -1.0; }
+double side(int i)
+{
+    return (i == 0) ? 1.0 : -1.0;
+}
 
 /* The wheel frame W_i: turned by pi about z from B, so that its x axis is the
  * spin axis along which a positive wheel speed drives the robot forward, as
  * the drive torque [0 0 0 beta tau 0 0] of (3-4) is written. */
-Mat3 r_b_w() { return rot_z(kPi); }
+Mat3 r_b_w()
+{
+    return rot_z(kPi);
+}
 
-}  // namespace
+} // namespace
 
 AffineWrench &AffineWrench::operator+=(const AffineWrench &o)
 {
@@ -81,8 +90,7 @@ BodyMotion path_motion(double kappa_1_m, double dkappa_ds_1_m2, double sdot_m_s,
     return m;
 }
 
-Model::Model(const wmr_robot &robot, const wmr_weights &weights)
-    : robot_(robot), weights_(weights)
+Model::Model(const wmr_robot &robot, const wmr_weights &weights) : robot_(robot), weights_(weights)
 {
     floor_z_m_ = -robot.body_height_m;
     /* l_lh is the load's centre above the body's top; Table 1 gives no body
@@ -161,7 +169,7 @@ AffineWrench Model::wheel_elements(int i, const Context &ctx, const BodyMotion &
     const Vec3 alpha(0.0, 0.0, m.alpha_rad_s2);
     const Vec3 omega(0.0, 0.0, m.w_rad_s);
     const Vec3 a_w_b = a_o + alpha.cross(p) + omega.cross(omega.cross(p));
-    const double spin_rad_s = (m.v_m_s + s * la * m.w_rad_s) / R;       /* (2-7) */
+    const double spin_rad_s = (m.v_m_s + s * la * m.w_rad_s) / R; /* (2-7) */
     const double spin_acc_rad_s2 = (m.a_m_s2 + s * la * m.alpha_rad_s2) / R;
     AffineWrench inertia;
     inertia.w0.head<3>() = -r.wheel_mass_kg * (r_w_b * a_w_b);
@@ -283,7 +291,10 @@ MatP Model::min_norm_operator(const MatZ &Z) const
     return wzt * a_inv; /* (3-15) */
 }
 
-VecX Model::min_norm(const System &sys) const { return min_norm_operator(sys.Z) * sys.Y; }
+VecX Model::min_norm(const System &sys) const
+{
+    return min_norm_operator(sys.Z) * sys.Y;
+}
 
 double Model::weighted_norm2(const VecX &X) const
 {
@@ -362,5 +373,5 @@ double Model::yaw_inertia_kgm2() const
            2.0 * (r.wheel_diam_kgm2 + r.wheel_mass_kg * r.half_width_m * r.half_width_m);
 }
 
-}  // namespace planner
-}  // namespace wmr
+} // namespace planner
+} // namespace wmr

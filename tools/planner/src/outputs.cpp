@@ -69,7 +69,7 @@ int write_full(int fd, const void *data, std::size_t len)
     return 0;
 }
 
-}  // namespace
+} // namespace
 
 void install_signal_cleanup()
 {
@@ -240,5 +240,5 @@ void OutputSet::abort()
     g_tmp_count = 0;
 }
 
-}  // namespace planner
-}  // namespace wmr
+} // namespace planner
+} // namespace wmr

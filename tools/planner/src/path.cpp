@@ -12,11 +12,17 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr unsigned kTableIntervals = 4096;
 
-double cross2(const Vec2 &a, const Vec2 &b) { return a.x() * b.y() - a.y() * b.x(); }
+double cross2(const Vec2 &a, const Vec2 &b)
+{
+    return a.x() * b.y() - a.y() * b.x();
+}
 
-Vec2 heading_dir(double theta_rad) { return Vec2(-std::sin(theta_rad), std::cos(theta_rad)); }
+Vec2 heading_dir(double theta_rad)
+{
+    return Vec2(-std::sin(theta_rad), std::cos(theta_rad));
+}
 
-}  // namespace
+} // namespace
 
 QuinticPath::QuinticPath(const Pose2 &start, const Pose2 &goal, const PathShape &shape, bool with_arc_table)
     : shape_(shape), start_theta_rad_(start.theta_rad)
@@ -69,15 +75,17 @@ Vec2 QuinticPath::d2(double u) const
     return 2.0 * c_[2] + u * (6.0 * c_[3] + u * (12.0 * c_[4] + u * 20.0 * c_[5]));
 }
 
-Vec2 QuinticPath::d3(double u) const { return 6.0 * c_[3] + u * (24.0 * c_[4] + u * 60.0 * c_[5]); }
+Vec2 QuinticPath::d3(double u) const
+{
+    return 6.0 * c_[3] + u * (24.0 * c_[4] + u * 60.0 * c_[5]);
+}
 
 double QuinticPath::gauss_length(double u0, double u1) const
 {
     /* 5-point Gauss-Legendre of |P'(u)| */
-    static const double x[5] = {0.0, -0.5384693101056831, 0.5384693101056831, -0.9061798459386640,
-                                0.9061798459386640};
-    static const double w[5] = {0.5688888888888889, 0.4786286704993665, 0.4786286704993665,
-                                0.2369268850561891, 0.2369268850561891};
+    static const double x[5] = {0.0, -0.5384693101056831, 0.5384693101056831, -0.9061798459386640, 0.9061798459386640};
+    static const double w[5] = {0.5688888888888889, 0.4786286704993665, 0.4786286704993665, 0.2369268850561891,
+                                0.2369268850561891};
     const double h = 0.5 * (u1 - u0);
     const double m = 0.5 * (u1 + u0);
     double sum = 0.0;
@@ -214,8 +222,7 @@ using P4 = Eigen::Vector4d;
 
 /* Nelder-Mead on 4 parameters from x0 with initial steps step; at most
  * max_iter iterations. Returns the best vertex, its cost in *f_best. */
-template <typename F>
-P4 nelder_mead(const F &cost, const P4 &x0, const P4 &step, int max_iter, double *f_best)
+template <typename F> P4 nelder_mead(const F &cost, const P4 &x0, const P4 &step, int max_iter, double *f_best)
 {
     std::array<P4, 5> x;
     std::array<double, 5> f;
@@ -281,7 +288,7 @@ P4 nelder_mead(const F &cost, const P4 &x0, const P4 &step, int max_iter, double
     return x[b];
 }
 
-}  // namespace
+} // namespace
 
 PathShape QuinticPath::best_shape(const Pose2 &start, const Pose2 &goal)
 {
@@ -297,7 +304,7 @@ PathShape QuinticPath::best_shape(const Pose2 &start, const Pose2 &goal)
     };
     /* starting points in units of the chord; a coarse search (120 points per
      * curve) from each, then a polish of the best on 400 points */
-    static const double starts[][4] = {{1.0, 1.0, 0.0, 0.0},    {1.2, 1.2, 1.4, -1.4}, {1.2, 1.2, -1.4, 1.4},
+    static const double starts[][4] = {{1.0, 1.0, 0.0, 0.0},    {1.2, 1.2, 1.4, -1.4},  {1.2, 1.2, -1.4, 1.4},
                                        {1.4, 0.1, -9.0, -14.0}, {0.7, 0.4, -3.0, -7.0}, {1.0, 0.3, 0.0, -4.0},
                                        {0.3, 1.0, 4.0, 0.0}};
     const P4 step = chord * P4(0.2, 0.2, 1.0, 1.0);
@@ -359,5 +366,5 @@ double TrapezoidProfile::sddot_at(double s_m) const
     return -a_;
 }
 
-}  // namespace planner
-}  // namespace wmr
+} // namespace planner
+} // namespace wmr

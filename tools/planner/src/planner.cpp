@@ -86,8 +86,8 @@ double wheel_speed_limit_m_s(const wmr_params &params, double *max_wheel_speed_r
 
 /* The geometry and speed of the nominal law against the robot (limits.hpp):
  * 0 or -ERANGE with the reason. */
-int check_scale(const wmr_params &params, const PlanRequest &req, unsigned n, double length_m,
-                double cruise_m_s, std::string *msg)
+int check_scale(const wmr_params &params, const PlanRequest &req, unsigned n, double length_m, double cruise_m_s,
+                std::string *msg)
 {
     double wheel_rad_s = 0.0;
     const double v_max = wheel_speed_limit_m_s(params, &wheel_rad_s);
@@ -111,12 +111,12 @@ int check_scale(const wmr_params &params, const PlanRequest &req, unsigned n, do
     return 0;
 }
 
-}  // namespace
+} // namespace
 
 double sample_torque_nm(const wmr_plan_sample &s, unsigned wheel, double sdot_m_s, double sddot_m_s2)
 {
-    return s.a_nm_s2_m[wheel] * sddot_m_s2 + s.b_nm_s2_m2[wheel] * sdot_m_s * sdot_m_s +
-           s.c_nm_s_m[wheel] * sdot_m_s + s.d_nm[wheel];
+    return s.a_nm_s2_m[wheel] * sddot_m_s2 + s.b_nm_s2_m2[wheel] * sdot_m_s * sdot_m_s + s.c_nm_s_m[wheel] * sdot_m_s +
+           s.d_nm[wheel];
 }
 
 EtaResult compute_eta(const std::vector<wmr_plan_sample> &samples, const wmr_params &params)
@@ -150,8 +150,8 @@ EtaResult compute_eta(const std::vector<wmr_plan_sample> &samples, const wmr_par
             /* exact: tau(eta) = A eta^2 + C eta + D with the terms scaled as
              * they really scale (4-4): acceleration and sdot^2 by eta^2,
              * viscous by eta, constant not at all */
-            const double A = s.a_nm_s2_m[i] * s.sddot_nominal_m_s2 +
-                             s.b_nm_s2_m2[i] * s.sdot_nominal_m_s * s.sdot_nominal_m_s;
+            const double A =
+                s.a_nm_s2_m[i] * s.sddot_nominal_m_s2 + s.b_nm_s2_m2[i] * s.sdot_nominal_m_s * s.sdot_nominal_m_s;
             const double C = s.c_nm_s_m[i] * s.sdot_nominal_m_s;
             const double D = s.d_nm[i];
             const double root = std::fmin(smallest_positive_root(A, C, D - r.tau_max_nm),
@@ -178,8 +178,8 @@ EtaResult compute_eta(const std::vector<wmr_plan_sample> &samples, const wmr_par
         double factor = kInf;
         for (const wmr_plan_sample &s : samples) {
             for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-                const double tau = sample_torque_nm(s, i, eta_now * s.sdot_nominal_m_s,
-                                                    eta2_verified * s.sddot_nominal_m_s2);
+                const double tau =
+                    sample_torque_nm(s, i, eta_now * s.sdot_nominal_m_s, eta2_verified * s.sddot_nominal_m_s2);
                 if (tau > 0.0) {
                     factor = std::fmin(factor, r.tau_max_nm / tau);
                 } else if (tau < 0.0) {
@@ -278,8 +278,8 @@ int check_smooth(const std::vector<PathSample> &ps, const PlanRequest &req, std:
     const double d_end = ps.back().theta_rad - req.goal.theta_rad;
     const double miss = std::fabs(d_end - two_pi * std::round(d_end / two_pi));
     if (worst_step > 0.2 || miss > 1e-6) {
-        *msg = "path from (" + gnum(req.start.x_m) + ", " + gnum(req.start.y_m) + ") to (" + gnum(req.goal.x_m) +
-               ", " + gnum(req.goal.y_m) + "): no smooth quintic found (heading step " + gnum(worst_step) +
+        *msg = "path from (" + gnum(req.start.x_m) + ", " + gnum(req.start.y_m) + ") to (" + gnum(req.goal.x_m) + ", " +
+               gnum(req.goal.y_m) + "): no smooth quintic found (heading step " + gnum(worst_step) +
                " rad, goal heading missed by " + gnum(miss) +
                " rad): the quintic family cannot join these poses (docs/path.md)";
         return -ERANGE;
@@ -322,8 +322,8 @@ void fill_sample(const Model &model, const TrapezoidProfile &prof, const PlanReq
             sum->peak_torque_signed_nm[i] = tau;
         }
     }
-    const Eigen::Vector4d basis(s->sddot_nominal_m_s2, s->sdot_nominal_m_s * s->sdot_nominal_m_s,
-                                s->sdot_nominal_m_s, 1.0);
+    const Eigen::Vector4d basis(s->sddot_nominal_m_s2, s->sdot_nominal_m_s * s->sdot_nominal_m_s, s->sdot_nominal_m_s,
+                                1.0);
     const int normals[4] = {kFz0, kFz1, kNormalFront, kNormalRear};
     for (int j = 0; j < 4; ++j) {
         normal_rows->row(j) = tab.row(normals[j]);
@@ -340,8 +340,7 @@ int check_at_rest(const Plan &plan, const wmr_params &params, std::string *msg)
             const double d = plan.samples[k].d_nm[i];
             if (!(d < params.robot.tau_max_nm && d > params.robot.tau_min_nm)) {
                 *msg = "sample " + std::to_string(k) + " (s = " + fnum(plan.samples[k].s_m, 4) + " m), wheel " +
-                       std::to_string(i) + ": constant torque d = " + gnum(d) +
-                       " N m outside the limits at any speed";
+                       std::to_string(i) + ": constant torque d = " + gnum(d) + " N m outside the limits at any speed";
                 return -ERANGE;
             }
         }
@@ -458,7 +457,7 @@ void fill_header(Plan *plan, const wmr_params &params, const PlanRequest &req, u
     h.goal_pose[2] = req.goal.theta_rad;
 }
 
-}  // namespace
+} // namespace
 
 int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::string *err)
 {
@@ -525,7 +524,7 @@ namespace {
 
 constexpr double kRadToDeg = 57.295779513082320876798;
 
-}  // namespace
+} // namespace
 
 std::string summary_json(const Plan &plan, const wmr_params &params, const PlanRequest &req)
 {
@@ -586,18 +585,18 @@ std::string summary_text(const Plan &plan, const wmr_params &params)
     const PlanSummary &s = plan.summary;
     std::string t;
     char line[256];
-#define add(...)                                     \
-    do {                                             \
-        std::snprintf(line, sizeof line, __VA_ARGS__); \
-        t += line;                                   \
+#define add(...)                                                                                                       \
+    do {                                                                                                               \
+        std::snprintf(line, sizeof line, __VA_ARGS__);                                                                 \
+        t += line;                                                                                                     \
     } while (0)
     add("path length            %.4f m (%u samples, ds %.6f m)\n", s.length_m, s.samples, s.ds_m);
-    add("path shape             max |curvature| %.4f 1/m, max |dcurvature/ds| %.4f 1/m^2%s\n",
-        s.max_abs_kappa_1_m, s.max_abs_dkappa_1_m2, s.wheel_reverses ? ", A WHEEL REVERSES" : ", no wheel reverses");
-    add("nominal duration       %.3f s (cruise %.4f m/s, ramps %.4f m/s^2)\n", s.duration_nominal_s,
-        s.cruise_speed_m_s, s.accel_m_s2);
-    add("peak torque            right %.4f N m, left %.4f N m (limits %.1f .. %.1f N m)\n",
-        s.peak_torque_signed_nm[0], s.peak_torque_signed_nm[1], params.robot.tau_min_nm, params.robot.tau_max_nm);
+    add("path shape             max |curvature| %.4f 1/m, max |dcurvature/ds| %.4f 1/m^2%s\n", s.max_abs_kappa_1_m,
+        s.max_abs_dkappa_1_m2, s.wheel_reverses ? ", A WHEEL REVERSES" : ", no wheel reverses");
+    add("nominal duration       %.3f s (cruise %.4f m/s, ramps %.4f m/s^2)\n", s.duration_nominal_s, s.cruise_speed_m_s,
+        s.accel_m_s2);
+    add("peak torque            right %.4f N m, left %.4f N m (limits %.1f .. %.1f N m)\n", s.peak_torque_signed_nm[0],
+        s.peak_torque_signed_nm[1], params.robot.tau_min_nm, params.robot.tau_max_nm);
     add("min normal force       %.2f N nominal, %.2f N at exact eta%s\n", s.min_normal_force_n,
         s.min_normal_force_exact_n, (s.min_normal_force_n < 0.0) ? " (negative: a contact would lift)" : "");
     add("eta (paper rule)       %.4f (eta^2 from torque %.4f; caps: speed %.4f, accel %.4f; %u pass%s of (4-7))\n",
@@ -621,5 +620,5 @@ std::string summary_text(const Plan &plan, const wmr_params &params)
     return t;
 }
 
-}  // namespace planner
-}  // namespace wmr
+} // namespace planner
+} // namespace wmr

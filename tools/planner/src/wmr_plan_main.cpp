@@ -41,8 +41,8 @@ int serialize_checked(const wmr::planner::Plan &plan, const wmr_params &params, 
     std::vector<wmr_plan_sample> storage(plan.header.sample_count);
     wmr_plan check;
     char err[WMR_ERR_LEN];
-    if (wmr_plan_parse(bytes->data(), bytes->size(), &params, out_path.c_str(), storage.data(), storage.size(),
-                       &check, err, sizeof err) != 0) {
+    if (wmr_plan_parse(bytes->data(), bytes->size(), &params, out_path.c_str(), storage.data(), storage.size(), &check,
+                       err, sizeof err) != 0) {
         std::fprintf(stderr, "wmr-plan: the plan does not parse back: %s\n", err);
         return 1;
     }
@@ -82,7 +82,7 @@ int write_outputs(wmr::planner::OutputSet *outs, const int idx[3], const wmr::pl
     return 0;
 }
 
-}  // namespace
+} // namespace
 
 int main(int argc, char **argv)
 {

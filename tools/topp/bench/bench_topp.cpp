@@ -42,7 +42,8 @@ int main()
     const double b2 = median_ms(10000, 3, tp::Collocation::kBothEnds, &e2);
     const double t1 = median_ms(1000, 21, tp::Collocation::kStageStart, &d1);
     const double t2 = median_ms(10000, 7, tp::Collocation::kStageStart, &d2);
-    if (t1 < 0.0 || t2 < 0.0 || b1 < 0.0 || b2 < 0.0) return 1;
+    if (t1 < 0.0 || t2 < 0.0 || b1 < 0.0 || b2 < 0.0)
+        return 1;
     std::printf("path: paper-like 7.6 m, 90 deg; limits +-4 N m, 2 m/s, 3 m/s^2\n");
     std::printf("both ends:   duration %.4f s (1,000 samples), %.4f s (10,000 samples)\n", e1, e2);
     std::printf("both ends:   solve time 1,000 samples: %.3f ms (median of 5)\n", b1);

@@ -55,7 +55,10 @@ struct Sample {
     std::size_t n_lower = 0, n_upper = 0, n_pure = 0;
 };
 
-bool is_zero(double v) { return !(std::fabs(v) > 0.0); }
+bool is_zero(double v)
+{
+    return !(std::fabs(v) > 0.0);
+}
 
 void build_sample(const Problem &p, std::size_t k, double lo_nm, double hi_nm, Sample *s)
 {
@@ -80,17 +83,22 @@ void build_sample(const Problem &p, std::size_t k, double lo_nm, double hi_nm, S
     }
 }
 
-bool holds(const Quad &q, double y) { return q.eval(y) <= kRelTol * q.scale(y) + 1e-300; }
+bool holds(const Quad &q, double y)
+{
+    return q.eval(y) <= kRelTol * q.scale(y) + 1e-300;
+}
 
 /* Roots of q in (0, ymax), appended to roots. Numerically stable form. */
 void add_roots(const Quad &q, double ymax, std::vector<double> *roots)
 {
     auto keep = [&](double r) {
-        if (std::isfinite(r) && r > 0.0 && r < ymax) roots->push_back(r);
+        if (std::isfinite(r) && r > 0.0 && r < ymax)
+            roots->push_back(r);
     };
     if (!is_zero(q.q2)) {
         const double disc = q.q1 * q.q1 - 4.0 * q.q2 * q.q0;
-        if (disc < 0.0) return;
+        if (disc < 0.0)
+            return;
         const double sq = std::sqrt(disc);
         const double t = -0.5 * (q.q1 + (q.q1 < 0.0 ? -sq : sq));
         if (is_zero(t)) {
@@ -106,20 +114,22 @@ void add_roots(const Quad &q, double ymax, std::vector<double> *roots)
 
 /* Solution set in [0, ymax] of all conds (Q <= 0), merged into out (sorted,
  * disjoint after merge_sets). */
-void solve_set(const std::vector<Quad> &conds, double ymax, std::vector<double> *scratch,
-               std::vector<Interval> *out)
+void solve_set(const std::vector<Quad> &conds, double ymax, std::vector<double> *scratch, std::vector<Interval> *out)
 {
     scratch->clear();
     scratch->push_back(0.0);
     scratch->push_back(ymax);
-    for (const Quad &q : conds) add_roots(q, ymax, scratch);
+    for (const Quad &q : conds)
+        add_roots(q, ymax, scratch);
     std::sort(scratch->begin(), scratch->end());
     for (std::size_t j = 0; j + 1 < scratch->size(); ++j) {
         const double y0 = (*scratch)[j], y1 = (*scratch)[j + 1];
-        if (!(y1 > y0)) continue;
+        if (!(y1 > y0))
+            continue;
         const double mid = 0.5 * (y0 + y1);
         const bool ok = std::all_of(conds.begin(), conds.end(), [&](const Quad &q) { return holds(q, mid); });
-        if (!ok) continue;
+        if (!ok)
+            continue;
         if (!out->empty() && !(out->back().hi < y0)) {
             out->back().hi = std::max(out->back().hi, y1);
         } else {
@@ -145,19 +155,24 @@ void merge_sets(std::vector<Interval> *set)
 void add_pairs(const Sample &s, const Bound *extra_lo, const Bound *extra_hi, std::vector<Quad> *conds)
 {
     conds->clear();
-    for (std::size_t j = 0; j < s.n_pure; ++j) conds->push_back(s.pure[j]);
+    for (std::size_t j = 0; j < s.n_pure; ++j)
+        conds->push_back(s.pure[j]);
     auto pair = [&](const Bound &l, const Bound &h) {
-        if (l.origin == h.origin) return; /* lo < hi makes these hold */
+        if (l.origin == h.origin)
+            return; /* lo < hi makes these hold */
         /* l.coef u >= l.p and h.coef u <= h.p  <=>  h.coef l.p - l.coef h.p <= 0 */
         conds->push_back(Quad{h.coef * l.p.q2 - l.coef * h.p.q2, h.coef * l.p.q1 - l.coef * h.p.q1,
                               h.coef * l.p.q0 - l.coef * h.p.q0});
     };
     for (std::size_t j = 0; j < s.n_lower; ++j) {
-        for (std::size_t m = 0; m < s.n_upper; ++m) pair(s.lower[j], s.upper[m]);
-        if (extra_hi != nullptr) pair(s.lower[j], *extra_hi);
+        for (std::size_t m = 0; m < s.n_upper; ++m)
+            pair(s.lower[j], s.upper[m]);
+        if (extra_hi != nullptr)
+            pair(s.lower[j], *extra_hi);
     }
     if (extra_lo != nullptr) {
-        for (std::size_t m = 0; m < s.n_upper; ++m) pair(*extra_lo, s.upper[m]);
+        for (std::size_t m = 0; m < s.n_upper; ++m)
+            pair(*extra_lo, s.upper[m]);
     }
 }
 
@@ -165,8 +180,10 @@ void add_pairs(const Sample &s, const Bound *extra_lo, const Bound *extra_hi, st
 void u_range(const Sample &s, double y, double *u_lo, double *u_hi)
 {
     double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
-    for (std::size_t j = 0; j < s.n_lower; ++j) lo = std::max(lo, s.lower[j].p.eval(y) / s.lower[j].coef);
-    for (std::size_t j = 0; j < s.n_upper; ++j) hi = std::min(hi, s.upper[j].p.eval(y) / s.upper[j].coef);
+    for (std::size_t j = 0; j < s.n_lower; ++j)
+        lo = std::max(lo, s.lower[j].p.eval(y) / s.lower[j].coef);
+    for (std::size_t j = 0; j < s.n_upper; ++j)
+        hi = std::min(hi, s.upper[j].p.eval(y) / s.upper[j].coef);
     *u_lo = lo;
     *u_hi = hi;
 }
@@ -202,7 +219,8 @@ double max_common(const std::vector<Interval> &f, const Interval *g, std::size_t
     for (const Interval &a : f) {
         for (std::size_t j = 0; j < g_count; ++j) {
             const double lo = std::max(a.lo, g[j].lo), hi = std::min(a.hi, g[j].hi);
-            if (lo <= hi) best = std::max(best, hi);
+            if (lo <= hi)
+                best = std::max(best, hi);
         }
     }
     return best;
@@ -211,7 +229,8 @@ double max_common(const std::vector<Interval> &f, const Interval *g, std::size_t
 void set_err(std::string *err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 void set_err(std::string *err, const char *fmt, ...)
 {
-    if (err == nullptr) return;
+    if (err == nullptr)
+        return;
     char buf[512];
     va_list ap;
     va_start(ap, fmt);
@@ -228,14 +247,15 @@ int validate(const Problem &p, std::string *err)
         return -EINVAL;
     }
     if (n < 2 || p.b_nm_s2_m2.size() != n || p.c_nm_s_m.size() != n || p.d_nm.size() != n) {
-        set_err(err, "topp: sample counts a=%zu b=%zu c=%zu d=%zu: must be equal and >= 2", n,
-                p.b_nm_s2_m2.size(), p.c_nm_s_m.size(), p.d_nm.size());
+        set_err(err, "topp: sample counts a=%zu b=%zu c=%zu d=%zu: must be equal and >= 2", n, p.b_nm_s2_m2.size(),
+                p.c_nm_s_m.size(), p.d_nm.size());
         return -EINVAL;
     }
     const struct {
         const char *name;
         const std::vector<std::array<double, kDrives>> *v;
-    } fields[] = {{"a_nm_s2_m", &p.a_nm_s2_m}, {"b_nm_s2_m2", &p.b_nm_s2_m2}, {"c_nm_s_m", &p.c_nm_s_m}, {"d_nm", &p.d_nm}};
+    } fields[] = {
+        {"a_nm_s2_m", &p.a_nm_s2_m}, {"b_nm_s2_m2", &p.b_nm_s2_m2}, {"c_nm_s_m", &p.c_nm_s_m}, {"d_nm", &p.d_nm}};
     for (const auto &f : fields) {
         for (std::size_t k = 0; k < n; ++k) {
             for (std::size_t i = 0; i < kDrives; ++i) {
@@ -252,7 +272,8 @@ int validate(const Problem &p, std::string *err)
                 p.tau_max_nm);
         return -EINVAL;
     }
-    if (!(std::isfinite(p.margin_nm) && p.margin_nm >= 0.0 && p.tau_min_nm + p.margin_nm < p.tau_max_nm - p.margin_nm)) {
+    if (!(std::isfinite(p.margin_nm) && p.margin_nm >= 0.0 &&
+          p.tau_min_nm + p.margin_nm < p.tau_max_nm - p.margin_nm)) {
         set_err(err, "topp: margin_nm = %g: must be >= 0 and leave a torque range inside [%g, %g] N m", p.margin_nm,
                 p.tau_min_nm, p.tau_max_nm);
         return -EINVAL;
@@ -310,7 +331,7 @@ int check_rest(const Problem &p, double lo_nm, double hi_nm, std::string *err)
     return 0;
 }
 
-}  // namespace
+} // namespace
 
 double torque_nm(const Problem &p, std::size_t k, std::size_t i, double sdot_m_s, double sddot_m_s2)
 {
@@ -321,14 +342,16 @@ double torque_nm(const Problem &p, std::size_t k, std::size_t i, double sdot_m_s
 double stage_time_s(double ds_m, double sdot0_m_s, double sdot1_m_s)
 {
     const double sum = sdot0_m_s + sdot1_m_s;
-    if (!(sum > 0.0)) return std::numeric_limits<double>::infinity();
+    if (!(sum > 0.0))
+        return std::numeric_limits<double>::infinity();
     return 2.0 * ds_m / sum;
 }
 
 double profile_duration_s(double ds_m, const std::vector<double> &sdot_m_s)
 {
     double t = 0.0;
-    for (std::size_t k = 0; k + 1 < sdot_m_s.size(); ++k) t += stage_time_s(ds_m, sdot_m_s[k], sdot_m_s[k + 1]);
+    for (std::size_t k = 0; k + 1 < sdot_m_s.size(); ++k)
+        t += stage_time_s(ds_m, sdot_m_s[k], sdot_m_s[k + 1]);
     return t;
 }
 
@@ -368,7 +391,7 @@ double midstage_violation(const Problem &p, const std::vector<double> &sdot_m_s,
     }
     return worst;
 }
-}  // namespace
+} // namespace
 
 int solve(const Problem &p, Result *result, std::string *err)
 {
@@ -378,10 +401,12 @@ int solve(const Problem &p, Result *result, std::string *err)
         return -EINVAL;
     }
     int rc = validate(p, err);
-    if (rc != 0) return rc;
+    if (rc != 0)
+        return rc;
     const double lo_nm = p.tau_min_nm + p.margin_nm, hi_nm = p.tau_max_nm - p.margin_nm;
     rc = check_rest(p, lo_nm, hi_nm, err);
-    if (rc != 0) return rc;
+    if (rc != 0)
+        return rc;
 
     const std::size_t n = p.a_nm_s2_m.size();
     const double ds = p.ds_m, ymax = p.sdot_max_m_s;
@@ -435,9 +460,11 @@ int solve(const Problem &p, Result *result, std::string *err)
                 } else {
                     for (int j = 0; j <= 16 && good < 0.0; ++j) {
                         const double y0 = c.lo + (c.hi - c.lo) * (1.0 - j / 16.0);
-                        if (ok_at(y0)) good = y0;
+                        if (ok_at(y0))
+                            good = y0;
                     }
-                    if (good < 0.0) continue; /* nothing of this component survives */
+                    if (good < 0.0)
+                        continue; /* nothing of this component survives */
                     double bad = c.hi;
                     while (bad - good > tol) {
                         const double mid = 0.5 * (good + bad);
@@ -502,7 +529,8 @@ int solve(const Problem &p, Result *result, std::string *err)
         build_sample(p, k, lo_nm, hi_nm, &s);
         double u_lo = 0.0, u_hi = 0.0;
         u_range(s, y, &u_lo, &u_hi);
-        if (u_lo > u_hi) u_lo = u_hi = 0.5 * (u_lo + u_hi); /* rounding at a set boundary */
+        if (u_lo > u_hi)
+            u_lo = u_hi = 0.5 * (u_lo + u_hi); /* rounding at a set boundary */
         const double x = y * y;
         if (both) {
             next_conds(p, k, y, lo_nm, hi_nm, true, &conds);
@@ -538,11 +566,13 @@ int solve(const Problem &p, Result *result, std::string *err)
                 best_u = (gap <= 0.0) ? hi : (ul > u_hi ? ul : uh);
                 best_c = c;
             }
-            if (gap <= 0.0) break; /* highest feasible component: take its largest speed */
+            if (gap <= 0.0)
+                break; /* highest feasible component: take its largest speed */
         }
         double y1 = std::sqrt(std::max(0.0, x + 2.0 * ds * best_u));
         y1 = std::min(std::max(y1, best_c.lo), best_c.hi);
-        if (k + 2 == n) y1 = p.sdot_end_m_s;
+        if (k + 2 == n)
+            y1 = p.sdot_end_m_s;
         if (!(y + y1 > 0.0)) {
             set_err(err,
                     "topp: sample %zu (s = %.6g m): the profile cannot leave rest inside the limits "
@@ -569,5 +599,5 @@ int solve(const Problem &p, Result *result, std::string *err)
     return 0;
 }
 
-}  // namespace topp
-}  // namespace wmr
+} // namespace topp
+} // namespace wmr

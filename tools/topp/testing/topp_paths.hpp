@@ -38,7 +38,7 @@ namespace testing {
 constexpr double kPi = 3.14159265358979323846;
 
 struct Robot {
-    double mass_kg = 120.5 + 2.0 * 1.55; /* m_b + 2 m_w, no load */
+    double mass_kg = 120.5 + 2.0 * 1.55;                                               /* m_b + 2 m_w, no load */
     double izz_kgm2 = 120.5 * (1.6 * 1.6 + 1.6 * 1.6) / 12.0 + 2.0 * 1.55 * 0.8 * 0.8; /* box + wheels */
     double wheel_spin_kgm2 = 0.5 * 1.55 * 0.18 * 0.18;
     double radius_m = 0.18;
@@ -72,10 +72,10 @@ inline Coeffs coeffs_at(const Robot &r, const Path &p, double s_m)
         out.a[i] = (r.radius_m * (0.5 * r.mass_kg + sg * r.izz_kgm2 * k / (2.0 * r.half_width_m)) +
                     r.wheel_spin_kgm2 * wheel / r.radius_m) /
                    r.gear_ratio;
-        out.b[i] = sg * dk *
-                   (r.radius_m * r.izz_kgm2 / (2.0 * r.half_width_m) +
-                    r.wheel_spin_kgm2 * r.half_width_m / r.radius_m) /
-                   r.gear_ratio;
+        out.b[i] =
+            sg * dk *
+            (r.radius_m * r.izz_kgm2 / (2.0 * r.half_width_m) + r.wheel_spin_kgm2 * r.half_width_m / r.radius_m) /
+            r.gear_ratio;
         out.c[i] = r.radius_m * r.viscous_kg_s / (2.0 * r.gear_ratio);
         out.d[i] = r.radius_m * r.rolling_coeff * r.mass_kg * r.gravity_m_s2 / (2.0 * r.gear_ratio) +
                    r.coulomb_nm * ((wheel > 0.0) ? 1.0 : (wheel < 0.0 ? -1.0 : 0.0));
@@ -142,8 +142,8 @@ inline Problem make_problem(const Robot &r, const Path &p, std::size_t n, double
     return pr;
 }
 
-}  // namespace testing
-}  // namespace topp
-}  // namespace wmr
+} // namespace testing
+} // namespace topp
+} // namespace wmr
 
 #endif /* WMR_TOPP_PATHS_HPP */

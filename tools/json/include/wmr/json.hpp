@@ -81,6 +81,6 @@ private:
     std::string body_;
 };
 
-}  // namespace wmr::json
+} // namespace wmr::json
 
 #endif /* WMR_JSON_HPP */

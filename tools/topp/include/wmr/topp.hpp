@@ -57,33 +57,33 @@ constexpr std::size_t kDrives = 2; /* WMR_WHEELS: 0 right, 1 left */
 enum class Collocation { kStageStart, kBothEnds };
 
 struct Problem {
-    double ds_m = 0.0;                        /* grid spacing, > 0, finite */
+    double ds_m = 0.0; /* grid spacing, > 0, finite */
     /* per sample k = 0..n-1, per drive; all four vectors have n >= 2 entries */
     std::vector<std::array<double, kDrives>> a_nm_s2_m;  /* coefficient of sddot [N m s^2/m] */
     std::vector<std::array<double, kDrives>> b_nm_s2_m2; /* coefficient of sdot^2 [N m s^2/m^2] */
     std::vector<std::array<double, kDrives>> c_nm_s_m;   /* coefficient of sdot [N m s/m] */
     std::vector<std::array<double, kDrives>> d_nm;       /* constant part [N m] */
-    double tau_min_nm = 0.0;                  /* drive limits at the motor, tau_min < tau_max */
+    double tau_min_nm = 0.0;                             /* drive limits at the motor, tau_min < tau_max */
     double tau_max_nm = 0.0;
-    double sdot_max_m_s = 0.0;                /* path speed cap, > 0, finite */
-    double sddot_max_m_s2 = 0.0;              /* path acceleration cap |sddot|, > 0, finite */
-    double margin_nm = 0.0;                   /* kept free at each limit, >= 0, tau_min + margin < tau_max - margin */
-    double sdot_start_m_s = 0.0;              /* speed at s_0, in [0, sdot_max] */
-    double sdot_end_m_s = 0.0;                /* speed at s_{n-1}, in [0, sdot_max] */
+    double sdot_max_m_s = 0.0;   /* path speed cap, > 0, finite */
+    double sddot_max_m_s2 = 0.0; /* path acceleration cap |sddot|, > 0, finite */
+    double margin_nm = 0.0;      /* kept free at each limit, >= 0, tau_min + margin < tau_max - margin */
+    double sdot_start_m_s = 0.0; /* speed at s_0, in [0, sdot_max] */
+    double sdot_end_m_s = 0.0;   /* speed at s_{n-1}, in [0, sdot_max] */
     Collocation collocation = Collocation::kStageStart;
 };
 
 struct Result {
-    std::vector<double> sdot_m_s;             /* n: time-optimal speed at each sample */
-    std::vector<double> sddot_m_s2;           /* n-1: constant acceleration of stage k (s_k -> s_k+1) */
-    std::vector<double> t_s;                  /* n: time at which s_k is reached, t_0 = 0 */
-    double duration_s = 0.0;                  /* t_{n-1} = sum 2 ds / (sdot_k + sdot_k+1) */
+    std::vector<double> sdot_m_s;              /* n: time-optimal speed at each sample */
+    std::vector<double> sddot_m_s2;            /* n-1: constant acceleration of stage k (s_k -> s_k+1) */
+    std::vector<double> t_s;                   /* n: time at which s_k is reached, t_0 = 0 */
+    double duration_s = 0.0;                   /* t_{n-1} = sum 2 ds / (sdot_k + sdot_k+1) */
     std::array<double, kDrives> tau_peak_nm{}; /* max |tau_i| over samples 0..n-2 (with u_k) */
-    double max_violation_nm = 0.0;            /* worst excess over the limits (margin included) where
+    double max_violation_nm = 0.0;             /* worst excess over the limits (margin included) where
                                                  they are imposed (Collocation), >= 0 */
-    double midstage_violation_nm = 0.0;       /* informative: worst excess at the middle of the stages,
+    double midstage_violation_nm = 0.0;        /* informative: worst excess at the middle of the stages,
                                                  coefficients interpolated linearly, x linear in s */
-    double solve_time_s = 0.0;                /* wall time of solve() (informative) */
+    double solve_time_s = 0.0;                 /* wall time of solve() (informative) */
 };
 
 /* Solve the problem. O(n) time (a bounded number of quadratics per stage),
@@ -92,8 +92,7 @@ struct Result {
 int solve(const Problem &problem, Result *result, std::string *err);
 
 /* tau_i at sample k for (sdot, sddot). k < n, i < kDrives (not checked). */
-double torque_nm(const Problem &problem, std::size_t k, std::size_t drive, double sdot_m_s,
-                 double sddot_m_s2);
+double torque_nm(const Problem &problem, std::size_t k, std::size_t drive, double sdot_m_s, double sddot_m_s2);
 
 /* Time of a stage of length ds_m with constant acceleration from speed
  * sdot0 to sdot1: 2 ds / (sdot0 + sdot1); +inf if both are 0. */
@@ -109,7 +108,7 @@ double profile_duration_s(double ds_m, const std::vector<double> &sdot_m_s);
  * stage's u). 0 when inside. */
 double max_violation_nm(const Problem &problem, const std::vector<double> &sdot_m_s);
 
-}  // namespace topp
-}  // namespace wmr
+} // namespace topp
+} // namespace wmr
 
 #endif /* WMR_TOPP_HPP */

@@ -26,11 +26,11 @@ extern "C" {
 typedef struct wmr_log_ring wmr_log_ring; /* opaque */
 
 typedef struct wmr_log_ring_counters {
-    uint64_t pushed;      /* records accepted */
-    uint64_t dropped;     /* records refused because the ring was full */
-    uint64_t popped;      /* records taken by the consumer */
-    uint64_t high_water;  /* most records ever waiting (<= capacity) */
-    uint32_t capacity;    /* records */
+    uint64_t pushed;     /* records accepted */
+    uint64_t dropped;    /* records refused because the ring was full */
+    uint64_t popped;     /* records taken by the consumer */
+    uint64_t high_water; /* most records ever waiting (<= capacity) */
+    uint32_t capacity;   /* records */
 } wmr_log_ring_counters;
 
 /* capacity: records, a power of two in [WMR_LOG_RING_MIN_CAPACITY,

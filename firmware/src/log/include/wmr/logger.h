@@ -36,44 +36,44 @@
 extern "C" {
 #endif
 
-#define WMR_LOG_DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
-#define WMR_LOG_DEFAULT_RING_CAPACITY 4096u /* records: 4 s at 1 kHz */
+#define WMR_LOG_DEFAULT_URL              "udpm://239.255.76.67:7667?ttl=0"
+#define WMR_LOG_DEFAULT_RING_CAPACITY    4096u /* records: 4 s at 1 kHz */
 #define WMR_LOG_DEFAULT_FLUSH_INTERVAL_S 0.1
-#define WMR_LOG_DEFAULT_POLL_INTERVAL_S 0.002
+#define WMR_LOG_DEFAULT_POLL_INTERVAL_S  0.002
 
-#define WMR_LOG_CHANNEL_STATE "WMR_STATE"
+#define WMR_LOG_CHANNEL_STATE     "WMR_STATE"
 #define WMR_LOG_CHANNEL_REFERENCE "WMR_REFERENCE"
-#define WMR_LOG_CHANNEL_TORQUES "WMR_TORQUES"
-#define WMR_LOG_CHANNEL_SCALER "WMR_SCALER"
-#define WMR_LOG_CHANNEL_DRIVES "WMR_DRIVES"
-#define WMR_LOG_CHANNEL_STATS "WMR_STATS"
+#define WMR_LOG_CHANNEL_TORQUES   "WMR_TORQUES"
+#define WMR_LOG_CHANNEL_SCALER    "WMR_SCALER"
+#define WMR_LOG_CHANNEL_DRIVES    "WMR_DRIVES"
+#define WMR_LOG_CHANNEL_STATS     "WMR_STATS"
 
 typedef struct wmr_logger wmr_logger; /* opaque; one allocation at open */
 
 typedef struct wmr_logger_options {
-    const char *url;            /* NULL or "": WMR_LOG_DEFAULT_URL; copied at open */
-    double loop_rate_hz;        /* loop.rate_hz: the rate records arrive at, > 0 */
-    double log_rate_hz;         /* loop.log_rate_hz: fast channels, in (0, loop_rate_hz] */
-    double status_rate_hz;      /* loop.status_rate_hz: slow channels, in (0, loop_rate_hz] */
-    double tau_max_nm;          /* robot.tau_max_nm, copied into WMR_TORQUES */
-    double tau_min_nm;          /* robot.tau_min_nm */
-    double feedback_margin_nm;  /* control.feedback_margin_nm, copied into WMR_SCALER */
-    double half_width_m;        /* robot.half_width_m: reference wheel speeds (2-7) */
-    double wheel_radius_m;      /* robot.wheel_radius_m */
-    uint32_t ring_capacity;     /* records, power of two; 0: WMR_LOG_DEFAULT_RING_CAPACITY */
-    double flush_interval_s;    /* file:// only, >= 0; 0 flushes after every message */
-    double poll_interval_s;     /* logger thread's sleep when the ring is empty, in (0, 1] */
+    const char *url;           /* NULL or "": WMR_LOG_DEFAULT_URL; copied at open */
+    double loop_rate_hz;       /* loop.rate_hz: the rate records arrive at, > 0 */
+    double log_rate_hz;        /* loop.log_rate_hz: fast channels, in (0, loop_rate_hz] */
+    double status_rate_hz;     /* loop.status_rate_hz: slow channels, in (0, loop_rate_hz] */
+    double tau_max_nm;         /* robot.tau_max_nm, copied into WMR_TORQUES */
+    double tau_min_nm;         /* robot.tau_min_nm */
+    double feedback_margin_nm; /* control.feedback_margin_nm, copied into WMR_SCALER */
+    double half_width_m;       /* robot.half_width_m: reference wheel speeds (2-7) */
+    double wheel_radius_m;     /* robot.wheel_radius_m */
+    uint32_t ring_capacity;    /* records, power of two; 0: WMR_LOG_DEFAULT_RING_CAPACITY */
+    double flush_interval_s;   /* file:// only, >= 0; 0 flushes after every message */
+    double poll_interval_s;    /* logger thread's sleep when the ring is empty, in (0, 1] */
 } wmr_logger_options;
 
 typedef struct wmr_logger_stats {
-    uint64_t pushed;            /* records accepted by the ring */
-    uint64_t dropped;           /* records dropped: ring full */
-    uint64_t consumed;          /* records the logger thread has processed */
-    uint64_t high_water;        /* most records ever waiting */
+    uint64_t pushed;     /* records accepted by the ring */
+    uint64_t dropped;    /* records dropped: ring full */
+    uint64_t consumed;   /* records the logger thread has processed */
+    uint64_t high_water; /* most records ever waiting */
     uint32_t capacity;
-    uint64_t published;         /* messages published, all channels */
-    uint64_t publish_errors;    /* publishes (or file writes) that failed */
-    uint64_t flushes;           /* file:// flushes */
+    uint64_t published;      /* messages published, all channels */
+    uint64_t publish_errors; /* publishes (or file writes) that failed */
+    uint64_t flushes;        /* file:// flushes */
 } wmr_logger_stats;
 
 /* Options from a configuration (loop rates, limits, margin) and the defaults
@@ -111,7 +111,6 @@ void wmr_logger_get_stats(const wmr_logger *lg, wmr_logger_stats *out);
  * it. NULL is allowed (returns 0). Returns 0, or -EIO if any publish failed
  * during the run (the log is still closed cleanly). */
 int wmr_logger_close(wmr_logger *lg);
-
 
 #ifdef __cplusplus
 }

@@ -24,17 +24,17 @@ struct CliPose {
 };
 
 struct CliOptions {
-    bool help = false;            /* --help: print kCliUsage, exit 0; nothing else is checked */
-    std::string config_path;      /* --config, required */
-    std::string out_path;         /* --out, required */
-    std::string header_path;      /* --c-header, empty: none */
-    std::string json_path;        /* --json, empty: none */
+    bool help = false;       /* --help: print kCliUsage, exit 0; nothing else is checked */
+    std::string config_path; /* --config, required */
+    std::string out_path;    /* --out, required */
+    std::string header_path; /* --c-header, empty: none */
+    std::string json_path;   /* --json, empty: none */
     std::string symbol = "wmr_plan_data";
     CliPose start{0.0, 0.0, 0.0};
     CliPose goal{1.5, 7.0, 1.5707963267948966};
     double ramp_s = 0.5;
     double duration_s = 17.0;
-    unsigned samples = 0u;        /* 0: from dt_sampling_s */
+    unsigned samples = 0u; /* 0: from dt_sampling_s */
     double dt_sampling_s = 0.001;
     double max_speed_m_s = -1.0;  /* <= 0: the configuration's */
     double max_accel_m_s2 = -1.0; /* <= 0: the configuration's */
@@ -56,7 +56,7 @@ extern const char kCliUsageLine[];
  * created). Returns 0 (out->help set for --help) or -EINVAL with *err. */
 int parse_cli(int argc, const char *const *argv, CliOptions *out, std::string *err);
 
-}  // namespace planner
-}  // namespace wmr
+} // namespace planner
+} // namespace wmr
 
 #endif /* WMR_PLANNER_CLI_HPP */

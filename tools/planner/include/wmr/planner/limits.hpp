@@ -23,7 +23,7 @@ constexpr double kMaxSampleSpacingCycles = 20.0;
  * nominal law asks for torques about 400 times the limits. */
 constexpr double kMinEta = 0.05;
 
-}  // namespace planner
-}  // namespace wmr
+} // namespace planner
+} // namespace wmr
 
 #endif /* WMR_PLANNER_LIMITS_HPP */

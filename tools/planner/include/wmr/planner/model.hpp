@@ -51,8 +51,12 @@ using MatP = Eigen::Matrix<double, kUnknowns, kEquations>;
 enum Unknown : int {
     kTau0 = 0,
     kTau1 = 1,
-    kFx0 = 2, kFy0 = 3, kFz0 = 4,
-    kFx1 = 5, kFy1 = 6, kFz1 = 7,
+    kFx0 = 2,
+    kFy0 = 3,
+    kFz0 = 4,
+    kFx1 = 5,
+    kFy1 = 6,
+    kFz1 = 7,
     kNormalFront = 8,
     kNormalRear = 9,
 };
@@ -97,7 +101,7 @@ struct MotionDirection {
 /* What Z depends on (a function of the direction only). */
 struct Context {
     double wheel_sign[WMR_WHEELS] = {0.0, 0.0}; /* sgn of each driven wheel's rolling speed */
-    Vec3 caster_dir[2];                          /* rolling direction u of front, rear caster (unit, in B) */
+    Vec3 caster_dir[2];                         /* rolling direction u of front, rear caster (unit, in B) */
 };
 
 /* The system (3-14) at one instant. */
@@ -173,13 +177,13 @@ private:
 
     wmr_robot robot_;
     wmr_weights weights_;
-    double floor_z_m_;  /* floor in B: -l_bh */
-    double load_z_m_;   /* load centre in B */
+    double floor_z_m_;           /* floor in B: -l_bh */
+    double load_z_m_;            /* load centre in B */
     Vec3 wheel_pos_[WMR_WHEELS]; /* wheel centres W_i in B */
     Vec3 steer_pos_[2];          /* caster steering joints S_k in B */
 };
 
-}  // namespace planner
-}  // namespace wmr
+} // namespace planner
+} // namespace wmr
 
 #endif /* WMR_PLANNER_MODEL_HPP */

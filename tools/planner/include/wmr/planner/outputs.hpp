@@ -72,7 +72,7 @@ private:
     bool committed_ = false;
 };
 
-}  // namespace planner
-}  // namespace wmr
+} // namespace planner
+} // namespace wmr
 
 #endif /* WMR_PLANNER_OUTPUTS_HPP */

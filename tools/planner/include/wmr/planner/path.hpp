@@ -39,7 +39,7 @@ struct PathSample {
     double s_m = 0.0;
     double x_m = 0.0, y_m = 0.0, theta_rad = 0.0;
     double dx_ds = 0.0, dy_ds = 0.0;
-    double kappa_1_m = 0.0;        /* dtheta/ds */
+    double kappa_1_m = 0.0; /* dtheta/ds */
     double d2x_ds2_1_m = 0.0, d2y_ds2_1_m = 0.0;
     double dkappa_ds_1_m2 = 0.0;
 };
@@ -113,7 +113,7 @@ private:
     double L_, T_, tr_, v_c_, a_, s_r_;
 };
 
-}  // namespace planner
-}  // namespace wmr
+} // namespace planner
+} // namespace wmr
 
 #endif /* WMR_PLANNER_PATH_HPP */

@@ -23,25 +23,25 @@ namespace wmr {
 namespace planner {
 
 struct PlanRequest {
-    Pose2 start;             /* theta in rad */
+    Pose2 start; /* theta in rad */
     Pose2 goal;
-    double ramp_s = 0.5;     /* accel and decel time of the nominal law */
-    double duration_s = 17.0;/* nominal duration T */
-    unsigned samples = 0;    /* grid points; 0: from dt_sampling_s */
+    double ramp_s = 0.5;          /* accel and decel time of the nominal law */
+    double duration_s = 17.0;     /* nominal duration T */
+    unsigned samples = 0;         /* grid points; 0: from dt_sampling_s */
     double dt_sampling_s = 0.001; /* samples = round(T / dt) + 1 when samples == 0 */
-    bool time_optimal = true;/* run tools/topp when built in */
+    bool time_optimal = true;     /* run tools/topp when built in */
 };
 
 /* Both constant scalers of (4-4..4-7) and what limits them. */
 struct EtaResult {
-    double eta_paper = 0.0;        /* (4-7) applied until the scaled trajectory is feasible (sec. 4.2), capped */
+    double eta_paper = 0.0;          /* (4-7) applied until the scaled trajectory is feasible (sec. 4.2), capped */
     double eta_paper_one_pass = 0.0; /* (4-7) applied once: sqrt(min tau_lim / tau_nominal), capped */
-    unsigned paper_passes = 0;     /* passes of (4-7) until feasible (1: the one pass was) */
-    double eta_exact = 0.0;        /* largest eta keeping every sample inside, capped */
-    double eta2_torque_paper = 0.0;/* uncapped eta^2 of the paper's rule */
-    double eta_torque_exact = 0.0; /* uncapped exact eta */
-    double eta_cap_speed = 0.0;    /* max_speed / max sdot */
-    double eta_cap_accel = 0.0;    /* sqrt(max_accel / max |sddot|) */
+    unsigned paper_passes = 0;       /* passes of (4-7) until feasible (1: the one pass was) */
+    double eta_exact = 0.0;          /* largest eta keeping every sample inside, capped */
+    double eta2_torque_paper = 0.0;  /* uncapped eta^2 of the paper's rule */
+    double eta_torque_exact = 0.0;   /* uncapped exact eta */
+    double eta_cap_speed = 0.0;      /* max_speed / max sdot */
+    double eta_cap_accel = 0.0;      /* sqrt(max_accel / max |sddot|) */
     unsigned paper_binding_sample = 0;
     unsigned exact_binding_sample = 0;
 };
@@ -54,26 +54,26 @@ struct PlanSummary {
     PathShape shape;
     double max_abs_dkappa_1_m2 = 0.0;
     double max_abs_kappa_1_m = 0.0;
-    bool wheel_reverses = false;   /* some l_a |kappa| >= 1 */
-    double peak_torque_nm[WMR_WHEELS] = {0.0, 0.0};  /* max |tau| of the nominal law */
+    bool wheel_reverses = false;                    /* some l_a |kappa| >= 1 */
+    double peak_torque_nm[WMR_WHEELS] = {0.0, 0.0}; /* max |tau| of the nominal law */
     double peak_torque_signed_nm[WMR_WHEELS] = {0.0, 0.0};
-    double min_normal_force_n = 0.0;                /* over samples and contacts (nominal) */
-    double min_normal_force_exact_n = 0.0;          /* the same, scaled by eta_exact */
+    double min_normal_force_n = 0.0;       /* over samples and contacts (nominal) */
+    double min_normal_force_exact_n = 0.0; /* the same, scaled by eta_exact */
     EtaResult eta;
-    double duration_paper_s = 0.0;  /* T / eta_paper */
-    double duration_exact_s = 0.0;  /* T / eta_exact */
-    double peak_paper_nm = 0.0;     /* max |tau| when scaled by eta_paper */
+    double duration_paper_s = 0.0; /* T / eta_paper */
+    double duration_exact_s = 0.0; /* T / eta_exact */
+    double peak_paper_nm = 0.0;    /* max |tau| when scaled by eta_paper */
     double peak_exact_nm = 0.0;
-    double paper_excess_nm = 0.0;   /* worst excess over the limits with eta_paper (0 inside) */
+    double paper_excess_nm = 0.0;          /* worst excess over the limits with eta_paper (0 inside) */
     double paper_one_pass_excess_nm = 0.0; /* the same with eta_paper_one_pass */
     bool has_optimal = false;
     double duration_optimal_s = 0.0;
     double peak_optimal_nm = 0.0;
     double optimal_violation_nm = 0.0;
-    std::string optimal_note;       /* why there is no optimal profile, if none */
+    std::string optimal_note; /* why there is no optimal profile, if none */
     unsigned samples = 0;
     double ds_m = 0.0;
-    double plan_time_s = 0.0;       /* wall time of make_plan */
+    double plan_time_s = 0.0; /* wall time of make_plan */
 };
 
 struct Plan {
@@ -107,7 +107,7 @@ std::string summary_json(const Plan &plan, const wmr_params &params, const PlanR
 /* The summary as human text. */
 std::string summary_text(const Plan &plan, const wmr_params &params);
 
-}  // namespace planner
-}  // namespace wmr
+} // namespace planner
+} // namespace wmr
 
 #endif /* WMR_PLANNER_PLANNER_HPP */
