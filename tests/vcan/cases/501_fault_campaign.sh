@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # vcan-timeout-s: 600
-# The fault-injection SIL campaign (issue 7, docs/faults.md): tools/fault-campaign
+# The fault-injection SIL campaign (docs/faults.md): tools/fault-campaign
 # runs every row (delayed, dropped, duplicated and reordered TPDOs, a drive
 # fault, an encoder glitch, heartbeat loss, bus floods) against the simulated
 # drives in lock-step on vcan0 and prints the fault table; the boot rows: a
