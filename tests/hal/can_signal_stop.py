@@ -40,14 +40,14 @@ is pending on the controller by then; the gap to the first is printed):
 Prints per drive the SYNCs and ms from the marker to the zero-torque RPDO1.
 """
 import os
-import re
 import signal
 import socket
 import struct
 import sys
 
+from can_controller_loss import parse  # the candump -L reader (same folder)
+
 MARKER_ID = 0x6F0
-LINE = re.compile(r"^\((\d+\.\d+)\)\s+\S+\s+([0-9A-Fa-f]{3})#([0-9A-Fa-f]*)$")
 FMT = "=IB3x8s"
 
 
@@ -70,17 +70,6 @@ def send_signal(iface, pid, sig):
     print("signal: marker 0x%03X#%02X00 on %s, SIG%s to %d, marker 0x%03X#%02X01 (%s)"
           % (MARKER_ID, signum, iface, sig, pid, MARKER_ID, signum, fifo))
     return 0
-
-
-def parse(path):
-    frames = []
-    with open(path) as f:
-        for line in f:
-            m = LINE.match(line.strip())
-            if m:
-                frames.append((float(m.group(1)), int(m.group(2), 16), bytes.fromhex(m.group(3))))
-    frames.sort(key=lambda x: x[0])
-    return frames
 
 
 def judge(path, sig, nodes):
