@@ -416,41 +416,26 @@ void Cia402Drive::write_object(uint16_t index, uint32_t value)
 
 uint32_t Cia402Drive::sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uint8_t *size) const
 {
-    auto one = [&](uint32_t v, uint8_t sz) -> uint32_t {
-        if (sub != 0) {
-            return kAbortNoSub;
-        }
+    auto give = [&](uint32_t v, uint8_t sz) -> uint32_t {
         *value = v;
         *size = sz;
         return 0;
     };
+    auto one = [&](uint32_t v, uint8_t sz) -> uint32_t { return sub != 0 ? kAbortNoSub : give(v, sz); };
     auto pdo = [&](const Pdo &p, bool mapping) -> uint32_t {
         if (mapping) {
             if (sub == 0) {
-                *value = p.count;
-                *size = 1;
-                return 0;
+                return give(p.count, 1);
             }
             if (sub <= 8) {
-                *value = p.map[sub - 1u];
-                *size = 4;
-                return 0;
+                return give(p.map[sub - 1u], 4);
             }
             return kAbortNoSub;
         }
         switch (sub) {
-        case 0:
-            *value = 2;
-            *size = 1;
-            return 0;
-        case 1:
-            *value = p.cob_id;
-            *size = 4;
-            return 0;
-        case 2:
-            *value = p.type;
-            *size = 1;
-            return 0;
+        case 0: return give(2, 1);
+        case 1: return give(p.cob_id, 4);
+        case 2: return give(p.type, 1);
         default: return kAbortNoSub;
         }
     };
@@ -461,40 +446,19 @@ uint32_t Cia402Drive::sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uin
     case 0x1014: return one(0x080u + node_, 4); // COB-ID EMCY: valid, 0x080 + node
     case 0x1016:
         switch (sub) {
-        case 0:
-            *value = 1;
-            *size = 1;
-            return 0; // one consumer entry
-        case 1:
-            *value = consumer_1016_;
-            *size = 4;
-            return 0;
+        case 0: return give(1, 1); // one consumer entry
+        case 1: return give(consumer_1016_, 4);
         default: return kAbortNoSub;
         }
     case 0x1017: return one(heartbeat_ms_, 2);
     case 0x6007: return one(static_cast<uint16_t>(abort_option_), 2);
     case 0x1018:
         switch (sub) {
-        case 0:
-            *value = 4;
-            *size = 1;
-            return 0;
-        case 1:
-            *value = kVendorId;
-            *size = 4;
-            return 0;
-        case 2:
-            *value = kProductCode;
-            *size = 4;
-            return 0;
-        case 3:
-            *value = kRevision;
-            *size = 4;
-            return 0;
-        case 4:
-            *value = s_.serial;
-            *size = 4;
-            return 0;
+        case 0: return give(4, 1);
+        case 1: return give(kVendorId, 4);
+        case 2: return give(kProductCode, 4);
+        case 3: return give(kRevision, 4);
+        case 4: return give(s_.serial, 4);
         default: return kAbortNoSub;
         }
     case 0x1400: return pdo(rpdo_, false);
@@ -509,18 +473,9 @@ uint32_t Cia402Drive::sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uin
     case 0x1006: return one(cycle_us_, 4);
     case 0x60C2:
         switch (sub) {
-        case 0:
-            *value = 2;
-            *size = 1;
-            return 0;
-        case 1:
-            *value = ip_value_;
-            *size = 1;
-            return 0;
-        case 2:
-            *value = static_cast<uint8_t>(ip_index_);
-            *size = 1;
-            return 0;
+        case 0: return give(2, 1);
+        case 1: return give(ip_value_, 1);
+        case 2: return give(static_cast<uint8_t>(ip_index_), 1);
         default: return kAbortNoSub;
         }
     case 0x603F:
