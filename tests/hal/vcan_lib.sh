@@ -57,6 +57,20 @@ can_config() {
 }
 can_config 50 2000
 
+# wait_syncs N LOG PID OUT WHEN: until the candump -L log LOG holds N SYNCs
+# (0x080), polled every 0.2 s for at most 300 s (1500 polls); fails if the
+# controller PID ends first (its output OUT is shown). WHEN names, in the
+# messages, the moment the case waits for.
+wait_syncs() {
+  local want=$1 log=$2 pid=$3 out=$4 when=$5 n=0 t=0
+  while ((n < want)); do
+    sleep 0.2; t=$((t + 1))
+    kill -0 "$pid" 2>/dev/null || { cat "$out"; fail "controller exited before $when"; }
+    ((t < 1500)) || fail "fewer than $want SYNCs in $log after 300 s (waiting for $when)"
+    n=$(grep -c ' 080#$' "$log" || true)
+  done
+}
+
 # start_sim ARGS...: the simulated drives in the background; stdout (JSON
 # summary) to $WORK/sim.json, stderr (injections) to $WORK/sim.err. On
 # $SIM_IFACE when set (drives on another bus than the controller), else $IFACE.

@@ -29,19 +29,14 @@ note "consumer heartbeat time ${consumer_ms} ms (guest), nodes $nodes, at rest b
 # stopped controller is then continued (SIGCONT): it must find the drives
 # stopped and not drive them again (it latches a fault), then it is killed.
 run() {
-  local sig=$1 log="$WORK/candump-$1.log" n=0 t=0
+  local sig=$1 log="$WORK/candump-$1.log" t=0
   start_candump "$log"
   start_sim --lockstep --duration 500 --seed 1
   "$CTL" --plan builtin:paper --config "$CONFIG" --mode online --hal "socketcan:$IFACE" --free-run --no-log \
     >"$WORK/ctl-$sig.out" 2>&1 &
   local ctl=$!
   can_pids+=("$ctl")
-  while ((n < 1500)); do
-    sleep 0.2; t=$((t + 1))
-    kill -0 "$ctl" 2>/dev/null || { cat "$WORK/ctl-$sig.out"; fail "controller exited before the kill"; }
-    ((t < 1500)) || fail "fewer than 1500 SYNCs after 300 s"
-    n=$(grep -c ' 080#$' "$CANDUMP_TMP" || true)
-  done
+  wait_syncs 1500 "$CANDUMP_TMP" "$ctl" "$WORK/ctl-$sig.out" "the SIG$sig"
   "$PY" "$PROBE" probe "$IFACE" "$ctl" "$sig" "$("$PY" -c "print($consumer_ms / 1000 + 2.5)")" $nodes
   local resumed=()
   if [[ $sig == STOP ]]; then

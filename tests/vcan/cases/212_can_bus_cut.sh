@@ -51,13 +51,7 @@ SIM_IFACE="$SIM_IFACE" start_sim --lockstep --duration 500 --seed 1
   >"$WORK/ctl.out" 2>&1 &
 ctl=$!
 can_pids+=("$ctl")
-n=0 t=0
-while ((n < 1500)); do
-  sleep 0.2; t=$((t + 1))
-  kill -0 "$ctl" 2>/dev/null || { cat "$WORK/ctl.out"; fail "controller exited before the cut"; }
-  ((t < 1500)) || fail "fewer than 1500 SYNCs on $SIM_IFACE after 300 s"
-  n=$(grep -c ' 080#$' "$drives_dump" || true)
-done
+wait_syncs 1500 "$drives_dump" "$ctl" "$WORK/ctl.out" "the cut (SYNCs on $SIM_IFACE)"
 "$PY" "$PROBE" probe "$SIM_IFACE" "$ctl" "CUT:$IFACE" "$("$PY" -c "print($consumer_ms / 1000 + 2.5)")" $nodes
 [[ -z "$(cangw -L 2>/dev/null | grep -- "-s" || true)" ]] || { cangw -L || true; fail "can-gw rules left after the cut"; }
 # the controller's word, for the reader only: it lost the drives' TPDOs and heartbeats

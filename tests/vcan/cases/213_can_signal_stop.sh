@@ -22,19 +22,14 @@ PROBE="$can_root/tests/hal/can_signal_stop.py"
 nodes="$(sed -n 's/^node_id_right *= *\([0-9]*\).*/\1/p' "$CONFIG") $(sed -n 's/^node_id_left *= *\([0-9]*\).*/\1/p' "$CONFIG")"
 
 run() {
-  local sig=$1 log="$WORK/candump-$1.log" lcmlog="$WORK/ctl-$1.lcm" n=0 t=0 t0=$SECONDS
+  local sig=$1 log="$WORK/candump-$1.log" lcmlog="$WORK/ctl-$1.lcm" t=0 t0=$SECONDS
   start_candump "$log"
   start_sim --lockstep --duration 500 --seed 1
   "$CTL" --plan builtin:paper --config "$CONFIG" --mode online --hal "socketcan:$IFACE" --free-run \
     --lcm "file://$lcmlog?mode=w" --summary-json "$WORK/ctl-$sig.json" >"$WORK/ctl-$sig.out" 2>&1 &
   local ctl=$!
   can_pids+=("$ctl")
-  while ((n < 300)); do
-    sleep 0.2; t=$((t + 1))
-    kill -0 "$ctl" 2>/dev/null || { cat "$WORK/ctl-$sig.out"; fail "SIG$sig: controller exited before the signal"; }
-    ((t < 1500)) || fail "SIG$sig: fewer than 300 SYNCs after 300 s"
-    n=$(grep -c ' 080#$' "$CANDUMP_TMP" || true)
-  done
+  wait_syncs 300 "$CANDUMP_TMP" "$ctl" "$WORK/ctl-$sig.out" "the SIG$sig"
   "$PY" "$PROBE" signal "$IFACE" "$ctl" "$sig"
   t=0
   while kill -0 "$ctl" 2>/dev/null; do
