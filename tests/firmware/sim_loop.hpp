@@ -89,6 +89,19 @@ inline RunResult run_closed_loop(const wmr_step_config &cfg, const wmr_params &p
     return r;
 }
 
+// A straight line of length_m with a trapezoidal time law (the synthesised
+// plans of the firmware tests, wmr/plan_synth.h).
+inline wmr_synth_spec line_spec(double length_m, double duration_s, double accel_time_s, uint32_t sample_count)
+{
+    wmr_synth_spec spec{};
+    spec.kind = WMR_SYNTH_LINE;
+    spec.length_m = length_m;
+    spec.duration_s = duration_s;
+    spec.accel_time_s = accel_time_s;
+    spec.sample_count = sample_count;
+    return spec;
+}
+
 // Plan storage that outlives the config.
 struct SynthPlan {
     std::vector<wmr_plan_sample> samples;

@@ -251,12 +251,7 @@ TEST(Odometry, SetPoseMovesThePoseOnlyAndRefusesNonFinite)
 TEST(Odometry, StepRunsItBeforeStart)
 {
     wmr_params p = default_params();
-    wmr_synth_spec spec{};
-    spec.kind = WMR_SYNTH_LINE;
-    spec.length_m = 1.0;
-    spec.duration_s = 10.0;
-    spec.accel_time_s = 1.0;
-    spec.sample_count = 101;
+    const wmr_synth_spec spec = line_spec(1.0, 10.0, 1.0, 101);
     SynthPlan sp;
     ASSERT_TRUE(sp.build(p, spec));
     wmr_step_config cfg{};

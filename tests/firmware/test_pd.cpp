@@ -24,12 +24,7 @@ Trace run_offset(double dx_m, double dy_m, double kp, double kd)
     p.robot.rolling_coeff = 0.0;
     p.control.kp_1_s2 = kp;
     p.control.kd_1_s = kd;
-    wmr_synth_spec spec{};
-    spec.kind = WMR_SYNTH_LINE;
-    spec.length_m = 3.0;
-    spec.duration_s = 8.0;
-    spec.accel_time_s = 1.0;
-    spec.sample_count = 3001;
+    const wmr_synth_spec spec = line_spec(3.0, 8.0, 1.0, 3001);
     SynthPlan sp;
     EXPECT_TRUE(sp.build(p, spec));
     wmr_step_config cfg;
@@ -68,12 +63,7 @@ Trace run_estimate_offset(double dx_m, double dy_m, double kp, double kd)
     p.robot.rolling_coeff = 0.0;
     p.control.kp_1_s2 = kp;
     p.control.kd_1_s = kd;
-    wmr_synth_spec spec{};
-    spec.kind = WMR_SYNTH_LINE;
-    spec.length_m = 3.0;
-    spec.duration_s = 8.0;
-    spec.accel_time_s = 1.0;
-    spec.sample_count = 3001;
+    const wmr_synth_spec spec = line_spec(3.0, 8.0, 1.0, 3001);
     SynthPlan sp;
     EXPECT_TRUE(sp.build(p, spec));
     wmr_step_config cfg;

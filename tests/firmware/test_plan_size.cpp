@@ -140,12 +140,7 @@ TEST(PlanSize, LargestPaperPlanStartsAndATooDensePlanIsRefusedAtInit)
             EXPECT_LT(c.first_ns, 1e5); // 0.1 ms: the O(N) first cycle took 20-260 ms here
         }
     }
-    wmr_synth_spec spec{};
-    spec.kind = WMR_SYNTH_LINE;
-    spec.length_m = 0.05;
-    spec.duration_s = 0.05; // peak 1.25 m/s: 2500 samples per 1 ms period
-    spec.accel_time_s = 0.01;
-    spec.sample_count = 100001;
+    wmr_synth_spec spec = line_spec(0.05, 0.05, 0.01, 100001); // peak 1.25 m/s: 2500 samples per 1 ms period
     SynthPlan sp;
     ASSERT_TRUE(sp.build(p, spec));
     wmr_step_config cfg;

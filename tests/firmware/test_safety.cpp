@@ -26,12 +26,7 @@ struct Rig {
 
     explicit Rig(wmr_scaling_mode mode = WMR_SCALING_OFF)
     {
-        wmr_synth_spec spec{};
-        spec.kind = WMR_SYNTH_LINE;
-        spec.length_m = 2.0;
-        spec.duration_s = 4.0;
-        spec.accel_time_s = 1.0;
-        spec.sample_count = 2001;
+        const wmr_synth_spec spec = line_spec(2.0, 4.0, 1.0, 2001);
         EXPECT_TRUE(sp.build(p, spec));
         wmr_step_config_defaults(&cfg, &p, &sp.plan);
         cfg.mode = mode;
