@@ -137,6 +137,10 @@ static int check_watchdog(const wmr_drive *d, char *err, size_t err_len)
             return -EINVAL;
         }
     }
+    if (d->rpdo_timeout_ms == 0) {
+        set_text(err, err_len, "cia402: [drive] rpdo_timeout_ms is 0, must be 1..65535 (0x1400:05 of each drive)");
+        return -EINVAL;
+    }
     if (d->master_heartbeat_ms == 0 || d->master_heartbeat_timeout_ms <= d->master_heartbeat_ms) {
         set_text(err, err_len,
                  "cia402: [drive] master_heartbeat_ms is %u, master_heartbeat_timeout_ms %u: need 0 < period < timeout",
@@ -206,24 +210,46 @@ static int check_description(const wmr_params *params, char *err, size_t err_len
     return 0;
 }
 
+/* The k-th thing a drive may lack of its watchdog on the master ([drive]
+ * description keys, docs/can.md "Master heartbeat"), with its consequence;
+ * NULL when it does not lack it. */
+static const char *watchdog_gap(const wmr_cia402_drive *d, unsigned k)
+{
+    switch (k) {
+    case 0:
+        return !d->watchdog_objects ? "lacks 0x1016/0x6007 ([drive] watchdog_objects = 0): it keeps its last torque "
+                                      "if the controller dies"
+                                    : NULL;
+    case 1:
+        return d->watchdog_objects && d->abort_connection == 0
+                   ? "has 0x6007 = 0 (no action): it keeps its last torque if the controller dies"
+                   : NULL;
+    case 2:
+        return !d->rpdo_deadline ? "lacks the RPDO deadline 0x1400:05 ([drive] rpdo_deadline = 0): RPDOs that "
+                                   "stop while the heartbeat goes on leave it on its last torque"
+                                 : NULL;
+    case 3:
+        return !d->sync_watch ? "lacks 0x1006 ([drive] sync_watch = 0): a SYNC that stops while the heartbeat goes "
+                                "on leaves it on its last torque"
+                              : NULL;
+    default: return NULL;
+    }
+}
+
 static void watchdog_warning(wmr_cia402_master *m)
 {
     unsigned i;
+    unsigned k;
     size_t used = 0;
     m->warning_text[0] = '\0';
     for (i = 0; i < WMR_WHEELS; ++i) {
-        const wmr_cia402_drive *d = &m->drive[i];
-        const char *what = NULL;
-        if (!d->watchdog_objects) {
-            what = "lacks 0x1016/0x6007 ([drive] watchdog_objects = 0)";
-        } else if (d->abort_connection == 0) {
-            what = "has 0x6007 = 0 (no action)";
-        }
-        if (what != NULL && used < sizeof m->warning_text) {
-            const int n = snprintf(m->warning_text + used, sizeof m->warning_text - used,
-                                   "%snode %u %s: it keeps its last torque if the controller dies", used ? "; " : "",
-                                   (unsigned)d->node_id, what);
-            used += n > 0 ? (size_t)n : 0u;
+        for (k = 0; k < 4u; ++k) {
+            const char *what = watchdog_gap(&m->drive[i], k);
+            if (what != NULL && used < sizeof m->warning_text) {
+                const int n = snprintf(m->warning_text + used, sizeof m->warning_text - used, "%snode %u %s",
+                                       used ? "; " : "", (unsigned)m->drive[i].node_id, what);
+                used += n > 0 ? (size_t)n : 0u;
+            }
         }
     }
 }
@@ -346,6 +372,7 @@ int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_c
     m->master_node_id = d->master_node_id;
     m->master_heartbeat_ns = (int64_t)d->master_heartbeat_ms * NS_PER_MS;
     m->consumer_timeout_ms = d->master_heartbeat_timeout_ms;
+    m->rpdo_timeout_ms = d->rpdo_timeout_ms;
     m->send = send;
     m->send_ctx = send_ctx;
     for (i = 0; i < WMR_WHEELS; ++i) {
@@ -353,6 +380,8 @@ int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_c
         m->drive[i].sign = d->motor_sign[i];
         m->drive[i].watchdog_objects = d->watchdog_objects[i];
         m->drive[i].abort_connection = (int16_t)d->abort_connection[i];
+        m->drive[i].rpdo_deadline = d->rpdo_deadline[i];
+        m->drive[i].sync_watch = d->sync_watch[i];
         m->drive[i].counts_per_rev =
             d->drive_counts_per_rev[i] != 0 ? d->drive_counts_per_rev[i] : d->encoder_counts_per_rev;
         m->drive[i].pdo_fixed = d->pdo_mapping[i] == WMR_PDO_MAPPING_FIXED;
@@ -386,6 +415,8 @@ int wmr_cia402_master_boot(wmr_cia402_master *m, int64_t now_ns)
         m->drive[i].sign = drives[i].sign;
         m->drive[i].watchdog_objects = drives[i].watchdog_objects;
         m->drive[i].abort_connection = drives[i].abort_connection;
+        m->drive[i].rpdo_deadline = drives[i].rpdo_deadline;
+        m->drive[i].sync_watch = drives[i].sync_watch;
         m->drive[i].counts_per_rev = drives[i].counts_per_rev;
         m->drive[i].pdo_fixed = drives[i].pdo_fixed;
         memcpy(m->drive[i].sdo_write, drives[i].sdo_write, sizeof m->drive[i].sdo_write);
@@ -414,10 +445,14 @@ int wmr_cia402_master_boot(wmr_cia402_master *m, int64_t now_ns)
 enum {
     STEP_IP_FIRST = 2, /* 0x60C2 steps: CST only */
     STEP_IP_LAST = 5,
+    STEP_SYNC_WATCH_FIRST = 6, /* 0x1006 steps: skipped for a drive that lacks it */
+    STEP_SYNC_WATCH_LAST = 7,
     STEP_HEARTBEAT = 8, /* 0x1017: from its acknowledgement on the drive produces heartbeats */
     STEP_WATCHDOG_FIRST = 29,
     STEP_WATCHDOG_LAST = 32,
-    STEP_EXTRA_FIRST = 33, /* the description's extra writes: write, read back, per entry */
+    STEP_RPDO_DEADLINE_FIRST = 33, /* 0x1400:05 steps: skipped for a drive that lacks it */
+    STEP_RPDO_DEADLINE_LAST = 34,
+    STEP_EXTRA_FIRST = 35, /* the description's extra writes: write, read back, per entry */
     STEP_EXTRA_LAST = STEP_EXTRA_FIRST + 2 * WMR_SDO_WRITES_MAX - 1,
     STEP_MODE_DISPLAY, /* then the drive's own values: 0x6061, 0x6076, 0x6072 */
     STEP_RATED_TORQUE,
@@ -575,6 +610,8 @@ static int script_step(const wmr_cia402_master *m, const wmr_cia402_drive *d, un
     case 30: R(0x1016, 1); break;
     case 31: W(0x6007, 0, 2, (uint16_t)d->abort_connection); break; /* abort connection option code */
     case 32: R(0x6007, 0); break;
+    case 33: W(0x1400, 5, 2, m->rpdo_timeout_ms); break; /* RPDO1 event timer: its deadline [ms] */
+    case 34: R(0x1400, 5); break;
     /* modes of operation display, late: a drive may take a while to switch modes */
     case STEP_MODE_DISPLAY: R(0x6061, 0); break;
     case STEP_RATED_TORQUE: R(0x6076, 0); break; /* motor rated torque [mN m]: the scale */
@@ -594,6 +631,12 @@ static int script_step(const wmr_cia402_master *m, const wmr_cia402_drive *d, un
         }
     }
     if (!d->watchdog_objects && step >= STEP_WATCHDOG_FIRST && step <= STEP_WATCHDOG_LAST) {
+        return -1;
+    }
+    if (!d->rpdo_deadline && step >= STEP_RPDO_DEADLINE_FIRST && step <= STEP_RPDO_DEADLINE_LAST) {
+        return -1;
+    }
+    if (!d->sync_watch && step >= STEP_SYNC_WATCH_FIRST && step <= STEP_SYNC_WATCH_LAST) {
         return -1;
     }
     if (m->mode != WMR_DRIVE_MODE_CYCLIC_SYNC_TORQUE && step >= STEP_IP_FIRST && step <= STEP_IP_LAST) {
@@ -632,6 +675,10 @@ static int written_value(const wmr_cia402_master *m, const wmr_cia402_drive *d, 
     } else if (index == 0x1006 && sub == 0) {
         rb->value = m->period_us;
         rb->name = "communication cycle period [us]";
+    } else if (index == 0x1400 && sub == 5) {
+        rb->value = m->rpdo_timeout_ms;
+        rb->bits = 16;
+        rb->name = "RPDO1 event timer [ms]";
     } else {
         return 0;
     }

@@ -184,6 +184,30 @@ TEST(Config, MasterHeartbeatKeys)
     EXPECT_EQ(ok.params.drive.watchdog_objects[1], 0u);
 }
 
+TEST(Config, RpdoDeadlineAndSyncWatchKeys)
+{
+    const Parsed def = parse("");
+    ASSERT_EQ(0, def.rc) << def.err;
+    EXPECT_EQ(def.params.drive.rpdo_timeout_ms, 45u);
+    EXPECT_EQ(def.params.drive.rpdo_deadline[0], 1u);
+    EXPECT_EQ(def.params.drive.sync_watch[1], 1u);
+    const Parsed tight = parse("[drive]\nrpdo_timeout_ms = 40\n");
+    EXPECT_EQ(-EINVAL, tight.rc);
+    EXPECT_NE(tight.err.find("rpdo_timeout_ms = 40 must exceed [loop] max_cycle_gap_s = 0.04 s"), std::string::npos)
+        << tight.err;
+    const Parsed wide = parse("[drive]\nrpdo_timeout_ms = 200\n[loop]\nmax_cycle_gap_s = 0.2\n");
+    EXPECT_EQ(-EINVAL, wide.rc) << "200 ms is not above a 200 ms gap";
+    EXPECT_EQ(-EINVAL, parse("[drive]\nrpdo_deadline_left = 2\n").rc);
+    EXPECT_EQ(-EINVAL, parse("[drive]\nrpdo_timeout_ms = 0\n").rc);
+    const Parsed ok = parse("[drive]\nrpdo_timeout_ms = 2500\nrpdo_deadline_right = 0\nsync_watch_left = 0\n");
+    ASSERT_EQ(0, ok.rc) << ok.err;
+    EXPECT_EQ(ok.params.drive.rpdo_timeout_ms, 2500u);
+    EXPECT_EQ(ok.params.drive.rpdo_deadline[0], 0u);
+    EXPECT_EQ(ok.params.drive.rpdo_deadline[1], 1u);
+    EXPECT_EQ(ok.params.drive.sync_watch[0], 1u);
+    EXPECT_EQ(ok.params.drive.sync_watch[1], 0u);
+}
+
 TEST(Config, MalformedLine)
 {
     const Parsed p = parse("[robot]\ngear_ratio 4\n");

@@ -49,6 +49,7 @@ struct MiniDrive {
     bool mute_heartbeat = false;
     int drop_tpdo_cycles = 0;
     uint32_t abort_index = 0; // answer an SDO on this index with an abort
+    int abort_subindex = -1;  //   only on this subindex of it (>= 0), 0x06090011 "subindex does not exist"
     // the watchdog objects: what the master wrote, and what a read-back answers
     uint32_t consumer_1016 = 0; // 0x1016:01
     uint16_t abort_6007 = 1;    // 0x6007 (CiA 402 default: fault)
@@ -270,9 +271,11 @@ public:
             }
             wmr_sdo r = sdo;
             const bool mapping = sdo.index == 0x1600 || sdo.index == 0x1A00 || sdo.index == 0x1A01;
-            if (sdo.index == d->abort_index) {
+            const bool abort_here = sdo.index == d->abort_index &&
+                                    (d->abort_subindex < 0 || sdo.subindex == d->abort_subindex);
+            if (abort_here) {
                 r.kind = WMR_SDO_ABORT;
-                r.value = WMR_SDO_ABORT_NO_OBJECT;
+                r.value = d->abort_subindex < 0 ? WMR_SDO_ABORT_NO_OBJECT : 0x06090011u;
             } else if (sdo.kind == WMR_SDO_DOWNLOAD_REQ && mapping && d->fixed_mapping) {
                 r.kind = WMR_SDO_ABORT;
                 r.value = WMR_SDO_ABORT_READ_ONLY;

@@ -51,6 +51,8 @@ const Lines kSdoNode1 = {
     "601#4016100100000000", //   read back
     "601#2B07600003000000", // 0x6007 abort connection option: 3 = quick stop
     "601#4007600000000000", //   read back
+    "601#2B0014052D000000", // 0x1400:05 RPDO1 event timer: 45 ms deadline
+    "601#4000140500000000", //   read back
     "601#4061600000000000", // read 0x6061 modes of operation display: must be 10
     "601#4076600000000000", // read 0x6076 motor rated torque: the per-mille scale
     "601#4072600000000000", // read 0x6072 max torque: the loop's largest torque must fit
@@ -65,7 +67,8 @@ const Lines kSdoNode2 = {
     "602#23001A0220006460", "602#2F001A0002000000", "602#2300180182010000", "602#2301180182020080",
     "602#2F01180201000000", "602#2F011A0000000000", "602#23011A0120006C60", "602#2F011A0001000000",
     "602#2301180182020000", "602#2316100132007F00", "602#4016100100000000", "602#2B07600003000000",
-    "602#4007600000000000", "602#4061600000000000", "602#4076600000000000", "602#4072600000000000",
+    "602#4007600000000000", "602#2B0014052D000000", "602#4000140500000000", "602#4061600000000000",
+    "602#4076600000000000", "602#4072600000000000",
 };
 
 constexpr int64_t kMs = 1000000;
@@ -454,7 +457,7 @@ TEST(Cia402Master, FixedMappingIsReadNotWritten)
           "602#40011A0000000000", "602#40011A0100000000", "602#2301180182020000"}) {
         expect.emplace_back(t);
     }
-    expect.insert(expect.end(), kSdoNode2.end() - 7, kSdoNode2.end());
+    expect.insert(expect.end(), kSdoNode2.end() - 9, kSdoNode2.end());
     EXPECT_EQ(node2, expect);
     r.enable();
 }
@@ -851,12 +854,74 @@ TEST(Cia402Master, DriveWithoutWatchdogObjectsIsSkippedWithAWarning)
                  "controller dies");
 }
 
+TEST(Cia402Master, RpdoDeadlineWrittenAndReadBack)
+{
+    Rig r;
+    r.p.drive.rpdo_timeout_ms = 300;
+    r.boot();
+    ASSERT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    EXPECT_EQ(r.bus.drive[0].od[wmr_test::MiniDrive::key(0x1400, 5)], 300u);
+    EXPECT_EQ(r.bus.drive[1].od[wmr_test::MiniDrive::key(0x1400, 5)], 300u);
+}
+
+TEST(Cia402Master, RpdoDeadlineReadBackMismatchFailsBoot)
+{
+    Rig r;
+    r.bus.drive[1].readback_wrong[wmr_test::MiniDrive::key(0x1400, 5)] = 0; // a drive that ignores it
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_STREQ(r.m.error_text, "node 2: 0x1400:05 RPDO1 event timer [ms] reads back 0x00000000 after writing 0x0000002D");
+}
+
+TEST(Cia402Master, DriveLackingTheRpdoDeadlineFailsBootUnlessDescribed)
+{
+    Rig r;
+    r.bus.drive[0].abort_index = 0x1400;
+    r.bus.drive[0].abort_subindex = 5;
+    r.boot();
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
+    EXPECT_STREQ(r.m.error_text, "node 1: SDO abort 0x06090011 on write of 0x1400:05");
+
+    Rig described;
+    described.p.drive.rpdo_deadline[0] = 0;
+    described.bus.drive[0].abort_index = 0x1400;
+    described.bus.drive[0].abort_subindex = 5;
+    described.boot();
+    ASSERT_EQ(described.m.phase, WMR_MASTER_ENABLING) << described.m.error_text;
+    for (const auto &t : described.bus.tx_text()) {
+        EXPECT_NE(t.rfind("601#2B001405", 0), 0u) << t;
+        EXPECT_NE(t.rfind("601#40001405", 0), 0u) << t;
+    }
+    EXPECT_STREQ(described.m.warning_text,
+                 "node 1 lacks the RPDO deadline 0x1400:05 ([drive] rpdo_deadline = 0): RPDOs that stop while the "
+                 "heartbeat goes on leave it on its last torque");
+}
+
+TEST(Cia402Master, DriveLackingTheSyncPeriodIsSkippedWithAWarning)
+{
+    Rig r;
+    r.p.drive.sync_watch[1] = 0;
+    r.p.drive.watchdog_objects[1] = 0;
+    r.bus.drive[1].abort_index = 0x1006; // would abort: the master must not ask
+    r.boot();
+    ASSERT_EQ(r.m.phase, WMR_MASTER_ENABLING) << r.m.error_text;
+    for (const auto &t : r.bus.tx_text()) {
+        EXPECT_NE(t.rfind("602#23061000", 0), 0u) << t;
+    }
+    EXPECT_EQ(r.bus.drive[0].cycle_us, 1000u);
+    EXPECT_STREQ(r.m.warning_text,
+                 "node 2 lacks 0x1016/0x6007 ([drive] watchdog_objects = 0): it keeps its last torque if the "
+                 "controller dies; node 2 lacks 0x1006 ([drive] sync_watch = 0): a SYNC that stops while the "
+                 "heartbeat goes on leaves it on its last torque");
+}
+
 // Without the watchdog objects the step before the 0x6061 read is TPDO2's
 // 0x1801:01: a late reply to its retry is still recognised as such.
 TEST(Cia402Master, LateReplyBeforeSkippedStepsIsIgnored)
 {
     Rig r;
     r.p.drive.watchdog_objects[0] = 0;
+    r.p.drive.rpdo_deadline[0] = 0;
     ASSERT_EQ(r.init(), 0);
     ASSERT_EQ(wmr_cia402_master_boot(&r.m, 0), 0);
     wmr_can_frame late{};
@@ -871,12 +936,12 @@ TEST(Cia402Master, LateReplyBeforeSkippedStepsIsIgnored)
             continue;
         }
         wmr_cia402_master_on_frame(&r.m, &f, held ? 502 * kMs : 0, 0);
-        if (held && r.m.drive[0].sdo_step == 49) {
-            break; // node 1 now reads 0x6061 (the unused extra writes 33..48 skipped too)
+        if (held && r.m.drive[0].sdo_step == 51) {
+            break; // node 1 now reads 0x6061 (0x1400:05 and the unused extra writes 35..50 skipped too)
         }
     }
     ASSERT_TRUE(held);
-    ASSERT_EQ(r.m.drive[0].sdo_step, 49) << r.m.error_text;
+    ASSERT_EQ(r.m.drive[0].sdo_step, 51) << r.m.error_text;
     const uint64_t unknown = r.m.unknown_frames;
     wmr_cia402_master_on_frame(&r.m, &late, 503 * kMs, 0);
     EXPECT_EQ(r.m.unknown_frames, unknown + 1);
@@ -1335,12 +1400,12 @@ TEST(Cia402Master, LateReplyToAnExtraWriteDuringItsReadBackIsIgnored)
             continue;
         }
         wmr_cia402_master_on_frame(&r.m, &f, held ? 502 * kMs : 0, 0);
-        if (held && r.m.drive[1].sdo_step == 34) {
+        if (held && r.m.drive[1].sdo_step == 36) {
             break; // node 2 now reads 0x6072 back
         }
     }
     ASSERT_TRUE(held);
-    ASSERT_EQ(r.m.drive[1].sdo_step, 34) << r.m.error_text;
+    ASSERT_EQ(r.m.drive[1].sdo_step, 36) << r.m.error_text;
     const uint64_t unknown = r.m.unknown_frames;
     wmr_cia402_master_on_frame(&r.m, &late, 503 * kMs, 0);
     EXPECT_EQ(r.m.unknown_frames, unknown + 1);

@@ -32,7 +32,8 @@ inline std::string tmp(const std::string &name)
     return std::string(::testing::TempDir()) + "wmr_ctl_stop_" + std::to_string(getpid()) + "_" + name;
 }
 
-/* config/default.ini with the lateness tolerance as wide as [loop] allows: a
+/* config/default.ini with the lateness tolerance as wide as [loop] allows (and
+ * the drives' RPDO deadline above it, as the configuration requires): a
  * loaded machine's late wake-ups (this test runs beside others on shared
  * cores) are not the fault that ends the run before the signal. The stop
  * cycle does not depend on these settings. */
@@ -47,6 +48,8 @@ inline std::string relaxed_config()
             l = "max_cycle_gap_s = 1.0";
         } else if (l.rfind("max_late_stalls ", 0) == 0) {
             l = "max_late_stalls = 100000";
+        } else if (l.rfind("rpdo_timeout_ms ", 0) == 0) {
+            l = "rpdo_timeout_ms = 1500"; /* must exceed max_cycle_gap_s */
         }
         out << l << "\n";
     }

@@ -163,6 +163,11 @@ typedef struct wmr_drive {
     int32_t abort_connection[WMR_WHEELS]; /* 0x6007 of each drive: 0 none, 1 fault, 2 disable voltage, 3 quick stop */
     uint8_t watchdog_objects[WMR_WHEELS]; /* 1: the drive has 0x1016 and 0x6007 (written, read back);
                                              0: it lacks them, they are skipped with a warning at every start */
+    uint16_t rpdo_timeout_ms;             /* 0x1400:05 of each drive: no RPDO1 this long -> 0x6007; > max_cycle_gap_s */
+    uint8_t rpdo_deadline[WMR_WHEELS];    /* 1: the drive has the RPDO1 event timer 0x1400:05 (written, read back);
+                                             0: it lacks it, skipped with a warning at every start */
+    uint8_t sync_watch[WMR_WHEELS];       /* 1: the drive takes 0x1006 and watches SYNC by it (CiA 301: 1.5 periods);
+                                             0: it lacks 0x1006, skipped with a warning at every start */
     /* What the master checks of the drive (docs/can.md, "The drive does what it was told"). */
     uint16_t
         follow_timeout_cycles;   /* CST: statusword bit 12 clear this many consecutive cycles after enable -> fault */

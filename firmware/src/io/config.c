@@ -106,6 +106,11 @@ static const key_def KEYS[] = {
      "0 none|1 fault|2 disable voltage|3 quick stop"},
     {"drive", "watchdog_objects_right", KEY_U8, P(drive.watchdog_objects[0]), 0, 1, "0|1"},
     {"drive", "watchdog_objects_left", KEY_U8, P(drive.watchdog_objects[1]), 0, 1, "0|1"},
+    {"drive", "rpdo_timeout_ms", KEY_U16, P(drive.rpdo_timeout_ms), 1, 60000, "ms"},
+    {"drive", "rpdo_deadline_right", KEY_U8, P(drive.rpdo_deadline[0]), 0, 1, "0|1"},
+    {"drive", "rpdo_deadline_left", KEY_U8, P(drive.rpdo_deadline[1]), 0, 1, "0|1"},
+    {"drive", "sync_watch_right", KEY_U8, P(drive.sync_watch[0]), 0, 1, "0|1"},
+    {"drive", "sync_watch_left", KEY_U8, P(drive.sync_watch[1]), 0, 1, "0|1"},
     /* the drive description, per node (docs/can.md, "Drive description") */
     {"drive", "encoder_counts_per_rev_right", KEY_I32, P(drive.drive_counts_per_rev[0]), 0, 1 << 24,
      "counts, 0: encoder_counts_per_rev"},
@@ -219,6 +224,11 @@ void wmr_config_defaults(wmr_params *out)
     d->abort_connection[1] = 3;
     d->watchdog_objects[0] = 1;
     d->watchdog_objects[1] = 1;
+    d->rpdo_timeout_ms = 45; /* docs/can.md, "Master heartbeat": above the loop's 40 ms max_cycle_gap_s */
+    d->rpdo_deadline[0] = 1;
+    d->rpdo_deadline[1] = 1;
+    d->sync_watch[0] = 1;
+    d->sync_watch[1] = 1;
     d->follow_timeout_cycles = 10; /* docs/can.md, "The drive does what it was told": 10 ms at 1 kHz */
 
     out->loop.rate_hz = 1000.0;
@@ -534,6 +544,13 @@ int wmr_config_validate(const wmr_params *p, const char *name, char *err, size_t
     if (p->drive.master_heartbeat_timeout_ms <= p->drive.master_heartbeat_ms) {
         set_err(err, err_len, "%s: [drive] master_heartbeat_timeout_ms = %u must exceed master_heartbeat_ms = %u", name,
                 (unsigned)p->drive.master_heartbeat_timeout_ms, (unsigned)p->drive.master_heartbeat_ms);
+        return -EINVAL;
+    }
+    if ((double)p->drive.rpdo_timeout_ms <= p->loop.max_cycle_gap_s * 1000.0) {
+        set_err(err, err_len,
+                "%s: [drive] rpdo_timeout_ms = %u must exceed [loop] max_cycle_gap_s = %g s: the drives would stop "
+                "on a cycle gap the loop tolerates",
+                name, (unsigned)p->drive.rpdo_timeout_ms, p->loop.max_cycle_gap_s);
         return -EINVAL;
     }
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {

@@ -106,6 +106,8 @@ typedef struct wmr_cia402_drive {
     uint8_t position_known;
     uint8_t watchdog_objects; /* 1: 0x1016:01 and 0x6007 are written and read back at boot */
     int16_t abort_connection; /* 0x6007 written to the drive (CiA 402: 1 fault, 2 disable voltage, 3 quick stop) */
+    uint8_t rpdo_deadline;    /* 1: the RPDO1 event timer 0x1400:05 is written and read back at boot */
+    uint8_t sync_watch;       /* 1: 0x1006 (the SYNC period the drive watches) is written and read back */
     /* a boot-up during the SDO script (docs/can.md, "The drive does what it was told": vs a 0x00 heartbeat) */
     uint8_t heartbeat_written; /* 1: this run of the script has had 0x1017 acknowledged */
     uint8_t reboot_check_due;  /* 1: a 0x00 after 0x1017 was written: read 0x1017 back before going on */
@@ -142,6 +144,7 @@ typedef struct wmr_cia402_master {
     int64_t next_heartbeat_ns;    /* when the next one is due */
     uint8_t heartbeat_running;    /* from boot() on */
     uint16_t consumer_timeout_ms; /* 0x1016:01 time written to each drive */
+    uint16_t rpdo_timeout_ms;     /* 0x1400:05 RPDO1 event timer (deadline) written to each drive */
     uint64_t heartbeats_sent;
     int64_t last_heartbeat_ns; /* when the last one went out */
     wmr_can_send_fn send;
@@ -155,7 +158,7 @@ typedef struct wmr_cia402_master {
     uint64_t tx_frames, tx_failed, rx_frames, unknown_frames, error_frames;
     int error;              /* negative errno of the failure, 0 if none */
     char error_text[192];   /* first fault or failure, names node, object and value */
-    char warning_text[256]; /* set by init when a drive has no watchdog on the master ("" if none) */
+    char warning_text[512]; /* set by init when a drive lacks a watchdog on the master ("" if none) */
 } wmr_cia402_master;
 
 /* Checks the drive configuration (node ids 1..127 and distinct, mode 4 or 10,
@@ -166,7 +169,8 @@ typedef struct wmr_cia402_master {
  * master's node id distinct from the drives', 0x6007 option 0..3) and
  * initialises *m in phase INIT. Returns 0, or -EINVAL with the reason in
  * err (which may be NULL); *m is then unusable. A drive configured without
- * the watchdog objects (watchdog_objects = 0) is accepted, with the risk
+ * the watchdog objects (watchdog_objects = 0), the RPDO deadline
+ * (rpdo_deadline = 0) or 0x1006 (sync_watch = 0) is accepted, with the risk
  * stated in m->warning_text, which the caller must print at every start. */
 int wmr_cia402_master_init(wmr_cia402_master *m, const wmr_params *params, wmr_can_send_fn send, void *send_ctx,
                            char *err, size_t err_len);
