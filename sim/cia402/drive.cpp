@@ -28,6 +28,10 @@ constexpr uint32_t kAbortRange = 0x06090030u;
 constexpr uint32_t kAbortState = 0x08000022u;
 
 constexpr uint16_t kEmcyHeartbeat = 0x8130u; // CiA 301: life guard error or heartbeat error
+constexpr uint16_t kEmcySyncLoss = 0x8100u;  // CiA 301: communication, generic (CANopenNode: SYNC time out)
+constexpr uint16_t kEmcyRpdoTimeout = 0x8250u; // CiA 301: RPDO timeout
+// the EMCY of each watch's expiry, indexed by Watch
+constexpr uint16_t kWatchEmcy[wmr::sim::kWatches] = {kEmcyHeartbeat, kEmcySyncLoss, kEmcyRpdoTimeout};
 constexpr uint8_t kRegGeneric = 0x01u;       // 0x1001 bit 0
 constexpr uint8_t kRegCommunication = 0x10u; // 0x1001 bit 4
 
@@ -92,8 +96,7 @@ void Cia402Drive::reset_communication()
     heartbeat_ms_ = 0;
     cycle_us_ = 0;
     consumer_1016_ = 0;
-    consumer_armed_ = false;
-    heartbeat_lost_ = false;
+    watch_ = {};
     rpdo_ = Pdo{};
     rpdo_.cob_id = 0x200u + node_;
     rpdo_.type = 255;
@@ -202,7 +205,7 @@ void Cia402Drive::controlword(uint16_t cw)
         if (reset_edge && power_ == PowerState::Fault) {
             power_ = PowerState::SwitchOnDisabled; // 15
             error_code_ = 0;
-            error_register_ = heartbeat_lost_ ? static_cast<uint8_t>(kRegGeneric | kRegCommunication) : 0;
+            error_register_ = any_watch_lost() ? static_cast<uint8_t>(kRegGeneric | kRegCommunication) : 0;
             reset_emcy_ = error_register_ == 0; // CiA 301: EMCY 0x0000 once no error remains
         }
         return;
@@ -264,8 +267,9 @@ void Cia402Drive::controlword(uint16_t cw)
 }
 
 // CiA 402 0x6007: what the drive does when the connection to its master is
-// lost (heartbeat event, or NMT leaving Operational while enabled).
-void Cia402Drive::abort_connection()
+// lost (a watch expired, or NMT leaving Operational while enabled); code is
+// the fault's error code with option 1.
+void Cia402Drive::abort_connection(uint16_t code)
 {
     const bool powered = power_ == PowerState::ReadyToSwitchOn || power_ == PowerState::SwitchedOn ||
                          power_ == PowerState::OperationEnabled || power_ == PowerState::QuickStopActive;
@@ -274,7 +278,7 @@ void Cia402Drive::abort_connection()
     }
     switch (abort_option_) {
     case 1: // fault signal: Fault reaction (torque off, here immediate), then Fault
-        error_code_ = kEmcyHeartbeat;
+        error_code_ = code;
         power_ = PowerState::Fault;
         break;
     case 2: // disable voltage command: transitions 7, 9, 10, 12
@@ -300,29 +304,80 @@ void Cia402Drive::flush_deferred(std::vector<CanFrame> &out)
     }
 }
 
-int64_t Cia402Drive::consumer_deadline_ns() const
+int64_t Cia402Drive::window_ns(Watch w) const
 {
-    const uint32_t ms = consumer_1016_ & 0xFFFFu;
-    if (!consumer_armed_ || ms == 0) {
-        return INT64_MAX;
+    switch (w) {
+    case Watch::Heartbeat: return static_cast<int64_t>(consumer_1016_ & 0xFFFFu) * 1000000LL;
+    case Watch::Sync:
+        if (cycle_us_ == 0) {
+            return 0;
+        }
+        return s_.sync_loss_ms > 0 ? static_cast<int64_t>(s_.sync_loss_ms) * 1000000LL
+                                   : static_cast<int64_t>(cycle_us_) * 1500LL; // 1.5 periods
+    case Watch::Rpdo: return static_cast<int64_t>(rpdo_.event_ms) * 1000000LL;
     }
-    return last_hb_ns_ + static_cast<int64_t>(ms) * 1000000LL;
+    return 0;
 }
 
-bool Cia402Drive::tick(int64_t now_ns, std::vector<CanFrame> &out)
+int64_t Cia402Drive::deadline_ns(Watch w) const
 {
+    const WatchState &st = watch_[static_cast<unsigned>(w)];
+    const int64_t window = window_ns(w);
+    return st.armed && window > 0 ? st.last_ns + window : INT64_MAX;
+}
+
+int64_t Cia402Drive::next_deadline_ns() const
+{
+    return std::min({deadline_ns(Watch::Heartbeat), deadline_ns(Watch::Sync), deadline_ns(Watch::Rpdo)});
+}
+
+bool Cia402Drive::any_watch_lost() const
+{
+    return std::any_of(watch_.begin(), watch_.end(), [](const WatchState &st) { return st.lost; });
+}
+
+unsigned Cia402Drive::tick(int64_t now_ns, std::vector<CanFrame> &out)
+{
+    unsigned expired = 0;
     now_ns_ = now_ns;
     flush_deferred(out);
-    if (nmt_ == NmtState::Initialising || now_ns <= consumer_deadline_ns()) {
-        return false;
+    if (nmt_ == NmtState::Initialising) {
+        return 0;
     }
-    // heartbeat event: once per silence; the producer's next heartbeat re-arms
-    consumer_armed_ = false;
-    heartbeat_lost_ = true;
-    error_register_ = static_cast<uint8_t>(error_register_ | kRegGeneric | kRegCommunication);
-    emcy(kEmcyHeartbeat, error_register_, out);
-    abort_connection();
-    return true;
+    for (unsigned k = 0; k < kWatches; ++k) {
+        if (now_ns <= deadline_ns(static_cast<Watch>(k))) {
+            continue;
+        }
+        // once per silence; the watched frame re-arms it
+        watch_[k].armed = false;
+        watch_[k].lost = true;
+        error_register_ = static_cast<uint8_t>(error_register_ | kRegGeneric | kRegCommunication);
+        emcy(kWatchEmcy[k], error_register_, out);
+        abort_connection(kWatchEmcy[k]);
+        expired |= 1u << k;
+    }
+    return expired;
+}
+
+// The watched frame came: (re-)arm the watch; the end of the last
+// communication error is EMCY 0x0000 (CiA 301) when no other error remains.
+void Cia402Drive::heard(Watch w, std::vector<CanFrame> &out)
+{
+    WatchState &st = watch_[static_cast<unsigned>(w)];
+    st.armed = true;
+    st.last_ns = now_ns_;
+    if (!st.lost) {
+        return;
+    }
+    st.lost = false;
+    if (any_watch_lost()) {
+        return;
+    }
+    error_register_ = static_cast<uint8_t>(error_register_ & ~kRegCommunication);
+    if (error_register_ == kRegGeneric && power_ != PowerState::Fault) {
+        error_register_ = 0;
+        emcy(0x0000, 0, out);
+    }
 }
 
 double Cia402Drive::torque_nm() const
@@ -422,7 +477,7 @@ uint32_t Cia402Drive::sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uin
         return 0;
     };
     auto one = [&](uint32_t v, uint8_t sz) -> uint32_t { return sub != 0 ? kAbortNoSub : give(v, sz); };
-    auto pdo = [&](const Pdo &p, bool mapping) -> uint32_t {
+    auto pdo = [&](const Pdo &p, bool mapping, bool rx) -> uint32_t {
         if (mapping) {
             if (sub == 0) {
                 return give(p.count, 1);
@@ -433,9 +488,14 @@ uint32_t Cia402Drive::sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uin
             return kAbortNoSub;
         }
         switch (sub) {
-        case 0: return give(2, 1);
+        case 0: return give(rx ? 5 : 2, 1); // RPDO: up to the event timer (sub 5; 3, 4 absent)
         case 1: return give(p.cob_id, 4);
         case 2: return give(p.type, 1);
+        case 5:
+            if (rx) {
+                return give(p.event_ms, 2);
+            }
+            return kAbortNoSub;
         default: return kAbortNoSub;
         }
     };
@@ -461,12 +521,12 @@ uint32_t Cia402Drive::sdo_read(uint16_t index, uint8_t sub, uint32_t *value, uin
         case 4: return give(s_.serial, 4);
         default: return kAbortNoSub;
         }
-    case 0x1400: return pdo(rpdo_, false);
-    case 0x1600: return pdo(rpdo_, true);
-    case 0x1800: return pdo(tpdo_[0], false);
-    case 0x1801: return pdo(tpdo_[1], false);
-    case 0x1A00: return pdo(tpdo_[0], true);
-    case 0x1A01: return pdo(tpdo_[1], true);
+    case 0x1400: return pdo(rpdo_, false, true);
+    case 0x1600: return pdo(rpdo_, true, true);
+    case 0x1800: return pdo(tpdo_[0], false, false);
+    case 0x1801: return pdo(tpdo_[1], false, false);
+    case 0x1A00: return pdo(tpdo_[0], true, false);
+    case 0x1A01: return pdo(tpdo_[1], true, false);
     case 0x605A: return one(static_cast<uint16_t>(qs_option_), 2);
     case 0x6076: return one(s_.rated_torque_mnm, 4);
     case 0x6502: return one(kSupportedModes, 4);
@@ -551,6 +611,13 @@ uint32_t Cia402Drive::pdo_write(Pdo &p, bool rx, bool mapping, uint8_t sub, uint
         }
         p.type = static_cast<uint8_t>(value);
         return 0;
+    case 5:
+        if (!rx) {
+            return kAbortNoSub;
+        }
+        p.event_ms = static_cast<uint16_t>(value); // CiA 301: may change while the PDO is valid
+        disarm(Watch::Rpdo);                       // armed by the next RPDO
+        return 0;
     case 0: return kAbortReadOnly;
     default: return kAbortNoSub;
     }
@@ -572,7 +639,10 @@ uint32_t Cia402Drive::sdo_write(uint16_t index, uint8_t sub, uint32_t value, uin
     }
     switch (index) {
     case 0x1017: heartbeat_ms_ = static_cast<uint16_t>(value); return 0;
-    case 0x1006: cycle_us_ = value; return 0;
+    case 0x1006:
+        cycle_us_ = value;
+        disarm(Watch::Sync); // armed by the next SYNC
+        return 0;
     case 0x60C2: {
         if (sub == 0) {
             return kAbortReadOnly;
@@ -596,7 +666,7 @@ uint32_t Cia402Drive::sdo_write(uint16_t index, uint8_t sub, uint32_t value, uin
             return kAbortRange; // bits 24..31 reserved
         }
         consumer_1016_ = value;
-        consumer_armed_ = false; // armed by the producer's next heartbeat
+        disarm(Watch::Heartbeat); // armed by the producer's next heartbeat
         return 0;
     case 0x6007: {
         const int16_t o = as_i16(value);
@@ -767,16 +837,7 @@ void Cia402Drive::on_frame(const CanFrame &f, std::vector<CanFrame> &out)
 {
     const uint32_t producer = (consumer_1016_ >> 16) & 0xFFu;
     if (producer >= 1 && producer <= 127 && f.id == 0x700u + producer && f.dlc == 1 && nmt_ != NmtState::Initialising) {
-        consumer_armed_ = true;
-        last_hb_ns_ = now_ns_;
-        if (heartbeat_lost_) {
-            heartbeat_lost_ = false;
-            error_register_ = static_cast<uint8_t>(error_register_ & ~kRegCommunication);
-            if (error_register_ == kRegGeneric && power_ != PowerState::Fault) {
-                error_register_ = 0;
-                emcy(0x0000, 0, out); // the communication error is gone
-            }
-        }
+        heard(Watch::Heartbeat, out);
         return;
     }
     if (f.id == 0x000u) {
@@ -798,8 +859,12 @@ void Cia402Drive::on_frame(const CanFrame &f, std::vector<CanFrame> &out)
             break;
         default: break;
         }
-        if (nmt_ != NmtState::Operational && power_ == PowerState::OperationEnabled) {
-            abort_connection(); // communication lost for PDOs: the 0x6007 reaction
+        if (nmt_ != NmtState::Operational) {
+            disarm(Watch::Sync); // SYNC and PDOs are for Operational only
+            disarm(Watch::Rpdo);
+            if (power_ == PowerState::OperationEnabled) {
+                abort_connection(kEmcyHeartbeat); // communication lost for PDOs: the 0x6007 reaction
+            }
         }
         return;
     }
@@ -820,6 +885,7 @@ void Cia402Drive::on_frame(const CanFrame &f, std::vector<CanFrame> &out)
             emcy(0x8210, 0x11, out); // PDO not processed due to length error
             return;
         }
+        heard(Watch::Rpdo, out); // CiA 301: the deadline runs from the first reception on
         if (rpdo_.type <= 240) {
             rpdo_.buf = f.data;
             rpdo_.pending = true;
@@ -835,6 +901,7 @@ void Cia402Drive::sync_apply(std::vector<CanFrame> &out)
     if (nmt_ != NmtState::Operational) {
         return;
     }
+    heard(Watch::Sync, out);
     if (rpdo_.pending) {
         rpdo_.pending = false;
         rpdo_unpack(rpdo_, rpdo_.buf.data());

@@ -38,6 +38,12 @@
  *    reaction, without EMCY, when NMT leaves Operational while Operation
  *    enabled (PDOs stop). The producer's next heartbeat re-arms it (and ends
  *    the communication error: EMCY 0x0000 if no other error remains).
+ *  - SYNC watch (CiA 301): with 0x1006 set, a SYNC silence longer than 1.5
+ *    periods while NMT Operational (armed by the first SYNC) is a SYNC loss:
+ *    EMCY 0x8100, the same 0x6007 reaction. RPDO deadline (CiA 301 0x1400:05,
+ *    event timer in ms): armed by the first RPDO1, a silence longer than it is
+ *    an RPDO timeout: EMCY 0x8250, the same reaction. Each fires once per
+ *    silence; the next SYNC / RPDO re-arms it (EMCY 0x0000 as above).
  * Objects: 0x1000 device type 0x00020192, 0x1001, 0x1008 manufacturer device
  * name (VISIBLE_STRING "wmr-sim-drive", 13 bytes), 0x1005 (SYNC 0x80), 0x1014
  * (EMCY 0x80 + node), 0x1016:0..1, 0x1017, 0x1018:0..4, 0x6007,
@@ -88,7 +94,17 @@ struct DriveSettings {
     uint8_t boot_emcy_register = 0;
     uint32_t reboot_after_sdo = 0; /* > 0: reset (application + communication) and boot-up after this reply */
     uint32_t reboots = 0;          /*   this many times */
+    /* > 0: a SYNC silence longer than this is a SYNC loss, instead of CiA
+     * 301's 1.5 x 0x1006: for an emulated bus only, whose processes stall
+     * for hundreds of ms (docs/vcan.md) */
+    uint32_t sync_loss_ms = 0;
 };
+
+/* What the drive watches of its master; tick() returns a bit (1 << w) per
+ * watch that expired. */
+enum class Watch : unsigned { Heartbeat = 0, Sync = 1, Rpdo = 2 };
+constexpr unsigned kWatches = 3;
+constexpr unsigned watch_bit(Watch w) { return 1u << static_cast<unsigned>(w); }
 
 class Cia402Drive {
 public:
@@ -103,12 +119,16 @@ public:
 
     /* The drive's clock (CLOCK_MONOTONIC of the server, or a test's): call it
      * with a received frame's reception time before giving it to on_frame(),
-     * and with the time whenever the server wakes. Runs the heartbeat
-     * consumer; returns true when a heartbeat event happened now. */
-    bool tick(int64_t now_ns, std::vector<CanFrame> &out);
-    /* When the heartbeat consumer expires if nothing is heard (INT64_MAX when
-     * it is not armed): the server wakes by then. */
-    int64_t consumer_deadline_ns() const;
+     * and with the time whenever the server wakes (also before a SYNC). Runs
+     * the watches; returns the watch_bit()s of those that expired now. */
+    unsigned tick(int64_t now_ns, std::vector<CanFrame> &out);
+    /* When watch w expires if nothing is heard (INT64_MAX when it is not
+     * armed); next_deadline_ns() is the earliest: the server wakes by then. */
+    int64_t deadline_ns(Watch w) const;
+    int64_t next_deadline_ns() const;
+    int64_t consumer_deadline_ns() const { return deadline_ns(Watch::Heartbeat); }
+    int64_t window_ns(Watch w) const; /* 0: off */
+    uint16_t rpdo_event_ms() const { return rpdo_.event_ms; } /* 0x1400:05 */
     uint32_t consumer_heartbeat() const { return consumer_1016_; }    /* 0x1016:01 */
     int16_t abort_connection_option() const { return abort_option_; } /* 0x6007 */
 
@@ -149,6 +169,7 @@ private:
         std::array<uint32_t, 8> map{};
         uint8_t sync_counter = 0;
         bool pending = false; /* RPDO data waiting for SYNC */
+        uint16_t event_ms = 0; /* sub 5, event timer; an RPDO's deadline (0 = none) */
         std::array<uint8_t, 8> buf{};
     };
 
@@ -166,7 +187,10 @@ private:
     uint32_t read_object(uint16_t index) const;
     void controlword(uint16_t cw);
     void emcy(uint16_t code, uint8_t reg, std::vector<CanFrame> &out);
-    void abort_connection();
+    void abort_connection(uint16_t code);
+    bool any_watch_lost() const;
+    void heard(Watch w, std::vector<CanFrame> &out);
+    void disarm(Watch w) { watch_[static_cast<unsigned>(w)].armed = false; }
     void flush_deferred(std::vector<CanFrame> &out);
     int8_t mode_in_use() const { return s_.reject_mode ? s_.mode_display : mode_; }
     void after_sdo_reply(std::vector<CanFrame> &out);
@@ -199,13 +223,16 @@ private:
     const char *seg_data_ = nullptr;
     uint32_t seg_size_ = 0, seg_offset_ = 0;
     uint8_t seg_toggle_ = 0;
-    // heartbeat consumer (0x1016:01) and its reaction (0x6007)
+    // heartbeat consumer (0x1016:01), SYNC watch, RPDO deadline; their reaction (0x6007)
     uint32_t consumer_1016_ = 0;
     int16_t abort_option_ = 2; /* 0x6007: disable voltage until a master writes it */
     int64_t now_ns_ = 0;
-    int64_t last_hb_ns_ = 0;
-    bool consumer_armed_ = false;
-    bool heartbeat_lost_ = false;
+    struct WatchState {
+        int64_t last_ns = 0; /* when the watched frame came last */
+        bool armed = false;
+        bool lost = false; /* expired, not heard since */
+    };
+    std::array<WatchState, kWatches> watch_{};
     bool reset_emcy_ = false; /* EMCY 0x0000 due (a fault reset by controlword) */
 };
 

@@ -7,7 +7,7 @@
 //                  [--delay-tpdo D:T:K[:N]] [--late-tpdo D:T] [--dup-tpdo D:T:N]
 //                  [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS] [--no-follow D:T]
 //                  [--reject-mode D:M] [--boot-emcy D:K:CODE[:REG]] [--reboot-at-sdo D:K[:N]]
-//                  [--rated-torque-mnm [D:]V] [--fixed-mapping D] [--summary FILE]
+//                  [--rated-torque-mnm [D:]V] [--fixed-mapping D] [--sync-loss-ms MS] [--summary FILE]
 //                  [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]
 //                  [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT]
 //                  [--uncertainty-random]
@@ -33,6 +33,8 @@
 // --boot-emcy sends EMCY CODE with error register REG (hex, default 0) after
 // the K-th SDO reply; --reboot-at-sdo resets the drive (objects to defaults,
 // boot-up) after its K-th SDO reply, N times (default 1). Heartbeats are always on the wall clock (CLOCK_MONOTONIC).
+// --sync-loss-ms: the drives' SYNC watch window instead of CiA 301's 1.5 x
+// 0x1006 (for an emulated bus only: docs/can.md, "Master heartbeat").
 // Exit: --duration seconds of wall time, SIGINT/SIGTERM, or with --exit-on-stop
 // once both drives have left NMT Operational after having been in it. A JSON
 // summary goes to stdout (and to --summary FILE). --help prints the usage (exit
@@ -150,7 +152,7 @@ const char kUsage[] =
     "         [--drop-tpdo D:T:K] [--delay-tpdo D:T:K[:N]] [--late-tpdo D:T] [--dup-tpdo D:T:N]\n"
     "         [--no-follow D:T] [--reject-mode D:M] [--boot-emcy D:K:CODE[:REG]] [--reboot-at-sdo D:K[:N]]\n"
     "         [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS] [--rated-torque-mnm [D:]V]\n"
-    "         [--fixed-mapping D] [--summary FILE]\n"
+    "         [--fixed-mapping D] [--sync-loss-ms MS] [--summary FILE]\n"
     "         [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]\n"
     "         [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT] [--uncertainty-random]\n";
 
@@ -429,6 +431,13 @@ Options parse(int argc, char **argv)
                 bad_value(a, v, "D (drive 0|1)");
             }
             o.boot[d].fixed_mapping = true; // 0x1600/0x1A00/0x1A01 read-only
+        } else if (a == "--sync-loss-ms") {
+            const std::string v = val();
+            long long ms = 0;
+            if (!to_int(v, 1, 600000, 10, &ms)) {
+                bad_value(a, v, "a whole number of ms in [1, 600000]");
+            }
+            o.boot[0].sync_loss_ms = o.boot[1].sync_loss_ms = static_cast<uint32_t>(ms);
         } else if (a == "--summary") {
             o.summary = val();
         } else if (a == "--heartbeat-stop") {
@@ -699,6 +708,9 @@ struct Server {
         std::memcpy(f.data.data(), cf.data, f.dlc);
         if (f.id == 0x080u) {
             if (f.dlc <= 1) {
+                for (unsigned i = 0; i < drives.size(); ++i) {
+                    watchdog(i, rx_ns); // a SYNC later than the SYNC watch allows is a loss first
+                }
                 on_sync();
             }
             return;
@@ -719,21 +731,39 @@ struct Server {
         }
     }
 
-    // The drives' heartbeat consumer on the master (0x1016, 0x6007) runs on
-    // the wall clock, SYNC or not: a dead master sends none.
+    // The drives' watches on the master (heartbeat consumer 0x1016, SYNC watch
+    // 0x1006, RPDO deadline 0x1400:05; reaction 0x6007) run on the wall
+    // clock: a dead master sends nothing that would run them.
     void watchdog(unsigned i, int64_t now)
     {
-        if (drives[i].tick(now, out)) {
-            std::fprintf(stderr,
-                         "wmr-sim-drives: heartbeat event sync=%llu mono_ns=%lld drive=%u node=%u: no heartbeat of "
-                         "node %u for %u ms: EMCY 0x8130, 0x6007 = %d -> %s\n",
-                         static_cast<unsigned long long>(syncs), static_cast<long long>(now), i,
-                         static_cast<unsigned>(drives[i].node_id()),
-                         static_cast<unsigned>((drives[i].consumer_heartbeat() >> 16) & 0xFFu),
-                         static_cast<unsigned>(drives[i].consumer_heartbeat() & 0xFFFFu),
-                         static_cast<int>(drives[i].abort_connection_option()),
-                         wmr::sim::power_state_name(drives[i].power()));
+        const auto &d = drives[i];
+        const unsigned expired = drives[i].tick(now, out);
+        char what[96];
+        if (expired & wmr::sim::watch_bit(wmr::sim::Watch::Heartbeat)) {
+            std::snprintf(what, sizeof what, "no heartbeat of node %u for %u ms: EMCY 0x8130",
+                          static_cast<unsigned>((d.consumer_heartbeat() >> 16) & 0xFFu),
+                          static_cast<unsigned>(d.consumer_heartbeat() & 0xFFFFu));
+            watch_event(i, now, "heartbeat", what);
         }
+        if (expired & wmr::sim::watch_bit(wmr::sim::Watch::Sync)) {
+            std::snprintf(what, sizeof what, "no SYNC for %.3f ms: EMCY 0x8100",
+                          static_cast<double>(d.window_ns(wmr::sim::Watch::Sync)) / 1e6);
+            watch_event(i, now, "SYNC loss", what);
+        }
+        if (expired & wmr::sim::watch_bit(wmr::sim::Watch::Rpdo)) {
+            std::snprintf(what, sizeof what, "no RPDO1 for %u ms: EMCY 0x8250",
+                          static_cast<unsigned>(d.rpdo_event_ms()));
+            watch_event(i, now, "RPDO timeout", what);
+        }
+    }
+
+    void watch_event(unsigned i, int64_t now, const char *kind, const char *what) const
+    {
+        std::fprintf(stderr, "wmr-sim-drives: %s event sync=%llu mono_ns=%lld drive=%u node=%u: %s, 0x6007 = %d -> %s\n",
+                     kind, static_cast<unsigned long long>(syncs), static_cast<long long>(now), i,
+                     static_cast<unsigned>(drives[i].node_id()), what,
+                     static_cast<int>(drives[i].abort_connection_option()),
+                     wmr::sim::power_state_name(drives[i].power()));
     }
 
     void heartbeats(int64_t now)
@@ -797,9 +827,9 @@ struct Server {
                 if (next_hb_ns[i] != 0 && next_hb_ns[i] < wake) {
                     wake = next_hb_ns[i];
                 }
-                const int64_t expiry = drives[i].consumer_deadline_ns();
+                const int64_t expiry = drives[i].next_deadline_ns();
                 if (expiry < INT64_MAX - 1000 && expiry + 1000 < wake) {
-                    wake = expiry + 1000; // just past it: the consumer fires on '>'
+                    wake = expiry + 1000; // just past it: a watch fires on '>'
                 }
             }
             if (!opt.lockstep && next_tick < wake) {

@@ -510,12 +510,17 @@ TEST(SimDrive, MasterStopsTheDrives)
     EXPECT_EQ(s.drives[1].nmt(), wmr::sim::NmtState::PreOperational);
 }
 
-// The controller dies mid-run (SIGKILL: no frame at all from then on). Both
-// drives stop applying its torque once 0x1016:01 (50 ms) has passed since
-// its last heartbeat, not before, and say so by EMCY 0x8130.
+// The controller dies mid-run (SIGKILL: no frame at all from then on). With
+// only the heartbeat consumer (drives described without 0x1006 and the RPDO
+// deadline), both drives stop applying its torque once 0x1016:01 (50 ms) has
+// passed since its last heartbeat, not before, and say so by EMCY 0x8130.
 TEST(SimDrive, DeadMasterQuickStopsBothDrivesAfterTheConsumerTime)
 {
     Sil s;
+    for (unsigned i = 0; i < 2; ++i) {
+        s.p.drive.sync_watch[i] = 0;
+        s.p.drive.rpdo_deadline[i] = 0;
+    }
     s.boot();
     ASSERT_EQ(s.m.phase, WMR_MASTER_ENABLING) << s.m.error_text;
     for (unsigned i = 0; i < 2; ++i) {
@@ -554,6 +559,124 @@ TEST(SimDrive, DeadMasterQuickStopsBothDrivesAfterTheConsumerTime)
         EXPECT_EQ(e.data[0] | (e.data[1] << 8), 0x8130);
         EXPECT_EQ(e.data[2] & 0x10u, 0x10u);
     }
+}
+
+// The same death with every watch the boot writes: the SYNC watch (1.5 x
+// 0x1006 = 1.5 ms) notices first and stops the drive (EMCY 0x8100), then the
+// RPDO deadline (0x1400:05, 45 ms: EMCY 0x8250), then the heartbeat consumer
+// (50 ms: EMCY 0x8130), each once, each at its own window and not before.
+TEST(SimDrive, DeadMasterIsNoticedByEachWatchAtItsWindow)
+{
+    Sil s;
+    s.boot();
+    for (int i = 0; i < 300; ++i) {
+        (void)s.cycle(2.0, 2.0);
+    }
+    ASSERT_EQ(s.m.phase, WMR_MASTER_OPERATIONAL) << s.m.error_text;
+    const int64_t last = s.now_ns; // the last SYNC and RPDO1
+    const int64_t last_hb = s.now_ns - (s.now_ns % (10 * kMs));
+    const int64_t expect_at[3] = {last_hb + 50 * kMs, last + 1500000, last + 45 * kMs}; // by Watch
+    const uint16_t expect_code[3] = {0x8130, 0x8100, 0x8250};
+    for (unsigned i = 0; i < 2; ++i) {
+        SCOPED_TRACE(i);
+        EXPECT_EQ(s.drives[i].window_ns(wmr::sim::Watch::Sync), 1500000);
+        EXPECT_EQ(s.drives[i].rpdo_event_ms(), 45u);
+        int64_t fired[3] = {-1, -1, -1};
+        std::vector<uint16_t> codes;
+        bool stopped_at_first = false;
+        for (int64_t t = last + 1; t <= last + 200 * kMs; t += kMs / 10) {
+            std::vector<CanFrame> out;
+            const unsigned expired = s.drives[i].tick(t, out);
+            for (unsigned w = 0; w < 3; ++w) {
+                if (expired & (1u << w)) {
+                    EXPECT_EQ(fired[w], -1) << "once per silence, watch " << w;
+                    fired[w] = t;
+                }
+            }
+            for (const auto &e : out) {
+                codes.push_back(static_cast<uint16_t>(e.data[0] | (e.data[1] << 8)));
+                EXPECT_EQ(e.data[2] & 0x11u, 0x11u) << "generic + communication";
+            }
+            if (expired & wmr::sim::watch_bit(wmr::sim::Watch::Sync)) {
+                stopped_at_first = s.drives[i].power() == PowerState::QuickStopActive;
+            }
+        }
+        for (unsigned w = 0; w < 3; ++w) {
+            EXPECT_GT(fired[w], expect_at[w]) << "watch " << w;
+            EXPECT_LE(fired[w], expect_at[w] + kMs / 10) << "watch " << w;
+        }
+        EXPECT_TRUE(stopped_at_first) << "the SYNC watch's 0x6007 reaction";
+        EXPECT_EQ(codes, (std::vector<uint16_t>{expect_code[1], expect_code[2], expect_code[0]}));
+    }
+}
+
+// SYNC and RPDO watches are CiA 301's: armed by the first frame, in NMT
+// Operational only, re-armed by the next frame (EMCY 0x0000 when nothing else
+// is wrong), and --sync-loss-ms's window replaces 1.5 x 0x1006.
+TEST(SimDrive, SyncAndRpdoWatchesArmOnTheFirstFrameAndRearm)
+{
+    wmr::sim::DriveSettings ds;
+    ds.sync_loss_ms = 300;
+    Cia402Drive d(ds);
+    std::vector<CanFrame> out;
+    d.power_on(out);
+    auto sdo_write = [&](uint16_t index, uint8_t sub, uint32_t v, uint8_t cmd) {
+        CanFrame f;
+        f.id = 0x601;
+        f.dlc = 8;
+        f.data = {cmd, static_cast<uint8_t>(index & 0xFF), static_cast<uint8_t>(index >> 8), sub,
+                  static_cast<uint8_t>(v & 0xFF), static_cast<uint8_t>((v >> 8) & 0xFF),
+                  static_cast<uint8_t>((v >> 16) & 0xFF), static_cast<uint8_t>(v >> 24)};
+        d.on_frame(f, out);
+    };
+    sdo_write(0x1006, 0, 1000, 0x23);
+    sdo_write(0x1400, 5, 20, 0x2B);
+    EXPECT_EQ(d.rpdo_event_ms(), 20u);
+    EXPECT_EQ(d.window_ns(wmr::sim::Watch::Sync), 300 * kMs) << "--sync-loss-ms replaces 1.5 periods";
+    CanFrame sync;
+    sync.id = 0x080;
+    d.tick(1 * kMs, out);
+    d.sync_apply(out); // pre-operational: not armed
+    EXPECT_EQ(d.next_deadline_ns(), INT64_MAX);
+    CanFrame start;
+    start.id = 0;
+    start.dlc = 2;
+    start.data[0] = 0x01;
+    start.data[1] = 1;
+    d.on_frame(start, out);
+    out.clear();
+    d.tick(10 * kMs, out);
+    d.sync_apply(out);
+    EXPECT_EQ(d.deadline_ns(wmr::sim::Watch::Sync), 310 * kMs);
+    EXPECT_EQ(d.deadline_ns(wmr::sim::Watch::Rpdo), INT64_MAX) << "armed by the first RPDO";
+    CanFrame rpdo;
+    rpdo.id = 0x201;
+    rpdo.dlc = 2;
+    d.tick(11 * kMs, out);
+    d.on_frame(rpdo, out);
+    EXPECT_EQ(d.deadline_ns(wmr::sim::Watch::Rpdo), 31 * kMs);
+    EXPECT_EQ(d.tick(31 * kMs, out), 0u) << "not before the window";
+    EXPECT_EQ(d.tick(31 * kMs + 1, out), wmr::sim::watch_bit(wmr::sim::Watch::Rpdo));
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].data[0] | (out[0].data[1] << 8), 0x8250);
+    EXPECT_EQ(d.tick(200 * kMs, out), 0u) << "once per silence";
+    out.clear();
+    d.on_frame(rpdo, out); // heard again: the communication error is gone
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].id, 0x081u);
+    EXPECT_EQ(out[0].data[0] | (out[0].data[1] << 8), 0x0000);
+    out.clear();
+    // the SYNC (last at 10 ms) and the RPDO heard again at 200 ms are both silent at 311 ms
+    EXPECT_EQ(d.tick(311 * kMs, out), wmr::sim::watch_bit(wmr::sim::Watch::Sync) | wmr::sim::watch_bit(wmr::sim::Watch::Rpdo));
+    ASSERT_EQ(out.size(), 2u);
+    EXPECT_EQ(out[0].data[0] | (out[0].data[1] << 8), 0x8100);
+    EXPECT_EQ(out[1].data[0] | (out[1].data[1] << 8), 0x8250);
+    CanFrame preop = start;
+    preop.data[0] = 0x80;
+    d.on_frame(preop, out);
+    d.sync_apply(out);
+    EXPECT_EQ(d.deadline_ns(wmr::sim::Watch::Sync), INT64_MAX) << "disarmed outside Operational";
+    EXPECT_EQ(d.deadline_ns(wmr::sim::Watch::Rpdo), INT64_MAX);
 }
 
 // ---- what the master checks the drive does (docs/can.md, "The drive does what it was told") ----
