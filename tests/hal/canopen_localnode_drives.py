@@ -44,7 +44,9 @@ as written. What it cannot show: LocalNode has no heartbeat consumer, so
 0x1016:01 and 0x6007 are stored and read back but never acted on (the drives'
 reaction to a dead master cannot be shown here: case 211 shows it on the
 simulated drives); 0x60C2 and 0x1006 are stored, 0x1006 only sets the
-integration step, no SYNC window is watched; 0x6007/0x605A/0x6072 do not
+integration step, no SYNC window is watched; the RPDO1 event timer 0x1400:05
+is stored and read back, no RPDO deadline is watched (case 217 shows both
+watches on the simulated drives); 0x6007/0x605A/0x6072 do not
 limit anything; no EMCY is sent (no fault is modelled); the PDO engine is
 this script's, not canopen's; timing is python's under emulation, not a
 drive's.
@@ -325,7 +327,7 @@ def boot_writes(n, mode, cst):
           (0x1800, 1, 0x80000180 + n), (0x1800, 2, 1), (0x1A00, 0, 0), (0x1A00, 1, 0x60410010),
           (0x1A00, 2, 0x60640020), (0x1A00, 0, 2), (0x1800, 1, 0x180 + n),
           (0x1801, 1, 0x80000280 + n), (0x1801, 2, 1), (0x1A01, 0, 0), (0x1A01, 1, 0x606C0020),
-          (0x1A01, 0, 1), (0x1801, 1, 0x280 + n), (0x1016, 1, None), (0x6007, 0, None)]
+          (0x1A01, 0, 1), (0x1801, 1, 0x280 + n), (0x1016, 1, None), (0x6007, 0, None), (0x1400, 5, None)]
     return w
 
 

@@ -37,12 +37,15 @@ def _record(od, name, index, subs):
     od.add_object(r)
 
 
-def _pdo_comm(od, index, name, cob_id, trans_type):
-    _record(od, name, index, [
-        (0, "Highest sub-index supported", dt.UNSIGNED8, "ro", 2),
-        (1, "COB-ID", dt.UNSIGNED32, "rw", cob_id),
-        (2, "Transmission type", dt.UNSIGNED8, "rw", trans_type),
-    ])
+def _pdo_comm(od, index, name, cob_id, trans_type, event_timer=False):
+    """A PDO's communication record; with event_timer, sub 5 (an RPDO's
+    deadline [ms], CiA 301) as the simulated drive has it for RPDO1."""
+    subs = [(0, "Highest sub-index supported", dt.UNSIGNED8, "ro", 5 if event_timer else 2),
+            (1, "COB-ID", dt.UNSIGNED32, "rw", cob_id),
+            (2, "Transmission type", dt.UNSIGNED8, "rw", trans_type)]
+    if event_timer:
+        subs.append((5, "Event timer", dt.UNSIGNED16, "rw", 0))
+    _record(od, name, index, subs)
 
 
 def _pdo_map(od, index, name, entries):
@@ -97,7 +100,7 @@ def build(node_id, rated_torque_mnm=10000):
         (1, "Interpolation time period value", dt.UNSIGNED8, "rw", 1),
         (2, "Interpolation time index", dt.INTEGER8, "rw", -3),
     ])
-    _pdo_comm(od, 0x1400, "RPDO1 communication parameter", 0x200 + n, 0xFF)
+    _pdo_comm(od, 0x1400, "RPDO1 communication parameter", 0x200 + n, 0xFF, event_timer=True)
     _pdo_map(od, 0x1600, "RPDO1 mapping parameter", [0x60400010])
     _pdo_comm(od, 0x1800, "TPDO1 communication parameter", 0x180 + n, 0xFF)
     _pdo_map(od, 0x1A00, "TPDO1 mapping parameter", [0x60410010])

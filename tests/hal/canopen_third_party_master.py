@@ -17,8 +17,8 @@ heartbeat", "The drive does what it was told"):
 - canopen's SDO client, every object of the boot script and of the
   watchdog: read; where writable write, read back, restore, read back:
   0x1000, 0x1001, 0x1005, 0x1006, 0x1008 (segmented upload), 0x1014,
-  0x1016:01, 0x1017, 0x1018:00..04, 0x1400/0x1600/0x1800/0x1801/0x1A00/
-  0x1A01, 0x6007, 0x6060 -> 0x6061, 0x6076, 0x60C2:01/02, 0x6502; the abort
+  0x1016:01, 0x1017, 0x1018:00..04, 0x1400 (with its event timer 0x1400:05)
+  /0x1600/0x1800/0x1801/0x1A00/0x1A01, 0x6007, 0x6060 -> 0x6061, 0x6076, 0x60C2:01/02, 0x6502; the abort
   codes of a missing object (0x06020000), a missing subindex (0x06090011),
   a read-only object (0x06010002) and a wrong size (0x06070010).
 - the PDO configuration: canopen's PdoMap.read() of the drive's defaults,
@@ -238,6 +238,8 @@ def object_checks(c, rec, nodes, rated_mnm):
         write_read_restore(c, node, 0x60C2, 1, 2, "<B", "interpolation time period value")
         write_read_restore(c, node, 0x60C2, 2, -4, "<b", "interpolation time index")
         write_read_restore(c, node, 0x1006, 0, 2000, "<I", "communication cycle period [us]")
+        check_read(c, node, 0x1400, 0, 5, "RPDO1 communication: highest subindex 5 (the event timer)", "<B")
+        write_read_restore(c, node, 0x1400, 5, 250, "<H", "RPDO1 event timer (deadline) [ms]")
         for mode in (10, 4):
             if write(c, node, 0x6060, 0, mode, "<b", "modes of operation"):
                 check_read(c, node, 0x6060, 0, mode, "modes of operation", "<b")

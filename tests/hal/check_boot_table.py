@@ -4,8 +4,8 @@
 The SDO requests to node 1 (id 0x601) in the log must be, in order, the
 frames of the "frame (node 1)" column of the boot table (docs/can.md,
 "Boot"); with --fixed the rows of the fixed-mapping table (section "Drive
-description") replace theirs, with --extra the example extra writes (34a..)
-follow step 33. A request sent again after the SDO timeout (the same frame
+description") replace theirs, with --extra the example extra writes (36a..)
+follow step 35. A request sent again after the SDO timeout (the same frame
 twice in a row) counts once, and is reported. Every request must be answered
 by node 1 (0x581, same index and sub-index, not an abort): the replies, in
 order, answer the requests in order (not necessarily before the next request
@@ -15,7 +15,8 @@ order). Every SDO frame of node 1 must decode with the DBC.
 --consumer-ms=N: the log's configuration has master_heartbeat_timeout_ms = N
 instead of the default the table shows (the vcan cases relax it in the emulated
 guest): row 30's value bytes become 0x007F0000 | N, and that is printed.
-Usage: check_boot_table.py DBC DOC LOG [--fixed] [--extra] [--consumer-ms=N]
+--rpdo-ms=N: likewise rpdo_timeout_ms = N (row 34's value, 0x1400:05).
+Usage: check_boot_table.py DBC DOC LOG [--fixed] [--extra] [--consumer-ms=N] [--rpdo-ms=N]
 Exit status 0 when the log matches, 1 otherwise (the differences are printed).
 """
 import re
@@ -79,11 +80,21 @@ def expected(doc, fixed, extra):
             frame = repl[step]
         if frame is not None:
             out.append((step, frame))
-        if extra and step == "33":
-            out.extend((f"34{chr(ord('a') + i)}", f) for i, f in enumerate(ext))
+        if extra and step == "35":
+            out.extend((f"36{chr(ord('a') + i)}", f) for i, f in enumerate(ext))
     if len(out) < 30:
         raise SystemExit(f"check_boot_table: only {len(out)} frames in the tables of {doc[:0]}docs")
     return out
+
+
+def substitute(want, head, size, value, key):
+    """The rows whose request starts with head (command, index, sub) carry
+    value (size bytes) instead of the documented default; printed."""
+    for i, (step, frame) in enumerate(want):
+        if frame[4:12] == head:
+            new = frame[:12] + value.to_bytes(size, "little").hex().upper().ljust(8, "0")
+            print(f"row {step}: {frame} -> {new} ({key} = {value & 0xFFFF})")
+            want[i] = (step, new)
 
 
 def main(argv):
@@ -94,14 +105,12 @@ def main(argv):
     db = cantools.database.load_file(args[0])
     with open(args[1], encoding="utf-8") as f:
         want = expected(f.read(), "--fixed" in argv, "--extra" in argv)
+    relaxed = {"--consumer-ms=": ("23161001", 4, 0x007F0000, "master_heartbeat_timeout_ms"),
+               "--rpdo-ms=": ("2B001405", 2, 0, "rpdo_timeout_ms")}
     for a in argv[1:]:
-        if a.startswith("--consumer-ms="):
-            ms = int(a.split("=", 1)[1])
-            for i, (step, frame) in enumerate(want):
-                if frame[4:12] == "23161001":  # 0x1016:01, 4 bytes: node 127 << 16 | ms
-                    new = frame[:12] + (0x007F0000 | ms).to_bytes(4, "little").hex().upper()
-                    print(f"row {step}: {frame} -> {new} (master_heartbeat_timeout_ms = {ms})")
-                    want[i] = (step, new)
+        for opt, (head, size, base, key) in relaxed.items():
+            if a.startswith(opt):
+                substitute(want, head, size, base | int(a.split("=", 1)[1]), key)
     got, bad, retries, replies, last_reply = [], [], 0, [], b""
     with open(args[2], encoding="ascii") as f:
         for lineno, raw in enumerate(f, 1):

@@ -45,14 +45,21 @@ ip link show "$IFACE" >/dev/null 2>&1 || fail "interface $IFACE is not up (run i
 # 50 ms on the robot) is relaxed the same way, to CAN_MASTER_HB_TIMEOUT_MS
 # (default 2000 ms): emulation forces it, a stalled controller would otherwise
 # be quick-stopped by its drives in the middle of a case that tests something else.
+# The drives' RPDO deadline (rpdo_timeout_ms, 45 ms on the robot) and SYNC
+# watch (1.5 periods; start_sim's --sync-loss-ms) likewise, to
+# CAN_RPDO_TIMEOUT_MS (2500) and CAN_SYNC_LOSS_MS (3000): after the heartbeat
+# consumer, so that a dead controller is still seen first by the consumer the
+# cases 211-213 measure (case 217 tests these two watches).
 can_config() {
-  local rate_expr="" tpdo_expr="" master_hb="${CAN_MASTER_HB_TIMEOUT_MS:-2000}"
+  local rate_expr="" tpdo_expr="" master_hb="${CAN_MASTER_HB_TIMEOUT_MS:-2000}" rpdo_ms="${CAN_RPDO_TIMEOUT_MS:-2500}"
   if (($# >= 4)); then rate_expr="s/^rate_hz *=.*/rate_hz = $3/"; tpdo_expr="s/^tpdo_timeout_cycles *=.*/tpdo_timeout_cycles = $4/"; fi
   sed -e "s/^heartbeat_ms *=.*/heartbeat_ms = $1/" -e "s/^heartbeat_timeout_ms *=.*/heartbeat_timeout_ms = $2/" \
     -e "s/^master_heartbeat_timeout_ms *=[^;]*/master_heartbeat_timeout_ms = $master_hb /" \
+    -e "s/^rpdo_timeout_ms *=[^;]*/rpdo_timeout_ms = $rpdo_ms /" \
     -e "${rate_expr:-s/^\$//}" -e "${tpdo_expr:-s/^\$//}" "$can_root/config/default.ini" >"$WORK/can.ini"
   grep -q "^heartbeat_timeout_ms = $2\$" "$WORK/can.ini" || fail "could not set heartbeat_timeout_ms in $WORK/can.ini"
   grep -q "^master_heartbeat_timeout_ms = $master_hb " "$WORK/can.ini" || fail "could not set master_heartbeat_timeout_ms in $WORK/can.ini"
+  grep -q "^rpdo_timeout_ms = $rpdo_ms " "$WORK/can.ini" || fail "could not set rpdo_timeout_ms in $WORK/can.ini"
   CONFIG="$WORK/can.ini"
 }
 can_config 50 2000
@@ -75,7 +82,8 @@ wait_syncs() {
 # summary) to $WORK/sim.json, stderr (injections) to $WORK/sim.err. On
 # $SIM_IFACE when set (drives on another bus than the controller), else $IFACE.
 start_sim() {
-  "$SIM" --iface "${SIM_IFACE:-$IFACE}" --config "$CONFIG" "$@" >"$WORK/sim.json" 2>"$WORK/sim.err" &
+  "$SIM" --iface "${SIM_IFACE:-$IFACE}" --config "$CONFIG" --sync-loss-ms "${CAN_SYNC_LOSS_MS:-3000}" "$@" \
+    >"$WORK/sim.json" 2>"$WORK/sim.err" &
   can_pids+=($!)
   SIM_PID=$!
   sleep 0.3

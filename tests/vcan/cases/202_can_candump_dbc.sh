@@ -19,7 +19,8 @@ note "candump lines: $n"
 cat "$WORK/decode.txt"
 # docs/can.md's boot table, byte for byte: node 1's SDO requests of this (default) boot
 "$PY" "$can_root/tests/hal/check_boot_table.py" "$DBC" "$can_root/docs/can.md" "$WORK/candump.log" \
-  --consumer-ms="$(sed -n 's/^master_heartbeat_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")" >"$WORK/table.txt" \
+  --consumer-ms="$(sed -n 's/^master_heartbeat_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")" \
+  --rpdo-ms="$(sed -n 's/^rpdo_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")" >"$WORK/table.txt" \
   || { cat "$WORK/table.txt"; fail "node 1's boot differs from docs/can.md's table"; }
 tail -n 1 "$WORK/table.txt"
 for m in NMT SYNC EMCY_2 TPDO1_1 TPDO1_2 TPDO2_1 TPDO2_2 RPDO1_1 RPDO1_2 SDO_RX_1 SDO_RX_2 SDO_TX_1 SDO_TX_2 HEARTBEAT_1 HEARTBEAT_2; do

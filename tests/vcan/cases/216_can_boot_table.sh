@@ -29,7 +29,8 @@ stop_candump
   || { cat "$WORK/decode.txt"; fail "frames the DBC does not know"; }
 tail -n 1 "$WORK/decode.txt"
 "$PY" "$can_root/tests/hal/check_boot_table.py" "$DBC" "$can_root/docs/can.md" "$WORK/candump.log" --fixed --extra \
-  --consumer-ms="$(sed -n 's/^master_heartbeat_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")" >"$WORK/table.txt" \
+  --consumer-ms="$(sed -n 's/^master_heartbeat_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")" \
+  --rpdo-ms="$(sed -n 's/^rpdo_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")" >"$WORK/table.txt" \
   || { cat "$WORK/table.txt"; fail "node 1's boot differs from docs/can.md's table"; }
 tail -n 1 "$WORK/table.txt"
 grep -qE '^ *[0-9]+ 601#2B726000800C0000 ' "$WORK/table.txt" || fail "the extra write of 0x6072 is not in the log"

@@ -20,12 +20,14 @@ grep -q ' dev lo ' <<<"$route " || vcan_fail "239.255.76.67 does not route over 
 
 # Emulated guest on a shared host: a process can stall for hundreds of ms,
 # which is not what this case tests: a 2 s heartbeat consumer timeout (the
-# controller's of the drives, and the drives' of the controller: emulation forces it).
+# controller's of the drives, and the drives' of the controller), the drives'
+# RPDO deadline and SYNC watch after it (2.5 s, 3 s): emulation forces them.
 cfg="$WMR_CASE_TMPDIR/sil.ini"
-sed -e 's/^heartbeat_timeout_ms *=.*/heartbeat_timeout_ms = 2000/' -e 's/^master_heartbeat_timeout_ms *=[^;]*/master_heartbeat_timeout_ms = 2000 /' -e 's/^tpdo_timeout_cycles *=.*/tpdo_timeout_cycles = 100/' "$WMR_SOURCE_DIR/config/default.ini" >"$cfg"
+sed -e 's/^heartbeat_timeout_ms *=.*/heartbeat_timeout_ms = 2000/' -e 's/^master_heartbeat_timeout_ms *=[^;]*/master_heartbeat_timeout_ms = 2000 /' -e 's/^tpdo_timeout_cycles *=.*/tpdo_timeout_cycles = 100/' -e 's/^rpdo_timeout_ms *=[^;]*/rpdo_timeout_ms = 2500 /' "$WMR_SOURCE_DIR/config/default.ini" >"$cfg"
 grep -q '^heartbeat_timeout_ms = 2000$' "$cfg" || vcan_fail "could not set heartbeat_timeout_ms in $cfg"
+grep -q '^rpdo_timeout_ms = 2500 ' "$cfg" || vcan_fail "could not set rpdo_timeout_ms in $cfg"
 
-"$sim" --iface "$WMR_VCAN_IFACE" --config "$cfg" --lockstep --exit-on-stop --duration 400 \
+"$sim" --iface "$WMR_VCAN_IFACE" --config "$cfg" --lockstep --exit-on-stop --duration 400 --sync-loss-ms 3000 \
   >"$WMR_CASE_TMPDIR/sim.json" 2>"$WMR_CASE_TMPDIR/sim.err" &
 sim_pid=$!
 sleep 0.5

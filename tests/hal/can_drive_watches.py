@@ -1,0 +1,112 @@
+#!/usr/bin/env python3
+"""The drives' own watches on the controller, judged from a candump -L log of
+the drives' bus (tests/vcan/cases/217_can_drive_watches.sh; docs/can.md,
+"Master heartbeat").
+
+  can_drive_watches.py rpdo LOG WINDOW_MS NODE...
+  can_drive_watches.py sync LOG WINDOW_MS NODE...
+
+rpdo: the controller's RPDO1s (0x200 + n) stopped reaching the drives while
+its heartbeat and SYNC went on. Each drive must send EMCY 0x8250 (RPDO
+timeout, error register with the communication bit) not before WINDOW_MS
+(its 0x1400:05) after the last RPDO1 it got and within WINDOW_MS + 2 SYNC
+periods + SLACK_MS of it, its statusword (TPDO1) must stay in Operation
+enabled until then and leave it by then, and the controller's heartbeat
+(0x77F) must have gone on until the EMCY (the deadline, not the consumer,
+fired).
+
+sync: the controller's SYNCs stopped reaching the drives while its heartbeat
+and RPDO1s went on. Each drive must send EMCY 0x8100 (SYNC loss) not before
+WINDOW_MS after the last SYNC and within WINDOW_MS + SLACK_MS of it, before
+any NMT command reached it and before any EMCY 0x8130 (the SYNC watch, not
+the consumer or an NMT stop, fired). Without SYNC a drive sends no TPDO, so
+its state is not on the bus: the reaction to the EMCY (0x6007) is the unit
+test SimDrive.DeadMasterIsNoticedByEachWatchAtItsWindow's.
+
+SLACK_MS is the simulator's wake-up lag under emulation (its watch runs on
+the wall clock; seen: up to 70 ms). Prints one line per drive with the
+measured delay beside its bound; exit 0 when every check holds, 1 otherwise.
+"""
+import sys
+
+from can_controller_loss import parse  # the candump -L reader (same folder)
+
+SLACK_MS = 250.0
+MASTER_HEARTBEAT = 0x77F
+OPERATION_ENABLED = (0x6F, 0x27)  # statusword mask, value
+
+
+def emcy_of(frames, node, code):
+    """Times of node's EMCY frames with that error code (8 bytes, code LE)."""
+    return [t for t, i, d in frames if i == 0x080 + node and len(d) == 8 and d[0] | (d[1] << 8) == code
+            and d[2] & 0x10]
+
+
+def sync_period_ms(frames, before):
+    ts = [t for t, i, d in frames if i == 0x080 and len(d) == 0 and t <= before]
+    gaps = sorted(b - a for a, b in zip(ts, ts[1:]))
+    return 1e3 * gaps[len(gaps) // 2] if gaps else 1.0
+
+
+def judge_rpdo(frames, window_ms, node):
+    rpdos = [t for t, i, _ in frames if i == 0x200 + node]
+    if not rpdos:
+        return False, "no RPDO1 at all"
+    t_last = rpdos[-1]
+    emcy = [t for t in emcy_of(frames, node, 0x8250) if t > t_last]
+    if not emcy:
+        return False, "no EMCY 0x8250 after the last RPDO1"
+    t_e = emcy[0]
+    bound_ms = window_ms + 2 * sync_period_ms(frames, t_last) + SLACK_MS
+    words = [(t, d[0] | (d[1] << 8)) for t, i, d in frames if i == 0x180 + node and len(d) >= 2 and t > t_last]
+    enabled = lambda w: w & OPERATION_ENABLED[0] == OPERATION_ENABLED[1]
+    left = next((t for t, w in words if not enabled(w)), None)
+    early = [t for t, w in words if not enabled(w) and t < t_last + window_ms / 1e3]
+    hb = [t for t, i, _ in frames if i == MASTER_HEARTBEAT and t_last < t < t_e]
+    delay = (t_e - t_last) * 1e3
+    ok = (window_ms <= delay <= bound_ms and left is not None and (left - t_last) * 1e3 <= bound_ms
+          and not early and len(hb) >= 2)
+    what = ("EMCY 0x8250 %.1f ms after the last RPDO1 (window %d ms, bound %.1f ms); statusword leaves Operation "
+            "enabled %s; %d controller heartbeats in between%s" % (
+                delay, window_ms, bound_ms, "%.1f ms after it" % ((left - t_last) * 1e3) if left else "never",
+                len(hb), "; EARLY: left before the window" if early else ""))
+    return ok, what
+
+
+def judge_sync(frames, window_ms, node):
+    syncs = [t for t, i, d in frames if i == 0x080 and len(d) == 0]
+    if not syncs:
+        return False, "no SYNC at all"
+    t_last = syncs[-1]
+    emcy = [t for t in emcy_of(frames, node, 0x8100) if t > t_last]
+    if not emcy:
+        return False, "no EMCY 0x8100 after the last SYNC"
+    t_e = emcy[0]
+    nmt = [t for t, i, d in frames if i == 0x000 and len(d) == 2 and d[1] in (0, node) and t_last < t < t_e]
+    hb_loss = [t for t in emcy_of(frames, node, 0x8130) if t_last < t < t_e]
+    rpdos = [t for t, i, _ in frames if i == 0x200 + node and t_last < t < t_e]
+    delay = (t_e - t_last) * 1e3
+    bound_ms = window_ms + SLACK_MS
+    ok = window_ms <= delay <= bound_ms and not nmt and not hb_loss and rpdos
+    what = ("EMCY 0x8100 %.1f ms after the last SYNC (window %d ms, bound %.1f ms); %d RPDO1s, %d NMT commands, "
+            "%d EMCY 0x8130 in between" % (delay, window_ms, bound_ms, len(rpdos), len(nmt), len(hb_loss)))
+    return ok, what
+
+
+def main(argv):
+    if len(argv) < 5 or argv[1] not in ("rpdo", "sync"):
+        print(__doc__)
+        return 2
+    frames = parse(argv[2])
+    window_ms = int(argv[3])
+    judge = judge_rpdo if argv[1] == "rpdo" else judge_sync
+    bad = 0
+    for n in (int(a) for a in argv[4:]):
+        ok, what = judge(frames, window_ms, n)
+        print("drive %d: %s %s" % (n, "ok" if ok else "FAIL", what))
+        bad += not ok
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
