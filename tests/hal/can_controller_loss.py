@@ -44,7 +44,6 @@ RPDO1):
     body: the wheels come to rest together).
 """
 import os
-import re
 import signal
 import subprocess
 import socket
@@ -52,9 +51,12 @@ import struct
 import sys
 import time
 
+# tools/python from this file's path: the source tree, also in the vcan guest (docs/architecture.md)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                                "tools", "python"))
+from wmr_tools import pack_can_frame, parse_candump  # noqa: E402
+
 MAX_DRIVE_STALL_S = 0.25  # the longest stall of the simulated drive counted as emulation (docs/vcan.md)
-LINE = re.compile(r"^\((\d+\.\d+)\)\s+\S+\s+([0-9A-Fa-f]{3})#([0-9A-Fa-f]*)$")
-FMT = "=IB3x8s"
 # The plant at rest, in the probe's SYNCs (1 ms of plant time each in
 # lock-step) after the drive's reaction: REST_BASE_SYNCS plus the fastest
 # wheel's speed at the reaction over REST_DECEL_COUNTS_S2. The simulated quick
@@ -86,8 +88,8 @@ def probe(iface, pid, sig, seconds, nodes):
     s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
     s.bind((iface,))
     s.setblocking(False)
-    sync = struct.pack(FMT, 0x080, 0, b"")
-    uploads = [struct.pack(FMT, 0x600 + n, 8, bytes([0x40, 0x77, 0x60, 0, 0, 0, 0, 0])) for n in nodes]
+    sync = pack_can_frame(0x080, b"")
+    uploads = [pack_can_frame(0x600 + n, bytes([0x40, 0x77, 0x60, 0, 0, 0, 0, 0])) for n in nodes]
     if sig.startswith("CUT:"):
         cut(sig[4:], iface)
     else:
@@ -115,19 +117,8 @@ def probe(iface, pid, sig, seconds, nodes):
     return 0
 
 
-def parse(path):
-    frames = []
-    with open(path) as f:
-        for line in f:
-            m = LINE.match(line.strip())
-            if m:
-                frames.append((float(m.group(1)), int(m.group(2), 16), bytes.fromhex(m.group(3))))
-    frames.sort(key=lambda x: x[0])  # candump stamps: order by time
-    return frames
-
-
 def judge(path, consumer_ms, nodes, resumed, rest_below=None):
-    ok, _ = judge_frames(parse(path), consumer_ms, nodes, resumed, rest_below)
+    ok, _ = judge_frames(parse_candump(path), consumer_ms, nodes, resumed, rest_below)
     return 0 if ok else 1
 
 

@@ -45,18 +45,20 @@ import socket
 import struct
 import sys
 
-from can_controller_loss import parse  # the candump -L reader (same folder)
+# tools/python from this file's path: the source tree, also in the vcan guest (docs/architecture.md)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                                "tools", "python"))
+from wmr_tools import pack_can_frame, parse_candump  # noqa: E402
 
 MARKER_ID = 0x6F0
-FMT = "=IB3x8s"
 
 
 def send_signal(iface, pid, sig):
     signum = getattr(signal, "SIG" + sig)
     s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
     s.bind((iface,))
-    before = struct.pack(FMT, MARKER_ID, 2, bytes([signum, 0]) + bytes(6))
-    after = struct.pack(FMT, MARKER_ID, 2, bytes([signum, 1]) + bytes(6))
+    before = pack_can_frame(MARKER_ID, bytes([signum, 0]))
+    after = pack_can_frame(MARKER_ID, bytes([signum, 1]))
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(50))
         fifo = "SCHED_FIFO 50"
@@ -73,7 +75,7 @@ def send_signal(iface, pid, sig):
 
 
 def judge(path, sig, nodes):
-    frames = parse(path)
+    frames = parse_candump(path)
     signum = getattr(signal, "SIG" + sig)
     m0 = [t for t, i, d in frames if i == MARKER_ID and d == bytes([signum, 0])]
     m1 = [t for t, i, d in frames if i == MARKER_ID and d == bytes([signum, 1])]
