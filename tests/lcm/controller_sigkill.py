@@ -16,25 +16,23 @@ import argparse
 import json
 import os
 import signal
-import struct
 import subprocess
 import sys
 import tempfile
 import time
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                                "tools", "python"))
+import wmr_tools  # noqa: E402
+
 
 def walk_events(path):
-    """Count events by their headers; return (events, bytes walked, size)."""
-    data = open(path, "rb").read()
-    off = events = 0
-    while off + 28 <= len(data):
-        sync, = struct.unpack(">I", data[off:off + 4])
-        if sync != 0xEDA1DA01:
-            sys.exit("FAIL: no event sync word at byte %d of %s" % (off, path))
-        ch_len, data_len = struct.unpack(">II", data[off + 20:off + 28])
-        off += 28 + ch_len + data_len
-        events += 1
-    return events, off, len(data)
+    """Count the whole events; return (events, the byte the last one ends at, size)."""
+    try:
+        ends = [ev.end for ev in wmr_tools.read_lcm_log(path)]
+    except wmr_tools.LcmLogError as e:
+        sys.exit("FAIL: %s" % e)
+    return len(ends), (ends[-1] if ends else 0), os.path.getsize(path)
 
 
 def main():
@@ -50,13 +48,13 @@ def main():
     url = "file://%s?mode=w&flush_s=%g" % (log, a.flush_s)
     # --duration keeps the loop (and its logging) going even if this shared
     # machine's latency faults the run: the safe state is logged too
-    ctl = subprocess.Popen([a.controller, "--plan", "builtin:paper", "--hal", "ideal", "--duration", "60",
-                            "--lcm", url], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    err = os.path.join(work, "controller.err")
+    ctl = wmr_tools.start([a.controller, "--plan", "builtin:paper", "--hal", "ideal", "--duration", "60",
+                           "--lcm", url], err_path=err)
     time.sleep(a.run_s)
     if ctl.poll() is not None:
-        sys.exit("FAIL: the controller ended before the kill (exit %d): %s" % (ctl.returncode, ctl.stderr.read()))
-    os.kill(ctl.pid, signal.SIGKILL)
-    ctl.wait()
+        sys.exit("FAIL: the controller ended before the kill (exit %d): %s" % (ctl.returncode, open(err).read()))
+    wmr_tools.stop(ctl, signal.SIGKILL, 10)
     print("controller killed with SIGKILL after %.1f s (exit status %d)" % (a.run_s, ctl.returncode))
     if ctl.returncode != -signal.SIGKILL:
         sys.exit("FAIL: the controller was not killed by SIGKILL")
