@@ -3,6 +3,7 @@
 #
 #   /usr/bin/wmr-controller, /usr/bin/wmr-plan       the controller, the planner
 #   /usr/bin/wmr-logtool, /usr/bin/wmr-lcm-spy        tools (wrappers of /usr/lib/wmr/*)
+#   /usr/lib/wmr/{logtool.py,wmr_tools.py,lcm-spy}    the tools' scripts, and the module logtool.py imports
 #   /usr/share/wmr/lcmtypes/{python,wmr_lcmtypes.jar} the message types the tools decode with
 #   /etc/wmr/{default,load20}.ini                     configurations (conffiles)
 #   /etc/wmr/controller.env, /etc/wmr/can-can0.env    settings of the two units (conffiles)
@@ -55,7 +56,8 @@ cmake_language(DEFER DIRECTORY ${CMAKE_SOURCE_DIR} CALL wmr_install_targets)
 set(WMR_SHARE_DIR ${CMAKE_INSTALL_PREFIX}/${WMR_INSTALL_SHARE_DIR})
 set(WMR_LIBEXEC_DIR ${CMAKE_INSTALL_PREFIX}/${WMR_INSTALL_LIBEXEC_DIR})
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/logtool/logtool.py)
-  install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/tools/logtool/logtool.py
+  # logtool.py imports wmr_tools (its LCM log reader) from its own folder
+  install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/tools/logtool/logtool.py ${CMAKE_CURRENT_SOURCE_DIR}/tools/python/wmr_tools.py
           DESTINATION ${WMR_INSTALL_LIBEXEC_DIR} COMPONENT robot)
   configure_file(${WMR_DEPLOY_DIR}/wmr-logtool.in ${CMAKE_CURRENT_BINARY_DIR}/deploy/wmr-logtool @ONLY)
   install(PROGRAMS ${CMAKE_CURRENT_BINARY_DIR}/deploy/wmr-logtool

@@ -15,7 +15,6 @@ import importlib
 import json
 import math
 import os
-import struct
 import sys
 
 CHANNEL_TYPES = {
@@ -31,6 +30,10 @@ SLOW = ("WMR_DRIVES", "WMR_STATS")
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
+# wmr_tools: beside this file when installed (/usr/lib/wmr), tools/python in the source tree
+if os.path.isfile(os.path.join(ROOT, "tools", "python", "wmr_tools.py")):
+    sys.path.insert(0, os.path.join(ROOT, "tools", "python"))
+import wmr_tools  # noqa: E402
 
 
 def find_types_dir(explicit):
@@ -57,22 +60,10 @@ def load_types(types_dir):
 
 
 def read_events_builtin(path):
-    """The LCM event-log format (sync 0xEDA1DA01, eventnum, utime, channel
-    length, data length, channel, data; big-endian), for when the Python lcm
-    module is missing. Stops at a truncated tail (a killed writer)."""
-    with open(path, "rb") as f:
-        buf = f.read()
-    off = 0
-    while off + 28 <= len(buf):
-        sync, _num, utime, clen, dlen = struct.unpack_from(">IqqII", buf, off)
-        if sync != 0xEDA1DA01:
-            raise ValueError("%s: bad sync word at byte %d" % (path, off))
-        end = off + 28 + clen + dlen
-        if end > len(buf):
-            break
-        ch = buf[off + 28: off + 28 + clen].decode("utf-8", "replace")
-        yield ch, utime, buf[off + 28 + clen: end]
-        off = end
+    """The LCM event log read by wmr_tools, for when the Python lcm module is
+    missing. Stops at a truncated tail (a killed writer)."""
+    for ev in wmr_tools.read_lcm_log(path):
+        yield ev.channel, ev.utime, ev.data
 
 
 def read_events(path):
