@@ -20,20 +20,12 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                                "tools", "python"))
 from netns import NetNs  # noqa: E402
+from wmr_tools import stop  # noqa: E402
 
 URL = "udpm://239.255.76.67:7667?ttl=0"
-
-
-def stop(p, sig=signal.SIGTERM):
-    if p is None or p.poll() is not None:
-        return
-    p.send_signal(sig)
-    try:
-        p.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        p.wait()
 
 
 def png_colours(path):

@@ -13,22 +13,17 @@ import socket
 import struct
 import sys
 
-CAN_FRAME = struct.Struct("=IB3x8s")  # struct can_frame: id, dlc, pad, data
+# tools/python from this file's path: the source tree, also in the vcan guest (docs/architecture.md)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                                "tools", "python"))
+from wmr_tools import CAN_RAW_FRAME, pack_can_frame as frame, unpack_can_frame as unpack  # noqa: E402
+
 TIMEOUT_S = 20.0
-
-
-def frame(can_id, data):
-    return CAN_FRAME.pack(can_id, len(data), data.ljust(8, b"\0"))
-
-
-def unpack(raw):
-    can_id, dlc, data = CAN_FRAME.unpack(raw)
-    return can_id, data[:dlc]
 
 
 def expect(rx, want_id, want_data, what):
     try:
-        got_id, got_data = unpack(rx.recv(CAN_FRAME.size))
+        got_id, got_data = unpack(rx.recv(CAN_RAW_FRAME.size))
     except socket.timeout:
         sys.exit(f"FAILED: {what}: no frame within {TIMEOUT_S} s (wanted id 0x{want_id:X} {want_data.hex()})")
     if (got_id, got_data) != (want_id, want_data):

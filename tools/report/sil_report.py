@@ -26,6 +26,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "python"))
+import wmr_tools  # noqa: E402
+
 # The paper's printed figures (section 6; NOTES.md: the "scaler" is eta^2).
 PAPER = {
     "s1": {"peak_nm": 35.84, "scaler": 0.84, "duration_s": 18.58, "err": (0.015, 0.005, 0.0)},
@@ -39,25 +42,20 @@ SCENARIO_TITLE = {
     "tbf": "Torque-bound variant, config/fast.ini caps (time-optimal experiment)",
 }
 MODE_ORDER = {"off": 0, "paper": 1, "paper-exact": 1.5, "online": 2, "time-optimal": 3}
-PLAN_SAMPLE_DOUBLES = 22  # firmware/include/wmr/plan.h: wmr_plan_sample
-PLAN_HEADER_BYTES = 144
 
 
 def plan_profiles(path):
-    """(s_m, sdot_nominal_m_s, sdot_opt_m_s) arrays of a plan file (plan.h layout,
-    little-endian), or None for a synthesised plan or a plan without the profile."""
-    import struct
+    """(s_m, sdot_nominal_m_s, sdot_opt_m_s) arrays of a plan file, or None for a
+    synthesised plan or a plan without the profile. wmr_tools.PlanError for a
+    file that is not a plan (docs/plan-format.md)."""
     if not path or path.startswith("builtin:") or not os.path.exists(path):
         return None
-    with open(path, "rb") as f:
-        d = f.read()
-    flags = struct.unpack("<I", d[12:16])[0]
-    n = struct.unpack("<I", d[24:28])[0]
-    if not (flags & 1) or len(d) < PLAN_HEADER_BYTES + 8 * PLAN_SAMPLE_DOUBLES * n:
+    plan = wmr_tools.read_plan(path)
+    if not plan.has_optimal:
         return None
-    a = np.frombuffer(d, dtype="<f8", count=PLAN_SAMPLE_DOUBLES * n, offset=PLAN_HEADER_BYTES)
-    a = a.reshape(n, PLAN_SAMPLE_DOUBLES)
-    return a[:, 0], a[:, 11], a[:, 13]
+    a = np.frombuffer(plan.sample_bytes(), dtype="<f8").reshape(plan.header.sample_count, -1)
+    col = wmr_tools.PLAN_SAMPLE_FIELDS.index
+    return a[:, col("s_m")], a[:, col("sdot_nominal_m_s")], a[:, col("sdot_opt_m_s")]
 
 
 def plan_summary(path):
