@@ -11,12 +11,10 @@ if(TARGET wmr-sil)
   endif()
   set(_sil_plans ${CMAKE_CURRENT_BINARY_DIR}/sil_plans)
   foreach(case plans scenarios torque_bound determinism agreement)
-    add_test(NAME sil_${case}
-             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sil.py
-                     --sil $<TARGET_FILE:wmr-sil> --plan-tool "${_wmr_plan_tool}"
-                     --config-dir ${WMR_CONFIG_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/sil_${case}
-                     --plan-dir ${_sil_plans} ${case})
-    set_tests_properties(sil_${case} PROPERTIES LABELS "sil;sim" TIMEOUT 900)
+    wmr_add_pytest(sil_${case} FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_sil.py::test_${case} LABELS "sil;sim" TIMEOUT 900
+                   ARGS --sil $<TARGET_FILE:wmr-sil> "--plan-tool=${_wmr_plan_tool}"
+                        --config-dir ${WMR_CONFIG_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/sil_${case}
+                        --plan-dir ${_sil_plans})
     if(case STREQUAL "plans")
       # planning once for all cases (fixture); fresh plans on every ctest run
       set_tests_properties(sil_plans PROPERTIES FIXTURES_SETUP wmr_sil_plans)
