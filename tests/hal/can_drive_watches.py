@@ -27,9 +27,13 @@ SLACK_MS is the simulator's wake-up lag under emulation (its watch runs on
 the wall clock; seen: up to 70 ms). Prints one line per drive with the
 measured delay beside its bound; exit 0 when every check holds, 1 otherwise.
 """
+import os
 import sys
 
-from can_controller_loss import parse  # the candump -L reader (same folder)
+# tools/python from this file's path: the source tree, also in the vcan guest (docs/architecture.md)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                                "tools", "python"))
+from wmr_tools import parse_candump  # noqa: E402
 
 SLACK_MS = 250.0
 MASTER_HEARTBEAT = 0x77F
@@ -97,7 +101,7 @@ def main(argv):
     if len(argv) < 5 or argv[1] not in ("rpdo", "sync"):
         print(__doc__)
         return 2
-    frames = parse(argv[2])
+    frames = parse_candump(argv[2])
     window_ms = int(argv[3])
     judge = judge_rpdo if argv[1] == "rpdo" else judge_sync
     bad = 0
