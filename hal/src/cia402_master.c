@@ -1192,10 +1192,44 @@ int wmr_cia402_master_poll(wmr_cia402_master *m, int64_t now_ns)
     return m->phase == WMR_MASTER_FAILED ? (m->error != 0 ? m->error : -EIO) : 0;
 }
 
+/* 1 when the master resumes after a stop or stall longer than the drives'
+ * consumer time: they have reacted by 0x6007, what it was about to send is
+ * stale and must never re-enable them (docs/can.md, "Master heartbeat").
+ * Latches HEARTBEAT, naming what came late. */
+static int stalled(wmr_cia402_master *m, int64_t now_ns, const char *what)
+{
+    if (!m->heartbeat_running || now_ns - m->last_heartbeat_ns <= (int64_t)m->consumer_timeout_ms * NS_PER_MS) {
+        return 0;
+    }
+    raise_fault(m, (uint8_t)((1u << WMR_WHEELS) - 1u), WMR_HAL_FAULT_HEARTBEAT,
+                "master: %s %lld ms after its last heartbeat 0x%03X (drives' consumer time %u ms): stalled or stopped",
+                what, (long long)((now_ns - m->last_heartbeat_ns) / NS_PER_MS),
+                (unsigned)(WMR_COB_HEARTBEAT + m->master_node_id), (unsigned)m->consumer_timeout_ms);
+    return 1;
+}
+
+/* Quick stop RPDO1s to every drive: a synchronous RPDO is applied at the next
+ * SYNC with the data received last, so these replace a stale one that a stop
+ * in the middle of write() let out after the resume. */
+static void send_quick_stops(wmr_cia402_master *m)
+{
+    unsigned i;
+    for (i = 0; i < WMR_WHEELS; ++i) {
+        wmr_can_frame f;
+        const wmr_rpdo1 p = {WMR_CW_QUICK_STOP, 0};
+        m->drive[i].controlword = p.controlword;
+        wmr_rpdo1_encode(&f, m->drive[i].node_id, &p);
+        (void)send_frame(m, &f);
+    }
+}
+
 int wmr_cia402_master_sync(wmr_cia402_master *m, int64_t now_ns)
 {
     wmr_can_frame f;
     unsigned i;
+    if ((m->phase == WMR_MASTER_ENABLING || m->phase == WMR_MASTER_OPERATIONAL) && stalled(m, now_ns, "SYNC")) {
+        send_quick_stops(m); /* before the heartbeat and SYNC that would apply a stale RPDO1 */
+    }
     (void)wmr_cia402_master_heartbeat(m, now_ns); /* before the cycle's SYNC; a failed send is counted */
     if (!cyclic_phase(m->phase)) {
         return -EAGAIN;
@@ -1411,15 +1445,8 @@ int wmr_cia402_master_command(wmr_cia402_master *m, const wmr_hal_command *cmd, 
     if (!cyclic_phase(m->phase)) {
         return -EAGAIN;
     }
-    if (m->phase == WMR_MASTER_OPERATIONAL && m->heartbeat_running &&
-        now_ns - m->last_heartbeat_ns > (int64_t)m->consumer_timeout_ms * NS_PER_MS) {
-        /* resumed after a stop or stall longer than the drives' consumer time:
-         * they have reacted by 0x6007; this command is stale, never re-enable them */
-        raise_fault(m, (uint8_t)((1u << WMR_WHEELS) - 1u), WMR_HAL_FAULT_HEARTBEAT,
-                    "master: command %lld ms after its last heartbeat 0x%03X (drives' consumer time %u ms): "
-                    "stalled or stopped",
-                    (long long)((now_ns - m->last_heartbeat_ns) / NS_PER_MS),
-                    (unsigned)(WMR_COB_HEARTBEAT + m->master_node_id), (unsigned)m->consumer_timeout_ms);
+    if (m->phase == WMR_MASTER_OPERATIONAL) {
+        (void)stalled(m, now_ns, "command");
     }
     if (cmd != NULL && m->phase == WMR_MASTER_OPERATIONAL) {
         for (i = 0; i < WMR_WHEELS; ++i) {

@@ -996,6 +996,34 @@ TEST(Cia402Master, CommandAfterTheConsumerTimeIsAQuickStop)
                                  "stalled or stopped");
 }
 
+// Stopped (SIGSTOP) between the two RPDO1s of one write(): after SIGCONT the
+// rest of that write() sends node 2 the enable-operation command computed
+// before the stop. The drives took it at the next SYNC (synchronous RPDO), so
+// before that SYNC the master sends both a quick stop that replaces it.
+TEST(Cia402Master, SyncAfterTheConsumerTimeIsPrecededByQuickStops)
+{
+    Rig r;
+    r.enable();
+    wmr_hal_command cmd{{1.0, 1.0}, 0};
+    r.cycle(&cmd);
+    const int64_t last_hb = r.m.last_heartbeat_ns;
+    r.bus.now_ns = last_hb + 50 * kMs + 1;
+    const size_t from = r.bus.master_tx.size();
+    EXPECT_EQ(wmr_cia402_master_sync(&r.m, r.bus.now_ns), 0);
+    const Lines sent = r.bus.tx_text(from);
+    ASSERT_GE(sent.size(), 3u);
+    EXPECT_EQ(Lines(sent.begin(), sent.begin() + 2), (Lines{"201#02000000", "202#02000000"}));
+    EXPECT_EQ(sent.back(), "080#") << "the SYNC after the quick stops";
+    EXPECT_EQ(r.m.phase, WMR_MASTER_FAULT);
+    EXPECT_EQ(r.m.fault_flags, WMR_HAL_FAULT_HEARTBEAT);
+    EXPECT_STREQ(r.m.error_text, "master: SYNC 50 ms after its last heartbeat 0x77F (drives' consumer time 50 ms): "
+                                 "stalled or stopped");
+    // the next command is a quick stop too
+    const size_t next = r.bus.master_tx.size();
+    EXPECT_EQ(wmr_cia402_master_command(&r.m, &cmd, r.bus.now_ns), 0);
+    EXPECT_EQ(r.bus.tx_text(next), (Lines{"201#02000000", "202#02000000"}));
+}
+
 TEST(Cia402Master, InitRejectsMasterIdOfADrive)
 {
     Rig r;
