@@ -27,8 +27,8 @@ constexpr uint32_t kAbortNoSub = 0x06090011u;
 constexpr uint32_t kAbortRange = 0x06090030u;
 constexpr uint32_t kAbortState = 0x08000022u;
 
-constexpr uint16_t kEmcyHeartbeat = 0x8130u; // CiA 301: life guard error or heartbeat error
-constexpr uint16_t kEmcySyncLoss = 0x8100u;  // CiA 301: communication, generic (CANopenNode: SYNC time out)
+constexpr uint16_t kEmcyHeartbeat = 0x8130u;   // CiA 301: life guard error or heartbeat error
+constexpr uint16_t kEmcySyncLoss = 0x8100u;    // CiA 301: communication, generic (CANopenNode: SYNC time out)
 constexpr uint16_t kEmcyRpdoTimeout = 0x8250u; // CiA 301: RPDO timeout
 // the EMCY of each watch's expiry, indexed by Watch
 constexpr uint16_t kWatchEmcy[wmr::sim::kWatches] = {kEmcyHeartbeat, kEmcySyncLoss, kEmcyRpdoTimeout};

@@ -104,7 +104,10 @@ struct DriveSettings {
  * watch that expired. */
 enum class Watch : unsigned { Heartbeat = 0, Sync = 1, Rpdo = 2 };
 constexpr unsigned kWatches = 3;
-constexpr unsigned watch_bit(Watch w) { return 1u << static_cast<unsigned>(w); }
+constexpr unsigned watch_bit(Watch w)
+{
+    return 1u << static_cast<unsigned>(w);
+}
 
 class Cia402Drive {
 public:
@@ -127,8 +130,8 @@ public:
     int64_t deadline_ns(Watch w) const;
     int64_t next_deadline_ns() const;
     int64_t consumer_deadline_ns() const { return deadline_ns(Watch::Heartbeat); }
-    int64_t window_ns(Watch w) const; /* 0: off */
-    uint16_t rpdo_event_ms() const { return rpdo_.event_ms; } /* 0x1400:05 */
+    int64_t window_ns(Watch w) const;                                 /* 0: off */
+    uint16_t rpdo_event_ms() const { return rpdo_.event_ms; }         /* 0x1400:05 */
     uint32_t consumer_heartbeat() const { return consumer_1016_; }    /* 0x1016:01 */
     int16_t abort_connection_option() const { return abort_option_; } /* 0x6007 */
 
@@ -168,7 +171,7 @@ private:
         uint8_t count = 0; /* mapping entries */
         std::array<uint32_t, 8> map{};
         uint8_t sync_counter = 0;
-        bool pending = false; /* RPDO data waiting for SYNC */
+        bool pending = false;  /* RPDO data waiting for SYNC */
         uint16_t event_ms = 0; /* sub 5, event timer; an RPDO's deadline (0 = none) */
         std::array<uint8_t, 8> buf{};
     };

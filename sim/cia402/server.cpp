@@ -759,11 +759,11 @@ struct Server {
 
     void watch_event(unsigned i, int64_t now, const char *kind, const char *what) const
     {
-        std::fprintf(stderr, "wmr-sim-drives: %s event sync=%llu mono_ns=%lld drive=%u node=%u: %s, 0x6007 = %d -> %s\n",
-                     kind, static_cast<unsigned long long>(syncs), static_cast<long long>(now), i,
-                     static_cast<unsigned>(drives[i].node_id()), what,
-                     static_cast<int>(drives[i].abort_connection_option()),
-                     wmr::sim::power_state_name(drives[i].power()));
+        std::fprintf(
+            stderr, "wmr-sim-drives: %s event sync=%llu mono_ns=%lld drive=%u node=%u: %s, 0x6007 = %d -> %s\n", kind,
+            static_cast<unsigned long long>(syncs), static_cast<long long>(now), i,
+            static_cast<unsigned>(drives[i].node_id()), what, static_cast<int>(drives[i].abort_connection_option()),
+            wmr::sim::power_state_name(drives[i].power()));
     }
 
     void heartbeats(int64_t now)

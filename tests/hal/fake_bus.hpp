@@ -271,8 +271,8 @@ public:
             }
             wmr_sdo r = sdo;
             const bool mapping = sdo.index == 0x1600 || sdo.index == 0x1A00 || sdo.index == 0x1A01;
-            const bool abort_here = sdo.index == d->abort_index &&
-                                    (d->abort_subindex < 0 || sdo.subindex == d->abort_subindex);
+            const bool abort_here =
+                sdo.index == d->abort_index && (d->abort_subindex < 0 || sdo.subindex == d->abort_subindex);
             if (abort_here) {
                 r.kind = WMR_SDO_ABORT;
                 r.value = d->abort_subindex < 0 ? WMR_SDO_ABORT_NO_OBJECT : 0x06090011u;

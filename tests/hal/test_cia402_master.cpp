@@ -870,7 +870,8 @@ TEST(Cia402Master, RpdoDeadlineReadBackMismatchFailsBoot)
     r.bus.drive[1].readback_wrong[wmr_test::MiniDrive::key(0x1400, 5)] = 0; // a drive that ignores it
     r.boot();
     EXPECT_EQ(r.m.phase, WMR_MASTER_FAILED);
-    EXPECT_STREQ(r.m.error_text, "node 2: 0x1400:05 RPDO1 event timer [ms] reads back 0x00000000 after writing 0x0000002D");
+    EXPECT_STREQ(r.m.error_text,
+                 "node 2: 0x1400:05 RPDO1 event timer [ms] reads back 0x00000000 after writing 0x0000002D");
 }
 
 TEST(Cia402Master, DriveLackingTheRpdoDeadlineFailsBootUnlessDescribed)

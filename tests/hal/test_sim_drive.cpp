@@ -624,9 +624,14 @@ TEST(SimDrive, SyncAndRpdoWatchesArmOnTheFirstFrameAndRearm)
         CanFrame f;
         f.id = 0x601;
         f.dlc = 8;
-        f.data = {cmd, static_cast<uint8_t>(index & 0xFF), static_cast<uint8_t>(index >> 8), sub,
-                  static_cast<uint8_t>(v & 0xFF), static_cast<uint8_t>((v >> 8) & 0xFF),
-                  static_cast<uint8_t>((v >> 16) & 0xFF), static_cast<uint8_t>(v >> 24)};
+        f.data = {cmd,
+                  static_cast<uint8_t>(index & 0xFF),
+                  static_cast<uint8_t>(index >> 8),
+                  sub,
+                  static_cast<uint8_t>(v & 0xFF),
+                  static_cast<uint8_t>((v >> 8) & 0xFF),
+                  static_cast<uint8_t>((v >> 16) & 0xFF),
+                  static_cast<uint8_t>(v >> 24)};
         d.on_frame(f, out);
     };
     sdo_write(0x1006, 0, 1000, 0x23);
@@ -667,7 +672,8 @@ TEST(SimDrive, SyncAndRpdoWatchesArmOnTheFirstFrameAndRearm)
     EXPECT_EQ(out[0].data[0] | (out[0].data[1] << 8), 0x0000);
     out.clear();
     // the SYNC (last at 10 ms) and the RPDO heard again at 200 ms are both silent at 311 ms
-    EXPECT_EQ(d.tick(311 * kMs, out), wmr::sim::watch_bit(wmr::sim::Watch::Sync) | wmr::sim::watch_bit(wmr::sim::Watch::Rpdo));
+    EXPECT_EQ(d.tick(311 * kMs, out),
+              wmr::sim::watch_bit(wmr::sim::Watch::Sync) | wmr::sim::watch_bit(wmr::sim::Watch::Rpdo));
     ASSERT_EQ(out.size(), 2u);
     EXPECT_EQ(out[0].data[0] | (out[0].data[1] << 8), 0x8100);
     EXPECT_EQ(out[1].data[0] | (out[1].data[1] << 8), 0x8250);
