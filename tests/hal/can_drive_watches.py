@@ -52,15 +52,23 @@ def sync_period_ms(frames, before):
     return 1e3 * gaps[len(gaps) // 2] if gaps else 1.0
 
 
-def judge_rpdo(frames, window_ms, node):
-    rpdos = [t for t, i, _ in frames if i == 0x200 + node]
-    if not rpdos:
-        return False, "no RPDO1 at all"
-    t_last = rpdos[-1]
-    emcy = [t for t in emcy_of(frames, node, 0x8250) if t > t_last]
+def after_last(frames, node, watched, code, what):
+    """(time of the last watched frame, time of node's first EMCY code after
+    it), or a reason why there is none."""
+    ts = [t for t, i, d in frames if watched(i, d)]
+    if not ts:
+        return None, "no %s at all" % what
+    emcy = [t for t in emcy_of(frames, node, code) if t > ts[-1]]
     if not emcy:
-        return False, "no EMCY 0x8250 after the last RPDO1"
-    t_e = emcy[0]
+        return None, "no EMCY 0x%04X after the last %s" % (code, what)
+    return (ts[-1], emcy[0]), None
+
+
+def judge_rpdo(frames, window_ms, node):
+    times, why = after_last(frames, node, lambda i, d: i == 0x200 + node, 0x8250, "RPDO1")
+    if times is None:
+        return False, why
+    t_last, t_e = times
     bound_ms = window_ms + 2 * sync_period_ms(frames, t_last) + SLACK_MS
     words = [(t, d[0] | (d[1] << 8)) for t, i, d in frames if i == 0x180 + node and len(d) >= 2 and t > t_last]
     enabled = lambda w: w & OPERATION_ENABLED[0] == OPERATION_ENABLED[1]
@@ -78,14 +86,10 @@ def judge_rpdo(frames, window_ms, node):
 
 
 def judge_sync(frames, window_ms, node):
-    syncs = [t for t, i, d in frames if i == 0x080 and len(d) == 0]
-    if not syncs:
-        return False, "no SYNC at all"
-    t_last = syncs[-1]
-    emcy = [t for t in emcy_of(frames, node, 0x8100) if t > t_last]
-    if not emcy:
-        return False, "no EMCY 0x8100 after the last SYNC"
-    t_e = emcy[0]
+    times, why = after_last(frames, node, lambda i, d: i == 0x080 and len(d) == 0, 0x8100, "SYNC")
+    if times is None:
+        return False, why
+    t_last, t_e = times
     nmt = [t for t, i, d in frames if i == 0x000 and len(d) == 2 and d[1] in (0, node) and t_last < t < t_e]
     hb_loss = [t for t in emcy_of(frames, node, 0x8130) if t_last < t < t_e]
     rpdos = [t for t, i, _ in frames if i == 0x200 + node and t_last < t < t_e]

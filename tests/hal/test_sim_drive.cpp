@@ -620,22 +620,8 @@ TEST(SimDrive, SyncAndRpdoWatchesArmOnTheFirstFrameAndRearm)
     Cia402Drive d(ds);
     std::vector<CanFrame> out;
     d.power_on(out);
-    auto sdo_write = [&](uint16_t index, uint8_t sub, uint32_t v, uint8_t cmd) {
-        CanFrame f;
-        f.id = 0x601;
-        f.dlc = 8;
-        f.data = {cmd,
-                  static_cast<uint8_t>(index & 0xFF),
-                  static_cast<uint8_t>(index >> 8),
-                  sub,
-                  static_cast<uint8_t>(v & 0xFF),
-                  static_cast<uint8_t>((v >> 8) & 0xFF),
-                  static_cast<uint8_t>((v >> 16) & 0xFF),
-                  static_cast<uint8_t>(v >> 24)};
-        d.on_frame(f, out);
-    };
-    sdo_write(0x1006, 0, 1000, 0x23);
-    sdo_write(0x1400, 5, 20, 0x2B);
+    d.on_frame(sdo_req(1, 0x23, 0x1006, 0, 1000), out);
+    d.on_frame(sdo_req(1, 0x2B, 0x1400, 5, 20), out);
     EXPECT_EQ(d.rpdo_event_ms(), 20u);
     EXPECT_EQ(d.window_ns(wmr::sim::Watch::Sync), 300 * kMs) << "--sync-loss-ms replaces 1.5 periods";
     CanFrame sync;

@@ -78,6 +78,25 @@ wait_syncs() {
   done
 }
 
+# drive_bus: the drives on a bus of their own, $WMR_VCAN_DRIVE_IFACE (vcan1),
+# which join_buses joins to the controller's $IFACE by the kernel's CAN
+# gateway (can-gw, `cangw -A -s A -d B -e`, both ways, with the local echo vcan
+# needs; cases 212, 217). Sets SIM_IFACE; fails naming what is missing.
+drive_bus() {
+  command -v cangw >/dev/null || fail "cangw is not installed (can-utils, tools/debian-packages.txt)"
+  SIM_IFACE="${WMR_VCAN_DRIVE_IFACE:-vcan1}"
+  [[ "$SIM_IFACE" != "$IFACE" ]] || fail "the drives' interface must differ from the controller's ($IFACE)"
+  ip link show "$SIM_IFACE" >/dev/null 2>&1 || fail "interface $SIM_IFACE is not up (the suite brings up vcan0,vcan1)"
+  # the module is loaded by tools/vcan-vm's guest (or modprobe on a host)
+  [[ -d /sys/module/can_gw ]] || modprobe can-gw 2>/dev/null || true
+}
+
+join_buses() {
+  cangw -F
+  cangw -A -s "$IFACE" -d "$SIM_IFACE" -e || fail "cangw -A $IFACE -> $SIM_IFACE failed (is can-gw loaded?)"
+  cangw -A -s "$SIM_IFACE" -d "$IFACE" -e || fail "cangw -A $SIM_IFACE -> $IFACE failed"
+}
+
 # start_sim ARGS...: the simulated drives in the background; stdout (JSON
 # summary) to $WORK/sim.json, stderr (injections) to $WORK/sim.err. On
 # $SIM_IFACE when set (drives on another bus than the controller), else $IFACE.

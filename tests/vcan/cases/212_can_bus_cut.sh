@@ -20,21 +20,14 @@
 source "$(dirname "${BASH_SOURCE[0]}")/../../hal/vcan_lib.sh"
 CTL="$WMR_BUILD_DIR/firmware/src/app/wmr-controller"
 [[ -x "$CTL" ]] || fail "$CTL is not built"
-command -v cangw >/dev/null || fail "cangw is not installed (can-utils, tools/debian-packages.txt)"
 PROBE="$can_root/tests/hal/can_controller_loss.py"
-SIM_IFACE="${WMR_VCAN_DRIVE_IFACE:-vcan1}"
-[[ "$SIM_IFACE" != "$IFACE" ]] || fail "the drives' interface must differ from the controller's ($IFACE)"
-ip link show "$SIM_IFACE" >/dev/null 2>&1 || fail "interface $SIM_IFACE is not up (the suite brings up vcan0,vcan1)"
+drive_bus
 consumer_ms=$(sed -n 's/^master_heartbeat_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")
 nodes="$(sed -n 's/^node_id_right *= *\([0-9]*\).*/\1/p' "$CONFIG") $(sed -n 's/^node_id_left *= *\([0-9]*\).*/\1/p' "$CONFIG")"
 rest_counts_s=$(($(sed -n 's/^encoder_counts_per_rev *= *\([0-9]*\).*/\1/p' "$CONFIG") / 100))
 note "controller on $IFACE, drives on $SIM_IFACE; consumer heartbeat time ${consumer_ms} ms (guest), nodes $nodes"
 
-# can-gw: the module is loaded by tools/vcan-vm's guest (or modprobe on a host)
-[[ -d /sys/module/can_gw ]] || modprobe can-gw 2>/dev/null || true
-cangw -F
-cangw -A -s "$IFACE" -d "$SIM_IFACE" -e || fail "cangw -A $IFACE -> $SIM_IFACE failed (is can-gw loaded?)"
-cangw -A -s "$SIM_IFACE" -d "$IFACE" -e || fail "cangw -A $SIM_IFACE -> $IFACE failed"
+join_buses
 cangw -L || true # (cangw -L exits non-zero after listing)
 
 log="$WORK/candump-drives.log"

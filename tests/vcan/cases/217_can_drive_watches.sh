@@ -24,12 +24,8 @@ source "$(dirname "${BASH_SOURCE[0]}")/../../hal/vcan_lib.sh"
 can_config 50 2000 1000 100
 CTL="$WMR_BUILD_DIR/firmware/src/app/wmr-controller"
 [[ -x "$CTL" ]] || fail "$CTL is not built"
-command -v cangw >/dev/null || fail "cangw is not installed (can-utils, tools/debian-packages.txt)"
 JUDGE="$can_root/tests/hal/can_drive_watches.py"
-SIM_IFACE="${WMR_VCAN_DRIVE_IFACE:-vcan1}"
-[[ "$SIM_IFACE" != "$IFACE" ]] || fail "the drives' interface must differ from the controller's ($IFACE)"
-ip link show "$SIM_IFACE" >/dev/null 2>&1 || fail "interface $SIM_IFACE is not up (the suite brings up vcan0,vcan1)"
-[[ -d /sys/module/can_gw ]] || modprobe can-gw 2>/dev/null || true
+drive_bus
 rpdo_ms=$(sed -n 's/^rpdo_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")
 sync_ms=1000
 nodes="$(sed -n 's/^node_id_right *= *\([0-9]*\).*/\1/p' "$CONFIG") $(sed -n 's/^node_id_left *= *\([0-9]*\).*/\1/p' "$CONFIG")"
@@ -41,9 +37,7 @@ note "controller on $IFACE, drives on $SIM_IFACE; RPDO deadline ${rpdo_ms} ms, S
 run_cut() {
   local kind=$1 filter=$2 emcy=$3 window t=0
   window=$([[ "$kind" == rpdo ]] && echo "$rpdo_ms" || echo "$sync_ms")
-  cangw -F
-  cangw -A -s "$IFACE" -d "$SIM_IFACE" -e || fail "cangw -A $IFACE -> $SIM_IFACE failed (is can-gw loaded?)"
-  cangw -A -s "$SIM_IFACE" -d "$IFACE" -e || fail "cangw -A $SIM_IFACE -> $IFACE failed"
+  join_buses
   local log="$WORK/candump-$kind.log"
   start_candump "$log" "$SIM_IFACE"
   SIM_IFACE="$SIM_IFACE" CAN_SYNC_LOSS_MS=$sync_ms start_sim --lockstep --duration 300 --seed 1
