@@ -40,7 +40,7 @@ SYSTEM = {
 }
 
 # Project headers, by the layer that owns them.
-CORE_H = ["wmr/params.h", "wmr/plan.h", "wmr/odometry.h", "wmr/scaler.h", "wmr/rigid_model.h",
+CORE_H = ["wmr/params.h", "wmr/plan.h", "wmr/odometry.h", "wmr/scaler.h", "wmr/preview.h", "wmr/rigid_model.h",
           "wmr/kinematics.h", "wmr/step.h", "wmr/plan_synth.h", "wmr/controllability.h"]
 IO_H = ["wmr/config.h", "wmr/plan_file.h"]
 HAL_H = ["wmr/hal.h", "wmr/canopen.h", "wmr/cia402_master.h", "wmr/hal_socketcan.h"]

@@ -20,7 +20,7 @@
  *   3. the command (start / stop / reset / quick stop) [apply_command]; the
  *      path parameter s, sdot, sddot advanced by the scaler (mode off / paper
  *      / online / time-optimal) [advance_progress], the online and
- *      time-optimal rate held by the preview's guard [guarded_rate];
+ *      time-optimal rate held by the preview's guard (wmr/preview.h) [guarded_rate];
  *   4. the reference read from the plan at s (O(1) amortised cursor) and the
  *      controlled point (2-13) of reference and estimate [reference_points];
  *   5. the PD law (5-1) on the controlled point, its decoupling inverse to
@@ -53,16 +53,11 @@
 #include "wmr/odometry.h"
 #include "wmr/params.h"
 #include "wmr/plan.h"
+#include "wmr/preview.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
-
-/* Capacity of the online scaler's preview queue (entries). An entry is the
- * minimum admissible rate over a block of pv_stride consecutive samples,
- * stamped with the block's first sample time (conservative); the stride is
- * chosen at init so that the look-ahead fits in half the queue. */
-#define WMR_STEP_PREVIEW_CAP 512u
 
 /* Most plan samples one nominal period may pass at the profile's peak speed
  * (the cursors and the preview visit each sample passed: about 90 ns each in
@@ -216,7 +211,8 @@ typedef struct wmr_step_state {
     double m_eff_kg, i_eff_kgm2; /* effective inertia (docs/control.md) */
     wmr_odometry_config odo_cfg; /* from params.robot, params.drive, max_wheel_speed_rad_s */
     double dt_nominal_s;
-    double paper_rate; /* paper-mode lambda after the caps */
+    double paper_rate;        /* paper-mode lambda after the caps */
+    wmr_preview_config guard; /* the guard's torque window, caps and slope (wmr/preview.h) */
     double profile_peak_speed_m_s;
     /* run */
     wmr_run_state run_state;
@@ -238,15 +234,7 @@ typedef struct wmr_step_state {
     uint32_t cursor;       /* sample index k with s_k <= s < s_{k+1} */
     uint32_t pcursor;      /* profile interval of tau_s */
     double ptau0, ptau1;   /* profile times of pcursor, pcursor + 1 */
-    /* preview queue (online and time-optimal): monotonic min-queue */
-    uint32_t pv_next;     /* next sample to push */
-    double pv_next_tau_s; /* profile time of pv_next */
-    uint32_t pv_head, pv_count;
-    uint32_t pv_stride;              /* samples per queue entry (block minimum) */
-    uint32_t pv_blk_n;               /* samples in the block being gathered */
-    double pv_blk_min, pv_blk_tau_s; /* its minimum rate and its first sample's time */
-    uint32_t pv_idx[WMR_STEP_PREVIEW_CAP];
-    double pv_key[WMR_STEP_PREVIEW_CAP]; /* lambda_max_j + rate_decel * tau_j */
+    wmr_preview preview;   /* the guard's look-ahead (online and time-optimal: wmr/preview.h) */
     /* feedback filter of the online guard */
     double fb_filt_nm[WMR_WHEELS];
     double mismatch; /* torque_mismatch */

@@ -8,12 +8,11 @@
 #include <string.h>
 
 #include "wmr/odometry.h"
+#include "wmr/preview.h"
 #include "wmr/rigid_model.h"
-#include "wmr/scaler.h"
 #include "wmr/step.h"
 
 #define TWO_PI          6.28318530717958647692
-#define RATE_CAP        1e3 /* no progress rate is ever larger (unbounded constraints) */
 /* The rate may also fall as fast as a braking term lambda-dot V of this size
  * allows (a fraction of the feedback margin: docs/control.md). */
 #define FAST_FALL_M_S2  0.5
@@ -86,28 +85,46 @@ static int bad(char *err, size_t err_len, const char *field, double value, const
     return -EINVAL;
 }
 
-/* Profile speed V_j of the mode's time law. */
+/* Profile speed V_j of the mode's time law (wmr/preview.h). */
 static double prof_v(const wmr_step_config *cfg, uint32_t j)
 {
-    const wmr_plan_sample *k = &cfg->plan.samples[j];
-    return (cfg->mode == WMR_SCALING_TIME_OPTIMAL) ? k->sdot_opt_m_s : k->sdot_nominal_m_s;
+    return wmr_profile_speed_m_s(&cfg->plan, cfg->mode == WMR_SCALING_TIME_OPTIMAL, j);
 }
 
 /* Profile time from sample j to j + 1. */
 static double prof_dt(const wmr_step_config *cfg, uint32_t j)
 {
-    if (cfg->mode == WMR_SCALING_TIME_OPTIMAL) {
-        return 2.0 * cfg->plan.header.ds_m / (prof_v(cfg, j) + prof_v(cfg, j + 1u));
+    return wmr_profile_dt_s(&cfg->plan, cfg->mode == WMR_SCALING_TIME_OPTIMAL, j);
+}
+
+/* online and time-optimal: the preview guards the rate */
+static int guarded_mode(const wmr_step_config *cfg)
+{
+    return cfg->mode == WMR_SCALING_ONLINE || cfg->mode == WMR_SCALING_TIME_OPTIMAL;
+}
+
+/* What the guard keeps (derived at init): the torque window of the configured
+ * margin only, so that the preview's entries (computed when they enter the
+ * look-ahead) stay valid (the model mismatch measured by the feedback is
+ * applied when the rate limit is used: guarded_rate), the speed and
+ * acceleration caps, the slope. */
+static void guard_config(const wmr_step_config *cfg, wmr_preview_config *g)
+{
+    const double m = cfg->params.control.feedback_margin_nm;
+    g->time_optimal = cfg->mode == WMR_SCALING_TIME_OPTIMAL;
+    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+        g->hi_nm[i] = cfg->params.robot.tau_max_nm - m;
+        g->lo_nm[i] = cfg->params.robot.tau_min_nm + m;
     }
-    return cfg->plan.samples[j + 1u].t_nominal_s - cfg->plan.samples[j].t_nominal_s;
+    g->max_speed_m_s = cfg->params.control.max_speed_m_s;
+    g->max_accel_m_s2 = cfg->params.control.max_accel_m_s2;
+    g->decel_1_s = cfg->rate_decel_1_s;
 }
 
 int wmr_step_set_pose(wmr_step_state *st, const double pose_f[3])
 {
     return wmr_odometry_set_pose(&st->odo, pose_f);
 }
-
-static void preview_fill(wmr_step_state *st, const wmr_step_config *cfg);
 
 static void reset_progress(wmr_step_state *st, const wmr_step_config *cfg)
 {
@@ -121,18 +138,14 @@ static void reset_progress(wmr_step_state *st, const wmr_step_config *cfg)
     st->pcursor = 0u;
     st->ptau0 = 0.0;
     st->ptau1 = prof_dt(cfg, 0u);
-    st->pv_next = 0u;
-    st->pv_next_tau_s = 0.0;
-    st->pv_head = 0u;
-    st->pv_count = 0u;
-    st->pv_blk_n = 0u;
-    st->pv_blk_min = 0.0;
-    st->pv_blk_tau_s = 0.0;
     st->time_s = 0.0;
     st->done_time_s = 0.0;
     st->fb_filt_nm[0] = st->fb_filt_nm[1] = 0.0;
     st->mismatch = 0.0;
-    preview_fill(st, cfg);
+    if (guarded_mode(cfg)) {
+        /* the look-ahead of the start, before the run (docs/control.md, "Cost") */
+        wmr_preview_fill(&st->preview, &st->guard, &cfg->plan, &st->visited);
+    }
 }
 
 int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, size_t err_len)
@@ -234,16 +247,12 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
     s.paper_rate = rate;
     s.profile_peak_speed_m_s = peak_v;
     {
-        /* preview stride: the samples a look-ahead of 1 / rate_decel can span at the
-         * profile's peak speed fit in half the queue */
-        double vmax = 0.0;
+        double vmax = 0.0; /* the profile's peak speed */
         for (uint32_t j = 0; j < n; ++j) {
-            vmax = fmax(vmax, (cfg->mode == WMR_SCALING_TIME_OPTIMAL) ? plan->samples[j].sdot_opt_m_s
-                                                                      : plan->samples[j].sdot_nominal_m_s);
+            vmax = fmax(vmax, prof_v(cfg, j));
         }
-        const double span = vmax / (cfg->rate_decel_1_s * plan->header.ds_m) + 2.0;
-        const double stride = ceil(span / (0.5 * (double)WMR_STEP_PREVIEW_CAP));
-        s.pv_stride = (stride > 1.0) ? (uint32_t)fmin(stride, (double)n) : 1u;
+        guard_config(cfg, &s.guard);
+        wmr_preview_init(&s.preview, &s.guard, plan, vmax);
         /* a cycle visits the samples it passes (cursors, preview): refuse a plan
          * so dense that a nominal period passes more than the bound */
         const double rate_max = (cfg->mode == WMR_SCALING_PAPER) ? fmax(1.0, rate) : 1.0;
@@ -271,155 +280,6 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
 }
 
 /* ---- scaler ------------------------------------------------------------------- */
-
-typedef struct limits {
-    double lo[WMR_WHEELS], hi[WMR_WHEELS];
-    double margin_nm;
-} limits;
-
-static void guard_limits(const wmr_step_config *cfg, limits *l)
-{
-    /* the configured margin only, so that the preview's entries (computed when
-     * they enter the look-ahead) stay valid; the model mismatch measured by the
-     * feedback is applied when the rate limit is used (wmr_step) */
-    const double m = cfg->params.control.feedback_margin_nm;
-    l->margin_nm = m;
-    for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-        l->hi[i] = cfg->params.robot.tau_max_nm - m;
-        l->lo[i] = cfg->params.robot.tau_min_nm + m;
-    }
-}
-
-/* Largest progress rate at sample j (rate constant) with speed and accel caps. */
-static double rate_at_sample(const wmr_step_config *cfg, uint32_t j, const limits *l)
-{
-    const uint32_t n = cfg->plan.header.sample_count;
-    const wmr_plan_sample *k = &cfg->plan.samples[j];
-    const double v = prof_v(cfg, j);
-    double acc[2];
-    unsigned na = 0;
-    if (cfg->mode == WMR_SCALING_TIME_OPTIMAL) {
-        const double inv2ds = 0.5 / cfg->plan.header.ds_m;
-        if (j > 0u) {
-            const double vp = prof_v(cfg, j - 1u);
-            acc[na++] = (v * v - vp * vp) * inv2ds;
-        }
-        if (j + 1u < n) {
-            const double vn = prof_v(cfg, j + 1u);
-            acc[na++] = (vn * vn - v * v) * inv2ds;
-        }
-    } else {
-        acc[na++] = k->sddot_nominal_m_s2;
-    }
-    double cap = RATE_CAP;
-    if (v > 0.0) {
-        cap = fmin(cap, cfg->params.control.max_speed_m_s / v);
-    }
-    for (unsigned a = 0; a < na; ++a) {
-        if (fabs(acc[a]) > 0.0) {
-            cap = fmin(cap, sqrt(cfg->params.control.max_accel_m_s2 / fabs(acc[a])));
-        }
-    }
-    /* time-optimal: a profile that already keeps the caps at this sample (it was
-     * planned with them) needs no cap entry: the target rate 1 keeps them, and the
-     * model-mismatch guard, which divides the preview's rate, must not slow the
-     * stretches at the speed or acceleration cap, where the torque has room */
-    const int cap_in_profile = cfg->mode == WMR_SCALING_TIME_OPTIMAL && cap >= 1.0 - 1e-9;
-    double r = cap_in_profile ? RATE_CAP : cap;
-    for (unsigned a = 0; a < na; ++a) {
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            /* rate constant, and rate falling at the preview slope (d rate / d tau = -g,
-             * so sddot gains -g rate V: a term linear in the rate) */
-            const double q = k->a_nm_s2_m[i] * acc[a] + k->b_nm_s2_m2[i] * v * v;
-            const double p0 = k->c_nm_s_m[i] * v;
-            const double p1 = p0 - k->a_nm_s2_m[i] * cfg->rate_decel_1_s * v;
-            r = fmin(r, wmr_max_rate(q, p0, k->d_nm[i], l->lo[i], l->hi[i], r));
-            r = fmin(r, wmr_max_rate(q, p1, k->d_nm[i], l->lo[i], l->hi[i], r));
-        }
-    }
-    return r;
-}
-
-/* Push the samples whose profile time is within horizon into the monotonic
- * min-queue. Each sample is pushed once per run: O(1) amortised, and per cycle
- * the samples the horizon passes in that cycle (bounded at init). */
-static void preview_push(wmr_step_state *st, const wmr_step_config *cfg, const limits *l, double horizon)
-{
-    const uint32_t n = cfg->plan.header.sample_count;
-    const double g = cfg->rate_decel_1_s;
-    while (st->pv_next < n && st->pv_next_tau_s <= horizon) {
-        const uint32_t j = st->pv_next;
-        const double r = rate_at_sample(cfg, j, l);
-        ++st->visited;
-        if (st->pv_blk_n == 0u || r < st->pv_blk_min) {
-            st->pv_blk_min = r;
-        }
-        if (st->pv_blk_n == 0u) {
-            st->pv_blk_tau_s = st->pv_next_tau_s;
-        }
-        ++st->pv_blk_n;
-        if (j + 1u < n) {
-            st->pv_next_tau_s += prof_dt(cfg, j);
-        }
-        st->pv_next = j + 1u;
-        if (st->pv_blk_n < st->pv_stride && j + 1u < n) {
-            continue;
-        }
-        st->pv_blk_n = 0u;
-        const double key = st->pv_blk_min + g * st->pv_blk_tau_s;
-        uint32_t back = (st->pv_head + st->pv_count - 1u) % WMR_STEP_PREVIEW_CAP;
-        while (st->pv_count > 0u && st->pv_key[back] >= key) {
-            --st->pv_count;
-            back = (st->pv_head + st->pv_count - 1u) % WMR_STEP_PREVIEW_CAP;
-        }
-        if (st->pv_count == WMR_STEP_PREVIEW_CAP) {
-            st->pv_idx[back] = j; /* full (not expected): merge into the last entry */
-            st->pv_key[back] = fmin(st->pv_key[back], key);
-        } else {
-            const uint32_t slot = (st->pv_head + st->pv_count) % WMR_STEP_PREVIEW_CAP;
-            st->pv_idx[slot] = j;
-            st->pv_key[slot] = key;
-            ++st->pv_count;
-        }
-    }
-}
-
-/* Look-ahead of the preview at profile time tau: the rate is <= 1 plus the
- * recovery, so the slope g brings it to 0 within 1 / g. */
-static double preview_horizon(const wmr_step_config *cfg, double tau_s)
-{
-    return tau_s + 1.0 / cfg->rate_decel_1_s;
-}
-
-/* Push the samples entering the look-ahead, drop the passed ones, and return
- * the preview's admissible rate at tau_s. The look-ahead at the start (its
- * largest part) is filled before the run, by preview_fill. */
-static double preview(wmr_step_state *st, const wmr_step_config *cfg, const limits *l)
-{
-    const double g = cfg->rate_decel_1_s;
-    preview_push(st, cfg, l, preview_horizon(cfg, st->tau_s));
-    /* a sample leaves the queue once the interval after it is passed too, so that
-     * both ends of the current interval bound the rate */
-    while (st->pv_count > 0u && st->pv_idx[st->pv_head] < st->pcursor) {
-        st->pv_head = (st->pv_head + 1u) % WMR_STEP_PREVIEW_CAP;
-        --st->pv_count;
-    }
-    return (st->pv_count > 0u) ? st->pv_key[st->pv_head] - g * st->tau_s : RATE_CAP;
-}
-
-/* Fill the look-ahead of the start (tau = 0) before the run: the only part of
- * the preview whose size grows with the plan's sample density (a plan that
- * fits the look-ahead is pushed whole). Runs in wmr_step_init and at RESET,
- * never in a RUNNING cycle. */
-static void preview_fill(wmr_step_state *st, const wmr_step_config *cfg)
-{
-    if (cfg->mode != WMR_SCALING_ONLINE && cfg->mode != WMR_SCALING_TIME_OPTIMAL) {
-        return;
-    }
-    limits lim;
-    guard_limits(cfg, &lim);
-    preview_push(st, cfg, &lim, preview_horizon(cfg, 0.0));
-}
 
 /* Profile s(tau) on interval pcursor: cubic Hermite through (tau_j, s_j, V_j)
  * and (tau_j+1, s_j+1, V_j+1); exact for constant acceleration. */
@@ -495,7 +355,6 @@ static void point_kin(double x, double y, double tx, double ty, double L, double
 typedef struct cycle {
     double dt;                                     /* the dt the cycle integrates with (check_dt) */
     int guarded;                                   /* online or time-optimal: the preview guards the rate */
-    limits lim;                                    /* the guard's torque window */
     double rate_limit;                             /* the guard's admissible rate (logged) */
     uint8_t limited;                               /* the guard held the rate below 1 */
     double s_prev, sdot_prev, tau_prev, rate_prev; /* restored on a non-finite progress */
@@ -627,7 +486,9 @@ static double guarded_rate(wmr_step_state *st, const wmr_step_config *cfg, cycle
 {
     /* a robot that needs (1 + mismatch) x the planned torque: the quadratic
      * terms dominate, so the admissible rate shrinks by sqrt(1 + mismatch) */
-    double lam = preview(st, cfg, &c->lim) / sqrt(1.0 + st->mismatch);
+    const double admissible =
+        wmr_preview_advance(&st->preview, &st->guard, &cfg->plan, st->tau_s, st->pcursor, &st->visited);
+    double lam = admissible / sqrt(1.0 + st->mismatch);
     if (sp > 0.0) {
         lam = fmin(lam, cfg->params.control.max_speed_m_s / sp);
     }
@@ -648,7 +509,7 @@ static double guarded_rate(wmr_step_state *st, const wmr_step_config *cfg, cycle
     } else {
         /* down at most at the preview's slope: a faster fall would add
          * braking torque the preview did not reserve */
-        const double fall = fmax(cfg->rate_decel_1_s * rate, (sp > 0.0) ? FAST_FALL_M_S2 / sp : RATE_CAP);
+        const double fall = fmax(cfg->rate_decel_1_s * rate, (sp > 0.0) ? FAST_FALL_M_S2 / sp : WMR_RATE_CAP);
         rate = fmax(want, rate - fall * c->dt);
     }
     if (rate < cfg->min_rate && !at_end) {
@@ -716,10 +577,9 @@ static void advance_progress(wmr_step_state *st, const wmr_step_config *cfg, cyc
     c->sdot_prev = st->sdot_m_s;
     c->tau_prev = st->tau_s;
     c->rate_prev = st->rate;
-    guard_limits(cfg, &c->lim);
     c->rate_limit = st->rate;
     c->limited = 0u;
-    c->guarded = cfg->mode == WMR_SCALING_ONLINE || cfg->mode == WMR_SCALING_TIME_OPTIMAL;
+    c->guarded = guarded_mode(cfg);
     if (st->run_state == WMR_RUN_RUNNING) {
         advance_running(st, cfg, c);
     } else if (st->run_state == WMR_RUN_STOPPING) {
@@ -759,8 +619,8 @@ static void feed_forward(const wmr_step_state *st, const wmr_step_config *cfg, c
         if (adapt) {
             /* the adapted part never eats into the feedback margin */
             const double fa = (1.0 + st->mismatch) * c->ff_plan[i];
-            c->ff[i] =
-                (fa >= 0.0) ? fmax(c->ff_plan[i], fmin(fa, c->lim.hi[i])) : fmin(c->ff_plan[i], fmax(fa, c->lim.lo[i]));
+            c->ff[i] = (fa >= 0.0) ? fmax(c->ff_plan[i], fmin(fa, st->guard.hi_nm[i]))
+                                   : fmin(c->ff_plan[i], fmax(fa, st->guard.lo_nm[i]));
         }
     }
 }
@@ -905,7 +765,7 @@ static void write_outputs(const wmr_step_state *st, const wmr_step_config *cfg, 
     out->scaling_mode = cfg->mode;
     out->progress_rate = st->rate;
     out->progress_rate_limit = c->guarded ? c->rate_limit : st->rate;
-    out->margin_nm = c->guarded ? c->lim.margin_nm : 0.0;
+    out->margin_nm = c->guarded ? cfg->params.control.feedback_margin_nm : 0.0;
     out->scaler_limited = c->limited;
     out->torque_mismatch = st->mismatch;
     out->run_state = st->run_state;
