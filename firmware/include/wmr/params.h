@@ -98,7 +98,7 @@ typedef struct wmr_control {
     double rate_accel_1_s;       /* online scaler: max rise rate of the progress rate */
     double rate_decel_1_s;       /* online scaler: max fall rate (also the preview slope) */
     double min_rate;             /* online scaler: admissible progress rate below this -> fault */
-    double feedback_filter_s;    /* online guard: time constant of the feedback-torque filter */
+    double feedback_filter_s;    /* online guard: time constant of the torque-mismatch filter */
 } wmr_control;
 
 /* PDO mapping of a drive (docs/can.md, "Drive description"). */

@@ -123,7 +123,7 @@ typedef struct wmr_step_config {
     double rate_accel_1_s;        /* online: max increase rate of the progress rate [1/s] */
     double rate_decel_1_s;        /* online: max decrease rate, also the preview slope [1/s] */
     double min_rate;              /* online: below this admissible progress rate -> INFEASIBLE */
-    double feedback_filter_s;     /* online guard: time constant of the feedback-torque filters */
+    double feedback_filter_s;     /* online guard: time constant of the torque-mismatch filter */
     double max_cycle_gap_s;       /* largest tolerated dt_s [s]; below 2 / rate_hz it is 2 / rate_hz */
     uint32_t max_late_stalls;     /* drift of late cycles allowed per late_window_s, in stalls
                                       of the tolerance (each weighs (dt_s / tolerance)^2) */
@@ -213,7 +213,6 @@ typedef struct wmr_step_state {
     double dt_nominal_s;
     double paper_rate;        /* paper-mode lambda after the caps */
     wmr_preview_config guard; /* the guard's torque window, caps and slope (wmr/preview.h) */
-    double profile_peak_speed_m_s;
     /* run */
     wmr_run_state run_state;
     wmr_fault_code fault_code;
@@ -229,15 +228,13 @@ typedef struct wmr_step_state {
     wmr_odometry odo; /* dead-reckoning (wmr/odometry.h) */
     /* path progress */
     double s_m, sdot_m_s, sddot_m_s2;
-    double tau_s;          /* profile time: the profile's own clock */
-    double rate, rate_dot; /* lambda and its derivative */
-    uint32_t cursor;       /* sample index k with s_k <= s < s_{k+1} */
-    uint32_t pcursor;      /* profile interval of tau_s */
-    double ptau0, ptau1;   /* profile times of pcursor, pcursor + 1 */
-    wmr_preview preview;   /* the guard's look-ahead (online and time-optimal: wmr/preview.h) */
-    /* feedback filter of the online guard */
-    double fb_filt_nm[WMR_WHEELS];
-    double mismatch; /* torque_mismatch */
+    double tau_s;        /* profile time: the profile's own clock */
+    double rate;         /* lambda */
+    uint32_t cursor;     /* sample index k with s_k <= s < s_{k+1} */
+    uint32_t pcursor;    /* profile interval of tau_s */
+    double ptau0, ptau1; /* profile times of pcursor, pcursor + 1 */
+    wmr_preview preview; /* the guard's look-ahead (online and time-optimal: wmr/preview.h) */
+    double mismatch;     /* torque_mismatch of the online guard */
 } wmr_step_state;
 
 /* Fill *cfg with the defaults for params and plan (both copied; plan->samples

@@ -133,14 +133,12 @@ static void reset_progress(wmr_step_state *st, const wmr_step_config *cfg)
     st->sddot_m_s2 = 0.0;
     st->tau_s = 0.0;
     st->rate = (cfg->mode == WMR_SCALING_PAPER) ? st->paper_rate : 1.0;
-    st->rate_dot = 0.0;
     st->cursor = 0u;
     st->pcursor = 0u;
     st->ptau0 = 0.0;
     st->ptau1 = prof_dt(cfg, 0u);
     st->time_s = 0.0;
     st->done_time_s = 0.0;
-    st->fb_filt_nm[0] = st->fb_filt_nm[1] = 0.0;
     st->mismatch = 0.0;
     if (guarded_mode(cfg)) {
         /* the look-ahead of the start, before the run (docs/control.md, "Cost") */
@@ -245,7 +243,6 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
         rate = fmin(rate, sqrt(p->control.max_accel_m_s2 / peak_a));
     }
     s.paper_rate = rate;
-    s.profile_peak_speed_m_s = peak_v;
     {
         double vmax = 0.0; /* the profile's peak speed */
         for (uint32_t j = 0; j < n; ++j) {
@@ -481,7 +478,7 @@ static void apply_command(wmr_step_state *st, const wmr_step_config *cfg, wmr_st
 /* 3b. the guarded rate (online, time-optimal): the preview's admissible rate,
  * reduced for the model mismatch and capped by the speed limit; the rate
  * moves toward it within the slopes the preview reserved (docs/control.md,
- * "Online scaler"). sp is ds/dtau here. */
+ * "Time scaling"). sp is ds/dtau here. */
 static double guarded_rate(wmr_step_state *st, const wmr_step_config *cfg, cycle *c, double sp, int at_end)
 {
     /* a robot that needs (1 + mismatch) x the planned torque: the quadratic
@@ -542,10 +539,10 @@ static void advance_running(wmr_step_state *st, const wmr_step_config *cfg, cycl
     st->s_m = s;
     advance_cursor(st, cfg);
     const double rate = c->guarded ? guarded_rate(st, cfg, c, sp, at_end) : st->rate;
-    st->rate_dot = (st->time_s <= c->dt) ? 0.0 : (rate - st->rate) / c->dt;
+    const double rate_dot = (st->time_s <= c->dt) ? 0.0 : (rate - st->rate) / c->dt;
     st->rate = rate;
     st->sdot_m_s = rate * sp;
-    st->sddot_m_s2 = rate * rate * spp + st->rate_dot * sp;
+    st->sddot_m_s2 = rate * rate * spp + rate_dot * sp;
     if (at_end) {
         st->s_m = cfg->plan.samples[n - 1u].s_m;
         finish(st);
@@ -706,8 +703,8 @@ static void saturate(wmr_step_state *st, const wmr_step_config *cfg, cycle *c)
     }
 }
 
-/* 7. the guard's model-mismatch estimate and feedback filter (docs/control.md,
- * "Online scaler"): the share of the torque beyond the plan's. */
+/* 7. the guard's model-mismatch estimate (docs/control.md, "Time scaling"):
+ * the filtered share of the torque beyond the plan's. */
 static void update_mismatch(wmr_step_state *st, const wmr_step_config *cfg, const cycle *c)
 {
     if (!c->guarded || !c->active) {
@@ -716,9 +713,6 @@ static void update_mismatch(wmr_step_state *st, const wmr_step_config *cfg, cons
     const double alpha = c->dt / (cfg->feedback_filter_s + c->dt);
     const double lim_nm = fmin(cfg->params.robot.tau_max_nm, -cfg->params.robot.tau_min_nm);
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-        if (isfinite(c->fb[i])) {
-            st->fb_filt_nm[i] += alpha * (c->fb[i] - st->fb_filt_nm[i]);
-        }
         if (isfinite(c->fb[i]) && fabs(c->ff_plan[i]) > MISMATCH_MIN_FF * lim_nm) {
             const double extra = (c->ff[i] - c->ff_plan[i]) + c->fb[i];
             const double ratio = fmin(1.0, fmax(-1.0, extra / c->ff_plan[i]));
