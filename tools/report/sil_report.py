@@ -195,8 +195,8 @@ def fig_compare_torque(runs, title, path, tau_min, tau_max):
 
 
 def time_optimal_section(w, runs, find, base, out):
-    """Issue 8: the four durations (planner and SIL run) side by side, the
-    acceptance figures, and a plot of sdot(s) per scaling. Returns the figures."""
+    """The time-optimal mode (docs/time-optimal.md): the four durations (planner
+    and SIL run) side by side, the acceptance figures, and a plot of sdot(s) per scaling. Returns the figures."""
     figs = []
     scns = [scn for scn in ("tb", "tbf", "tbm") if find(scn, "time-optimal")]
     if not scns:

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # vcan-timeout-s: 900
-# Issue 8 over vcan: the time-optimal mode on the paper's path, torque-bound
+# The time-optimal mode (docs/time-optimal.md) over vcan, on the paper's path, torque-bound
 # variant (0.5 s ramps, 3.6 s nominal, docs/path.md), planned and run with
 # config/fast.ini (speed/acceleration caps above what the nominal plan itself
 # asks; docs/time-optimal.md). wmr-controller --hal socketcan:vcan0 --free-run
