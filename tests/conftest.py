@@ -23,6 +23,8 @@ class Ctx:
         self.config_dir = config.getoption("--config-dir")
         self.work = config.getoption("--work")
         self.plan_dir = config.getoption("--plan-dir") or self.work
+        self.controller = config.getoption("--controller")
+        self.config = config.getoption("--config")
 
 
 def pytest_addoption(parser):
@@ -32,6 +34,8 @@ def pytest_addoption(parser):
     g.addoption("--config-dir", default=os.path.join(ROOT, "config"), help="config/ (default: the source tree's)")
     g.addoption("--work", default="", help="scratch directory (default: pytest's tmp_path_factory)")
     g.addoption("--plan-dir", default="", help="where plans are kept and reused (default: --work)")
+    g.addoption("--controller", default="", help="wmr-controller")
+    g.addoption("--config", default="", help="the INI file the programs under test run with (empty: their default)")
 
 
 def pytest_report_header(config):

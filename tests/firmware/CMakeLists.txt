@@ -32,14 +32,12 @@ endif()
 # The loop program on a real plan of the planner (tools/planner), the paper's
 # scenario, in every mode, against the ideal plant: final error < 1 mm, no
 # saturation in the guarded modes, and the time-optimal run >= 15 % shorter
-# than the paper-eta run (tests/firmware/check_runs.py reads the summaries).
+# than the paper-eta run (tests/firmware/test_planner_runs.py reads the summaries).
 if(TARGET wmr-controller AND TARGET wmr-plan)
-  set(_d ${CMAKE_CURRENT_BINARY_DIR}/planner_runs)
-  add_test(NAME wmr_controller_planner_plan
-           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_runs.py
-                   --plan-tool $<TARGET_FILE:wmr-plan> --controller $<TARGET_FILE:wmr-controller>
-                   --config ${WMR_CONFIG_DIR}/default.ini --work ${_d})
-  set_tests_properties(wmr_controller_planner_plan PROPERTIES LABELS "unit;firmware" TIMEOUT 300)
+  wmr_add_pytest(wmr_controller_planner_plan FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_planner_runs.py
+                 LABELS "unit;firmware" TIMEOUT 300
+                 ARGS --plan-tool $<TARGET_FILE:wmr-plan> --controller $<TARGET_FILE:wmr-controller>
+                      --config ${WMR_CONFIG_DIR}/default.ini --work ${CMAKE_CURRENT_BINARY_DIR}/planner_runs)
 endif()
 
 # The program as an operator runs it: start-up refusals and end-of-run checks
