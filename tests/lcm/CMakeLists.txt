@@ -41,13 +41,12 @@ if(TARGET wmr-controller)
 endif()
 
 # The real controller killed with SIGKILL mid-run: its file:// log reads back
-# to the last flush, ending on an event boundary.
+# to the last flush, ending on an event boundary (test_controller_sigkill.py).
 if(TARGET wmr-controller)
-  add_test(NAME lcm_controller_sigkill
-    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/controller_sigkill.py
-            --controller $<TARGET_FILE:wmr-controller> --source-dir ${CMAKE_SOURCE_DIR}
-            --types ${WMR_LCM_PYTHON_DIR} --run-s 2.5 --flush-s 0.1)
-  set_tests_properties(lcm_controller_sigkill PROPERTIES LABELS "lcm" TIMEOUT 60)
+  wmr_add_pytest(lcm_controller_sigkill FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_controller_sigkill.py
+    LABELS "lcm" TIMEOUT 60
+    ARGS --controller $<TARGET_FILE:wmr-controller> --source-dir ${CMAKE_SOURCE_DIR}
+         --types ${WMR_LCM_PYTHON_DIR} --run-s 2.5 --flush-s 0.1)
 endif()
 
 # lcm-spy through tools/lcm-spy under Xvfb in a private netns while the
