@@ -51,7 +51,7 @@ endif()
 
 # lcm-spy through tools/lcm-spy under Xvfb in a private netns while the
 # controller (ideal HAL; the fake loop where there is no controller) publishes;
-# artefact: build/<dir>/artefacts/lcm/lcm-spy.png.
+# artefact: build/<dir>/artefacts/lcm/lcm-spy.png (test_lcm_spy_xvfb.py).
 if(WMR_LCM_JAR)
   if(TARGET wmr-controller)
     set(spy_pub $<TARGET_FILE:wmr-controller>)
@@ -60,12 +60,12 @@ if(WMR_LCM_JAR)
     set(spy_pub $<TARGET_FILE:wmr_fake_loop>)
     set(spy_pub_args "--duration 60")
   endif()
-  add_test(NAME lcm_spy_xvfb
-    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/lcm_spy_xvfb.py
-            --publisher ${spy_pub} --publisher-args ${spy_pub_args}
-            --source-dir ${CMAKE_SOURCE_DIR} --jar ${WMR_LCM_JAR}
-            --png ${WMR_LCM_ARTEFACTS}/lcm-spy.png)
-  set_tests_properties(lcm_spy_xvfb PROPERTIES LABELS "lcm;netns;gui" TIMEOUT 180 RUN_SERIAL ON)
+  wmr_add_pytest(lcm_spy_xvfb FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_lcm_spy_xvfb.py
+    LABELS "lcm;netns;gui" TIMEOUT 180
+    ARGS --publisher ${spy_pub} --publisher-args ${spy_pub_args}
+         --source-dir ${CMAKE_SOURCE_DIR} --jar ${WMR_LCM_JAR}
+         --png ${WMR_LCM_ARTEFACTS}/lcm-spy.png)
+  set_tests_properties(lcm_spy_xvfb PROPERTIES RUN_SERIAL ON)
 endif()
 
 # Benchmark (not a test): ns per hand-off, loop latency with/without logging.
