@@ -15,29 +15,30 @@ target_compile_definitions(wmr_fake_loop PRIVATE _DEFAULT_SOURCE)
 wmr_warnings(wmr_fake_loop)
 
 # End to end over UDP multicast in a private network namespace, recorded by the
-# real lcm-logger, decoded with the generated Python types (lcm_logger_e2e.py).
+# real lcm-logger, decoded with the generated Python types (test_lcm_logger_e2e.py;
+# its options: conftest.py here).
 set(WMR_LCM_ARTEFACTS ${CMAKE_BINARY_DIR}/artefacts/lcm)
-add_test(NAME lcm_logger_e2e_fake_loop
-  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/lcm_logger_e2e.py
-          --loop $<TARGET_FILE:wmr_fake_loop> --config ${WMR_CONFIG_DIR}/default.ini
-          --source-dir ${CMAKE_SOURCE_DIR} --types ${WMR_LCM_PYTHON_DIR}
-          --duration 5 --artefacts ${WMR_LCM_ARTEFACTS}/e2e_fake_loop)
-set_tests_properties(lcm_logger_e2e_fake_loop PROPERTIES LABELS "lcm;netns" TIMEOUT 120 RUN_SERIAL ON)
+wmr_add_pytest(lcm_logger_e2e_fake_loop FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_lcm_logger_e2e.py
+               LABELS "lcm;netns" TIMEOUT 120
+               ARGS --loop $<TARGET_FILE:wmr_fake_loop> --config ${WMR_CONFIG_DIR}/default.ini
+                    --source-dir ${CMAKE_SOURCE_DIR} --types ${WMR_LCM_PYTHON_DIR}
+                    --duration 5 --artefacts ${WMR_LCM_ARTEFACTS}/e2e_fake_loop)
+set_tests_properties(lcm_logger_e2e_fake_loop PROPERTIES RUN_SERIAL ON)
 
 # The same with the real controller (firmware/src/app) on its ideal HAL, the
 # paper's path, real time (--rt), at 200 Hz (controller_200hz.ini says why),
 # to the end of the run; the goal is the plan's.
 if(TARGET wmr-controller)
-  add_test(NAME lcm_logger_e2e_controller
-    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/lcm_logger_e2e.py
-            --loop $<TARGET_FILE:wmr-controller> --loop-args "--plan builtin:paper --hal ideal --rt"
-            --config ${CMAKE_CURRENT_SOURCE_DIR}/controller_200hz.ini --duration 0
-            --source-dir ${CMAKE_SOURCE_DIR} --types ${WMR_LCM_PYTHON_DIR}
-            --goal-key goal_pose
-            --summary-map "final_pose_est=final_pose_f,goal_pose=goal_pose_f,final_position_error_est_m=final_position_error_m,overruns=loop_overruns,wake_latency_ns.min=wake_latency_min_ns,wake_latency_ns.mean=wake_latency_mean_ns,wake_latency_ns.max=wake_latency_max_ns,rate_hz=loop_rate_hz,mode=scaling_mode"
-            --tolerance "wake_latency_ns.mean=0.05"
-            --artefacts ${WMR_LCM_ARTEFACTS}/e2e_controller)
-  set_tests_properties(lcm_logger_e2e_controller PROPERTIES LABELS "lcm;netns" TIMEOUT 180 RUN_SERIAL ON)
+  wmr_add_pytest(lcm_logger_e2e_controller FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_lcm_logger_e2e.py
+    LABELS "lcm;netns" TIMEOUT 180
+    ARGS --loop $<TARGET_FILE:wmr-controller> --loop-args "--plan builtin:paper --hal ideal --rt"
+         --config ${CMAKE_CURRENT_SOURCE_DIR}/controller_200hz.ini --duration 0
+         --source-dir ${CMAKE_SOURCE_DIR} --types ${WMR_LCM_PYTHON_DIR}
+         --goal-key goal_pose
+         --summary-map "final_pose_est=final_pose_f,goal_pose=goal_pose_f,final_position_error_est_m=final_position_error_m,overruns=loop_overruns,wake_latency_ns.min=wake_latency_min_ns,wake_latency_ns.mean=wake_latency_mean_ns,wake_latency_ns.max=wake_latency_max_ns,rate_hz=loop_rate_hz,mode=scaling_mode"
+         --tolerance "wake_latency_ns.mean=0.05"
+         --artefacts ${WMR_LCM_ARTEFACTS}/e2e_controller)
+  set_tests_properties(lcm_logger_e2e_controller PROPERTIES RUN_SERIAL ON)
 endif()
 
 # The real controller killed with SIGKILL mid-run: its file:// log reads back
