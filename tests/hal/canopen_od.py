@@ -1,6 +1,6 @@
 """The object dictionary of a CiA 402 torque drive as python canopen builds it.
 
-Shared by tests/hal/canopen_third_party_master.py (the dictionary of the
+Shared by tests/hal/test_canopen_third_party_master.py (the dictionary of the
 remote nodes that canopen's SDO client, PDO reader and BaseNode402 use
 against wmr-sim-drives) and tests/hal/canopen_localnode_drives.py (the
 dictionary of canopen LocalNode drives). The objects are the ones of

@@ -8,7 +8,7 @@
 # codes, NMT, the PDO mapping saved and read back by canopen, a CiA 402
 # enable by BaseNode402, the heartbeat loss (EMCY 0x8130, the 0x6007
 # reaction), EMCY 0x0000 after the heartbeat is back and after a fault reset.
-# tests/hal/canopen_third_party_master.py says what each check compares.
+# tests/hal/test_canopen_third_party_master.py says what each check compares.
 # Guest relaxations: the consumer time 500 ms (the robot's 50 ms), the
 # drive's reaction allowed 250 ms past it, BaseNode402's state timeouts 5 s
 # (canopen's 0.8 s): under emulation processes stall for hundreds of ms.
@@ -18,7 +18,7 @@ nodes="$(sed -n 's/^node_id_right *= *\([0-9]*\).*/\1/p' "$CONFIG"),$(sed -n 's/
 start_sim --lockstep --duration 280 --rated-torque-mnm "$rated_mnm"
 t0=$(date +%s.%N)
 set +e
-timeout 240 "$PY" "$can_root/tests/hal/canopen_third_party_master.py" --iface "$IFACE" --nodes "$nodes" \
+timeout 240 "$PY" "$can_root/tests/hal/test_canopen_third_party_master.py" --iface "$IFACE" --nodes "$nodes" \
   --rated-torque-mnm "$rated_mnm" --consumer-ms 500 --slack-ms 250
 rc=$?
 set -e

@@ -5,7 +5,7 @@ Run by tests/vcan/cases/214_canopen_sdo_client.sh on vcan in the guest; the
 simulated drives run lock-step, so the plant advances one control period per
 SYNC (canopen's SYNC producer here, 10 ms).
 
-    canopen_third_party_master.py --iface vcan0 --nodes 1,2 --rated-torque-mnm 10000
+    test_canopen_third_party_master.py --iface vcan0 --nodes 1,2 --rated-torque-mnm 10000
                                   [--consumer-ms 500] [--slack-ms 250]
 
 What canopen does, and what is compared (docs/can.md, "Boot", "Master
