@@ -1,14 +1,16 @@
-#!/usr/bin/env python3
-"""A third-party CANopen master (python canopen 2.4.1) against wmr-sim-drives.
+"""A third-party CANopen master (python canopen 2.4.1) against wmr-sim-drives, under pytest.
 
 Run by tests/vcan/cases/214_canopen_sdo_client.sh on vcan in the guest; the
 simulated drives run lock-step, so the plant advances one control period per
 SYNC (canopen's SYNC producer here, 10 ms).
 
-    test_canopen_third_party_master.py --iface vcan0 --nodes 1,2 --rated-torque-mnm 10000
-                                  [--consumer-ms 500] [--slack-ms 250]
+    python -m pytest -s test_canopen_third_party_master.py --iface vcan0 --nodes 1,2
+                     --rated-torque-mnm 10000 [--consumer-ms 500] [--slack-ms 250] [--state-timeout-s 5]
 
-What canopen does, and what is compared (docs/can.md, "Boot", "Master
+(the options: tests/hal/conftest.py; without --iface every test is skipped).
+The tests run in file order, one phase after the other, on one bus (the
+session fixture `bus`); each phase leaves the drives as the next one needs
+them. What canopen does, and what is compared (docs/can.md, "Boot", "Master
 heartbeat", "The drive does what it was told"):
 
 - NMT with canopen's NmtMaster: reset node (0x81) -> the boot-up 0x700+n
@@ -39,40 +41,28 @@ heartbeat", "The drive does what it was told"):
   quick-stopped drive; a fault reset (controlword 0x80, rising edge) EMCY
   0x0000 from the faulted one.
 
-Each check prints one line (PASS/FAIL, what was compared); all checks run,
-and the script exits 1 if any failed. Times are the kernel receive stamps
-of the frames (python-can's SocketCAN timestamps).
+Each test prints what it compared (pytest -s) and asserts it with the same
+words: node, object, the value expected and the one read. Where one action
+serves several drives or checks (a reset, the heartbeat loss), a fixture
+acts and keeps what it saw, and the tests after it judge it. Times are the
+kernel receive stamps of the frames (python-can's SocketCAN timestamps).
 """
-import argparse
 import struct
-import sys
 import threading
 import time
 
 import canopen
+import pytest
 from canopen.profiles.p402 import BaseNode402
 from canopen.sdo.exceptions import SdoAbortedError, SdoCommunicationError
 
-sys.path.insert(0, __import__("os").path.dirname(__file__))
-import canopen_od  # noqa: E402
+import canopen_od
 
 MASTER_ID = 127
-SYNC_PERIOD = 0.010
+SYNC_PERIOD_S = 0.010
 HB_PERIOD_MS = 10
-
-
-class Checks:
-    def __init__(self):
-        self.failed = []
-        self.passed = 0
-
-    def check(self, ok, what):
-        print(("PASS " if ok else "FAIL ") + what, flush=True)
-        if ok:
-            self.passed += 1
-        else:
-            self.failed.append(what)
-        return ok
+SDO_ERRORS = (SdoAbortedError, SdoCommunicationError)
+REACTIONS = {1: (3, "QUICK STOP ACTIVE"), 2: (1, "FAULT")}  # node: (0x6007, the state it leads to)
 
 
 class Recorder:
@@ -102,423 +92,672 @@ class Recorder:
         return None
 
 
+class Bus:
+    """canopen's Network on --iface, the recorder and the nodes the phases hand on."""
+
+    def __init__(self, opt, ids):
+        self.ids = ids
+        self.rated_mnm = opt("--rated-torque-mnm")
+        self.consumer_ms = opt("--consumer-ms")
+        self.slack_ms = opt("--slack-ms")
+        self.state_timeout_s = opt("--state-timeout-s")
+        self.net = canopen.Network()
+        self.net.connect(interface="socketcan", channel=opt("--iface"))
+        watch = [0x700 + n for n in ids] + [0x580 + n for n in ids] + [0x80 + n for n in ids] + [0x700 + MASTER_ID]
+        self.rec = Recorder(self.net, watch)
+        self.nodes = {}  # node id -> the BaseNode402 in use (replaced by a fresh one after the PDO phase)
+        for n in ids:
+            self.nodes[n] = BaseNode402(n, canopen_od.build(n, self.rated_mnm))
+            self.net.add_node(self.nodes[n])
+
+
+@pytest.fixture(scope="session")
+def bus(opt):
+    if not opt("--iface"):
+        pytest.skip("no --iface: these tests run in the vcan guest (tests/vcan/cases/214_canopen_sdo_client.sh)")
+    t_start = time.time()
+    b = Bus(opt, node_ids_of(opt))
+    yield b
+    b.net.disconnect()
+    print(f"figures: {time.time() - t_start:.1f} s on the bus")
+
+
+def node_ids_of(opt):
+    return [int(x) for x in opt("--nodes").split(",")]
+
+
+# --- SDO helpers: each returns what it saw; the tests assert -------------------------------------------------
+
+
 def hexs(b):
     return b.hex(" ") if b is not None else "-"
 
 
-def sdo_read(node, index, sub):
+def err_text(e):
+    return f"abort 0x{e.code:08X}" if isinstance(e, SdoAbortedError) else f"error {e}"
+
+
+def obj(index, sub):
+    return f"0x{index:04X}:{sub:02X}"
+
+
+def read_raw(node, index, sub, fmt):
+    """(value, None), or (None, why): an abort, a timeout or a reply of another size than FMT."""
     try:
-        return node.sdo.upload(index, sub), None
-    except SdoAbortedError as e:
-        return None, e.code
-    except SdoCommunicationError as e:
-        return None, str(e)
-
-
-def check_read(c, node, index, sub, expect=None, what="", fmt="<I"):
-    data, err = sdo_read(node, index, sub)
-    if err is not None:
-        c.check(False, f"node {node.id}: read 0x{index:04X}:{sub:02X} {what}: got abort/error "
-                f"{err if isinstance(err, str) else f'0x{err:08X}'}, expected a value")
-        return None
+        data = node.sdo.upload(index, sub)
+    except SDO_ERRORS as e:
+        return None, f"got {err_text(e)}, expected a value"
     size = struct.calcsize(fmt)
     if len(data) != size:
-        c.check(False, f"node {node.id}: read 0x{index:04X}:{sub:02X} {what}: {len(data)} bytes "
-                f"({hexs(data)}), expected {size}")
-        return None
-    v = struct.unpack(fmt, data)[0]
-    if expect is None:
-        c.check(True, f"node {node.id}: read 0x{index:04X}:{sub:02X} {what} = 0x{v & 0xFFFFFFFF:X} ({v})")
-    elif callable(expect):
-        c.check(expect(v), f"node {node.id}: read 0x{index:04X}:{sub:02X} {what} = 0x{v & 0xFFFFFFFF:X} ({v})")
-    else:
-        c.check(v == expect, f"node {node.id}: read 0x{index:04X}:{sub:02X} {what} = {v} (0x{v & 0xFFFFFFFF:X}), "
-                f"expected {expect} (0x{expect & 0xFFFFFFFF:X})")
+        return None, f"{len(data)} bytes ({hexs(data)}), expected {size}"
+    return struct.unpack(fmt, data)[0], None
+
+
+def read_value(node, index, sub, fmt, what):
+    """The value of INDEX:SUB; asserts that there is one."""
+    v, why = read_raw(node, index, sub, fmt)
+    assert why is None, f"node {node.id}: read {obj(index, sub)} {what}: {why}"
     return v
 
 
-def write(c, node, index, sub, value, fmt, what):
+def write_then_read(node, index, sub, value, fmt):
+    """What INDEX:SUB reads after writing VALUE, or the text of the abort / error of the write or the read."""
     try:
         node.sdo.download(index, sub, struct.pack(fmt, value))
-        return True
-    except (SdoAbortedError, SdoCommunicationError) as e:
-        code = f"abort 0x{e.code:08X}" if isinstance(e, SdoAbortedError) else str(e)
-        c.check(False, f"node {node.id}: write 0x{index:04X}:{sub:02X} {what} = {value}: {code}")
-        return False
+    except SDO_ERRORS as e:
+        return f"write {err_text(e)}"
+    v, why = read_raw(node, index, sub, fmt)
+    return v if why is None else f"read {why}"
 
 
-def write_read_restore(c, node, index, sub, value, fmt, what, then=None):
-    """Write VALUE, read it back (and THEN(node) if given), restore the old value, read it back."""
-    old = check_read(c, node, index, sub, None, what + " (before)", fmt)
-    if old is None:
-        return
-    if write(c, node, index, sub, value, fmt, what):
-        check_read(c, node, index, sub, value, what + " after writing it", fmt)
-        if then is not None:
-            then(node)
-    if write(c, node, index, sub, old, fmt, what + " (restore)"):
-        check_read(c, node, index, sub, old, what + " restored", fmt)
+def show(v):
+    return f"{v} (0x{v & 0xFFFFFFFF:X})" if isinstance(v, int) else str(v)
 
 
-def write_same(c, node, index, value, what):
-    """CiA 301 lets 0x1005 / 0x1014 be rw or const: a write of the value it has is acknowledged
-    (then it reads back) or refused as read-only (0x06010002); anything else fails."""
+def write_read_restore(node, index, sub, value, fmt, what, between=None):
+    """Write VALUE, read it back, (BETWEEN()), restore the old value, read it back; asserts both read-backs."""
+    old = read_value(node, index, sub, fmt, what + " (before)")
+    back = write_then_read(node, index, sub, value, fmt)
     try:
-        node.sdo.download(index, 0, struct.pack("<I", value))
-    except SdoAbortedError as e:
-        c.check(e.code == 0x06010002, f"node {node.id}: write of its own value 0x{value:X} to 0x{index:04X}:00 {what}: "
-                f"abort 0x{e.code:08X} (0x06010002 read-only, or an acknowledge, expected)")
-        return
-    except SdoCommunicationError as e:
-        c.check(False, f"node {node.id}: write of 0x{value:X} to 0x{index:04X}:00 {what}: {e}")
-        return
-    check_read(c, node, index, 0, value, what + " after writing its own value (acknowledged)")
+        if between is not None and back == value:
+            between()
+    finally:
+        restored = write_then_read(node, index, sub, old, fmt)
+    msg = (f"node {node.id}: {obj(index, sub)} {what}: wrote {show(value)}, read back {show(back)}; "
+           f"restored {show(old)}, read back {show(restored)}")
+    print(msg)
+    assert (back, restored) == (value, old), msg
 
 
-def check_abort(c, node, what, expect, fn):
-    try:
-        fn()
-        c.check(False, f"node {node.id}: {what}: no abort, expected 0x{expect:08X}")
-    except SdoAbortedError as e:
-        c.check(e.code == expect, f"node {node.id}: {what}: abort 0x{e.code:08X}, expected 0x{expect:08X}")
-    except SdoCommunicationError as e:
-        c.check(False, f"node {node.id}: {what}: {e}, expected abort 0x{expect:08X}")
+# --- phase 1: NMT ----------------------------------------------------------------------------------------------
 
 
-def nmt_checks(c, net, rec, nodes):
-    for n, node in nodes.items():
+@pytest.fixture(scope="session")
+def reset(bus):
+    """NMT reset node to each drive: {n: (the boot-up (stamp, data) or None, its time after the command [ms],
+    canopen's NMT state right after it)}."""
+    seen = {}
+    for n, node in bus.nodes.items():
         t0 = time.time()
         node.nmt.send_command(0x81)
-        got = rec.wait(t0 - 0.001, 0x700 + n, lambda d: d == b"\x00", 2.0)
-        if c.check(got is not None, f"node {n}: NMT reset node (000#81{n:02X}) -> boot-up 0x{0x700 + n:03X} [00]"
-                   + (f" after {(got[0] - t0) * 1e3:.1f} ms (limit 2000 ms)" if got else " not seen in 2 s")):
-            c.check(node.nmt.state == "PRE-OPERATIONAL",
-                    f"node {n}: canopen's NMT state after the boot-up is {node.nmt.state}, expected PRE-OPERATIONAL")
-    for n, node in nodes.items():
-        write_read_restore(c, node, 0x1017, 0, 100, "<H", "producer heartbeat time [ms]",
-                           then=lambda nd: heartbeat_period(c, rec, nd, 100))
-        write(c, node, 0x1017, 0, 100, "<H", "producer heartbeat time [ms]")
-        for cmd, state, code in (("OPERATIONAL", 0x05, 0x01), ("PRE-OPERATIONAL", 0x7F, 0x80)):
-            t0 = time.time()
-            node.nmt.state = cmd
-            got = rec.wait(t0, 0x700 + n, lambda d, s=state: d == bytes([s]), 1.0)
-            c.check(got is not None, f"node {n}: NMT 000#{code:02X}{n:02X} ({cmd}) -> heartbeat [{state:02X}]"
-                    + (f" after {(got[0] - t0) * 1e3:.1f} ms" if got else " not seen in 1 s"))
+        got = bus.rec.wait(t0 - 0.001, 0x700 + n, lambda d: d == b"\x00", 2.0)
+        seen[n] = (got, (got[0] - t0) * 1e3 if got else None, node.nmt.state)
+    return seen
 
 
-def heartbeat_period(c, rec, node, ms):
+def test_boot_up_after_reset_node(reset, n):
+    got, ms, _ = reset[n]
+    msg = (f"node {n}: NMT reset node (000#81{n:02X}) -> boot-up 0x{0x700 + n:03X} [00]"
+           + (f" after {ms:.1f} ms (limit 2000 ms)" if got else " not seen in 2 s"))
+    print(msg)
+    assert got is not None, msg
+
+
+def test_nmt_state_after_boot_up(reset, n):
+    state = reset[n][2]
+    msg = f"node {n}: canopen's NMT state after the boot-up is {state}, expected PRE-OPERATIONAL"
+    print(msg)
+    assert state == "PRE-OPERATIONAL", msg
+
+
+def heartbeat_gaps_ms(bus, n, window_s):
     t0 = time.time()
-    time.sleep(1.3)
-    ts = [t for t, _ in rec.since(t0, 0x700 + node.id)]
-    gaps = sorted((b - a) * 1e3 for a, b in zip(ts, ts[1:]))
-    if not c.check(len(gaps) >= 8, f"node {node.id}: {len(ts)} heartbeats in 1.3 s at 0x1017 = {ms} ms (>= 9 expected)"):
-        return
-    med = gaps[len(gaps) // 2]
-    c.check(abs(med - ms) <= 10, f"node {node.id}: heartbeat period median {med:.1f} ms (min {gaps[0]:.1f}, max "
-            f"{gaps[-1]:.1f}), expected {ms} +- 10 ms")
+    time.sleep(window_s)
+    ts = [t for t, _ in bus.rec.since(t0, 0x700 + n)]
+    return len(ts), sorted((b - a) * 1e3 for a, b in zip(ts, ts[1:]))
 
 
-def object_checks(c, rec, nodes, rated_mnm):
-    for n, node in nodes.items():
-        check_read(c, node, 0x1000, 0, lambda v: v & 0xFFFF == 402, "device type (low word 402)")
-        check_read(c, node, 0x1001, 0, None, "error register", "<B")
-        sub0 = check_read(c, node, 0x1018, 0, lambda v: 1 <= v <= 4, "identity: highest subindex 1..4", "<B")
-        for s in range(1, (sub0 or 0) + 1):
-            check_read(c, node, 0x1018, s, None, "identity")
-        check_read(c, node, 0x1005, 0, lambda v: v & 0x400007FF == 0x80, "COB-ID SYNC: consumer (bit 30 clear) of 0x080")
-        check_read(c, node, 0x1014, 0, 0x80 + n, "COB-ID EMCY: valid, 0x080 + node")
-        for index, value, what in ((0x1005, 0x80, "COB-ID SYNC"), (0x1014, 0x80 + n, "COB-ID EMCY")):
-            write_same(c, node, index, value, what)
-        check_read(c, node, 0x6076, 0, rated_mnm, "motor rated torque [mN m]")
-        check_read(c, node, 0x6502, 0, lambda v: v & canopen_od.SUPPORTED_MODES == canopen_od.SUPPORTED_MODES,
-                   "supported drive modes: bit 3 (pt) and bit 9 (cst) set")
-        device_name(c, rec, node)
-        write_read_restore(c, node, 0x1016, 1, (MASTER_ID << 16) | 1234, "<I", "consumer heartbeat time")
-        write_read_restore(c, node, 0x6007, 0, 1, "<h", "abort connection option code")
-        write_read_restore(c, node, 0x60C2, 1, 2, "<B", "interpolation time period value")
-        write_read_restore(c, node, 0x60C2, 2, -4, "<b", "interpolation time index")
-        write_read_restore(c, node, 0x1006, 0, 2000, "<I", "communication cycle period [us]")
-        check_read(c, node, 0x1400, 0, 5, "RPDO1 communication: highest subindex 5 (the event timer)", "<B")
-        write_read_restore(c, node, 0x1400, 5, 250, "<H", "RPDO1 event timer (deadline) [ms]")
-        for mode in (10, 4):
-            if write(c, node, 0x6060, 0, mode, "<b", "modes of operation"):
-                check_read(c, node, 0x6060, 0, mode, "modes of operation", "<b")
-                check_read(c, node, 0x6061, 0, mode, "modes of operation display after 0x6060 = %d" % mode, "<b")
-        write(c, node, 0x6060, 0, 10, "<b", "modes of operation (cst)")
-        check_abort(c, node, "read of the missing object 0x2000:00", 0x06020000, lambda: node.sdo.upload(0x2000, 0))
-        check_abort(c, node, "read of the missing subindex 0x1018:10", 0x06090011, lambda: node.sdo.upload(0x1018, 0x10))
-        check_abort(c, node, "write of the read-only 0x1000:00", 0x06010002,
-                    lambda: node.sdo.download(0x1000, 0, struct.pack("<I", 0x00020192)))
-        check_abort(c, node, "write of 4 bytes to the u16 0x6007:00", 0x06070010,
-                    lambda: node.sdo.download(0x6007, 0, struct.pack("<I", 3)))
-        check_abort(c, node, "write of 1 byte to the u32 0x1006:00", 0x06070010,
-                    lambda: node.sdo.download(0x1006, 0, b"\x01"))
+@pytest.fixture(scope="session")
+def heartbeat_100ms(bus, reset):
+    """{n: (heartbeats seen, their sorted gaps [ms])} in 1.3 s of 0x1017 = 100 ms, filled by
+    test_producer_heartbeat_time while 0x1017 holds 100 (between its write and its restore)."""
+    return {}
 
 
-def device_name(c, rec, node):
+def test_producer_heartbeat_time(bus, heartbeat_100ms, n):
+    """0x1017 written, read back, (the period measured for the next test), restored; then 100 ms for the NMT
+    tests."""
+    node = bus.nodes[n]
+
+    def measure():
+        heartbeat_100ms[n] = heartbeat_gaps_ms(bus, n, 1.3)
+
+    try:
+        write_read_restore(node, 0x1017, 0, 100, "<H", "producer heartbeat time [ms]", between=measure)
+    finally:
+        node.sdo.download(0x1017, 0, struct.pack("<H", 100))
+
+
+def test_heartbeat_period(heartbeat_100ms, n):
+    assert n in heartbeat_100ms, f"node {n}: the heartbeat period was not measured (0x1017 = 100 not written)"
+    count, gaps = heartbeat_100ms[n]
+    msg = f"node {n}: {count} heartbeats in 1.3 s at 0x1017 = 100 ms (>= 9 expected)"
+    if len(gaps) >= 8:
+        med = gaps[len(gaps) // 2]
+        msg = (f"node {n}: heartbeat period median {med:.1f} ms (min {gaps[0]:.1f}, max {gaps[-1]:.1f}) of "
+               f"{count} heartbeats in 1.3 s, expected 100 +- 10 ms")
+    print(msg)
+    assert len(gaps) >= 8 and abs(gaps[len(gaps) // 2] - 100) <= 10, msg
+
+
+@pytest.mark.parametrize("cmd, state, code", [("OPERATIONAL", 0x05, 0x01), ("PRE-OPERATIONAL", 0x7F, 0x80)],
+                         ids=["start", "pre-operational"])
+def test_nmt_command_heartbeat(bus, heartbeat_100ms, n, cmd, state, code):
+    node = bus.nodes[n]
+    t0 = time.time()
+    node.nmt.state = cmd
+    got = bus.rec.wait(t0, 0x700 + n, lambda d: d == bytes([state]), 1.0)
+    msg = (f"node {n}: NMT 000#{code:02X}{n:02X} ({cmd}) -> heartbeat [{state:02X}]"
+           + (f" after {(got[0] - t0) * 1e3:.1f} ms" if got else " not seen in 1 s"))
+    print(msg)
+    assert got is not None, msg
+
+
+# --- phase 2: the objects, by canopen's SDO client -------------------------------------------------------------
+
+# (index, sub, format, what, the value expected: None (any), an int, or a function of (v, n, bus) -> bool)
+READS = [
+    (0x1000, 0, "<I", "device type (low word 402)", lambda v, n, b: v & 0xFFFF == 402),
+    (0x1001, 0, "<B", "error register", None),
+    (0x1018, 0, "<B", "identity: highest subindex 1..4", lambda v, n, b: 1 <= v <= 4),
+    (0x1005, 0, "<I", "COB-ID SYNC: consumer (bit 30 clear) of 0x080", lambda v, n, b: v & 0x400007FF == 0x80),
+    (0x1014, 0, "<I", "COB-ID EMCY: valid, 0x080 + node", lambda v, n, b: v == 0x80 + n),
+    (0x6076, 0, "<I", "motor rated torque [mN m] (--rated-torque-mnm)", lambda v, n, b: v == b.rated_mnm),
+    (0x6502, 0, "<I", "supported drive modes: bit 3 (pt) and bit 9 (cst) set",
+     lambda v, n, b: v & canopen_od.SUPPORTED_MODES == canopen_od.SUPPORTED_MODES),
+    (0x1400, 0, "<B", "RPDO1 communication: highest subindex 5 (the event timer)", lambda v, n, b: v == 5),
+]
+
+
+@pytest.mark.parametrize("index, sub, fmt, what, expect", READS, ids=[obj(r[0], r[1]) for r in READS])
+def test_read(bus, n, index, sub, fmt, what, expect):
+    v = read_value(bus.nodes[n], index, sub, fmt, what)
+    msg = f"node {n}: read {obj(index, sub)} {what} = 0x{v & 0xFFFFFFFF:X} ({v})"
+    print(msg)
+    assert expect is None or expect(v, n, bus), msg
+
+
+@pytest.mark.parametrize("sub", [1, 2, 3, 4])
+def test_identity(bus, n, sub):
+    node = bus.nodes[n]
+    sub0 = read_value(node, 0x1018, 0, "<B", "identity: highest subindex")
+    if sub > sub0:
+        pytest.skip(f"node {n}: 0x1018:00 = {sub0}, no subindex {sub}")
+    v = read_value(node, 0x1018, sub, "<I", "identity")
+    print(f"node {n}: read {obj(0x1018, sub)} identity = 0x{v:X} ({v})")
+
+
+@pytest.mark.parametrize("index, what", [(0x1005, "COB-ID SYNC"), (0x1014, "COB-ID EMCY")], ids=["0x1005", "0x1014"])
+def test_write_own_value(bus, n, index, what):
+    """CiA 301 lets 0x1005 / 0x1014 be rw or const: a write of the value it has is acknowledged (then it reads
+    back) or refused as read-only (0x06010002); anything else fails."""
+    node = bus.nodes[n]
+    value = 0x80 if index == 0x1005 else 0x80 + n
+    try:
+        node.sdo.download(index, 0, struct.pack("<I", value))
+        v, why = read_raw(node, index, 0, "<I")
+        got = v if why is None else why
+        msg = f"node {n}: write of its own value 0x{value:X} to {obj(index, 0)} {what}: acknowledged, reads {show(got)}"
+        ok = got == value
+    except SDO_ERRORS as e:
+        msg = (f"node {n}: write of its own value 0x{value:X} to {obj(index, 0)} {what}: {err_text(e)} "
+               "(0x06010002 read-only, or an acknowledge, expected)")
+        ok = isinstance(e, SdoAbortedError) and e.code == 0x06010002
+    print(msg)
+    assert ok, msg
+
+
+def test_device_name_segmented(bus, n):
     """0x1008 by canopen's upload; the server's replies show whether it was segmented."""
+    node = bus.nodes[n]
     t0 = time.time()
-    data, err = sdo_read(node, 0x1008, 0)
-    replies = [d for _, d in rec.since(t0 - 0.001, 0x580 + node.id)]
+    try:
+        data, err = node.sdo.upload(0x1008, 0), None
+    except SDO_ERRORS as e:
+        data, err = None, e
+    replies = [d for _, d in bus.rec.since(t0 - 0.001, 0x580 + n)]
     first = replies[0][0] if replies else None
     desc = f"replies {' | '.join(hexs(d) for d in replies[:6])}"
-    if err is not None:
-        c.check(False, f"node {node.id}: read 0x1008:00 device name: abort/error "
-                f"{err if isinstance(err, str) else f'0x{err:08X}'}, expected a segmented upload ({desc})")
-        return
-    text = data.decode("latin-1")
+    assert err is None, f"node {n}: read 0x1008:00 device name: {err_text(err)}, expected a segmented upload ({desc})"
     segmented = first is not None and first & 0xE2 == 0x40 and len(replies) >= 2
-    c.check(len(data) > 4 and segmented,
-            f"node {node.id}: read 0x1008:00 device name '{text}' ({len(data)} bytes) by segmented upload: "
-            f"initiate reply command 0x{first or 0:02X} (0x41 expected, e bit clear), {len(replies) - 1} segments")
+    msg = (f"node {n}: read 0x1008:00 device name '{data.decode('latin-1')}' ({len(data)} bytes) by segmented "
+           f"upload: initiate reply command 0x{first or 0:02X} (0x41 expected, e bit clear), "
+           f"{len(replies) - 1} segments")
+    print(msg)
+    assert len(data) > 4 and segmented, msg
+
+
+# (index, sub, the value written, format, what)
+WRITABLE = [
+    (0x1016, 1, (MASTER_ID << 16) | 1234, "<I", "consumer heartbeat time"),
+    (0x6007, 0, 1, "<h", "abort connection option code"),
+    (0x60C2, 1, 2, "<B", "interpolation time period value"),
+    (0x60C2, 2, -4, "<b", "interpolation time index"),
+    (0x1006, 0, 2000, "<I", "communication cycle period [us]"),
+    (0x1400, 5, 250, "<H", "RPDO1 event timer (deadline) [ms]"),
+]
+
+
+@pytest.mark.parametrize("index, sub, value, fmt, what", WRITABLE, ids=[obj(w[0], w[1]) for w in WRITABLE])
+def test_write_read_restore(bus, n, index, sub, value, fmt, what):
+    write_read_restore(bus.nodes[n], index, sub, value, fmt, what)
+
+
+@pytest.mark.parametrize("mode", [4, 10], ids=["pt", "cst"])  # cst last: the mode the enable phase uses
+def test_mode_of_operation(bus, n, mode):
+    node = bus.nodes[n]
+    written = write_then_read(node, 0x6060, 0, mode, "<b")
+    display = read_raw(node, 0x6061, 0, "<b")
+    display = display[0] if display[1] is None else display[1]
+    msg = (f"node {n}: 0x6060:00 modes of operation = {mode}: reads {show(written)}, "
+           f"0x6061:00 modes of operation display {show(display)}; expected {mode}, {mode}")
+    print(msg)
+    assert (written, display) == (mode, mode), msg
+
+
+# (what, the abort code expected, the request as a function of the node)
+ABORTS = [
+    ("read of the missing object 0x2000:00", 0x06020000, lambda nd: nd.sdo.upload(0x2000, 0)),
+    ("read of the missing subindex 0x1018:10", 0x06090011, lambda nd: nd.sdo.upload(0x1018, 0x10)),
+    ("write of the read-only 0x1000:00", 0x06010002,
+     lambda nd: nd.sdo.download(0x1000, 0, struct.pack("<I", 0x00020192))),
+    ("write of 4 bytes to the u16 0x6007:00", 0x06070010, lambda nd: nd.sdo.download(0x6007, 0, struct.pack("<I", 3))),
+    ("write of 1 byte to the u32 0x1006:00", 0x06070010, lambda nd: nd.sdo.download(0x1006, 0, b"\x01")),
+]
+
+
+@pytest.mark.parametrize("what, code, request_", ABORTS, ids=["0x2000", "0x1018:10", "ro-0x1000", "size-0x6007",
+                                                             "size-0x1006"])
+def test_abort_code(bus, n, what, code, request_):
+    try:
+        request_(bus.nodes[n])
+        msg = f"node {n}: {what}: no abort, expected 0x{code:08X}"
+        ok = False
+    except SdoAbortedError as e:
+        msg = f"node {n}: {what}: abort 0x{e.code:08X}, expected 0x{code:08X}"
+        ok = e.code == code
+    except SdoCommunicationError as e:
+        msg = f"node {n}: {what}: {e}, expected abort 0x{code:08X}"
+        ok = False
+    print(msg)
+    assert ok, msg
+
+
+# --- phase 3: the PDO configuration ----------------------------------------------------------------------------
 
 
 def expected_maps(n):
-    return {
-        "rpdo": {1: (0x200 + n, [(0x6040, 0, 16), (0x6071, 0, 16)])},
-        "tpdo": {1: (0x180 + n, [(0x6041, 0, 16), (0x6064, 0, 32)]), 2: (0x280 + n, [(0x606C, 0, 32)])},
-    }
+    """(kind, number, COB-ID, [(index, sub, bits)]) of the master's mapping (docs/can.md, "Boot")."""
+    return [("rpdo", 1, 0x200 + n, [(0x6040, 0, 16), (0x6071, 0, 16)]),
+            ("tpdo", 1, 0x180 + n, [(0x6041, 0, 16), (0x6064, 0, 32)]),
+            ("tpdo", 2, 0x280 + n, [(0x606C, 0, 32)])]
 
 
-def pdo_checks(c, nodes, net, rated_mnm):
-    """Defaults read by canopen, then the master's mapping saved by canopen and read back by a fresh node."""
-    fresh = {}
-    for n, node in nodes.items():
-        try:
-            node.tpdo.read()
-            node.rpdo.read()
-            desc = "; ".join(f"{kind}{k} 0x{m.cob_id:03X} {'valid' if m.enabled else 'invalid'} type {m.trans_type} "
-                             f"[{', '.join(f'0x{v.index:04X}:{v.subindex:02X}/{v.length}' for v in m.map)}]"
-                             for kind, maps in (("RPDO", node.rpdo), ("TPDO", node.tpdo)) for k, m in maps.map.items())
-            c.check(True, f"node {n}: PDO defaults read by canopen: {desc}")
-        except (SdoAbortedError, SdoCommunicationError, KeyError) as e:
-            c.check(False, f"node {n}: canopen tpdo.read()/rpdo.read() of the defaults failed: {e!r}")
-        for kind, maps in expected_maps(n).items():
-            for k, (cob, entries) in maps.items():
-                m = getattr(node, kind)[k]
-                m.clear()
-                for idx, sub, _ in entries:
-                    m.add_variable(idx, sub)
-                m.cob_id = cob
-                m.trans_type = 1
-                m.enabled = True
-                try:
-                    m.save()
-                    c.check(True, f"node {n}: canopen PdoMap.save() of {kind.upper()}{k} (invalidate, type 1, "
-                            f"sub0 = 0, entries, sub0 = {len(entries)}, validate) accepted")
-                except (SdoAbortedError, SdoCommunicationError) as e:
-                    c.check(False, f"node {n}: canopen PdoMap.save() of {kind.upper()}{k}: {e}")
-        del net[n]  # the node that configured the PDOs; a fresh one reads them from the drive
-        f = BaseNode402(n, canopen_od.build(n, rated_mnm))
-        net.add_node(f)
-        try:
-            f.nmt.wait_for_heartbeat(2.0)  # its NMT state, which setup_402_state_machine() asserts
-            f.setup_402_state_machine(read_pdos=True)
-        except (SdoAbortedError, SdoCommunicationError, KeyError, AssertionError, canopen.nmt.NmtError) as e:
-            c.check(False, f"node {n}: BaseNode402.setup_402_state_machine(read_pdos=True) in NMT state "
-                    f"{f.nmt.state}: {type(e).__name__} {e}")
-        for kind, maps in expected_maps(n).items():
-            for k, (cob, entries) in maps.items():
-                m = getattr(f, kind)[k]
-                got = [(v.index, v.subindex, v.length) for v in m.map]
-                c.check(m.cob_id == cob and m.enabled and m.trans_type == 1 and got == entries,
-                        f"node {n}: {kind}.read() of {kind.upper()}{k}: COB-ID 0x{m.cob_id or 0:03X} "
-                        f"{'valid' if m.enabled else 'invalid'} type {m.trans_type} {fmt_map(got)}; "
-                        f"expected 0x{cob:03X} valid type 1 {fmt_map(entries)}")
-        fresh[n] = f
-    return fresh
+PDOS = [("rpdo", 1), ("tpdo", 1), ("tpdo", 2)]
 
 
 def fmt_map(entries):
     return "[" + ", ".join(f"0x{i:04X}:{s:02X}/{b}" for i, s, b in entries) + "]"
 
 
-def enable_checks(c, net, nodes, rec):
-    """BaseNode402: mode, the state machine to OPERATION ENABLED, bit 12 in CST, a torque moves the wheel."""
-    for n, node in nodes.items():
+def test_pdo_defaults_read(bus, n):
+    node = bus.nodes[n]
+    err = None
+    try:
+        node.tpdo.read()
+        node.rpdo.read()
+    except (SdoAbortedError, SdoCommunicationError, KeyError) as e:
+        err = e
+    assert err is None, f"node {n}: canopen tpdo.read()/rpdo.read() of the defaults failed: {err!r}"
+    desc = "; ".join(f"{kind}{k} 0x{m.cob_id:03X} {'valid' if m.enabled else 'invalid'} type {m.trans_type} "
+                     f"[{', '.join(f'0x{v.index:04X}:{v.subindex:02X}/{v.length}' for v in m.map)}]"
+                     for kind, maps in (("RPDO", node.rpdo), ("TPDO", node.tpdo)) for k, m in maps.map.items())
+    print(f"node {n}: PDO defaults read by canopen: {desc}")
+
+
+@pytest.mark.parametrize("kind, k", PDOS, ids=[f"{kind}{k}" for kind, k in PDOS])
+def test_pdo_save(bus, n, kind, k):
+    _, _, cob, entries = next(e for e in expected_maps(n) if e[:2] == (kind, k))
+    m = getattr(bus.nodes[n], kind)[k]
+    m.clear()
+    for idx, sub, _ in entries:
+        m.add_variable(idx, sub)
+    m.cob_id = cob
+    m.trans_type = 1
+    m.enabled = True
+    err = None
+    try:
+        m.save()
+    except SDO_ERRORS as e:
+        err = e
+    msg = (f"node {n}: canopen PdoMap.save() of {kind.upper()}{k} (invalidate, type 1, sub0 = 0, entries, "
+           f"sub0 = {len(entries)}, validate): " + ("accepted" if err is None else str(err)))
+    print(msg)
+    assert err is None, msg
+
+
+@pytest.fixture(scope="session")
+def fresh(bus):
+    """A fresh BaseNode402 per drive in place of the one that configured the PDOs: it reads them from the drive
+    (setup_402_state_machine(read_pdos=True)). {n: the exception it raised or None}."""
+    errors = {}
+    for n in bus.ids:
+        del bus.net[n]
+        f = BaseNode402(n, canopen_od.build(n, bus.rated_mnm))
+        bus.net.add_node(f)
+        errors[n] = None
+        try:
+            f.nmt.wait_for_heartbeat(2.0)  # its NMT state, which setup_402_state_machine() asserts
+            f.setup_402_state_machine(read_pdos=True)
+        except (SdoAbortedError, SdoCommunicationError, KeyError, AssertionError, canopen.nmt.NmtError) as e:
+            errors[n] = e
+        f.TIMEOUT_SWITCH_STATE_FINAL = bus.state_timeout_s
+        f.TIMEOUT_SWITCH_STATE_SINGLE = bus.state_timeout_s / 2
+        f.TIMEOUT_CHECK_TPDO = 1.0
+        bus.nodes[n] = f
+    return errors
+
+
+def test_pdo_setup_402_state_machine(bus, fresh, n):
+    e = fresh[n]
+    assert e is None, (f"node {n}: BaseNode402.setup_402_state_machine(read_pdos=True) in NMT state "
+                       f"{bus.nodes[n].nmt.state}: {type(e).__name__} {e}")
+
+
+@pytest.mark.parametrize("kind, k", PDOS, ids=[f"{kind}{k}" for kind, k in PDOS])
+def test_pdo_read_back(bus, fresh, n, kind, k):
+    _, _, cob, entries = next(e for e in expected_maps(n) if e[:2] == (kind, k))
+    m = getattr(bus.nodes[n], kind)[k]
+    got = [(v.index, v.subindex, v.length) for v in m.map]
+    msg = (f"node {n}: {kind}.read() of {kind.upper()}{k}: COB-ID 0x{m.cob_id or 0:03X} "
+           f"{'valid' if m.enabled else 'invalid'} type {m.trans_type} {fmt_map(got)}; "
+           f"expected 0x{cob:03X} valid type 1 {fmt_map(entries)}")
+    print(msg)
+    assert m.cob_id == cob and m.enabled and m.trans_type == 1 and got == entries, msg
+
+
+# --- phase 4: the master heartbeat producer, SYNC, CiA 402 enable ----------------------------------------------
+
+
+@pytest.fixture(scope="session")
+def producer(bus, fresh):
+    """A canopen LocalNode as the master's heartbeat producer (every HB_PERIOD_MS)."""
+    p = canopen.LocalNode(MASTER_ID, canopen.ObjectDictionary())
+    bus.net.add_node(p)
+    p.nmt.state = "OPERATIONAL"
+    p.nmt.start_heartbeat(HB_PERIOD_MS)
+    yield p
+    p.nmt.stop_heartbeat()
+
+
+def test_consumer_heartbeat_time(bus, producer, n):
+    """0x1016:01 = the producer's id << 16 | --consumer-ms: the watchdog of the heartbeat-loss phase."""
+    value = (MASTER_ID << 16) | bus.consumer_ms
+    back = write_then_read(bus.nodes[n], 0x1016, 1, value, "<I")
+    msg = f"node {n}: 0x1016:01 consumer heartbeat time (watchdog): wrote {show(value)}, read back {show(back)}"
+    print(msg)
+    assert back == value, msg
+
+
+@pytest.fixture(scope="session")
+def sync(bus, producer):
+    """canopen's SYNC producer; at its end the drives go back to pre-operational (their RPDO1 stopped first)."""
+    bus.net.sync.start(SYNC_PERIOD_S)
+    yield
+    bus.net.sync.stop()
+    for f in bus.nodes.values():
+        if f.rpdo[1].enabled:
+            f.rpdo[1].stop()
+        f.nmt.state = "PRE-OPERATIONAL"
+
+
+@pytest.fixture(scope="session")
+def operational(bus, fresh, sync):
+    """BaseNode402.op_mode = CST, NMT start, RPDO1 (controlword 0, torque 0) sent on SYNC.
+    {n: canopen's op_mode read back, or the exception it raised}."""
+    modes = {}
+    for n, node in bus.nodes.items():
         try:
             node.op_mode = "CYCLIC SYNCHRONOUS TORQUE"
-            c.check(node.op_mode == "CYCLIC SYNCHRONOUS TORQUE",
-                    f"node {n}: BaseNode402.op_mode = CST (checks 0x6502, writes 0x6060, reads 0x6061): "
-                    f"reads {node.op_mode}")
+            modes[n] = node.op_mode
         except (SdoAbortedError, SdoCommunicationError, TypeError, KeyError) as e:
-            c.check(False, f"node {n}: BaseNode402.op_mode = 'CYCLIC SYNCHRONOUS TORQUE' (reads 0x6502 first) "
-                    f"raised {type(e).__name__}: {e}")
+            modes[n] = e
         node.nmt.state = "OPERATIONAL"
-    for node in nodes.values():
+    for node in bus.nodes.values():
         if node.rpdo[1].enabled and len(node.rpdo[1].map) == 2:
             node.rpdo[1]["Controlword"].raw = 0
             node.rpdo[1]["Target torque"].raw = 0
-            node.rpdo[1].start(SYNC_PERIOD)
-    ok = {}
-    for n, node in nodes.items():
+            node.rpdo[1].start(SYNC_PERIOD_S)
+    return modes
+
+
+def test_op_mode_cst(operational, n):
+    got = operational[n]
+    msg = (f"node {n}: BaseNode402.op_mode = CST (checks 0x6502, writes 0x6060, reads 0x6061): "
+           + (f"reads {got}" if isinstance(got, str) else f"raised {type(got).__name__}: {got}"))
+    print(msg)
+    assert got == "CYCLIC SYNCHRONOUS TORQUE", msg
+
+
+@pytest.fixture(scope="session")
+def enabled(bus, operational):
+    """BaseNode402.state = OPERATION ENABLED, drive by drive: {n: (ok, what was seen)}."""
+    seen = {}
+    for n, node in bus.nodes.items():
         t0 = time.time()
         if 0x6040 not in node.rpdo_pointers or 0x6041 not in node.tpdo_pointers:
-            ok[n] = False
-            c.check(False, f"node {n}: BaseNode402 found no controlword in an RPDO / statusword in a TPDO: not enabled")
+            seen[n] = (False, f"node {n}: BaseNode402 found no controlword in an RPDO / statusword in a TPDO: "
+                              "not enabled")
             continue
         try:
             node.state = "OPERATION ENABLED"
-            ok[n] = True
         except (RuntimeError, ValueError) as e:
-            ok[n] = False
-            c.check(False, f"node {n}: BaseNode402.state = 'OPERATION ENABLED': {e} (statusword "
-                    f"0x{node.statusword:04X}, state {node.state})")
+            seen[n] = (False, f"node {n}: BaseNode402.state = 'OPERATION ENABLED': {e} (statusword "
+                              f"0x{node.statusword:04X}, state {node.state})")
             continue
         node.check_statusword(1.0)
         sw = node.statusword
-        c.check(node.state == "OPERATION ENABLED" and sw & 0x1000 != 0,
-                f"node {n}: BaseNode402 state OPERATION ENABLED after {(time.time() - t0) * 1e3:.0f} ms, statusword "
-                f"0x{sw:04X} (bit 12 set: follows the target in CST)")
-    for n, node in nodes.items():
-        if not ok.get(n):
-            continue
-        node.check_statusword(1.0)
-        p0 = node.tpdo_values.get(0x6064, 0)
-        node.rpdo[1]["Target torque"].raw = 50  # per mille of 0x6076
-        time.sleep(0.4)
-        node.check_statusword(1.0)
-        p1, v1 = node.tpdo_values.get(0x6064, 0), node.tpdo_values.get(0x606C, 0)
-        node.rpdo[1]["Target torque"].raw = 0
-        c.check(p1 > p0 and v1 > 0, f"node {n}: target torque 50 per mille for 0.4 s by RPDO1: TPDO1 position "
-                f"{p0} -> {p1} counts, TPDO2 velocity {v1} counts/s (both increase)")
-    return ok
+        seen[n] = (node.state == "OPERATION ENABLED" and sw & 0x1000 != 0,
+                   f"node {n}: BaseNode402 state {node.state} after {(time.time() - t0) * 1e3:.0f} ms, statusword "
+                   f"0x{sw:04X}; expected OPERATION ENABLED, bit 12 set (follows the target in CST)")
+    return seen
 
 
-def heartbeat_checks(c, net, nodes, rec, consumer_ms, slack_ms, producer):
-    """Stop the producer: 0x8130 and the 0x6007 reaction; restart: 0x0000; fault reset: 0x0000."""
-    reactions = {1: (3, "QUICK STOP ACTIVE"), 2: (1, "FAULT")}
-    for n, node in nodes.items():
-        write(c, node, 0x6007, 0, reactions[n][0], "<h", "abort connection option code")
-        check_read(c, node, 0x6007, 0, reactions[n][0], "abort connection option code", "<h")
-    for node in nodes.values():
+def test_operation_enabled(enabled, n):
+    ok, msg = enabled[n]
+    print(msg)
+    assert ok, msg
+
+
+def test_torque_moves_wheel(bus, enabled, n):
+    if not enabled[n][0]:
+        pytest.skip(f"node {n} not enabled (test_operation_enabled)")
+    node = bus.nodes[n]
+    node.check_statusword(1.0)
+    p0 = node.tpdo_values.get(0x6064, 0)
+    node.rpdo[1]["Target torque"].raw = 50  # per mille of 0x6076
+    time.sleep(0.4)
+    node.check_statusword(1.0)
+    p1, v1 = node.tpdo_values.get(0x6064, 0), node.tpdo_values.get(0x606C, 0)
+    node.rpdo[1]["Target torque"].raw = 0
+    msg = (f"node {n}: target torque 50 per mille for 0.4 s by RPDO1: TPDO1 position {p0} -> {p1} counts, "
+           f"TPDO2 velocity {v1} counts/s (both increase)")
+    print(msg)
+    assert p1 > p0 and v1 > 0, msg
+
+
+# --- phase 5: the master's heartbeat lost, back, a fault reset -------------------------------------------------
+
+
+def test_abort_connection_option(bus, fresh, n):
+    """0x6007 = the reaction REACTIONS assigns to the drive."""
+    opt_code = REACTIONS[n][0]
+    back = write_then_read(bus.nodes[n], 0x6007, 0, opt_code, "<h")
+    msg = f"node {n}: 0x6007:00 abort connection option code: wrote {opt_code}, read back {show(back)}"
+    print(msg)
+    assert back == opt_code, msg
+
+
+@pytest.fixture(scope="session")
+def heartbeat_lost(bus, producer, enabled):
+    """The master dies: its heartbeat and its RPDO stop together; the SYNC goes on (a bus observer's, as in case
+    211) so that the TPDOs show the drives' state. {"last_hb": its last frame or None, "stop_ms": how long before
+    the stop call, n: (canopen's EMCY 0x8130 or None, the EMCY codes logged, state, statusword)}."""
+    if not all(ok for ok, _ in enabled.values()):
+        pytest.skip("heartbeat-loss checks not run: the drives were not enabled by BaseNode402")
+    for node in bus.nodes.values():
         node.emcy.reset()
-    # the master dies: its heartbeat and its RPDO stop together; the SYNC goes on (a bus observer's,
-    # as in case 211) so that the TPDOs show the drives' state
     producer.nmt.stop_heartbeat()
-    for node in nodes.values():
+    for node in bus.nodes.values():
         node.rpdo[1].stop()
     t_stop = time.time()
     time.sleep(0.05)
-    hb = rec.since(t_stop - 1.0, 0x700 + MASTER_ID)
+    hb = bus.rec.since(t_stop - 1.0, 0x700 + MASTER_ID)
+    seen = {"last_hb": hb[-1][0] if hb else None, "stop_ms": (t_stop - hb[-1][0]) * 1e3 if hb else None}
     last_hb = hb[-1][0] if hb else t_stop
-    c.check(bool(hb), f"master heartbeat 0x{0x700 + MASTER_ID:03X} stopped; its last frame "
-            f"{(t_stop - last_hb) * 1e3:.1f} ms before the stop call")
-    deadline = time.time() + (consumer_ms + slack_ms) / 1e3 + 1.0
-    for n, node in nodes.items():
-        opt, state = reactions[n]
+    deadline = time.time() + (bus.consumer_ms + bus.slack_ms) / 1e3 + 1.0
+    for n, node in bus.nodes.items():
         got = None
         while time.time() < deadline and got is None:
             got = next((e for e in node.emcy.log if e.code == 0x8130), None)
             time.sleep(0.01)
-        if got is None:
-            c.check(False, f"node {n}: no EMCY 0x8130 within {consumer_ms + slack_ms} ms + 1 s of the last heartbeat "
-                    f"(canopen's EMCY log: {[hex(e.code) for e in node.emcy.log]})")
-            continue
-        d = (got.timestamp - last_hb) * 1e3
-        c.check(consumer_ms - 1 <= d <= consumer_ms + slack_ms and got.register & 0x11 == 0x11,
-                f"node {n}: canopen EMCY consumer: 0x{got.code:04X} register 0x{got.register:02X} {d:.1f} ms after "
-                f"the last heartbeat (bound [{consumer_ms - 1}, {consumer_ms + slack_ms}] ms, register bits 0 and 4)")
-        node.check_statusword(1.0)
-        node.check_statusword(1.0)
-        c.check(node.state == state, f"node {n}: 0x6007 = {opt}: state {node.state} (statusword "
-                f"0x{node.statusword:04X}), expected {state}")
-    for node in nodes.values():
+        if got is not None:
+            node.check_statusword(1.0)
+            node.check_statusword(1.0)
+        seen[n] = (got, (got.timestamp - last_hb) * 1e3 if got else None, [hex(e.code) for e in node.emcy.log],
+                   node.state, node.statusword)
+    return seen
+
+
+def test_master_heartbeat_stopped(heartbeat_lost):
+    ms = heartbeat_lost["stop_ms"]
+    msg = f"master heartbeat 0x{0x700 + MASTER_ID:03X} stopped; " + (
+        f"its last frame {ms:.1f} ms before the stop call" if ms is not None else "none seen in the 1 s before")
+    print(msg)
+    assert ms is not None, msg
+
+
+def test_emcy_8130_after_consumer_time(bus, heartbeat_lost, n):
+    got, d, log, _, _ = heartbeat_lost[n]
+    lo, hi = bus.consumer_ms - 1, bus.consumer_ms + bus.slack_ms
+    assert got is not None, (f"node {n}: no EMCY 0x8130 within {hi} ms + 1 s of the last heartbeat "
+                             f"(canopen's EMCY log: {log})")
+    msg = (f"node {n}: canopen EMCY consumer: 0x{got.code:04X} register 0x{got.register:02X} {d:.1f} ms after "
+           f"the last heartbeat (bound [{lo}, {hi}] ms, register bits 0 and 4)")
+    print(msg)
+    assert lo <= d <= hi and got.register & 0x11 == 0x11, msg
+
+
+def test_loss_reaction(heartbeat_lost, n):
+    got, _, _, state, sw = heartbeat_lost[n]
+    opt_code, want = REACTIONS[n]
+    msg = f"node {n}: 0x6007 = {opt_code}: state {state} (statusword 0x{sw:04X}), expected {want}" + (
+        "" if got else " (no EMCY 0x8130 seen)")
+    print(msg)
+    assert state == want, msg
+
+
+@pytest.fixture(scope="session")
+def heartbeat_back(bus, producer, heartbeat_lost):
+    """The master is back: heartbeat, RPDO1 with controlword 0x00 (disable voltage) first.
+    {n: the EMCY frames of the drive within 2 s, the first 0x0000 (stamp, data) or None, its time [ms]}."""
+    for node in bus.nodes.values():
         node.emcy.reset()
     t0 = time.time()
     producer.nmt.start_heartbeat(HB_PERIOD_MS)
-    for node in nodes.values():  # the master is back: controlword 0x00 (disable voltage) first
+    for node in bus.nodes.values():
         node.rpdo[1]["Controlword"].raw = 0x00
         node.rpdo[1]["Target torque"].raw = 0
-        node.rpdo[1].start(SYNC_PERIOD)
-    got = rec.wait(t0, 0x81, lambda d: d[:2] == b"\x00\x00", 2.0)
-    c.check(got is not None, "node 1 (quick stopped): heartbeat back -> EMCY 0x0000 "
-            + (f"after {(got[0] - t0) * 1e3:.1f} ms: {hexs(got[1])}" if got else "not seen in 2 s"))
-    f = rec.since(t0, 0x82)
-    c.check(not any(d[:2] == b"\x00\x00" for _, d in f), f"node 2 (Fault): heartbeat back -> no EMCY 0x0000 while "
-            f"in Fault ({len(f)} EMCY)")
-    node = nodes[2]
+        node.rpdo[1].start(SYNC_PERIOD_S)
+    got = bus.rec.wait(t0, 0x81, lambda d: d[:2] == b"\x00\x00", 2.0)
+    return {1: got, "ms": (got[0] - t0) * 1e3 if got else None, 2: bus.rec.since(t0, 0x82)}
+
+
+def test_heartbeat_back_emcy_reset_quick_stopped(heartbeat_back):
+    got = heartbeat_back[1]
+    msg = "node 1 (quick stopped): heartbeat back -> EMCY 0x0000 " + (
+        f"after {heartbeat_back['ms']:.1f} ms: {hexs(got[1])}" if got else "not seen in 2 s")
+    print(msg)
+    assert got is not None, msg
+
+
+def test_heartbeat_back_no_emcy_reset_in_fault(heartbeat_back):
+    f = heartbeat_back[2]
+    msg = f"node 2 (Fault): heartbeat back -> no EMCY 0x0000 while in Fault ({len(f)} EMCY: " + \
+        ", ".join(hexs(d) for _, d in f) + ")"
+    print(msg)
+    assert not any(d[:2] == b"\x00\x00" for _, d in f), msg
+
+
+@pytest.fixture(scope="session")
+def fault_reset(bus, heartbeat_back):
+    """Node 2: controlword 0x00 -> 0x80 (fault reset, rising edge) by RPDO1, then 0x00.
+    {"emcy": the first EMCY 0x0000 (stamp, data) or None, "ms", "log": canopen's EMCY codes, "state", "sw"}."""
+    node = bus.nodes[2]
     t0 = time.time()
     node.controlword = 0x00
     time.sleep(0.1)
-    node.controlword = 0x80  # fault reset, rising edge
-    got = rec.wait(t0, 0x82, lambda d: d[:2] == b"\x00\x00", 2.0)
-    c.check(got is not None, "node 2: fault reset (controlword 0x00 -> 0x80 by RPDO1) -> EMCY 0x0000 "
-            + (f"after {(got[0] - t0) * 1e3:.1f} ms: {hexs(got[1])}" if got else "not seen in 2 s"))
-    c.check(any(e.code == 0 for e in node.emcy.log), "node 2: canopen's EMCY consumer logged the error reset 0x0000 "
-            f"(log {[hex(e.code) for e in node.emcy.log]})")
+    node.controlword = 0x80
+    got = bus.rec.wait(t0, 0x82, lambda d: d[:2] == b"\x00\x00", 2.0)
+    seen = {"emcy": got, "ms": (got[0] - t0) * 1e3 if got else None}
     time.sleep(0.1)
     node.controlword = 0x00
     node.check_statusword(1.0)
     node.check_statusword(1.0)
-    c.check(node.state == "SWITCH ON DISABLED", f"node 2: after the fault reset state {node.state} "
-            f"(statusword 0x{node.statusword:04X}), expected SWITCH ON DISABLED")
+    seen.update(log=[hex(e.code) for e in node.emcy.log], state=node.state, sw=node.statusword)
+    return seen
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--iface", default="vcan0")
-    ap.add_argument("--nodes", default="1,2")
-    ap.add_argument("--rated-torque-mnm", type=int, default=10000)
-    ap.add_argument("--consumer-ms", type=int, default=500)
-    ap.add_argument("--slack-ms", type=int, default=250,
-                    help="bound on the drive's reaction after the consumer time (the guest's emulation)")
-    ap.add_argument("--state-timeout-s", type=float, default=5.0,
-                    help="BaseNode402 state change timeouts (canopen's default 0.8 s; the guest is slow)")
-    a = ap.parse_args()
-    ids = [int(x) for x in a.nodes.split(",")]
-    if ids != [1, 2]:
-        print("the reactions are assigned to nodes 1 and 2", file=sys.stderr)
-        return 2
-    c = Checks()
-    t_start = time.time()
-    net = canopen.Network()
-    net.connect(interface="socketcan", channel=a.iface)
-    watch = [0x700 + n for n in ids] + [0x580 + n for n in ids] + [0x80 + n for n in ids] + [0x700 + MASTER_ID]
-    rec = Recorder(net, watch)
-    nodes = {}
-    for n in ids:
-        nodes[n] = BaseNode402(n, canopen_od.build(n, a.rated_torque_mnm))
-        net.add_node(nodes[n])
-    try:
-        nmt_checks(c, net, rec, nodes)
-        object_checks(c, rec, nodes, a.rated_torque_mnm)
-        fresh = pdo_checks(c, nodes, net, a.rated_torque_mnm)
-        for f in fresh.values():
-            f.TIMEOUT_SWITCH_STATE_FINAL = a.state_timeout_s
-            f.TIMEOUT_SWITCH_STATE_SINGLE = a.state_timeout_s / 2
-            f.TIMEOUT_CHECK_TPDO = 1.0
-        producer = canopen.LocalNode(MASTER_ID, canopen.ObjectDictionary())
-        net.add_node(producer)
-        producer.nmt.state = "OPERATIONAL"
-        producer.nmt.start_heartbeat(HB_PERIOD_MS)
-        for n, f in fresh.items():
-            write(c, f, 0x1016, 1, (MASTER_ID << 16) | a.consumer_ms, "<I", "consumer heartbeat time")
-            check_read(c, f, 0x1016, 1, (MASTER_ID << 16) | a.consumer_ms, "consumer heartbeat time (watchdog)")
-        net.sync.start(SYNC_PERIOD)
-        ok = enable_checks(c, net, fresh, rec)
-        if all(ok.get(n) for n in ids):
-            heartbeat_checks(c, net, fresh, rec, a.consumer_ms, a.slack_ms, producer)
-        else:
-            c.check(False, "heartbeat-loss checks not run: the drives were not enabled by BaseNode402")
-        for f in fresh.values():  # the watchdog back at its reset values before the producer stops
-            for index, sub, value, fmt, what in ((0x1016, 1, 0, "<I", "consumer heartbeat time (restore)"),
-                                                 (0x6007, 0, 2, "<h", "abort connection option code (restore)")):
-                if write(c, f, index, sub, value, fmt, what):
-                    check_read(c, f, index, sub, value, what, fmt)
-        net.sync.stop()
-        for f in fresh.values():
-            if f.rpdo[1].enabled:
-                f.rpdo[1].stop()
-            f.nmt.state = "PRE-OPERATIONAL"
-        producer.nmt.stop_heartbeat()
-    finally:
-        net.disconnect()
-    print(f"figures: {c.passed} checks passed, {len(c.failed)} failed, {time.time() - t_start:.1f} s")
-    for f in c.failed:
-        print("FAILED: " + f)
-    return 1 if c.failed else 0
+def test_fault_reset_emcy_0000(fault_reset):
+    got = fault_reset["emcy"]
+    msg = "node 2: fault reset (controlword 0x00 -> 0x80 by RPDO1) -> EMCY 0x0000 " + (
+        f"after {fault_reset['ms']:.1f} ms: {hexs(got[1])}" if got else "not seen in 2 s")
+    print(msg)
+    assert got is not None, msg
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def test_fault_reset_emcy_consumer_logged(fault_reset):
+    log = fault_reset["log"]
+    msg = f"node 2: canopen's EMCY consumer logged the error reset 0x0000 (log {log})"
+    print(msg)
+    assert "0x0" in log, msg
+
+
+def test_fault_reset_state(fault_reset):
+    msg = (f"node 2: after the fault reset state {fault_reset['state']} (statusword 0x{fault_reset['sw']:04X}), "
+           "expected SWITCH ON DISABLED")
+    print(msg)
+    assert fault_reset["state"] == "SWITCH ON DISABLED", msg
+
+
+# --- the end: the watchdog back at its reset values before the producer stops ----------------------------------
+
+
+@pytest.mark.parametrize("index, sub, value, fmt, what", [
+    (0x1016, 1, 0, "<I", "consumer heartbeat time (restore)"),
+    (0x6007, 0, 2, "<h", "abort connection option code (restore)")], ids=["0x1016:01", "0x6007"])
+def test_watchdog_restored(bus, fresh, n, index, sub, value, fmt, what):
+    back = write_then_read(bus.nodes[n], index, sub, value, fmt)
+    msg = f"node {n}: {obj(index, sub)} {what}: wrote {value}, read back {show(back)}"
+    print(msg)
+    assert back == value, msg
