@@ -275,26 +275,32 @@ def test_nmt_command_heartbeat(bus, heartbeat_100ms, n, cmd, state, code):
 
 # --- phase 2: the objects, by canopen's SDO client -------------------------------------------------------------
 
-# (index, sub, format, what, the value expected: None (any), an int, or a function of (v, n, bus) -> bool)
+# (index, sub, format, what, the value expected as a function of (n, bus) or None, a property it has or None)
 READS = [
-    (0x1000, 0, "<I", "device type (low word 402)", lambda v, n, b: v & 0xFFFF == 402),
-    (0x1001, 0, "<B", "error register", None),
-    (0x1018, 0, "<B", "identity: highest subindex 1..4", lambda v, n, b: 1 <= v <= 4),
-    (0x1005, 0, "<I", "COB-ID SYNC: consumer (bit 30 clear) of 0x080", lambda v, n, b: v & 0x400007FF == 0x80),
-    (0x1014, 0, "<I", "COB-ID EMCY: valid, 0x080 + node", lambda v, n, b: v == 0x80 + n),
-    (0x6076, 0, "<I", "motor rated torque [mN m] (--rated-torque-mnm)", lambda v, n, b: v == b.rated_mnm),
-    (0x6502, 0, "<I", "supported drive modes: bit 3 (pt) and bit 9 (cst) set",
-     lambda v, n, b: v & canopen_od.SUPPORTED_MODES == canopen_od.SUPPORTED_MODES),
-    (0x1400, 0, "<B", "RPDO1 communication: highest subindex 5 (the event timer)", lambda v, n, b: v == 5),
+    (0x1000, 0, "<I", "device type (low word 402)", None, lambda v: v & 0xFFFF == 402),
+    (0x1001, 0, "<B", "error register", None, None),
+    (0x1018, 0, "<B", "identity: highest subindex 1..4", None, lambda v: 1 <= v <= 4),
+    (0x1005, 0, "<I", "COB-ID SYNC: consumer (bit 30 clear) of 0x080", None, lambda v: v & 0x400007FF == 0x80),
+    (0x1014, 0, "<I", "COB-ID EMCY: valid, 0x080 + node", lambda n, b: 0x80 + n, None),
+    (0x6076, 0, "<I", "motor rated torque [mN m]", lambda n, b: b.rated_mnm, None),
+    (0x6502, 0, "<I", "supported drive modes: bit 3 (pt) and bit 9 (cst) set", None,
+     lambda v: v & canopen_od.SUPPORTED_MODES == canopen_od.SUPPORTED_MODES),
+    (0x1400, 0, "<B", "RPDO1 communication: highest subindex 5 (the event timer)", lambda n, b: 5, None),
 ]
 
 
-@pytest.mark.parametrize("index, sub, fmt, what, expect", READS, ids=[obj(r[0], r[1]) for r in READS])
-def test_read(bus, n, index, sub, fmt, what, expect):
+@pytest.mark.parametrize("index, sub, fmt, what, value_of, holds", READS, ids=[obj(r[0], r[1]) for r in READS])
+def test_read(bus, n, index, sub, fmt, what, value_of, holds):
     v = read_value(bus.nodes[n], index, sub, fmt, what)
-    msg = f"node {n}: read {obj(index, sub)} {what} = 0x{v & 0xFFFFFFFF:X} ({v})"
-    print(msg)
-    assert expect is None or expect(v, n, bus), msg
+    msg = f"node {n}: read {obj(index, sub)} {what} = {show(v)}"
+    if value_of is None:
+        print(msg)
+        assert holds is None or holds(v), msg
+    else:
+        want = value_of(n, bus)
+        msg += f", expected {show(want)}"
+        print(msg)
+        assert v == want, msg
 
 
 @pytest.mark.parametrize("sub", [1, 2, 3, 4])
