@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -249,7 +250,10 @@ TEST(Preview, WithStrideOneTheRateIsTheMinimumOverTheLookAhead)
             if (interval < end) {
                 want = *std::min_element(key.begin() + interval, key.begin() + end) - g * tau;
             }
-            if (!(r <= want && r >= want)) { // exact: the same operations on the same values
+            // the same operations on the same values, but a compiler may fuse a
+            // multiply-add in one unit and not in the other (GCC does on aarch64):
+            // a few ulps, far below any other sample's key
+            if (!(std::fabs(r - want) <= 8.0 * DBL_EPSILON * std::fmax(1.0, std::fabs(want)))) {
                 bad.add(at(opt, tau, interval) + "rate " + std::to_string(r) + ", direct minimum " +
                         std::to_string(want));
             }
