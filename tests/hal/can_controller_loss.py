@@ -12,11 +12,14 @@ tools/fault-campaign; docs/can.md, "Master heartbeat").
       TPDOs are synchronous: this SYNC of a bus observer is what lets the log
       show their statusword; it is not the controller's heartbeat (0x77F),
       which the drives watch.
-  can_controller_loss.py judge LOG CONSUMER_MS NODE... [--resumed] [--rest-below COUNTS_S]
-      reads a candump -L log and judges from it alone. Exit 0 pass, 1 fail.
-      --resumed: the stopped controller was continued (SIGCONT) after the
-      probe; what it sent then must not drive again.
-      --rest-below: the plant must also come to rest (below).
+
+The judge of a candump -L log, from it alone: judge_log() (the parts,
+which tests/hal/test_controller_loss_log.py asserts under pytest: the cases
+run it with --candump-log LOG --consumer-ms MS --nodes N,N [--resumed]
+[--rest-below-counts-s COUNTS_S]) and judge_frames() (the whole verdict,
+tools/fault-campaign). resumed: the stopped controller was continued
+(SIGCONT) after the probe; what it sent then must not drive again.
+rest_below: the plant must also come to rest (below).
 
 Judged per drive n, from the controller's last frame T_last (the last of its
 ids before the probe's first 0x6077 upload; the probe never sends 0x77F or an
@@ -117,19 +120,34 @@ def probe(iface, pid, sig, seconds, nodes):
     return 0
 
 
-def judge(path, consumer_ms, nodes, resumed, rest_below=None):
-    ok, _ = judge_frames(parse_candump(path), consumer_ms, nodes, resumed, rest_below)
-    return 0 if ok else 1
+class Findings(list):
+    """The lines of one part of the judgement, in order, as (holds, line); each line is printed when added
+    (the log of a case, fault-campaign's judge.txt), a failing one with FAIL in it."""
+
+    def add(self, holds, line):
+        print(line)
+        self.append((bool(holds), line))
+        return bool(holds)
+
+    def holds(self):
+        return all(h for h, _ in self)
+
+    def failures(self):
+        return [line for h, line in self if not h]
 
 
-def judge_frames(frames, consumer_ms, nodes, resumed, rest_below=None):
-    """(verdict, figures per drive) of a log; prints one line per check."""
-    ok = True
-    fig = {}
+def judge_log(frames, consumer_ms, nodes, resumed, rest_below=None):
+    """The judgement of a log in parts: {"log": Findings of the log as a whole (probe, heartbeat, the
+    controller silent), "drive": {n: Findings}, "rest": {n: Findings} (rest_below given), "resumed":
+    Findings (resumed), "fig": figures per drive}. A part that could not be judged is absent (or an
+    empty Findings for a drive); "log" then says why. tests/hal/test_controller_loss_log.py asserts the
+    parts, judge_frames() the whole."""
+    res = {"log": Findings(), "drive": {}, "rest": {}, "fig": {}}
+    out, fig = res["log"], res["fig"]
     probe_frames = [t for t, i, d in frames if i in [0x600 + n for n in nodes] and d[:4] == b"\x40\x77\x60\x00"]
     if not probe_frames:
-        print("FAIL: no probe frames in the log")
-        return False, fig
+        out.add(False, "FAIL: no probe frames in the log")
+        return res
     t_probe, t_probe_end = probe_frames[0], probe_frames[-1]
     ctl_ids = {0x000, 0x080, 0x77F} | {0x200 + n for n in nodes} | {0x600 + n for n in nodes}
     before = [(t, i, d) for t, i, d in frames if t < t_probe]
@@ -137,20 +155,21 @@ def judge_frames(frames, consumer_ms, nodes, resumed, rest_below=None):
     t_last = max(t for t, i, d in before if i in ctl_ids)
     hbs = [t for t, i, d in before if i == 0x77F]
     if not hbs:
-        print("FAIL: no controller heartbeat (0x77F) before the kill")
-        return False, fig
+        out.add(False, "FAIL: no controller heartbeat (0x77F) before the kill")
+        return res
     t_hb = hbs[-1]
     late = [(t, i) for t, i, d in after if (i == 0x77F or i in {0x200 + n for n in nodes}) and t <= t_probe_end]
     if late:
-        print("FAIL: the controller sent 0x%03X %.3f s after the probe started" % (late[0][1], late[0][0] - t_probe))
-        ok = False
+        out.add(False, "FAIL: the controller sent 0x%03X %.3f s after the probe started"
+                % (late[0][1], late[0][0] - t_probe))
     syncs = [t for t, i, d in after if i == 0x080]
-    print("controller: last frame %.6f, last heartbeat %.1f ms before it; probe from +%.1f ms, %d SYNCs"
-          % (t_last, 1e3 * (t_last - t_hb), 1e3 * (t_probe - t_last), len(syncs)))
+    out.add(True, "controller: last frame %.6f, last heartbeat %.1f ms before it; probe from +%.1f ms, %d SYNCs"
+            % (t_last, 1e3 * (t_last - t_hb), 1e3 * (t_probe - t_last), len(syncs)))
     syncs = [t for t in syncs if t <= t_probe_end]
     for n in nodes:
         fig[n] = {}
-        ok = judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms, fig[n]) and ok
+        res["drive"][n] = Findings()
+        judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms, fig[n], res["drive"][n])
     if rest_below is not None:
         # the wheels stop together (one body): the fastest wheel at the reaction sets the bound
         for n in nodes:
@@ -159,11 +178,27 @@ def judge_frames(frames, consumer_ms, nodes, resumed, rest_below=None):
         v_max = max([abs(f["v0_counts_s"]) for f in fig.values() if "v0_counts_s" in f] or [0])
         for n in nodes:
             if "t_sw" in fig[n]:
-                ok = judge_rest(n, after, syncs, fig[n], rest_below, v_max) and ok
+                res["rest"][n] = Findings()
+                judge_rest(n, after, syncs, fig[n], rest_below, v_max, res["rest"][n])
     if resumed:
-        ok = judge_resumed([(t, i, d) for t, i, d in after if t > t_probe_end], nodes) and ok
+        res["resumed"] = Findings()
+        judge_resumed([(t, i, d) for t, i, d in after if t > t_probe_end], nodes, res["resumed"])
+    return res
+
+
+def log_holds(res, nodes):
+    """Every part of judge_log()'s judgement holds, and each drive was judged."""
+    parts = [res["log"]] + list(res["drive"].values()) + list(res["rest"].values()) + \
+        ([res["resumed"]] if "resumed" in res else [])
+    return all(p.holds() for p in parts) and all(res["drive"].get(n) for n in nodes)
+
+
+def judge_frames(frames, consumer_ms, nodes, resumed, rest_below=None):
+    """(verdict, figures per drive) of a log; prints one line per check (tools/fault-campaign)."""
+    res = judge_log(frames, consumer_ms, nodes, resumed, rest_below)
+    ok = log_holds(res, nodes)
     print("PASS" if ok else "FAIL")
-    return ok, fig
+    return ok, res["fig"]
 
 
 def velocity_before(after, n, t_sw):
@@ -173,7 +208,7 @@ def velocity_before(after, n, t_sw):
     return v[-1] if v else (vel[0][1] if vel else 0)
 
 
-def judge_rest(n, after, syncs, fig, rest_below, v_max):
+def judge_rest(n, after, syncs, fig, rest_below, v_max, out):
     """The plant at rest: drive n's velocity actual below rest_below, and stays there, within
     REST_BASE_SYNCS + v_max / REST_DECEL_COUNTS_S2 of the probe's SYNCs after its reaction (fig["t_sw"]);
     v_max the fastest wheel's speed at the reaction."""
@@ -187,9 +222,9 @@ def judge_rest(n, after, syncs, fig, rest_below, v_max):
              for j, (t, _) in enumerate(raw)]
     k = next((j for j, (t, v) in enumerate(later) if all(abs(x) < rest_below for _, x in later[j:])), None)
     if k is None or not later:
-        print("drive %d: FAIL the plant is not at rest by the end of the probe: velocity actual %s counts/s at the "
-              "end (mean of %d; rest below %d)" % (n, "%.0f" % later[-1][1] if later else "-", REST_MEAN_N, rest_below))
-        return False
+        return out.add(False, "drive %d: FAIL the plant is not at rest by the end of the probe: velocity actual %s "
+                       "counts/s at the end (mean of %d; rest below %d)"
+                       % (n, "%.0f" % later[-1][1] if later else "-", REST_MEAN_N, rest_below))
     t_rest = later[k][0]
     n_syncs = sum(1 for t in syncs if t_sw + 1e-6 < t <= t_rest + 1e-6)
     fig["rest_syncs"] = n_syncs
@@ -197,60 +232,52 @@ def judge_rest(n, after, syncs, fig, rest_below, v_max):
     bound = REST_BASE_SYNCS + int(1e3 * v_max / REST_DECEL_COUNTS_S2)
     fig["rest_bound_syncs"] = bound
     verdict = n_syncs <= bound
-    print("drive %d: at rest (|velocity actual|, mean of %d, < %d counts/s from then on, was %d at the reaction) %d SYNCs = %d ms "
-          "of plant time after it left Operation enabled (%.0f ms wall; bound %d + fastest wheel %d / %.0f = %d SYNCs) %s"
-          % (n, REST_MEAN_N, rest_below, v0, n_syncs, n_syncs, fig["rest_ms"], REST_BASE_SYNCS, v_max, REST_DECEL_COUNTS_S2 / 1e3,
-             bound, "ok" if verdict else "FAIL"))
-    return verdict
+    return out.add(verdict, "drive %d: at rest (|velocity actual|, mean of %d, < %d counts/s from then on, was %d at the "
+                   "reaction) %d SYNCs = %d ms of plant time after it left Operation enabled (%.0f ms wall; bound %d + "
+                   "fastest wheel %d / %.0f = %d SYNCs) %s"
+                   % (n, REST_MEAN_N, rest_below, v0, n_syncs, n_syncs, fig["rest_ms"], REST_BASE_SYNCS, v_max,
+                      REST_DECEL_COUNTS_S2 / 1e3, bound, "ok" if verdict else "FAIL"))
 
 
-def judge_resumed(frames, nodes):
-    ok = True
+def judge_resumed(frames, nodes, out):
     rpdo = [(t, i, struct.unpack("<Hh", d)) for t, i, d in frames if i in {0x200 + n for n in nodes} and len(d) == 4]
     hb = [t for t, i, d in frames if i == 0x77F]
     if not rpdo and not hb:
-        print("resumed: FAIL the controller sent nothing after SIGCONT (nothing tested)")
-        return False
+        return out.add(False, "resumed: FAIL the controller sent nothing after SIGCONT (nothing tested)")
     cws = sorted({cw for t, i, (cw, tq) in rpdo})
     driving = [(t, i, cw, tq) for t, i, (cw, tq) in rpdo if cw == 0x0F or tq != 0]
-    print("resumed: the controller sent %d heartbeats and %d RPDO1 after SIGCONT, controlwords %s%s"
-          % (len(hb), len(rpdo), ", ".join("0x%02X" % c for c in cws) or "-",
-             "" if not driving else "; FAIL: 0x%03X controlword 0x%02X torque %d" % driving[0][1:]))
-    if driving:
-        ok = False
-    return ok
+    return out.add(not driving, "resumed: the controller sent %d heartbeats and %d RPDO1 after SIGCONT, controlwords %s%s"
+                   % (len(hb), len(rpdo), ", ".join("0x%02X" % c for c in cws) or "-",
+                      "" if not driving else "; FAIL: 0x%03X controlword 0x%02X torque %d" % driving[0][1:]))
 
 
 def s16(d):
     return struct.unpack("<h", d)[0]
 
 
-def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms, fig):
-    ok = True
+def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms, fig, out):
+    """Drive n's reaction to the controller's loss (the module's doc), into out (Findings); its verdict."""
     rpdo = [(t, d) for t, i, d in before if i == 0x200 + n and len(d) == 4]
     tp1_before = [(t, d) for t, i, d in before if i == 0x180 + n and len(d) == 6]
     if not rpdo or not tp1_before:
-        print("drive %d: FAIL no RPDO1/TPDO1 before the kill" % n)
-        return False
+        return out.add(False, "drive %d: FAIL no RPDO1/TPDO1 before the kill" % n)
     cw, tq_cmd = struct.unpack("<Hh", rpdo[-1][1])
     sw0 = struct.unpack("<H", tp1_before[-1][1][:2])[0]
     if cw != 0x0F or (sw0 & 0x6F) != 0x27 or tq_cmd == 0:
-        print("drive %d: FAIL not driven at the kill: controlword 0x%02X, torque %d per mille, statusword 0x%04X"
-              % (n, cw, tq_cmd, sw0))
-        ok = False
+        out.add(False, "drive %d: FAIL not driven at the kill: controlword 0x%02X, torque %d per mille, statusword "
+                "0x%04X" % (n, cw, tq_cmd, sw0))
     tp1 = [(t, struct.unpack("<H", d[:2])[0]) for t, i, d in after if i == 0x180 + n and len(d) == 6]
     vel = [(t, struct.unpack("<i", d)[0]) for t, i, d in after if i == 0x280 + n and len(d) == 4]
     tq = [(t, s16(d[4:6])) for t, i, d in after if i == 0x580 + n and d[:4] == b"\x4b\x77\x60\x00"]
     emcy = [(t, d) for t, i, d in after + before if i == 0x080 + n and len(d) == 8 and d[:2] == b"\x30\x81" and t > t_hb]
     left = next((k for k, (t, sw) in enumerate(tp1) if (sw & 0x6F) != 0x27), None)
     if left is None:
-        print("drive %d: FAIL its TPDO1 never left Operation enabled (%d TPDO1 after the kill)" % (n, len(tp1)))
-        return False
+        return out.add(False, "drive %d: FAIL its TPDO1 never left Operation enabled (%d TPDO1 after the kill)"
+                       % (n, len(tp1)))
     t_sw = tp1[left][0]
     back = [sw for t, sw in tp1[left:] if (sw & 0x6F) == 0x27]
     if back:
-        print("drive %d: FAIL Operation enabled again after leaving it" % n)
-        ok = False
+        out.add(False, "drive %d: FAIL Operation enabled again after leaving it" % n)
     win = [t for t in syncs if t <= t_sw + 1e-6]
     gaps = [b - a for a, b in zip(win, win[1:])]
     # A stall of the drive's own process (the simulator, under emulation)
@@ -266,25 +293,23 @@ def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms, fig):
     delay = t_sw - t_last
     verdict = delay <= bound
     fig.update(t_sw=t_sw, delay_ms=1e3 * delay, bound_ms=1e3 * bound)
-    print("drive %d: statusword 0x%04X -> 0x%04X %.1f ms after the controller's last frame (bound %.0f + 2 x %.1f = %.1f ms;"
-          " longest SYNC gap %.1f ms, drive silent at most %.1f ms) %s"
-          % (n, sw0, tp1[left][1], 1e3 * delay, consumer_ms, 1e3 * period, 1e3 * bound, 1e3 * max([0.0] + gaps),
-             1e3 * silence, "ok" if verdict else "FAIL"))
-    ok = ok and verdict
+    out.add(verdict, "drive %d: statusword 0x%04X -> 0x%04X %.1f ms after the controller's last frame (bound %.0f + 2 x "
+            "%.1f = %.1f ms; longest SYNC gap %.1f ms, drive silent at most %.1f ms) %s"
+            % (n, sw0, tp1[left][1], 1e3 * delay, consumer_ms, 1e3 * period, 1e3 * bound, 1e3 * max([0.0] + gaps),
+               1e3 * silence, "ok" if verdict else "FAIL"))
     if not emcy:
-        print("drive %d: FAIL no EMCY 0x8130" % n)
-        ok = False
+        out.add(False, "drive %d: FAIL no EMCY 0x8130" % n)
     else:
         t_e, d = emcy[0]
         early = (t_e - t_hb) * 1e3 < consumer_ms - 2.0
-        print("drive %d: EMCY 0x8130 register 0x%02X %.1f ms after the last heartbeat (consumer %d ms)%s"
-              % (n, d[2], 1e3 * (t_e - t_hb), consumer_ms, " FAIL: early" if early else ""))
-        if early or not d[2] & 0x10:
-            ok = False
+        out.add(not early and d[2] & 0x10,
+                "drive %d: EMCY 0x8130 register 0x%02X %.1f ms after the last heartbeat (consumer %d ms)%s%s"
+                % (n, d[2], 1e3 * (t_e - t_hb), consumer_ms, " FAIL: early" if early else "",
+                   "" if d[2] & 0x10 else " FAIL: no communication bit (0x10)"))
     driving = [v for t, v in tq if t < t_sw - 2 * period]
     if driving and any(v == 0 or (v > 0) != (tq_cmd > 0) for v in driving):
-        print("drive %d: FAIL torque actual left the commanded torque before the reaction: %s" % (n, driving[:5]))
-        ok = False
+        out.add(False, "drive %d: FAIL torque actual left the commanded torque before the reaction: %s"
+                % (n, driving[:5]))
 
     def velocity_at(t):
         v = [x for tv, x in vel if tv <= t + 1e-6]
@@ -293,30 +318,20 @@ def judge_drive(n, before, after, syncs, t_last, t_hb, consumer_ms, fig):
     # the drive applies the commanded torque until it reacts: then 0, or braking (against the velocity)
     stop = next(((t, v) for t, v in tq if v != tq_cmd and (v == 0 or v * velocity_at(t) < 0)), None)
     if stop is None:
-        print("drive %d: FAIL torque actual still drives: last %s" % (n, tq[-1:]))
-        return False
+        return out.add(False, "drive %d: FAIL torque actual still drives: last %s" % (n, tq[-1:]))
     d_tq = stop[0] - t_last
     verdict = d_tq <= bound
     fig["torque_ms"] = 1e3 * d_tq
-    print("drive %d: torque actual %d -> %d per mille (velocity %d counts/s) %.1f ms after the last frame (bound %.1f ms) %s; "
-          "at the end %d per mille"
-          % (n, driving[-1] if driving else tq_cmd, stop[1], velocity_at(stop[0]), 1e3 * d_tq, 1e3 * bound,
-             "ok" if verdict else "FAIL", tq[-1][1]))
-    return ok and verdict
+    out.add(verdict, "drive %d: torque actual %d -> %d per mille (velocity %d counts/s) %.1f ms after the last frame "
+            "(bound %.1f ms) %s; at the end %d per mille"
+            % (n, driving[-1] if driving else tq_cmd, stop[1], velocity_at(stop[0]), 1e3 * d_tq, 1e3 * bound,
+               "ok" if verdict else "FAIL", tq[-1][1]))
+    return out.holds()
 
 
 def main(argv):
     if len(argv) >= 6 and argv[1] == "probe":
         return probe(argv[2], int(argv[3]), argv[4], float(argv[5]), [int(x) for x in argv[6:]])
-    if len(argv) >= 4 and argv[1] == "judge":
-        rest = argv[4:]
-        rest_below = None
-        if "--rest-below" in rest:
-            k = rest.index("--rest-below")
-            rest_below = int(rest[k + 1])
-            del rest[k:k + 2]
-        nodes = [int(x) for x in rest if x != "--resumed"]
-        return judge(argv[2], float(argv[3]), nodes, "--resumed" in argv, rest_below)
     print(__doc__)
     return 2
 

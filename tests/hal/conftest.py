@@ -1,7 +1,12 @@
 """Options of the CAN tests under pytest that run inside the vcan guest
-(tests/vcan/cases/214_canopen_sdo_client.sh passes them; docs/can.md, "Tests").
-The names are those the script test_canopen_third_party_master.py was run
-with. tests/conftest.py has the common ones."""
+(docs/can.md, "Tests"): python canopen against the drives (case 214 passes
+--iface and the rest; the names are those the script
+test_canopen_third_party_master.py was run with), and the judges of the
+candump logs of cases 211/212 (test_controller_loss_log.py), 213
+(test_signal_stop_log.py) and 217 (test_drive_watches_log.py), which the
+cases run once the log is written. Without --iface, --candump-log or
+--signal-run their tests are skipped (a host run of pytest over tests/).
+tests/conftest.py has the common ones."""
 import pytest
 
 
@@ -9,8 +14,8 @@ def pytest_addoption(parser):
     g = parser.getgroup("wmr-can", "python canopen against wmr-sim-drives (tests/hal, vcan case 214)")
     g.addoption("--iface", default="", help="the CAN interface the drives are on (empty: the bus tests are "
                 "skipped; they run in the vcan guest, case 214)")
-    g.addoption("--nodes", default="1,2", help="the drives' node ids (the heartbeat-loss reactions are "
-                "assigned to 1 and 2)")
+    g.addoption("--nodes", default="1,2", help="the drives' node ids, comma-separated (case 214: 1 and 2, "
+                "its heartbeat-loss reactions are assigned to them; the log judges: any)")
     g.addoption("--rated-torque-mnm", type=int, default=10000, help="the drives' 0x6076 [mN m]")
     g.addoption("--consumer-ms", type=int, default=500, help="the drives' heartbeat consumer time of the "
                 "master [ms] (0x1016:01)")
@@ -18,6 +23,22 @@ def pytest_addoption(parser):
                 help="bound on the drive's reaction after the consumer time [ms] (the guest's emulation)")
     g.addoption("--state-timeout-s", type=float, default=5.0,
                 help="BaseNode402 state change timeouts [s] (canopen's default 0.8 s; the guest is slow)")
+    j = parser.getgroup("wmr-can-log", "the judges of candump -L logs (tests/hal/test_*_log.py, vcan cases "
+                        "211, 212, 213, 217)")
+    j.addoption("--candump-log", default="", help="the candump -L log judged (empty: the log tests are "
+                "skipped); test_controller_loss_log.py with --consumer-ms, test_drive_watches_log.py with "
+                "--watch and --window-ms")
+    j.addoption("--resumed", action="store_true", help="controller loss: the stopped controller was "
+                "continued (SIGCONT) after the probe; it must not drive again")
+    j.addoption("--rest-below-counts-s", type=int, default=None, help="controller loss: the plant must come "
+                "to rest, |velocity actual| below this [counts/s] (absent: not judged)")
+    j.addoption("--watch", default="", choices=("", "rpdo", "sync"), help="drive watches: which frames were "
+                "cut, the RPDO1s (EMCY 0x8250) or the SYNC (EMCY 0x8100)")
+    j.addoption("--window-ms", type=int, default=None, help="drive watches: the watch's window [ms] "
+                "(0x1400:05 or the SYNC watch)")
+    j.addoption("--signal-run", action="append", default=[], metavar="LOG,SIGNAL,LCM_LOG,SUMMARY_JSON",
+                help="signal stop: one run of case 213 (repeat the option per run)")
+    j.addoption("--types-dir", default="", help="signal stop: the generated Python LCM types (<build>/lcmtypes/python)")
 
 
 def node_ids(config):
@@ -28,9 +49,20 @@ def node_ids(config):
 
 
 def pytest_generate_tests(metafunc):
-    """A test taking `n` runs once per drive of --nodes."""
+    """A test taking `n` runs once per drive of --nodes (case 214: 1 and 2), one taking `node` once per
+    drive of --nodes (any ids: the log judges), one taking `run` once per --signal-run."""
     if "n" in metafunc.fixturenames:
         metafunc.parametrize("n", node_ids(metafunc.config), ids=lambda n: "node%d" % n)
+    if "node" in metafunc.fixturenames:
+        ids = [int(x) for x in metafunc.config.getoption("--nodes").split(",")]
+        metafunc.parametrize("node", ids, ids=lambda n: "node%d" % n)
+    if "run" in metafunc.fixturenames:
+        runs = [tuple(r.split(",")) for r in metafunc.config.getoption("--signal-run")]
+        for r in runs:
+            if len(r) != 4:
+                raise pytest.UsageError("--signal-run %s: LOG,SIGNAL,LCM_LOG,SUMMARY_JSON" % ",".join(r))
+        # no run: one item that says so (skipped), not an empty parameter set
+        metafunc.parametrize("run", runs or [None], ids=lambda r: "SIG%s" % r[1] if r else "no-run")
 
 
 @pytest.fixture(scope="session")

@@ -3,7 +3,8 @@
 # The real controller (wmr-controller --hal socketcan:vcan0 --free-run, paper
 # plan) against wmr-sim-drives --lockstep is SIGKILLed mid-run, then (a second
 # run) SIGSTOPped (a hung controller). Judged from the candump log alone
-# (tests/hal/can_controller_loss.py): both drives, which the controller was
+# (tests/hal/test_controller_loss_log.py, pytest, judging as
+# tests/hal/can_controller_loss.py says): both drives, which the controller was
 # driving, leave Operation enabled, send EMCY 0x8130 and stop applying its
 # torque within the consumer heartbeat time (0x1016:01) + 2 SYNC periods of
 # the controller's last frame, and not before the consumer time after its last
@@ -19,6 +20,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/../../hal/vcan_lib.sh"
 CTL="$WMR_BUILD_DIR/firmware/src/app/wmr-controller"
 [[ -x "$CTL" ]] || fail "$CTL is not built"
 PROBE="$can_root/tests/hal/can_controller_loss.py"
+JUDGE="$can_root/tests/hal/test_controller_loss_log.py"
 consumer_ms=$(sed -n 's/^master_heartbeat_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")
 nodes="$(sed -n 's/^node_id_right *= *\([0-9]*\).*/\1/p' "$CONFIG") $(sed -n 's/^node_id_left *= *\([0-9]*\).*/\1/p' "$CONFIG")"
 rest_counts_s=$(($(sed -n 's/^encoder_counts_per_rev *= *\([0-9]*\).*/\1/p' "$CONFIG") / 100))
@@ -59,7 +61,9 @@ run() {
   stop_candump
   grep "heartbeat event" "$WORK/sim.err" || true # the simulator's word, for the reader only
   note "SIG$sig: judged from $(wc -l <"$log") frames of candump"
-  "$PY" "$PROBE" judge "$log" "$consumer_ms" $nodes "${resumed[@]}" --rest-below "$rest_counts_s" ||
+  # pytest (-s: each check's line; -rA: every test's outcome)
+  "$PY" -m pytest -s -rA -p no:cacheprovider "$JUDGE" --candump-log "$log" --consumer-ms "$consumer_ms" \
+      --nodes "${nodes/ /,}" "${resumed[@]}" --rest-below-counts-s "$rest_counts_s" ||
     fail "SIG$sig: the drives did not stop in time, the plant did not come to rest, or they were driven again"
 }
 # refused_start: after the SIGKILL, before the acknowledgement, a start must

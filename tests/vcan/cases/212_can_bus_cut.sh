@@ -7,7 +7,7 @@
 # them. After 1500 SYNCs on the drives' side the probe deletes both rules
 # (the cable is cut) and, as a bus observer on vcan1, sends SYNC and SDO
 # uploads of torque actual. Judged from the drives' side candump alone
-# (tests/hal/can_controller_loss.py, as 211): both drives leave Operation
+# (tests/hal/test_controller_loss_log.py, pytest, as 211): both drives leave Operation
 # enabled, send EMCY 0x8130 and stop applying the controller's torque within
 # the consumer heartbeat time + 2 SYNC periods of the controller's last frame
 # that reached vcan1, not before the consumer time after its last heartbeat
@@ -21,6 +21,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/../../hal/vcan_lib.sh"
 CTL="$WMR_BUILD_DIR/firmware/src/app/wmr-controller"
 [[ -x "$CTL" ]] || fail "$CTL is not built"
 PROBE="$can_root/tests/hal/can_controller_loss.py"
+JUDGE="$can_root/tests/hal/test_controller_loss_log.py"
 drive_bus
 consumer_ms=$(sed -n 's/^master_heartbeat_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")
 nodes="$(sed -n 's/^node_id_right *= *\([0-9]*\).*/\1/p' "$CONFIG") $(sed -n 's/^node_id_left *= *\([0-9]*\).*/\1/p' "$CONFIG")"
@@ -64,6 +65,8 @@ stop_candump
 grep "heartbeat event" "$WORK/sim.err" || true # the simulator's word, for the reader only
 note "controller side ($IFACE, reader only): $(grep -c ' 080#$' "$WORK/candump-ctl.log" || true) SYNCs, $(grep -cE ' 20[12]#02000000$' "$WORK/candump-ctl.log" || true) quick-stop RPDO1s (controlword 0x02, torque 0), $(grep -c ' 000#80' "$WORK/candump-ctl.log" || true) NMT pre-operational; last RPDO1s: $(grep -E ' 20[12]#' "$WORK/candump-ctl.log" | tail -n 4 | awk '{print $3}' | tr '\n' ' ')"
 note "judged from $(wc -l <"$log") frames of candump on $SIM_IFACE"
-"$PY" "$PROBE" judge "$log" "$consumer_ms" $nodes --rest-below "$rest_counts_s" ||
+# pytest (-s: each check's line; -rA: every test's outcome)
+"$PY" -m pytest -s -rA -p no:cacheprovider "$JUDGE" --candump-log "$log" --consumer-ms "$consumer_ms" \
+    --nodes "${nodes/ /,}" --rest-below-counts-s "$rest_counts_s" ||
   fail "bus cut: the drives did not stop in time or the plant did not come to rest"
 echo PASS
