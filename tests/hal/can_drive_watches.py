@@ -1,10 +1,7 @@
-#!/usr/bin/env python3
 """The drives' own watches on the controller, judged from a candump -L log of
-the drives' bus (tests/vcan/cases/217_can_drive_watches.sh; docs/can.md,
-"Master heartbeat").
-
-  can_drive_watches.py rpdo LOG WINDOW_MS NODE...
-  can_drive_watches.py sync LOG WINDOW_MS NODE...
+the drives' bus (tests/vcan/cases/217_can_drive_watches.sh runs
+tests/hal/test_drive_watches_log.py, which calls JUDGES here, after each
+run; docs/can.md, "Master heartbeat").
 
 rpdo: the controller's RPDO1s (0x200 + n) stopped reaching the drives while
 its heartbeat and SYNC went on. Each drive must send EMCY 0x8250 (RPDO
@@ -27,14 +24,6 @@ SLACK_MS is the simulator's wake-up lag under emulation (its watch runs on
 the wall clock; seen: up to 70 ms). Prints one line per drive with the
 measured delay beside its bound; exit 0 when every check holds, 1 otherwise.
 """
-import os
-import sys
-
-# tools/python from this file's path: the source tree, also in the vcan guest (docs/architecture.md)
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
-                                "tools", "python"))
-from wmr_tools import parse_candump  # noqa: E402
-
 SLACK_MS = 250.0
 MASTER_HEARTBEAT = 0x77F
 OPERATION_ENABLED = (0x6F, 0x27)  # statusword mask, value
@@ -101,20 +90,4 @@ def judge_sync(frames, window_ms, node):
     return ok, what
 
 
-def main(argv):
-    if len(argv) < 5 or argv[1] not in ("rpdo", "sync"):
-        print(__doc__)
-        return 2
-    frames = parse_candump(argv[2])
-    window_ms = int(argv[3])
-    judge = judge_rpdo if argv[1] == "rpdo" else judge_sync
-    bad = 0
-    for n in (int(a) for a in argv[4:]):
-        ok, what = judge(frames, window_ms, n)
-        print("drive %d: %s %s" % (n, "ok" if ok else "FAIL", what))
-        bad += not ok
-    return 1 if bad else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main(sys.argv))
+JUDGES = {"rpdo": judge_rpdo, "sync": judge_sync}  # --watch of test_drive_watches_log.py

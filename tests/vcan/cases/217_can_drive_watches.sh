@@ -10,7 +10,8 @@
 #   rpdo: the RPDO1s (ids 0x200..0x203: `-f 200~7FC`), then, in a second run,
 #   sync: the SYNC (id 0x080: `-f 080~7FF`),
 # while the controller's heartbeat goes on. Judged from the drives' side
-# candump alone (tests/hal/can_drive_watches.py): each drive sends EMCY 0x8250
+# candump alone (tests/hal/test_drive_watches_log.py, pytest; its judges in
+# tests/hal/can_drive_watches.py): each drive sends EMCY 0x8250
 # (RPDO timeout) / 0x8100 (SYNC loss) not before its window after the last
 # frame it got and within the bound printed beside the measured delay; after
 # the RPDO timeout its statusword leaves Operation enabled. Guest
@@ -24,7 +25,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/../../hal/vcan_lib.sh"
 can_config 50 2000 1000 100
 CTL="$WMR_BUILD_DIR/firmware/src/app/wmr-controller"
 [[ -x "$CTL" ]] || fail "$CTL is not built"
-JUDGE="$can_root/tests/hal/can_drive_watches.py"
+JUDGE="$can_root/tests/hal/test_drive_watches_log.py"
 drive_bus
 rpdo_ms=$(sed -n 's/^rpdo_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")
 sync_ms=1000
@@ -62,7 +63,9 @@ run_cut() {
   cangw -F
   grep -E "event" "$WORK/sim.err" || true # the simulator's word, for the reader only
   note "$kind: judged from $(wc -l <"$log") frames of candump on $SIM_IFACE"
-  "$PY" "$JUDGE" "$kind" "$log" "$window" $nodes || fail "$kind cut: the drives did not react as their watch says"
+  # pytest (-s: each drive's line; -rA: every test's outcome)
+  "$PY" -m pytest -s -rA -p no:cacheprovider "$JUDGE" --candump-log "$log" --watch "$kind" --window-ms "$window" \
+    --nodes "${nodes/ /,}" || fail "$kind cut: the drives did not react as their watch says"
 }
 
 run_cut rpdo 200~7FC 5082
