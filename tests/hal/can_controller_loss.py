@@ -57,7 +57,7 @@ import time
 # tools/python from this file's path: the source tree, also in the vcan guest (docs/architecture.md)
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
                                 "tools", "python"))
-from wmr_tools import pack_can_frame, parse_candump  # noqa: E402
+from wmr_tools import Findings, pack_can_frame, parse_candump  # noqa: E402
 
 MAX_DRIVE_STALL_S = 0.25  # the longest stall of the simulated drive counted as emulation (docs/vcan.md)
 # The plant at rest, in the probe's SYNCs (1 ms of plant time each in
@@ -118,22 +118,6 @@ def probe(iface, pid, sig, seconds, nodes):
         "SIG%s to %d" % (sig, pid)
     print("probe: %s, then %d frames in %.1f s (%d not sent)" % (what, sent, seconds, dropped))
     return 0
-
-
-class Findings(list):
-    """The lines of one part of the judgement, in order, as (holds, line); each line is printed when added
-    (the log of a case, fault-campaign's judge.txt), a failing one with FAIL in it."""
-
-    def add(self, holds, line):
-        print(line)
-        self.append((bool(holds), line))
-        return bool(holds)
-
-    def holds(self):
-        return all(h for h, _ in self)
-
-    def failures(self):
-        return [line for h, line in self if not h]
 
 
 def judge_log(frames, consumer_ms, nodes, resumed, rest_below=None):

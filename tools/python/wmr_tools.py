@@ -8,6 +8,8 @@ place for each fact, docs/architecture.md):
   CAN              parse_candump: the `(ts) iface ID#DATA` lines of candump -L;
                    pack_can_frame / unpack_can_frame: struct can_frame of CAN_RAW
   LCM logs         read_lcm_log: the events of an LCM event log
+  judgements       Findings: the lines of a judge of a log, each printed with
+                   whether it holds (tests/hal's judges, under pytest)
 
 Standard library only: it runs on the robot computer (installed beside
 wmr-logtool's logtool.py in /usr/lib/wmr, docs/deploy.md) and in the vcan
@@ -241,3 +243,21 @@ def read_lcm_log(path):
         channel = buf[start_ch:start_ch + clen].decode("utf-8", "replace")
         yield LcmEvent(off, end, num, utime, channel, buf[start_ch + clen:end])
         off = end
+
+
+# ---- judgements of logs (tests/hal/can_*.py; their pytest files assert the parts) ----
+
+class Findings(list):
+    """The lines of one part of a judgement, in order, as (holds, line); each line is printed when added
+    (the log of a vcan case under pytest -s, fault-campaign's judge.txt), a failing one with FAIL in it."""
+
+    def add(self, holds, line):
+        print(line)
+        self.append((bool(holds), line))
+        return bool(holds)
+
+    def holds(self):
+        return all(h for h, _ in self)
+
+    def failures(self):
+        return [line for h, line in self if not h]
