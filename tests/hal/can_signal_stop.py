@@ -8,17 +8,20 @@
       shows when the signal was sent, between the two. It runs at SCHED_FIFO
       (where allowed) for those three calls, so that nothing on its CPU runs
       between them (the guest's two vCPUs are shared by four busy processes).
-  can_signal_stop.py judge LOG SIGNAL NODE...
-      judges a candump -L log alone. Exit 0 pass, 1 fail.
-  can_signal_stop.py check TYPES_DIR NODES RUN...
-      judge and lcmlog of each RUN, LOG,SIGNAL,LCM_LOG,SUMMARY_JSON (NODES:
-      comma-separated); one interpreter start for all (in the guest each
-      costs ~2 s). Exit 0 when every run passed.
-  can_signal_stop.py lcmlog LCM_LOG TYPES_DIR [SUMMARY_JSON]
-      reads the controller's own LCM log (--lcm file://...) back: its last
-      WMR_STATE and WMR_TORQUES records must be the stop cycle (fault
-      QUICK_STOP, quick stop asked, zero torque command); prints its cycle
-      (and, for the reader, the summary's stop_signal and stop_log_cycle).
+
+That is what acts (the script). What judges is here as functions, which
+tests/hal/test_signal_stop_log.py asserts under pytest (case 213 runs it once
+for the four runs: --signal-run LOG,SIGNAL,LCM_LOG,SUMMARY_JSON per run,
+--types-dir, --nodes):
+  markers(frames, sig, out): the two markers in a candump -L log;
+  judge_drive(frames, t_sig, n, out): drive n, from the log alone (below);
+  lcm_log_end(path, types_dir, out): the controller's own LCM log (--lcm
+      file://...) read back: its last WMR_STATE and WMR_TORQUES records must
+      be the stop cycle (fault QUICK_STOP, quick stop asked, zero torque
+      command); summary_line(summary): the summary's stop_signal and
+      stop_log_cycle, for the reader.
+Each puts its lines into out (wmr_tools.Findings: printed, with whether
+they hold).
 
 The marker: id 0x6F0, DLC 2, data the signal number and 0 (before kill())
 or 1 (after it). 0x6F0 lies in
@@ -48,7 +51,7 @@ import sys
 # tools/python from this file's path: the source tree, also in the vcan guest (docs/architecture.md)
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
                                 "tools", "python"))
-from wmr_tools import pack_can_frame, parse_candump  # noqa: E402
+from wmr_tools import pack_can_frame  # noqa: E402
 
 MARKER_ID = 0x6F0
 
@@ -74,28 +77,28 @@ def send_signal(iface, pid, sig):
     return 0
 
 
-def judge(path, sig, nodes):
-    frames = parse_candump(path)
+def markers(frames, sig, out):
+    """(t_m0, t_sig): the stamps of the two marker frames of SIG<sig>, or None when there are not one of each."""
     signum = getattr(signal, "SIG" + sig)
     m0 = [t for t, i, d in frames if i == MARKER_ID and d == bytes([signum, 0])]
     m1 = [t for t, i, d in frames if i == MARKER_ID and d == bytes([signum, 1])]
     if len(m0) != 1 or len(m1) != 1:
-        print("FAIL: %d + %d marker frames 0x%03X#%02X00 / 01 in the log, expected 1 each"
-              % (len(m0), len(m1), MARKER_ID, signum))
-        return 1
-    t_sig = m1[0]
-    print("marker: SIG%s sent between %.6f and %.6f (%.3f ms)" % (sig, m0[0], m1[0], 1e3 * (m1[0] - m0[0])))
-    ok = True
-    for n in nodes:
-        early = sum(1 for t, i, d in frames if i == 0x200 + n and len(d) == 4 and m0[0] <= t < t_sig)
-        if early:
-            print("drive %d: %d RPDO1 between the two markers (not counted)" % (n, early))
-        ok = judge_drive(frames, t_sig, n) and ok
-    print("PASS" if ok else "FAIL")
-    return 0 if ok else 1
+        out.add(False, "FAIL: %d + %d marker frames 0x%03X#%02X00 / 01 in the log, expected 1 each"
+                % (len(m0), len(m1), MARKER_ID, signum))
+        return None
+    out.add(True, "marker: SIG%s sent between %.6f and %.6f (%.3f ms)" % (sig, m0[0], m1[0], 1e3 * (m1[0] - m0[0])))
+    return m0[0], m1[0]
 
 
-def judge_drive(frames, t_sig, n):
+def between_markers(frames, t_m0, t_sig, n, out):
+    """Drive n's RPDO1s between the two markers (not counted), for the reader."""
+    early = sum(1 for t, i, d in frames if i == 0x200 + n and len(d) == 4 and t_m0 <= t < t_sig)
+    if early:
+        out.add(True, "drive %d: %d RPDO1 between the two markers (not counted)" % (n, early))
+
+
+def judge_drive(frames, t_sig, n, out):
+    """Drive n after the signal (the module's doc), into out; its verdict."""
     rpdo = [(t, struct.unpack("<Hh", d)) for t, i, d in frames if i == 0x200 + n and len(d) == 4]
     tp1 = [(t, struct.unpack("<H", d[:2])[0]) for t, i, d in frames if i == 0x180 + n and len(d) == 6]
     syncs = [t for t, i, d in frames if i == 0x080 and not d]
@@ -103,58 +106,52 @@ def judge_drive(frames, t_sig, n):
     after = [x for x in rpdo if x[0] >= t_sig]
     sw_before = [sw for t, sw in tp1 if t < t_sig]
     if not before or not sw_before:
-        print("drive %d: FAIL no RPDO1/TPDO1 before the signal" % n)
-        return False
+        return out.add(False, "drive %d: FAIL no RPDO1/TPDO1 before the signal" % n)
     cw0, tq0 = before[-1][1]
     if cw0 != 0x0F or tq0 == 0 or (sw_before[-1] & 0x6F) != 0x27:
-        print("drive %d: FAIL not driven at the signal: controlword 0x%02X, torque %d per mille, statusword 0x%04X"
-              % (n, cw0, tq0, sw_before[-1]))
-        return False
+        return out.add(False, "drive %d: FAIL not driven at the signal: controlword 0x%02X, torque %d per mille, "
+                       "statusword 0x%04X" % (n, cw0, tq0, sw_before[-1]))
     k = next((j for j, (t, (cw, tq)) in enumerate(after) if tq == 0), None)
     if k is None:
-        print("drive %d: FAIL no RPDO1 with zero torque after the signal (%d RPDO1 after it)" % (n, len(after)))
-        return False
-    ok = True
+        return out.add(False, "drive %d: FAIL no RPDO1 with zero torque after the signal (%d RPDO1 after it)"
+                       % (n, len(after)))
     t_zero, (cw_zero, _) = after[k]
     n_sync = sum(1 for t in syncs if t_sig < t <= t_zero)
     in_flight = k
-    print("drive %d: torque %d -> 0 per mille in the RPDO1 %.2f ms after the marker, %d SYNC(s) later; "
-          "%d RPDO1 with torque after the marker (bound 1: the cycle in flight) %s"
-          % (n, tq0, 1e3 * (t_zero - t_sig), n_sync, in_flight, "ok" if in_flight <= 1 else "FAIL"))
-    ok = in_flight <= 1
+    out.add(in_flight <= 1, "drive %d: torque %d -> 0 per mille in the RPDO1 %.2f ms after the marker, %d SYNC(s) "
+            "later; %d RPDO1 with torque after the marker (bound 1: the cycle in flight) %s"
+            % (n, tq0, 1e3 * (t_zero - t_sig), n_sync, in_flight, "ok" if in_flight <= 1 else "FAIL"))
     if cw_zero != 0x02:
-        print("drive %d: FAIL the first zero-torque RPDO1 has controlword 0x%02X, not 0x02 (quick stop)" % (n, cw_zero))
-        ok = False
+        out.add(False, "drive %d: FAIL the first zero-torque RPDO1 has controlword 0x%02X, not 0x02 (quick stop)"
+                % (n, cw_zero))
     rest = after[k:]
     bad = [(t, cw, tq) for t, (cw, tq) in rest if tq != 0 or cw == 0x0F]
     if bad:
-        print("drive %d: FAIL after the zero torque: controlword 0x%02X torque %d %.2f ms after the marker"
-              % (n, bad[0][1], bad[0][2], 1e3 * (bad[0][0] - t_sig)))
-        ok = False
+        out.add(False, "drive %d: FAIL after the zero torque: controlword 0x%02X torque %d %.2f ms after the marker"
+                % (n, bad[0][1], bad[0][2], 1e3 * (bad[0][0] - t_sig)))
     dis = next((t for t, (cw, tq) in rest if cw == 0x00), None)
     cws = []
     for t, (cw, tq) in rest:
         if not cws or cws[-1] != cw:
             cws.append(cw)
     if dis is None:
-        print("drive %d: FAIL no controlword 0x00 (disable voltage) after the quick stop; controlwords %s"
-              % (n, " ".join("0x%02X" % c for c in cws)))
-        ok = False
+        out.add(False, "drive %d: FAIL no controlword 0x00 (disable voltage) after the quick stop; controlwords %s"
+                % (n, " ".join("0x%02X" % c for c in cws)))
     sw_after = [(t, sw) for t, sw in tp1 if t > t_zero]
     stopped = next(((t, sw) for t, sw in sw_after if (sw & 0x6F) == 0x07 or (sw & 0x4F) in (0x40, 0x08)), None)
     if sw_after and stopped is None:
-        print("drive %d: FAIL its TPDO1s after the quick stop never show Quick stop active / disabled / fault: %s"
-              % (n, " ".join("0x%04X" % sw for t, sw in sw_after[:5])))
-        ok = False
-    print("drive %d: controlwords after the marker %s; disable voltage %s; drive reports %s"
+        out.add(False, "drive %d: FAIL its TPDO1s after the quick stop never show Quick stop active / disabled / "
+                "fault: %s" % (n, " ".join("0x%04X" % sw for t, sw in sw_after[:5])))
+    out.add(True, "drive %d: controlwords after the marker %s; disable voltage %s; drive reports %s"
           % (n, " -> ".join("0x%02X" % c for c in cws),
              "%.2f ms after the marker" % (1e3 * (dis - t_sig)) if dis is not None else "never",
              "statusword 0x%04X %.2f ms after the marker" % (stopped[1], 1e3 * (stopped[0] - t_sig))
              if stopped else "nothing (no SYNC after the quick stop)"))
-    return ok
+    return out.holds()
 
 
-def lcmlog(path, types_dir, summary=None):
+def lcm_log_end(path, types_dir, out):
+    """The controller's own LCM log ends with the stop cycle (the module's doc), into out; its verdict."""
     sys.path.insert(0, types_dir)
     import lcm  # PyPI lcm (.venv, tools/python-requirements.txt)
     from wmr.loop_state_t import loop_state_t
@@ -170,39 +167,27 @@ def lcmlog(path, types_dir, summary=None):
             torques = torques_t.decode(ev.data)
     log.close()
     if state is None or torques is None:
-        print("FAIL: %s (%d events) has no WMR_STATE or WMR_TORQUES record" % (path, n))
-        return 1
+        return out.add(False, "FAIL: %s (%d events) has no WMR_STATE or WMR_TORQUES record" % (path, n))
     cmd = list(torques.command_nm)
     ok = state.fault_name == "QUICK_STOP" and torques.quick_stop and all(x == 0.0 for x in cmd) and \
         state.cycle == torques.cycle
-    print("lcm log: %d events; last WMR_STATE cycle %d %s %s; last WMR_TORQUES cycle %d quick_stop %d command %s N m %s"
-          % (n, state.cycle, state.run_state_name, state.fault_name, torques.cycle, int(bool(torques.quick_stop)),
-             cmd, "ok" if ok else "FAIL"))
-    if summary:
-        import json
-        sj = json.load(open(summary))
-        print("summary (the controller's word): stop_signal %s, stop_log_cycle %s, fault %s"
-              % (sj.get("stop_signal"), sj.get("stop_log_cycle"), sj.get("fault")))
-    return 0 if ok else 1
+    return out.add(ok, "lcm log: %d events; last WMR_STATE cycle %d %s %s; last WMR_TORQUES cycle %d quick_stop %d "
+                   "command %s N m %s" % (n, state.cycle, state.run_state_name, state.fault_name, torques.cycle,
+                                          int(bool(torques.quick_stop)), cmd, "ok" if ok else "FAIL"))
+
+
+def summary_line(summary):
+    """The summary's stop_signal, stop_log_cycle and fault (the controller's word, for the reader)."""
+    import json
+    with open(summary) as f:
+        sj = json.load(f)
+    return "summary (the controller's word): stop_signal %s, stop_log_cycle %s, fault %s" % (
+        sj.get("stop_signal"), sj.get("stop_log_cycle"), sj.get("fault"))
 
 
 def main(argv):
     if len(argv) == 5 and argv[1] == "signal":
         return send_signal(argv[2], int(argv[3]), argv[4])
-    if len(argv) >= 5 and argv[1] == "judge":
-        return judge(argv[2], argv[3], [int(x) for x in argv[4:]])
-    if len(argv) >= 5 and argv[1] == "check":
-        nodes = [int(x) for x in argv[3].split(",")]
-        failed = []
-        for run in argv[4:]:
-            log, sig, lcm_log, summary = run.split(",")
-            print("== SIG%s" % sig)
-            if judge(log, sig, nodes) | lcmlog(lcm_log, argv[2], summary):
-                failed.append("SIG" + sig)
-        print("check: %d runs, failed: %s" % (len(argv) - 4, " ".join(failed) or "none"))
-        return 1 if failed else 0
-    if len(argv) in (4, 5) and argv[1] == "lcmlog":
-        return lcmlog(argv[2], argv[3], argv[4] if len(argv) == 5 else None)
     print(__doc__)
     return 2
 

@@ -5,7 +5,8 @@
 # file) against wmr-sim-drives --lockstep, sent mid-run (after 300 SYNCs) by
 # tests/hal/can_signal_stop.py, which puts the marker frame 0x6F0#<signal>00
 # on the bus just before kill() and 0x6F0#<signal>01 once it returned (an id
-# no node uses), so that the log shows when. Judged from the candump log: both
+# no node uses), so that the log shows when. Judged from the candump log
+# (tests/hal/test_signal_stop_log.py, pytest; its judges in can_signal_stop.py): both
 # drives were driven; after the second marker at most one
 # RPDO1 per drive with a nonzero torque (the cycle in flight), then quick stop
 # (controlword 0x02) with torque 0, never a torque or 0x0F again, then disable
@@ -19,6 +20,7 @@ CTL="$WMR_BUILD_DIR/firmware/src/app/wmr-controller"
 TYPES="$WMR_BUILD_DIR/lcmtypes/python"
 [[ -f "$TYPES/wmr/__init__.py" ]] || fail "$TYPES: the generated Python LCM types are not built"
 PROBE="$can_root/tests/hal/can_signal_stop.py"
+JUDGE="$can_root/tests/hal/test_signal_stop_log.py"
 nodes="$(sed -n 's/^node_id_right *= *\([0-9]*\).*/\1/p' "$CONFIG") $(sed -n 's/^node_id_left *= *\([0-9]*\).*/\1/p' "$CONFIG")"
 
 run() {
@@ -47,7 +49,10 @@ run() {
 }
 runs=()
 for sig in HUP QUIT TERM INT; do run "$sig"; done
-# judged from the candump logs and the LCM logs (one interpreter for the four)
-"$PY" "$PROBE" check "$TYPES" "${nodes/ /,}" "${runs[@]}" ||
+# judged from the candump logs and the LCM logs, one pytest for the four runs (an interpreter start costs
+# ~2 s in the guest; -s: each check's line; -rA: every test's outcome)
+signal_runs=()
+for r in "${runs[@]}"; do signal_runs+=(--signal-run "$r"); done
+"$PY" -m pytest -s -rA -p no:cacheprovider "$JUDGE" --types-dir "$TYPES" --nodes "${nodes/ /,}" "${signal_runs[@]}" ||
   fail "the drives were not stopped in the next cycle, or a controller's LCM log does not end with the stop cycle"
 echo PASS
