@@ -36,7 +36,9 @@ RPDO1):
   - torque actual (0x6077) no longer drives: 0, or braking against TPDO2's
     velocity (the simulated quick stop), within the same bound;
   - --resumed: the controller does send again after the probe, never
-    controlword 0x0F (enable operation) nor a torque, and no TPDO1 is
+    controlword 0x0F (enable operation) nor a torque that a SYNC could apply
+    (one computed before the stop, sent after it and replaced by a quick stop
+    before the next SYNC, is reported, not failed), and no TPDO1 is
     Operation enabled again;
   - --rest-below COUNTS_S: the plant comes to rest: the mean of the last
     REST_MEAN_N TPDO2s (velocity actual 0x606C) below COUNTS_S in magnitude,
@@ -223,16 +225,37 @@ def judge_rest(n, after, syncs, fig, rest_below, v_max, out):
                       REST_DECEL_COUNTS_S2 / 1e3, bound, "ok" if verdict else "FAIL"))
 
 
+def superseded(frames, k, node):
+    """True when frames[k], an RPDO1 to node, is followed by a quick-stop or
+    disable RPDO1 (torque 0) to the same node before the next SYNC: a
+    synchronous RPDO is applied at SYNC with the data received last, so it
+    never reaches the drive (docs/can.md, "Master heartbeat": a stop between
+    the two RPDO1s of one write())."""
+    for t, i, d in frames[k + 1:]:
+        if i == 0x080:
+            return False
+        if i == 0x200 + node and len(d) == 4:
+            cw, tq = struct.unpack("<Hh", d)
+            if cw != 0x0F and tq == 0:
+                return True
+    return False
+
+
 def judge_resumed(frames, nodes, out):
-    rpdo = [(t, i, struct.unpack("<Hh", d)) for t, i, d in frames if i in {0x200 + n for n in nodes} and len(d) == 4]
+    rpdo = [(k, t, i, struct.unpack("<Hh", d)) for k, (t, i, d) in enumerate(frames)
+            if i in {0x200 + n for n in nodes} and len(d) == 4]
     hb = [t for t, i, d in frames if i == 0x77F]
     if not rpdo and not hb:
         return out.add(False, "resumed: FAIL the controller sent nothing after SIGCONT (nothing tested)")
-    cws = sorted({cw for t, i, (cw, tq) in rpdo})
-    driving = [(t, i, cw, tq) for t, i, (cw, tq) in rpdo if cw == 0x0F or tq != 0]
-    return out.add(not driving, "resumed: the controller sent %d heartbeats and %d RPDO1 after SIGCONT, controlwords %s%s"
+    cws = sorted({cw for k, t, i, (cw, tq) in rpdo})
+    driving = [(k, i, cw, tq) for k, t, i, (cw, tq) in rpdo if cw == 0x0F or tq != 0]
+    stale = [x for x in driving if superseded(frames, x[0], x[1] - 0x200)]
+    applied = [x for x in driving if x not in stale]
+    return out.add(not applied, "resumed: the controller sent %d heartbeats and %d RPDO1 after SIGCONT, controlwords %s%s%s"
                    % (len(hb), len(rpdo), ", ".join("0x%02X" % c for c in cws) or "-",
-                      "" if not driving else "; FAIL: 0x%03X controlword 0x%02X torque %d" % driving[0][1:]))
+                      "" if not stale else "; %d computed before the stop (0x%03X controlword 0x%02X torque %d), "
+                      "each replaced by a quick stop before the next SYNC" % ((len(stale),) + stale[0][1:]),
+                      "" if not applied else "; FAIL: 0x%03X controlword 0x%02X torque %d before a SYNC" % applied[0][1:]))
 
 
 def s16(d):
