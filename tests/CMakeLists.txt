@@ -27,13 +27,17 @@ function(wmr_define_program test macro target)
   add_dependencies(${test} ${target})
 endfunction()
 
-# wmr_add_pytest(name FILE file[::test] [LABELS...] [TIMEOUT s] [ARGS...]): one CTest
-# test that runs the Python tests selected by FILE under pytest (Debian's
-# python3-pytest), with tests/conftest.py's options in ARGS. -s: the tests'
+# wmr_add_pytest(name FILE file[::test] [LABELS...] [TIMEOUT s] [PYTHON exe] [ARGS...]):
+# one CTest test that runs the Python tests selected by FILE under pytest
+# (Debian's python3-pytest; PYTHON: another interpreter, e.g. the project's
+# .venv for cantools), with tests/conftest.py's options in ARGS. -s: the tests'
 # figures and tables stay in the CTest log; the seed is in pytest's header.
 function(wmr_add_pytest name)
-  cmake_parse_arguments(T "" "FILE;TIMEOUT" "LABELS;ARGS" ${ARGN})
-  add_test(NAME ${name} COMMAND /usr/bin/python3 -m pytest -s ${T_FILE} ${T_ARGS})
+  cmake_parse_arguments(T "" "FILE;TIMEOUT;PYTHON" "LABELS;ARGS" ${ARGN})
+  if(NOT T_PYTHON)
+    set(T_PYTHON /usr/bin/python3)
+  endif()
+  add_test(NAME ${name} COMMAND ${T_PYTHON} -m pytest -s ${T_FILE} ${T_ARGS})
   set_tests_properties(${name} PROPERTIES LABELS "python;${T_LABELS}")
   if(T_TIMEOUT)
     set_tests_properties(${name} PROPERTIES TIMEOUT ${T_TIMEOUT})
