@@ -7,36 +7,32 @@ set_tests_properties(test_cia402_master PROPERTIES
   ENVIRONMENT "WMR_CANDUMP_LOG=${CMAKE_CURRENT_BINARY_DIR}/fake_bus_candump.log;WMR_CANDUMP_LOG_FIXED_EXTRA=${CMAKE_CURRENT_BINARY_DIR}/fake_bus_fixed_extra.log")
 
 # The candump log written by test_cia402_master decodes with tools/wmr.dbc
-# (cantools from the project's .venv, tools/bootstrap).
+# (test_candump_dbc.py under pytest, cantools from the project's .venv, tools/bootstrap).
 set_tests_properties(test_cia402_master PROPERTIES FIXTURES_SETUP wmr_fake_bus_log)
-add_test(NAME hal_dbc_decodes_fake_bus_log
-  COMMAND ${PROJECT_SOURCE_DIR}/.venv/bin/python ${CMAKE_CURRENT_SOURCE_DIR}/decode_candump_log.py
-          ${PROJECT_SOURCE_DIR}/tools/wmr.dbc ${CMAKE_CURRENT_BINARY_DIR}/fake_bus_candump.log --require-all)
-set_tests_properties(hal_dbc_decodes_fake_bus_log PROPERTIES LABELS "unit;hal" FIXTURES_REQUIRED wmr_fake_bus_log)
+set(_wmr_venv_py ${PROJECT_SOURCE_DIR}/.venv/bin/python)
+set(_wmr_fake_log ${CMAKE_CURRENT_BINARY_DIR}/fake_bus_candump.log)
+set(_wmr_fixed_log ${CMAKE_CURRENT_BINARY_DIR}/fake_bus_fixed_extra.log)
+wmr_add_pytest(hal_dbc_decodes_fake_bus_log FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_candump_dbc.py
+  PYTHON ${_wmr_venv_py} LABELS unit hal ARGS -k "not test_decoder_rejects" --candump-log ${_wmr_fake_log} --require-all)
 # docs/can.md's boot table (frame column) is what the master sends, byte for
 # byte: the default boot, and a fixed mapping with the doc's example extra writes
 # (tests/vcan/cases/216_can_boot_table.sh checks the same on vcan)
-add_test(NAME hal_boot_table_matches_fake_bus_log
-  COMMAND ${PROJECT_SOURCE_DIR}/.venv/bin/python ${CMAKE_CURRENT_SOURCE_DIR}/check_boot_table.py
-          ${PROJECT_SOURCE_DIR}/tools/wmr.dbc ${PROJECT_SOURCE_DIR}/docs/can.md ${CMAKE_CURRENT_BINARY_DIR}/fake_bus_candump.log)
-add_test(NAME hal_boot_table_fixed_extra_matches_fake_bus_log
-  COMMAND ${PROJECT_SOURCE_DIR}/.venv/bin/python ${CMAKE_CURRENT_SOURCE_DIR}/check_boot_table.py
-          ${PROJECT_SOURCE_DIR}/tools/wmr.dbc ${PROJECT_SOURCE_DIR}/docs/can.md
-          ${CMAKE_CURRENT_BINARY_DIR}/fake_bus_fixed_extra.log --fixed --extra)
-# ... and a log that differs from the table is caught: the fixed-mapping log is not the default table
-add_test(NAME hal_boot_table_rejects_other_log
-  COMMAND ${PROJECT_SOURCE_DIR}/.venv/bin/python ${CMAKE_CURRENT_SOURCE_DIR}/check_boot_table.py
-          ${PROJECT_SOURCE_DIR}/tools/wmr.dbc ${PROJECT_SOURCE_DIR}/docs/can.md ${CMAKE_CURRENT_BINARY_DIR}/fake_bus_fixed_extra.log)
-set_tests_properties(hal_boot_table_matches_fake_bus_log hal_boot_table_fixed_extra_matches_fake_bus_log
-  PROPERTIES LABELS "unit;hal" FIXTURES_REQUIRED wmr_fake_bus_log)
-set_tests_properties(hal_boot_table_rejects_other_log PROPERTIES LABELS "unit;hal" FIXTURES_REQUIRED wmr_fake_bus_log
-  WILL_FAIL TRUE)
-# ... and the decoder does reject what the DBC does not know (exit status 1)
+wmr_add_pytest(hal_boot_table_matches_fake_bus_log FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_boot_table.py
+  PYTHON ${_wmr_venv_py} LABELS unit hal ARGS -k "not test_other_log_differs" --boot-log ${_wmr_fake_log})
+wmr_add_pytest(hal_boot_table_fixed_extra_matches_fake_bus_log FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_boot_table.py
+  PYTHON ${_wmr_venv_py} LABELS unit hal ARGS -k "not test_other_log_differs" --boot-log ${_wmr_fixed_log} --fixed --extra)
+# ... and a log that differs from the table is caught: the fixed-mapping log is
+# not the default table, first at a fixed-mapping row (an item that passes)
+wmr_add_pytest(hal_boot_table_rejects_other_log
+  FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_boot_table.py::test_other_log_differs
+  PYTHON ${_wmr_venv_py} LABELS unit hal ARGS --other-log ${_wmr_fixed_log})
+set_tests_properties(hal_dbc_decodes_fake_bus_log hal_boot_table_matches_fake_bus_log
+  hal_boot_table_fixed_extra_matches_fake_bus_log hal_boot_table_rejects_other_log
+  PROPERTIES FIXTURES_REQUIRED wmr_fake_bus_log)
+# ... and the decoder does reject what the DBC does not know (the bad line named)
 foreach(bad unknown_id wrong_length)
-  add_test(NAME hal_dbc_rejects_${bad}
-    COMMAND ${PROJECT_SOURCE_DIR}/.venv/bin/python ${CMAKE_CURRENT_SOURCE_DIR}/decode_candump_log.py
-            ${PROJECT_SOURCE_DIR}/tools/wmr.dbc ${CMAKE_CURRENT_SOURCE_DIR}/data/${bad}.log)
-  set_tests_properties(hal_dbc_rejects_${bad} PROPERTIES LABELS "unit;hal" WILL_FAIL TRUE)
+  wmr_add_pytest(hal_dbc_rejects_${bad} FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_candump_dbc.py
+    PYTHON ${_wmr_venv_py} LABELS unit hal ARGS -k "test_decoder_rejects and ${bad}")
 endforeach()
 
 # The simulated drive of sim/cia402 on its own and against the master, with the plant.
