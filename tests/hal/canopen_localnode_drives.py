@@ -3,10 +3,9 @@
 
 Run by tests/vcan/cases/215_canopen_localnode_drives.sh: the project's master
 (wmr-can-master) boots, enables, drives and stops them over vcan; the case
-judges the candump log with `judge`.
+judges the candump log with tests/hal/test_canopen_localnode_drives.py (pytest).
 
     canopen_localnode_drives.py run --iface vcan0 --nodes 1,2 --rated-torque-mnm 10000 --duration S
-    canopen_localnode_drives.py judge LOG --nodes 1,2 --torque-permille R,L --mode 10
 
 What canopen does here (its code, not the project's): the SDO server
 (expedited and segmented, its own abort codes: a missing object, a
@@ -53,7 +52,6 @@ drive's.
 """
 import argparse
 import math
-import re
 import signal
 import sys
 import threading
@@ -301,128 +299,6 @@ def run(a):
     return 0
 
 
-# judge: the candump -L log of the case
-LINE = re.compile(r"^\((\d+\.\d+)\)\s+\S+\s+([0-9A-Fa-f]{3})#([0-9A-Fa-f]*)$")
-SDO_WRITE_CS = (0x2F, 0x2B, 0x27, 0x23)
-
-
-def load(path):
-    frames = []
-    with open(path, encoding="ascii") as f:
-        for raw in f:
-            m = LINE.match(raw.strip())
-            if m:
-                frames.append((float(m.group(1)), int(m.group(2), 16), bytes.fromhex(m.group(3))))
-    return frames
-
-
-def boot_writes(n, mode, cst):
-    """(index, sub, value) the master's boot script writes (docs/can.md, "Boot"), in order."""
-    w = [(0x6060, 0, mode)]
-    if cst:
-        w += [(0x60C2, 1, None), (0x60C2, 2, None)]
-    w += [(0x1006, 0, None), (0x1017, 0, None),
-          (0x1400, 1, 0x80000200 + n), (0x1400, 2, 1), (0x1600, 0, 0), (0x1600, 1, 0x60400010),
-          (0x1600, 2, 0x60710010), (0x1600, 0, 2), (0x1400, 1, 0x200 + n),
-          (0x1800, 1, 0x80000180 + n), (0x1800, 2, 1), (0x1A00, 0, 0), (0x1A00, 1, 0x60410010),
-          (0x1A00, 2, 0x60640020), (0x1A00, 0, 2), (0x1800, 1, 0x180 + n),
-          (0x1801, 1, 0x80000280 + n), (0x1801, 2, 1), (0x1A01, 0, 0), (0x1A01, 1, 0x606C0020),
-          (0x1A01, 0, 1), (0x1801, 1, 0x280 + n), (0x1016, 1, None), (0x6007, 0, None), (0x1400, 5, None)]
-    return w
-
-
-class Verdict:
-    def __init__(self):
-        self.bad = 0
-
-    def check(self, ok, what):
-        print(("PASS " if ok else "FAIL ") + what)
-        self.bad += 0 if ok else 1
-
-
-def judge_node(v, frames, n, torque_pm, mode):
-    sdo = [(t, i, d) for t, i, d in frames if i in (0x600 + n, 0x580 + n)]
-    writes, aborts, unanswered = [], [], 0
-    for k, (t, i, d) in enumerate(sdo):
-        if i != 0x600 + n:
-            continue
-        reply = next(((t2, d2) for t2, i2, d2 in sdo[k + 1:k + 4] if i2 == 0x580 + n and d2[1:4] == d[1:4]), None)
-        index, sub = d[1] | d[2] << 8, d[3]
-        if reply is None:
-            unanswered += 1
-        elif reply[1][0] == 0x80:
-            aborts.append(f"0x{index:04X}:{sub:02X} abort 0x{int.from_bytes(reply[1][4:8], 'little'):08X}")
-        elif d[0] in SDO_WRITE_CS and reply[1][0] == 0x60:
-            size = 4 - ((d[0] >> 2) & 3)
-            writes.append((index, sub, int.from_bytes(d[4:4 + size], "little")))
-    want = boot_writes(n, mode, mode in (8, 9, 10))
-    it = iter(writes)
-    missing = [w for w in want if not any(w[:2] == x[:2] and (w[2] is None or w[2] == x[2]) for x in it)]
-    v.check(not missing and not aborts,
-            f"node {n}: {len(writes)} SDO writes acknowledged (0x60), the boot script's {len(want)} in order"
-            + (f"; missing/out of order: {[f'0x{a:04X}:{b:02X}' for a, b, _ in missing]}" if missing else "")
-            + (f"; aborts: {aborts}" if aborts else "; no abort")
-            + f"; {unanswered} request(s) not answered (a retry or one given up for a 0x00 heartbeat)")
-    hb = [(t, d[0]) for t, i, d in frames if i == 0x700 + n and len(d) == 1]
-    nmt = [(t, d[0]) for t, i, d in frames if i == 0 and len(d) == 2 and d[1] in (0, n)]
-    t_reset = next((t for t, c in nmt if c == 0x82), None)
-    t_start = next((t for t, c in nmt if c == 0x01), None)
-    t_boot = next((t for t, s in hb if t_reset is not None and t > t_reset and s == 0), None)
-    v.check(t_reset is not None and t_boot is not None and t_start is not None and t_boot < t_start,
-            f"node {n}: NMT 0x82 -> boot-up 0x{0x700 + n:03X} [00]"
-            + (f" {(t_boot - t_reset) * 1e3:.1f} ms later" if t_boot and t_reset else " missing")
-            + " -> NMT 0x01 start" + ("" if t_start else " missing"))
-    zeros = sum(1 for t, s in hb if t_boot and t_start and t_boot < t < t_start and s == 0)
-    ops = sum(1 for t, s in hb if t_start and t > t_start and s == 0x05)
-    v.check(ops >= 1, f"node {n}: {zeros} heartbeat(s) with state 0x00 (LocalNode, not started) during the boot, "
-            f"{ops} with 0x05 after NMT start")
-    tp1 = [(t, int.from_bytes(d[0:2], "little"), int.from_bytes(d[2:6], "little", signed=True))
-           for t, i, d in frames if i == 0x180 + n and len(d) == 6]
-    tp2 = [int.from_bytes(d[0:4], "little", signed=True) for t, i, d in frames if i == 0x280 + n and len(d) == 4]
-    oe = [x for x in tp1 if x[1] & 0x6F == 0x27]
-    want_sw = 0x1237 if mode in (8, 9, 10) else 0x0237
-    v.check(bool(oe) and all(x[1] == want_sw for x in oe),
-            f"node {n}: {len(oe)} TPDO1 in Operation enabled, statusword(s) {sorted({hex(x[1]) for x in oe})} "
-            f"(expected {want_sw:#06x}: bit 12 set in CST)")
-    rp = [(t, int.from_bytes(d[0:2], "little"), int.from_bytes(d[2:4], "little", signed=True))
-          for t, i, d in frames if i == 0x200 + n and len(d) == 4]
-    driven = [x for x in rp if x[1] == 0x0F and x[2] == torque_pm]
-    v.check(len(driven) >= 100, f"node {n}: {len(driven)} RPDO1 with controlword 0x0F and torque {torque_pm} per mille "
-            f"(>= 100 expected)")
-    if oe and tp2:
-        v.check(oe[-1][2] > oe[0][2] and max(tp2) > 0,
-                f"node {n}: position {oe[0][2]} -> {oe[-1][2]} counts while enabled, velocity up to {max(tp2)} counts/s "
-                f"(the torque was integrated)")
-    else:
-        v.check(False, f"node {n}: no TPDO1 in Operation enabled or no TPDO2")
-    t_last_drive = driven[-1][0] if driven else None
-    after = [x for x in rp if t_last_drive and x[0] > t_last_drive]
-    cws = []
-    for x in after:
-        if not cws or cws[-1] != x[1]:
-            cws.append(x[1])
-    sws = []
-    for x in tp1:
-        if t_last_drive and x[0] > t_last_drive and (not sws or sws[-1] != x[1]):
-            sws.append(x[1])
-    t_pre = next((t for t, c in nmt if c == 0x80 and t_last_drive and t > t_last_drive), None)
-    stop_ok = cws[:2] == [0x02, 0x00] and all(x[2] == 0 for x in after) and \
-        any(s & 0x6F == 0x07 for s in sws) and sws and sws[-1] & 0x4F == 0x40 and t_pre is not None
-    v.check(stop_ok, f"node {n}: stop: controlwords {[hex(c) for c in cws]} with zero torque (0x2, 0x0 expected), "
-            f"statuswords {[hex(s) for s in sws]} (Quick stop active, then Switch on disabled), NMT 0x80 "
-            + ("sent" if t_pre else "missing"))
-
-
-def judge(a):
-    frames = load(a.log)
-    v = Verdict()
-    torques = [int(x) for x in a.torque_permille.split(",")]
-    for n, tq in zip([int(x) for x in a.nodes.split(",")], torques):
-        judge_node(v, frames, n, tq, a.mode)
-    print(f"judged {len(frames)} frames of {a.log}")
-    return 1 if v.bad else 0
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sp = ap.add_subparsers(dest="cmd", required=True)
@@ -433,13 +309,8 @@ def main():
     r.add_argument("--duration", type=float, default=60)
     r.add_argument("--hb-after-reply", action="store_true",
                    help="start the heartbeat after the SDO response to 0x1017, not before it (LocalNode)")
-    j = sp.add_parser("judge")
-    j.add_argument("log")
-    j.add_argument("--nodes", default="1,2")
-    j.add_argument("--torque-permille", required=True)
-    j.add_argument("--mode", type=int, default=10)
     a = ap.parse_args()
-    return run(a) if a.cmd == "run" else judge(a)
+    return run(a)
 
 
 if __name__ == "__main__":
