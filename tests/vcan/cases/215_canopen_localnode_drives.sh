@@ -59,9 +59,12 @@ run() {
     (($(json_field "$s" unknown_frames) == 0)) || note "run $name: the master counted $(json_field "$s" unknown_frames) unknown frames (late SDO replies it gave up)"
   fi
   note "run $name: judged from $(wc -l <"$log") frames of candump"
-  "$PY" "$can_root/tests/hal/canopen_localnode_drives.py" judge "$log" --nodes "$nodes" \
-    --torque-permille "$torque_pm,$torque_pm" --mode 10 || why="${why:+$why; }the candump log does not show boot, enable, drive and stop"
-  "$PY" "$can_root/tests/hal/decode_candump_log.py" "$DBC" "$log" || why="${why:+$why; }the candump log does not decode with $DBC"
+  # tests/hal/test_canopen_localnode_drives.py (pytest, -s: each test's PASS/FAIL line) says what is judged
+  "$PY" -m pytest -s -q -rfE -p no:cacheprovider "$can_root/tests/hal/test_canopen_localnode_drives.py" \
+    --localnode-log "$log" --nodes "$nodes" --torque-permille "$torque_pm,$torque_pm" --mode 10 \
+    || why="${why:+$why; }the candump log does not show boot, enable, drive and stop"
+  "$PY" -m pytest -s -q -rfE -p no:cacheprovider "$can_root/tests/hal/test_candump_dbc.py" --dbc "$DBC" \
+    --candump-log "$log" || why="${why:+$why; }the candump log does not decode with $DBC"
   if [[ -n $why ]]; then echo "FAIL run $name: $why"; failed+=("$name"); else echo "PASS run $name"; fi
 }
 run localnode

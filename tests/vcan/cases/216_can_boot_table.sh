@@ -25,14 +25,18 @@ run_master 60 --free-run --cycles 300 --torque 0.5,0.5
 wait_pid "$SIM_PID" 20
 sleep 0.2
 stop_candump
-"$PY" "$can_root/tests/hal/decode_candump_log.py" "$DBC" "$WORK/candump.log" >"$WORK/decode.txt" \
+# tests/hal/test_candump_dbc.py and test_boot_table.py (pytest, -s: the tables;
+# -rfE: the failures' messages in the summary) say what each test compares
+"$PY" -m pytest -s -q -rfE -p no:cacheprovider "$can_root/tests/hal/test_candump_dbc.py" --dbc "$DBC" \
+  --candump-log "$WORK/candump.log" >"$WORK/decode.txt" \
   || { cat "$WORK/decode.txt"; fail "frames the DBC does not know"; }
-tail -n 1 "$WORK/decode.txt"
-"$PY" "$can_root/tests/hal/check_boot_table.py" "$DBC" "$can_root/docs/can.md" "$WORK/candump.log" --fixed --extra \
-  --consumer-ms="$(sed -n 's/^master_heartbeat_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")" \
-  --rpdo-ms="$(sed -n 's/^rpdo_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")" >"$WORK/table.txt" \
+grep -E '^frames [0-9]+, decoded' "$WORK/decode.txt"
+"$PY" -m pytest -s -q -rfE -p no:cacheprovider "$can_root/tests/hal/test_boot_table.py" --dbc "$DBC" \
+  --can-doc "$can_root/docs/can.md" --boot-log "$WORK/candump.log" --fixed --extra \
+  --master-heartbeat-timeout-ms="$(sed -n 's/^master_heartbeat_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")" \
+  --rpdo-timeout-ms="$(sed -n 's/^rpdo_timeout_ms *= *\([0-9]*\).*/\1/p' "$CONFIG")" >"$WORK/table.txt" \
   || { cat "$WORK/table.txt"; fail "node 1's boot differs from docs/can.md's table"; }
-tail -n 1 "$WORK/table.txt"
+grep -E '^requests [0-9]+, documented' "$WORK/table.txt"
 grep -qE '^ *[0-9]+ 601#2B726000800C0000 ' "$WORK/table.txt" || fail "the extra write of 0x6072 is not in the log"
 # the target torque of every enabled command (controlword 0x000F, torque not 0)
 "$PY" - "$WORK/candump.log" <<'PYEOF' || fail "target torque does not follow the drives' 0x6076"
