@@ -51,7 +51,7 @@ def pytest_addoption(parser):
 
 
 def node_ids(config):
-    ids = [int(x) for x in config.getoption("--nodes").split(",")]
+    ids = [int(x) for x in config.getoption("--nodes", "1,2").split(",")]
     if ids != [1, 2]:
         raise pytest.UsageError("--nodes %s: the reactions are assigned to nodes 1 and 2" % ids)
     return ids
@@ -65,5 +65,6 @@ def pytest_generate_tests(metafunc):
 
 @pytest.fixture(scope="session")
 def opt(request):
-    """The options by name: opt("--iface")."""
-    return request.config.getoption
+    """The options by name: opt("--iface"). None for an option this conftest did not
+    register: pytest run on tests/ parses the command line before it reads this file."""
+    return lambda name, default=None: request.config.getoption(name, default)

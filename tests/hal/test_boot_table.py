@@ -12,6 +12,7 @@ frame of node 1 decoded without abort. CTest runs it on the fake bus's logs
 are skipped). -s prints node 1's requests decoded and the counts.
 """
 import functools
+import os
 
 import pytest
 
@@ -23,6 +24,16 @@ except ImportError:  # the host's python3 without the .venv (tools/bootstrap)
     cantools = None
 
 
+# the defaults where pytest runs on tests/ and has not registered tests/hal/conftest.py's options
+DOC = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "docs", "can.md")
+DBC = os.path.join(os.path.dirname(DOC), os.pardir, "tools", "wmr.dbc")
+
+
+def option(config, name, default=None):
+    v = config.getoption(name, default)
+    return default if v is None else v
+
+
 @functools.lru_cache(maxsize=None)
 def _doc(path):
     with open(path, encoding="utf-8") as f:
@@ -31,13 +42,13 @@ def _doc(path):
 
 def documented(config):
     """(want, notes): node 1's requests the doc's tables say for these options."""
-    want = cbt.expected(_doc(config.getoption("--can-doc")), config.getoption("--fixed"),
-                        config.getoption("--extra"))
+    want = cbt.expected(_doc(option(config, "--can-doc", DOC)), option(config, "--fixed"),
+                        option(config, "--extra"))
     notes = []
     for key, opt in (("master_heartbeat_timeout_ms", "--master-heartbeat-timeout-ms"),
                      ("rpdo_timeout_ms", "--rpdo-timeout-ms")):
-        if config.getoption(opt) is not None:
-            notes += cbt.relax(want, key, config.getoption(opt))
+        if option(config, opt) is not None:
+            notes += cbt.relax(want, key, option(config, opt))
     return want, notes
 
 
@@ -48,13 +59,13 @@ def pytest_generate_tests(metafunc):
         metafunc.parametrize("i", range(len(want)), ids=["row" + step for step, _ in want])
 
 
-def load(request, option):
-    path = request.config.getoption(option)
+def load(request, name):
+    path = option(request.config, name)
     if not path:
-        pytest.skip(f"no {option}: run on the fake bus's logs by CTest, on candump's by vcan cases 202, 216")
+        pytest.skip(f"no {name}: run on the fake bus's logs by CTest, on candump's by vcan cases 202, 216")
     if cantools is None:
         pytest.fail("cantools is not installed: run with the project's .venv/bin/python (tools/bootstrap)")
-    return cbt.Log(cantools.database.load_file(request.config.getoption("--dbc")), path)
+    return cbt.Log(cantools.database.load_file(option(request.config, "--dbc", DBC)), path)
 
 
 @pytest.fixture(scope="session")
@@ -97,7 +108,7 @@ def test_sdo_frames_decode_without_abort(boot):
 
 def test_relaxed_consumer_time_is_row_30(request):
     """The relaxation the cases ask for changes row 30's value bytes and nothing else."""
-    doc = _doc(request.config.getoption("--can-doc"))
+    doc = _doc(option(request.config, "--can-doc", DOC))
     want = cbt.expected(doc, False, False)
     relaxed = list(want)
     notes = cbt.relax(relaxed, "master_heartbeat_timeout_ms", 2000)
@@ -114,8 +125,8 @@ def test_other_log_differs(request, want):
     diffs = cbt.differences(want, got)
     for d in diffs[:20]:
         print(d)
-    assert diffs, f"the checker finds no difference between the table and {request.config.getoption('--other-log')}"
-    _, repl, _ = cbt.tables(_doc(request.config.getoption("--can-doc")))
+    assert diffs, f"the checker finds no difference between the table and {option(request.config, '--other-log')}"
+    _, repl, _ = cbt.tables(_doc(option(request.config, "--can-doc", DOC)))
     first = next(i for i in range(max(len(want), len(got))) if cbt.difference(want, got, i))
     step = want[first][0] if first < len(want) else "-"
     assert step in repl, f"the first difference, {diffs[0]}, is not at a fixed-mapping row ({sorted(repl)})"

@@ -18,33 +18,40 @@ import pytest
 import decode_candump_log as dcl
 
 DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
+# the default where pytest runs on tests/ and has not registered tests/hal/conftest.py's options
+DBC = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, os.pardir, "tools", "wmr.dbc")
+
+
+def option(config, name, default=None):
+    v = config.getoption(name, default)
+    return default if v is None else v
 
 
 def dbc(config):
     if dcl.cantools is None:  # a log given must be judged; the host's python3 alone skips
-        (pytest.fail if config.getoption("--candump-log") else pytest.skip)(
+        (pytest.fail if option(config, "--candump-log") else pytest.skip)(
             "cantools is not installed: run with the project's .venv/bin/python (tools/bootstrap)")
-    return dcl.cantools.database.load_file(config.getoption("--dbc"))
+    return dcl.cantools.database.load_file(option(config, "--dbc", DBC))
 
 
 def pytest_generate_tests(metafunc):
     """test_message_occurs: one per message required (none without --require-all / --require)."""
     if "message" in metafunc.fixturenames:
         c = metafunc.config
-        if c.getoption("--require-all") and c.getoption("--candump-log"):
+        if option(c, "--require-all") and option(c, "--candump-log"):
             names = [m.name for m in dbc(c).messages]
         else:
-            names = [x for x in c.getoption("--require").split(",") if x]
+            names = [x for x in option(c, "--require", "").split(",") if x]
         metafunc.parametrize("message", names, ids=names)
 
 
 @pytest.fixture(scope="session")
 def decoded(request):
     """--candump-log decoded; the frames per message and the counts printed."""
-    path = request.config.getoption("--candump-log")
+    path = option(request.config, "--candump-log")
     if not path:
         pytest.skip("no --candump-log: run on the fake bus's log by CTest, on candump's by vcan cases 202, 215, 216")
-    allowed = {int(x, 16) for x in request.config.getoption("--allow-unknown-ids").split(",") if x}
+    allowed = {int(x, 16) for x in option(request.config, "--allow-unknown-ids", "").split(",") if x}
     d = dcl.Decoded(dbc(request.config), path, allowed)
     print("\n".join(d.report()))
     return d
