@@ -1,13 +1,17 @@
-"""Options of the CAN tests under pytest that run inside the vcan guest
-(docs/can.md, "Tests"): python canopen against the drives (case 214 passes
---iface and the rest; the names are those the script
-test_canopen_third_party_master.py was run with), and the judges of the
-candump logs of cases 211/212 (test_controller_loss_log.py), 213
-(test_signal_stop_log.py) and 217 (test_drive_watches_log.py), which the
-cases run once the log is written. Without --iface, --candump-log or
---signal-run their tests are skipped (a host run of pytest over tests/).
-tests/conftest.py has the common ones."""
+"""Options of the CAN tests under pytest (docs/can.md, "Tests"): those that run
+inside the vcan guest (python canopen against the drives, case 214, with the
+names the script test_canopen_third_party_master.py was run with; the judges
+of the candump logs of cases 211/212 (test_controller_loss_log.py), 213
+(test_signal_stop_log.py), 217 (test_drive_watches_log.py), 202, 215 and 216),
+and the candump log judges CTest runs on the fake bus's logs
+(tests/hal/CMakeLists.txt). An absent log option (--iface, --candump-log,
+--signal-run, --boot-log, --localnode-log) skips the tests of that log (a host
+run of pytest over tests/). tests/conftest.py has the common ones."""
+import os
+
 import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def pytest_addoption(parser):
@@ -26,8 +30,8 @@ def pytest_addoption(parser):
     j = parser.getgroup("wmr-can-log", "the judges of candump -L logs (tests/hal/test_*_log.py, vcan cases "
                         "211, 212, 213, 217)")
     j.addoption("--candump-log", default="", help="the candump -L log judged (empty: the log tests are "
-                "skipped); test_controller_loss_log.py with --consumer-ms, test_drive_watches_log.py with "
-                "--watch and --window-ms")
+                "skipped): test_controller_loss_log.py with --consumer-ms, test_drive_watches_log.py with "
+                "--watch and --window-ms, test_candump_dbc.py (every frame in the DBC)")
     j.addoption("--resumed", action="store_true", help="controller loss: the stopped controller was "
                 "continued (SIGCONT) after the probe; it must not drive again")
     j.addoption("--rest-below-counts-s", type=int, default=None, help="controller loss: the plant must come "
@@ -40,9 +44,31 @@ def pytest_addoption(parser):
                 help="signal stop: one run of case 213 (repeat the option per run)")
     j.addoption("--types-dir", default="", help="signal stop: the generated Python LCM types (<build>/lcmtypes/python)")
 
+    g = parser.getgroup("wmr-candump", "candump -l logs judged (tests/hal/test_*.py beside this file)")
+    g.addoption("--dbc", default=os.path.join(ROOT, "tools", "wmr.dbc"), help="the DBC (default: tools/wmr.dbc)")
+    g.addoption("--require-all", action="store_true", help="every message of the DBC occurs in --candump-log")
+    g.addoption("--require", default="", help="messages of the DBC that occur in --candump-log (NAME,..)")
+    g.addoption("--allow-unknown-ids", default="", help="ids (hex, ID,..) counted, not decoded, in --candump-log")
+    g.addoption("--can-doc", default=os.path.join(ROOT, "docs", "can.md"),
+                help="the page whose boot table node 1's requests must be (default: docs/can.md)")
+    g.addoption("--boot-log", default="", help="a log whose node 1 SDO requests are the boot table "
+                "(test_boot_table.py; empty: skipped)")
+    g.addoption("--other-log", default="", help="a log of the fixed mapping that the default table must "
+                "reject (test_boot_table.py::test_other_log_differs; empty: skipped)")
+    g.addoption("--fixed", action="store_true", help="the fixed-mapping rows replace the boot table's")
+    g.addoption("--extra", action="store_true", help="the example extra writes (36a..) follow step 35")
+    g.addoption("--master-heartbeat-timeout-ms", type=int, default=None, help="the log's configuration key "
+                "instead of the table's default (row 30, 0x1016:01; not --consumer-ms, whose default is 214's)")
+    g.addoption("--rpdo-timeout-ms", type=int, default=None,
+                help="the log's configuration key instead of the table's default (row 34, 0x1400:05)")
+    g.addoption("--localnode-log", default="", help="case 215's log of the LocalNode drives "
+                "(test_canopen_localnode_drives.py; empty: skipped)")
+    g.addoption("--torque-permille", default="", help="the torque per mille commanded to the drives of --nodes (R,L)")
+    g.addoption("--mode", type=int, default=10, help="the drives' 0x6060 the boot script writes (10: CST)")
+
 
 def node_ids(config):
-    ids = [int(x) for x in config.getoption("--nodes").split(",")]
+    ids = [int(x) for x in config.getoption("--nodes", "1,2").split(",")]
     if ids != [1, 2]:
         raise pytest.UsageError("--nodes %s: the reactions are assigned to nodes 1 and 2" % ids)
     return ids
@@ -67,5 +93,6 @@ def pytest_generate_tests(metafunc):
 
 @pytest.fixture(scope="session")
 def opt(request):
-    """The options by name: opt("--iface")."""
-    return request.config.getoption
+    """The options by name: opt("--iface"). None for an option this conftest did not
+    register: pytest run on tests/ parses the command line before it reads this file."""
+    return lambda name, default=None: request.config.getoption(name, default)
