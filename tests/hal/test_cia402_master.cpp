@@ -1075,7 +1075,7 @@ TEST(Cia402Master, WritesCandumpLogOfAFullRun)
 }
 
 // The boot of node 1 with a fixed mapping and docs/can.md's example extra
-// writes, logged for tests/hal/check_boot_table.py --fixed --extra (CTest).
+// writes, logged for tests/hal/test_boot_table.py --fixed --extra (CTest).
 TEST(Cia402Master, WritesTheFixedMappingExtraWritesLog)
 {
     Rig r;
