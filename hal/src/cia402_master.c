@@ -1208,27 +1208,16 @@ static int stalled(wmr_cia402_master *m, int64_t now_ns, const char *what)
     return 1;
 }
 
-/* Quick stop RPDO1s to every drive: a synchronous RPDO is applied at the next
- * SYNC with the data received last, so these replace a stale one that a stop
- * in the middle of write() let out after the resume. */
-static void send_quick_stops(wmr_cia402_master *m)
-{
-    unsigned i;
-    for (i = 0; i < WMR_WHEELS; ++i) {
-        wmr_can_frame f;
-        const wmr_rpdo1 p = {WMR_CW_QUICK_STOP, 0};
-        m->drive[i].controlword = p.controlword;
-        wmr_rpdo1_encode(&f, m->drive[i].node_id, &p);
-        (void)send_frame(m, &f);
-    }
-}
-
 int wmr_cia402_master_sync(wmr_cia402_master *m, int64_t now_ns)
 {
     wmr_can_frame f;
     unsigned i;
     if ((m->phase == WMR_MASTER_ENABLING || m->phase == WMR_MASTER_OPERATIONAL) && stalled(m, now_ns, "SYNC")) {
-        send_quick_stops(m); /* before the heartbeat and SYNC that would apply a stale RPDO1 */
+        /* now FAULT: the command is a quick stop RPDO1 to every drive, sent
+         * before the heartbeat and SYNC. A synchronous RPDO is applied at SYNC
+         * with the data received last, so it replaces a stale one that a stop
+         * in the middle of write() let out after the resume. */
+        (void)wmr_cia402_master_command(m, NULL, now_ns);
     }
     (void)wmr_cia402_master_heartbeat(m, now_ns); /* before the cycle's SYNC; a failed send is counted */
     if (!cyclic_phase(m->phase)) {

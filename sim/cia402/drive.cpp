@@ -328,7 +328,11 @@ int64_t Cia402Drive::deadline_ns(Watch w) const
 
 int64_t Cia402Drive::next_deadline_ns() const
 {
-    return std::min({deadline_ns(Watch::Heartbeat), deadline_ns(Watch::Sync), deadline_ns(Watch::Rpdo)});
+    int64_t next = INT64_MAX;
+    for (unsigned k = 0; k < kWatches; ++k) {
+        next = std::min(next, deadline_ns(static_cast<Watch>(k)));
+    }
+    return next;
 }
 
 bool Cia402Drive::any_watch_lost() const

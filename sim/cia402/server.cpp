@@ -706,17 +706,18 @@ struct Server {
         f.id = cf.can_id & CAN_SFF_MASK;
         f.dlc = cf.len <= 8 ? cf.len : 8;
         std::memcpy(f.data.data(), cf.data, f.dlc);
+        // at the frame's own time: a watch that expired before it fires first
+        // (a SYNC later than the SYNC watch allows is a loss, then a SYNC)
+        for (unsigned i = 0; i < drives.size(); ++i) {
+            watchdog(i, rx_ns);
+        }
         if (f.id == 0x080u) {
             if (f.dlc <= 1) {
-                for (unsigned i = 0; i < drives.size(); ++i) {
-                    watchdog(i, rx_ns); // a SYNC later than the SYNC watch allows is a loss first
-                }
                 on_sync();
             }
             return;
         }
         for (unsigned i = 0; i < drives.size(); ++i) {
-            watchdog(i, rx_ns); // the frame's own time: a consumer that expired before it fires first
             const uint32_t reboots = drives[i].reboots_done();
             drives[i].on_frame(f, out);
             if (drives[i].reboots_done() != reboots) {
