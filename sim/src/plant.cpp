@@ -125,6 +125,7 @@ int Plant::validate(const wmr_params &p, const PlantOptions &o, std::string *err
     const Pos nonneg[] = {
         {"robot.body_height_m", r.body_height_m},
         {"robot.load_height_m", r.load_height_m},
+        {"robot.com_height_m", r.com_height_m},
         {"robot.load_mass_kg", r.load_mass_kg},
         {"robot.viscous_kg_s", r.viscous_kg_s},
         {"robot.coulomb_nm", r.coulomb_nm},
@@ -206,9 +207,9 @@ Plant::Plant(const wmr_params &params, const PlantOptions &options)
     /* body and load centred on B's z axis; wheels at x = +-l_a */
     yaw_kgm2_ = r.body_izz_kgm2 + r.load_izz_kgm2 +
                 2.0 * (r.wheel_diam_kgm2 + r.wheel_mass_kg * r.half_width_m * r.half_width_m);
-    /* heights: body centre of mass at l_bh, load centre at l_bh + l_lh
-     * (docs/sim.md), wheel centres at R */
-    mh_kgm_ = r.body_mass_kg * r.body_height_m + r.load_mass_kg * (r.body_height_m + r.load_height_m) +
+    /* heights (docs/sim.md): body centre of mass at com_height, load centre
+     * on the body's top (params.h), wheel centres at R */
+    mh_kgm_ = r.body_mass_kg * r.com_height_m + r.load_mass_kg * wmr_load_centre_height_m(&r) +
               2.0 * r.wheel_mass_kg * r.wheel_radius_m;
 
     /* The translational block of M is isotropic (m I_2) and the wheel rows of S

@@ -504,7 +504,7 @@ TEST(Plant, NormalForcesAndWheelLift)
     o.initial_yaw_rate_rad_s = 0.5;
     Plant turn(prm, o);
     turn.advance(1e-3);
-    const double mh = r.body_mass_kg * r.body_height_m + 2.0 * r.wheel_mass_kg * r.wheel_radius_m;
+    const double mh = r.body_mass_kg * r.com_height_m + 2.0 * r.wheel_mass_kg * r.wheel_radius_m;
     const double dn = (mh * 1.0 * 0.5 + r.wheel_spin_kgm2 * (2.0 * 1.0 / r.wheel_radius_m) * 0.5) / r.half_width_m;
     const std::array<double, 4> n = turn.normal_forces_n();
     EXPECT_NEAR(n[0] - n[1], dn, 1e-9 * dn);

@@ -43,8 +43,9 @@ typedef enum wmr_drive_mode {
  * was not made for. */
 typedef struct wmr_robot {
     /* Table 1 geometry [m] */
-    double body_height_m;     /* l_bh: height of the body's centre of mass above the floor */
-    double load_height_m;     /* l_lh: height of the load's centre above the body's top */
+    double body_height_m;     /* l_bh: the body's height (Table 1 "body height": its vertical extent) */
+    double load_height_m;     /* l_lh: the load's height; it stands on the body's top (docs/model.md) */
+    double com_height_m;      /* the body's centre of mass above the floor (not in Table 1: docs/model.md) */
     double half_width_m;      /* l_a: axle half track, B origin to each driven wheel */
     double half_length_m;     /* l_b: B origin to the front caster contact; controlled point */
     double caster_y_offset_m; /* l_c: B origin to each caster steering axis along y */
@@ -69,10 +70,19 @@ typedef struct wmr_robot {
     double load_izz_kgm2;   /* load yaw inertia about its own centre */
     double wheel_spin_kgm2; /* driven wheel about its axle */
     double wheel_diam_kgm2; /* driven wheel about a diameter */
-    /* drive limits [N m], at the motor shaft */
+    /* drive limits [N m], at the motor shaft: the drive's current limit */
     double tau_max_nm;
     double tau_min_nm;
+    /* the motor's torque-speed line at the supply voltage (docs/model.md,
+     * "Motor torque-speed envelope"): torque falls linearly from the stall
+     * torque at rest to 0 at the no-load speed; wmr_motor_torque_range() */
+    double motor_stall_torque_nm;      /* at the motor shaft [N m] */
+    double motor_no_load_speed_rad_s;  /* at the motor shaft [rad/s] */
     double gravity_m_s2;
+    /* the floor and what the planner may ask of it (docs/model.md, "Contacts") */
+    double friction_coeff;     /* Coulomb friction coefficient of the driven wheels on the floor [-] */
+    double friction_margin;    /* kept free: the planner uses friction_coeff - friction_margin [-] */
+    double min_normal_force_n; /* least normal force the planner allows at any of the four contacts [N] */
 } wmr_robot;
 
 /* Weighted minimum-norm solution (3-15): W = diag(W_a I_2, W_e I_n). */
@@ -199,6 +209,19 @@ typedef struct wmr_params {
 
 /* Total mass of the moving robot [kg]: body + load + driven wheels. */
 double wmr_total_mass_kg(const wmr_robot *robot);
+
+/* Height of the load's centre above the floor [m]: the load, l_lh high,
+ * stands on the top of the body, a box l_bh high centred on its centre of
+ * mass: com_height + l_bh / 2 + l_lh / 2 (docs/model.md, "Heights"). */
+double wmr_load_centre_height_m(const wmr_robot *robot);
+
+/* The torque the drive can give at motor speed omega [rad/s, motor shaft,
+ * signed]: the motor's line, lo = -T_s (1 + omega / omega_0) and
+ * hi = T_s (1 - omega / omega_0), clipped to the drive's current limit
+ * [tau_min_nm, tau_max_nm]. Both are lines in omega where they bind, so a
+ * limit stays linear in the path speed (docs/model.md). *lo may exceed *hi
+ * beyond the no-load speed (the motor cannot hold it). O(1). */
+void wmr_motor_torque_range(const wmr_robot *robot, double omega_rad_s, double *lo_nm, double *hi_nm);
 
 /* The scaling modes' names, the one table: "off", "paper", "online",
  * "time-optimal" ("unknown" for another value). */

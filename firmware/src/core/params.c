@@ -1,5 +1,6 @@
 /* Derived quantities of the configuration and the model hash of plan files. */
 #include <errno.h>
+#include <math.h>
 #include <string.h>
 
 #include "wmr/params.h"
@@ -7,6 +8,19 @@
 double wmr_total_mass_kg(const wmr_robot *robot)
 {
     return robot->body_mass_kg + robot->load_mass_kg + 2.0 * robot->wheel_mass_kg;
+}
+
+double wmr_load_centre_height_m(const wmr_robot *robot)
+{
+    return robot->com_height_m + 0.5 * robot->body_height_m + 0.5 * robot->load_height_m;
+}
+
+void wmr_motor_torque_range(const wmr_robot *robot, double omega_rad_s, double *lo_nm, double *hi_nm)
+{
+    const double slope = robot->motor_stall_torque_nm / robot->motor_no_load_speed_rad_s;
+    const double line = slope * omega_rad_s;
+    *hi_nm = fmin(robot->tau_max_nm, robot->motor_stall_torque_nm - line);
+    *lo_nm = fmax(robot->tau_min_nm, -robot->motor_stall_torque_nm - line);
 }
 
 static uint64_t fnv1a_double(uint64_t h, double v)
@@ -30,6 +44,8 @@ uint64_t wmr_model_hash(const wmr_robot *robot, const wmr_weights *weights)
         robot->coulomb_nm,        robot->rolling_coeff,    robot->body_izz_kgm2,     robot->load_izz_kgm2,
         robot->wheel_spin_kgm2,   robot->wheel_diam_kgm2,  robot->tau_max_nm,        robot->tau_min_nm,
         robot->gravity_m_s2,      weights->actuator,       weights->contact,
+        robot->com_height_m,      robot->motor_stall_torque_nm, robot->motor_no_load_speed_rad_s,
+        robot->friction_coeff,    robot->friction_margin,  robot->min_normal_force_n,
     };
     uint64_t h = 0xcbf29ce484222325ull;
     for (size_t i = 0; i < sizeof fields / sizeof fields[0]; ++i) {

@@ -47,6 +47,7 @@ typedef struct key_def {
 static const key_def KEYS[] = {
     {"robot", "body_height_m", KEY_DOUBLE, P(robot.body_height_m), 0.01, 5.0, "m"},
     {"robot", "load_height_m", KEY_DOUBLE, P(robot.load_height_m), 0.0, 5.0, "m"},
+    {"robot", "com_height_m", KEY_DOUBLE, P(robot.com_height_m), 0.01, 5.0, "m"},
     {"robot", "half_width_m", KEY_DOUBLE, P(robot.half_width_m), 0.01, 5.0, "m"},
     {"robot", "half_length_m", KEY_DOUBLE, P(robot.half_length_m), 0.01, 5.0, "m"},
     {"robot", "caster_y_offset_m", KEY_DOUBLE, P(robot.caster_y_offset_m), 0.01, 5.0, "m"},
@@ -69,7 +70,12 @@ static const key_def KEYS[] = {
     {"robot", "wheel_diam_kgm2", KEY_DOUBLE, P(robot.wheel_diam_kgm2), 0.0, 100.0, "kg m^2"},
     {"robot", "tau_max_nm", KEY_DOUBLE, P(robot.tau_max_nm), 0.001, 10000.0, "N m"},
     {"robot", "tau_min_nm", KEY_DOUBLE, P(robot.tau_min_nm), -10000.0, -0.001, "N m"},
+    {"robot", "motor_stall_torque_nm", KEY_DOUBLE, P(robot.motor_stall_torque_nm), 0.001, 10000.0, "N m"},
+    {"robot", "motor_no_load_speed_rad_s", KEY_DOUBLE, P(robot.motor_no_load_speed_rad_s), 0.1, 1e5, "rad/s"},
     {"robot", "gravity_m_s2", KEY_DOUBLE, P(robot.gravity_m_s2), 0.0, 30.0, "m/s^2"},
+    {"floor", "friction_coeff", KEY_DOUBLE, P(robot.friction_coeff), 0.01, 3.0, "-"},
+    {"floor", "friction_margin", KEY_DOUBLE, P(robot.friction_margin), 0.0, 3.0, "-"},
+    {"floor", "min_normal_force_n", KEY_DOUBLE, P(robot.min_normal_force_n), 0.0, 1e5, "N"},
     {"weights", "actuator", KEY_DOUBLE, P(weights.actuator), 1e-9, 1e9, "-"},
     {"weights", "contact", KEY_DOUBLE, P(weights.contact), 1e-9, 1e9, "-"},
     {"control", "control_point_m", KEY_DOUBLE, P(control.control_point_m), 0.01, 5.0, "m"},
@@ -157,6 +163,7 @@ void wmr_config_defaults(wmr_params *out)
     /* Table 1 */
     r->body_height_m = 0.8;
     r->load_height_m = 0.2;
+    r->com_height_m = 0.58; /* docs/model.md, "Heights": underside at the caster mounts, r + l_f + l_bh / 2 */
     r->half_width_m = 0.8;
     r->half_length_m = 0.8;
     r->caster_y_offset_m = 0.8;
@@ -175,7 +182,12 @@ void wmr_config_defaults(wmr_params *out)
     r->rolling_coeff = 0.001;
     r->tau_max_nm = 30.0;
     r->tau_min_nm = -30.0;
+    r->motor_stall_torque_nm = 90.0; /* docs/model.md: the current limit binds up to 300 rad/s */
+    r->motor_no_load_speed_rad_s = 450.0;
     r->gravity_m_s2 = 9.81;
+    r->friction_coeff = 0.8;
+    r->friction_margin = 0.1;
+    r->min_normal_force_n = 50.0;
     /* Derived inertias, docs/model.md: the body as a uniform box 2 l_a x 2 l_b,
      * the driven wheels as uniform discs of radius R. */
     r->body_izz_kgm2 = 120.5 * (1.6 * 1.6 + 1.6 * 1.6) / 12.0;
@@ -517,6 +529,11 @@ int wmr_config_validate(const wmr_params *p, const char *name, char *err, size_t
     if (!(r->tau_min_nm < 0.0 && r->tau_max_nm > 0.0)) {
         set_err(err, err_len, "%s: [robot] tau_min_nm = %g, tau_max_nm = %g: need tau_min < 0 < tau_max", name,
                 r->tau_min_nm, r->tau_max_nm);
+        return -EINVAL;
+    }
+    if (!(r->friction_margin < r->friction_coeff)) {
+        set_err(err, err_len, "%s: [floor] friction_margin = %g must be below friction_coeff = %g", name,
+                r->friction_margin, r->friction_coeff);
         return -EINVAL;
     }
     if (r->load_mass_kg <= 0.0 && r->load_izz_kgm2 > 0.0) {

@@ -92,11 +92,10 @@ BodyMotion path_motion(double kappa_1_m, double dkappa_ds_1_m2, double sdot_m_s,
 
 Model::Model(const wmr_robot &robot, const wmr_weights &weights) : robot_(robot), weights_(weights)
 {
-    floor_z_m_ = -robot.body_height_m;
-    /* l_lh is the load's centre above the body's top; Table 1 gives no body
-     * height, so the top is taken at the body's centre height l_bh
-     * (docs/model.md). */
-    load_z_m_ = robot.load_height_m;
+    /* B is the body's centre of mass; the load stands on the body's top
+     * (docs/model.md, "Heights") */
+    floor_z_m_ = -robot.com_height_m;
+    load_z_m_ = wmr_load_centre_height_m(&robot) - robot.com_height_m;
     for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
         wheel_pos_[i] = Vec3(side(i) * robot.half_width_m, 0.0, floor_z_m_ + robot.wheel_radius_m);
     }
