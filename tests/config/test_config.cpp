@@ -208,6 +208,54 @@ TEST(Config, RpdoDeadlineAndSyncWatchKeys)
     EXPECT_EQ(ok.params.drive.sync_watch[1], 0u);
 }
 
+TEST(Config, FloorCentreOfMassAndMotorLineKeys)
+{
+    const Parsed def = parse("");
+    ASSERT_EQ(0, def.rc) << def.err;
+    EXPECT_EQ(def.params.robot.com_height_m, 0.58);
+    EXPECT_EQ(def.params.robot.friction_coeff, 0.8);
+    EXPECT_EQ(def.params.robot.friction_margin, 0.1);
+    EXPECT_EQ(def.params.robot.min_normal_force_n, 50.0);
+    const Parsed ok = parse("[floor]\nfriction_coeff = 0.3\nfriction_margin = 0.05\n[robot]\ncom_height_m = 0.4\n"
+                            "motor_stall_torque_nm = 5\nmotor_no_load_speed_rad_s = 60\n");
+    ASSERT_EQ(0, ok.rc) << ok.err;
+    EXPECT_EQ(ok.params.robot.friction_coeff, 0.3);
+    EXPECT_EQ(ok.params.robot.com_height_m, 0.4);
+    const Parsed margin = parse("[floor]\nfriction_coeff = 0.3\nfriction_margin = 0.3\n");
+    EXPECT_EQ(-EINVAL, margin.rc);
+    EXPECT_NE(margin.err.find("[floor] friction_margin = 0.3 must be below friction_coeff = 0.3"), std::string::npos)
+        << margin.err;
+    EXPECT_EQ(-EINVAL, parse("[floor]\nfriction_coeff = 0\n").rc);
+    EXPECT_EQ(-EINVAL, parse("[robot]\nmotor_no_load_speed_rad_s = 0\n").rc);
+    /* the model hash covers them: a plan made for one floor is refused on another */
+    EXPECT_NE(wmr_model_hash(&def.params.robot, &def.params.weights),
+              wmr_model_hash(&ok.params.robot, &ok.params.weights));
+    wmr_params motor = def.params;
+    motor.robot.motor_stall_torque_nm = 5.0;
+    EXPECT_NE(wmr_model_hash(&def.params.robot, &def.params.weights), wmr_model_hash(&motor.robot, &motor.weights));
+}
+
+TEST(Config, MotorTorqueRangeIsTheLineClippedToTheCurrentLimit)
+{
+    wmr_robot r{};
+    r.tau_max_nm = 3.55;
+    r.tau_min_nm = -3.55;
+    r.motor_stall_torque_nm = 5.0;
+    r.motor_no_load_speed_rad_s = 60.0;
+    double lo = 0.0, hi = 0.0;
+    wmr_motor_torque_range(&r, 0.0, &lo, &hi);
+    EXPECT_EQ(hi, 3.55);
+    EXPECT_EQ(lo, -3.55);
+    wmr_motor_torque_range(&r, 30.0, &lo, &hi); /* half the no-load speed */
+    EXPECT_DOUBLE_EQ(hi, 2.5);
+    EXPECT_EQ(lo, -3.55); /* braking: the line is at -7.5, the current limit binds */
+    wmr_motor_torque_range(&r, -30.0, &lo, &hi);
+    EXPECT_EQ(hi, 3.55);
+    EXPECT_DOUBLE_EQ(lo, -2.5);
+    wmr_motor_torque_range(&r, 60.0, &lo, &hi);
+    EXPECT_DOUBLE_EQ(hi, 0.0);
+}
+
 TEST(Config, MalformedLine)
 {
     const Parsed p = parse("[robot]\ngear_ratio 4\n");

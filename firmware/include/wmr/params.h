@@ -76,8 +76,8 @@ typedef struct wmr_robot {
     /* the motor's torque-speed line at the supply voltage (docs/model.md,
      * "Motor torque-speed envelope"): torque falls linearly from the stall
      * torque at rest to 0 at the no-load speed; wmr_motor_torque_range() */
-    double motor_stall_torque_nm;      /* at the motor shaft [N m] */
-    double motor_no_load_speed_rad_s;  /* at the motor shaft [rad/s] */
+    double motor_stall_torque_nm;     /* at the motor shaft [N m] */
+    double motor_no_load_speed_rad_s; /* at the motor shaft [rad/s] */
     double gravity_m_s2;
     /* the floor and what the planner may ask of it (docs/model.md, "Contacts") */
     double friction_coeff;     /* Coulomb friction coefficient of the driven wheels on the floor [-] */
