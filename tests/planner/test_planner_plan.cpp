@@ -193,25 +193,30 @@ TEST(PlannerPlan, PaperScenarioBothEtaKeepTheLimitsAndDivideTheDuration)
     }
 }
 
-// Where the limit binds (eta < 1), the exact eta is the largest that keeps the
-// limits. One pass of the paper's rule, eta^2 = tau_max / tau_peak, ignores
-// that friction does not shrink with eta^2 and overshoots; the rule applied
-// again to the scaled trajectory's torques (the feasibility check of sec. 4.2)
-// ends inside the limits.
-TEST(PlannerPlan, TorqueBoundVariantBothEtasKeepTheLimitsAndOnePassOfThePaperRuleDoesNot)
+// Where the drives' torque binds (eta < 1: the weak-motor robot,
+// config/weak.ini, on the paper's 17 s run), the exact eta is the largest that
+// keeps the limits. One pass of the paper's rule, eta^2 = tau_max / tau_peak,
+// ignores that friction does not shrink with eta^2 and overshoots; the rule
+// applied again to the scaled trajectory's torques (the feasibility check of
+// sec. 4.2) ends inside the limits.
+TEST(PlannerPlan, WeakMotorsBothEtasKeepTheLimitsAndOnePassOfThePaperRuleDoesNot)
 {
-    const wmr_params p = load_config("default.ini");
+    const wmr_params p = load_config("weak.ini");
     const Model model(p.robot, p.weights);
-    const Plan plan = plan_or_die(p, paper_request(kTorqueBoundDuration, 0));
+    const Plan plan = plan_or_die(p, paper_request(17.0, 0));
     const PlanSummary &s = plan.summary;
     const double peak = std::fmax(s.peak_torque_nm[0], s.peak_torque_nm[1]);
-    std::printf("torque-bound T = %.2f s: peak %.3f N m (%.3f x limit), eta paper %.4f (one pass %.4f, %u passes), "
-                "exact %.4f, caps %.4f / %.4f\n",
-                kTorqueBoundDuration, peak, peak / p.robot.tau_max_nm, s.eta.eta_paper, s.eta.eta_paper_one_pass,
-                s.eta.paper_passes, s.eta.eta_exact, s.eta.eta_cap_speed, s.eta.eta_cap_accel);
-    EXPECT_GT(peak, 1.4 * p.robot.tau_max_nm);
-    EXPECT_LT(peak, 1.6 * p.robot.tau_max_nm);
-    ASSERT_LT(s.eta.eta_exact, std::fmin(s.eta.eta_cap_speed, s.eta.eta_cap_accel)); // the torque binds, not a cap
+    std::printf("weak motors, T = 17 s: peak %.3f N m (%.3f x limit), eta paper %.4f (one pass %.4f, eta^2 %.4f, %u "
+                "passes), exact %.4f (contacts %.4f), caps %.4f / %.4f\n",
+                peak, peak / p.robot.tau_max_nm, s.eta.eta_paper, s.eta.eta_paper_one_pass, s.eta.eta2_torque_paper,
+                s.eta.paper_passes, s.eta.eta_exact, s.eta.eta_contact_exact, s.eta.eta_cap_speed, s.eta.eta_cap_accel);
+    EXPECT_GT(peak, 1.1 * p.robot.tau_max_nm);
+    EXPECT_LT(peak, 1.3 * p.robot.tau_max_nm);
+    ASSERT_LT(s.eta.eta_exact, std::fmin(s.eta.eta_cap_speed, s.eta.eta_cap_accel)); // not a cap
+    ASSERT_LT(s.eta.eta_torque_exact, s.eta.eta_contact_exact);                      // the drives, not the floor
+    EXPECT_EQ(row_limit(s.eta.exact_binding_row), Limit::kCurrent);
+    EXPECT_GE(s.eta.eta2_torque_paper, 0.80); // the paper's Fig. 7 and 9 regime
+    EXPECT_LE(s.eta.eta2_torque_paper, 0.88);
     expect_scaled_inside(plan, p, model, s.eta.eta_exact, "exact eta");
     // largest: a little more and some sample leaves the limits
     EXPECT_GT(scaled_excess_nm(plan.samples, p.robot, s.eta.eta_exact * (1.0 + 1e-6), nullptr), 0.0);
@@ -228,7 +233,37 @@ TEST(PlannerPlan, TorqueBoundVariantBothEtasKeepTheLimitsAndOnePassOfThePaperRul
     expect_scaled_inside(plan, p, model, s.eta.eta_paper, "paper eta");
     EXPECT_EQ(0.0, s.paper_excess_nm);
     EXPECT_DOUBLE_EQ(plan.header.eta_paper, s.eta.eta_paper);
-    EXPECT_DOUBLE_EQ(s.duration_paper_s, kTorqueBoundDuration / s.eta.eta_paper);
+    EXPECT_DOUBLE_EQ(s.duration_paper_s, 17.0 / s.eta.eta_paper);
+}
+
+// On the robot of Table 1 the floor binds first: the torque-bound variant
+// (3.6 s nominal, 1.47 x the drives' limit) is slowed by the grip of the
+// driven wheels, and the scaled run keeps every row: the friction it needs
+// is at most the floor's less the margin, every contact keeps its least
+// normal force, and a little more eta breaks a contact row.
+TEST(PlannerPlan, TheFloorBindsTheTorqueBoundVariantAndEveryRowHolds)
+{
+    const wmr_params p = load_config("default.ini");
+    const Plan plan = plan_or_die(p, paper_request(kTorqueBoundDuration, 0));
+    const PlanSummary &s = plan.summary;
+    std::printf("torque-bound T = %.2f s: eta exact %.4f (drives %.4f, contacts %.4f) bound by %s; friction needed "
+                "%.4f nominal, %.4f scaled; least normal force %.1f N nominal, %.1f N scaled\n",
+                kTorqueBoundDuration, s.eta.eta_exact, s.eta.eta_torque_exact, s.eta.eta_contact_exact,
+                row_name(s.eta.exact_binding_row), s.friction_needed_n, s.friction_needed_exact, s.min_normal_force_n,
+                s.min_normal_force_exact_n);
+    EXPECT_LT(s.eta.eta_contact_exact, s.eta.eta_torque_exact);
+    EXPECT_EQ(s.eta.eta_exact, s.eta.eta_contact_exact);
+    EXPECT_EQ(s.eta.eta_paper, s.eta.eta_exact);
+    const Limit binding = row_limit(s.eta.exact_binding_row);
+    EXPECT_TRUE(binding == Limit::kGrip || binding == Limit::kNormal) << row_name(s.eta.exact_binding_row);
+    const double mu = p.robot.friction_coeff - p.robot.friction_margin;
+    EXPECT_GT(s.friction_needed_n, mu); // the nominal run asks more than the floor gives
+    EXPECT_LE(s.friction_needed_exact, mu * (1.0 + 1e-9));
+    EXPECT_GE(s.min_normal_force_exact_n, p.robot.min_normal_force_n * (1.0 - 1e-9));
+    int worst = -1;
+    EXPECT_LE(scaled_row_excess(plan.samples, plan.rows, s.eta.eta_exact, &worst), 1e-9) << row_name(worst);
+    EXPECT_GT(scaled_row_excess(plan.samples, plan.rows, s.eta.eta_exact * (1.0 + 1e-6), &worst), 0.0);
+    EXPECT_EQ(row_limit(worst), binding) << row_name(worst);
 }
 
 // The plan carries the time-optimal profile (tools/topp): inside
@@ -312,7 +347,14 @@ TEST(PlannerPlan, BadRequestsAreRejectedWithTheFieldAndValue)
     wmr_params q = p;
     q.robot.coulomb_nm = 40.0;
     EXPECT_EQ(make_plan(q, paper_request(17.0, 100), &plan, &err), -ERANGE);
-    EXPECT_NE(err.find("constant torque"), std::string::npos) << err;
+    EXPECT_NE(err.find("current max right is exceeded by"), std::string::npos) << err;
+    EXPECT_NE(err.find("at rest"), std::string::npos) << err;
+    // a floor too slippery for the rolling resistance at rest, and a normal
+    // force floor above the robot's weight: named the same way
+    q = p;
+    q.robot.min_normal_force_n = 2000.0;
+    EXPECT_EQ(make_plan(q, paper_request(17.0, 100), &plan, &err), -ERANGE);
+    EXPECT_NE(err.find("normal right wheel is exceeded by"), std::string::npos) << err;
 }
 
 // A plan whose nominal torques are so far beyond the limits that the

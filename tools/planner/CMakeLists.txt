@@ -2,7 +2,7 @@
 # (docs/model.md), path and time law (docs/path.md), plan files (docs/planner.md).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
-add_library(wmr_planner STATIC src/model.cpp src/path.cpp src/planner.cpp)
+add_library(wmr_planner STATIC src/model.cpp src/path.cpp src/constraints.cpp src/planner.cpp)
 target_include_directories(wmr_planner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # with the time-optimal solver of tools/topp
 target_link_libraries(wmr_planner PUBLIC Eigen3::Eigen wmr_core wmr_topp PRIVATE wmr_json)

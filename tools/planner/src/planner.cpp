@@ -119,83 +119,153 @@ double sample_torque_nm(const wmr_plan_sample &s, unsigned wheel, double sdot_m_
            s.d_nm[wheel];
 }
 
-EtaResult compute_eta(const std::vector<wmr_plan_sample> &samples, const wmr_params &params)
-{
-    const wmr_robot &r = params.robot;
-    EtaResult e;
-    double max_sdot = 0.0, max_sddot = 0.0;
-    for (const wmr_plan_sample &s : samples) {
-        max_sdot = std::fmax(max_sdot, s.sdot_nominal_m_s);
-        max_sddot = std::fmax(max_sddot, std::fabs(s.sddot_nominal_m_s2));
-    }
-    e.eta_cap_speed = (max_sdot > 0.0) ? params.control.max_speed_m_s / max_sdot : kInf;
-    e.eta_cap_accel = (max_sddot > 0.0) ? std::sqrt(params.control.max_accel_m_s2 / max_sddot) : kInf;
+namespace {
 
-    double eta2 = kInf, eta_x = kInf;
-    for (std::size_t k = 0; k < samples.size(); ++k) {
-        const wmr_plan_sample &s = samples[k];
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            /* (4-7): the admissible interval of eta^2 from the nominal torque */
-            const double tau = sample_torque_nm(s, i, s.sdot_nominal_m_s, s.sddot_nominal_m_s2);
-            double bound = kInf;
-            if (tau > 0.0) {
-                bound = r.tau_max_nm / tau;
-            } else if (tau < 0.0) {
-                bound = r.tau_min_nm / tau;
-            }
-            if (bound < eta2) {
-                eta2 = bound;
-                e.paper_binding_sample = static_cast<unsigned>(k);
-            }
-            /* exact: tau(eta) = A eta^2 + C eta + D with the terms scaled as
-             * they really scale (4-4): acceleration and sdot^2 by eta^2,
-             * viscous by eta, constant not at all */
-            const double A =
-                s.a_nm_s2_m[i] * s.sddot_nominal_m_s2 + s.b_nm_s2_m2[i] * s.sdot_nominal_m_s * s.sdot_nominal_m_s;
-            const double C = s.c_nm_s_m[i] * s.sdot_nominal_m_s;
-            const double D = s.d_nm[i];
-            const double root = std::fmin(smallest_positive_root(A, C, D - r.tau_max_nm),
-                                          smallest_positive_root(A, C, D - r.tau_min_nm));
-            if (root < eta_x) {
-                eta_x = root;
-                e.exact_binding_sample = static_cast<unsigned>(k);
-            }
-        }
+/* The motor speed of drive i at path speed sdot [rad/s, motor] (2-7). */
+double motor_speed_rad_s(const wmr_robot &r, unsigned i, double kappa_1_m, double sdot_m_s)
+{
+    const double side = (i == 0u) ? 1.0 : -1.0;
+    return r.gear_ratio * sdot_m_s * (1.0 + side * r.half_width_m * kappa_1_m) / r.wheel_radius_m;
+}
+
+/* The paper's bound on eta^2 from one torque (4-7): the available torque at
+ * the motor's speed over the torque; +inf when the torque is 0. */
+double paper_eta2_bound(const wmr_robot &r, unsigned i, double kappa_1_m, double sdot_m_s, double tau_nm)
+{
+    double lo = 0.0, hi = 0.0;
+    wmr_motor_torque_range(&r, motor_speed_rad_s(r, i, kappa_1_m, sdot_m_s), &lo, &hi);
+    if (tau_nm > 0.0) {
+        return hi / tau_nm;
     }
-    e.eta2_torque_paper = eta2;
-    e.eta_torque_exact = eta_x;
-    const double cap = std::fmin(e.eta_cap_speed, e.eta_cap_accel);
-    e.eta_paper_one_pass = std::fmin(std::sqrt(eta2), cap);
-    /* Section 4.2: a scaled trajectory is feasible only if its torques are
-     * inside the limits. Applied once, (4-7) assumes every torque scales with
-     * eta^2 (4-6); friction does not, so when eta < 1 the one-pass result can
-     * still ask for more than the limit. Apply the same rule again to the
-     * torques of the scaled trajectory until it is feasible: eta^2 shrinks by
-     * the (4-7) bound of the scaled torques each pass (docs/model.md). */
-    double eta2_verified = std::fmin(eta2, cap * cap);
-    for (e.paper_passes = 1; e.paper_passes < 100; ++e.paper_passes) {
-        const double eta_now = std::sqrt(eta2_verified);
+    return (tau_nm < 0.0) ? lo / tau_nm : kInf;
+}
+
+/* The largest eta keeping row g(eta) = A eta^2 + C eta + D <= 0 from 0 on
+ * (4-4: acceleration and sdot^2 terms scale with eta^2, sdot terms with
+ * eta, the constant not at all). */
+double row_eta(const LimitRow &row, const wmr_plan_sample &s)
+{
+    const double A = row.a * s.sddot_nominal_m_s2 + row.b * s.sdot_nominal_m_s * s.sdot_nominal_m_s;
+    return smallest_positive_root(A, row.c * s.sdot_nominal_m_s, row.d);
+}
+
+/* (4-7) once, then again on the scaled trajectory's torques until every one
+ * is inside (sec. 4.2): friction does not shrink with eta^2, so one pass can
+ * still ask more than the limit (docs/model.md). Returns eta^2. */
+double paper_eta2_passes(const std::vector<wmr_plan_sample> &samples, const wmr_robot &r, double eta2, unsigned *passes)
+{
+    for (*passes = 1; *passes < 100; ++*passes) {
+        const double eta_now = std::sqrt(eta2);
         double factor = kInf;
         for (const wmr_plan_sample &s : samples) {
             for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-                const double tau =
-                    sample_torque_nm(s, i, eta_now * s.sdot_nominal_m_s, eta2_verified * s.sddot_nominal_m_s2);
-                if (tau > 0.0) {
-                    factor = std::fmin(factor, r.tau_max_nm / tau);
-                } else if (tau < 0.0) {
-                    factor = std::fmin(factor, r.tau_min_nm / tau);
-                }
+                const double v = eta_now * s.sdot_nominal_m_s;
+                const double tau = sample_torque_nm(s, i, v, eta2 * s.sddot_nominal_m_s2);
+                factor = std::fmin(factor, paper_eta2_bound(r, i, s.dtheta_ds_1_m, v, tau));
             }
         }
         if (!(factor < 1.0)) {
             break; /* feasible: every scaled torque is inside */
         }
         /* tighten by a hair more than the bound so the pass sequence ends */
-        eta2_verified *= factor * (1.0 - 1e-12);
+        eta2 *= factor * (1.0 - 1e-12);
     }
-    e.eta_paper = std::sqrt(eta2_verified);
+    return eta2;
+}
+
+/* The caps of [control] on the nominal law's peaks. */
+void eta_caps(const std::vector<wmr_plan_sample> &samples, const wmr_params &params, EtaResult *e)
+{
+    double max_sdot = 0.0, max_sddot = 0.0;
+    for (const wmr_plan_sample &s : samples) {
+        max_sdot = std::fmax(max_sdot, s.sdot_nominal_m_s);
+        max_sddot = std::fmax(max_sddot, std::fabs(s.sddot_nominal_m_s2));
+    }
+    e->eta_cap_speed = (max_sdot > 0.0) ? params.control.max_speed_m_s / max_sdot : kInf;
+    e->eta_cap_accel = (max_sddot > 0.0) ? std::sqrt(params.control.max_accel_m_s2 / max_sddot) : kInf;
+}
+
+/* The exact eta of every row: the drives' and the contacts' apart, and the
+ * row and sample that bind the smaller. */
+void eta_rows(const std::vector<wmr_plan_sample> &samples, const std::vector<SampleRows> &rows, EtaResult *e)
+{
+    e->eta_torque_exact = e->eta_contact_exact = kInf;
+    double best = kInf;
+    for (std::size_t k = 0; k < samples.size(); ++k) {
+        for (int j = 0; j < kRows; ++j) {
+            const double eta = row_eta(rows[k][static_cast<std::size_t>(j)], samples[k]);
+            const bool drive = row_limit(j) == Limit::kCurrent || row_limit(j) == Limit::kMotorLine;
+            double &kind = drive ? e->eta_torque_exact : e->eta_contact_exact;
+            kind = std::fmin(kind, eta);
+            if (eta < best) {
+                best = eta;
+                e->exact_binding_sample = static_cast<unsigned>(k);
+                e->exact_binding_row = j;
+            }
+        }
+    }
+}
+
+} // namespace
+
+EtaResult compute_eta(const std::vector<wmr_plan_sample> &samples, const std::vector<SampleRows> &rows,
+                      const wmr_params &params)
+{
+    const wmr_robot &r = params.robot;
+    EtaResult e;
+    eta_caps(samples, params, &e);
+    eta_rows(samples, rows, &e);
+    double eta2 = kInf;
+    int paper_row = -1;
+    for (std::size_t k = 0; k < samples.size(); ++k) {
+        const wmr_plan_sample &s = samples[k];
+        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+            const double tau = sample_torque_nm(s, i, s.sdot_nominal_m_s, s.sddot_nominal_m_s2);
+            const double bound = paper_eta2_bound(r, i, s.dtheta_ds_1_m, s.sdot_nominal_m_s, tau);
+            if (bound < eta2) {
+                eta2 = bound;
+                e.paper_binding_sample = static_cast<unsigned>(k);
+                paper_row = static_cast<int>(2u * i) + (tau < 0.0 ? 1 : 0);
+            }
+        }
+    }
+    e.eta2_torque_paper = eta2;
+    const double cap = std::fmin(e.eta_cap_speed, e.eta_cap_accel);
+    e.eta_paper_one_pass = std::fmin(std::sqrt(eta2), cap);
+    const double eta_rule = std::sqrt(paper_eta2_passes(samples, r, std::fmin(eta2, cap * cap), &e.paper_passes));
+    /* the rule knows the drives only: the floor and the contacts bound it too */
+    e.eta_paper = std::fmin(eta_rule, e.eta_contact_exact);
+    e.paper_binding_row = (eta_rule >= cap) ? -1 : paper_row;
+    if (e.eta_contact_exact < eta_rule) {
+        e.paper_binding_row = e.exact_binding_row;
+        e.paper_binding_sample = e.exact_binding_sample;
+    }
+    const double eta_x = std::fmin(e.eta_torque_exact, e.eta_contact_exact);
     e.eta_exact = std::fmin(eta_x, cap);
+    if (cap <= eta_x) {
+        e.exact_binding_row = -1;
+    }
     return e;
+}
+
+double scaled_row_excess(const std::vector<wmr_plan_sample> &samples, const std::vector<SampleRows> &rows, double eta,
+                         int *worst_row)
+{
+    double worst = -kInf;
+    for (std::size_t k = 0; k < samples.size(); ++k) {
+        const wmr_plan_sample &s = samples[k];
+        for (int j = 0; j < kRows; ++j) {
+            const double g =
+                rows[k][static_cast<std::size_t>(j)].value(eta * s.sdot_nominal_m_s, eta * eta * s.sddot_nominal_m_s2);
+            if (g > worst) {
+                worst = g;
+                if (worst_row != nullptr) {
+                    *worst_row = j;
+                }
+            }
+        }
+    }
+    return worst;
 }
 
 double scaled_excess_nm(const std::vector<wmr_plan_sample> &samples, const wmr_robot &robot, double eta,
@@ -289,12 +359,13 @@ int check_smooth(const std::vector<PathSample> &ps, const PlanRequest &req, std:
 
 /* Sample k of the plan: the path's geometry, the nominal time law and the
  * inverse-dynamics tables tau = a sddot + b sdot^2 + c sdot + d (the
- * paper's method, section 3); the peak torques of the nominal law; and the
- * normal-force rows of the same tables (rows: fz right, fz left, front and
- * rear caster) with their nominal minimum. */
-void fill_sample(const Model &model, const TrapezoidProfile &prof, const PlanRequest &req, const PathSample &p,
-                 bool last, wmr_plan_sample *s, Eigen::Matrix4d *normal_rows, PlanSummary *sum)
+ * paper's method, section 3), the tables of every unknown and the limit rows
+ * made of them; the peak torques and the contact demand of the nominal law. */
+void fill_sample(const Model &model, const wmr_robot &robot, const TrapezoidProfile &prof, const PlanRequest &req,
+                 const PathSample &p, bool last, std::size_t k, Plan *plan)
 {
+    wmr_plan_sample *s = &plan->samples[k];
+    PlanSummary *sum = &plan->summary;
     *s = wmr_plan_sample{};
     s->s_m = p.s_m;
     s->x_m = p.x_m;
@@ -309,7 +380,8 @@ void fill_sample(const Model &model, const TrapezoidProfile &prof, const PlanReq
     s->t_nominal_s = last ? req.duration_s : prof.t_at(p.s_m);
     s->sdot_nominal_m_s = last ? 0.0 : prof.sdot_at(p.s_m);
     s->sddot_nominal_m_s2 = prof.sddot_at(p.s_m);
-    const PathTables tab = model.path_tables(p.kappa_1_m, p.dkappa_ds_1_m2);
+    const PathTables &tab = plan->tables[k] = model.path_tables(p.kappa_1_m, p.dkappa_ds_1_m2);
+    sample_rows(tab, p.kappa_1_m, robot, &plan->rows[k]);
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
         const int row = static_cast<int>(i);
         s->a_nm_s2_m[i] = tab(row, 0);
@@ -322,25 +394,19 @@ void fill_sample(const Model &model, const TrapezoidProfile &prof, const PlanReq
             sum->peak_torque_signed_nm[i] = tau;
         }
     }
-    const Eigen::Vector4d basis(s->sddot_nominal_m_s2, s->sdot_nominal_m_s * s->sdot_nominal_m_s, s->sdot_nominal_m_s,
-                                1.0);
-    const int normals[4] = {kFz0, kFz1, kNormalFront, kNormalRear};
-    for (int j = 0; j < 4; ++j) {
-        normal_rows->row(j) = tab.row(normals[j]);
-        sum->min_normal_force_n = std::fmin(sum->min_normal_force_n, tab.row(normals[j]).dot(basis));
-    }
     sum->max_abs_kappa_1_m = std::fmax(sum->max_abs_kappa_1_m, std::fabs(p.kappa_1_m));
 }
 
-/* Every sample must be feasible at rest: |d| inside the limits. 0, or -ERANGE. */
-int check_at_rest(const Plan &plan, const wmr_params &params, std::string *msg)
+/* Every sample must be feasible at rest: every row's constant inside. 0, or
+ * -ERANGE naming the row. */
+int check_at_rest(const Plan &plan, std::string *msg)
 {
     for (size_t k = 0; k < plan.samples.size(); ++k) {
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            const double d = plan.samples[k].d_nm[i];
-            if (!(d < params.robot.tau_max_nm && d > params.robot.tau_min_nm)) {
-                *msg = "sample " + std::to_string(k) + " (s = " + fnum(plan.samples[k].s_m, 4) + " m), wheel " +
-                       std::to_string(i) + ": constant torque d = " + gnum(d) + " N m outside the limits at any speed";
+        for (int j = 0; j < kRows; ++j) {
+            const double d = plan.rows[k][static_cast<std::size_t>(j)].d;
+            if (!(d < 0.0)) {
+                *msg = "sample " + std::to_string(k) + " (s = " + fnum(plan.samples[k].s_m, 4) + " m): " + row_name(j) +
+                       " is exceeded by " + gnum(d) + " at rest: no speed keeps it (docs/planner.md)";
                 return -ERANGE;
             }
         }
@@ -348,20 +414,43 @@ int check_at_rest(const Plan &plan, const wmr_params &params, std::string *msg)
     return 0;
 }
 
+/* The worst contact demand of the samples scaled by eta: the friction the
+ * driven wheels need and the least normal force. */
+ContactDemand scaled_demand(const Plan &plan, double eta)
+{
+    ContactDemand worst;
+    worst.min_normal_n = kInf;
+    for (size_t k = 0; k < plan.samples.size(); ++k) {
+        const wmr_plan_sample &s = plan.samples[k];
+        const ContactDemand c =
+            contact_demand(plan.tables[k], eta * s.sdot_nominal_m_s, eta * eta * s.sddot_nominal_m_s2);
+        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+            worst.friction_needed[i] = std::fmax(worst.friction_needed[i], c.friction_needed[i]);
+        }
+        worst.min_normal_n = std::fmin(worst.min_normal_n, c.min_normal_n);
+    }
+    return worst;
+}
+
+double max_friction(const ContactDemand &c)
+{
+    return std::fmax(c.friction_needed[0], c.friction_needed[1]);
+}
+
 /* The eta scalers (section 4) and what they give: durations, peaks, the
- * least normal force at the exact eta. 0, or -ERANGE when the smaller eta is
- * below the floor kMinEta (an absurd plan: docs/planner.md). */
-int scale_plan(Plan *plan, const std::vector<Eigen::Matrix4d> &normal_tab, const wmr_params &params,
-               const PlanRequest &req, std::string *msg)
+ * contact demand at each eta. 0, or -ERANGE when the smaller eta is below
+ * the floor kMinEta (an absurd plan: docs/planner.md). */
+int scale_plan(Plan *plan, const wmr_params &params, const PlanRequest &req, std::string *msg)
 {
     PlanSummary &sum = plan->summary;
-    sum.eta = compute_eta(plan->samples, params);
+    sum.eta = compute_eta(plan->samples, plan->rows, params);
     const bool exact_low = sum.eta.eta_exact < sum.eta.eta_paper;
     const double eta = exact_low ? sum.eta.eta_exact : sum.eta.eta_paper;
     if (!(eta >= kMinEta)) {
+        const int row = exact_low ? sum.eta.exact_binding_row : sum.eta.paper_binding_row;
         *msg = std::string(exact_low ? "eta (exact) " : "eta (paper rule) ") + gnum(eta) + " is below the floor " +
-               gnum(kMinEta) + ": the scaled run would take " + gnum(req.duration_s / eta) + " s for --duration " +
-               gnum(req.duration_s) + " s (nominal peak torque " +
+               gnum(kMinEta) + ", bound by " + row_name(row) + ": the scaled run would take " +
+               gnum(req.duration_s / eta) + " s for --duration " + gnum(req.duration_s) + " s (nominal peak torque " +
                gnum(std::fmax(sum.peak_torque_nm[0], sum.peak_torque_nm[1])) + " N m, limits " +
                gnum(params.robot.tau_min_nm) + " .. " + gnum(params.robot.tau_max_nm) +
                " N m): give a longer --duration or --ramp (docs/planner.md)";
@@ -372,14 +461,14 @@ int scale_plan(Plan *plan, const std::vector<Eigen::Matrix4d> &normal_tab, const
     sum.paper_excess_nm = scaled_excess_nm(plan->samples, params.robot, sum.eta.eta_paper, &sum.peak_paper_nm);
     sum.paper_one_pass_excess_nm = scaled_excess_nm(plan->samples, params.robot, sum.eta.eta_paper_one_pass, nullptr);
     (void)scaled_excess_nm(plan->samples, params.robot, sum.eta.eta_exact, &sum.peak_exact_nm);
-    sum.min_normal_force_exact_n = kInf;
-    for (size_t k = 0; k < plan->samples.size(); ++k) {
-        const double e = sum.eta.eta_exact;
-        const wmr_plan_sample &s = plan->samples[k];
-        const Eigen::Vector4d basis(e * e * s.sddot_nominal_m_s2, e * e * s.sdot_nominal_m_s * s.sdot_nominal_m_s,
-                                    e * s.sdot_nominal_m_s, 1.0);
-        sum.min_normal_force_exact_n = std::fmin(sum.min_normal_force_exact_n, (normal_tab[k] * basis).minCoeff());
-    }
+    const ContactDemand nominal = scaled_demand(*plan, 1.0), paper = scaled_demand(*plan, sum.eta.eta_paper),
+                        exact = scaled_demand(*plan, sum.eta.eta_exact);
+    sum.min_normal_force_n = nominal.min_normal_n;
+    sum.friction_needed_n = max_friction(nominal);
+    sum.min_normal_force_paper_n = paper.min_normal_n;
+    sum.friction_needed_paper = max_friction(paper);
+    sum.min_normal_force_exact_n = exact.min_normal_n;
+    sum.friction_needed_exact = max_friction(exact);
     return 0;
 }
 
@@ -493,10 +582,10 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     Plan plan;
     PlanSummary &sum = plan.summary;
     plan.samples.resize(n);
-    sum.min_normal_force_n = kInf;
-    std::vector<Eigen::Matrix4d> normal_tab(n);
+    plan.tables.resize(n);
+    plan.rows.resize(n);
     for (unsigned k = 0; k < n; ++k) {
-        fill_sample(model, prof, req, ps[k], k + 1u == n, &plan.samples[k], &normal_tab[k], &sum);
+        fill_sample(model, params.robot, prof, req, ps[k], k + 1u == n, k, &plan);
     }
     sum.wheel_reverses = params.robot.half_width_m * sum.max_abs_kappa_1_m >= 1.0;
     sum.length_m = length;
@@ -507,9 +596,9 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     sum.max_abs_dkappa_1_m2 = path.max_abs_dkappa_1_m2();
     sum.samples = n;
     sum.ds_m = length / static_cast<double>(n - 1u);
-    rc = check_at_rest(plan, params, &msg);
+    rc = check_at_rest(plan, &msg);
     if (rc == 0) {
-        rc = scale_plan(&plan, normal_tab, params, req, &msg);
+        rc = scale_plan(&plan, params, req, &msg);
     }
     if (rc != 0) {
         return fail(rc);
@@ -523,6 +612,12 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
 namespace {
 
 constexpr double kRadToDeg = 57.295779513082320876798;
+
+/* A binding row's name, or the caps (-1). */
+const char *binding_name(int row)
+{
+    return (row < 0) ? "the speed or acceleration cap" : row_name(row);
+}
 
 } // namespace
 
@@ -552,11 +647,23 @@ std::string summary_json(const Plan &plan, const wmr_params &params, const PlanR
     j.num("tau_max_nm", params.robot.tau_max_nm);
     j.num("tau_min_nm", params.robot.tau_min_nm);
     j.num("min_normal_force_n", s.min_normal_force_n);
+    j.num("min_normal_force_paper_eta_n", s.min_normal_force_paper_n);
     j.num("min_normal_force_exact_eta_n", s.min_normal_force_exact_n);
+    j.num("friction_needed", s.friction_needed_n);
+    j.num("friction_needed_paper_eta", s.friction_needed_paper);
+    j.num("friction_needed_exact_eta", s.friction_needed_exact);
+    j.num("friction_coeff", params.robot.friction_coeff);
+    j.num("friction_margin", params.robot.friction_margin);
+    j.num("min_normal_force_allowed_n", params.robot.min_normal_force_n);
     j.num("eta_paper", s.eta.eta_paper);
     j.num("eta2_paper_torque", s.eta.eta2_torque_paper);
     j.num("eta_exact", s.eta.eta_exact);
     j.num("eta_exact_torque", s.eta.eta_torque_exact);
+    j.num("eta_exact_contact", s.eta.eta_contact_exact);
+    j.str("eta_paper_binding", binding_name(s.eta.paper_binding_row));
+    j.num("eta_paper_binding_s_m", plan.samples[s.eta.paper_binding_sample].s_m);
+    j.str("eta_exact_binding", binding_name(s.eta.exact_binding_row));
+    j.num("eta_exact_binding_s_m", plan.samples[s.eta.exact_binding_sample].s_m);
     j.num("eta_cap_speed", s.eta.eta_cap_speed);
     j.num("eta_cap_accel", s.eta.eta_cap_accel);
     j.num("duration_paper_s", s.duration_paper_s);
@@ -597,12 +704,20 @@ std::string summary_text(const Plan &plan, const wmr_params &params)
         s.accel_m_s2);
     add("peak torque            right %.4f N m, left %.4f N m (limits %.1f .. %.1f N m)\n", s.peak_torque_signed_nm[0],
         s.peak_torque_signed_nm[1], params.robot.tau_min_nm, params.robot.tau_max_nm);
-    add("min normal force       %.2f N nominal, %.2f N at exact eta%s\n", s.min_normal_force_n,
-        s.min_normal_force_exact_n, (s.min_normal_force_n < 0.0) ? " (negative: a contact would lift)" : "");
-    add("eta (paper rule)       %.4f (eta^2 from torque %.4f; caps: speed %.4f, accel %.4f; %u pass%s of (4-7))\n",
+    add("min normal force       %.2f N nominal, %.2f N at paper eta, %.2f N at exact eta (allowed >= %.1f N)%s\n",
+        s.min_normal_force_n, s.min_normal_force_paper_n, s.min_normal_force_exact_n, params.robot.min_normal_force_n,
+        (s.min_normal_force_n < 0.0) ? " (nominal negative: a contact would lift)" : "");
+    add("friction needed        %.4f nominal, %.4f at paper eta, %.4f at exact eta (floor %.2f, margin %.2f)\n",
+        s.friction_needed_n, s.friction_needed_paper, s.friction_needed_exact, params.robot.friction_coeff,
+        params.robot.friction_margin);
+    add("eta (paper rule)       %.4f (eta^2 from torque %.4f; caps: speed %.4f, accel %.4f; %u pass%s of (4-7)); "
+        "bound by %s at s = %.3f m\n",
         s.eta.eta_paper, s.eta.eta2_torque_paper, s.eta.eta_cap_speed, s.eta.eta_cap_accel, s.eta.paper_passes,
-        s.eta.paper_passes == 1u ? "" : "es");
-    add("eta (exact)            %.4f (from torque %.4f)\n", s.eta.eta_exact, s.eta.eta_torque_exact);
+        s.eta.paper_passes == 1u ? "" : "es", binding_name(s.eta.paper_binding_row),
+        plan.samples[s.eta.paper_binding_sample].s_m);
+    add("eta (exact)            %.4f (drives %.4f, contacts %.4f); bound by %s at s = %.3f m\n", s.eta.eta_exact,
+        s.eta.eta_torque_exact, s.eta.eta_contact_exact, binding_name(s.eta.exact_binding_row),
+        plan.samples[s.eta.exact_binding_sample].s_m);
     add("duration, paper eta    %.3f s (peak %.4f N m%s)\n", s.duration_paper_s, s.peak_paper_nm,
         s.paper_excess_nm > 0.0 ? ", OUTSIDE the limits" : "");
     if (s.paper_one_pass_excess_nm > 0.0) {

@@ -15,6 +15,7 @@
 
 #include "wmr/params.h"
 #include "wmr/plan.h"
+#include "wmr/planner/constraints.hpp"
 #include "wmr/planner/limits.hpp"
 #include "wmr/planner/model.hpp"
 #include "wmr/planner/path.hpp"
@@ -32,18 +33,24 @@ struct PlanRequest {
     bool time_optimal = true;     /* run tools/topp when built in */
 };
 
-/* Both constant scalers of (4-4..4-7) and what limits them. */
+/* Both constant scalers of (4-4..4-7) and what limits them. The paper's
+ * rule is a torque rule; the robot must also keep its grip and its four
+ * contacts, so both etas are at most eta_contact_exact (docs/planner.md). */
 struct EtaResult {
     double eta_paper = 0.0;          /* (4-7) applied until the scaled trajectory is feasible (sec. 4.2), capped */
     double eta_paper_one_pass = 0.0; /* (4-7) applied once: sqrt(min tau_lim / tau_nominal), capped */
     unsigned paper_passes = 0;       /* passes of (4-7) until feasible (1: the one pass was) */
-    double eta_exact = 0.0;          /* largest eta keeping every sample inside, capped */
-    double eta2_torque_paper = 0.0;  /* uncapped eta^2 of the paper's rule */
-    double eta_torque_exact = 0.0;   /* uncapped exact eta */
+    double eta_exact = 0.0;          /* largest eta keeping every limit row at every sample, capped */
+    double eta2_torque_paper = 0.0;  /* uncapped eta^2 of the paper's rule (the torque at the nominal speed's
+                                        available torque, wmr_motor_torque_range) */
+    double eta_torque_exact = 0.0;   /* uncapped exact eta of the drives' rows (current limit, motor line) */
+    double eta_contact_exact = 0.0;  /* uncapped exact eta of the contacts' rows (grip, normal force) */
     double eta_cap_speed = 0.0;      /* max_speed / max sdot */
     double eta_cap_accel = 0.0;      /* sqrt(max_accel / max |sddot|) */
     unsigned paper_binding_sample = 0;
     unsigned exact_binding_sample = 0;
+    int exact_binding_row = -1; /* the row (constraints.hpp) that binds eta_exact; -1: a cap */
+    int paper_binding_row = -1; /* the row that binds eta_paper: a drive's (the rule) or a contact's; -1: a cap */
 };
 
 struct PlanSummary {
@@ -59,6 +66,10 @@ struct PlanSummary {
     double peak_torque_signed_nm[WMR_WHEELS] = {0.0, 0.0};
     double min_normal_force_n = 0.0;       /* over samples and contacts (nominal) */
     double min_normal_force_exact_n = 0.0; /* the same, scaled by eta_exact */
+    double min_normal_force_paper_n = 0.0; /* the same, scaled by eta_paper */
+    double friction_needed_n = 0.0;        /* max over samples and driven wheels of |f_t| / f_z, nominal */
+    double friction_needed_paper = 0.0;    /* the same scaled by eta_paper */
+    double friction_needed_exact = 0.0;    /* the same scaled by eta_exact */
     EtaResult eta;
     double duration_paper_s = 0.0; /* T / eta_paper */
     double duration_exact_s = 0.0; /* T / eta_exact */
@@ -79,14 +90,24 @@ struct PlanSummary {
 struct Plan {
     wmr_plan_header header{};
     std::vector<wmr_plan_sample> samples;
+    std::vector<PathTables> tables; /* per sample: the tables of every unknown (Model::path_tables) */
+    std::vector<SampleRows> rows;   /* per sample: every limit as a row (constraints.hpp) */
     PlanSummary summary;
 };
 
 /* Nominal torque of a sample: a sddot + b sdot^2 + c sdot + d. */
 double sample_torque_nm(const wmr_plan_sample &s, unsigned wheel, double sdot_m_s, double sddot_m_s2);
 
-/* Both scalers over the samples (torque tables and nominal law filled in). */
-EtaResult compute_eta(const std::vector<wmr_plan_sample> &samples, const wmr_params &params);
+/* Both scalers over the samples (torque tables and nominal law filled in)
+ * and their limit rows. */
+EtaResult compute_eta(const std::vector<wmr_plan_sample> &samples, const std::vector<SampleRows> &rows,
+                      const wmr_params &params);
+
+/* The worst row value over every row of every sample (> 0: outside, in the
+ * row's unit) of the samples scaled by eta; *worst_row receives its row if
+ * not null. */
+double scaled_row_excess(const std::vector<wmr_plan_sample> &samples, const std::vector<SampleRows> &rows, double eta,
+                         int *worst_row);
 
 /* Worst excess over [tau_min, tau_max] of the samples scaled by eta (speed
  * eta sdot, acceleration eta^2 sddot); 0 when every sample is inside. Also
