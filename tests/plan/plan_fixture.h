@@ -42,6 +42,7 @@ inline test_plan make_test_plan(const wmr_params &p, uint32_t n, bool with_optim
     h.goal_pose[0] = -radius_m;
     h.goal_pose[1] = radius_m;
     h.goal_pose[2] = M_PI / 2.0;
+    h.contact_decel_1_s = 0.3;
     const double accel_m_s2 = 2.0 * length_m / (h.duration_nominal_s * h.duration_nominal_s);
     tp.samples.resize(n);
     for (uint32_t k = 0; k < n; ++k) {
@@ -71,6 +72,10 @@ inline test_plan make_test_plan(const wmr_params &p, uint32_t n, bool with_optim
             s.c_nm_s_m[i] = 1.8;
             s.d_nm[i] = 0.01 * sign;
         }
+        s.contact_rate_nominal = 1.5 + 0.1 * std::sin(th);
+        s.contact_rate_optimal = with_optimal ? 1.0 : WMR_PLAN_RATE_CAP;
+        s.limit_nominal = static_cast<double>(WMR_LIMIT_CODE(WMR_LIMIT_GRIP, k % 2u));
+        s.limit_optimal = with_optimal ? static_cast<double>(WMR_LIMIT_CODE(WMR_LIMIT_NORMAL, k % 4u)) : 0.0;
     }
     tp.bytes.resize(wmr_plan_file_size(n));
     const long len = wmr_plan_serialize(&h, tp.samples.data(), tp.bytes.data(), tp.bytes.size());

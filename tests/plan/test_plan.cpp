@@ -42,9 +42,9 @@ TEST(PlanCrc, StandardCheckValue)
 
 TEST(PlanFormat, SizesMatchLayout)
 {
-    EXPECT_EQ(WMR_PLAN_HEADER_BYTES, 144u);
-    EXPECT_EQ(WMR_PLAN_SAMPLE_BYTES, 176u);
-    EXPECT_EQ(wmr_plan_file_size(2u), 144u + 2u * 176u + 4u);
+    EXPECT_EQ(WMR_PLAN_HEADER_BYTES, 152u);
+    EXPECT_EQ(WMR_PLAN_SAMPLE_BYTES, 208u);
+    EXPECT_EQ(wmr_plan_file_size(2u), 152u + 2u * 208u + 4u);
 }
 
 TEST(PlanRoundTrip, SerializeParseBitForBit)

@@ -165,10 +165,13 @@ TEST_F(PlanReject, WrongMagic)
 TEST_F(PlanReject, WrongVersion)
 {
     std::vector<uint8_t> b = plan_.bytes;
-    put_u32(b, 8u, 2u);
+    put_u32(b, 8u, 1u); /* a plan of the first format: no contact limits */
     fix_crc(b);
     const std::string path = write("version.plan", b);
-    expect_reject(path, -EPROTO, "version", "2");
+    expect_reject(path, -EPROTO, "version", "1");
+    char err[WMR_ERR_LEN] = "";
+    ASSERT_NE(wmr_plan_load_file(path.c_str(), &params_, storage_.data(), kSamples, &out_, err, sizeof err), 0);
+    EXPECT_NE(std::strstr(err, "version 1 has no contact limits: plan it again with this wmr-plan"), nullptr) << err;
 }
 
 TEST_F(PlanReject, CrcMismatch)

@@ -46,9 +46,9 @@ def plan_h_define(name):
 def test_layout_matches_plan_h():
     assert int(plan_h_define("WMR_PLAN_HEADER_DOUBLES").rstrip("u")) == \
         sum(1 for _, code in wt.PLAN_HEADER_FIELDS if code == "d")
-    assert wt.PLAN_HEADER.size == 8 + 4 + 4 + 8 + 4 + 4 + 8 * 14 == 144
+    assert wt.PLAN_HEADER.size == 8 + 4 + 4 + 8 + 4 + 4 + 8 * 15 == 152
     assert int(plan_h_define("WMR_PLAN_SAMPLE_DOUBLES").rstrip("u")) == len(wt.PLAN_SAMPLE_FIELDS)
-    assert wt.PLAN_SAMPLE.size == 176
+    assert wt.PLAN_SAMPLE.size == 208
     assert int(plan_h_define("WMR_PLAN_VERSION").rstrip("u")) == wt.PLAN_VERSION
     assert plan_h_define("WMR_PLAN_MAGIC") == '"WMRPLAN\\x1a"' and wt.PLAN_MAGIC == b"WMRPLAN\x1a"
 
@@ -58,7 +58,7 @@ def test_real_plan(planned):
     p = wt.read_plan(path)
     h = p.header
     assert os.path.getsize(path) == wt.plan_file_size(js["samples"])
-    assert (h.version, h.sample_count, "0x%016x" % h.model_hash) == (1, js["samples"], js["model_hash"])
+    assert (h.version, h.sample_count, "0x%016x" % h.model_hash) == (2, js["samples"], js["model_hash"])
     assert p.has_optimal and js["has_optimal"]
     for field in ("ds_m", "duration_nominal_s", "eta_paper", "eta_exact", "duration_optimal_s", "tau_max_nm",
                   "tau_min_nm"):
@@ -107,9 +107,9 @@ def test_flipped_byte_is_a_crc_mismatch(planned):
 
 
 def test_wrong_version(planned):
-    b = with_crc(damaged(planned[0], 8, struct.pack("<I", 2)))
-    with pytest.raises(wt.PlanError, match=r"^v2\.bin: version 2 not supported: expected 1$"):
-        wt.parse_plan(b, "v2.bin")
+    b = with_crc(damaged(planned[0], 8, struct.pack("<I", 1)))
+    with pytest.raises(wt.PlanError, match=r"^v1\.bin: version 1 not supported: expected 2$"):
+        wt.parse_plan(b, "v1.bin")
 
 
 def test_bad_magic(planned):
@@ -117,7 +117,7 @@ def test_bad_magic(planned):
         wt.parse_plan(damaged(planned[0], 7, b"\0"), "m.bin")
 
 
-@pytest.mark.parametrize("keep", [0, 100, 144, 1000, -1])
+@pytest.mark.parametrize("keep", [0, 100, 152, 1000, -1])
 def test_truncated(planned, keep, tmp_path):
     with open(planned[0], "rb") as f:
         b = f.read()

@@ -26,27 +26,27 @@ import zlib
 # ---- plan files (docs/plan-format.md; firmware/include/wmr/plan.h is the definition) ----
 
 PLAN_MAGIC = b"WMRPLAN\x1a"
-PLAN_VERSION = 1
+PLAN_VERSION = 2
 PLAN_FLAG_HAS_OPTIMAL = 0x1
 PLAN_MIN_SAMPLES = 2
 PLAN_MAX_SAMPLES = 2000000
 # Header fields in file order with their struct codes: the only copy of the
 # layout here (little-endian, no padding). plan.h's WMR_PLAN_HEADER_BYTES is
-# 8 + 4 + 4 + 8 + 4 + 4 + 8 x 14 = 144; tests/python/test_wmr_tools.py checks
+# 8 + 4 + 4 + 8 + 4 + 4 + 8 x 15 = 152; tests/python/test_wmr_tools.py checks
 # these against plan.h and a plan written by wmr-plan.
 PLAN_HEADER_FIELDS = (
     ("magic", "8s"), ("version", "I"), ("flags", "I"), ("model_hash", "Q"), ("sample_count", "I"),
     ("reserved", "I"), ("ds_m", "d"), ("length_m", "d"), ("duration_nominal_s", "d"), ("eta_paper", "d"),
     ("eta_exact", "d"), ("duration_optimal_s", "d"), ("tau_max_nm", "d"), ("tau_min_nm", "d"),
     ("start_x_m", "d"), ("start_y_m", "d"), ("start_theta_rad", "d"),
-    ("goal_x_m", "d"), ("goal_y_m", "d"), ("goal_theta_rad", "d"),
+    ("goal_x_m", "d"), ("goal_y_m", "d"), ("goal_theta_rad", "d"), ("contact_decel_1_s", "d"),
 )
-# The 22 doubles of a sample, in file order (wheel 0, then wheel 1).
+# The 26 doubles of a sample, in file order (wheel 0, then wheel 1).
 PLAN_SAMPLE_FIELDS = (
     "s_m", "x_m", "y_m", "theta_rad", "dx_ds", "dy_ds", "dtheta_ds_1_m", "d2x_ds2_1_m", "d2y_ds2_1_m",
     "d2theta_ds2_1_m2", "t_nominal_s", "sdot_nominal_m_s", "sddot_nominal_m_s2", "sdot_opt_m_s",
     "a_nm_s2_m_0", "a_nm_s2_m_1", "b_nm_s2_m2_0", "b_nm_s2_m2_1", "c_nm_s_m_0", "c_nm_s_m_1",
-    "d_nm_0", "d_nm_1",
+    "d_nm_0", "d_nm_1", "contact_rate_nominal", "contact_rate_optimal", "limit_nominal", "limit_optimal",
 )
 PLAN_HEADER = struct.Struct("<" + "".join(code for _, code in PLAN_HEADER_FIELDS))
 PLAN_SAMPLE = struct.Struct("<%dd" % len(PLAN_SAMPLE_FIELDS))

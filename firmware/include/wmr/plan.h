@@ -6,14 +6,15 @@
  * A plan samples a path on a uniform grid of the body-centre arc length s
  * (sample k at s = k * ds_m). Per sample it stores the body's pose and its
  * first and second derivatives with respect to s, the nominal time law, the
- * time-optimal speed profile and the path-parameterised inverse
+ * time-optimal speed profile, the path-parameterised inverse
  * dynamics of each drive,
  *
  *     tau_i(s, sdot, sddot) = a_i(s) sddot + b_i(s) sdot^2 + c_i(s) sdot + d_i(s)   [N m, motor]
  *
- * valid for sdot >= 0 (forward travel along the path). From these the
- * firmware evaluates the reference and the feed-forward torque of any time
- * scaling without matrix algebra.
+ * valid for sdot >= 0 (forward travel along the path), the bound the
+ * contacts (grip, normal forces) put on the progress rate of each profile and
+ * which limit binds. From these the firmware evaluates the reference and the
+ * feed-forward torque of any time scaling without matrix algebra.
  *
  * File layout (all little-endian, IEEE-754 binary64 doubles, no padding):
  *   wmr_plan_header (WMR_PLAN_HEADER_BYTES)
@@ -33,12 +34,34 @@ extern "C" {
 #endif
 
 #define WMR_PLAN_MAGIC       "WMRPLAN\x1a" /* 8 bytes, no NUL stored */
-#define WMR_PLAN_VERSION     1u
+#define WMR_PLAN_VERSION     2u            /* 2: contact rates and binding limits (docs/plan-format.md) */
 #define WMR_PLAN_MAX_SAMPLES 2000000u
 #define WMR_PLAN_MIN_SAMPLES 2u
 
 /* wmr_plan_header.flags */
 #define WMR_PLAN_FLAG_HAS_OPTIMAL 0x1u /* sdot_opt_m_s is filled in */
+
+/* The largest progress rate a plan stores: a sample no contact limit binds. */
+#define WMR_PLAN_RATE_CAP 1e3
+
+/* Which limit binds at a sample (wmr_plan_sample.limit_nominal,
+ * limit_optimal): code = 4 x kind + where, where the wheel (0 right, 1 left)
+ * or for WMR_LIMIT_NORMAL the contact (0 right wheel, 1 left wheel, 2 front
+ * caster, 3 rear caster); 0 for the kinds without a place. docs/model.md,
+ * "Contacts". */
+typedef enum wmr_limit_kind {
+    WMR_LIMIT_NONE = 0,       /* nothing binds (the rate cap; the end of the path) */
+    WMR_LIMIT_SPEED_CAP = 1,  /* [control] max_speed_m_s */
+    WMR_LIMIT_ACCEL_CAP = 2,  /* [control] max_accel_m_s2 */
+    WMR_LIMIT_CURRENT = 3,    /* the drive's current limit tau_min / tau_max */
+    WMR_LIMIT_MOTOR_LINE = 4, /* the motor's torque-speed line */
+    WMR_LIMIT_GRIP = 5,       /* the driven wheel's friction on the floor */
+    WMR_LIMIT_NORMAL = 6,     /* the least normal force of a contact */
+    WMR_LIMIT_AHEAD = 7,      /* time-optimal: braking for a limit further on */
+} wmr_limit_kind;
+#define WMR_LIMIT_KINDS             8u
+#define WMR_LIMIT_CODE(kind, where) (4u * (kind) + (where)) /* both unsigned */
+#define WMR_LIMIT_CODE_MAX          (4u * WMR_LIMIT_KINDS - 1u)
 
 typedef struct wmr_plan_header {
     char magic[8];             /* WMR_PLAN_MAGIC */
@@ -57,6 +80,8 @@ typedef struct wmr_plan_header {
     double tau_min_nm;
     double start_pose[3]; /* x_m, y_m, theta_rad in F */
     double goal_pose[3];
+    double contact_decel_1_s; /* the fall slope of the progress rate the contact rates reserve (>= 0):
+                                 the firmware's [control] rate_decel_1_s must not exceed it */
 } wmr_plan_header;
 
 typedef struct wmr_plan_sample {
@@ -74,11 +99,20 @@ typedef struct wmr_plan_sample {
     double b_nm_s2_m2[WMR_WHEELS];   /* coefficient of sdot^2 [N m s^2/m^2] */
     double c_nm_s_m[WMR_WHEELS];     /* coefficient of sdot [N m s/m] */
     double d_nm[WMR_WHEELS];         /* constant part [N m] */
+    /* The contacts' bound on the progress rate lambda at this sample (grip of
+     * the driven wheels, least normal force: docs/model.md, "Contacts"): the
+     * largest lambda with sdot = lambda V, sddot = lambda^2 A (rate constant)
+     * and sddot = lambda^2 A - contact_decel_1_s lambda V (rate falling)
+     * keeping every contact row, for the profile's V, A; <= WMR_PLAN_RATE_CAP. */
+    double contact_rate_nominal; /* profile: the nominal time law */
+    double contact_rate_optimal; /* profile: sdot_opt_m_s (both stage accelerations); the cap without it */
+    double limit_nominal;        /* WMR_LIMIT_CODE of the limit that bounds lambda here on the nominal law */
+    double limit_optimal;        /* WMR_LIMIT_CODE of the limit that bounds the time-optimal stage from here */
 } wmr_plan_sample;
 
-#define WMR_PLAN_HEADER_DOUBLES 14u
+#define WMR_PLAN_HEADER_DOUBLES 15u
 #define WMR_PLAN_HEADER_BYTES   (8u + 4u + 4u + 8u + 4u + 4u + 8u * WMR_PLAN_HEADER_DOUBLES)
-#define WMR_PLAN_SAMPLE_DOUBLES 22u
+#define WMR_PLAN_SAMPLE_DOUBLES 26u
 #define WMR_PLAN_SAMPLE_BYTES   (8u * WMR_PLAN_SAMPLE_DOUBLES)
 
 /* A loaded plan. samples points at caller-owned storage (no heap in the
@@ -88,7 +122,7 @@ typedef struct wmr_plan {
     const wmr_plan_sample *samples;
 } wmr_plan;
 
-/* Bytes of a serialised plan of n samples: 144 + 176 n + 4 (exact in size_t
+/* Bytes of a serialised plan of n samples: 152 + 208 n + 4 (exact in size_t
  * for n <= WMR_PLAN_MAX_SAMPLES on 32-bit hosts too). O(1). */
 size_t wmr_plan_file_size(uint32_t sample_count);
 

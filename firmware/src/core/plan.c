@@ -153,6 +153,7 @@ static const field_def HEADER_DOUBLES[WMR_PLAN_HEADER_DOUBLES] = {
     {"goal_pose[0]", offsetof(wmr_plan_header, goal_pose) + 0u * sizeof(double)},
     {"goal_pose[1]", offsetof(wmr_plan_header, goal_pose) + 1u * sizeof(double)},
     {"goal_pose[2]", offsetof(wmr_plan_header, goal_pose) + 2u * sizeof(double)},
+    HF(contact_decel_1_s),
 };
 #undef HF
 
@@ -184,6 +185,10 @@ static const field_def SAMPLE_DOUBLES[WMR_PLAN_SAMPLE_DOUBLES] = {
     SF2(b_nm_s2_m2),
     SF2(c_nm_s_m),
     SF2(d_nm),
+    SF(contact_rate_nominal),
+    SF(contact_rate_optimal),
+    SF(limit_nominal),
+    SF(limit_optimal),
 };
 #undef SF
 #undef SF2
@@ -314,7 +319,9 @@ static int check_prefix(const uint8_t *buf, size_t len, const char *name, bool c
     h->version = get_u32(buf + OFF_VERSION);
     if (h->version != WMR_PLAN_VERSION) {
         (void)snprintf(value, sizeof value, "%lu", (unsigned long)h->version);
-        (void)snprintf(expected, sizeof expected, "expected %u (the only version supported)",
+        (void)snprintf(expected, sizeof expected,
+                       "expected %u (the only version supported; version 1 has no contact limits: "
+                       "plan it again with this wmr-plan)",
                        (unsigned)WMR_PLAN_VERSION);
         return fail(err, err_len, -EPROTO, name, "version", value, expected);
     }
@@ -392,12 +399,52 @@ static int check_header_values(const wmr_plan_header *h, const char *name, char 
             if (!(v < 0.0)) {
                 what = "expected < 0";
             }
+        } else if (HEADER_DOUBLES[i].offset == offsetof(wmr_plan_header, contact_decel_1_s)) {
+            if (!(v >= 0.0)) {
+                what = "expected >= 0";
+            }
         }
         if (what != NULL) {
             return fail(err, err_len, -EBADMSG, name, field, value, what);
         }
         if (expected[0] != '\0') {
             return fail(err, err_len, -EBADMSG, name, field, value, expected);
+        }
+    }
+    return 0;
+}
+
+/* A limit code: an integer in [0, WMR_LIMIT_CODE_MAX]. */
+static bool limit_code_ok(double v)
+{
+    return v >= 0.0 && v <= (double)WMR_LIMIT_CODE_MAX && same_double(floor(v), v);
+}
+
+/* The contact rates in (0, WMR_PLAN_RATE_CAP], the limit codes valid. */
+static int check_contact_fields(uint32_t k, const wmr_plan_sample *s, const char *name, char *err, size_t err_len)
+{
+    const struct {
+        const char *field;
+        double v;
+        bool ok;
+        const char *what;
+    } checks[] = {
+        {"contact_rate_nominal", s->contact_rate_nominal,
+         s->contact_rate_nominal > 0.0 && s->contact_rate_nominal <= WMR_PLAN_RATE_CAP, "expected in (0, 1000]"},
+        {"contact_rate_optimal", s->contact_rate_optimal,
+         s->contact_rate_optimal > 0.0 && s->contact_rate_optimal <= WMR_PLAN_RATE_CAP, "expected in (0, 1000]"},
+        {"limit_nominal", s->limit_nominal, limit_code_ok(s->limit_nominal),
+         "expected an integer limit code in [0, 31] (WMR_LIMIT_CODE)"},
+        {"limit_optimal", s->limit_optimal, limit_code_ok(s->limit_optimal),
+         "expected an integer limit code in [0, 31] (WMR_LIMIT_CODE)"},
+    };
+    for (size_t i = 0; i < sizeof checks / sizeof checks[0]; ++i) {
+        if (!checks[i].ok) {
+            char field[64];
+            char value[64];
+            (void)snprintf(field, sizeof field, "samples[%lu].%s", (unsigned long)k, checks[i].field);
+            fmt_double(value, sizeof value, checks[i].v);
+            return fail(err, err_len, -EBADMSG, name, field, value, checks[i].what);
         }
     }
     return 0;
@@ -444,7 +491,7 @@ static int check_sample(const uint8_t *p, uint32_t k, const wmr_plan_header *h, 
         fmt_double(value, sizeof value, s->sdot_opt_m_s);
         return fail(err, err_len, -EBADMSG, name, field, value, "expected >= 0 (forward travel)");
     }
-    return 0;
+    return check_contact_fields(k, s, name, err, err_len);
 }
 
 int wmr_plan_peek_header(const uint8_t *buf, size_t len, const char *name, wmr_plan_header *out, char *err,

@@ -288,6 +288,11 @@ int wmr_synth_plan(const wmr_params *params, const wmr_synth_spec *spec, wmr_pla
             const double wsgn = (1.0 + sg * la * kap >= 0.0) ? 1.0 : -1.0;
             o->d_nm[i] = wsgn * (m.coulomb_nm + kk * m.rolling_n);
         }
+        /* the planar model has no contacts: they never bound the rate */
+        o->contact_rate_nominal = WMR_PLAN_RATE_CAP;
+        o->contact_rate_optimal = WMR_PLAN_RATE_CAP;
+        o->limit_nominal = 0.0;
+        o->limit_optimal = 0.0;
     }
     /* exact end of the time law */
     storage[n - 1u].t_nominal_s = spec->duration_s;
@@ -303,6 +308,7 @@ int wmr_synth_plan(const wmr_params *params, const wmr_synth_spec *spec, wmr_pla
     h->duration_nominal_s = spec->duration_s;
     h->tau_max_nm = params->robot.tau_max_nm;
     h->tau_min_nm = params->robot.tau_min_nm;
+    h->contact_decel_1_s = params->control.rate_decel_1_s;
     for (unsigned i = 0; i < 3u; ++i) {
         h->start_pose[i] = spec->start_pose[i];
     }

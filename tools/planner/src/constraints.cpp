@@ -78,6 +78,17 @@ Limit row_limit(int row)
     return (row < kNormalBase) ? Limit::kGrip : Limit::kNormal;
 }
 
+std::size_t row_limit_code(int row)
+{
+    switch (row_limit(row)) {
+    case Limit::kCurrent: return WMR_LIMIT_CODE(WMR_LIMIT_CURRENT, idx(row / 2));
+    case Limit::kMotorLine: return WMR_LIMIT_CODE(WMR_LIMIT_MOTOR_LINE, idx((row - kCurrentRows) / 2));
+    case Limit::kGrip: return WMR_LIMIT_CODE(WMR_LIMIT_GRIP, idx((row - kGripBase) / kGripFaces));
+    case Limit::kNormal: return WMR_LIMIT_CODE(WMR_LIMIT_NORMAL, idx(row - kNormalBase));
+    }
+    return WMR_LIMIT_CODE(WMR_LIMIT_NONE, 0u);
+}
+
 const char *limit_name(Limit limit)
 {
     switch (limit) {

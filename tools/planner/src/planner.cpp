@@ -521,6 +521,125 @@ uint32_t add_time_optimal(Plan *plan, const wmr_params &params, const PlanReques
     return WMR_PLAN_FLAG_HAS_OPTIMAL;
 }
 
+/* The profile's accelerations at sample k: the nominal law's, or the
+ * constant accelerations of both time-optimal stages that meet there (as
+ * the firmware's preview reads them). Returns how many. */
+unsigned profile_accels(const Plan &plan, bool optimal, std::size_t k, double acc[2])
+{
+    const std::vector<wmr_plan_sample> &smp = plan.samples;
+    if (!optimal) {
+        acc[0] = smp[k].sddot_nominal_m_s2;
+        return 1u;
+    }
+    const double inv2ds = 0.5 / plan.summary.ds_m, v = smp[k].sdot_opt_m_s;
+    unsigned na = 0;
+    if (k > 0u) {
+        acc[na++] = (v * v - smp[k - 1u].sdot_opt_m_s * smp[k - 1u].sdot_opt_m_s) * inv2ds;
+    }
+    if (k + 1u < smp.size()) {
+        acc[na++] = (smp[k + 1u].sdot_opt_m_s * smp[k + 1u].sdot_opt_m_s - v * v) * inv2ds;
+    }
+    return na;
+}
+
+/* The largest progress rate the rows [first, last) allow at sample k of a
+ * profile (V, its accelerations), with the rate constant and falling at the
+ * slope g (sddot gains -g lambda V); *row the one that binds (-1: none). */
+double rows_rate(const Plan &plan, bool optimal, std::size_t k, int first, int last, double g, int *row)
+{
+    const wmr_plan_sample &s = plan.samples[k];
+    const double v = optimal ? s.sdot_opt_m_s : s.sdot_nominal_m_s;
+    double acc[2];
+    const unsigned na = profile_accels(plan, optimal, k, acc);
+    double best = WMR_PLAN_RATE_CAP;
+    *row = -1;
+    for (int j = first; j < last; ++j) {
+        const LimitRow &r = plan.rows[k][static_cast<std::size_t>(j)];
+        for (unsigned a = 0; a < na; ++a) {
+            const double q = r.a * acc[a] + r.b * v * v;
+            const double lam =
+                std::fmin(smallest_positive_root(q, r.c * v, r.d), smallest_positive_root(q, (r.c - r.a * g) * v, r.d));
+            if (lam < best) {
+                best = lam;
+                *row = j;
+            }
+        }
+    }
+    return best;
+}
+
+/* The caps' bound on the rate at sample k of the nominal law, and which. */
+double caps_rate(const wmr_plan_sample &s, const wmr_params &params, std::size_t *code)
+{
+    double best = WMR_PLAN_RATE_CAP;
+    *code = WMR_LIMIT_CODE(WMR_LIMIT_NONE, 0u);
+    if (s.sdot_nominal_m_s > 0.0 && params.control.max_speed_m_s / s.sdot_nominal_m_s < best) {
+        best = params.control.max_speed_m_s / s.sdot_nominal_m_s;
+        *code = WMR_LIMIT_CODE(WMR_LIMIT_SPEED_CAP, 0u);
+    }
+    if (std::fabs(s.sddot_nominal_m_s2) > 0.0) {
+        const double r = std::sqrt(params.control.max_accel_m_s2 / std::fabs(s.sddot_nominal_m_s2));
+        if (r < best) {
+            best = r;
+            *code = WMR_LIMIT_CODE(WMR_LIMIT_ACCEL_CAP, 0u);
+        }
+    }
+    return best;
+}
+
+/* What binds the time-optimal stage from sample k: the row or cap that is
+ * active at (sdot_k, u_k) (slack below 1e-6 of its scale), or a limit
+ * further on (the profile brakes for it). */
+std::size_t optimal_limit(const Plan &plan, const wmr_params &params, std::size_t k)
+{
+    const std::vector<wmr_plan_sample> &smp = plan.samples;
+    if (k + 1u >= smp.size()) {
+        return WMR_LIMIT_CODE(WMR_LIMIT_NONE, 0u);
+    }
+    const double y = smp[k].sdot_opt_m_s, y1 = smp[k + 1u].sdot_opt_m_s;
+    const double u = (y1 * y1 - y * y) * 0.5 / plan.summary.ds_m;
+    constexpr double kTol = 1e-6;
+    if (y >= params.control.max_speed_m_s * (1.0 - kTol) || y1 >= params.control.max_speed_m_s * (1.0 - kTol)) {
+        return WMR_LIMIT_CODE(WMR_LIMIT_SPEED_CAP, 0u);
+    }
+    if (std::fabs(u) >= params.control.max_accel_m_s2 * (1.0 - kTol)) {
+        return WMR_LIMIT_CODE(WMR_LIMIT_ACCEL_CAP, 0u);
+    }
+    int best = -1;
+    double least = kTol;
+    for (int j = 0; j < kRows; ++j) {
+        const LimitRow &r = plan.rows[k][static_cast<std::size_t>(j)];
+        const double scale = std::fabs(r.a * u) + std::fabs(r.b * y * y) + std::fabs(r.c * y) + std::fabs(r.d);
+        const double slack = -r.value(y, u) / scale;
+        if (slack < least) {
+            least = slack;
+            best = j;
+        }
+    }
+    return (best >= 0) ? row_limit_code(best) : WMR_LIMIT_CODE(WMR_LIMIT_AHEAD, 0u);
+}
+
+/* Per sample: the contacts' bound on the progress rate of both profiles (the
+ * firmware's preview takes it as it is) and which limit binds
+ * (docs/plan-format.md). */
+void add_contact_fields(Plan *plan, const wmr_params &params)
+{
+    const double g = params.control.rate_decel_1_s;
+    const int contacts = kCurrentRows + kMotorLineRows;
+    for (std::size_t k = 0; k < plan->samples.size(); ++k) {
+        wmr_plan_sample &s = plan->samples[k];
+        int row = -1;
+        s.contact_rate_nominal = rows_rate(*plan, false, k, contacts, kRows, g, &row);
+        s.contact_rate_optimal =
+            plan->summary.has_optimal ? rows_rate(*plan, true, k, contacts, kRows, g, &row) : WMR_PLAN_RATE_CAP;
+        std::size_t code = 0;
+        const double cap = caps_rate(s, params, &code);
+        const double all = rows_rate(*plan, false, k, 0, kRows, g, &row);
+        s.limit_nominal = static_cast<double>((all < cap && row >= 0) ? row_limit_code(row) : code);
+        s.limit_optimal = plan->summary.has_optimal ? static_cast<double>(optimal_limit(*plan, params, k)) : 0.0;
+    }
+}
+
 /* The plan file's header (wmr/plan.h). */
 void fill_header(Plan *plan, const wmr_params &params, const PlanRequest &req, uint32_t flags)
 {
@@ -538,6 +657,7 @@ void fill_header(Plan *plan, const wmr_params &params, const PlanRequest &req, u
     h.duration_optimal_s = sum.has_optimal ? sum.duration_optimal_s : 0.0;
     h.tau_max_nm = params.robot.tau_max_nm;
     h.tau_min_nm = params.robot.tau_min_nm;
+    h.contact_decel_1_s = params.control.rate_decel_1_s;
     h.start_pose[0] = req.start.x_m;
     h.start_pose[1] = req.start.y_m;
     h.start_pose[2] = req.start.theta_rad;
@@ -603,7 +723,9 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     if (rc != 0) {
         return fail(rc);
     }
-    fill_header(&plan, params, req, add_time_optimal(&plan, params, req));
+    const uint32_t flags = add_time_optimal(&plan, params, req);
+    add_contact_fields(&plan, params);
+    fill_header(&plan, params, req, flags);
     sum.plan_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     *out = std::move(plan);
     return 0;

@@ -19,8 +19,10 @@
 #define WMR_PLANNER_CONSTRAINTS_HPP
 
 #include <array>
+#include <cstddef>
 
 #include "wmr/params.h"
+#include "wmr/plan.h"
 #include "wmr/planner/model.hpp"
 
 namespace wmr {
@@ -65,6 +67,9 @@ Limit row_limit(int row);
 const char *row_name(int row);
 /* The kind's name: "current", "motor line", "grip", "normal force". */
 const char *limit_name(Limit limit);
+
+/* The plan's code of row r: WMR_LIMIT_CODE(kind, where) of plan.h. */
+std::size_t row_limit_code(int row);
 
 /* Every row of one sample from the tables of every unknown at curvature
  * kappa (the motor speeds (2-7) depend on it). */
