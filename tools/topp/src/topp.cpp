@@ -11,6 +11,12 @@
  * set of quadratic inequalities in y whose solution set is a union of
  * intervals bounded by their roots. That is the exact controllable set; no
  * linearisation of the viscous term c sdot = c sqrt(x) is needed.
+ *
+ * Internally every constraint is a row  a u + p(y) <= 0  (Con): a > 0 is an
+ * upper bound on u, a < 0 a lower one, a = 0 a bound on y alone; the two
+ * torque limits of a drive and the caller's Problem::rows alike. Rows that
+ * cannot bind anywhere in the box 0 <= y <= sdot_max, |u| <= sddot_max are
+ * dropped per sample (docs/time-optimal.md, "Pruning").
  */
 #include "wmr/topp.hpp"
 
@@ -32,27 +38,44 @@ struct Quad {
     double scale(double y) const { return (std::fabs(q2) * y + std::fabs(q1)) * y + std::fabs(q0); }
 };
 
-/* coef * u >= p(y) (lower) or coef * u <= p(y) (upper), coef > 0 */
-struct Bound {
-    double coef;
+/* a u + p(y) <= 0. code: Result::binding code; group: constraints of one
+ * group are never paired (the two limits of a drive: lo < hi makes them hold) */
+struct Con {
+    double a;
     Quad p;
-    int origin; /* 0 acceleration cap, 1 + i drive i, 3 next controllable set */
+    int code;
+    int group;
 };
 
 struct Interval {
     double lo, hi; /* in sdot [m/s], lo <= hi */
 };
 
-constexpr int kOriginAccel = 0;
-constexpr int kOriginNext = 3;
+constexpr int kGroupAccel = -1;
+constexpr int kGroupNext = -2;
+constexpr int kGroupRow0 = 16; /* row j: kGroupRow0 + j; drive i: i */
 constexpr double kRelTol = 1e-12;
 
-/* The constraints of one sample that do not depend on the next stage. */
+/* The constraints of one sample that do not depend on the next stage,
+ * split by the sign of a. */
 struct Sample {
-    std::array<Bound, 3> lower{};
-    std::array<Bound, 3> upper{};
-    std::array<Quad, 2 * kDrives> pure{};
-    std::size_t n_lower = 0, n_upper = 0, n_pure = 0;
+    std::vector<Con> lower, upper, pure;
+    void clear()
+    {
+        lower.clear();
+        upper.clear();
+        pure.clear();
+    }
+    void add(const Con &c)
+    {
+        if (c.a > 0.0) {
+            upper.push_back(c);
+        } else if (c.a < 0.0) {
+            lower.push_back(c);
+        } else {
+            pure.push_back(c);
+        }
+    }
 };
 
 bool is_zero(double v)
@@ -60,27 +83,73 @@ bool is_zero(double v)
     return !(std::fabs(v) > 0.0);
 }
 
-void build_sample(const Problem &p, std::size_t k, double lo_nm, double hi_nm, Sample *s)
+bool has_drives(const Problem &p)
 {
-    s->n_lower = s->n_upper = s->n_pure = 0;
-    s->lower[s->n_lower++] = Bound{1.0, Quad{0.0, 0.0, -p.sddot_max_m_s2}, kOriginAccel};
-    s->upper[s->n_upper++] = Bound{1.0, Quad{0.0, 0.0, p.sddot_max_m_s2}, kOriginAccel};
-    for (std::size_t i = 0; i < kDrives; ++i) {
-        const double a = p.a_nm_s2_m[k][i], b = p.b_nm_s2_m2[k][i], c = p.c_nm_s_m[k][i], d = p.d_nm[k][i];
-        const int origin = 1 + static_cast<int>(i);
-        if (a > 0.0) {
-            /* lo <= a u + b y^2 + c y + d <= hi */
-            s->lower[s->n_lower++] = Bound{a, Quad{-b, -c, lo_nm - d}, origin};
-            s->upper[s->n_upper++] = Bound{a, Quad{-b, -c, hi_nm - d}, origin};
-        } else if (a < 0.0) {
-            s->lower[s->n_lower++] = Bound{-a, Quad{b, c, d - hi_nm}, origin};
-            s->upper[s->n_upper++] = Bound{-a, Quad{b, c, d - lo_nm}, origin};
-        } else {
-            /* zero inertia: the torque does not depend on u; a bound on y alone */
-            s->pure[s->n_pure++] = Quad{b, c, d - hi_nm};
-            s->pure[s->n_pure++] = Quad{-b, -c, lo_nm - d};
+    return !(p.a_nm_s2_m.empty() && p.b_nm_s2_m2.empty() && p.c_nm_s_m.empty() && p.d_nm.empty());
+}
+
+std::size_t sample_count(const Problem &p)
+{
+    if (has_drives(p) || p.rows_per_sample == 0)
+        return p.a_nm_s2_m.size();
+    return p.rows.size() / p.rows_per_sample;
+}
+
+/* Largest value of q on [lo, hi]. */
+double quad_max(const Quad &q, double lo, double hi)
+{
+    double m = std::max(q.eval(lo), q.eval(hi));
+    if (q.q2 < 0.0) {
+        const double v = -q.q1 / (2.0 * q.q2);
+        if (v > lo && v < hi)
+            m = std::max(m, q.eval(v));
+    }
+    return m;
+}
+
+/* The row holds for every 0 <= y <= ymax, |u| <= umax: it cannot bind. */
+bool never_binds(const Con &c, double ymax, double umax)
+{
+    const double reach = std::fabs(c.a) * umax;
+    return quad_max(c.p, 0.0, ymax) + reach < -kRelTol * (reach + c.p.scale(ymax));
+}
+
+/* Drive i's limits as rows: tau - hi <= 0 and lo - tau <= 0. */
+void drive_cons(const Problem &p, std::size_t k, std::size_t i, double lo_nm, double hi_nm, Con out[2])
+{
+    const double a = p.a_nm_s2_m[k][i], b = p.b_nm_s2_m2[k][i], c = p.c_nm_s_m[k][i], d = p.d_nm[k][i];
+    const int g = static_cast<int>(i);
+    out[0] = Con{a, Quad{b, c, d - hi_nm}, bind_torque_max(i), g};
+    out[1] = Con{-a, Quad{-b, -c, lo_nm - d}, bind_torque_min(i), g};
+}
+
+Con row_con(const Problem &p, std::size_t k, std::size_t j)
+{
+    const Row &r = p.rows[k * p.rows_per_sample + j];
+    return Con{r.a, Quad{r.b, r.c, r.d}, static_cast<int>(j), kGroupRow0 + static_cast<int>(j)};
+}
+
+/* All constraints of sample k; with prune, without those that cannot bind. */
+void build_sample(const Problem &p, std::size_t k, double lo_nm, double hi_nm, bool prune, Sample *s)
+{
+    const double ymax = p.sdot_max_m_s, umax = p.sddot_max_m_s2;
+    s->clear();
+    s->add(Con{-1.0, Quad{0.0, 0.0, -umax}, kBindAccelCap, kGroupAccel});
+    s->add(Con{1.0, Quad{0.0, 0.0, -umax}, kBindAccelCap, kGroupAccel});
+    auto add = [&](const Con &c) {
+        if (!(prune && never_binds(c, ymax, umax)))
+            s->add(c);
+    };
+    if (has_drives(p)) {
+        for (std::size_t i = 0; i < kDrives; ++i) {
+            Con dc[2];
+            drive_cons(p, k, i, lo_nm, hi_nm, dc);
+            add(dc[0]);
+            add(dc[1]);
         }
     }
+    for (std::size_t j = 0; j < p.rows_per_sample; ++j)
+        add(row_con(p, k, j));
 }
 
 bool holds(const Quad &q, double y)
@@ -88,54 +157,74 @@ bool holds(const Quad &q, double y)
     return q.eval(y) <= kRelTol * q.scale(y) + 1e-300;
 }
 
-/* Roots of q in (0, ymax), appended to roots. Numerically stable form. */
-void add_roots(const Quad &q, double ymax, std::vector<double> *roots)
+/* Roots of q in (lo, hi), sorted, into r; returns their count. Numerically
+ * stable form. */
+int roots_in(const Quad &q, double lo, double hi, double r[2])
 {
-    auto keep = [&](double r) {
-        if (std::isfinite(r) && r > 0.0 && r < ymax)
-            roots->push_back(r);
+    int n = 0;
+    auto keep = [&](double v) {
+        if (std::isfinite(v) && v > lo && v < hi)
+            r[n++] = v;
     };
     if (!is_zero(q.q2)) {
         const double disc = q.q1 * q.q1 - 4.0 * q.q2 * q.q0;
         if (disc < 0.0)
-            return;
+            return 0;
         const double sq = std::sqrt(disc);
         const double t = -0.5 * (q.q1 + (q.q1 < 0.0 ? -sq : sq));
         if (is_zero(t)) {
             keep(0.0);
-            return;
+            return n;
         }
         keep(t / q.q2);
         keep(q.q0 / t);
     } else if (!is_zero(q.q1)) {
         keep(-q.q0 / q.q1);
     }
+    if (n == 2 && r[1] < r[0])
+        std::swap(r[0], r[1]);
+    return n;
 }
 
-/* Solution set in [0, ymax] of all conds (Q <= 0), merged into out (sorted,
- * disjoint after merge_sets). */
-void solve_set(const std::vector<Quad> &conds, double ymax, std::vector<double> *scratch, std::vector<Interval> *out)
+/* Shrinks *set (sorted, disjoint) to its points where q <= 0: the hull is
+ * cut at q's roots and each piece tested at its midpoint (q keeps its sign
+ * inside a piece). O(|set|). */
+void restrict_set(const Quad &q, std::vector<Interval> *set, std::vector<Interval> *tmp)
 {
-    scratch->clear();
-    scratch->push_back(0.0);
-    scratch->push_back(ymax);
-    for (const Quad &q : conds)
-        add_roots(q, ymax, scratch);
-    std::sort(scratch->begin(), scratch->end());
-    for (std::size_t j = 0; j + 1 < scratch->size(); ++j) {
-        const double y0 = (*scratch)[j], y1 = (*scratch)[j + 1];
-        if (!(y1 > y0))
+    if (set->empty())
+        return;
+    const double lo = set->front().lo, hi = set->back().hi;
+    if (quad_max(q, lo, hi) <= kRelTol * q.scale(std::max(std::fabs(lo), std::fabs(hi))) + 1e-300)
+        return; /* holds on the whole hull: the common case */
+    if (!(hi > lo)) {
+        if (!holds(q, lo))
+            set->clear();
+        return;
+    }
+    double cut[4] = {lo, 0.0, 0.0, 0.0};
+    const int nr = roots_in(q, lo, hi, &cut[1]);
+    cut[nr + 1] = hi;
+    Interval sol[3];
+    int ns = 0;
+    for (int j = 0; j <= nr; ++j) {
+        const double y0 = cut[j], y1 = cut[j + 1];
+        if (!(y1 > y0) || !holds(q, 0.5 * (y0 + y1)))
             continue;
-        const double mid = 0.5 * (y0 + y1);
-        const bool ok = std::all_of(conds.begin(), conds.end(), [&](const Quad &q) { return holds(q, mid); });
-        if (!ok)
-            continue;
-        if (!out->empty() && !(out->back().hi < y0)) {
-            out->back().hi = std::max(out->back().hi, y1);
+        if (ns > 0 && !(sol[ns - 1].hi < y0)) {
+            sol[ns - 1].hi = y1;
         } else {
-            out->push_back(Interval{y0, y1});
+            sol[ns++] = Interval{y0, y1};
         }
     }
+    tmp->clear();
+    for (const Interval &a : *set) {
+        for (int j = 0; j < ns; ++j) {
+            const double l = std::max(a.lo, sol[j].lo), h = std::min(a.hi, sol[j].hi);
+            if (l <= h)
+                tmp->push_back(Interval{l, h});
+        }
+    }
+    set->swap(*tmp);
 }
 
 void merge_sets(std::vector<Interval> *set)
@@ -152,27 +241,45 @@ void merge_sets(std::vector<Interval> *set)
     set->resize(w);
 }
 
-void add_pairs(const Sample &s, const Bound *extra_lo, const Bound *extra_hi, std::vector<Quad> *conds)
+/* Fourier-Motzkin condition of a lower (l.a < 0) and an upper (h.a > 0)
+ * bound on u: -p_l / l.a <= -p_h / h.a  <=>  h.a p_l - l.a p_h <= 0. */
+Quad pair_cond(const Con &l, const Con &h)
 {
-    conds->clear();
-    for (std::size_t j = 0; j < s.n_pure; ++j)
-        conds->push_back(s.pure[j]);
-    auto pair = [&](const Bound &l, const Bound &h) {
-        if (l.origin == h.origin)
-            return; /* lo < hi makes these hold */
-        /* l.coef u >= l.p and h.coef u <= h.p  <=>  h.coef l.p - l.coef h.p <= 0 */
-        conds->push_back(Quad{h.coef * l.p.q2 - l.coef * h.p.q2, h.coef * l.p.q1 - l.coef * h.p.q1,
-                              h.coef * l.p.q0 - l.coef * h.p.q0});
-    };
-    for (std::size_t j = 0; j < s.n_lower; ++j) {
-        for (std::size_t m = 0; m < s.n_upper; ++m)
-            pair(s.lower[j], s.upper[m]);
-        if (extra_hi != nullptr)
-            pair(s.lower[j], *extra_hi);
+    return Quad{h.a * l.p.q2 - l.a * h.p.q2, h.a * l.p.q1 - l.a * h.p.q1, h.a * l.p.q0 - l.a * h.p.q0};
+}
+
+/* The speeds at which the sample's own constraints leave some u (the
+ * maximum-velocity curve is its top). */
+void static_set(const Sample &s, double ymax, std::vector<Interval> *set, std::vector<Interval> *tmp)
+{
+    set->assign(1, Interval{0.0, ymax});
+    for (const Con &c : s.pure)
+        restrict_set(c.p, set, tmp);
+    for (const Con &l : s.lower) {
+        for (const Con &h : s.upper) {
+            if (set->empty())
+                return;
+            if (l.group != h.group)
+                restrict_set(pair_cond(l, h), set, tmp);
+        }
     }
-    if (extra_lo != nullptr) {
-        for (std::size_t m = 0; m < s.n_upper; ++m)
-            pair(*extra_lo, s.upper[m]);
+}
+
+/* Restricts a sample's static set to the speeds from which some admissible
+ * u reaches the next speed interval nx (stage-start collocation). */
+void reach_set(const Sample &s, double ds, const Interval &nx, std::vector<Interval> *set, std::vector<Interval> *tmp)
+{
+    const Con next_lo{-2.0 * ds, Quad{-1.0, 0.0, nx.lo * nx.lo}, kBindNone, kGroupNext};
+    const Con next_hi{2.0 * ds, Quad{1.0, 0.0, -nx.hi * nx.hi}, kBindNone, kGroupNext};
+    for (const Con &l : s.lower) {
+        if (set->empty())
+            return;
+        restrict_set(pair_cond(l, next_hi), set, tmp);
+    }
+    for (const Con &h : s.upper) {
+        if (set->empty())
+            return;
+        restrict_set(pair_cond(next_lo, h), set, tmp);
     }
 }
 
@@ -180,50 +287,33 @@ void add_pairs(const Sample &s, const Bound *extra_lo, const Bound *extra_hi, st
 void u_range(const Sample &s, double y, double *u_lo, double *u_hi)
 {
     double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
-    for (std::size_t j = 0; j < s.n_lower; ++j)
-        lo = std::max(lo, s.lower[j].p.eval(y) / s.lower[j].coef);
-    for (std::size_t j = 0; j < s.n_upper; ++j)
-        hi = std::min(hi, s.upper[j].p.eval(y) / s.upper[j].coef);
+    for (const Con &c : s.lower)
+        lo = std::max(lo, -c.p.eval(y) / c.a);
+    for (const Con &c : s.upper)
+        hi = std::min(hi, -c.p.eval(y) / c.a);
     *u_lo = lo;
     *u_hi = hi;
 }
 
-/* Conditions Q(y1) <= 0 on the next speed y1 of a stage leaving sample k at
- * y0: acceleration cap and the limits at sample k, and with both_ends the
- * limits at sample k+1, all with u = (y1^2 - y0^2) / (2 ds). */
-void next_conds(const Problem &p, std::size_t k, double y0, double lo_nm, double hi_nm, bool both_ends,
-                std::vector<Quad> *conds)
+/* The next speeds y1 in next (K_{k+1}) of a stage leaving sample k at y0
+ * with both ends collocated: sample k's constraints at (y0, u) and sample
+ * k+1's at (y1, u), u = (y1^2 - y0^2) / (2 ds), each a quadratic in y1. */
+void next_set(const Sample &sk, const Sample &sk1, double ds, double y0, const Interval *next, std::size_t next_count,
+              std::vector<Interval> *set, std::vector<Interval> *tmp)
 {
-    conds->clear();
-    const double x0 = y0 * y0, h = 1.0 / (2.0 * p.ds_m), umax = p.sddot_max_m_s2;
-    conds->push_back(Quad{h, 0.0, -h * x0 - umax});
-    conds->push_back(Quad{-h, 0.0, h * x0 - umax});
-    for (std::size_t i = 0; i < kDrives; ++i) {
-        const double a = p.a_nm_s2_m[k][i];
-        const double rest = (p.b_nm_s2_m2[k][i] * y0 + p.c_nm_s_m[k][i]) * y0 + p.d_nm[k][i];
-        conds->push_back(Quad{a * h, 0.0, -a * h * x0 + rest - hi_nm});
-        conds->push_back(Quad{-a * h, 0.0, a * h * x0 - rest + lo_nm});
-        if (both_ends) {
-            const double a1 = p.a_nm_s2_m[k + 1][i], b1 = p.b_nm_s2_m2[k + 1][i];
-            const double c1 = p.c_nm_s_m[k + 1][i], d1 = p.d_nm[k + 1][i];
-            conds->push_back(Quad{a1 * h + b1, c1, -a1 * h * x0 + d1 - hi_nm});
-            conds->push_back(Quad{-(a1 * h + b1), -c1, a1 * h * x0 - d1 + lo_nm});
+    set->assign(next, next + next_count);
+    const double x0 = y0 * y0, h = 1.0 / (2.0 * ds);
+    const std::vector<Con> *lists[] = {&sk.lower, &sk.upper, &sk.pure, &sk1.lower, &sk1.upper, &sk1.pure};
+    for (int li = 0; li < 6; ++li) {
+        for (const Con &c : *lists[li]) {
+            if (set->empty())
+                return;
+            const double ah = c.a * h;
+            const Quad q =
+                (li < 3) ? Quad{ah, 0.0, -ah * x0 + c.p.eval(y0)} : Quad{ah + c.p.q2, c.p.q1, -ah * x0 + c.p.q0};
+            restrict_set(q, set, tmp);
         }
     }
-}
-
-/* Largest y in the intersection of two sorted interval lists; -1 if empty. */
-double max_common(const std::vector<Interval> &f, const Interval *g, std::size_t g_count)
-{
-    double best = -1.0;
-    for (const Interval &a : f) {
-        for (std::size_t j = 0; j < g_count; ++j) {
-            const double lo = std::max(a.lo, g[j].lo), hi = std::min(a.hi, g[j].hi);
-            if (lo <= hi)
-                best = std::max(best, hi);
-        }
-    }
-    return best;
 }
 
 void set_err(std::string *err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
@@ -239,13 +329,16 @@ void set_err(std::string *err, const char *fmt, ...)
     *err = buf;
 }
 
-int validate(const Problem &p, std::string *err)
+std::string row_label(const Problem &p, std::size_t j)
+{
+    if (j < p.row_names.size())
+        return p.row_names[j];
+    return "row " + std::to_string(j);
+}
+
+int validate_drives(const Problem &p, std::string *err)
 {
     const std::size_t n = p.a_nm_s2_m.size();
-    if (!(std::isfinite(p.ds_m) && p.ds_m > 0.0)) {
-        set_err(err, "topp: ds_m = %g: must be finite and > 0", p.ds_m);
-        return -EINVAL;
-    }
     if (n < 2 || p.b_nm_s2_m2.size() != n || p.c_nm_s_m.size() != n || p.d_nm.size() != n) {
         set_err(err, "topp: sample counts a=%zu b=%zu c=%zu d=%zu: must be equal and >= 2", n, p.b_nm_s2_m2.size(),
                 p.c_nm_s_m.size(), p.d_nm.size());
@@ -278,6 +371,48 @@ int validate(const Problem &p, std::string *err)
                 p.tau_min_nm, p.tau_max_nm);
         return -EINVAL;
     }
+    return 0;
+}
+
+int validate_rows(const Problem &p, std::string *err)
+{
+    const std::size_t n = sample_count(p), m = p.rows_per_sample;
+    if (p.rows.size() != n * m || n < 2) {
+        set_err(err, "topp: rows.size() = %zu: must be n * rows_per_sample = %zu * %zu with n >= 2", p.rows.size(), n,
+                m);
+        return -EINVAL;
+    }
+    if (!p.row_names.empty() && p.row_names.size() != m) {
+        set_err(err, "topp: row_names.size() = %zu: must be 0 or rows_per_sample = %zu", p.row_names.size(), m);
+        return -EINVAL;
+    }
+    for (std::size_t k = 0; k < n; ++k) {
+        for (std::size_t j = 0; j < m; ++j) {
+            const Row &r = p.rows[k * m + j];
+            const double v[4] = {r.a, r.b, r.c, r.d};
+            for (int f = 0; f < 4; ++f) {
+                if (!std::isfinite(v[f])) {
+                    set_err(err, "topp: sample %zu (s = %.6g m): row %zu (%s): %c = %g: not finite", k,
+                            static_cast<double>(k) * p.ds_m, j, row_label(p, j).c_str(), "abcd"[f], v[f]);
+                    return -EINVAL;
+                }
+            }
+        }
+    }
+    return 0;
+}
+
+int validate(const Problem &p, std::string *err)
+{
+    if (!(std::isfinite(p.ds_m) && p.ds_m > 0.0)) {
+        set_err(err, "topp: ds_m = %g: must be finite and > 0", p.ds_m);
+        return -EINVAL;
+    }
+    int rc = (has_drives(p) || p.rows_per_sample == 0) ? validate_drives(p, err) : 0;
+    if (rc == 0)
+        rc = validate_rows(p, err);
+    if (rc != 0)
+        return rc;
     if (!(std::isfinite(p.sdot_max_m_s) && p.sdot_max_m_s > 0.0)) {
         set_err(err, "topp: sdot_max_m_s = %g: must be finite and > 0", p.sdot_max_m_s);
         return -EINVAL;
@@ -297,34 +432,65 @@ int validate(const Problem &p, std::string *err)
     return 0;
 }
 
-/* A clear message for a sample where no acceleration keeps both drives
- * inside the limits at rest (the most common cause of infeasibility). */
+/* A clear message for a row that no |sddot| <= sddot_max keeps at rest. */
+int check_rest_rows(const Problem &p, std::size_t k, std::string *err)
+{
+    for (std::size_t j = 0; j < p.rows_per_sample; ++j) {
+        const Row &r = p.rows[k * p.rows_per_sample + j];
+        if (r.d - std::fabs(r.a) * p.sddot_max_m_s2 > 0.0) {
+            set_err(err,
+                    "topp: sample %zu (s = %.6g m): row %zu (%s) at rest has d = %g (a = %g, |sddot| <= %g), "
+                    "cannot be brought to <= 0: infeasible",
+                    k, static_cast<double>(k) * p.ds_m, j, row_label(p, j).c_str(), r.d, r.a, p.sddot_max_m_s2);
+            return -ERANGE;
+        }
+    }
+    return 0;
+}
+
+int check_rest_drives(const Problem &p, std::size_t k, double lo_nm, double hi_nm, std::string *err)
+{
+    for (std::size_t i = 0; i < kDrives && has_drives(p); ++i) {
+        const double a = std::fabs(p.a_nm_s2_m[k][i]), d = p.d_nm[k][i];
+        const double reach = a * p.sddot_max_m_s2;
+        if (d - reach > hi_nm || d + reach < lo_nm) {
+            set_err(err,
+                    "topp: sample %zu (s = %.6g m): drive %zu at rest has d_nm = %g N m (a = %g, "
+                    "|sddot| <= %g), cannot be brought inside the limits [%g, %g] N m (margin %g "
+                    "included): infeasible",
+                    k, static_cast<double>(k) * p.ds_m, i, d, p.a_nm_s2_m[k][i], p.sddot_max_m_s2, lo_nm, hi_nm,
+                    p.margin_nm);
+            return -ERANGE;
+        }
+    }
+    return 0;
+}
+
+/* A clear message for a sample where no acceleration keeps every
+ * constraint at rest (the most common cause of infeasibility). */
 int check_rest(const Problem &p, double lo_nm, double hi_nm, std::string *err)
 {
-    const std::size_t n = p.a_nm_s2_m.size();
+    const std::size_t n = sample_count(p);
     Sample s;
     for (std::size_t k = 0; k < n; ++k) {
-        const double s_m = static_cast<double>(k) * p.ds_m;
-        for (std::size_t i = 0; i < kDrives; ++i) {
-            const double a = std::fabs(p.a_nm_s2_m[k][i]), d = p.d_nm[k][i];
-            const double reach = a * p.sddot_max_m_s2;
-            if (d - reach > hi_nm || d + reach < lo_nm) {
-                set_err(err,
-                        "topp: sample %zu (s = %.6g m): drive %zu at rest has d_nm = %g N m (a = %g, "
-                        "|sddot| <= %g), cannot be brought inside the limits [%g, %g] N m (margin %g "
-                        "included): infeasible",
-                        k, s_m, i, d, p.a_nm_s2_m[k][i], p.sddot_max_m_s2, lo_nm, hi_nm, p.margin_nm);
-                return -ERANGE;
-            }
-        }
-        build_sample(p, k, lo_nm, hi_nm, &s);
-        double u_lo = 0.0, u_hi = 0.0;
-        u_range(s, 0.0, &u_lo, &u_hi);
+        int rc = check_rest_drives(p, k, lo_nm, hi_nm, err);
+        if (rc == 0)
+            rc = check_rest_rows(p, k, err);
+        if (rc != 0)
+            return rc;
+        build_sample(p, k, lo_nm, hi_nm, false, &s);
+        const Con *lo = nullptr, *hi = nullptr;
+        for (const Con &c : s.lower)
+            lo = (lo == nullptr || -c.p.q0 / c.a > -lo->p.q0 / lo->a) ? &c : lo;
+        for (const Con &c : s.upper)
+            hi = (hi == nullptr || -c.p.q0 / c.a < -hi->p.q0 / hi->a) ? &c : hi;
+        const double u_lo = -lo->p.q0 / lo->a, u_hi = -hi->p.q0 / hi->a;
         if (u_lo > u_hi + kRelTol * (std::fabs(u_lo) + std::fabs(u_hi))) {
             set_err(err,
-                    "topp: sample %zu (s = %.6g m): at rest the drives need conflicting accelerations "
-                    "(sddot >= %g and <= %g m/s^2) to stay inside [%g, %g] N m: infeasible",
-                    k, s_m, u_lo, u_hi, lo_nm, hi_nm);
+                    "topp: sample %zu (s = %.6g m): at rest the constraints need conflicting accelerations "
+                    "(sddot >= %g m/s^2 by %s, <= %g m/s^2 by %s): infeasible",
+                    k, static_cast<double>(k) * p.ds_m, u_lo, binding_name(p, lo->code).c_str(), u_hi,
+                    binding_name(p, hi->code).c_str());
             return -ERANGE;
         }
     }
@@ -337,6 +503,12 @@ double torque_nm(const Problem &p, std::size_t k, std::size_t i, double sdot_m_s
 {
     return p.a_nm_s2_m[k][i] * sddot_m_s2 + p.b_nm_s2_m2[k][i] * sdot_m_s * sdot_m_s + p.c_nm_s_m[k][i] * sdot_m_s +
            p.d_nm[k][i];
+}
+
+double row_value(const Problem &p, std::size_t k, std::size_t j, double sdot_m_s, double sddot_m_s2)
+{
+    const Row &r = p.rows[k * p.rows_per_sample + j];
+    return r.a * sddot_m_s2 + r.b * sdot_m_s * sdot_m_s + r.c * sdot_m_s + r.d;
 }
 
 double stage_time_s(double ds_m, double sdot0_m_s, double sdot1_m_s)
@@ -375,11 +547,66 @@ double max_violation_nm(const Problem &p, const std::vector<double> &sdot_m_s)
 }
 
 namespace {
+/* Row j of stage k at t in [0, 1]: coefficients and x = y^2 linear in s. */
+void row_excess_at(const Problem &p, std::size_t k, std::size_t j, double t, double x0, double x1, double u,
+                   RowExcess *w)
+{
+    const Row &r0 = p.rows[k * p.rows_per_sample + j], &r1 = p.rows[(k + 1) * p.rows_per_sample + j];
+    const double s = 1.0 - t, x = s * x0 + t * x1, y = std::sqrt(std::max(0.0, x));
+    const double a = s * r0.a + t * r1.a, b = s * r0.b + t * r1.b, c = s * r0.c + t * r1.c, d = s * r0.d + t * r1.d;
+    const double v = a * u + b * x + c * y + d;
+    if (!(v > 0.0))
+        return;
+    w->excess = std::max(w->excess, v);
+    const double rel = v / (std::fabs(a * u) + std::fabs(b * x) + std::fabs(c * y) + std::fabs(d) + 1e-300);
+    if (rel > w->relative) {
+        w->relative = rel;
+        w->stage = k;
+        w->row = j;
+        w->t = t;
+    }
+}
+} // namespace
+
+RowExcess row_excess(const Problem &p, const std::vector<double> &sdot_m_s, std::size_t refine)
+{
+    RowExcess w;
+    const std::size_t n = std::min(sdot_m_s.size(), sample_count(p));
+    const bool both = p.collocation == Collocation::kBothEnds;
+    for (std::size_t k = 0; k + 1 < n; ++k) {
+        const double x0 = sdot_m_s[k] * sdot_m_s[k], x1 = sdot_m_s[k + 1] * sdot_m_s[k + 1];
+        const double u = (x1 - x0) / (2.0 * p.ds_m);
+        for (std::size_t j = 0; j < p.rows_per_sample; ++j) {
+            row_excess_at(p, k, j, 0.0, x0, x1, u, &w);
+            if (both)
+                row_excess_at(p, k, j, 1.0, x0, x1, u, &w);
+            for (std::size_t m = 1; m < refine; ++m)
+                row_excess_at(p, k, j, static_cast<double>(m) / static_cast<double>(refine), x0, x1, u, &w);
+        }
+    }
+    return w;
+}
+
+std::string binding_name(const Problem &p, int code)
+{
+    if (code >= 0)
+        return row_label(p, static_cast<std::size_t>(code));
+    switch (code) {
+    case kBindNone: return "none";
+    case kBindSpeedCap: return "speed cap";
+    case kBindAccelCap: return "accel cap";
+    default: break;
+    }
+    const int i = (-code - 4) / 2;
+    return "drive " + std::to_string(i) + (((-code - 4) % 2 == 0) ? " tau_max" : " tau_min");
+}
+
+namespace {
 double midstage_violation(const Problem &p, const std::vector<double> &sdot_m_s, const std::vector<double> &u)
 {
     const double lo = p.tau_min_nm + p.margin_nm, hi = p.tau_max_nm - p.margin_nm;
     double worst = 0.0;
-    for (std::size_t k = 0; k + 1 < sdot_m_s.size(); ++k) {
+    for (std::size_t k = 0; k + 1 < sdot_m_s.size() && has_drives(p); ++k) {
         const double x = 0.5 * (sdot_m_s[k] * sdot_m_s[k] + sdot_m_s[k + 1] * sdot_m_s[k + 1]), y = std::sqrt(x);
         for (std::size_t i = 0; i < kDrives; ++i) {
             const double tau = 0.5 * (p.a_nm_s2_m[k][i] + p.a_nm_s2_m[k + 1][i]) * u[k] +
@@ -391,6 +618,249 @@ double midstage_violation(const Problem &p, const std::vector<double> &sdot_m_s,
     }
     return worst;
 }
+
+/* Least relative slack of every constraint of a sample (unpruned) at (y, u). */
+void least_slack(const Sample &s, double y, double u, double *best, int *code)
+{
+    const std::vector<Con> *lists[] = {&s.lower, &s.upper, &s.pure};
+    for (const std::vector<Con> *l : lists) {
+        for (const Con &c : *l) {
+            const double au = c.a * u, v = au + c.p.eval(y);
+            const double rel = -v / (std::fabs(au) + c.p.scale(y) + 1e-300);
+            if (rel < *best) {
+                *best = rel;
+                *code = c.code;
+            }
+        }
+    }
+}
+
+/* Result::binding of stage k. */
+int stage_binding(const Problem &p, const Sample &sk, const Sample &sk1, double y0, double y1, double u)
+{
+    const bool both = p.collocation == Collocation::kBothEnds;
+    const double ymax = p.sdot_max_m_s;
+    double best = (ymax - y0) / ymax;
+    int code = kBindSpeedCap;
+    if (both && (ymax - y1) / ymax < best)
+        best = (ymax - y1) / ymax;
+    least_slack(sk, y0, u, &best, &code);
+    if (both)
+        least_slack(sk1, y1, u, &best, &code);
+    return best < kBindRelTol ? code : kBindNone;
+}
+
+/* Controllable sets K_k, stored back to front in one vector. */
+struct Sets {
+    std::vector<Interval> all;
+    std::vector<std::size_t> begin_of, count_of;
+    const Interval *at(std::size_t k) const { return &all[begin_of[k]]; }
+};
+
+struct Work {
+    Sample cur, nxt;
+    std::vector<Interval> stat, set, tmp, kk, part;
+};
+
+/* Largest y0 in [lo, hi] passing ok, given ok(lo); bisection to tol. */
+template <class Ok> double bisect_top(double good, double bad, double tol, Ok ok)
+{
+    while (bad - good > tol) {
+        const double mid = 0.5 * (good + bad);
+        (ok(mid) ? good : bad) = mid;
+    }
+    return good;
+}
+
+/* kk is the stage-start set, a superset; shrink each component to the
+ * speeds from which a next speed in K_{k+1} also meets the constraints at
+ * sample k+1 (assumed an interval per component; if it is not, the forward
+ * pass falls back and reports the excess). */
+void shrink_both_ends(double ds, const Interval *next, std::size_t next_count, Work *w)
+{
+    auto ok_at = [&](double y0) {
+        next_set(w->cur, w->nxt, ds, y0, next, next_count, &w->set, &w->tmp);
+        return !w->set.empty();
+    };
+    w->part.clear();
+    for (const Interval &c : w->kk) {
+        const double tol = 1e-13 * (1.0 + c.hi);
+        double top = -1.0;
+        if (ok_at(c.hi)) {
+            top = c.hi;
+        } else {
+            for (int j = 0; j <= 16 && top < 0.0; ++j) {
+                const double y0 = c.lo + (c.hi - c.lo) * (1.0 - j / 16.0);
+                if (ok_at(y0))
+                    top = y0;
+            }
+            if (top < 0.0)
+                continue; /* nothing of this component survives */
+            top = bisect_top(top, c.hi, tol, ok_at);
+        }
+        double low = c.lo;
+        if (!ok_at(c.lo)) {
+            double bad = c.lo, g = top;
+            while (g - bad > tol) {
+                const double mid = 0.5 * (g + bad);
+                (ok_at(mid) ? g : bad) = mid;
+            }
+            low = g;
+        }
+        w->part.push_back(Interval{low, top});
+    }
+    w->kk.swap(w->part);
+}
+
+int backward_pass(const Problem &p, double lo_nm, double hi_nm, Sets *sets, Work *w, std::string *err)
+{
+    const std::size_t n = sample_count(p);
+    const bool both = p.collocation == Collocation::kBothEnds;
+    sets->all.clear();
+    sets->all.reserve(2 * n);
+    sets->all.push_back(Interval{p.sdot_end_m_s, p.sdot_end_m_s});
+    sets->begin_of.assign(n, 0);
+    sets->count_of.assign(n, 0);
+    sets->count_of[n - 1] = 1;
+    build_sample(p, n - 1, lo_nm, hi_nm, true, &w->cur);
+    for (std::size_t k = n - 1; k-- > 0;) {
+        std::swap(w->cur, w->nxt);
+        build_sample(p, k, lo_nm, hi_nm, true, &w->cur);
+        static_set(w->cur, p.sdot_max_m_s, &w->stat, &w->tmp);
+        w->kk.clear();
+        for (std::size_t j = 0; j < sets->count_of[k + 1] && !w->stat.empty(); ++j) {
+            w->set = w->stat;
+            reach_set(w->cur, p.ds_m, sets->at(k + 1)[j], &w->set, &w->tmp);
+            w->kk.insert(w->kk.end(), w->set.begin(), w->set.end());
+        }
+        merge_sets(&w->kk);
+        if (both && !w->kk.empty())
+            shrink_both_ends(p.ds_m, sets->at(k + 1), sets->count_of[k + 1], w);
+        if (w->kk.empty()) {
+            set_err(err,
+                    "topp: sample %zu (s = %.6g m): no speed from which the rest of the path can be "
+                    "driven inside [%g, %g] N m and the rows, |sddot| <= %g m/s^2, sdot <= %g m/s and end "
+                    "at sdot_end_m_s = %g: infeasible",
+                    k, static_cast<double>(k) * p.ds_m, lo_nm, hi_nm, p.sddot_max_m_s2, p.sdot_max_m_s, p.sdot_end_m_s);
+            return -ERANGE;
+        }
+        sets->begin_of[k] = sets->all.size();
+        sets->count_of[k] = w->kk.size();
+        sets->all.insert(sets->all.end(), w->kk.begin(), w->kk.end());
+    }
+    return 0;
+}
+
+/* sdot_start clamped into K_0, or -ERANGE. */
+int start_speed(const Problem &p, const Sets &sets, double *y, std::string *err)
+{
+    *y = p.sdot_start_m_s;
+    const double tol = 1e-9 * (1.0 + *y);
+    for (std::size_t j = 0; j < sets.count_of[0]; ++j) {
+        const Interval c = sets.at(0)[j];
+        if (*y >= c.lo - tol && *y <= c.hi + tol) {
+            *y = std::min(std::max(*y, c.lo), c.hi);
+            return 0;
+        }
+    }
+    const Interval top = sets.at(0)[sets.count_of[0] - 1];
+    set_err(err,
+            "topp: sdot_start_m_s = %g: not controllable at sample 0 (largest controllable set "
+            "[%g, %g] m/s): infeasible",
+            p.sdot_start_m_s, top.lo, top.hi);
+    return -ERANGE;
+}
+
+/* Stage-start rule: the largest next speed in K_{k+1} an admissible u reaches. */
+double next_speed_stage_start(const Sample &s, double ds, double y, const Interval *next, std::size_t next_count,
+                              double *u_hi_out)
+{
+    double u_lo = 0.0, u_hi = 0.0;
+    u_range(s, y, &u_lo, &u_hi);
+    if (u_lo > u_hi)
+        u_lo = u_hi = 0.5 * (u_lo + u_hi); /* rounding at a set boundary */
+    *u_hi_out = u_hi;
+    const double x = y * y;
+    double best_u = 0.0, best_gap = std::numeric_limits<double>::infinity();
+    Interval best_c{0.0, 0.0};
+    for (std::size_t j = next_count; j-- > 0;) {
+        const Interval c = next[j];
+        const double ul = (c.lo * c.lo - x) / (2.0 * ds), uh = (c.hi * c.hi - x) / (2.0 * ds);
+        const double lo = std::max(ul, u_lo), hi = std::min(uh, u_hi);
+        const double gap = lo - hi;
+        if (gap < best_gap) {
+            best_gap = gap;
+            best_u = (gap <= 0.0) ? hi : (ul > u_hi ? ul : uh);
+            best_c = c;
+        }
+        if (gap <= 0.0)
+            break; /* highest feasible component: take its largest speed */
+    }
+    const double y1 = std::sqrt(std::max(0.0, x + 2.0 * ds * best_u));
+    return std::min(std::max(y1, best_c.lo), best_c.hi);
+}
+
+int forward_pass(const Problem &p, double lo_nm, double hi_nm, const Sets &sets, Work *w, Result *r, std::string *err)
+{
+    const std::size_t n = sample_count(p);
+    const bool both = p.collocation == Collocation::kBothEnds;
+    const double ds = p.ds_m;
+    double y = 0.0;
+    const int rc = start_speed(p, sets, &y, err);
+    if (rc != 0)
+        return rc;
+    r->sdot_m_s[0] = y;
+    build_sample(p, 0, lo_nm, hi_nm, true, &w->cur);
+    for (std::size_t k = 0; k + 1 < n; ++k) {
+        build_sample(p, k + 1, lo_nm, hi_nm, true, &w->nxt);
+        double y1 = -1.0, u_hi = 0.0;
+        if (both) {
+            next_set(w->cur, w->nxt, ds, y, sets.at(k + 1), sets.count_of[k + 1], &w->set, &w->tmp);
+            if (!w->set.empty() && (y + w->set.back().hi > 0.0 || k + 2 == n))
+                y1 = w->set.back().hi;
+            /* else rounding or a non-interval set: fall back to the stage-start rule */
+        }
+        if (y1 < 0.0)
+            y1 = next_speed_stage_start(w->cur, ds, y, sets.at(k + 1), sets.count_of[k + 1], &u_hi);
+        if (k + 2 == n)
+            y1 = p.sdot_end_m_s;
+        if (!(y + y1 > 0.0)) {
+            set_err(err,
+                    "topp: sample %zu (s = %.6g m): the profile cannot leave rest inside the limits "
+                    "(largest admissible sddot at rest = %g m/s^2): infeasible",
+                    k, static_cast<double>(k) * ds, u_hi);
+            return -ERANGE;
+        }
+        r->sdot_m_s[k + 1] = y1;
+        r->sddot_m_s2[k] = (y1 * y1 - y * y) / (2.0 * ds);
+        r->t_s[k + 1] = r->t_s[k] + stage_time_s(ds, y, y1);
+        y = y1;
+        std::swap(w->cur, w->nxt);
+    }
+    return 0;
+}
+
+/* Peaks, violations and binding codes of a finished profile. */
+void summarise(const Problem &p, double lo_nm, double hi_nm, Work *w, Result *r)
+{
+    const std::size_t n = r->sdot_m_s.size();
+    r->duration_s = r->t_s[n - 1];
+    r->binding.assign(n - 1, kBindNone);
+    build_sample(p, 0, lo_nm, hi_nm, false, &w->cur);
+    for (std::size_t k = 0; k + 1 < n; ++k) {
+        build_sample(p, k + 1, lo_nm, hi_nm, false, &w->nxt);
+        r->binding[k] = stage_binding(p, w->cur, w->nxt, r->sdot_m_s[k], r->sdot_m_s[k + 1], r->sddot_m_s2[k]);
+        std::swap(w->cur, w->nxt);
+        for (std::size_t i = 0; i < kDrives && has_drives(p); ++i) {
+            r->tau_peak_nm[i] =
+                std::max(r->tau_peak_nm[i], std::fabs(torque_nm(p, k, i, r->sdot_m_s[k], r->sddot_m_s2[k])));
+        }
+    }
+    r->max_violation_nm = max_violation_nm(p, r->sdot_m_s);
+    r->max_row_violation = row_excess(p, r->sdot_m_s, 0).excess;
+    r->midstage_violation_nm = midstage_violation(p, r->sdot_m_s, r->sddot_m_s2);
+}
+
 } // namespace
 
 int solve(const Problem &p, Result *result, std::string *err)
@@ -407,193 +877,22 @@ int solve(const Problem &p, Result *result, std::string *err)
     rc = check_rest(p, lo_nm, hi_nm, err);
     if (rc != 0)
         return rc;
-
-    const std::size_t n = p.a_nm_s2_m.size();
-    const double ds = p.ds_m, ymax = p.sdot_max_m_s;
-
-    /* Backward pass: controllable sets K_k (flat storage, offsets per sample). */
-    std::vector<Interval> sets;
-    sets.reserve(2 * n);
-    std::vector<Interval> kk, part;
-    std::vector<Quad> conds;
-    std::vector<double> scratch;
-    std::vector<Interval> fset;
-    const bool both = p.collocation == Collocation::kBothEnds;
-    Sample s;
-    sets.push_back(Interval{p.sdot_end_m_s, p.sdot_end_m_s});
-    /* sets are stored back to front; begin_of/count_of index them */
-    std::vector<std::size_t> begin_of(n, 0), count_of(n, 0);
-    begin_of[n - 1] = 0;
-    count_of[n - 1] = 1;
-    for (std::size_t k = n - 1; k-- > 0;) {
-        build_sample(p, k, lo_nm, hi_nm, &s);
-        kk.clear();
-        for (std::size_t j = 0; j < count_of[k + 1]; ++j) {
-            const Interval nx = sets[begin_of[k + 1] + j];
-            const Bound next_lo{2.0 * ds, Quad{-1.0, 0.0, nx.lo * nx.lo}, kOriginNext};
-            const Bound next_hi{2.0 * ds, Quad{-1.0, 0.0, nx.hi * nx.hi}, kOriginNext};
-            add_pairs(s, &next_lo, &next_hi, &conds);
-            part.clear();
-            solve_set(conds, ymax, &scratch, &part);
-            kk.insert(kk.end(), part.begin(), part.end());
-        }
-        merge_sets(&kk);
-        if (both && !kk.empty()) {
-            /* kk is the stage-start set, a superset; shrink each component to
-             * the speeds from which a next speed in K_{k+1} also meets the
-             * limits at sample k+1 (assumed an interval per component; if it
-             * is not, the forward pass falls back and reports the excess). */
-            const Interval *next = &sets[begin_of[k + 1]];
-            const std::size_t next_count = count_of[k + 1];
-            auto ok_at = [&](double y0) {
-                next_conds(p, k, y0, lo_nm, hi_nm, true, &conds);
-                fset.clear();
-                solve_set(conds, ymax, &scratch, &fset);
-                return max_common(fset, next, next_count) >= 0.0;
-            };
-            part.clear();
-            for (const Interval &c : kk) {
-                const double tol = 1e-13 * (1.0 + c.hi);
-                double good = -1.0;
-                if (ok_at(c.hi)) {
-                    good = c.hi;
-                } else {
-                    for (int j = 0; j <= 16 && good < 0.0; ++j) {
-                        const double y0 = c.lo + (c.hi - c.lo) * (1.0 - j / 16.0);
-                        if (ok_at(y0))
-                            good = y0;
-                    }
-                    if (good < 0.0)
-                        continue; /* nothing of this component survives */
-                    double bad = c.hi;
-                    while (bad - good > tol) {
-                        const double mid = 0.5 * (good + bad);
-                        (ok_at(mid) ? good : bad) = mid;
-                    }
-                }
-                const double top = good;
-                double low = c.lo;
-                if (!ok_at(c.lo)) {
-                    double bad = c.lo, g = top;
-                    while (g - bad > tol) {
-                        const double mid = 0.5 * (g + bad);
-                        (ok_at(mid) ? g : bad) = mid;
-                    }
-                    low = g;
-                }
-                part.push_back(Interval{low, top});
-            }
-            kk.swap(part);
-        }
-        if (kk.empty()) {
-            set_err(err,
-                    "topp: sample %zu (s = %.6g m): no speed from which the rest of the path can be "
-                    "driven inside [%g, %g] N m, |sddot| <= %g m/s^2, sdot <= %g m/s and end at "
-                    "sdot_end_m_s = %g: infeasible",
-                    k, static_cast<double>(k) * ds, lo_nm, hi_nm, p.sddot_max_m_s2, ymax, p.sdot_end_m_s);
-            return -ERANGE;
-        }
-        begin_of[k] = sets.size();
-        count_of[k] = kk.size();
-        sets.insert(sets.end(), kk.begin(), kk.end());
-    }
-
+    Sets sets;
+    Work w;
+    rc = backward_pass(p, lo_nm, hi_nm, &sets, &w, err);
+    if (rc != 0)
+        return rc;
     /* Forward pass: greedy largest next speed inside K_{k+1} (optimal for the
      * discrete problem, Pham & Pham 2018, Theorem 2). */
+    const std::size_t n = sample_count(p);
     Result r;
     r.sdot_m_s.assign(n, 0.0);
     r.sddot_m_s2.assign(n - 1, 0.0);
     r.t_s.assign(n, 0.0);
-    double y = p.sdot_start_m_s;
-    {
-        bool inside = false;
-        const double tol = 1e-9 * (1.0 + y);
-        for (std::size_t j = 0; j < count_of[0]; ++j) {
-            const Interval c = sets[begin_of[0] + j];
-            if (y >= c.lo - tol && y <= c.hi + tol) {
-                inside = true;
-                y = std::min(std::max(y, c.lo), c.hi);
-            }
-        }
-        if (!inside) {
-            const Interval top = sets[begin_of[0] + count_of[0] - 1];
-            set_err(err,
-                    "topp: sdot_start_m_s = %g: not controllable at sample 0 (largest controllable set "
-                    "[%g, %g] m/s): infeasible",
-                    p.sdot_start_m_s, top.lo, top.hi);
-            return -ERANGE;
-        }
-    }
-    r.sdot_m_s[0] = y;
-    for (std::size_t k = 0; k + 1 < n; ++k) {
-        build_sample(p, k, lo_nm, hi_nm, &s);
-        double u_lo = 0.0, u_hi = 0.0;
-        u_range(s, y, &u_lo, &u_hi);
-        if (u_lo > u_hi)
-            u_lo = u_hi = 0.5 * (u_lo + u_hi); /* rounding at a set boundary */
-        const double x = y * y;
-        if (both) {
-            next_conds(p, k, y, lo_nm, hi_nm, true, &conds);
-            fset.clear();
-            solve_set(conds, ymax, &scratch, &fset);
-            const double y_next = max_common(fset, &sets[begin_of[k + 1]], count_of[k + 1]);
-            if (y_next >= 0.0 && (y + y_next > 0.0 || k + 2 == n)) {
-                const double y1 = (k + 2 == n) ? p.sdot_end_m_s : y_next;
-                r.sdot_m_s[k + 1] = y1;
-                r.sddot_m_s2[k] = (y1 * y1 - x) / (2.0 * ds);
-                r.t_s[k + 1] = r.t_s[k] + stage_time_s(ds, y, y1);
-                if (!std::isfinite(r.t_s[k + 1])) {
-                    set_err(err,
-                            "topp: sample %zu (s = %.6g m): the profile cannot leave rest inside the "
-                            "limits: infeasible",
-                            k, static_cast<double>(k) * ds);
-                    return -ERANGE;
-                }
-                y = y1;
-                continue;
-            }
-            /* rounding or a non-interval set: fall back to the stage-start rule */
-        }
-        double best_u = 0.0, best_gap = std::numeric_limits<double>::infinity();
-        Interval best_c{0.0, 0.0};
-        for (std::size_t j = count_of[k + 1]; j-- > 0;) {
-            const Interval c = sets[begin_of[k + 1] + j];
-            const double ul = (c.lo * c.lo - x) / (2.0 * ds), uh = (c.hi * c.hi - x) / (2.0 * ds);
-            const double lo = std::max(ul, u_lo), hi = std::min(uh, u_hi);
-            const double gap = lo - hi;
-            if (gap < best_gap) {
-                best_gap = gap;
-                best_u = (gap <= 0.0) ? hi : (ul > u_hi ? ul : uh);
-                best_c = c;
-            }
-            if (gap <= 0.0)
-                break; /* highest feasible component: take its largest speed */
-        }
-        double y1 = std::sqrt(std::max(0.0, x + 2.0 * ds * best_u));
-        y1 = std::min(std::max(y1, best_c.lo), best_c.hi);
-        if (k + 2 == n)
-            y1 = p.sdot_end_m_s;
-        if (!(y + y1 > 0.0)) {
-            set_err(err,
-                    "topp: sample %zu (s = %.6g m): the profile cannot leave rest inside the limits "
-                    "(largest admissible sddot at rest = %g m/s^2): infeasible",
-                    k, static_cast<double>(k) * ds, u_hi);
-            return -ERANGE;
-        }
-        r.sdot_m_s[k + 1] = y1;
-        r.sddot_m_s2[k] = (y1 * y1 - x) / (2.0 * ds);
-        r.t_s[k + 1] = r.t_s[k] + stage_time_s(ds, y, y1);
-        y = y1;
-    }
-    r.duration_s = r.t_s[n - 1];
-    for (std::size_t k = 0; k + 1 < n; ++k) {
-        for (std::size_t i = 0; i < kDrives; ++i) {
-            r.tau_peak_nm[i] =
-                std::max(r.tau_peak_nm[i], std::fabs(torque_nm(p, k, i, r.sdot_m_s[k], r.sddot_m_s2[k])));
-        }
-    }
-    r.max_violation_nm = max_violation_nm(p, r.sdot_m_s);
-    r.midstage_violation_nm = midstage_violation(p, r.sdot_m_s, r.sddot_m_s2);
+    rc = forward_pass(p, lo_nm, hi_nm, sets, &w, &r, err);
+    if (rc != 0)
+        return rc;
+    summarise(p, lo_nm, hi_nm, &w, &r);
     r.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     *result = std::move(r);
     return 0;
