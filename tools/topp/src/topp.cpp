@@ -114,6 +114,20 @@ bool never_binds(const Con &c, double ymax, double umax)
     return quad_max(c.p, 0.0, ymax) + reach < -kRelTol * (reach + c.p.scale(ymax));
 }
 
+/* Drops the constraints that cannot bind for 0 <= y <= ymax, |u| <= umax
+ * (ymax: the top of a set known to contain every speed still considered). */
+void prune(Sample *s, double ymax, double umax)
+{
+    auto drop = [&](std::vector<Con> *v) {
+        v->erase(std::remove_if(v->begin(), v->end(),
+                                [&](const Con &c) { return c.group != kGroupAccel && never_binds(c, ymax, umax); }),
+                 v->end());
+    };
+    drop(&s->lower);
+    drop(&s->upper);
+    drop(&s->pure);
+}
+
 /* Drive i's limits as rows: tau - hi <= 0 and lo - tau <= 0. */
 void drive_cons(const Problem &p, std::size_t k, std::size_t i, double lo_nm, double hi_nm, Con out[2])
 {
@@ -130,26 +144,34 @@ Con row_con(const Problem &p, std::size_t k, std::size_t j)
 }
 
 /* All constraints of sample k; with prune, without those that cannot bind. */
-void build_sample(const Problem &p, std::size_t k, double lo_nm, double hi_nm, bool prune, Sample *s)
+/* Calls f(con) for every constraint of sample k: the acceleration cap, the
+ * drives' torque limits, the rows. */
+template <class F> void for_each_con(const Problem &p, std::size_t k, double lo_nm, double hi_nm, F f)
 {
-    const double ymax = p.sdot_max_m_s, umax = p.sddot_max_m_s2;
-    s->clear();
-    s->add(Con{-1.0, Quad{0.0, 0.0, -umax}, kBindAccelCap, kGroupAccel});
-    s->add(Con{1.0, Quad{0.0, 0.0, -umax}, kBindAccelCap, kGroupAccel});
-    auto add = [&](const Con &c) {
-        if (!(prune && never_binds(c, ymax, umax)))
-            s->add(c);
-    };
+    const double umax = p.sddot_max_m_s2;
+    f(Con{-1.0, Quad{0.0, 0.0, -umax}, kBindAccelCap, kGroupAccel});
+    f(Con{1.0, Quad{0.0, 0.0, -umax}, kBindAccelCap, kGroupAccel});
     if (has_drives(p)) {
         for (std::size_t i = 0; i < kDrives; ++i) {
             Con dc[2];
             drive_cons(p, k, i, lo_nm, hi_nm, dc);
-            add(dc[0]);
-            add(dc[1]);
+            f(dc[0]);
+            f(dc[1]);
         }
     }
     for (std::size_t j = 0; j < p.rows_per_sample; ++j)
-        add(row_con(p, k, j));
+        f(row_con(p, k, j));
+}
+
+/* The constraints of sample k that can bind (never_binds). */
+void build_sample(const Problem &p, std::size_t k, double lo_nm, double hi_nm, Sample *s)
+{
+    const double ymax = p.sdot_max_m_s, umax = p.sddot_max_m_s2;
+    s->clear();
+    for_each_con(p, k, lo_nm, hi_nm, [&](const Con &c) {
+        if (c.group == kGroupAccel || !never_binds(c, ymax, umax))
+            s->add(c);
+    });
 }
 
 bool holds(const Quad &q, double y)
@@ -241,6 +263,18 @@ void merge_sets(std::vector<Interval> *set)
     set->resize(w);
 }
 
+/* Admissible u at speed y from the sample's own bounds. */
+void u_range(const Sample &s, double y, double *u_lo, double *u_hi)
+{
+    double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
+    for (const Con &c : s.lower)
+        lo = std::max(lo, -c.p.eval(y) / c.a);
+    for (const Con &c : s.upper)
+        hi = std::min(hi, -c.p.eval(y) / c.a);
+    *u_lo = lo;
+    *u_hi = hi;
+}
+
 /* Fourier-Motzkin condition of a lower (l.a < 0) and an upper (h.a > 0)
  * bound on u: -p_l / l.a <= -p_h / h.a  <=>  h.a p_l - l.a p_h <= 0. */
 Quad pair_cond(const Con &l, const Con &h)
@@ -283,35 +317,32 @@ void reach_set(const Sample &s, double ds, const Interval &nx, std::vector<Inter
     }
 }
 
-/* Admissible u at speed y from the sample's own bounds. */
-void u_range(const Sample &s, double y, double *u_lo, double *u_hi)
-{
-    double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
-    for (const Con &c : s.lower)
-        lo = std::max(lo, -c.p.eval(y) / c.a);
-    for (const Con &c : s.upper)
-        hi = std::min(hi, -c.p.eval(y) / c.a);
-    *u_lo = lo;
-    *u_hi = hi;
-}
-
 /* The next speeds y1 in next (K_{k+1}) of a stage leaving sample k at y0
  * with both ends collocated: sample k's constraints at (y0, u) and sample
- * k+1's at (y1, u), u = (y1^2 - y0^2) / (2 ds), each a quadratic in y1. */
+ * k+1's at (y1, u), u = (y1^2 - y0^2) / (2 ds). Sample k's give an interval
+ * of u, i.e. of y1^2; each of sample k+1's is a quadratic in y1. */
 void next_set(const Sample &sk, const Sample &sk1, double ds, double y0, const Interval *next, std::size_t next_count,
               std::vector<Interval> *set, std::vector<Interval> *tmp)
 {
     set->assign(next, next + next_count);
+    for (const Con &c : sk.pure) {
+        if (!holds(c.p, y0)) {
+            set->clear();
+            return;
+        }
+    }
+    double u_lo = 0.0, u_hi = 0.0;
+    u_range(sk, y0, &u_lo, &u_hi);
     const double x0 = y0 * y0, h = 1.0 / (2.0 * ds);
-    const std::vector<Con> *lists[] = {&sk.lower, &sk.upper, &sk.pure, &sk1.lower, &sk1.upper, &sk1.pure};
-    for (int li = 0; li < 6; ++li) {
-        for (const Con &c : *lists[li]) {
+    restrict_set(Quad{h, 0.0, -h * x0 - u_hi}, set, tmp);
+    restrict_set(Quad{-h, 0.0, h * x0 + u_lo}, set, tmp);
+    const std::vector<Con> *lists[] = {&sk1.lower, &sk1.upper, &sk1.pure};
+    for (const std::vector<Con> *l : lists) {
+        for (const Con &c : *l) {
             if (set->empty())
                 return;
             const double ah = c.a * h;
-            const Quad q =
-                (li < 3) ? Quad{ah, 0.0, -ah * x0 + c.p.eval(y0)} : Quad{ah + c.p.q2, c.p.q1, -ah * x0 + c.p.q0};
-            restrict_set(q, set, tmp);
+            restrict_set(Quad{ah + c.p.q2, c.p.q1, -ah * x0 + c.p.q0}, set, tmp);
         }
     }
 }
@@ -471,26 +502,30 @@ int check_rest_drives(const Problem &p, std::size_t k, double lo_nm, double hi_n
 int check_rest(const Problem &p, double lo_nm, double hi_nm, std::string *err)
 {
     const std::size_t n = sample_count(p);
-    Sample s;
     for (std::size_t k = 0; k < n; ++k) {
         int rc = check_rest_drives(p, k, lo_nm, hi_nm, err);
         if (rc == 0)
             rc = check_rest_rows(p, k, err);
         if (rc != 0)
             return rc;
-        build_sample(p, k, lo_nm, hi_nm, false, &s);
-        const Con *lo = nullptr, *hi = nullptr;
-        for (const Con &c : s.lower)
-            lo = (lo == nullptr || -c.p.q0 / c.a > -lo->p.q0 / lo->a) ? &c : lo;
-        for (const Con &c : s.upper)
-            hi = (hi == nullptr || -c.p.q0 / c.a < -hi->p.q0 / hi->a) ? &c : hi;
-        const double u_lo = -lo->p.q0 / lo->a, u_hi = -hi->p.q0 / hi->a;
+        Con lo{}, hi{};
+        double u_lo = -std::numeric_limits<double>::infinity(), u_hi = std::numeric_limits<double>::infinity();
+        for_each_con(p, k, lo_nm, hi_nm, [&](const Con &c) {
+            const double u = -c.p.q0 / c.a; /* y = 0 */
+            if (c.a < 0.0 && u > u_lo) {
+                u_lo = u;
+                lo = c;
+            } else if (c.a > 0.0 && u < u_hi) {
+                u_hi = u;
+                hi = c;
+            }
+        });
         if (u_lo > u_hi + kRelTol * (std::fabs(u_lo) + std::fabs(u_hi))) {
             set_err(err,
                     "topp: sample %zu (s = %.6g m): at rest the constraints need conflicting accelerations "
                     "(sddot >= %g m/s^2 by %s, <= %g m/s^2 by %s): infeasible",
-                    k, static_cast<double>(k) * p.ds_m, u_lo, binding_name(p, lo->code).c_str(), u_hi,
-                    binding_name(p, hi->code).c_str());
+                    k, static_cast<double>(k) * p.ds_m, u_lo, binding_name(p, lo.code).c_str(), u_hi,
+                    binding_name(p, hi.code).c_str());
             return -ERANGE;
         }
     }
@@ -619,24 +654,21 @@ double midstage_violation(const Problem &p, const std::vector<double> &sdot_m_s,
     return worst;
 }
 
-/* Least relative slack of every constraint of a sample (unpruned) at (y, u). */
-void least_slack(const Sample &s, double y, double u, double *best, int *code)
+/* Least relative slack of every constraint of sample k at (y, u). */
+void least_slack(const Problem &p, std::size_t k, double lo_nm, double hi_nm, double y, double u, double *best,
+                 int *code)
 {
-    const std::vector<Con> *lists[] = {&s.lower, &s.upper, &s.pure};
-    for (const std::vector<Con> *l : lists) {
-        for (const Con &c : *l) {
-            const double au = c.a * u, v = au + c.p.eval(y);
-            const double rel = -v / (std::fabs(au) + c.p.scale(y) + 1e-300);
-            if (rel < *best) {
-                *best = rel;
-                *code = c.code;
-            }
+    for_each_con(p, k, lo_nm, hi_nm, [&](const Con &c) {
+        const double au = c.a * u, v = au + c.p.eval(y), scale = std::fabs(au) + c.p.scale(y) + 1e-300;
+        if (-v < *best * scale) { /* -v / scale < *best, the division only when it is */
+            *best = -v / scale;
+            *code = c.code;
         }
-    }
+    });
 }
 
 /* Result::binding of stage k. */
-int stage_binding(const Problem &p, const Sample &sk, const Sample &sk1, double y0, double y1, double u)
+int stage_binding(const Problem &p, std::size_t k, double lo_nm, double hi_nm, double y0, double y1, double u)
 {
     const bool both = p.collocation == Collocation::kBothEnds;
     const double ymax = p.sdot_max_m_s;
@@ -644,9 +676,9 @@ int stage_binding(const Problem &p, const Sample &sk, const Sample &sk1, double 
     int code = kBindSpeedCap;
     if (both && (ymax - y1) / ymax < best)
         best = (ymax - y1) / ymax;
-    least_slack(sk, y0, u, &best, &code);
+    least_slack(p, k, lo_nm, hi_nm, y0, u, &best, &code);
     if (both)
-        least_slack(sk1, y1, u, &best, &code);
+        least_slack(p, k + 1, lo_nm, hi_nm, y1, u, &best, &code);
     return best < kBindRelTol ? code : kBindNone;
 }
 
@@ -657,25 +689,49 @@ struct Sets {
     const Interval *at(std::size_t k) const { return &all[begin_of[k]]; }
 };
 
+/* The top of K_k, widened a little for rounding at the set boundary. */
+double top_of(const Sets &sets, std::size_t k)
+{
+    return sets.at(k)[sets.count_of[k] - 1].hi * (1.0 + 1e-9);
+}
+
 struct Work {
     Sample cur, nxt;
     std::vector<Interval> stat, set, tmp, kk, part;
 };
 
-/* Largest y0 in [lo, hi] passing ok, given ok(lo); bisection to tol. */
-template <class Ok> double bisect_top(double good, double bad, double tol, Ok ok)
+/* Bisection between a passing and a failing speed, to tol; returns the
+ * passing end. */
+template <class Ok> double bisect(double good, double bad, double tol, Ok ok)
 {
-    while (bad - good > tol) {
+    while (std::fabs(bad - good) > tol) {
         const double mid = 0.5 * (good + bad);
         (ok(mid) ? good : bad) = mid;
     }
     return good;
 }
 
+/* The largest passing speed of c below its failing top: steps from c.hi
+ * growing 4x from tol (the both-ends top is usually within a few ds of the
+ * stage-start one), then bisection. -1 if nothing passes. */
+template <class Ok> double search_top(const Interval &c, double tol, Ok ok)
+{
+    double bad = c.hi;
+    for (double step = 8.0 * tol;; step *= 4.0) {
+        const double y0 = std::max(c.lo, c.hi - step);
+        if (ok(y0))
+            return bisect(y0, bad, tol, ok);
+        if (!(y0 > c.lo))
+            return -1.0;
+        bad = y0;
+    }
+}
+
 /* kk is the stage-start set, a superset; shrink each component to the
  * speeds from which a next speed in K_{k+1} also meets the constraints at
  * sample k+1 (assumed an interval per component; if it is not, the forward
- * pass falls back and reports the excess). */
+ * pass falls back and reports the excess). Speeds to 1e-11 relative, kept
+ * on the passing side. */
 void shrink_both_ends(double ds, const Interval *next, std::size_t next_count, Work *w)
 {
     auto ok_at = [&](double y0) {
@@ -684,29 +740,11 @@ void shrink_both_ends(double ds, const Interval *next, std::size_t next_count, W
     };
     w->part.clear();
     for (const Interval &c : w->kk) {
-        const double tol = 1e-13 * (1.0 + c.hi);
-        double top = -1.0;
-        if (ok_at(c.hi)) {
-            top = c.hi;
-        } else {
-            for (int j = 0; j <= 16 && top < 0.0; ++j) {
-                const double y0 = c.lo + (c.hi - c.lo) * (1.0 - j / 16.0);
-                if (ok_at(y0))
-                    top = y0;
-            }
-            if (top < 0.0)
-                continue; /* nothing of this component survives */
-            top = bisect_top(top, c.hi, tol, ok_at);
-        }
-        double low = c.lo;
-        if (!ok_at(c.lo)) {
-            double bad = c.lo, g = top;
-            while (g - bad > tol) {
-                const double mid = 0.5 * (g + bad);
-                (ok_at(mid) ? g : bad) = mid;
-            }
-            low = g;
-        }
+        const double tol = 1e-11 * (1.0 + c.hi);
+        const double top = ok_at(c.hi) ? c.hi : search_top(c, tol, ok_at);
+        if (top < 0.0)
+            continue; /* nothing of this component survives */
+        const double low = ok_at(c.lo) ? c.lo : bisect(top, c.lo, tol, ok_at);
         w->part.push_back(Interval{low, top});
     }
     w->kk.swap(w->part);
@@ -722,11 +760,14 @@ int backward_pass(const Problem &p, double lo_nm, double hi_nm, Sets *sets, Work
     sets->begin_of.assign(n, 0);
     sets->count_of.assign(n, 0);
     sets->count_of[n - 1] = 1;
-    build_sample(p, n - 1, lo_nm, hi_nm, true, &w->cur);
+    build_sample(p, n - 1, lo_nm, hi_nm, &w->cur);
     for (std::size_t k = n - 1; k-- > 0;) {
         std::swap(w->cur, w->nxt);
-        build_sample(p, k, lo_nm, hi_nm, true, &w->cur);
+        prune(&w->nxt, top_of(*sets, k + 1), p.sddot_max_m_s2);
+        build_sample(p, k, lo_nm, hi_nm, &w->cur);
         static_set(w->cur, p.sdot_max_m_s, &w->stat, &w->tmp);
+        if (!w->stat.empty())
+            prune(&w->cur, w->stat.back().hi * (1.0 + 1e-9), p.sddot_max_m_s2);
         w->kk.clear();
         for (std::size_t j = 0; j < sets->count_of[k + 1] && !w->stat.empty(); ++j) {
             w->set = w->stat;
@@ -810,9 +851,11 @@ int forward_pass(const Problem &p, double lo_nm, double hi_nm, const Sets &sets,
     if (rc != 0)
         return rc;
     r->sdot_m_s[0] = y;
-    build_sample(p, 0, lo_nm, hi_nm, true, &w->cur);
+    build_sample(p, 0, lo_nm, hi_nm, &w->cur);
+    prune(&w->cur, top_of(sets, 0), p.sddot_max_m_s2);
     for (std::size_t k = 0; k + 1 < n; ++k) {
-        build_sample(p, k + 1, lo_nm, hi_nm, true, &w->nxt);
+        build_sample(p, k + 1, lo_nm, hi_nm, &w->nxt);
+        prune(&w->nxt, top_of(sets, k + 1), p.sddot_max_m_s2);
         double y1 = -1.0, u_hi = 0.0;
         if (both) {
             next_set(w->cur, w->nxt, ds, y, sets.at(k + 1), sets.count_of[k + 1], &w->set, &w->tmp);
@@ -841,16 +884,13 @@ int forward_pass(const Problem &p, double lo_nm, double hi_nm, const Sets &sets,
 }
 
 /* Peaks, violations and binding codes of a finished profile. */
-void summarise(const Problem &p, double lo_nm, double hi_nm, Work *w, Result *r)
+void summarise(const Problem &p, double lo_nm, double hi_nm, Result *r)
 {
     const std::size_t n = r->sdot_m_s.size();
     r->duration_s = r->t_s[n - 1];
     r->binding.assign(n - 1, kBindNone);
-    build_sample(p, 0, lo_nm, hi_nm, false, &w->cur);
     for (std::size_t k = 0; k + 1 < n; ++k) {
-        build_sample(p, k + 1, lo_nm, hi_nm, false, &w->nxt);
-        r->binding[k] = stage_binding(p, w->cur, w->nxt, r->sdot_m_s[k], r->sdot_m_s[k + 1], r->sddot_m_s2[k]);
-        std::swap(w->cur, w->nxt);
+        r->binding[k] = stage_binding(p, k, lo_nm, hi_nm, r->sdot_m_s[k], r->sdot_m_s[k + 1], r->sddot_m_s2[k]);
         for (std::size_t i = 0; i < kDrives && has_drives(p); ++i) {
             r->tau_peak_nm[i] =
                 std::max(r->tau_peak_nm[i], std::fabs(torque_nm(p, k, i, r->sdot_m_s[k], r->sddot_m_s2[k])));
@@ -892,7 +932,7 @@ int solve(const Problem &p, Result *result, std::string *err)
     rc = forward_pass(p, lo_nm, hi_nm, sets, &w, &r, err);
     if (rc != 0)
         return rc;
-    summarise(p, lo_nm, hi_nm, &w, &r);
+    summarise(p, lo_nm, hi_nm, &r);
     r.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     *result = std::move(r);
     return 0;

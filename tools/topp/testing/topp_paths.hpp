@@ -28,6 +28,8 @@
 #include <cmath>
 #include <cstddef>
 #include <functional>
+#include <string>
+#include <vector>
 
 #include "wmr/topp.hpp"
 
@@ -140,6 +142,105 @@ inline Problem make_problem(const Robot &r, const Path &p, std::size_t n, double
     pr.sdot_max_m_s = sdot_max_m_s;
     pr.sddot_max_m_s2 = sddot_max_m_s2;
     return pr;
+}
+
+/*
+ * Synthetic extra constraints (Problem::rows) of the same robot, of the kinds
+ * the planner will pass; magnitudes chosen so that several of them bind on
+ * the paper-like path (docs/time-optimal.md, "Rows"). With F_x,i = beta
+ * tau_i / R (wheel inertia neglected), F_y,i = m kappa sdot^2 / 2 and the
+ * normal force of driven wheel i
+ *     N_i = m g f_drive - m h sddot / (2 L) + s_i m h kappa sdot^2 / (4 l_a)
+ * (casters at the other end: f_caster, +m h sddot / (2 L)), the rows are
+ *   0..3   torque-speed line: +-(tau_i + k_m omega_i) <= stall, omega_i = beta (1 + s_i l_a kappa) sdot / R
+ *   4..7   current limit: +-tau_i <= current_limit
+ *   8..23  grip, 8 faces per driven wheel: cos th F_x + sin th F_y <= mu N_i, th = 2 pi f / 8
+ *   24..27 least normal force: N >= n_min at the two wheels and two casters
+ *   28     lateral acceleration |kappa| sdot^2 <= lat_max (a = 0)
+ *   29     yaw rate |kappa| sdot <= yaw_rate_max (a = 0)
+ */
+struct RowModel {
+    double stall_nm = 8.0;
+    double k_motor_nm_s_rad = 0.1;
+    double current_limit_nm = 5.0;
+    double mu = 0.35;
+    double cg_height_m = 0.5;
+    double wheelbase_m = 1.0;
+    double f_drive = 0.35; /* static share of the weight on each driven wheel */
+    double f_caster = 0.15;
+    double n_min_n = 60.0;
+    double lat_max_m_s2 = 1.2;
+    double yaw_rate_max_rad_s = 0.8;
+};
+
+constexpr std::size_t kModelRows = 30;
+
+inline std::vector<std::string> model_row_names()
+{
+    std::vector<std::string> n;
+    for (const char *w : {"right", "left"}) {
+        n.push_back(std::string("torque-speed ") + w + " max");
+        n.push_back(std::string("torque-speed ") + w + " min");
+    }
+    for (const char *w : {"right", "left"}) {
+        n.push_back(std::string("current ") + w + " max");
+        n.push_back(std::string("current ") + w + " min");
+    }
+    for (const char *w : {"right", "left"}) {
+        for (int f = 0; f < 8; ++f)
+            n.push_back(std::string("grip ") + w + " face " + std::to_string(f));
+    }
+    for (const char *w : {"right wheel", "left wheel", "right caster", "left caster"})
+        n.push_back(std::string("normal force ") + w);
+    n.push_back("lateral acceleration");
+    n.push_back("yaw rate");
+    return n;
+}
+
+inline void model_rows_at(const Robot &r, const RowModel &m, const Path &p, double s_m, Row out[kModelRows])
+{
+    double k = 0.0, dk = 0.0;
+    p.curvature(s_m, &k, &dk);
+    const Coeffs c = coeffs_at(r, p, s_m);
+    const double mg = r.mass_kg * r.gravity_m_s2, force_per_nm = r.gear_ratio / r.radius_m;
+    const double lon = r.mass_kg * m.cg_height_m / (2.0 * m.wheelbase_m);
+    const double lat = r.mass_kg * m.cg_height_m * k / (4.0 * r.half_width_m);
+    std::size_t j = 0;
+    for (std::size_t i = 0; i < kDrives; ++i) {
+        const double sg = (i == 0) ? 1.0 : -1.0;
+        const double kw = m.k_motor_nm_s_rad * r.gear_ratio * (1.0 + sg * r.half_width_m * k) / r.radius_m;
+        out[j++] = Row{c.a[i], c.b[i], c.c[i] + kw, c.d[i] - m.stall_nm};
+        out[j++] = Row{-c.a[i], -c.b[i], -c.c[i] - kw, -c.d[i] - m.stall_nm};
+    }
+    for (std::size_t i = 0; i < kDrives; ++i) {
+        out[j++] = Row{c.a[i], c.b[i], c.c[i], c.d[i] - m.current_limit_nm};
+        out[j++] = Row{-c.a[i], -c.b[i], -c.c[i], -c.d[i] - m.current_limit_nm};
+    }
+    for (std::size_t i = 0; i < kDrives; ++i) {
+        const double sg = (i == 0) ? 1.0 : -1.0;
+        for (int f = 0; f < 8; ++f) {
+            const double cx = std::cos(2.0 * kPi * f / 8.0) * force_per_nm, sy = std::sin(2.0 * kPi * f / 8.0);
+            out[j++] = Row{cx * c.a[i] + m.mu * lon, cx * c.b[i] + sy * 0.5 * r.mass_kg * k - m.mu * sg * lat,
+                           cx * c.c[i], cx * c.d[i] - m.mu * mg * m.f_drive};
+        }
+    }
+    out[j++] = Row{lon, -lat, 0.0, m.n_min_n - mg * m.f_drive};
+    out[j++] = Row{lon, lat, 0.0, m.n_min_n - mg * m.f_drive};
+    out[j++] = Row{-lon, -lat, 0.0, m.n_min_n - mg * m.f_caster};
+    out[j++] = Row{-lon, lat, 0.0, m.n_min_n - mg * m.f_caster};
+    out[j++] = Row{0.0, std::fabs(k), 0.0, -m.lat_max_m_s2};
+    out[j++] = Row{0.0, 0.0, std::fabs(k), -m.yaw_rate_max_rad_s};
+}
+
+/* Fills problem->rows with the model's rows at the problem's samples. */
+inline void add_model_rows(const Robot &r, const RowModel &m, const Path &p, Problem *pr)
+{
+    const std::size_t n = pr->a_nm_s2_m.size();
+    pr->rows_per_sample = kModelRows;
+    pr->row_names = model_row_names();
+    pr->rows.resize(n * kModelRows);
+    for (std::size_t k = 0; k < n; ++k)
+        model_rows_at(r, m, p, static_cast<double>(k) * pr->ds_m, &pr->rows[k * kModelRows]);
 }
 
 } // namespace testing
