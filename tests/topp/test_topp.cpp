@@ -446,3 +446,345 @@ TEST(ToppHelpers, StageTimeAndDuration)
     EXPECT_TRUE(std::isinf(tp::stage_time_s(0.1, 0.0, 0.0)));
     EXPECT_DOUBLE_EQ(tp::profile_duration_s(1.0, {0.0, 1.0, 1.0, 0.0}), 2.0 + 1.0 + 2.0);
 }
+
+/* ---- Rows (Problem::rows): grip faces, normal forces, torque-speed lines,
+ * current limits of the synthetic row model (topp_paths.hpp). ---- */
+namespace {
+
+constexpr double kRowsTau = 30.0; /* the paper's drive limits: the rows bind, not these */
+
+tp::Problem rows_problem(const tt::Path &path, const tt::Robot &robot, const tt::RowModel &model, std::size_t n,
+                         tp::Collocation col)
+{
+    tp::Problem p = tt::make_problem(robot, path, n, kRowsTau, kSdot, kSddot);
+    tt::add_model_rows(robot, model, path, &p);
+    p.collocation = col;
+    return p;
+}
+
+/* Worst relative excess of the rows where they are imposed, from the table
+ * (independent of the library's row_excess). */
+double worst_row_excess_rel(const tp::Problem &p, const tp::Result &r)
+{
+    const bool both = p.collocation == tp::Collocation::kBothEnds;
+    double worst = 0.0;
+    auto at = [&](const tp::Row &w, double y, double u) {
+        const double v = w.a * u + w.b * y * y + w.c * y + w.d;
+        const double scale = std::fabs(w.a * u) + std::fabs(w.b * y * y) + std::fabs(w.c * y) + std::fabs(w.d);
+        worst = std::max(worst, v / scale);
+    };
+    for (std::size_t k = 0; k + 1 < r.sdot_m_s.size(); ++k) {
+        const double y = r.sdot_m_s[k], y1 = r.sdot_m_s[k + 1], u = r.sddot_m_s2[k];
+        for (std::size_t j = 0; j < p.rows_per_sample; ++j) {
+            at(p.rows[k * p.rows_per_sample + j], y, u);
+            if (both)
+                at(p.rows[(k + 1) * p.rows_per_sample + j], y1, u);
+        }
+    }
+    return worst;
+}
+
+/* Solve with the rows and compare with the reference (rows at the fine points). */
+double check_rows_optimal(const tt::Path &path, const tt::Robot &robot, const tt::RowModel &model, std::size_t n,
+                          tp::Collocation col, tp::Result *out = nullptr)
+{
+    const tp::Problem p = rows_problem(path, robot, model, n, col);
+    tp::Result r;
+    std::string err;
+    EXPECT_EQ(tp::solve(p, &r, &err), 0) << err;
+    if (r.sdot_m_s.size() != n)
+        return 1.0;
+    expect_basic_shape(p, r);
+    const reference::Limits lim{-kRowsTau, kRowsTau, kSdot, kSddot};
+    const reference::Profile ref = reference::solve([&](double s) { return tt::coeffs_at(robot, path, s); },
+                                                    path.length_m, 20 * (n - 1) + 1, lim, 0.0, 0.0,
+                                                    [&](double s, std::vector<tp::Row> *rows) {
+                                                        rows->resize(tt::kModelRows);
+                                                        tt::model_rows_at(robot, model, path, s, rows->data());
+                                                    });
+    const double rel = (r.duration_s - ref.duration_s) / ref.duration_s;
+    const double excess = worst_row_excess_rel(p, r);
+    const tp::RowExcess fine = tp::row_excess(p, r.sdot_m_s, 10);
+    std::printf("%s[rows] %-28s n=%zu: topp %.5f s, reference (20x) %.5f s, diff %+.4f %%, worst row excess "
+                "%.3g (relative %.3g), 10x finer grid %.3g (relative %.3g, %s), solve %.3f ms\n",
+                col == tp::Collocation::kBothEnds ? "[both ends] " : "", path.name, n, r.duration_s, ref.duration_s,
+                100.0 * rel, r.max_row_violation, excess, fine.excess, fine.relative,
+                tp::binding_name(p, static_cast<int>(fine.row)).c_str(), 1e3 * r.solve_time_s);
+    EXPECT_LT(std::fabs(rel), 0.01) << path.name; /* acceptance */
+    EXPECT_LE(excess, 1e-9) << path.name;
+    EXPECT_NEAR(r.max_row_violation, tp::row_excess(p, r.sdot_m_s, 0).excess, 1e-15);
+    if (out != nullptr)
+        *out = r;
+    return fine.relative;
+}
+
+} // namespace
+
+/* Against the reference on the four paths, both collocations; with
+ * kBothEnds no row is exceeded anywhere between the samples (10x finer
+ * grid, coefficients linear between samples, x linear in s, u constant).
+ * Inside a stage a row is f(t) = A(t) u + B(t) x(t) + C(t) sqrt(x(t)) + D(t)
+ * with A..D and x linear in t; it is met at both ends, so its bulge above the
+ * chord is at most (1/8) max |f''|, f'' = 2 dB dx + dC dx / sqrt(x) -
+ * C dx^2 / (4 x^1.5): second order in ds, relative to the row about
+ * (ds / l)^2 / 8 with l the length over which the row's coefficients change
+ * by their own size. On the straight line, the arc and the paper-like path
+ * (l >= ~1 m) at ds <= 7.6 mm that is below 1e-6 of the row's scale: the
+ * tolerance. The S-curve (kappa = 2.5 sin: the yaw-rate row changes by 4 %
+ * per stage) has its own test below. */
+TEST(ToppRows, AgainstReferenceAndInsideBetweenSamples)
+{
+    const tt::Path paths[] = {tt::straight_path(), tt::arc_path(), tt::s_curve_path(), tt::paper_like_path()};
+    for (const tt::Path &path : paths) {
+        SCOPED_TRACE(path.name);
+        const double fine_start =
+            check_rows_optimal(path, tt::Robot{}, tt::RowModel{}, 1001, tp::Collocation::kStageStart);
+        const double fine_both =
+            check_rows_optimal(path, tt::Robot{}, tt::RowModel{}, 1001, tp::Collocation::kBothEnds);
+        EXPECT_LE(fine_both, fine_start) << path.name;
+        if (std::string(path.name).find("S-curve") == std::string::npos) {
+            EXPECT_LE(fine_both, 1e-6) << path.name;
+        }
+    }
+}
+
+/* The S-curve's excess between samples is the second-order bulge: below
+ * (1/8) (ds kappa' / kappa)^2 ~ 2e-4 at 1,001 samples where the yaw-rate row
+ * binds, and it shrinks as ds^2 (4x the samples: about 1/16). */
+TEST(ToppRows, BetweenSamplesExcessIsSecondOrder)
+{
+    const double e1 =
+        check_rows_optimal(tt::s_curve_path(), tt::Robot{}, tt::RowModel{}, 1001, tp::Collocation::kBothEnds);
+    const double e4 =
+        check_rows_optimal(tt::s_curve_path(), tt::Robot{}, tt::RowModel{}, 4001, tp::Collocation::kBothEnds);
+    std::printf("S-curve between samples (relative): %.3g at 1,001 samples, %.3g at 4,001 (ratio %.1f)\n", e1, e4,
+                e1 / e4);
+    EXPECT_LE(e1, 2e-4);
+    EXPECT_LE(e4, e1 / 8.0);
+}
+
+/* The rows do bind: on the paper-like path grip, normal force, torque-speed
+ * line and lateral acceleration each limit some stages. */
+TEST(ToppRows, SeveralRowKindsBind)
+{
+    tp::Result r;
+    check_rows_optimal(tt::paper_like_path(), tt::Robot{}, tt::RowModel{}, 1001, tp::Collocation::kBothEnds, &r);
+    const tp::Problem p =
+        rows_problem(tt::paper_like_path(), tt::Robot{}, tt::RowModel{}, 2, tp::Collocation::kBothEnds);
+    ASSERT_EQ(r.binding.size(), 1000u);
+    std::string seen;
+    for (const char *kind : {"grip", "normal force", "torque-speed", "lateral acceleration"}) {
+        const bool binds = std::any_of(r.binding.begin(), r.binding.end(),
+                                       [&](int b) { return b >= 0 && tp::binding_name(p, b).find(kind) == 0; });
+        EXPECT_TRUE(binds) << kind << " never binds";
+    }
+    for (int b : r.binding) {
+        EXPECT_GE(b, tp::bind_torque_min(1));
+        EXPECT_LT(b, static_cast<int>(tt::kModelRows));
+        EXPECT_NE(b, tp::bind_torque_max(0)); /* +-30 N m never binds */
+    }
+}
+
+/* Random robots and row models against the reference (seeded). */
+TEST(ToppRows, RandomRowModelsAgainstReference)
+{
+    std::mt19937_64 rng(wmr_test_seed(20261215u));
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    const tt::Path paths[] = {tt::straight_path(), tt::arc_path(), tt::s_curve_path(), tt::paper_like_path()};
+    for (int trial = 0; trial < 4; ++trial) {
+        tt::Robot r;
+        r.mass_kg *= 0.7 + 0.6 * unit(rng);
+        r.viscous_kg_s *= 2.0 * unit(rng);
+        tt::RowModel m;
+        m.mu = 0.2 + 0.3 * unit(rng);
+        m.stall_nm = 6.0 + 4.0 * unit(rng);
+        m.current_limit_nm = 3.0 + 3.0 * unit(rng);
+        m.n_min_n = 150.0 * unit(rng);
+        m.lat_max_m_s2 = 1.0 + 2.0 * unit(rng);
+        const tt::Path &path = paths[static_cast<std::size_t>(trial) % 4];
+        SCOPED_TRACE(std::string(path.name) + " trial " + std::to_string(trial));
+        const tp::Collocation col = (trial % 2 == 0) ? tp::Collocation::kStageStart : tp::Collocation::kBothEnds;
+        const double fine = check_rows_optimal(path, r, m, 601, col);
+        if (col == tp::Collocation::kBothEnds) {
+            EXPECT_LE(fine, 1e-6);
+        }
+    }
+}
+
+/* The torque limits given as four rows (no drive fields) give the same
+ * profile as the drive fields. */
+TEST_P(ToppCollocation, RowsOnlyEqualTorqueFields)
+{
+    tp::Problem fields = tt::make_problem(tt::Robot{}, tt::paper_like_path(), 1001, kTau, kSdot, kSddot);
+    fields.collocation = GetParam();
+    tp::Problem rows;
+    rows.ds_m = fields.ds_m;
+    rows.sdot_max_m_s = kSdot;
+    rows.sddot_max_m_s2 = kSddot;
+    rows.collocation = GetParam();
+    rows.rows_per_sample = 4;
+    rows.row_names = {"right max", "right min", "left max", "left min"};
+    for (std::size_t k = 0; k < fields.a_nm_s2_m.size(); ++k) {
+        for (std::size_t i = 0; i < tp::kDrives; ++i) {
+            const double a = fields.a_nm_s2_m[k][i], b = fields.b_nm_s2_m2[k][i], c = fields.c_nm_s_m[k][i],
+                         d = fields.d_nm[k][i];
+            rows.rows.push_back(tp::Row{a, b, c, d - kTau});
+            rows.rows.push_back(tp::Row{-a, -b, -c, -kTau - d});
+        }
+    }
+    tp::Result rf, rr;
+    std::string err;
+    ASSERT_EQ(tp::solve(fields, &rf, &err), 0) << err;
+    ASSERT_EQ(tp::solve(rows, &rr, &err), 0) << err;
+    ASSERT_EQ(rr.sdot_m_s.size(), rf.sdot_m_s.size());
+    double worst = 0.0;
+    std::size_t same = 0;
+    for (std::size_t k = 0; k < rf.sdot_m_s.size(); ++k) {
+        worst = std::max(worst, std::fabs(rr.sdot_m_s[k] - rf.sdot_m_s[k]));
+        same += (rr.sdot_m_s[k] < rf.sdot_m_s[k] || rf.sdot_m_s[k] < rr.sdot_m_s[k]) ? 0u : 1u;
+    }
+    std::printf("rows only vs torque fields: %zu of %zu speeds bitwise equal, worst difference %.3g m/s, "
+                "durations %.9f / %.9f s\n",
+                same, rf.sdot_m_s.size(), worst, rr.duration_s, rf.duration_s);
+    EXPECT_LE(worst, 1e-12);
+    EXPECT_NEAR(rr.duration_s, rf.duration_s, 1e-12 * rf.duration_s);
+    EXPECT_LE(rr.max_row_violation, 1e-12);
+    EXPECT_DOUBLE_EQ(rr.max_violation_nm, 0.0); /* no drive fields */
+    /* the same stages bind, under the rows' codes */
+    for (std::size_t k = 0; k < rf.binding.size(); ++k) {
+        const int f = rf.binding[k], r = rr.binding[k];
+        if (f == tp::bind_torque_max(0) && r >= 0) {
+            EXPECT_EQ(r, 0) << k;
+        }
+    }
+}
+
+/* Rows that cannot bind anywhere in 0 <= sdot <= sdot_max, |sddot| <=
+ * sddot_max are pruned: adding them changes nothing, bit for bit. */
+TEST_P(ToppCollocation, RowsThatCannotBindChangeNothing)
+{
+    tp::Problem p = tt::make_problem(tt::Robot{}, tt::paper_like_path(), 1001, kTau, kSdot, kSddot);
+    p.collocation = GetParam();
+    tp::Result r0, r1;
+    std::string err;
+    ASSERT_EQ(tp::solve(p, &r0, &err), 0) << err;
+    p.rows_per_sample = 3;
+    for (std::size_t k = 0; k < p.a_nm_s2_m.size(); ++k) {
+        p.rows.push_back(tp::Row{1.0, 1.0, 1.0, -20.0});   /* <= 3 + 4 + 2 - 20 < 0 */
+        p.rows.push_back(tp::Row{0.0, -1.0, 0.0, -0.5});   /* pure, always < 0 */
+        p.rows.push_back(tp::Row{-2.0, 0.5, -1.0, -8.01}); /* <= 6 + 2 - 8.01 < 0 */
+    }
+    ASSERT_EQ(tp::solve(p, &r1, &err), 0) << err;
+    EXPECT_EQ(r0.sdot_m_s, r1.sdot_m_s);
+    EXPECT_EQ(r0.binding, r1.binding);
+}
+
+/* Binding codes: the straight-line cruise at the speed cap, the ramps at the
+ * acceleration cap (torque plentiful); a pure row bound as a speed limit. */
+TEST_P(ToppCollocation, BindingSpeedAndAccelCaps)
+{
+    tp::Problem p = tt::make_problem(tt::Robot{}, tt::straight_path(), 1001, 30.0, 0.5, 1.0);
+    p.collocation = GetParam();
+    tp::Result r;
+    std::string err;
+    ASSERT_EQ(tp::solve(p, &r, &err), 0) << err;
+    ASSERT_EQ(r.binding.size(), 1000u);
+    EXPECT_EQ(r.binding[500], tp::kBindSpeedCap) << tp::binding_name(p, r.binding[500]);
+    EXPECT_EQ(r.binding[10], tp::kBindAccelCap) << tp::binding_name(p, r.binding[10]);
+    EXPECT_EQ(r.binding[990], tp::kBindAccelCap) << tp::binding_name(p, r.binding[990]);
+    EXPECT_EQ(tp::binding_name(p, tp::kBindSpeedCap), "speed cap");
+    EXPECT_EQ(tp::binding_name(p, tp::bind_torque_min(1)), "drive 1 tau_min");
+    EXPECT_EQ(tp::binding_name(p, tp::kBindNone), "none");
+}
+
+TEST_P(ToppCollocation, BindingPureRowAndTorque)
+{
+    tp::Problem p = synthetic(2001, 10.0);
+    p.collocation = GetParam();
+    p.rows_per_sample = 1;
+    p.row_names = {"speed row"};
+    p.rows.assign(2001, tp::Row{0.0, 0.0, 1.0, -1.5}); /* sdot <= 1.5 */
+    tp::Result r;
+    std::string err;
+    ASSERT_EQ(tp::solve(p, &r, &err), 0) << err;
+    EXPECT_NEAR(*std::max_element(r.sdot_m_s.begin(), r.sdot_m_s.end()), 1.5, 1e-9);
+    EXPECT_EQ(r.binding[1000], 0) << tp::binding_name(p, r.binding[1000]);
+    EXPECT_EQ(tp::binding_name(p, r.binding[1000]), "speed row");
+    /* the ramps: tau = sddot <= 2 on both drives (drive 0 found first) */
+    EXPECT_EQ(r.binding[5], tp::bind_torque_max(0)) << tp::binding_name(p, r.binding[5]);
+    EXPECT_EQ(r.binding[1995], tp::bind_torque_min(0)) << tp::binding_name(p, r.binding[1995]);
+}
+
+TEST(ToppRows, MalformedRowsAreRejected)
+{
+    tp::Result r;
+    std::string err;
+    tp::Problem p = synthetic(11, 1.0);
+    p.rows_per_sample = 2;
+    p.row_names = {"grip right face 3", "normal force"};
+    p.rows.assign(22, tp::Row{1.0, 0.0, 0.0, -1.0});
+    ASSERT_EQ(tp::solve(p, &r, &err), 0) << err;
+
+    tp::Problem q = p;
+    q.rows[7 * 2 + 0].c = std::nan("");
+    EXPECT_EQ(tp::solve(q, &r, &err), -EINVAL);
+    std::printf("message: %s\n", err.c_str());
+    EXPECT_NE(err.find("sample 7"), std::string::npos) << err;
+    EXPECT_NE(err.find("grip right face 3"), std::string::npos) << err;
+    EXPECT_NE(err.find("c = nan"), std::string::npos) << err;
+
+    q = p;
+    q.rows.pop_back();
+    EXPECT_EQ(tp::solve(q, &r, &err), -EINVAL);
+    EXPECT_NE(err.find("rows.size() = 21"), std::string::npos) << err;
+
+    q = p;
+    q.row_names.pop_back();
+    EXPECT_EQ(tp::solve(q, &r, &err), -EINVAL);
+    EXPECT_NE(err.find("row_names"), std::string::npos) << err;
+
+    q = p;
+    q.rows_per_sample = 0;
+    EXPECT_EQ(tp::solve(q, &r, &err), -EINVAL);
+
+    q = p;
+    q.rows[3 * 2 + 1] = tp::Row{-0.5, 0.0, 2.0, 6.0}; /* 6 - 0.5 * 10 > 0 at rest */
+    tp::Result untouched;
+    untouched.duration_s = 123.0;
+    EXPECT_EQ(tp::solve(q, &untouched, &err), -ERANGE);
+    std::printf("message: %s\n", err.c_str());
+    EXPECT_NE(err.find("sample 3"), std::string::npos) << err;
+    EXPECT_NE(err.find("normal force"), std::string::npos) << err;
+    EXPECT_NE(err.find("infeasible"), std::string::npos) << err;
+    EXPECT_DOUBLE_EQ(untouched.duration_s, 123.0);
+
+    q = p;
+    q.rows[4 * 2 + 1] = tp::Row{-1.0, 0.0, 0.0, 5.0}; /* sddot >= 5, but drive: sddot <= 2 */
+    EXPECT_EQ(tp::solve(q, &r, &err), -ERANGE);
+    std::printf("message: %s\n", err.c_str());
+    EXPECT_NE(err.find("sample 4"), std::string::npos) << err;
+    EXPECT_NE(err.find("conflicting"), std::string::npos) << err;
+    EXPECT_NE(err.find("normal force"), std::string::npos) << err;
+}
+
+/* The row checker itself: a profile whose stage bulges between samples. */
+TEST(ToppRows, RowExcessFindsTheBulgeBetweenSamples)
+{
+    tp::Problem p;
+    p.ds_m = 1.0;
+    p.sdot_max_m_s = 10.0;
+    p.sddot_max_m_s2 = 10.0;
+    p.rows_per_sample = 1;
+    /* row: sdot - 1 <= 0 at both samples of a stage from 1 down to 0... and
+     * x linear: y(t) = sqrt(1 - t), fine at t = 0 (1 - 1 = 0) and t = 1 */
+    p.rows = {tp::Row{0.0, 0.0, 1.0, -1.0}, tp::Row{0.0, 0.0, 3.0, -1.0}};
+    p.collocation = tp::Collocation::kBothEnds;
+    /* at t the row is (1 + 2t) sqrt(1 - t) - 1: 0 at both ends, > 0 inside */
+    const tp::RowExcess at_samples = tp::row_excess(p, {1.0, 0.0}, 0);
+    const tp::RowExcess fine = tp::row_excess(p, {1.0, 0.0}, 10);
+    EXPECT_DOUBLE_EQ(at_samples.excess, 0.0);
+    const double t = 0.5, expect = (1.0 + 2.0 * t) * std::sqrt(1.0 - t) - 1.0; /* max on the grid at t = 0.5 */
+    EXPECT_NEAR(fine.excess, expect, 1e-12);
+    EXPECT_NEAR(fine.t, 0.5, 1e-12);
+    EXPECT_EQ(fine.stage, 0u);
+}

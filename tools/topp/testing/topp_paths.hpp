@@ -163,13 +163,13 @@ struct RowModel {
     double stall_nm = 8.0;
     double k_motor_nm_s_rad = 0.1;
     double current_limit_nm = 5.0;
-    double mu = 0.35;
+    double mu = 0.25;
     double cg_height_m = 0.5;
     double wheelbase_m = 1.0;
     double f_drive = 0.35; /* static share of the weight on each driven wheel */
     double f_caster = 0.15;
-    double n_min_n = 60.0;
-    double lat_max_m_s2 = 1.2;
+    double n_min_n = 130.0;
+    double lat_max_m_s2 = 1.5;
     double yaw_rate_max_rad_s = 0.8;
 };
 
