@@ -18,7 +18,8 @@
 
 namespace tp = wmr::topp;
 
-static double median_ms(const tp::Problem &pr, int reps, double *duration_s, tp::Result *last = nullptr)
+static double median_ms(const tp::Problem &pr, int reps, double *duration_s, tp::Result *last = nullptr,
+                        double *best_ms = nullptr)
 {
     std::vector<double> t_ms;
     for (int r = 0; r < reps; ++r) {
@@ -34,6 +35,8 @@ static double median_ms(const tp::Problem &pr, int reps, double *duration_s, tp:
             *last = res;
     }
     std::sort(t_ms.begin(), t_ms.end());
+    if (best_ms != nullptr)
+        *best_ms = t_ms.front();
     return t_ms[t_ms.size() / 2];
 }
 
@@ -46,7 +49,7 @@ static double torque_bound_ms(std::size_t n, int reps, tp::Collocation col, doub
 }
 
 /* The 17,000-sample, 30-row case; prints what binds how often. */
-static double rows_ms(int reps, double *duration_s)
+static double rows_ms(int reps, double *duration_s, double *best_ms)
 {
     const tp::testing::Robot robot;
     const tp::testing::Path path = tp::testing::paper_like_path();
@@ -54,7 +57,7 @@ static double rows_ms(int reps, double *duration_s)
     tp::testing::add_model_rows(robot, tp::testing::RowModel{}, path, &pr);
     pr.collocation = tp::Collocation::kBothEnds;
     tp::Result res;
-    const double ms = median_ms(pr, reps, duration_s, &res);
+    const double ms = median_ms(pr, reps, duration_s, &res, best_ms);
     if (ms < 0.0)
         return ms;
     std::vector<std::size_t> count(pr.rows_per_sample + 8, 0);
@@ -74,12 +77,12 @@ static double rows_ms(int reps, double *duration_s)
 
 int main()
 {
-    double d1 = 0.0, d2 = 0.0, e1 = 0.0, e2 = 0.0, r1 = 0.0;
+    double d1 = 0.0, d2 = 0.0, e1 = 0.0, e2 = 0.0, r1 = 0.0, w_best = 0.0;
     const double b1 = torque_bound_ms(1000, 5, tp::Collocation::kBothEnds, &e1);
     const double b2 = torque_bound_ms(10000, 3, tp::Collocation::kBothEnds, &e2);
     const double t1 = torque_bound_ms(1000, 21, tp::Collocation::kStageStart, &d1);
     const double t2 = torque_bound_ms(10000, 7, tp::Collocation::kStageStart, &d2);
-    const double w1 = rows_ms(3, &r1);
+    const double w1 = rows_ms(9, &r1, &w_best);
     if (t1 < 0.0 || t2 < 0.0 || b1 < 0.0 || b2 < 0.0 || w1 < 0.0)
         return 1;
     std::printf("path: paper-like 7.6 m, 90 deg; limits +-4 N m, 2 m/s, 3 m/s^2\n");
@@ -90,6 +93,8 @@ int main()
     std::printf("stage start: solve time 1,000 samples: %.3f ms (median of 21)\n", t1);
     std::printf("stage start (TOPP-RA, default): solve time 10,000 samples: %.3f ms (median of 7)\n", t2);
     std::printf("rows: duration %.4f s (17,000 samples, 30 rows, +-30 N m)\n", r1);
-    std::printf("rows (planner case), both ends: solve time 17,000 samples x 30 rows: %.3f ms (median of 3)\n", w1);
+    std::printf(
+        "rows (planner case), both ends: solve time 17,000 samples x 30 rows: %.3f ms (median of 9, best %.3f ms)\n",
+        w1, w_best);
     return 0;
 }

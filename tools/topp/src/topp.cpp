@@ -23,6 +23,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstdarg>
+#include <cstdint>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -45,6 +46,7 @@ struct Con {
     Quad p;
     int code;
     int group;
+    double ext = 0.0; /* set_extremes() */
 };
 
 struct Interval {
@@ -174,6 +176,35 @@ void build_sample(const Problem &p, std::size_t k, double lo_nm, double hi_nm, S
     });
 }
 
+/* Bit of a constraint in a sample's keep mask (Sets::keep): the drives'
+ * limits first, then the rows; the acceleration cap is always kept. */
+std::size_t con_bit(const Con &c)
+{
+    return c.code >= 0 ? 2 * kDrives + static_cast<std::size_t>(c.code) : static_cast<std::size_t>(-c.code - 4);
+}
+
+void record_kept(const Sample &s, std::uint64_t *words)
+{
+    const std::vector<Con> *lists[] = {&s.lower, &s.upper, &s.pure};
+    for (const std::vector<Con> *l : lists) {
+        for (const Con &c : *l) {
+            if (c.group != kGroupAccel)
+                words[con_bit(c) / 64] |= std::uint64_t{1} << (con_bit(c) % 64);
+        }
+    }
+}
+
+/* Sample k with the constraints a mask recorded (the backward pass's). */
+void build_sample_kept(const Problem &p, std::size_t k, double lo_nm, double hi_nm, const std::uint64_t *words,
+                       Sample *s)
+{
+    s->clear();
+    for_each_con(p, k, lo_nm, hi_nm, [&](const Con &c) {
+        if (c.group == kGroupAccel || ((words[con_bit(c) / 64] >> (con_bit(c) % 64)) & 1u) != 0)
+            s->add(c);
+    });
+}
+
 bool holds(const Quad &q, double y)
 {
     return q.eval(y) <= kRelTol * q.scale(y) + 1e-300;
@@ -282,38 +313,63 @@ Quad pair_cond(const Con &l, const Con &h)
     return Quad{h.a * l.p.q2 - l.a * h.p.q2, h.a * l.p.q1 - l.a * h.p.q1, h.a * l.p.q0 - l.a * h.p.q0};
 }
 
+/* Con::ext of every constraint over [lo, hi]: for a lower bound on u the
+ * largest value of the bound, for an upper one the smallest, for a bound on
+ * y alone the largest p. A pair with l.ext <= h.ext holds on all of [lo, hi]
+ * and need not be solved (docs/time-optimal.md, "Pruning"). */
+void set_extremes(Sample *s, double lo, double hi)
+{
+    for (Con &c : s->lower)
+        c.ext = quad_max(c.p, lo, hi) / -c.a;
+    for (Con &c : s->upper)
+        c.ext = -quad_max(c.p, lo, hi) / c.a;
+    for (Con &c : s->pure)
+        c.ext = quad_max(c.p, lo, hi);
+}
+
 /* The speeds at which the sample's own constraints leave some u (the
- * maximum-velocity curve is its top). */
-void static_set(const Sample &s, double ymax, std::vector<Interval> *set, std::vector<Interval> *tmp)
+ * maximum-velocity curve is its top). Sets the sample's extremes over it. */
+void static_set(Sample *s, double ymax, std::vector<Interval> *set, std::vector<Interval> *tmp)
 {
     set->assign(1, Interval{0.0, ymax});
-    for (const Con &c : s.pure)
+    for (const Con &c : s->pure)
         restrict_set(c.p, set, tmp);
-    for (const Con &l : s.lower) {
-        for (const Con &h : s.upper) {
+    if (set->empty())
+        return;
+    set_extremes(s, set->front().lo, set->back().hi);
+    for (const Con &l : s->lower) {
+        for (const Con &h : s->upper) {
             if (set->empty())
                 return;
-            if (l.group != h.group)
+            if (l.group != h.group && l.ext > h.ext)
                 restrict_set(pair_cond(l, h), set, tmp);
         }
     }
 }
 
 /* Restricts a sample's static set to the speeds from which some admissible
- * u reaches the next speed interval nx (stage-start collocation). */
+ * u reaches the next speed interval nx (stage-start collocation). The
+ * sample's extremes are over a hull of *set. */
 void reach_set(const Sample &s, double ds, const Interval &nx, std::vector<Interval> *set, std::vector<Interval> *tmp)
 {
+    if (set->empty())
+        return;
     const Con next_lo{-2.0 * ds, Quad{-1.0, 0.0, nx.lo * nx.lo}, kBindNone, kGroupNext};
     const Con next_hi{2.0 * ds, Quad{1.0, 0.0, -nx.hi * nx.hi}, kBindNone, kGroupNext};
+    const double lo = set->front().lo, hi = set->back().hi;
+    const double next_lo_max = (nx.lo * nx.lo - lo * lo) / (2.0 * ds),
+                 next_hi_min = (nx.hi * nx.hi - hi * hi) / (2.0 * ds);
     for (const Con &l : s.lower) {
         if (set->empty())
             return;
-        restrict_set(pair_cond(l, next_hi), set, tmp);
+        if (l.ext > next_hi_min)
+            restrict_set(pair_cond(l, next_hi), set, tmp);
     }
     for (const Con &h : s.upper) {
         if (set->empty())
             return;
-        restrict_set(pair_cond(next_lo, h), set, tmp);
+        if (next_lo_max > h.ext)
+            restrict_set(pair_cond(next_lo, h), set, tmp);
     }
 }
 
@@ -336,14 +392,23 @@ void next_set(const Sample &sk, const Sample &sk1, double ds, double y0, const I
     const double x0 = y0 * y0, h = 1.0 / (2.0 * ds);
     restrict_set(Quad{h, 0.0, -h * x0 - u_hi}, set, tmp);
     restrict_set(Quad{-h, 0.0, h * x0 + u_lo}, set, tmp);
-    const std::vector<Con> *lists[] = {&sk1.lower, &sk1.upper, &sk1.pure};
-    for (const std::vector<Con> *l : lists) {
-        for (const Con &c : *l) {
-            if (set->empty())
-                return;
-            const double ah = c.a * h;
-            restrict_set(Quad{ah + c.p.q2, c.p.q1, -ah * x0 + c.p.q0}, set, tmp);
-        }
+    /* sk1's extremes are over the hull of next: a bound on u that the
+     * interval [u_lo, u_hi] already keeps is skipped */
+    auto restrict_by = [&](const Con &c) {
+        const double ah = c.a * h;
+        restrict_set(Quad{ah + c.p.q2, c.p.q1, -ah * x0 + c.p.q0}, set, tmp);
+    };
+    for (const Con &c : sk1.lower) {
+        if (c.ext > u_lo && !set->empty())
+            restrict_by(c);
+    }
+    for (const Con &c : sk1.upper) {
+        if (c.ext < u_hi && !set->empty())
+            restrict_by(c);
+    }
+    for (const Con &c : sk1.pure) {
+        if (c.ext > 0.0 && !set->empty())
+            restrict_by(c);
     }
 }
 
@@ -686,6 +751,10 @@ int stage_binding(const Problem &p, std::size_t k, double lo_nm, double hi_nm, d
 struct Sets {
     std::vector<Interval> all;
     std::vector<std::size_t> begin_of, count_of;
+    std::vector<std::uint64_t> keep; /* per sample: the constraints that may bind (con_bit) */
+    std::size_t words = 0;           /* of keep per sample */
+    std::uint64_t *keep_of(std::size_t k) { return &keep[k * words]; }
+    const std::uint64_t *keep_of(std::size_t k) const { return &keep[k * words]; }
     const Interval *at(std::size_t k) const { return &all[begin_of[k]]; }
 };
 
@@ -734,6 +803,7 @@ template <class Ok> double search_top(const Interval &c, double tol, Ok ok)
  * on the passing side. */
 void shrink_both_ends(double ds, const Interval *next, std::size_t next_count, Work *w)
 {
+    set_extremes(&w->nxt, next[0].lo, next[next_count - 1].hi);
     auto ok_at = [&](double y0) {
         next_set(w->cur, w->nxt, ds, y0, next, next_count, &w->set, &w->tmp);
         return !w->set.empty();
@@ -760,14 +830,18 @@ int backward_pass(const Problem &p, double lo_nm, double hi_nm, Sets *sets, Work
     sets->begin_of.assign(n, 0);
     sets->count_of.assign(n, 0);
     sets->count_of[n - 1] = 1;
+    sets->words = (2 * kDrives + p.rows_per_sample + 63) / 64;
+    sets->keep.assign(n * sets->words, 0);
     build_sample(p, n - 1, lo_nm, hi_nm, &w->cur);
+    record_kept(w->cur, sets->keep_of(n - 1));
     for (std::size_t k = n - 1; k-- > 0;) {
         std::swap(w->cur, w->nxt);
         prune(&w->nxt, top_of(*sets, k + 1), p.sddot_max_m_s2);
         build_sample(p, k, lo_nm, hi_nm, &w->cur);
-        static_set(w->cur, p.sdot_max_m_s, &w->stat, &w->tmp);
+        static_set(&w->cur, p.sdot_max_m_s, &w->stat, &w->tmp);
         if (!w->stat.empty())
             prune(&w->cur, w->stat.back().hi * (1.0 + 1e-9), p.sddot_max_m_s2);
+        record_kept(w->cur, sets->keep_of(k));
         w->kk.clear();
         for (std::size_t j = 0; j < sets->count_of[k + 1] && !w->stat.empty(); ++j) {
             w->set = w->stat;
@@ -851,11 +925,12 @@ int forward_pass(const Problem &p, double lo_nm, double hi_nm, const Sets &sets,
     if (rc != 0)
         return rc;
     r->sdot_m_s[0] = y;
-    build_sample(p, 0, lo_nm, hi_nm, &w->cur);
+    build_sample_kept(p, 0, lo_nm, hi_nm, sets.keep_of(0), &w->cur);
     prune(&w->cur, top_of(sets, 0), p.sddot_max_m_s2);
     for (std::size_t k = 0; k + 1 < n; ++k) {
-        build_sample(p, k + 1, lo_nm, hi_nm, &w->nxt);
+        build_sample_kept(p, k + 1, lo_nm, hi_nm, sets.keep_of(k + 1), &w->nxt);
         prune(&w->nxt, top_of(sets, k + 1), p.sddot_max_m_s2);
+        set_extremes(&w->nxt, sets.at(k + 1)[0].lo, sets.at(k + 1)[sets.count_of[k + 1] - 1].hi);
         double y1 = -1.0, u_hi = 0.0;
         if (both) {
             next_set(w->cur, w->nxt, ds, y, sets.at(k + 1), sets.count_of[k + 1], &w->set, &w->tmp);
