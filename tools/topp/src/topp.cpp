@@ -112,8 +112,10 @@ double quad_max(const Quad &q, double lo, double hi)
 /* The row holds for every 0 <= y <= ymax, |u| <= umax: it cannot bind. */
 bool never_binds(const Con &c, double ymax, double umax)
 {
+    /* margin kBindRelTol: at every point of the box the row's slack is then
+     * above kBindRelTol of its scale there, so it can be no binding code either */
     const double reach = std::fabs(c.a) * umax;
-    return quad_max(c.p, 0.0, ymax) + reach < -kRelTol * (reach + c.p.scale(ymax));
+    return quad_max(c.p, 0.0, ymax) + reach < -kBindRelTol * (reach + c.p.scale(ymax));
 }
 
 /* Drops the constraints that cannot bind for 0 <= y <= ymax, |u| <= umax
@@ -719,11 +721,14 @@ double midstage_violation(const Problem &p, const std::vector<double> &sdot_m_s,
     return worst;
 }
 
-/* Least relative slack of every constraint of sample k at (y, u). */
-void least_slack(const Problem &p, std::size_t k, double lo_nm, double hi_nm, double y, double u, double *best,
-                 int *code)
+/* Least relative slack of the constraints of sample k at (y, u); those the
+ * keep mask dropped cannot have one below kBindRelTol (never_binds). */
+void least_slack(const Problem &p, std::size_t k, double lo_nm, double hi_nm, const std::uint64_t *keep, double y,
+                 double u, double *best, int *code)
 {
     for_each_con(p, k, lo_nm, hi_nm, [&](const Con &c) {
+        if (c.group != kGroupAccel && ((keep[con_bit(c) / 64] >> (con_bit(c) % 64)) & 1u) == 0)
+            return;
         const double au = c.a * u, v = au + c.p.eval(y), scale = std::fabs(au) + c.p.scale(y) + 1e-300;
         if (-v < *best * scale) { /* -v / scale < *best, the division only when it is */
             *best = -v / scale;
@@ -733,7 +738,8 @@ void least_slack(const Problem &p, std::size_t k, double lo_nm, double hi_nm, do
 }
 
 /* Result::binding of stage k. */
-int stage_binding(const Problem &p, std::size_t k, double lo_nm, double hi_nm, double y0, double y1, double u)
+int stage_binding(const Problem &p, std::size_t k, double lo_nm, double hi_nm, const std::uint64_t *keep,
+                  std::size_t words, double y0, double y1, double u)
 {
     const bool both = p.collocation == Collocation::kBothEnds;
     const double ymax = p.sdot_max_m_s;
@@ -741,9 +747,9 @@ int stage_binding(const Problem &p, std::size_t k, double lo_nm, double hi_nm, d
     int code = kBindSpeedCap;
     if (both && (ymax - y1) / ymax < best)
         best = (ymax - y1) / ymax;
-    least_slack(p, k, lo_nm, hi_nm, y0, u, &best, &code);
+    least_slack(p, k, lo_nm, hi_nm, keep + k * words, y0, u, &best, &code);
     if (both)
-        least_slack(p, k + 1, lo_nm, hi_nm, y1, u, &best, &code);
+        least_slack(p, k + 1, lo_nm, hi_nm, keep + (k + 1) * words, y1, u, &best, &code);
     return best < kBindRelTol ? code : kBindNone;
 }
 
@@ -959,13 +965,14 @@ int forward_pass(const Problem &p, double lo_nm, double hi_nm, const Sets &sets,
 }
 
 /* Peaks, violations and binding codes of a finished profile. */
-void summarise(const Problem &p, double lo_nm, double hi_nm, Result *r)
+void summarise(const Problem &p, double lo_nm, double hi_nm, const Sets &sets, Result *r)
 {
     const std::size_t n = r->sdot_m_s.size();
     r->duration_s = r->t_s[n - 1];
     r->binding.assign(n - 1, kBindNone);
     for (std::size_t k = 0; k + 1 < n; ++k) {
-        r->binding[k] = stage_binding(p, k, lo_nm, hi_nm, r->sdot_m_s[k], r->sdot_m_s[k + 1], r->sddot_m_s2[k]);
+        r->binding[k] = stage_binding(p, k, lo_nm, hi_nm, sets.keep.data(), sets.words, r->sdot_m_s[k],
+                                      r->sdot_m_s[k + 1], r->sddot_m_s2[k]);
         for (std::size_t i = 0; i < kDrives && has_drives(p); ++i) {
             r->tau_peak_nm[i] =
                 std::max(r->tau_peak_nm[i], std::fabs(torque_nm(p, k, i, r->sdot_m_s[k], r->sddot_m_s2[k])));
@@ -1007,7 +1014,7 @@ int solve(const Problem &p, Result *result, std::string *err)
     rc = forward_pass(p, lo_nm, hi_nm, sets, &w, &r, err);
     if (rc != 0)
         return rc;
-    summarise(p, lo_nm, hi_nm, &r);
+    summarise(p, lo_nm, hi_nm, sets, &r);
     r.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     *result = std::move(r);
     return 0;
