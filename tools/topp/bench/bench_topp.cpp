@@ -61,8 +61,10 @@ static double rows_ms(int reps, double *duration_s, double *best_ms)
     if (ms < 0.0)
         return ms;
     std::vector<std::size_t> count(pr.rows_per_sample + 8, 0);
-    for (int b : res.binding)
-        ++count[static_cast<std::size_t>(b + 8)];
+    for (int b : res.binding) {
+        const int slot = b + 8; /* codes >= -7 */
+        ++count[static_cast<std::size_t>(slot)];
+    }
     std::printf("rows: stages bound by");
     for (std::size_t j = 0; j < count.size(); ++j) {
         if (count[j] > 0)

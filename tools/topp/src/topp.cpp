@@ -383,11 +383,9 @@ void next_set(const Sample &sk, const Sample &sk1, double ds, double y0, const I
               std::vector<Interval> *set, std::vector<Interval> *tmp)
 {
     set->assign(next, next + next_count);
-    for (const Con &c : sk.pure) {
-        if (!holds(c.p, y0)) {
-            set->clear();
-            return;
-        }
+    if (std::any_of(sk.pure.begin(), sk.pure.end(), [&](const Con &c) { return !holds(c.p, y0); })) {
+        set->clear();
+        return;
     }
     double u_lo = 0.0, u_hi = 0.0;
     u_range(sk, y0, &u_lo, &u_hi);
@@ -791,14 +789,15 @@ template <class Ok> double bisect(double good, double bad, double tol, Ok ok)
  * stage-start one), then bisection. -1 if nothing passes. */
 template <class Ok> double search_top(const Interval &c, double tol, Ok ok)
 {
-    double bad = c.hi;
-    for (double step = 8.0 * tol;; step *= 4.0) {
+    double bad = c.hi, step = 8.0 * tol;
+    for (;;) {
         const double y0 = std::max(c.lo, c.hi - step);
         if (ok(y0))
             return bisect(y0, bad, tol, ok);
         if (!(y0 > c.lo))
             return -1.0;
         bad = y0;
+        step *= 4.0;
     }
 }
 

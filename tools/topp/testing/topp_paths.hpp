@@ -190,10 +190,8 @@ inline std::vector<std::string> model_row_names()
         for (int f = 0; f < 8; ++f)
             n.push_back(std::string("grip ") + w + " face " + std::to_string(f));
     }
-    for (const char *w : {"right wheel", "left wheel", "right caster", "left caster"})
-        n.push_back(std::string("normal force ") + w);
-    n.push_back("lateral acceleration");
-    n.push_back("yaw rate");
+    n.insert(n.end(), {"normal force right wheel", "normal force left wheel", "normal force right caster",
+                       "normal force left caster", "lateral acceleration", "yaw rate"});
     return n;
 }
 
