@@ -57,7 +57,7 @@ constexpr std::size_t kDrives = 2; /* WMR_WHEELS: 0 right, 1 left */
  * so between samples the torque can exceed the limit by about
  * c sqrt(ds sddot) (0.1 N m at ds = 1 cm on the paper's robot).
  * kBothEnds also imposes (sdot_{k+1}, u_k) at sample k+1: the excess between
- * samples drops to second order in ds; a little slower, and ~10-50x the
+ * samples drops to second order in ds; a little slower, and ~3-4x the
  * solve time (bisection on the set boundaries). */
 enum class Collocation { kStageStart, kBothEnds };
 
@@ -125,9 +125,10 @@ struct Result {
     double solve_time_s = 0.0;                 /* wall time of solve() (informative) */
 };
 
-/* Solve the problem. O(n) time (a bounded number of quadratics per stage),
- * O(n) heap memory (the controllable sets and the result vectors). Thread
- * safe: no shared state. */
+/* Solve the problem. O(n rows_per_sample^2) time at worst, O(n
+ * rows_per_sample) in practice (rows and pairs that cannot bind are pruned,
+ * docs/time-optimal.md), O(n) heap memory (the controllable sets, a bit per
+ * constraint and sample, the result vectors). Thread safe: no shared state. */
 int solve(const Problem &problem, Result *result, std::string *err);
 
 /* tau_i at sample k for (sdot, sddot). k < n, i < kDrives (not checked). */
