@@ -78,7 +78,7 @@ class Plan:
         return bool(self.header.flags & PLAN_FLAG_HAS_OPTIMAL)
 
     def sample_bytes(self):
-        """The samples' bytes (sample_count x 22 little-endian doubles)."""
+        """The samples' bytes (sample_count x 26 little-endian doubles)."""
         return memoryview(self.data)[PLAN_HEADER.size:PLAN_HEADER.size + PLAN_SAMPLE.size * self.header.sample_count]
 
     def column(self, field):

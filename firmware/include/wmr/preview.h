@@ -61,6 +61,14 @@ typedef struct wmr_preview_config {
     double max_speed_m_s;     /* path speed cap: lambda V <= it */
     double max_accel_m_s2;    /* path acceleration cap: lambda^2 |A| <= it */
     double decel_1_s;         /* g > 0: the slope of the rate, look-ahead 1 / g [1/s] */
+    /* the motor's line (docs/model.md): tau_i <= line_hi - line_slope omega_i,
+     * tau_i >= line_lo - line_slope omega_i, omega_i = wheel_gain (1 +- l_a kappa) sdot */
+    double line_hi_nm;      /* T_s - margin [N m] */
+    double line_lo_nm;      /* -T_s + margin [N m] */
+    double line_slope_nm_s; /* T_s / omega_0 [N m s/rad] */
+    double line_knee_rad_s; /* below this motor speed the current limit is the lower one */
+    double wheel_gain_1_m;  /* gear_ratio / wheel_radius: motor speed per path speed [rad/m] */
+    double half_width_m;    /* l_a */
 } wmr_preview_config;
 
 /* The look-ahead queue. Fields are private to preview.c. */
@@ -115,10 +123,11 @@ uint32_t wmr_preview_end(const wmr_preview *pv);
 
 /* lambda_max_j: the largest constant rate in [0, WMR_RATE_CAP] keeping sample j's
  * feed-forward a A lambda^2 + b V^2 lambda^2 + c V lambda + d of both drives
- * inside [lo_nm, hi_nm], also with the braking term -a g lambda V of a rate
- * falling at slope g, and lambda V, lambda^2 |A| within the caps (A from the
- * nominal law, or both neighbouring intervals of the time-optimal profile,
- * whose caps are left out where the profile keeps them at lambda = 1).
+ * inside [lo_nm, hi_nm] and the motor's line, also with the braking term
+ * -a g lambda V of a rate falling at slope g, and lambda V, lambda^2 |A|
+ * within the caps (A from the nominal law, or both neighbouring intervals of
+ * the time-optimal profile, whose caps are left out where the profile keeps
+ * them at lambda = 1), and at most the plan's contact rate of the sample.
  * 0 where d alone is outside the window. O(1). */
 double wmr_preview_sample_rate(const wmr_preview_config *cfg, const wmr_plan *plan, uint32_t j);
 

@@ -48,6 +48,18 @@ static double caps(const wmr_preview_config *cfg, double v, const double *acc, u
     return cap;
 }
 
+/* The motor line's bound on the rate of drive i at a sample: wheel speed
+ * per unit rate w (motor, signed), the feed-forward q lambda^2 + p lambda + d;
+ * the line adds slope w lambda to p. Only evaluated where the rate r reached
+ * so far could take the motor past the knee. */
+static double line_rate(const wmr_preview_config *cfg, double w, double q, double p, double d, double r)
+{
+    if (fabs(w) * r <= cfg->line_knee_rad_s) {
+        return r;
+    }
+    return wmr_max_rate(q, p + cfg->line_slope_nm_s * w, d, cfg->line_lo_nm, cfg->line_hi_nm, r);
+}
+
 /* lambda_max_j (wmr_preview_sample_rate); static, so that push can inline it. */
 static double sample_rate(const wmr_preview_config *cfg, const wmr_plan *plan, uint32_t j)
 {
@@ -61,7 +73,9 @@ static double sample_rate(const wmr_preview_config *cfg, const wmr_plan *plan, u
      * model-mismatch guard, which divides the preview's rate, must not slow the
      * stretches at the speed or acceleration cap, where the torque has room */
     const int cap_in_profile = cfg->time_optimal && cap >= 1.0 - 1e-9;
-    double r = cap_in_profile ? WMR_RATE_CAP : cap;
+    double r = fmin(cap_in_profile ? WMR_RATE_CAP : cap,
+                    cfg->time_optimal ? k->contact_rate_optimal : k->contact_rate_nominal);
+    const double w0 = cfg->wheel_gain_1_m * v, lk = cfg->half_width_m * k->dtheta_ds_1_m;
     for (unsigned a = 0; a < na; ++a) {
         for (unsigned i = 0; i < WMR_WHEELS; ++i) {
             /* (4-7) per sample: rate constant, and rate falling at the slope g
@@ -69,8 +83,11 @@ static double sample_rate(const wmr_preview_config *cfg, const wmr_plan *plan, u
             const double q = k->a_nm_s2_m[i] * acc[a] + k->b_nm_s2_m2[i] * v * v;
             const double p0 = k->c_nm_s_m[i] * v;
             const double p1 = p0 - k->a_nm_s2_m[i] * cfg->decel_1_s * v;
+            const double w = w0 * ((i == 0u) ? 1.0 + lk : 1.0 - lk); /* (2-7) */
             r = fmin(r, wmr_max_rate(q, p0, k->d_nm[i], cfg->lo_nm[i], cfg->hi_nm[i], r));
             r = fmin(r, wmr_max_rate(q, p1, k->d_nm[i], cfg->lo_nm[i], cfg->hi_nm[i], r));
+            r = line_rate(cfg, w, q, p0, k->d_nm[i], r);
+            r = line_rate(cfg, w, q, p1, k->d_nm[i], r);
         }
     }
     return r;

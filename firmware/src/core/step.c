@@ -103,6 +103,20 @@ static int guarded_mode(const wmr_step_config *cfg)
     return cfg->mode == WMR_SCALING_ONLINE || cfg->mode == WMR_SCALING_TIME_OPTIMAL;
 }
 
+/* The motor's line in the guard (docs/model.md, "Motor torque-speed
+ * envelope"): the torque window narrows with the motor speed above the knee. */
+static void line_config(const wmr_robot *r, double margin_nm, wmr_preview_config *g)
+{
+    g->line_hi_nm = r->motor_stall_torque_nm - margin_nm;
+    g->line_lo_nm = -r->motor_stall_torque_nm + margin_nm;
+    g->line_slope_nm_s = r->motor_stall_torque_nm / r->motor_no_load_speed_rad_s;
+    const double knee_hi = (r->motor_stall_torque_nm - r->tau_max_nm) / g->line_slope_nm_s;
+    const double knee_lo = (r->motor_stall_torque_nm + r->tau_min_nm) / g->line_slope_nm_s;
+    g->line_knee_rad_s = fmax(0.0, fmin(knee_hi, knee_lo));
+    g->wheel_gain_1_m = r->gear_ratio / r->wheel_radius_m;
+    g->half_width_m = r->half_width_m;
+}
+
 /* What the guard keeps (derived at init): the torque window of the configured
  * margin only, so that the preview's entries (computed when they enter the
  * look-ahead) stay valid (the model mismatch measured by the feedback is
@@ -119,6 +133,7 @@ static void guard_config(const wmr_step_config *cfg, wmr_preview_config *g)
     g->max_speed_m_s = cfg->params.control.max_speed_m_s;
     g->max_accel_m_s2 = cfg->params.control.max_accel_m_s2;
     g->decel_1_s = cfg->rate_decel_1_s;
+    line_config(&cfg->params.robot, m, g);
 }
 
 int wmr_step_set_pose(wmr_step_state *st, const double pose_f[3])
@@ -203,6 +218,11 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
     if (cfg->mode == WMR_SCALING_PAPER && !(eta > 0.0 && isfinite(eta))) {
         return bad(err, err_len, cfg->paper_use_eta_exact ? "plan.header.eta_exact" : "plan.header.eta_paper", eta,
                    "> 0");
+    }
+    if (guarded_mode(cfg) && !(plan->header.contact_decel_1_s >= cfg->rate_decel_1_s)) {
+        return bad(err, err_len, "plan.header.contact_decel_1_s", plan->header.contact_decel_1_s,
+                   ">= rate_decel_1_s: the plan's contact rates reserve a smaller fall (plan with this "
+                   "[control] rate_decel_1_s)");
     }
     double peak_v = 0.0, peak_a = 0.0;
     for (uint32_t j = 0; j < n; ++j) {
@@ -669,16 +689,21 @@ static void control_law(wmr_step_state *st, const wmr_step_config *cfg, cycle *c
     }
 }
 
-/* 6. saturation to [tau_min, tau_max], the last guard (flagged, counted); a
- * non-finite torque or progress is an internal fault (the progress is put
- * back); in FAULT the torque is zero. */
+/* 6. saturation to what the drive can give at the estimated motor speed
+ * (wmr_motor_torque_range: the current limit, the motor's line above its
+ * knee), the last guard (flagged, counted); a non-finite torque or progress
+ * is an internal fault (the progress is put back); in FAULT the torque is
+ * zero. */
 static void saturate(wmr_step_state *st, const wmr_step_config *cfg, cycle *c)
 {
     const wmr_robot *rb = &cfg->params.robot;
+    const double gain = rb->gear_ratio / rb->wheel_radius_m, lw = rb->half_width_m * st->odo.w_rad_s;
     c->sat = 0u;
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
         const double t = c->ff[i] + c->fb[i];
-        c->tq[i] = fmin(rb->tau_max_nm, fmax(rb->tau_min_nm, t));
+        double lo, hi;
+        wmr_motor_torque_range(rb, gain * ((i == 0u) ? st->odo.v_m_s + lw : st->odo.v_m_s - lw), &lo, &hi);
+        c->tq[i] = fmin(hi, fmax(lo, t));
         if (!(c->tq[i] >= t && c->tq[i] <= t)) {
             c->sat = (uint8_t)(c->sat | (1u << i));
         }

@@ -472,9 +472,55 @@ int scale_plan(Plan *plan, const wmr_params &params, const PlanRequest &req, std
     return 0;
 }
 
-/* The time-optimal profile (tools/topp, docs/time-optimal.md) into the
- * samples' sdot_opt_m_s; the header flag it earns (0 when not made, with the
- * reason in the summary's optimal_note). */
+/* The rows of every sample as the solver's rows-only problem (caps from
+ * [control], from rest to rest, limits imposed at both ends of each stage
+ * so that the profile keeps them between the samples too). A contact row
+ * keeps the reserve of the firmware's fall: a rate falling at g adds
+ * -g sdot to sddot, which only a row with a < 0 feels; a drive's row keeps
+ * the firmware's feedback margin (docs/time-optimal.md, "What the profile
+ * reserves for the controller"). */
+topp::Problem optimal_problem(const Plan &plan, const wmr_params &params)
+{
+    topp::Problem pr;
+    pr.ds_m = plan.summary.ds_m;
+    pr.rows_per_sample = kRows;
+    pr.rows.reserve(plan.rows.size() * static_cast<std::size_t>(kRows));
+    const double g = params.control.rate_decel_1_s, margin = params.control.feedback_margin_nm;
+    for (const SampleRows &rows : plan.rows) {
+        for (int j = 0; j < kRows; ++j) {
+            const LimitRow &r = rows[static_cast<std::size_t>(j)];
+            const bool contact = row_limit(j) == Limit::kGrip || row_limit(j) == Limit::kNormal;
+            const double reserve = (r.a < 0.0) ? -r.a * g : 0.0;
+            pr.rows.push_back(topp::Row{r.a, r.b, r.c + reserve, r.d + (contact ? 0.0 : margin)});
+        }
+    }
+    for (int j = 0; j < kRows; ++j) {
+        pr.row_names.emplace_back(row_name(j));
+    }
+    pr.sdot_max_m_s = params.control.max_speed_m_s;
+    pr.sddot_max_m_s2 = params.control.max_accel_m_s2;
+    pr.collocation = topp::Collocation::kBothEnds;
+    return pr;
+}
+
+/* The plan's code of a stage's binding constraint (topp::Result::binding). */
+double optimal_limit_code(int binding)
+{
+    std::size_t code = WMR_LIMIT_CODE(WMR_LIMIT_AHEAD, 0u);
+    if (binding >= 0) {
+        code = row_limit_code(binding);
+    } else if (binding == topp::kBindSpeedCap) {
+        code = WMR_LIMIT_CODE(WMR_LIMIT_SPEED_CAP, 0u);
+    } else if (binding == topp::kBindAccelCap) {
+        code = WMR_LIMIT_CODE(WMR_LIMIT_ACCEL_CAP, 0u);
+    }
+    return static_cast<double>(code);
+}
+
+/* The time-optimal profile (tools/topp, docs/time-optimal.md) under every
+ * limit row into the samples' sdot_opt_m_s and limit_optimal; the header
+ * flag it earns (0 when not made, with the reason in the summary's
+ * optimal_note). */
 uint32_t add_time_optimal(Plan *plan, const wmr_params &params, const PlanRequest &req)
 {
     PlanSummary &sum = plan->summary;
@@ -483,27 +529,7 @@ uint32_t add_time_optimal(Plan *plan, const wmr_params &params, const PlanReques
         return 0u;
     }
     const size_t n = plan->samples.size();
-    topp::Problem pr;
-    pr.ds_m = sum.ds_m;
-    pr.a_nm_s2_m.resize(n);
-    pr.b_nm_s2_m2.resize(n);
-    pr.c_nm_s_m.resize(n);
-    pr.d_nm.resize(n);
-    for (size_t k = 0; k < n; ++k) {
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            pr.a_nm_s2_m[k][i] = plan->samples[k].a_nm_s2_m[i];
-            pr.b_nm_s2_m2[k][i] = plan->samples[k].b_nm_s2_m2[i];
-            pr.c_nm_s_m[k][i] = plan->samples[k].c_nm_s_m[i];
-            pr.d_nm[k][i] = plan->samples[k].d_nm[i];
-        }
-    }
-    pr.tau_min_nm = params.robot.tau_min_nm;
-    pr.tau_max_nm = params.robot.tau_max_nm;
-    pr.sdot_max_m_s = params.control.max_speed_m_s;
-    pr.sddot_max_m_s2 = params.control.max_accel_m_s2;
-    pr.margin_nm = 0.0;
-    pr.sdot_start_m_s = 0.0;
-    pr.sdot_end_m_s = 0.0;
+    const topp::Problem pr = optimal_problem(*plan, params);
     topp::Result res;
     std::string terr;
     const int rc = topp::solve(pr, &res, &terr);
@@ -511,13 +537,23 @@ uint32_t add_time_optimal(Plan *plan, const wmr_params &params, const PlanReques
         sum.optimal_note = "time-optimal solver failed (" + std::to_string(rc) + "): " + terr;
         return 0u;
     }
+    double peak = 0.0;
     for (size_t k = 0; k < n; ++k) {
-        plan->samples[k].sdot_opt_m_s = res.sdot_m_s[k];
+        wmr_plan_sample &s = plan->samples[k];
+        s.sdot_opt_m_s = res.sdot_m_s[k];
+        if (k + 1u == n) {
+            s.limit_optimal = 0.0;
+            continue;
+        }
+        s.limit_optimal = optimal_limit_code(res.binding[k]);
+        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+            peak = std::fmax(peak, std::fabs(sample_torque_nm(s, i, res.sdot_m_s[k], res.sddot_m_s2[k])));
+        }
     }
     sum.has_optimal = true;
     sum.duration_optimal_s = res.duration_s;
-    sum.peak_optimal_nm = std::fmax(res.tau_peak_nm[0], res.tau_peak_nm[1]);
-    sum.optimal_violation_nm = res.max_violation_nm;
+    sum.peak_optimal_nm = peak;
+    sum.optimal_violation_nm = res.max_row_violation;
     return WMR_PLAN_FLAG_HAS_OPTIMAL;
 }
 
@@ -587,38 +623,6 @@ double caps_rate(const wmr_plan_sample &s, const wmr_params &params, std::size_t
     return best;
 }
 
-/* What binds the time-optimal stage from sample k: the row or cap that is
- * active at (sdot_k, u_k) (slack below 1e-6 of its scale), or a limit
- * further on (the profile brakes for it). */
-std::size_t optimal_limit(const Plan &plan, const wmr_params &params, std::size_t k)
-{
-    const std::vector<wmr_plan_sample> &smp = plan.samples;
-    if (k + 1u >= smp.size()) {
-        return WMR_LIMIT_CODE(WMR_LIMIT_NONE, 0u);
-    }
-    const double y = smp[k].sdot_opt_m_s, y1 = smp[k + 1u].sdot_opt_m_s;
-    const double u = (y1 * y1 - y * y) * 0.5 / plan.summary.ds_m;
-    constexpr double kTol = 1e-6;
-    if (y >= params.control.max_speed_m_s * (1.0 - kTol) || y1 >= params.control.max_speed_m_s * (1.0 - kTol)) {
-        return WMR_LIMIT_CODE(WMR_LIMIT_SPEED_CAP, 0u);
-    }
-    if (std::fabs(u) >= params.control.max_accel_m_s2 * (1.0 - kTol)) {
-        return WMR_LIMIT_CODE(WMR_LIMIT_ACCEL_CAP, 0u);
-    }
-    int best = -1;
-    double least = kTol;
-    for (int j = 0; j < kRows; ++j) {
-        const LimitRow &r = plan.rows[k][static_cast<std::size_t>(j)];
-        const double scale = std::fabs(r.a * u) + std::fabs(r.b * y * y) + std::fabs(r.c * y) + std::fabs(r.d);
-        const double slack = -r.value(y, u) / scale;
-        if (slack < least) {
-            least = slack;
-            best = j;
-        }
-    }
-    return (best >= 0) ? row_limit_code(best) : WMR_LIMIT_CODE(WMR_LIMIT_AHEAD, 0u);
-}
-
 /* Per sample: the contacts' bound on the progress rate of both profiles (the
  * firmware's preview takes it as it is) and which limit binds
  * (docs/plan-format.md). */
@@ -636,7 +640,6 @@ void add_contact_fields(Plan *plan, const wmr_params &params)
         const double cap = caps_rate(s, params, &code);
         const double all = rows_rate(*plan, false, k, 0, kRows, g, &row);
         s.limit_nominal = static_cast<double>((all < cap && row >= 0) ? row_limit_code(row) : code);
-        s.limit_optimal = plan->summary.has_optimal ? static_cast<double>(optimal_limit(*plan, params, k)) : 0.0;
     }
 }
 
