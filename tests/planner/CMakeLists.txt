@@ -5,3 +5,5 @@ wmr_add_gtest(test_planner_cli SOURCES test_planner_cli.cpp LIBS wmr_plan_cli wm
 target_compile_definitions(test_planner_cli PRIVATE WMR_PLAN_EXE="$<TARGET_FILE:wmr-plan>")
 add_dependencies(test_planner_cli wmr-plan)
 wmr_add_gtest(test_json SOURCES test_json.cpp LIBS wmr_json LABELS planner)
+# the brute-force time-optimal reference of tests/topp, on the planner's rows
+target_include_directories(test_planner_plan PRIVATE ${CMAKE_SOURCE_DIR}/tests/topp ${CMAKE_SOURCE_DIR}/tools/topp/testing)

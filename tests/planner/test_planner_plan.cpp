@@ -11,6 +11,7 @@
 #include "wmr/config.h"
 #include "wmr/plan.h"
 #include "wmr/planner/planner.hpp"
+#include "topp_reference.hpp"
 #include "wmr_test_seed.h"
 
 namespace {
@@ -386,3 +387,97 @@ TEST(PlannerPlan, PlansAbsurdForTheRobotAreRefusedWithTheReason)
 }
 
 } // namespace
+
+namespace {
+
+/* The rows of every point of a grid of fine_n points along the plan's path,
+ * from the model evaluated there (not interpolated), with the controller's
+ * reserves when reserved. */
+std::vector<SampleRows> rows_on_grid(const Plan &plan, const wmr_params &p, const PlanRequest &req, unsigned fine_n,
+                                     bool reserved)
+{
+    const Model model(p.robot, p.weights);
+    const QuinticPath path(req.start, req.goal, plan.summary.shape);
+    const std::vector<PathSample> ps = path.resample(fine_n);
+    std::vector<SampleRows> rows(fine_n);
+    for (unsigned j = 0; j < fine_n; ++j) {
+        sample_rows(model.path_tables(ps[j].kappa_1_m, ps[j].dkappa_ds_1_m2), ps[j].kappa_1_m, p.robot, &rows[j]);
+        for (int r = 0; r < kRows && reserved; ++r) {
+            rows[j][static_cast<std::size_t>(r)] = controller_reserve(r, rows[j][static_cast<std::size_t>(r)], p);
+        }
+    }
+    return rows;
+}
+
+/* The worst relative excess of the plan's time-optimal profile over the
+ * model's rows at `refine` points per stage (x = sdot^2 linear in s, u
+ * constant: what the firmware's interpolation drives). */
+double worst_between_samples(const Plan &plan, const std::vector<SampleRows> &fine, unsigned refine, int *worst_row)
+{
+    const std::vector<wmr_plan_sample> &s = plan.samples;
+    const double ds = plan.summary.ds_m;
+    double worst = -1.0;
+    for (std::size_t k = 0; k + 1u < s.size(); ++k) {
+        const double x0 = s[k].sdot_opt_m_s * s[k].sdot_opt_m_s, x1 = s[k + 1u].sdot_opt_m_s * s[k + 1u].sdot_opt_m_s;
+        const double u = (x1 - x0) / (2.0 * ds);
+        for (unsigned m = 0; m <= refine; ++m) {
+            const double y = std::sqrt(std::fmax(0.0, x0 + (x1 - x0) * m / refine));
+            for (int r = 0; r < kRows; ++r) {
+                const LimitRow &row = fine[k * refine + m][static_cast<std::size_t>(r)];
+                const double scale =
+                    std::fabs(row.a * u) + std::fabs(row.b * y * y) + std::fabs(row.c * y) + std::fabs(row.d);
+                const double rel = row.value(y, u) / scale;
+                if (rel > worst) {
+                    worst = rel;
+                    *worst_row = r;
+                }
+            }
+        }
+    }
+    return worst;
+}
+
+} // namespace
+
+// The time-optimal profile under every limit row, on a grip-bound run (the
+// robot of Table 1, the paper's path in 3.6 s) and a torque-bound one (the
+// weak motors, 17 s): within 1 % of the brute-force reference of tests/topp
+// integrated on a grid 20x finer with the model evaluated there, and on a
+// grid 10x finer no physical row is exceeded anywhere between the samples.
+TEST(PlannerPlan, TimeOptimalUnderEveryLimitMatchesTheReferenceAndHoldsBetweenSamples)
+{
+    const struct {
+        const char *cfg;
+        double duration_s;
+    } cases[] = {{"default.ini", kTorqueBoundDuration}, {"weak.ini", 17.0}};
+    for (const auto &c : cases) {
+        const wmr_params p = load_config(c.cfg);
+        PlanRequest req = paper_request(c.duration_s, 1001);
+        req.time_optimal = true;
+        const Plan plan = plan_or_die(p, req);
+        ASSERT_TRUE(plan.summary.has_optimal) << plan.summary.optimal_note;
+        const unsigned n = plan.summary.samples, fine_n = 20u * (n - 1u) + 1u;
+        const std::vector<SampleRows> fine = rows_on_grid(plan, p, req, fine_n, true);
+        const reference::Limits lim{-1.0, 1.0, p.control.max_speed_m_s, p.control.max_accel_m_s2};
+        const double h = plan.summary.length_m / static_cast<double>(fine_n - 1u);
+        const auto no_drives = [](double) { return wmr::topp::testing::Coeffs{}; };
+        const auto rows_at = [&](double s_m, std::vector<wmr::topp::Row> *out) {
+            const SampleRows &r = fine[static_cast<std::size_t>(std::lround(s_m / h))];
+            for (const LimitRow &l : r) {
+                out->push_back(wmr::topp::Row{l.a, l.b, l.c, l.d});
+            }
+        };
+        const reference::Profile ref =
+            reference::solve(no_drives, plan.summary.length_m, fine_n, lim, 0.0, 0.0, rows_at);
+        const double rel = plan.summary.duration_optimal_s / ref.duration_s - 1.0;
+        const std::vector<SampleRows> physical = rows_on_grid(plan, p, req, 10u * (n - 1u) + 1u, false);
+        int row = -1;
+        const double excess = worst_between_samples(plan, physical, 10u, &row);
+        std::printf("%s, T = %.1f s: time-optimal %.4f s, reference %.4f s (%+.3f %%); worst row between samples "
+                    "(10x finer) %.3g of its scale (%s)\n",
+                    c.cfg, c.duration_s, plan.summary.duration_optimal_s, ref.duration_s, 100.0 * rel, excess,
+                    row_name(row));
+        EXPECT_LE(std::fabs(rel), 0.01) << c.cfg;
+        EXPECT_LE(excess, 0.0) << c.cfg << ": " << row_name(row);
+    }
+}

@@ -472,26 +472,29 @@ int scale_plan(Plan *plan, const wmr_params &params, const PlanRequest &req, std
     return 0;
 }
 
-/* The rows of every sample as the solver's rows-only problem (caps from
- * [control], from rest to rest, limits imposed at both ends of each stage
- * so that the profile keeps them between the samples too). A contact row
- * keeps the reserve of the firmware's fall: a rate falling at g adds
- * -g sdot to sddot, which only a row with a < 0 feels; a drive's row keeps
- * the firmware's feedback margin (docs/time-optimal.md, "What the profile
- * reserves for the controller"). */
-topp::Problem optimal_problem(const Plan &plan, const wmr_params &params)
+} // namespace
+
+LimitRow controller_reserve(int row, const LimitRow &r, const wmr_params &params)
+{
+    /* the rows bulge between the samples by second order in ds: 1e-4 of the
+     * row's constant covers it at ds = 1 cm and finer (docs/time-optimal.md) */
+    constexpr double kBetweenSamples = 1e-4;
+    const bool contact = row_limit(row) == Limit::kGrip || row_limit(row) == Limit::kNormal;
+    const double fall = (r.a < 0.0) ? -r.a * params.control.rate_decel_1_s : 0.0;
+    const double margin = contact ? 0.0 : params.control.feedback_margin_nm;
+    return LimitRow{r.a, r.b, r.c + fall, r.d + margin + kBetweenSamples * std::fabs(r.d)};
+}
+
+topp::Problem time_optimal_problem(const Plan &plan, const wmr_params &params)
 {
     topp::Problem pr;
     pr.ds_m = plan.summary.ds_m;
     pr.rows_per_sample = kRows;
     pr.rows.reserve(plan.rows.size() * static_cast<std::size_t>(kRows));
-    const double g = params.control.rate_decel_1_s, margin = params.control.feedback_margin_nm;
     for (const SampleRows &rows : plan.rows) {
         for (int j = 0; j < kRows; ++j) {
-            const LimitRow &r = rows[static_cast<std::size_t>(j)];
-            const bool contact = row_limit(j) == Limit::kGrip || row_limit(j) == Limit::kNormal;
-            const double reserve = (r.a < 0.0) ? -r.a * g : 0.0;
-            pr.rows.push_back(topp::Row{r.a, r.b, r.c + reserve, r.d + (contact ? 0.0 : margin)});
+            const LimitRow r = controller_reserve(j, rows[static_cast<std::size_t>(j)], params);
+            pr.rows.push_back(topp::Row{r.a, r.b, r.c, r.d});
         }
     }
     for (int j = 0; j < kRows; ++j) {
@@ -502,6 +505,8 @@ topp::Problem optimal_problem(const Plan &plan, const wmr_params &params)
     pr.collocation = topp::Collocation::kBothEnds;
     return pr;
 }
+
+namespace {
 
 /* The plan's code of a stage's binding constraint (topp::Result::binding). */
 double optimal_limit_code(int binding)
@@ -529,7 +534,7 @@ uint32_t add_time_optimal(Plan *plan, const wmr_params &params, const PlanReques
         return 0u;
     }
     const size_t n = plan->samples.size();
-    const topp::Problem pr = optimal_problem(*plan, params);
+    const topp::Problem pr = time_optimal_problem(*plan, params);
     topp::Result res;
     std::string terr;
     const int rc = topp::solve(pr, &res, &terr);

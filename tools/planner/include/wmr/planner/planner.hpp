@@ -19,6 +19,7 @@
 #include "wmr/planner/limits.hpp"
 #include "wmr/planner/model.hpp"
 #include "wmr/planner/path.hpp"
+#include "wmr/topp.hpp"
 
 namespace wmr {
 namespace planner {
@@ -114,6 +115,17 @@ double scaled_row_excess(const std::vector<wmr_plan_sample> &samples, const std:
  * the peak |tau| if peak_nm is not null. */
 double scaled_excess_nm(const std::vector<wmr_plan_sample> &samples, const wmr_robot &robot, double eta,
                         double *peak_nm);
+
+/* A limit row as the time-optimal profile keeps it: with the controller's
+ * reserves (docs/time-optimal.md, "What the profile reserves for the
+ * controller"): a drive's row the feedback margin, a row that braking
+ * tightens (a < 0) the guard's fall |a| rate_decel_1_s on its sdot term. */
+LimitRow controller_reserve(int row, const LimitRow &r, const wmr_params &params);
+
+/* The time-optimal problem of a plan (samples, rows and summary.ds_m
+ * filled in): every row with the controller's reserves, the caps of
+ * [control], from rest to rest, kBothEnds. */
+topp::Problem time_optimal_problem(const Plan &plan, const wmr_params &params);
 
 /* Build the whole plan. Validates the request (finite, T > 2 ramp, ramp > 0,
  * sample count in range, start != goal, coordinates within
