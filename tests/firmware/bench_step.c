@@ -12,6 +12,8 @@
  *   bench_step --callgrind [MODE]  one replay of MODE (default online) only, for
  *     valgrind --tool=callgrind --toggle-collect=bench_measured_steps bench_step --callgrind [MODE]
  *   instructions per step = the reported Ir total / the printed step count.
+ *   --config FILE (first)   the robot of FILE instead of the built-in Table 1, e.g.
+ *     config/weak.ini, whose motor line binds (the guard's line rows run).
  */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
@@ -124,8 +126,29 @@ static double now_s(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* --config FILE before the other arguments: 0, or 2 on a bad file. */
+static int load_params(int *argc, char ***argv, wmr_params *p)
+{
+    wmr_config_defaults(p);
+    if (*argc > 2 && strcmp((*argv)[1], "--config") == 0) {
+        char err[256];
+        if (wmr_config_load((*argv)[2], p, err, sizeof err) != 0) {
+            fprintf(stderr, "bench_step: %s\n", err);
+            return 2;
+        }
+        *argc -= 2;
+        (*argv)[2] = (*argv)[0];
+        *argv += 2;
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
+    wmr_params p;
+    if (load_params(&argc, &argv, &p) != 0) {
+        return 2;
+    }
     const int check = argc > 1 && strcmp(argv[1], "--check") == 0;
     const int callgrind = argc > 1 && strcmp(argv[1], "--callgrind") == 0;
     {
@@ -138,8 +161,6 @@ int main(int argc, char **argv)
             return 1;
         }
     }
-    wmr_params p;
-    wmr_config_defaults(&p);
     wmr_synth_spec spec;
     wmr_synth_paper_spec(&spec, SAMPLES);
     wmr_plan plan;

@@ -220,8 +220,15 @@ double wmr_load_centre_height_m(const wmr_robot *robot);
  * hi = T_s (1 - omega / omega_0), clipped to the drive's current limit
  * [tau_min_nm, tau_max_nm]. Both are lines in omega where they bind, so a
  * limit stays linear in the path speed (docs/model.md). *lo may exceed *hi
- * beyond the no-load speed (the motor cannot hold it). O(1). */
-void wmr_motor_torque_range(const wmr_robot *robot, double omega_rad_s, double *lo_nm, double *hi_nm);
+ * beyond the no-load speed (the motor cannot hold it). O(1); inline, as the
+ * control loop's saturation calls it every cycle. */
+static inline void wmr_motor_torque_range(const wmr_robot *robot, double omega_rad_s, double *lo_nm, double *hi_nm)
+{
+    const double line = robot->motor_stall_torque_nm * omega_rad_s / robot->motor_no_load_speed_rad_s;
+    const double hi = robot->motor_stall_torque_nm - line, lo = -robot->motor_stall_torque_nm - line;
+    *hi_nm = (hi < robot->tau_max_nm) ? hi : robot->tau_max_nm;
+    *lo_nm = (lo > robot->tau_min_nm) ? lo : robot->tau_min_nm;
+}
 
 /* The scaling modes' names, the one table: "off", "paper", "online",
  * "time-optimal" ("unknown" for another value). */

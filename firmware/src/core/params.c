@@ -1,6 +1,5 @@
 /* Derived quantities of the configuration and the model hash of plan files. */
 #include <errno.h>
-#include <math.h>
 #include <string.h>
 
 #include "wmr/params.h"
@@ -13,14 +12,6 @@ double wmr_total_mass_kg(const wmr_robot *robot)
 double wmr_load_centre_height_m(const wmr_robot *robot)
 {
     return robot->com_height_m + 0.5 * robot->body_height_m + 0.5 * robot->load_height_m;
-}
-
-void wmr_motor_torque_range(const wmr_robot *robot, double omega_rad_s, double *lo_nm, double *hi_nm)
-{
-    const double slope = robot->motor_stall_torque_nm / robot->motor_no_load_speed_rad_s;
-    const double line = slope * omega_rad_s;
-    *hi_nm = fmin(robot->tau_max_nm, robot->motor_stall_torque_nm - line);
-    *lo_nm = fmax(robot->tau_min_nm, -robot->motor_stall_torque_nm - line);
 }
 
 static uint64_t fnv1a_double(uint64_t h, double v)
