@@ -209,6 +209,7 @@ typedef struct wmr_step_outputs {
 typedef struct wmr_step_state {
     /* derived at init */
     double m_eff_kg, i_eff_kgm2; /* effective inertia (docs/control.md) */
+    double fast_fall_m_s2;       /* the guard's fastest fall as a path deceleration (docs/control.md) */
     wmr_odometry_config odo_cfg; /* from params.robot, params.drive, max_wheel_speed_rad_s */
     double dt_nominal_s;
     double paper_rate;        /* paper-mode lambda after the caps */

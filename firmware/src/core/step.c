@@ -13,8 +13,9 @@
 #include "wmr/step.h"
 
 #define TWO_PI          6.28318530717958647692
-/* The rate may also fall as fast as a braking term lambda-dot V of this size
- * allows (a fraction of the feedback margin: docs/control.md). */
+/* The rate may also fall as fast as a braking term lambda-dot V of at most
+ * this size, and of at most half the feedback margin's worth of torque
+ * (docs/control.md): fast_fall_m_s2 of the state. */
 #define FAST_FALL_M_S2  0.5
 /* Feed-forward torques below this fraction of the limit do not update the
  * mismatch estimate (the ratio is noise there). */
@@ -247,6 +248,9 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
     wmr_rigid_model m;
     wmr_rigid_model_init(&p->robot, &m);
     s.m_eff_kg = m.m_eff_kg;
+    /* the torque of a path deceleration D at each drive is about D m_eff R / (2 beta) */
+    const double nm_per_m_s2 = m.m_eff_kg * p->robot.wheel_radius_m / (2.0 * p->robot.gear_ratio);
+    s.fast_fall_m_s2 = fmin(FAST_FALL_M_S2, 0.5 * p->control.feedback_margin_nm / nm_per_m_s2);
     s.i_eff_kgm2 = m.i_eff_kgm2;
     s.odo_cfg.wheel_radius_m = p->robot.wheel_radius_m;
     s.odo_cfg.half_width_m = p->robot.half_width_m;
@@ -526,7 +530,7 @@ static double guarded_rate(wmr_step_state *st, const wmr_step_config *cfg, cycle
     } else {
         /* down at most at the preview's slope: a faster fall would add
          * braking torque the preview did not reserve */
-        const double fall = fmax(cfg->rate_decel_1_s * rate, (sp > 0.0) ? FAST_FALL_M_S2 / sp : WMR_RATE_CAP);
+        const double fall = fmax(cfg->rate_decel_1_s * rate, (sp > 0.0) ? st->fast_fall_m_s2 / sp : WMR_RATE_CAP);
         rate = fmax(want, rate - fall * c->dt);
     }
     if (rate < cfg->min_rate && !at_end) {
