@@ -25,13 +25,19 @@ Vec2 heading_dir(double theta_rad)
 } // namespace
 
 QuinticPath::QuinticPath(const Pose2 &start, const Pose2 &goal, const PathShape &shape, bool with_arc_table)
+    : QuinticPath(start, goal, heading_dir(start.theta_rad), heading_dir(goal.theta_rad), shape)
+{
+    if (with_arc_table) {
+        build_arc_table();
+    }
+}
+
+QuinticPath::QuinticPath(const Pose2 &start, const Pose2 &goal, const Vec2 &t0, const Vec2 &t1, const PathShape &shape)
     : shape_(shape), start_theta_rad_(start.theta_rad)
 {
     const Vec2 p0(start.x_m, start.y_m);
     const Vec2 p1(goal.x_m, goal.y_m);
     chord_m_ = (p1 - p0).norm();
-    const Vec2 t0 = heading_dir(start.theta_rad);
-    const Vec2 t1 = heading_dir(goal.theta_rad);
     const Vec2 v0 = shape.l0_m * t0;
     const Vec2 v1 = shape.l1_m * t1;
     const Vec2 a0 = shape.m0_m * t0;
@@ -44,10 +50,10 @@ QuinticPath::QuinticPath(const Pose2 &start, const Pose2 &goal, const PathShape 
     c_[3] = 10.0 * dp - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1;
     c_[4] = -15.0 * dp + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1;
     c_[5] = 6.0 * dp - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1;
+}
 
-    if (!with_arc_table) {
-        return;
-    }
+void QuinticPath::build_arc_table()
+{
     u_table_.resize(kTableIntervals + 1u);
     s_table_.resize(kTableIntervals + 1u);
     u_table_[0] = 0.0;
@@ -130,18 +136,25 @@ double QuinticPath::u_at(double s_m) const
     return u;
 }
 
+void QuinticPath::curvature_at(double u, const Vec2 &q1, double sp, double *kappa_1_m, double *dkappa_ds_1_m2) const
+{
+    const Vec2 q2 = d2(u);
+    const Vec2 q3 = d3(u);
+    const double cr = cross2(q1, q2);
+    *kappa_1_m = cr / (sp * sp * sp);
+    const double dkappa_du = cross2(q1, q3) / (sp * sp * sp) - 3.0 * cr * q1.dot(q2) / std::pow(sp, 5.0);
+    *dkappa_ds_1_m2 = dkappa_du / sp;
+}
+
 PathSample QuinticPath::sample_at_u(double u) const
 {
     PathSample ps;
     const Vec2 q = p(u);
     const Vec2 q1 = d1(u);
-    const Vec2 q2 = d2(u);
-    const Vec2 q3 = d3(u);
     const double sp = q1.norm(); /* ds/du */
     const Vec2 t = q1 / sp;
-    const double cr = cross2(q1, q2);
-    const double kappa = cr / (sp * sp * sp);
-    const double dkappa_du = cross2(q1, q3) / (sp * sp * sp) - 3.0 * cr * q1.dot(q2) / std::pow(sp, 5.0);
+    double kappa = 0.0;
+    curvature_at(u, q1, sp, &kappa, &ps.dkappa_ds_1_m2);
     ps.x_m = q.x();
     ps.y_m = q.y();
     ps.theta_rad = std::atan2(-t.x(), t.y());
@@ -151,7 +164,6 @@ PathSample QuinticPath::sample_at_u(double u) const
     const Vec2 n(-t.y(), t.x()); /* dt/dtheta */
     ps.d2x_ds2_1_m = kappa * n.x();
     ps.d2y_ds2_1_m = kappa * n.y();
-    ps.dkappa_ds_1_m2 = dkappa_du / sp;
     return ps;
 }
 
@@ -203,15 +215,18 @@ double QuinticPath::shape_cost(unsigned points, double w_m) const
     for (unsigned j = 0; j <= points; ++j) {
         const double u = static_cast<double>(j) / points;
         const Vec2 q1 = d1(u);
+        const double sp = q1.norm();
         /* no cusp: |P'| stays away from 0 and the tangent never flips
          * between neighbouring points (cos 30 deg) */
-        if (q1.norm() < 0.05 * chord_m_ || q1.normalized().dot(prev_t) < 0.866) {
+        if (sp < 0.05 * chord_m_ || (q1 / sp).dot(prev_t) < 0.866) {
             return 1e9;
         }
-        prev_t = q1.normalized();
-        const PathSample ps = sample_at_u(u);
-        km = std::fmax(km, std::fabs(ps.kappa_1_m));
-        dkm = std::fmax(dkm, std::fabs(ps.dkappa_ds_1_m2));
+        prev_t = q1 / sp;
+        /* the curvature alone (no pose, no atan2): the same numbers as sample_at_u */
+        double kappa = 0.0, dkappa = 0.0;
+        curvature_at(u, q1, sp, &kappa, &dkappa);
+        km = std::fmax(km, std::fabs(kappa));
+        dkm = std::fmax(dkm, std::fabs(dkappa));
     }
     return km + w_m * dkm;
 }
@@ -294,12 +309,13 @@ PathShape QuinticPath::best_shape(const Pose2 &start, const Pose2 &goal)
 {
     const double chord = std::hypot(goal.x_m - start.x_m, goal.y_m - start.y_m);
     const double w = 0.007 * chord;
+    const Vec2 t0 = heading_dir(start.theta_rad), t1 = heading_dir(goal.theta_rad); /* once, not per candidate */
     const auto cost_at = [&](unsigned points) {
         return [&, points](const P4 &q) {
             if (!(q(0) > 0.0) || !(q(1) > 0.0)) {
                 return 1e9;
             }
-            return QuinticPath(start, goal, PathShape{q(0), q(1), q(2), q(3)}, false).shape_cost(points, w);
+            return QuinticPath(start, goal, t0, t1, PathShape{q(0), q(1), q(2), q(3)}).shape_cost(points, w);
         };
     };
     /* starting points in units of the chord; a coarse search (120 points per

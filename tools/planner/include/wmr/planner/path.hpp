@@ -88,7 +88,12 @@ public:
     double max_abs_dkappa_1_m2(unsigned points = 2000) const;
 
 private:
+    /* The curve alone (no arc-length table), from the end tangents t0, t1. */
+    QuinticPath(const Pose2 &start, const Pose2 &goal, const Vec2 &t0, const Vec2 &t1, const PathShape &shape);
+    void build_arc_table();
     double gauss_length(double u0, double u1) const;
+    /* kappa and dkappa/ds at u from q1 = P'(u), sp = |q1|. */
+    void curvature_at(double u, const Vec2 &q1, double sp, double *kappa_1_m, double *dkappa_ds_1_m2) const;
 
     Vec2 c_[6];
     PathShape shape_;
