@@ -102,6 +102,22 @@ Model::Model(const wmr_robot &robot, const wmr_weights &weights) : robot_(robot)
     const double steer_z = floor_z_m_ + robot.caster_radius_m + robot.caster_z_offset_m;
     steer_pos_[0] = Vec3(0.0, robot.caster_y_offset_m, steer_z);
     steer_pos_[1] = Vec3(0.0, -robot.caster_y_offset_m, steer_z);
+    /* what does not depend on the motion or its direction, made once */
+    r_w_b_ = r_b_w().transpose();
+    spin_free_ = coupling_matrix(3, 0.0);
+    load_to_b_ = wrench_transform(Mat3::Identity(), Vec3(0.0, 0.0, load_z_m_));
+    for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
+        wheel_to_b_[i] = wrench_transform(r_b_w(), wheel_pos_[i]);
+        contact_to_w_[i] = wrench_transform(r_w_b_, Vec3(0.0, 0.0, -robot.wheel_radius_m));
+        contact_to_b_[i] = wheel_to_b_[i] * spin_free_ * contact_to_w_[i];
+    }
+    Wrench contact;
+    contact << 0.0, -robot.rolling_coeff, 1.0, robot.rolling_coeff * robot.caster_radius_m, 0.0, 0.0;
+    caster_at_h_ = coupling_matrix(3, 0.0) *
+                   (wrench_transform(Mat3::Identity(), Vec3(0.0, 0.0, -robot.caster_radius_m)) * contact);
+    for (int j = 0; j < kUnknowns; ++j) {
+        w_inv_(j) = 1.0 / ((j < 2) ? weights.actuator : weights.contact);
+    }
 }
 
 Context Model::context(const MotionDirection &dir) const
@@ -132,33 +148,15 @@ Context Model::context_of(const BodyMotion &m, const MotionDirection &hint) cons
     return context(hint);
 }
 
-/* Every element acting on driven wheel i, summed at the wheel centre W_i in
- * W_i's axes (= the axle joint A_i). */
-AffineWrench Model::wheel_elements(int i, const Context &ctx, const BodyMotion &m, bool with_j) const
+/* Every element acting on driven wheel i but its contact force (the
+ * unknowns: assemble_z), summed at the wheel centre W_i in W_i's axes (= the
+ * axle joint A_i). */
+Wrench Model::wheel_known(int i, const Context &ctx, const BodyMotion &m) const
 {
     const wmr_robot &r = robot_;
     const double s = side(i);
     const double R = r.wheel_radius_m;
     const double la = r.half_width_m;
-    const Mat3 r_w_b = r_b_w().transpose();
-    AffineWrench sum;
-
-    /* (3-5) contact force at C_i (axes of B, on the floor below W_i). The
-     * contact is a point: f_x, f_y, f_z are unknown; the rolling axis x is
-     * free, its torque coupled to the normal force (3-10) by zeta = xi_r R
-     * (the normal force acts xi_r R ahead of the contact point), opposing the
-     * wheel's rotation. */
-    AffineWrench contact;
-    const int col = (i == 0) ? kFx0 : kFx1;
-    contact.J(0, col) = 1.0;
-    contact.J(1, col + 1) = 1.0;
-    contact.J(2, col + 2) = 1.0;
-    contact.J(3, col + 2) = r.rolling_coeff * R * ctx.wheel_sign[i];
-    /* (3-7): C_i -> W_i */
-    if (with_j) {
-        sum += contact.transformed(wrench_transform(r_w_b, Vec3(0.0, 0.0, -R)));
-    }
-
     /* (3-2) inertia of the wheel: centre acceleration a = a_B + alpha x p +
      * w x (w x p) in B; spin omega_i about x_W, yaw w about z_W; W turns
      * with the body, so d(H)/dt = (I_s alpha_i, I_s omega_i w, I_d alpha) in W
@@ -170,29 +168,106 @@ AffineWrench Model::wheel_elements(int i, const Context &ctx, const BodyMotion &
     const Vec3 a_w_b = a_o + alpha.cross(p) + omega.cross(omega.cross(p));
     const double spin_rad_s = (m.v_m_s + s * la * m.w_rad_s) / R; /* (2-7) */
     const double spin_acc_rad_s2 = (m.a_m_s2 + s * la * m.alpha_rad_s2) / R;
-    AffineWrench inertia;
-    inertia.w0.head<3>() = -r.wheel_mass_kg * (r_w_b * a_w_b);
-    inertia.w0(3) = -r.wheel_spin_kgm2 * spin_acc_rad_s2;
-    inertia.w0(4) = -r.wheel_spin_kgm2 * spin_rad_s * m.w_rad_s;
-    inertia.w0(5) = -r.wheel_diam_kgm2 * m.alpha_rad_s2;
-    sum += inertia;
-
+    Wrench sum = Wrench::Zero();
+    sum.head<3>() = -r.wheel_mass_kg * (r_w_b_ * a_w_b);
+    sum(3) = -r.wheel_spin_kgm2 * spin_acc_rad_s2;
+    sum(4) = -r.wheel_spin_kgm2 * spin_rad_s * m.w_rad_s;
+    sum(5) = -r.wheel_diam_kgm2 * m.alpha_rad_s2;
     /* (3-3) gravity (z of W is z of F on a flat floor) */
-    AffineWrench gravity;
-    gravity.w0(2) = -r.wheel_mass_kg * r.gravity_m_s2;
-    sum += gravity;
-
-    /* (3-4) drive torque beta tau_i on the spin axis, and the drive's Coulomb
-     * friction xi_c (Table 1, at the motor) opposing the rotation. */
-    AffineWrench drive;
-    drive.J(3, (i == 0) ? kTau0 : kTau1) = r.gear_ratio;
-    drive.w0(3) = -r.gear_ratio * r.coulomb_nm * ctx.wheel_sign[i];
-    sum += drive;
+    sum(2) += -r.wheel_mass_kg * r.gravity_m_s2;
+    /* (3-4) the drive's Coulomb friction xi_c (Table 1, at the motor)
+     * opposing the rotation; the drive torque beta tau_i is an unknown */
+    sum(3) += -r.gear_ratio * r.coulomb_nm * ctx.wheel_sign[i];
     return sum;
 }
 
-/* The caster contact force carried to the steering joint S_k (axes of B). */
-AffineWrench Model::caster_at_steering_joint(int k, const Context &ctx) const
+/* Y of (3-14): the known wrenches (inertia, gravity, friction) carried to B
+ * as assemble() wrote them, with the transforms made once (constructor). */
+VecY Model::assemble_y(const Context &ctx, const BodyMotion &m) const
+{
+    const wmr_robot &r = robot_;
+    const Vec3 a_o(-m.w_rad_s * m.v_m_s, m.a_m_s2, 0.0); /* a_B in B: lateral -w v */
+    Wrench body = Wrench::Zero();
+    /* (3-1) inertia of the body at its centre of mass B */
+    body.head<3>() += -r.body_mass_kg * a_o;
+    body(5) += -r.body_izz_kgm2 * m.alpha_rad_s2;
+    /* (3-3) gravity of the body */
+    body(2) += -r.body_mass_kg * r.gravity_m_s2;
+    /* (3-6) viscous friction, mu = xi_v on v_y and xi_v l_a^2 on w_z: the same
+     * as xi_v / 2 on each driven wheel's rolling speed (docs/model.md) */
+    body(1) += -r.viscous_kg_s * m.v_m_s;
+    body(5) += -r.viscous_kg_s * r.half_width_m * r.half_width_m * m.w_rad_s;
+    /* (3-1), (3-3) load at its centre, rigidly fixed (C = I), carried by L */
+    {
+        const Vec3 p(0.0, 0.0, load_z_m_);
+        const Vec3 alpha(0.0, 0.0, m.alpha_rad_s2);
+        const Vec3 omega(0.0, 0.0, m.w_rad_s);
+        const Vec3 a_l = a_o + alpha.cross(p) + omega.cross(omega.cross(p));
+        Wrench load = Wrench::Zero();
+        load.head<3>() = -r.load_mass_kg * a_l;
+        load(2) += -r.load_mass_kg * r.gravity_m_s2;
+        load(5) = -r.load_izz_kgm2 * m.alpha_rad_s2;
+        const Wrench at_b = load_to_b_ * load;
+        body += at_b;
+    }
+    VecY y;
+    for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
+        const Wrench at_a = wheel_known(i, ctx, m);
+        /* the wheel's own equilibrium about its spin axis (free axis of A_i) */
+        y(6 + i) = -at_a(3);
+        /* (3-9): through the axle joint, free spin axis (zeta = 0); the
+         * drive's stator reacts on the body: +beta xi_c sgn */
+        Wrench to_body = spin_free_ * at_a;
+        to_body(3) += r.gear_ratio * r.coulomb_nm * ctx.wheel_sign[i];
+        /* (3-11): A_i -> B */
+        const Wrench at_b = wheel_to_b_[i] * to_body;
+        body += at_b;
+    }
+    /* (3-12) Newton equilibrium at B; (3-13) N tau_a + F f_e = C_r - M a_B */
+    y.head<6>() = -body;
+    return y;
+}
+
+/* Z of (3-14): the columns of the unknowns carried to B. Wheel i: its
+ * contact force (3-5) with the rolling resistance xi_r R sgn on the free
+ * rolling axis, C_i -> W_i -> (3-9) -> B in one made-once transform; its
+ * drive torque beta tau_i, which acts on the wheel (row 6 + i) and reacts on
+ * the body through the stator. Caster k: its normal force with the rolling
+ * resistance, carried to the steering joint (caster_column). */
+MatZ Model::assemble_z(const Context &ctx) const
+{
+    const wmr_robot &r = robot_;
+    MatZ z = MatZ::Zero();
+    for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
+        const int col = (i == 0) ? kFx0 : kFx1, tau = (i == 0) ? kTau0 : kTau1;
+        const double roll = r.rolling_coeff * r.wheel_radius_m * ctx.wheel_sign[i];
+        const Mat6 &to_b = contact_to_b_[i];
+        z.block<6, 1>(0, col) = to_b.col(0);
+        z.block<6, 1>(0, col + 1) = to_b.col(1);
+        z.block<6, 1>(0, col + 2) = to_b.col(2) + roll * to_b.col(3);
+        z.block<6, 1>(0, tau) = -r.gear_ratio * wheel_to_b_[i].col(3);
+        const Mat6 &to_w = contact_to_w_[i];
+        z(6 + i, col) = to_w(3, 0);
+        z(6 + i, col + 1) = to_w(3, 1);
+        z(6 + i, col + 2) = to_w(3, 2) + roll * to_w(3, 3);
+        z(6 + i, tau) = r.gear_ratio;
+    }
+    for (int k = 0; k < 2; ++k) {
+        z.block<6, 1>(0, (k == 0) ? kNormalFront : kNormalRear) = caster_column(k, ctx);
+    }
+    return z;
+}
+
+/* A caster's normal force carried to B per newton. (3-5), (3-10) for a
+ * swivelling caster: the normal axis is constrained (k = 1); the rolling
+ * axis is free, coupled to the normal force by zeta = xi_r (rolling
+ * resistance); no lateral force (the free steering joint with trail l_g
+ * cannot hold one in steady motion); the moment xi_r r N about the axle makes
+ * the massless caster wheel's free spin axis carry nothing. (3-7) C_k -> H_k
+ * (caster wheel centre) with its free spin axis (3-9): caster_at_h_ (made
+ * once); H_k -> S_k: the axle trails l_g behind the steering axis and l_f
+ * below; the free swivel about z of S_k (3-9); S_k -> B. */
+Wrench Model::caster_column(int k, const Context &ctx) const
 {
     const wmr_robot &r = robot_;
     const Vec3 u = ctx.caster_dir[k];
@@ -200,80 +275,23 @@ AffineWrench Model::caster_at_steering_joint(int k, const Context &ctx) const
     rc.col(0) = Vec3(u.y(), -u.x(), 0.0); /* lateral, right of u */
     rc.col(1) = u;                        /* rolling direction */
     rc.col(2) = Vec3(0.0, 0.0, 1.0);
-    /* (3-5), (3-10) for a swivelling caster: the normal axis is constrained
-     * (k = 1); the rolling axis is free, coupled to the normal force by
-     * zeta = xi_r (rolling resistance); no lateral force (the free steering
-     * joint with trail l_g cannot hold one in steady motion); the moment
-     * xi_r r N about the axle makes the massless caster wheel's free spin
-     * axis carry nothing. */
-    AffineWrench contact;
-    const int col = (k == 0) ? kNormalFront : kNormalRear;
-    contact.J(1, col) = -r.rolling_coeff;
-    contact.J(2, col) = 1.0;
-    contact.J(3, col) = r.rolling_coeff * r.caster_radius_m;
-    /* (3-7) C_k -> H_k (caster wheel centre, r above, same axes), free spin
-     * axis x of the caster axle (3-9) */
-    AffineWrench at_h = contact.transformed(wrench_transform(Mat3::Identity(), Vec3(0.0, 0.0, -r.caster_radius_m)));
-    at_h = at_h.transformed(coupling_matrix(3, 0.0));
-    /* H_k -> S_k: the axle trails l_g behind the steering axis and l_f below */
     const Vec3 p_h_in_s(-r.caster_trail_m * u.x(), -r.caster_trail_m * u.y(), -r.caster_z_offset_m);
-    AffineWrench at_s = at_h.transformed(wrench_transform(rc, p_h_in_s));
-    /* free swivel about z of the steering joint (3-9) */
-    return at_s.transformed(coupling_matrix(5, 0.0));
+    const Vec3 f = rc * caster_at_h_.head<3>();
+    Vec3 tau = rc * caster_at_h_.tail<3>() + p_h_in_s.cross(f);
+    tau.z() = 0.0; /* free swivel */
+    Wrench w;
+    w.head<3>() = f;
+    w.tail<3>() = tau + steer_pos_[k].cross(f);
+    return w;
 }
 
 System Model::assemble(const Context &ctx, const BodyMotion &m, bool with_z) const
 {
-    const wmr_robot &r = robot_;
-    const Vec3 a_o(-m.w_rad_s * m.v_m_s, m.a_m_s2, 0.0); /* a_B in B: lateral -w v */
-    AffineWrench body;
-
-    /* (3-1) inertia of the body at its centre of mass B */
-    body.w0.head<3>() += -r.body_mass_kg * a_o;
-    body.w0(5) += -r.body_izz_kgm2 * m.alpha_rad_s2;
-    /* (3-3) gravity of the body */
-    body.w0(2) += -r.body_mass_kg * r.gravity_m_s2;
-    /* (3-6) viscous friction, mu = xi_v on v_y and xi_v l_a^2 on w_z: the same
-     * as xi_v / 2 on each driven wheel's rolling speed (docs/model.md) */
-    body.w0(1) += -r.viscous_kg_s * m.v_m_s;
-    body.w0(5) += -r.viscous_kg_s * r.half_width_m * r.half_width_m * m.w_rad_s;
-
-    /* (3-1), (3-3) load at its centre, rigidly fixed (C = I), carried by L */
-    {
-        const Vec3 p(0.0, 0.0, load_z_m_);
-        const Vec3 alpha(0.0, 0.0, m.alpha_rad_s2);
-        const Vec3 omega(0.0, 0.0, m.w_rad_s);
-        const Vec3 a_l = a_o + alpha.cross(p) + omega.cross(omega.cross(p));
-        AffineWrench load;
-        load.w0.head<3>() = -r.load_mass_kg * a_l;
-        load.w0(2) += -r.load_mass_kg * r.gravity_m_s2;
-        load.w0(5) = -r.load_izz_kgm2 * m.alpha_rad_s2;
-        body += load.transformed(wrench_transform(Mat3::Identity(), p), false);
-    }
-
     System sys;
-    for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
-        const AffineWrench at_a = wheel_elements(i, ctx, m, with_z);
-        /* the wheel's own equilibrium about its spin axis (free axis of A_i) */
-        sys.Z.row(6 + i) = at_a.J.row(3);
-        sys.Y(6 + i) = -at_a.w0(3);
-        /* (3-9): through the axle joint; the free spin axis carries only the
-         * bearing friction, zeta = 0 (the drive's friction is xi_c above) */
-        AffineWrench to_body = at_a.transformed(coupling_matrix(3, 0.0), with_z);
-        /* the drive's stator reacts on the body: -(beta tau_i - beta xi_c sgn) */
-        to_body.J(3, (i == 0) ? kTau0 : kTau1) += -r.gear_ratio;
-        to_body.w0(3) += r.gear_ratio * r.coulomb_nm * ctx.wheel_sign[i];
-        /* (3-11): A_i -> B */
-        body += to_body.transformed(wrench_transform(r_b_w(), wheel_pos_[i]), with_z);
+    if (with_z) {
+        sys.Z = assemble_z(ctx);
     }
-    /* the casters carry unknowns only (massless, (3-1) note): Z only */
-    for (int k = 0; with_z && k < 2; ++k) {
-        const AffineWrench at_s = caster_at_steering_joint(k, ctx);
-        body += at_s.transformed(wrench_transform(Mat3::Identity(), steer_pos_[k]));
-    }
-    /* (3-12) Newton equilibrium at B; (3-13) N tau_a + F f_e = C_r - M a_B */
-    sys.Z.topRows<6>() = body.J;
-    sys.Y.head<6>() = -body.w0;
+    sys.Y = assemble_y(ctx, m);
     return sys;
 }
 
@@ -319,16 +337,23 @@ PathTables Model::path_tables(double kappa_1_m, double dkappa_ds_1_m2) const
     /* Z depends on s only (sdot > 0 fixes the signs); Y is linear in
      * (sddot, sdot^2, sdot, 1), so X = P Y splits exactly. */
     const Context ctx = context(MotionDirection{1.0, kappa_1_m});
-    const VecY y_d = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 0.0, 0.0), false).Y;
-    const System s_a = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 0.0, 1.0), true);
-    const VecY y_p = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 1.0, 0.0), false).Y;
-    const VecY y_m = assemble(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, -1.0, 0.0), false).Y;
+    const VecY y_d = assemble_y(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 0.0, 0.0));
+    const VecY y_a = assemble_y(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 0.0, 1.0));
+    const VecY y_p = assemble_y(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 1.0, 0.0));
+    const VecY y_m = assemble_y(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, -1.0, 0.0));
     Eigen::Matrix<double, kEquations, 4> y;
-    y.col(0) = s_a.Y - y_d;
+    y.col(0) = y_a - y_d;
     y.col(1) = 0.5 * (y_p + y_m) - y_d;
     y.col(2) = 0.5 * (y_p - y_m);
     y.col(3) = y_d;
-    return min_norm_operator(s_a.Z) * y;
+    /* (3-15) on the four columns: W^-1 Z^T (Z W^-1 Z^T)^-1 y without forming the inverse */
+    const MatZ z = assemble_z(ctx);
+    const MatP wzt = w_inv_.asDiagonal() * z.transpose();
+    const Eigen::Matrix<double, kEquations, kEquations> a = (z * wzt).eval();
+    const Eigen::Matrix<double, kEquations, 4> lam = a.ldlt().solve(y);
+    PathTables t;
+    t.noalias() = wzt.lazyProduct(lam);
+    return t;
 }
 
 TorqueCoefficients Model::coefficients(double kappa_1_m, double dkappa_ds_1_m2) const

@@ -172,8 +172,10 @@ public:
     double yaw_inertia_kgm2() const;
 
 private:
-    AffineWrench wheel_elements(int i, const Context &ctx, const BodyMotion &m, bool with_j) const;
-    AffineWrench caster_at_steering_joint(int k, const Context &ctx) const;
+    Wrench wheel_known(int i, const Context &ctx, const BodyMotion &m) const;
+    Wrench caster_column(int k, const Context &ctx) const;
+    MatZ assemble_z(const Context &ctx) const;
+    VecY assemble_y(const Context &ctx, const BodyMotion &m) const;
 
     wmr_robot robot_;
     wmr_weights weights_;
@@ -181,6 +183,15 @@ private:
     double load_z_m_;            /* load centre in B */
     Vec3 wheel_pos_[WMR_WHEELS]; /* wheel centres W_i in B */
     Vec3 steer_pos_[2];          /* caster steering joints S_k in B */
+    /* made once (constructor): */
+    Mat3 r_w_b_;                    /* axes of B in W_i */
+    Mat6 spin_free_;                /* C of the axle joints (3-9): free spin axis */
+    Mat6 load_to_b_;                /* L of the load centre */
+    Mat6 wheel_to_b_[WMR_WHEELS];   /* L of A_i (3-11) */
+    Mat6 contact_to_w_[WMR_WHEELS]; /* L of C_i -> W_i */
+    Mat6 contact_to_b_[WMR_WHEELS]; /* C_i -> W_i, (3-9), A_i -> B */
+    Wrench caster_at_h_;            /* a caster's normal force per newton at H_k, free spin axis */
+    VecX w_inv_;                    /* W^-1 of (3-15) */
 };
 
 } // namespace planner
