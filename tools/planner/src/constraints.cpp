@@ -52,13 +52,26 @@ void torque_rows(const PathTables &t, double kappa, const wmr_robot &r, SampleRo
  * normals n_j halfway between vertices on the axes. */
 void grip_rows(const PathTables &t, const wmr_robot &r, SampleRows *rows)
 {
+    /* the face normals and cos(pi / M), made once */
+    struct Faces {
+        double cos_a[kGripFaces], sin_a[kGripFaces], cos_half;
+    };
+    static const Faces faces = [] {
+        Faces f{};
+        for (int j = 0; j < kGripFaces; ++j) {
+            const double angle = 2.0 * kPi * (j + 0.5) / kGripFaces;
+            f.cos_a[j] = std::cos(angle);
+            f.sin_a[j] = std::sin(angle);
+        }
+        f.cos_half = std::cos(kPi / kGripFaces);
+        return f;
+    }();
     const double mu = r.friction_coeff - r.friction_margin;
-    const double inscribed = mu * std::cos(kPi / kGripFaces);
+    const double inscribed = mu * faces.cos_half;
     const int fx[WMR_WHEELS] = {kFx0, kFx1}, fy[WMR_WHEELS] = {kFy0, kFy1}, fz[WMR_WHEELS] = {kFz0, kFz1};
     for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
         for (int j = 0; j < kGripFaces; ++j) {
-            const double angle = 2.0 * kPi * (j + 0.5) / kGripFaces;
-            const LimitRow row = sum(sum(table_row(t, fx[i], std::cos(angle)), table_row(t, fy[i], std::sin(angle))),
+            const LimitRow row = sum(sum(table_row(t, fx[i], faces.cos_a[j]), table_row(t, fy[i], faces.sin_a[j])),
                                      table_row(t, fz[i], -inscribed));
             (*rows)[idx(kGripBase + i * kGripFaces + j)] = row;
         }

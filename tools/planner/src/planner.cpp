@@ -64,6 +64,15 @@ double smallest_positive_root(double A, double C, double E)
     return best;
 }
 
+/* Whether g(x) = q x^2 + p x + d with d < 0 surely has no root in (0, t):
+ * convex (or linear) with g(t) <= 0, or concave and falling at 0. A row that
+ * cannot bind before the best bound so far is skipped (its root would lose
+ * the strict comparison anyway). */
+bool no_root_below(double q, double p, double d, double t)
+{
+    return d < 0.0 && ((q >= 0.0) ? (q * t + p) * t + d <= 0.0 : p <= 0.0);
+}
+
 bool finite_pose(const Pose2 &p)
 {
     return std::isfinite(p.x_m) && std::isfinite(p.y_m) && std::isfinite(p.theta_rad);
@@ -142,11 +151,12 @@ double paper_eta2_bound(const wmr_robot &r, unsigned i, double kappa_1_m, double
 
 /* The largest eta keeping row g(eta) = A eta^2 + C eta + D <= 0 from 0 on
  * (4-4: acceleration and sdot^2 terms scale with eta^2, sdot terms with
- * eta, the constant not at all). */
-double row_eta(const LimitRow &row, const wmr_plan_sample &s)
+ * eta, the constant not at all); +inf when it is surely not below t. */
+double row_eta(const LimitRow &row, const wmr_plan_sample &s, double t)
 {
     const double A = row.a * s.sddot_nominal_m_s2 + row.b * s.sdot_nominal_m_s * s.sdot_nominal_m_s;
-    return smallest_positive_root(A, row.c * s.sdot_nominal_m_s, row.d);
+    const double C = row.c * s.sdot_nominal_m_s;
+    return no_root_below(A, C, row.d, t) ? kInf : smallest_positive_root(A, C, row.d);
 }
 
 /* (4-7) once, then again on the scaled trajectory's torques until every one
@@ -193,9 +203,10 @@ void eta_rows(const std::vector<wmr_plan_sample> &samples, const std::vector<Sam
     double best = kInf;
     for (std::size_t k = 0; k < samples.size(); ++k) {
         for (int j = 0; j < kRows; ++j) {
-            const double eta = row_eta(rows[k][static_cast<std::size_t>(j)], samples[k]);
             const bool drive = row_limit(j) == Limit::kCurrent || row_limit(j) == Limit::kMotorLine;
             double &kind = drive ? e->eta_torque_exact : e->eta_contact_exact;
+            /* best <= kind: a row not below its kind's bound changes nothing */
+            const double eta = row_eta(rows[k][static_cast<std::size_t>(j)], samples[k], kind);
             kind = std::fmin(kind, eta);
             if (eta < best) {
                 best = eta;
@@ -597,9 +608,11 @@ double rows_rate(const Plan &plan, bool optimal, std::size_t k, int first, int l
     for (int j = first; j < last; ++j) {
         const LimitRow &r = plan.rows[k][static_cast<std::size_t>(j)];
         for (unsigned a = 0; a < na; ++a) {
-            const double q = r.a * acc[a] + r.b * v * v;
-            const double lam =
-                std::fmin(smallest_positive_root(q, r.c * v, r.d), smallest_positive_root(q, (r.c - r.a * g) * v, r.d));
+            const double q = r.a * acc[a] + r.b * v * v, p0 = r.c * v, p1 = (r.c - r.a * g) * v;
+            if (no_root_below(q, p0, r.d, best) && no_root_below(q, p1, r.d, best)) {
+                continue; /* cannot bind before best */
+            }
+            const double lam = std::fmin(smallest_positive_root(q, p0, r.d), smallest_positive_root(q, p1, r.d));
             if (lam < best) {
                 best = lam;
                 *row = j;
@@ -639,11 +652,16 @@ void add_contact_fields(Plan *plan, const wmr_params &params)
         wmr_plan_sample &s = plan->samples[k];
         int row = -1;
         s.contact_rate_nominal = rows_rate(*plan, false, k, contacts, kRows, g, &row);
+        /* every row on the nominal law: the drives' rows, then the contacts' (first row wins a tie) */
+        int drive_row = -1;
+        const double drives = rows_rate(*plan, false, k, 0, contacts, g, &drive_row);
+        const double all = (s.contact_rate_nominal < drives) ? s.contact_rate_nominal : drives;
+        row = (s.contact_rate_nominal < drives) ? row : drive_row;
+        int opt_row = -1;
         s.contact_rate_optimal =
-            plan->summary.has_optimal ? rows_rate(*plan, true, k, contacts, kRows, g, &row) : WMR_PLAN_RATE_CAP;
+            plan->summary.has_optimal ? rows_rate(*plan, true, k, contacts, kRows, g, &opt_row) : WMR_PLAN_RATE_CAP;
         std::size_t code = 0;
         const double cap = caps_rate(s, params, &code);
-        const double all = rows_rate(*plan, false, k, 0, kRows, g, &row);
         s.limit_nominal = static_cast<double>((all < cap && row >= 0) ? row_limit_code(row) : code);
     }
 }
