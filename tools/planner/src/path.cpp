@@ -136,13 +136,14 @@ double QuinticPath::u_at(double s_m) const
     return u;
 }
 
-void QuinticPath::curvature_at(double u, const Vec2 &q1, double sp, double *kappa_1_m, double *dkappa_ds_1_m2) const
+void QuinticPath::curvature_at(double u, const Vec2 &q1, double sp, double sp5, double *kappa_1_m,
+                               double *dkappa_ds_1_m2) const
 {
     const Vec2 q2 = d2(u);
     const Vec2 q3 = d3(u);
     const double cr = cross2(q1, q2);
     *kappa_1_m = cr / (sp * sp * sp);
-    const double dkappa_du = cross2(q1, q3) / (sp * sp * sp) - 3.0 * cr * q1.dot(q2) / std::pow(sp, 5.0);
+    const double dkappa_du = cross2(q1, q3) / (sp * sp * sp) - 3.0 * cr * q1.dot(q2) / sp5;
     *dkappa_ds_1_m2 = dkappa_du / sp;
 }
 
@@ -154,7 +155,7 @@ PathSample QuinticPath::sample_at_u(double u) const
     const double sp = q1.norm(); /* ds/du */
     const Vec2 t = q1 / sp;
     double kappa = 0.0;
-    curvature_at(u, q1, sp, &kappa, &ps.dkappa_ds_1_m2);
+    curvature_at(u, q1, sp, std::pow(sp, 5.0), &kappa, &ps.dkappa_ds_1_m2);
     ps.x_m = q.x();
     ps.y_m = q.y();
     ps.theta_rad = std::atan2(-t.x(), t.y());
@@ -224,7 +225,7 @@ double QuinticPath::shape_cost(unsigned points, double w_m) const
         prev_t = q1 / sp;
         /* the curvature alone (no pose, no atan2): the same numbers as sample_at_u */
         double kappa = 0.0, dkappa = 0.0;
-        curvature_at(u, q1, sp, &kappa, &dkappa);
+        curvature_at(u, q1, sp, sp * sp * sp * sp * sp, &kappa, &dkappa);
         km = std::fmax(km, std::fabs(kappa));
         dkm = std::fmax(dkm, std::fabs(dkappa));
     }

@@ -92,8 +92,8 @@ private:
     QuinticPath(const Pose2 &start, const Pose2 &goal, const Vec2 &t0, const Vec2 &t1, const PathShape &shape);
     void build_arc_table();
     double gauss_length(double u0, double u1) const;
-    /* kappa and dkappa/ds at u from q1 = P'(u), sp = |q1|. */
-    void curvature_at(double u, const Vec2 &q1, double sp, double *kappa_1_m, double *dkappa_ds_1_m2) const;
+    /* kappa and dkappa/ds at u from q1 = P'(u), sp = |q1|, sp5 = sp^5. */
+    void curvature_at(double u, const Vec2 &q1, double sp, double sp5, double *kappa_1_m, double *dkappa_ds_1_m2) const;
 
     Vec2 c_[6];
     PathShape shape_;
