@@ -22,6 +22,43 @@ double sign_of(double x)
     return (x > 0.0) ? 1.0 : ((x < 0.0) ? -1.0 : 0.0);
 }
 
+/* Solves a x = y in place for symmetric positive definite a (Z W^-1 Z^T of
+ * (3-15): Z has full row rank) by Cholesky, a fixed-size loop: a becomes its
+ * factor, y the solution. */
+void cholesky_solve(Eigen::Matrix<double, kEquations, kEquations> *a, Eigen::Matrix<double, kEquations, 4> *y)
+{
+    auto &m = *a;
+    for (int j = 0; j < kEquations; ++j) {
+        double d = m(j, j);
+        for (int k = 0; k < j; ++k) {
+            d -= m(j, k) * m(j, k);
+        }
+        m(j, j) = std::sqrt(d);
+        for (int i = j + 1; i < kEquations; ++i) {
+            double v = m(i, j);
+            for (int k = 0; k < j; ++k) {
+                v -= m(i, k) * m(j, k);
+            }
+            m(i, j) = v / m(j, j);
+        }
+    }
+    for (int c = 0; c < 4; ++c) {
+        auto x = y->col(c);
+        for (int i = 0; i < kEquations; ++i) { /* L z = y */
+            for (int k = 0; k < i; ++k) {
+                x(i) -= m(i, k) * x(k);
+            }
+            x(i) /= m(i, i);
+        }
+        for (int i = kEquations; i-- > 0;) { /* L^T x = z */
+            for (int k = i + 1; k < kEquations; ++k) {
+                x(i) -= m(k, i) * x(k);
+            }
+            x(i) /= m(i, i);
+        }
+    }
+}
+
 /* Wheel i's lateral position factor: +1 right (x = +l_a), -1 left. */
 double side(int i)
 {
@@ -349,10 +386,11 @@ PathTables Model::path_tables(double kappa_1_m, double dkappa_ds_1_m2) const
     /* (3-15) on the four columns: W^-1 Z^T (Z W^-1 Z^T)^-1 y without forming the inverse */
     const MatZ z = assemble_z(ctx);
     const MatP wzt = w_inv_.asDiagonal() * z.transpose();
-    const Eigen::Matrix<double, kEquations, kEquations> a = (z * wzt).eval();
-    const Eigen::Matrix<double, kEquations, 4> lam = a.ldlt().solve(y);
+    Eigen::Matrix<double, kEquations, kEquations> a;
+    a.noalias() = z.lazyProduct(wzt);
+    cholesky_solve(&a, &y);
     PathTables t;
-    t.noalias() = wzt.lazyProduct(lam);
+    t.noalias() = wzt.lazyProduct(y);
     return t;
 }
 
