@@ -482,6 +482,14 @@ int validate_rows(const Problem &p, std::string *err)
         set_err(err, "topp: row_names.size() = %zu: must be 0 or rows_per_sample = %zu", p.row_names.size(), m);
         return -EINVAL;
     }
+    /* one branch-free pass (NaN fails the comparison) before the search for the first bad one */
+    constexpr double kMax = std::numeric_limits<double>::max();
+    bool finite = true;
+    for (const Row &r : p.rows)
+        finite &=
+            (std::fabs(r.a) <= kMax) & (std::fabs(r.b) <= kMax) & (std::fabs(r.c) <= kMax) & (std::fabs(r.d) <= kMax);
+    if (finite)
+        return 0;
     for (std::size_t k = 0; k < n; ++k) {
         for (std::size_t j = 0; j < m; ++j) {
             const Row &r = p.rows[k * m + j];
@@ -647,24 +655,30 @@ double max_violation_nm(const Problem &p, const std::vector<double> &sdot_m_s)
 }
 
 namespace {
-/* Row j of stage k at t in [0, 1]: coefficients and x = y^2 linear in s. */
-void row_excess_at(const Problem &p, std::size_t k, std::size_t j, double t, double x0, double x1, double u,
-                   RowExcess *w)
+/* Row r at (y, x = y^2, u) of stage k, point t, into *w. */
+void row_excess_point(const Row &r, std::size_t k, std::size_t j, double t, double x, double y, double u, RowExcess *w)
 {
-    const Row &r0 = p.rows[k * p.rows_per_sample + j], &r1 = p.rows[(k + 1) * p.rows_per_sample + j];
-    const double s = 1.0 - t, x = s * x0 + t * x1, y = std::sqrt(std::max(0.0, x));
-    const double a = s * r0.a + t * r1.a, b = s * r0.b + t * r1.b, c = s * r0.c + t * r1.c, d = s * r0.d + t * r1.d;
-    const double v = a * u + b * x + c * y + d;
+    const double v = r.a * u + r.b * x + r.c * y + r.d;
     if (!(v > 0.0))
         return;
     w->excess = std::max(w->excess, v);
-    const double rel = v / (std::fabs(a * u) + std::fabs(b * x) + std::fabs(c * y) + std::fabs(d) + 1e-300);
+    const double rel = v / (std::fabs(r.a * u) + std::fabs(r.b * x) + std::fabs(r.c * y) + std::fabs(r.d) + 1e-300);
     if (rel > w->relative) {
         w->relative = rel;
         w->stage = k;
         w->row = j;
         w->t = t;
     }
+}
+
+/* Row j of stage k at t in [0, 1]: coefficients and x = y^2 linear in s. */
+void row_excess_at(const Problem &p, std::size_t k, std::size_t j, double t, double x0, double x1, double u,
+                   RowExcess *w)
+{
+    const Row &r0 = p.rows[k * p.rows_per_sample + j], &r1 = p.rows[(k + 1) * p.rows_per_sample + j];
+    const double s = 1.0 - t, x = s * x0 + t * x1, y = std::sqrt(std::max(0.0, x));
+    const Row r{s * r0.a + t * r1.a, s * r0.b + t * r1.b, s * r0.c + t * r1.c, s * r0.d + t * r1.d};
+    row_excess_point(r, k, j, t, x, y, u, w);
 }
 } // namespace
 
@@ -676,10 +690,12 @@ RowExcess row_excess(const Problem &p, const std::vector<double> &sdot_m_s, std:
     for (std::size_t k = 0; k + 1 < n; ++k) {
         const double x0 = sdot_m_s[k] * sdot_m_s[k], x1 = sdot_m_s[k + 1] * sdot_m_s[k + 1];
         const double u = (x1 - x0) / (2.0 * p.ds_m);
+        /* the ends: the samples' own rows (t = 0, 1 of row_excess_at, the same numbers) */
+        const double y0 = std::sqrt(std::max(0.0, x0)), y1 = std::sqrt(std::max(0.0, x1));
         for (std::size_t j = 0; j < p.rows_per_sample; ++j) {
-            row_excess_at(p, k, j, 0.0, x0, x1, u, &w);
+            row_excess_point(p.rows[k * p.rows_per_sample + j], k, j, 0.0, x0, y0, u, &w);
             if (both)
-                row_excess_at(p, k, j, 1.0, x0, x1, u, &w);
+                row_excess_point(p.rows[(k + 1) * p.rows_per_sample + j], k, j, 1.0, x1, y1, u, &w);
             for (std::size_t m = 1; m < refine; ++m)
                 row_excess_at(p, k, j, static_cast<double>(m) / static_cast<double>(refine), x0, x1, u, &w);
         }
