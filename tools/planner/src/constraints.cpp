@@ -80,17 +80,6 @@ void grip_rows(const PathTables &t, const wmr_robot &r, SampleRows *rows)
 
 } // namespace
 
-Limit row_limit(int row)
-{
-    if (row < kCurrentRows) {
-        return Limit::kCurrent;
-    }
-    if (row < kGripBase) {
-        return Limit::kMotorLine;
-    }
-    return (row < kNormalBase) ? Limit::kGrip : Limit::kNormal;
-}
-
 std::size_t row_limit_code(int row)
 {
     switch (row_limit(row)) {

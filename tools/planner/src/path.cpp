@@ -226,8 +226,9 @@ double QuinticPath::shape_cost(unsigned points, double w_m) const
         /* the curvature alone (no pose, no atan2): the same numbers as sample_at_u */
         double kappa = 0.0, dkappa = 0.0;
         curvature_at(u, q1, sp, sp * sp * sp * sp * sp, &kappa, &dkappa);
-        km = std::fmax(km, std::fabs(kappa));
-        dkm = std::fmax(dkm, std::fabs(dkappa));
+        /* as std::fmax (a NaN is ignored), without the library call */
+        km = (std::fabs(kappa) > km) ? std::fabs(kappa) : km;
+        dkm = (std::fabs(dkappa) > dkm) ? std::fabs(dkappa) : dkm;
     }
     return km + w_m * dkm;
 }

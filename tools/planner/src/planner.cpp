@@ -729,8 +729,9 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     PlanSummary &sum = plan.summary;
     plan.samples.resize(n);
     plan.tables.resize(n);
-    plan.rows.resize(n);
+    plan.rows.reserve(n); /* filled sample by sample: no zeroing pass over the rows first */
     for (unsigned k = 0; k < n; ++k) {
+        plan.rows.emplace_back();
         fill_sample(model, params.robot, prof, req, ps[k], k + 1u == n, k, &plan);
     }
     sum.wheel_reverses = params.robot.half_width_m * sum.max_abs_kappa_1_m >= 1.0;

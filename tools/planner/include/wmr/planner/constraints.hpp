@@ -60,8 +60,17 @@ struct LimitRow {
 
 using SampleRows = std::array<LimitRow, kRows>;
 
-/* The kind of row r (0 <= r < kRows). */
-Limit row_limit(int row);
+/* The kind of row r (0 <= r < kRows); inline: the planner asks it per row and sample. */
+inline Limit row_limit(int row)
+{
+    if (row < kCurrentRows) {
+        return Limit::kCurrent;
+    }
+    if (row < kCurrentRows + kMotorLineRows) {
+        return Limit::kMotorLine;
+    }
+    return (row < kCurrentRows + kMotorLineRows + kGripRows) ? Limit::kGrip : Limit::kNormal;
+}
 /* A short name of row r for messages and reports: "current max right",
  * "motor line min left", "grip right face 3", "normal front caster". */
 const char *row_name(int row);
