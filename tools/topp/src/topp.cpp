@@ -241,16 +241,11 @@ int roots_in(const Quad &q, double lo, double hi, double r[2])
     return n;
 }
 
-/* Shrinks *set (sorted, disjoint) to its points where q <= 0: the hull is
- * cut at q's roots and each piece tested at its midpoint (q keeps its sign
- * inside a piece). O(|set|). */
-void restrict_set(const Quad &q, std::vector<Interval> *set, std::vector<Interval> *tmp)
+/* restrict_set where q does not hold on all of the hull [lo, hi]: the hull
+ * is cut at q's roots and each piece tested at its midpoint (q keeps its
+ * sign inside a piece). */
+void cut_set(const Quad &q, double lo, double hi, std::vector<Interval> *set, std::vector<Interval> *tmp)
 {
-    if (set->empty())
-        return;
-    const double lo = set->front().lo, hi = set->back().hi;
-    if (quad_max(q, lo, hi) <= kRelTol * q.scale(std::max(std::fabs(lo), std::fabs(hi))) + 1e-300)
-        return; /* holds on the whole hull: the common case */
     if (!(hi > lo)) {
         if (!holds(q, lo))
             set->clear();
@@ -271,6 +266,16 @@ void restrict_set(const Quad &q, std::vector<Interval> *set, std::vector<Interva
             sol[ns++] = Interval{y0, y1};
         }
     }
+    if (set->size() == 1) { /* one interval (the common case): in place */
+        const Interval a = set->front();
+        set->clear();
+        for (int j = 0; j < ns; ++j) {
+            const double l = std::max(a.lo, sol[j].lo), h = std::min(a.hi, sol[j].hi);
+            if (l <= h)
+                set->push_back(Interval{l, h});
+        }
+        return;
+    }
     tmp->clear();
     for (const Interval &a : *set) {
         for (int j = 0; j < ns; ++j) {
@@ -280,6 +285,18 @@ void restrict_set(const Quad &q, std::vector<Interval> *set, std::vector<Interva
         }
     }
     set->swap(*tmp);
+}
+
+/* Shrinks *set (sorted, disjoint) to its points where q <= 0. O(|set|);
+ * inline for the common case, q holding on the whole hull. */
+inline void restrict_set(const Quad &q, std::vector<Interval> *set, std::vector<Interval> *tmp)
+{
+    if (set->empty())
+        return;
+    const double lo = set->front().lo, hi = set->back().hi;
+    if (quad_max(q, lo, hi) <= kRelTol * q.scale(std::max(std::fabs(lo), std::fabs(hi))) + 1e-300)
+        return;
+    cut_set(q, lo, hi, set, tmp);
 }
 
 void merge_sets(std::vector<Interval> *set)
