@@ -699,24 +699,32 @@ void row_excess_at(const Problem &p, std::size_t k, std::size_t j, double t, dou
 }
 } // namespace
 
+namespace {
+/* row_excess over the rows of stage k into *w. */
+void stage_row_excess(const Problem &p, const std::vector<double> &sdot_m_s, std::size_t k, std::size_t refine,
+                      RowExcess *w)
+{
+    const bool both = p.collocation == Collocation::kBothEnds;
+    const double x0 = sdot_m_s[k] * sdot_m_s[k], x1 = sdot_m_s[k + 1] * sdot_m_s[k + 1];
+    const double u = (x1 - x0) / (2.0 * p.ds_m);
+    /* the ends: the samples' own rows (t = 0, 1 of row_excess_at, the same numbers) */
+    const double y0 = std::sqrt(std::max(0.0, x0)), y1 = std::sqrt(std::max(0.0, x1));
+    for (std::size_t j = 0; j < p.rows_per_sample; ++j) {
+        row_excess_point(p.rows[k * p.rows_per_sample + j], k, j, 0.0, x0, y0, u, w);
+        if (both)
+            row_excess_point(p.rows[(k + 1) * p.rows_per_sample + j], k, j, 1.0, x1, y1, u, w);
+        for (std::size_t m = 1; m < refine; ++m)
+            row_excess_at(p, k, j, static_cast<double>(m) / static_cast<double>(refine), x0, x1, u, w);
+    }
+}
+} // namespace
+
 RowExcess row_excess(const Problem &p, const std::vector<double> &sdot_m_s, std::size_t refine)
 {
     RowExcess w;
     const std::size_t n = std::min(sdot_m_s.size(), sample_count(p));
-    const bool both = p.collocation == Collocation::kBothEnds;
-    for (std::size_t k = 0; k + 1 < n; ++k) {
-        const double x0 = sdot_m_s[k] * sdot_m_s[k], x1 = sdot_m_s[k + 1] * sdot_m_s[k + 1];
-        const double u = (x1 - x0) / (2.0 * p.ds_m);
-        /* the ends: the samples' own rows (t = 0, 1 of row_excess_at, the same numbers) */
-        const double y0 = std::sqrt(std::max(0.0, x0)), y1 = std::sqrt(std::max(0.0, x1));
-        for (std::size_t j = 0; j < p.rows_per_sample; ++j) {
-            row_excess_point(p.rows[k * p.rows_per_sample + j], k, j, 0.0, x0, y0, u, &w);
-            if (both)
-                row_excess_point(p.rows[(k + 1) * p.rows_per_sample + j], k, j, 1.0, x1, y1, u, &w);
-            for (std::size_t m = 1; m < refine; ++m)
-                row_excess_at(p, k, j, static_cast<double>(m) / static_cast<double>(refine), x0, x1, u, &w);
-        }
-    }
+    for (std::size_t k = 0; k + 1 < n; ++k)
+        stage_row_excess(p, sdot_m_s, k, refine, &w);
     return w;
 }
 
@@ -953,7 +961,22 @@ double next_speed_stage_start(const Sample &s, double ds, double y, const Interv
     return std::min(std::max(y1, best_c.lo), best_c.hi);
 }
 
-int forward_pass(const Problem &p, double lo_nm, double hi_nm, const Sets &sets, Work *w, Result *r, std::string *err)
+/* Stage k's binding code, peak torques and row excess (into *w), as soon as
+ * the forward pass has made it: its samples' rows are still in the cache. */
+void summarise_stage(const Problem &p, double lo_nm, double hi_nm, const Sets &sets, std::size_t k, Result *r,
+                     RowExcess *w)
+{
+    r->binding[k] = stage_binding(p, k, lo_nm, hi_nm, sets.keep.data(), sets.words, r->sdot_m_s[k], r->sdot_m_s[k + 1],
+                                  r->sddot_m_s2[k]);
+    for (std::size_t i = 0; i < kDrives && has_drives(p); ++i) {
+        r->tau_peak_nm[i] =
+            std::max(r->tau_peak_nm[i], std::fabs(torque_nm(p, k, i, r->sdot_m_s[k], r->sddot_m_s2[k])));
+    }
+    stage_row_excess(p, r->sdot_m_s, k, 0, w);
+}
+
+int forward_pass(const Problem &p, double lo_nm, double hi_nm, const Sets &sets, Work *w, Result *r, RowExcess *excess,
+                 std::string *err)
 {
     const std::size_t n = sample_count(p);
     const bool both = p.collocation == Collocation::kBothEnds;
@@ -990,28 +1013,20 @@ int forward_pass(const Problem &p, double lo_nm, double hi_nm, const Sets &sets,
         r->sdot_m_s[k + 1] = y1;
         r->sddot_m_s2[k] = (y1 * y1 - y * y) / (2.0 * ds);
         r->t_s[k + 1] = r->t_s[k] + stage_time_s(ds, y, y1);
+        summarise_stage(p, lo_nm, hi_nm, sets, k, r, excess);
         y = y1;
         std::swap(w->cur, w->nxt);
     }
     return 0;
 }
 
-/* Peaks, violations and binding codes of a finished profile. */
-void summarise(const Problem &p, double lo_nm, double hi_nm, const Sets &sets, Result *r)
+/* The violations of a finished profile (the stages' figures: summarise_stage). */
+void summarise(const Problem &p, const RowExcess &w, Result *r)
 {
     const std::size_t n = r->sdot_m_s.size();
     r->duration_s = r->t_s[n - 1];
-    r->binding.assign(n - 1, kBindNone);
-    for (std::size_t k = 0; k + 1 < n; ++k) {
-        r->binding[k] = stage_binding(p, k, lo_nm, hi_nm, sets.keep.data(), sets.words, r->sdot_m_s[k],
-                                      r->sdot_m_s[k + 1], r->sddot_m_s2[k]);
-        for (std::size_t i = 0; i < kDrives && has_drives(p); ++i) {
-            r->tau_peak_nm[i] =
-                std::max(r->tau_peak_nm[i], std::fabs(torque_nm(p, k, i, r->sdot_m_s[k], r->sddot_m_s2[k])));
-        }
-    }
     r->max_violation_nm = max_violation_nm(p, r->sdot_m_s);
-    r->max_row_violation = row_excess(p, r->sdot_m_s, 0).excess;
+    r->max_row_violation = w.excess;
     r->midstage_violation_nm = midstage_violation(p, r->sdot_m_s, r->sddot_m_s2);
 }
 
@@ -1043,10 +1058,12 @@ int solve(const Problem &p, Result *result, std::string *err)
     r.sdot_m_s.assign(n, 0.0);
     r.sddot_m_s2.assign(n - 1, 0.0);
     r.t_s.assign(n, 0.0);
-    rc = forward_pass(p, lo_nm, hi_nm, sets, &w, &r, err);
+    r.binding.assign(n - 1, kBindNone);
+    RowExcess excess;
+    rc = forward_pass(p, lo_nm, hi_nm, sets, &w, &r, &excess, err);
     if (rc != 0)
         return rc;
-    summarise(p, lo_nm, hi_nm, sets, &r);
+    summarise(p, excess, &r);
     r.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     *result = std::move(r);
     return 0;
