@@ -65,12 +65,24 @@ double smallest_positive_root(double A, double C, double E)
 }
 
 /* Whether g(x) = q x^2 + p x + d with d < 0 surely has no root in (0, t):
- * convex (or linear) with g(t) <= 0, or concave and falling at 0. A row that
- * cannot bind before the best bound so far is skipped (its root would lose
- * the strict comparison anyway). */
+ * convex (or linear) with g(t) <= 0; concave and falling at 0; concave with
+ * its largest value on [0, t] below -1e-9 |d| (a margin far above the
+ * rounding, so that a root the solver would find is never skipped). A row
+ * that cannot bind before the best bound so far is skipped (its root would
+ * lose the strict comparison anyway). */
 bool no_root_below(double q, double p, double d, double t)
 {
-    return d < 0.0 && ((q >= 0.0) ? (q * t + p) * t + d <= 0.0 : p <= 0.0);
+    if (!(d < 0.0)) {
+        return false;
+    }
+    if (q >= 0.0) {
+        return (q * t + p) * t + d <= 0.0;
+    }
+    if (p <= 0.0) {
+        return true;
+    }
+    const double vertex = -p / (2.0 * q), x = (vertex < t) ? vertex : t;
+    return (q * x + p) * x + d <= 1e-9 * d;
 }
 
 bool finite_pose(const Pose2 &p)
@@ -207,7 +219,7 @@ void eta_rows(const std::vector<wmr_plan_sample> &samples, const std::vector<Sam
             double &kind = drive ? e->eta_torque_exact : e->eta_contact_exact;
             /* best <= kind: a row not below its kind's bound changes nothing */
             const double eta = row_eta(rows[k][static_cast<std::size_t>(j)], samples[k], kind);
-            kind = std::fmin(kind, eta);
+            kind = (eta < kind) ? eta : kind; /* fmin: eta is never NaN */
             if (eta < best) {
                 best = eta;
                 e->exact_binding_sample = static_cast<unsigned>(k);
@@ -594,29 +606,58 @@ unsigned profile_accels(const Plan &plan, bool optimal, std::size_t k, double ac
     return na;
 }
 
+/* Row r's bound on the progress rate at speed v and the accelerations acc
+ * (rate constant and falling at the slope g); +inf when it is surely not
+ * below t (no_root_below). */
+double row_rate(const LimitRow &r, double v, const double *acc, unsigned na, double g, double t)
+{
+    double lam = kInf;
+    for (unsigned a = 0; a < na; ++a) {
+        const double q = r.a * acc[a] + r.b * v * v, p0 = r.c * v, p1 = (r.c - r.a * g) * v;
+        if (no_root_below(q, p0, r.d, t) && no_root_below(q, p1, r.d, t)) {
+            continue;
+        }
+        /* fmin without the library call: the roots are never NaN */
+        const double r0 = smallest_positive_root(q, p0, r.d), r1 = smallest_positive_root(q, p1, r.d);
+        const double m = (r1 < r0) ? r1 : r0;
+        lam = (m < lam) ? m : lam;
+    }
+    return lam;
+}
+
 /* The largest progress rate the rows [first, last) allow at sample k of a
  * profile (V, its accelerations), with the rate constant and falling at the
- * slope g (sddot gains -g lambda V); *row the one that binds (-1: none). */
-double rows_rate(const Plan &plan, bool optimal, std::size_t k, int first, int last, double g, int *row)
+ * slope g (sddot gains -g lambda V); *row the one that binds (-1: none; the
+ * first row of equal ones). The row hint (the previous sample's, or -1) is
+ * tried first: its bound lets most rows be skipped; a row before the one
+ * found is skipped only when it is above by 1e-6 (so it cannot tie, whatever
+ * the rounding), one after when it cannot be below. */
+double rows_rate(const Plan &plan, bool optimal, std::size_t k, int first, int last, double g, int hint, int *row)
 {
     const wmr_plan_sample &s = plan.samples[k];
+    const SampleRows &rows = plan.rows[k];
     const double v = optimal ? s.sdot_opt_m_s : s.sdot_nominal_m_s;
     double acc[2];
     const unsigned na = profile_accels(plan, optimal, k, acc);
     double best = WMR_PLAN_RATE_CAP;
     *row = -1;
+    if (hint >= first && hint < last) {
+        const double lam = row_rate(rows[static_cast<std::size_t>(hint)], v, acc, na, g, best);
+        if (lam < best) {
+            best = lam;
+            *row = hint;
+        }
+    }
     for (int j = first; j < last; ++j) {
-        const LimitRow &r = plan.rows[k][static_cast<std::size_t>(j)];
-        for (unsigned a = 0; a < na; ++a) {
-            const double q = r.a * acc[a] + r.b * v * v, p0 = r.c * v, p1 = (r.c - r.a * g) * v;
-            if (no_root_below(q, p0, r.d, best) && no_root_below(q, p1, r.d, best)) {
-                continue; /* cannot bind before best */
-            }
-            const double lam = std::fmin(smallest_positive_root(q, p0, r.d), smallest_positive_root(q, p1, r.d));
-            if (lam < best) {
-                best = lam;
-                *row = j;
-            }
+        if (j == *row) {
+            continue;
+        }
+        const bool before = j < *row;
+        const double lam =
+            row_rate(rows[static_cast<std::size_t>(j)], v, acc, na, g, before ? best * (1.0 + 1e-6) : best);
+        if (lam < best || (before && lam <= best)) {
+            best = lam;
+            *row = j;
         }
     }
     return best;
@@ -648,21 +689,20 @@ void add_contact_fields(Plan *plan, const wmr_params &params)
 {
     const double g = params.control.rate_decel_1_s;
     const int contacts = kCurrentRows + kMotorLineRows;
+    int row = -1, drive_row = -1, opt_row = -1; /* the previous sample's: the hints */
     for (std::size_t k = 0; k < plan->samples.size(); ++k) {
         wmr_plan_sample &s = plan->samples[k];
-        int row = -1;
-        s.contact_rate_nominal = rows_rate(*plan, false, k, contacts, kRows, g, &row);
+        s.contact_rate_nominal = rows_rate(*plan, false, k, contacts, kRows, g, row, &row);
         /* every row on the nominal law: the drives' rows, then the contacts' (first row wins a tie) */
-        int drive_row = -1;
-        const double drives = rows_rate(*plan, false, k, 0, contacts, g, &drive_row);
+        const double drives = rows_rate(*plan, false, k, 0, contacts, g, drive_row, &drive_row);
         const double all = (s.contact_rate_nominal < drives) ? s.contact_rate_nominal : drives;
-        row = (s.contact_rate_nominal < drives) ? row : drive_row;
-        int opt_row = -1;
-        s.contact_rate_optimal =
-            plan->summary.has_optimal ? rows_rate(*plan, true, k, contacts, kRows, g, &opt_row) : WMR_PLAN_RATE_CAP;
+        const int all_row = (s.contact_rate_nominal < drives) ? row : drive_row;
+        s.contact_rate_optimal = plan->summary.has_optimal
+                                     ? rows_rate(*plan, true, k, contacts, kRows, g, opt_row, &opt_row)
+                                     : WMR_PLAN_RATE_CAP;
         std::size_t code = 0;
         const double cap = caps_rate(s, params, &code);
-        s.limit_nominal = static_cast<double>((all < cap && row >= 0) ? row_limit_code(row) : code);
+        s.limit_nominal = static_cast<double>((all < cap && all_row >= 0) ? row_limit_code(all_row) : code);
     }
 }
 
