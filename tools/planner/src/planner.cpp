@@ -437,22 +437,38 @@ int check_at_rest(const Plan &plan, std::string *msg)
     return 0;
 }
 
-/* The worst contact demand of the samples scaled by eta: the friction the
- * driven wheels need and the least normal force. */
-ContactDemand scaled_demand(const Plan &plan, double eta)
+/* The worst contact demand of the samples scaled by each of eta[0..count):
+ * the friction the driven wheels need and the least normal force, as
+ * contact_demand gives them, in one pass over the tables. hypot only where
+ * the plain sqrt(f_x^2 + f_y^2) (within 1e-15 of it) comes within 1e-9 of the
+ * worst so far: the same maxima. */
+void scaled_demands(const Plan &plan, const double *eta, int count, ContactDemand *worst)
 {
-    ContactDemand worst;
-    worst.min_normal_n = kInf;
+    constexpr int fx[WMR_WHEELS] = {kFx0, kFx1}, fy[WMR_WHEELS] = {kFy0, kFy1}, fz[WMR_WHEELS] = {kFz0, kFz1};
+    constexpr int normal[4] = {kFz0, kFz1, kNormalFront, kNormalRear};
+    for (int e = 0; e < count; ++e) {
+        worst[e] = ContactDemand{};
+        worst[e].min_normal_n = kInf;
+    }
     for (size_t k = 0; k < plan.samples.size(); ++k) {
         const wmr_plan_sample &s = plan.samples[k];
-        const ContactDemand c =
-            contact_demand(plan.tables[k], eta * s.sdot_nominal_m_s, eta * eta * s.sddot_nominal_m_s2);
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            worst.friction_needed[i] = std::fmax(worst.friction_needed[i], c.friction_needed[i]);
+        for (int e = 0; e < count; ++e) {
+            const double sdot = eta[e] * s.sdot_nominal_m_s, sddot = eta[e] * eta[e] * s.sddot_nominal_m_s2;
+            const VecX x = plan.tables[k] * Eigen::Vector4d(sddot, sdot * sdot, sdot, 1.0);
+            ContactDemand &w = worst[e];
+            for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+                const double f_x = x(fx[i]), f_y = x(fy[i]), f_z = x(fz[i]);
+                if (!(f_z > 0.0)) {
+                    w.friction_needed[i] = kInf;
+                } else if (!(std::sqrt(f_x * f_x + f_y * f_y) / f_z < w.friction_needed[i] * (1.0 - 1e-9))) {
+                    w.friction_needed[i] = std::fmax(w.friction_needed[i], std::hypot(f_x, f_y) / f_z);
+                }
+            }
+            for (const int j : normal) {
+                w.min_normal_n = std::fmin(w.min_normal_n, x(j));
+            }
         }
-        worst.min_normal_n = std::fmin(worst.min_normal_n, c.min_normal_n);
     }
-    return worst;
 }
 
 double max_friction(const ContactDemand &c)
@@ -484,8 +500,10 @@ int scale_plan(Plan *plan, const wmr_params &params, const PlanRequest &req, std
     sum.paper_excess_nm = scaled_excess_nm(plan->samples, params.robot, sum.eta.eta_paper, &sum.peak_paper_nm);
     sum.paper_one_pass_excess_nm = scaled_excess_nm(plan->samples, params.robot, sum.eta.eta_paper_one_pass, nullptr);
     (void)scaled_excess_nm(plan->samples, params.robot, sum.eta.eta_exact, &sum.peak_exact_nm);
-    const ContactDemand nominal = scaled_demand(*plan, 1.0), paper = scaled_demand(*plan, sum.eta.eta_paper),
-                        exact = scaled_demand(*plan, sum.eta.eta_exact);
+    const double etas[3] = {1.0, sum.eta.eta_paper, sum.eta.eta_exact};
+    ContactDemand demand[3];
+    scaled_demands(*plan, etas, 3, demand);
+    const ContactDemand &nominal = demand[0], &paper = demand[1], &exact = demand[2];
     sum.min_normal_force_n = nominal.min_normal_n;
     sum.friction_needed_n = max_friction(nominal);
     sum.min_normal_force_paper_n = paper.min_normal_n;
