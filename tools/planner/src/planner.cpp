@@ -420,18 +420,17 @@ void fill_sample(const Model &model, const wmr_robot &robot, const TrapezoidProf
     sum->max_abs_kappa_1_m = std::fmax(sum->max_abs_kappa_1_m, std::fabs(p.kappa_1_m));
 }
 
-/* Every sample must be feasible at rest: every row's constant inside. 0, or
+/* Every sample must be feasible at rest: every row's constant inside.
+ * Sample k (asked as it is filled, while its rows are in the cache): 0, or
  * -ERANGE naming the row. */
-int check_at_rest(const Plan &plan, std::string *msg)
+int check_at_rest(const Plan &plan, size_t k, std::string *msg)
 {
-    for (size_t k = 0; k < plan.samples.size(); ++k) {
-        for (int j = 0; j < kRows; ++j) {
-            const double d = plan.rows[k][static_cast<std::size_t>(j)].d;
-            if (!(d < 0.0)) {
-                *msg = "sample " + std::to_string(k) + " (s = " + fnum(plan.samples[k].s_m, 4) + " m): " + row_name(j) +
-                       " is exceeded by " + gnum(d) + " at rest: no speed keeps it (docs/planner.md)";
-                return -ERANGE;
-            }
+    for (int j = 0; j < kRows; ++j) {
+        const double d = plan.rows[k][static_cast<std::size_t>(j)].d;
+        if (!(d < 0.0)) {
+            *msg = "sample " + std::to_string(k) + " (s = " + fnum(plan.samples[k].s_m, 4) + " m): " + row_name(j) +
+                   " is exceeded by " + gnum(d) + " at rest: no speed keeps it (docs/planner.md)";
+            return -ERANGE;
         }
     }
     return 0;
@@ -788,9 +787,14 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     plan.samples.resize(n);
     plan.tables.resize(n);
     plan.rows.reserve(n); /* filled sample by sample: no zeroing pass over the rows first */
+    int rest_rc = 0;
+    std::string rest_msg;
     for (unsigned k = 0; k < n; ++k) {
         plan.rows.emplace_back();
         fill_sample(model, params.robot, prof, req, ps[k], k + 1u == n, k, &plan);
+        if (rest_rc == 0) {
+            rest_rc = check_at_rest(plan, k, &rest_msg); /* the first sample that fails */
+        }
     }
     sum.wheel_reverses = params.robot.half_width_m * sum.max_abs_kappa_1_m >= 1.0;
     sum.length_m = length;
@@ -801,7 +805,8 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     sum.max_abs_dkappa_1_m2 = path.max_abs_dkappa_1_m2();
     sum.samples = n;
     sum.ds_m = length / static_cast<double>(n - 1u);
-    rc = check_at_rest(plan, &msg);
+    rc = rest_rc;
+    msg = rest_msg;
     if (rc == 0) {
         rc = scale_plan(&plan, params, req, &msg);
     }
