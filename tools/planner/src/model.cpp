@@ -155,6 +155,25 @@ Model::Model(const wmr_robot &robot, const wmr_weights &weights) : robot_(robot)
     for (int j = 0; j < kUnknowns; ++j) {
         w_inv_(j) = 1.0 / ((j < 2) ? weights.actuator : weights.contact);
     }
+    unit_responses();
+}
+
+/* Y's response to each motion term (a, alpha, v, w, v w, w^2): Y minus Y at
+ * rest (the friction signs of the context change only the constant). */
+void Model::unit_responses()
+{
+    const Context ctx = context(MotionDirection{});
+    const VecY y0 = assemble_y(ctx, BodyMotion{});
+    const auto at = [&](double v, double w, double a, double alpha) {
+        return VecY(assemble_y(ctx, BodyMotion{v, w, a, alpha}) - y0);
+    };
+    y_unit_[kUnitA] = at(0.0, 0.0, 1.0, 0.0);
+    y_unit_[kUnitAlpha] = at(0.0, 0.0, 0.0, 1.0);
+    y_unit_[kUnitV] = at(1.0, 0.0, 0.0, 0.0);
+    const VecY w_p = at(0.0, 1.0, 0.0, 0.0), w_m = at(0.0, -1.0, 0.0, 0.0);
+    y_unit_[kUnitW] = 0.5 * (w_p - w_m);
+    y_unit_[kUnitWW] = 0.5 * (w_p + w_m);
+    y_unit_[kUnitVW] = at(1.0, 1.0, 0.0, 0.0) - y_unit_[kUnitV] - y_unit_[kUnitW] - y_unit_[kUnitWW];
 }
 
 Context Model::context(const MotionDirection &dir) const
@@ -372,17 +391,17 @@ Solution Model::solve(const BodyMotion &m, const MotionDirection &hint) const
 PathTables Model::path_tables(double kappa_1_m, double dkappa_ds_1_m2) const
 {
     /* Z depends on s only (sdot > 0 fixes the signs); Y is linear in
-     * (sddot, sdot^2, sdot, 1), so X = P Y splits exactly. */
+     * (sddot, sdot^2, sdot, 1), so X = P Y splits exactly. With v = sdot,
+     * w = kappa sdot, a = sddot, alpha = kappa sddot + dkappa sdot^2 the
+     * motion terms of Y (unit responses, constructor) give the first three
+     * columns; the last is Y at rest. */
     const Context ctx = context(MotionDirection{1.0, kappa_1_m});
-    const VecY y_d = assemble_y(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 0.0, 0.0));
-    const VecY y_a = assemble_y(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 0.0, 1.0));
-    const VecY y_p = assemble_y(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, 1.0, 0.0));
-    const VecY y_m = assemble_y(ctx, path_motion(kappa_1_m, dkappa_ds_1_m2, -1.0, 0.0));
+    const double k = kappa_1_m;
     Eigen::Matrix<double, kEquations, 4> y;
-    y.col(0) = y_a - y_d;
-    y.col(1) = 0.5 * (y_p + y_m) - y_d;
-    y.col(2) = 0.5 * (y_p - y_m);
-    y.col(3) = y_d;
+    y.col(0) = y_unit_[kUnitA] + k * y_unit_[kUnitAlpha];
+    y.col(1) = k * y_unit_[kUnitVW] + (k * k) * y_unit_[kUnitWW] + dkappa_ds_1_m2 * y_unit_[kUnitAlpha];
+    y.col(2) = y_unit_[kUnitV] + k * y_unit_[kUnitW];
+    y.col(3) = assemble_y(ctx, BodyMotion{});
     /* (3-15) on the four columns: W^-1 Z^T (Z W^-1 Z^T)^-1 y without forming the inverse */
     const MatZ z = assemble_z(ctx);
     const MatP wzt = w_inv_.asDiagonal() * z.transpose();

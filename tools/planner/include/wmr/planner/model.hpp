@@ -176,6 +176,7 @@ private:
     Wrench caster_column(int k, const Context &ctx) const;
     MatZ assemble_z(const Context &ctx) const;
     VecY assemble_y(const Context &ctx, const BodyMotion &m) const;
+    void unit_responses();
 
     wmr_robot robot_;
     wmr_weights weights_;
@@ -192,6 +193,8 @@ private:
     Mat6 contact_to_b_[WMR_WHEELS]; /* C_i -> W_i, (3-9), A_i -> B */
     Wrench caster_at_h_;            /* a caster's normal force per newton at H_k, free spin axis */
     VecX w_inv_;                    /* W^-1 of (3-15) */
+    enum { kUnitA, kUnitAlpha, kUnitV, kUnitW, kUnitVW, kUnitWW, kUnitTerms };
+    VecY y_unit_[kUnitTerms]; /* Y's response to each motion term (unit_responses) */
 };
 
 } // namespace planner
