@@ -64,6 +64,27 @@ double smallest_positive_root(double A, double C, double E)
     return best;
 }
 
+/* Whether g(x) = q x^2 + p x + d with d < 0 surely has no root in (0, t):
+ * convex (or linear) with g(t) <= 0; concave and falling at 0; concave with
+ * its largest value on [0, t] below -1e-9 |d| (a margin far above the
+ * rounding, so that a root the solver would find is never skipped). A row
+ * that cannot bind before the best bound so far is skipped (its root would
+ * lose the strict comparison anyway). */
+bool no_root_below(double q, double p, double d, double t)
+{
+    if (!(d < 0.0)) {
+        return false;
+    }
+    if (q >= 0.0) {
+        return (q * t + p) * t + d <= 0.0;
+    }
+    if (p <= 0.0) {
+        return true;
+    }
+    const double vertex = -p / (2.0 * q), x = (vertex < t) ? vertex : t;
+    return (q * x + p) * x + d <= 1e-9 * d;
+}
+
 bool finite_pose(const Pose2 &p)
 {
     return std::isfinite(p.x_m) && std::isfinite(p.y_m) && std::isfinite(p.theta_rad);
@@ -142,11 +163,12 @@ double paper_eta2_bound(const wmr_robot &r, unsigned i, double kappa_1_m, double
 
 /* The largest eta keeping row g(eta) = A eta^2 + C eta + D <= 0 from 0 on
  * (4-4: acceleration and sdot^2 terms scale with eta^2, sdot terms with
- * eta, the constant not at all). */
-double row_eta(const LimitRow &row, const wmr_plan_sample &s)
+ * eta, the constant not at all); +inf when it is surely not below t. */
+double row_eta(const LimitRow &row, const wmr_plan_sample &s, double t)
 {
     const double A = row.a * s.sddot_nominal_m_s2 + row.b * s.sdot_nominal_m_s * s.sdot_nominal_m_s;
-    return smallest_positive_root(A, row.c * s.sdot_nominal_m_s, row.d);
+    const double C = row.c * s.sdot_nominal_m_s;
+    return no_root_below(A, C, row.d, t) ? kInf : smallest_positive_root(A, C, row.d);
 }
 
 /* (4-7) once, then again on the scaled trajectory's torques until every one
@@ -193,10 +215,11 @@ void eta_rows(const std::vector<wmr_plan_sample> &samples, const std::vector<Sam
     double best = kInf;
     for (std::size_t k = 0; k < samples.size(); ++k) {
         for (int j = 0; j < kRows; ++j) {
-            const double eta = row_eta(rows[k][static_cast<std::size_t>(j)], samples[k]);
             const bool drive = row_limit(j) == Limit::kCurrent || row_limit(j) == Limit::kMotorLine;
             double &kind = drive ? e->eta_torque_exact : e->eta_contact_exact;
-            kind = std::fmin(kind, eta);
+            /* best <= kind: a row not below its kind's bound changes nothing */
+            const double eta = row_eta(rows[k][static_cast<std::size_t>(j)], samples[k], kind);
+            kind = (eta < kind) ? eta : kind; /* fmin: eta is never NaN */
             if (eta < best) {
                 best = eta;
                 e->exact_binding_sample = static_cast<unsigned>(k);
@@ -397,39 +420,54 @@ void fill_sample(const Model &model, const wmr_robot &robot, const TrapezoidProf
     sum->max_abs_kappa_1_m = std::fmax(sum->max_abs_kappa_1_m, std::fabs(p.kappa_1_m));
 }
 
-/* Every sample must be feasible at rest: every row's constant inside. 0, or
+/* Every sample must be feasible at rest: every row's constant inside.
+ * Sample k (asked as it is filled, while its rows are in the cache): 0, or
  * -ERANGE naming the row. */
-int check_at_rest(const Plan &plan, std::string *msg)
+int check_at_rest(const Plan &plan, size_t k, std::string *msg)
 {
-    for (size_t k = 0; k < plan.samples.size(); ++k) {
-        for (int j = 0; j < kRows; ++j) {
-            const double d = plan.rows[k][static_cast<std::size_t>(j)].d;
-            if (!(d < 0.0)) {
-                *msg = "sample " + std::to_string(k) + " (s = " + fnum(plan.samples[k].s_m, 4) + " m): " + row_name(j) +
-                       " is exceeded by " + gnum(d) + " at rest: no speed keeps it (docs/planner.md)";
-                return -ERANGE;
-            }
+    for (int j = 0; j < kRows; ++j) {
+        const double d = plan.rows[k][static_cast<std::size_t>(j)].d;
+        if (!(d < 0.0)) {
+            *msg = "sample " + std::to_string(k) + " (s = " + fnum(plan.samples[k].s_m, 4) + " m): " + row_name(j) +
+                   " is exceeded by " + gnum(d) + " at rest: no speed keeps it (docs/planner.md)";
+            return -ERANGE;
         }
     }
     return 0;
 }
 
-/* The worst contact demand of the samples scaled by eta: the friction the
- * driven wheels need and the least normal force. */
-ContactDemand scaled_demand(const Plan &plan, double eta)
+/* The worst contact demand of the samples scaled by each of eta[0..count):
+ * the friction the driven wheels need and the least normal force, as
+ * contact_demand gives them, in one pass over the tables. hypot only where
+ * the plain sqrt(f_x^2 + f_y^2) (within 1e-15 of it) comes within 1e-9 of the
+ * worst so far: the same maxima. */
+void scaled_demands(const Plan &plan, const double *eta, int count, ContactDemand *worst)
 {
-    ContactDemand worst;
-    worst.min_normal_n = kInf;
+    constexpr int fx[WMR_WHEELS] = {kFx0, kFx1}, fy[WMR_WHEELS] = {kFy0, kFy1}, fz[WMR_WHEELS] = {kFz0, kFz1};
+    constexpr int normal[4] = {kFz0, kFz1, kNormalFront, kNormalRear};
+    for (int e = 0; e < count; ++e) {
+        worst[e] = ContactDemand{};
+        worst[e].min_normal_n = kInf;
+    }
     for (size_t k = 0; k < plan.samples.size(); ++k) {
         const wmr_plan_sample &s = plan.samples[k];
-        const ContactDemand c =
-            contact_demand(plan.tables[k], eta * s.sdot_nominal_m_s, eta * eta * s.sddot_nominal_m_s2);
-        for (unsigned i = 0; i < WMR_WHEELS; ++i) {
-            worst.friction_needed[i] = std::fmax(worst.friction_needed[i], c.friction_needed[i]);
+        for (int e = 0; e < count; ++e) {
+            const double sdot = eta[e] * s.sdot_nominal_m_s, sddot = eta[e] * eta[e] * s.sddot_nominal_m_s2;
+            const VecX x = plan.tables[k] * Eigen::Vector4d(sddot, sdot * sdot, sdot, 1.0);
+            ContactDemand &w = worst[e];
+            for (unsigned i = 0; i < WMR_WHEELS; ++i) {
+                const double f_x = x(fx[i]), f_y = x(fy[i]), f_z = x(fz[i]);
+                if (!(f_z > 0.0)) {
+                    w.friction_needed[i] = kInf;
+                } else if (!(std::sqrt(f_x * f_x + f_y * f_y) / f_z < w.friction_needed[i] * (1.0 - 1e-9))) {
+                    w.friction_needed[i] = std::fmax(w.friction_needed[i], std::hypot(f_x, f_y) / f_z);
+                }
+            }
+            for (const int j : normal) {
+                w.min_normal_n = std::fmin(w.min_normal_n, x(j));
+            }
         }
-        worst.min_normal_n = std::fmin(worst.min_normal_n, c.min_normal_n);
     }
-    return worst;
 }
 
 double max_friction(const ContactDemand &c)
@@ -461,8 +499,10 @@ int scale_plan(Plan *plan, const wmr_params &params, const PlanRequest &req, std
     sum.paper_excess_nm = scaled_excess_nm(plan->samples, params.robot, sum.eta.eta_paper, &sum.peak_paper_nm);
     sum.paper_one_pass_excess_nm = scaled_excess_nm(plan->samples, params.robot, sum.eta.eta_paper_one_pass, nullptr);
     (void)scaled_excess_nm(plan->samples, params.robot, sum.eta.eta_exact, &sum.peak_exact_nm);
-    const ContactDemand nominal = scaled_demand(*plan, 1.0), paper = scaled_demand(*plan, sum.eta.eta_paper),
-                        exact = scaled_demand(*plan, sum.eta.eta_exact);
+    const double etas[3] = {1.0, sum.eta.eta_paper, sum.eta.eta_exact};
+    ContactDemand demand[3];
+    scaled_demands(*plan, etas, 3, demand);
+    const ContactDemand &nominal = demand[0], &paper = demand[1], &exact = demand[2];
     sum.min_normal_force_n = nominal.min_normal_n;
     sum.friction_needed_n = max_friction(nominal);
     sum.min_normal_force_paper_n = paper.min_normal_n;
@@ -583,27 +623,58 @@ unsigned profile_accels(const Plan &plan, bool optimal, std::size_t k, double ac
     return na;
 }
 
+/* Row r's bound on the progress rate at speed v and the accelerations acc
+ * (rate constant and falling at the slope g); +inf when it is surely not
+ * below t (no_root_below). */
+double row_rate(const LimitRow &r, double v, const double *acc, unsigned na, double g, double t)
+{
+    double lam = kInf;
+    for (unsigned a = 0; a < na; ++a) {
+        const double q = r.a * acc[a] + r.b * v * v, p0 = r.c * v, p1 = (r.c - r.a * g) * v;
+        if (no_root_below(q, p0, r.d, t) && no_root_below(q, p1, r.d, t)) {
+            continue;
+        }
+        /* fmin without the library call: the roots are never NaN */
+        const double r0 = smallest_positive_root(q, p0, r.d), r1 = smallest_positive_root(q, p1, r.d);
+        const double m = (r1 < r0) ? r1 : r0;
+        lam = (m < lam) ? m : lam;
+    }
+    return lam;
+}
+
 /* The largest progress rate the rows [first, last) allow at sample k of a
  * profile (V, its accelerations), with the rate constant and falling at the
- * slope g (sddot gains -g lambda V); *row the one that binds (-1: none). */
-double rows_rate(const Plan &plan, bool optimal, std::size_t k, int first, int last, double g, int *row)
+ * slope g (sddot gains -g lambda V); *row the one that binds (-1: none; the
+ * first row of equal ones). The row hint (the previous sample's, or -1) is
+ * tried first: its bound lets most rows be skipped; a row before the one
+ * found is skipped only when it is above by 1e-6 (so it cannot tie, whatever
+ * the rounding), one after when it cannot be below. */
+double rows_rate(const Plan &plan, bool optimal, std::size_t k, int first, int last, double g, int hint, int *row)
 {
     const wmr_plan_sample &s = plan.samples[k];
+    const SampleRows &rows = plan.rows[k];
     const double v = optimal ? s.sdot_opt_m_s : s.sdot_nominal_m_s;
     double acc[2];
     const unsigned na = profile_accels(plan, optimal, k, acc);
     double best = WMR_PLAN_RATE_CAP;
     *row = -1;
+    if (hint >= first && hint < last) {
+        const double lam = row_rate(rows[static_cast<std::size_t>(hint)], v, acc, na, g, best);
+        if (lam < best) {
+            best = lam;
+            *row = hint;
+        }
+    }
     for (int j = first; j < last; ++j) {
-        const LimitRow &r = plan.rows[k][static_cast<std::size_t>(j)];
-        for (unsigned a = 0; a < na; ++a) {
-            const double q = r.a * acc[a] + r.b * v * v;
-            const double lam =
-                std::fmin(smallest_positive_root(q, r.c * v, r.d), smallest_positive_root(q, (r.c - r.a * g) * v, r.d));
-            if (lam < best) {
-                best = lam;
-                *row = j;
-            }
+        if (j == *row) {
+            continue;
+        }
+        const bool before = j < *row;
+        const double lam =
+            row_rate(rows[static_cast<std::size_t>(j)], v, acc, na, g, before ? best * (1.0 + 1e-6) : best);
+        if (lam < best || (before && lam <= best)) {
+            best = lam;
+            *row = j;
         }
     }
     return best;
@@ -635,16 +706,20 @@ void add_contact_fields(Plan *plan, const wmr_params &params)
 {
     const double g = params.control.rate_decel_1_s;
     const int contacts = kCurrentRows + kMotorLineRows;
+    int row = -1, drive_row = -1, opt_row = -1; /* the previous sample's: the hints */
     for (std::size_t k = 0; k < plan->samples.size(); ++k) {
         wmr_plan_sample &s = plan->samples[k];
-        int row = -1;
-        s.contact_rate_nominal = rows_rate(*plan, false, k, contacts, kRows, g, &row);
-        s.contact_rate_optimal =
-            plan->summary.has_optimal ? rows_rate(*plan, true, k, contacts, kRows, g, &row) : WMR_PLAN_RATE_CAP;
+        s.contact_rate_nominal = rows_rate(*plan, false, k, contacts, kRows, g, row, &row);
+        /* every row on the nominal law: the drives' rows, then the contacts' (first row wins a tie) */
+        const double drives = rows_rate(*plan, false, k, 0, contacts, g, drive_row, &drive_row);
+        const double all = (s.contact_rate_nominal < drives) ? s.contact_rate_nominal : drives;
+        const int all_row = (s.contact_rate_nominal < drives) ? row : drive_row;
+        s.contact_rate_optimal = plan->summary.has_optimal
+                                     ? rows_rate(*plan, true, k, contacts, kRows, g, opt_row, &opt_row)
+                                     : WMR_PLAN_RATE_CAP;
         std::size_t code = 0;
         const double cap = caps_rate(s, params, &code);
-        const double all = rows_rate(*plan, false, k, 0, kRows, g, &row);
-        s.limit_nominal = static_cast<double>((all < cap && row >= 0) ? row_limit_code(row) : code);
+        s.limit_nominal = static_cast<double>((all < cap && all_row >= 0) ? row_limit_code(all_row) : code);
     }
 }
 
@@ -711,9 +786,15 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     PlanSummary &sum = plan.summary;
     plan.samples.resize(n);
     plan.tables.resize(n);
-    plan.rows.resize(n);
+    plan.rows.reserve(n); /* filled sample by sample: no zeroing pass over the rows first */
+    int rest_rc = 0;
+    std::string rest_msg;
     for (unsigned k = 0; k < n; ++k) {
+        plan.rows.emplace_back();
         fill_sample(model, params.robot, prof, req, ps[k], k + 1u == n, k, &plan);
+        if (rest_rc == 0) {
+            rest_rc = check_at_rest(plan, k, &rest_msg); /* the first sample that fails */
+        }
     }
     sum.wheel_reverses = params.robot.half_width_m * sum.max_abs_kappa_1_m >= 1.0;
     sum.length_m = length;
@@ -724,7 +805,8 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     sum.max_abs_dkappa_1_m2 = path.max_abs_dkappa_1_m2();
     sum.samples = n;
     sum.ds_m = length / static_cast<double>(n - 1u);
-    rc = check_at_rest(plan, &msg);
+    rc = rest_rc;
+    msg = rest_msg;
     if (rc == 0) {
         rc = scale_plan(&plan, params, req, &msg);
     }

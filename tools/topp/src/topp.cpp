@@ -241,16 +241,11 @@ int roots_in(const Quad &q, double lo, double hi, double r[2])
     return n;
 }
 
-/* Shrinks *set (sorted, disjoint) to its points where q <= 0: the hull is
- * cut at q's roots and each piece tested at its midpoint (q keeps its sign
- * inside a piece). O(|set|). */
-void restrict_set(const Quad &q, std::vector<Interval> *set, std::vector<Interval> *tmp)
+/* restrict_set where q does not hold on all of the hull [lo, hi]: the hull
+ * is cut at q's roots and each piece tested at its midpoint (q keeps its
+ * sign inside a piece). */
+void cut_set(const Quad &q, double lo, double hi, std::vector<Interval> *set, std::vector<Interval> *tmp)
 {
-    if (set->empty())
-        return;
-    const double lo = set->front().lo, hi = set->back().hi;
-    if (quad_max(q, lo, hi) <= kRelTol * q.scale(std::max(std::fabs(lo), std::fabs(hi))) + 1e-300)
-        return; /* holds on the whole hull: the common case */
     if (!(hi > lo)) {
         if (!holds(q, lo))
             set->clear();
@@ -271,6 +266,16 @@ void restrict_set(const Quad &q, std::vector<Interval> *set, std::vector<Interva
             sol[ns++] = Interval{y0, y1};
         }
     }
+    if (set->size() == 1) { /* one interval (the common case): in place */
+        const Interval a = set->front();
+        set->clear();
+        for (int j = 0; j < ns; ++j) {
+            const double l = std::max(a.lo, sol[j].lo), h = std::min(a.hi, sol[j].hi);
+            if (l <= h)
+                set->push_back(Interval{l, h});
+        }
+        return;
+    }
     tmp->clear();
     for (const Interval &a : *set) {
         for (int j = 0; j < ns; ++j) {
@@ -280,6 +285,18 @@ void restrict_set(const Quad &q, std::vector<Interval> *set, std::vector<Interva
         }
     }
     set->swap(*tmp);
+}
+
+/* Shrinks *set (sorted, disjoint) to its points where q <= 0. O(|set|);
+ * inline for the common case, q holding on the whole hull. */
+inline void restrict_set(const Quad &q, std::vector<Interval> *set, std::vector<Interval> *tmp)
+{
+    if (set->empty())
+        return;
+    const double lo = set->front().lo, hi = set->back().hi;
+    if (quad_max(q, lo, hi) <= kRelTol * q.scale(std::max(std::fabs(lo), std::fabs(hi))) + 1e-300)
+        return;
+    cut_set(q, lo, hi, set, tmp);
 }
 
 void merge_sets(std::vector<Interval> *set)
@@ -482,6 +499,14 @@ int validate_rows(const Problem &p, std::string *err)
         set_err(err, "topp: row_names.size() = %zu: must be 0 or rows_per_sample = %zu", p.row_names.size(), m);
         return -EINVAL;
     }
+    /* one branch-free pass (NaN fails the comparison) before the search for the first bad one */
+    constexpr double kMax = std::numeric_limits<double>::max();
+    bool finite = true;
+    for (const Row &r : p.rows)
+        finite &=
+            (std::fabs(r.a) <= kMax) & (std::fabs(r.b) <= kMax) & (std::fabs(r.c) <= kMax) & (std::fabs(r.d) <= kMax);
+    if (finite)
+        return 0;
     for (std::size_t k = 0; k < n; ++k) {
         for (std::size_t j = 0; j < m; ++j) {
             const Row &r = p.rows[k * m + j];
@@ -647,23 +672,49 @@ double max_violation_nm(const Problem &p, const std::vector<double> &sdot_m_s)
 }
 
 namespace {
+/* Row r at (y, x = y^2, u) of stage k, point t, into *w. */
+void row_excess_point(const Row &r, std::size_t k, std::size_t j, double t, double x, double y, double u, RowExcess *w)
+{
+    const double v = r.a * u + r.b * x + r.c * y + r.d;
+    if (!(v > 0.0))
+        return;
+    w->excess = std::max(w->excess, v);
+    const double rel = v / (std::fabs(r.a * u) + std::fabs(r.b * x) + std::fabs(r.c * y) + std::fabs(r.d) + 1e-300);
+    if (rel > w->relative) {
+        w->relative = rel;
+        w->stage = k;
+        w->row = j;
+        w->t = t;
+    }
+}
+
 /* Row j of stage k at t in [0, 1]: coefficients and x = y^2 linear in s. */
 void row_excess_at(const Problem &p, std::size_t k, std::size_t j, double t, double x0, double x1, double u,
                    RowExcess *w)
 {
     const Row &r0 = p.rows[k * p.rows_per_sample + j], &r1 = p.rows[(k + 1) * p.rows_per_sample + j];
     const double s = 1.0 - t, x = s * x0 + t * x1, y = std::sqrt(std::max(0.0, x));
-    const double a = s * r0.a + t * r1.a, b = s * r0.b + t * r1.b, c = s * r0.c + t * r1.c, d = s * r0.d + t * r1.d;
-    const double v = a * u + b * x + c * y + d;
-    if (!(v > 0.0))
-        return;
-    w->excess = std::max(w->excess, v);
-    const double rel = v / (std::fabs(a * u) + std::fabs(b * x) + std::fabs(c * y) + std::fabs(d) + 1e-300);
-    if (rel > w->relative) {
-        w->relative = rel;
-        w->stage = k;
-        w->row = j;
-        w->t = t;
+    const Row r{s * r0.a + t * r1.a, s * r0.b + t * r1.b, s * r0.c + t * r1.c, s * r0.d + t * r1.d};
+    row_excess_point(r, k, j, t, x, y, u, w);
+}
+} // namespace
+
+namespace {
+/* row_excess over the rows of stage k into *w. */
+void stage_row_excess(const Problem &p, const std::vector<double> &sdot_m_s, std::size_t k, std::size_t refine,
+                      RowExcess *w)
+{
+    const bool both = p.collocation == Collocation::kBothEnds;
+    const double x0 = sdot_m_s[k] * sdot_m_s[k], x1 = sdot_m_s[k + 1] * sdot_m_s[k + 1];
+    const double u = (x1 - x0) / (2.0 * p.ds_m);
+    /* the ends: the samples' own rows (t = 0, 1 of row_excess_at, the same numbers) */
+    const double y0 = std::sqrt(std::max(0.0, x0)), y1 = std::sqrt(std::max(0.0, x1));
+    for (std::size_t j = 0; j < p.rows_per_sample; ++j) {
+        row_excess_point(p.rows[k * p.rows_per_sample + j], k, j, 0.0, x0, y0, u, w);
+        if (both)
+            row_excess_point(p.rows[(k + 1) * p.rows_per_sample + j], k, j, 1.0, x1, y1, u, w);
+        for (std::size_t m = 1; m < refine; ++m)
+            row_excess_at(p, k, j, static_cast<double>(m) / static_cast<double>(refine), x0, x1, u, w);
     }
 }
 } // namespace
@@ -672,18 +723,8 @@ RowExcess row_excess(const Problem &p, const std::vector<double> &sdot_m_s, std:
 {
     RowExcess w;
     const std::size_t n = std::min(sdot_m_s.size(), sample_count(p));
-    const bool both = p.collocation == Collocation::kBothEnds;
-    for (std::size_t k = 0; k + 1 < n; ++k) {
-        const double x0 = sdot_m_s[k] * sdot_m_s[k], x1 = sdot_m_s[k + 1] * sdot_m_s[k + 1];
-        const double u = (x1 - x0) / (2.0 * p.ds_m);
-        for (std::size_t j = 0; j < p.rows_per_sample; ++j) {
-            row_excess_at(p, k, j, 0.0, x0, x1, u, &w);
-            if (both)
-                row_excess_at(p, k, j, 1.0, x0, x1, u, &w);
-            for (std::size_t m = 1; m < refine; ++m)
-                row_excess_at(p, k, j, static_cast<double>(m) / static_cast<double>(refine), x0, x1, u, &w);
-        }
-    }
+    for (std::size_t k = 0; k + 1 < n; ++k)
+        stage_row_excess(p, sdot_m_s, k, refine, &w);
     return w;
 }
 
@@ -920,7 +961,22 @@ double next_speed_stage_start(const Sample &s, double ds, double y, const Interv
     return std::min(std::max(y1, best_c.lo), best_c.hi);
 }
 
-int forward_pass(const Problem &p, double lo_nm, double hi_nm, const Sets &sets, Work *w, Result *r, std::string *err)
+/* Stage k's binding code, peak torques and row excess (into *w), as soon as
+ * the forward pass has made it: its samples' rows are still in the cache. */
+void summarise_stage(const Problem &p, double lo_nm, double hi_nm, const Sets &sets, std::size_t k, Result *r,
+                     RowExcess *w)
+{
+    r->binding[k] = stage_binding(p, k, lo_nm, hi_nm, sets.keep.data(), sets.words, r->sdot_m_s[k], r->sdot_m_s[k + 1],
+                                  r->sddot_m_s2[k]);
+    for (std::size_t i = 0; i < kDrives && has_drives(p); ++i) {
+        r->tau_peak_nm[i] =
+            std::max(r->tau_peak_nm[i], std::fabs(torque_nm(p, k, i, r->sdot_m_s[k], r->sddot_m_s2[k])));
+    }
+    stage_row_excess(p, r->sdot_m_s, k, 0, w);
+}
+
+int forward_pass(const Problem &p, double lo_nm, double hi_nm, const Sets &sets, Work *w, Result *r, RowExcess *excess,
+                 std::string *err)
 {
     const std::size_t n = sample_count(p);
     const bool both = p.collocation == Collocation::kBothEnds;
@@ -957,28 +1013,20 @@ int forward_pass(const Problem &p, double lo_nm, double hi_nm, const Sets &sets,
         r->sdot_m_s[k + 1] = y1;
         r->sddot_m_s2[k] = (y1 * y1 - y * y) / (2.0 * ds);
         r->t_s[k + 1] = r->t_s[k] + stage_time_s(ds, y, y1);
+        summarise_stage(p, lo_nm, hi_nm, sets, k, r, excess);
         y = y1;
         std::swap(w->cur, w->nxt);
     }
     return 0;
 }
 
-/* Peaks, violations and binding codes of a finished profile. */
-void summarise(const Problem &p, double lo_nm, double hi_nm, const Sets &sets, Result *r)
+/* The violations of a finished profile (the stages' figures: summarise_stage). */
+void summarise(const Problem &p, const RowExcess &w, Result *r)
 {
     const std::size_t n = r->sdot_m_s.size();
     r->duration_s = r->t_s[n - 1];
-    r->binding.assign(n - 1, kBindNone);
-    for (std::size_t k = 0; k + 1 < n; ++k) {
-        r->binding[k] = stage_binding(p, k, lo_nm, hi_nm, sets.keep.data(), sets.words, r->sdot_m_s[k],
-                                      r->sdot_m_s[k + 1], r->sddot_m_s2[k]);
-        for (std::size_t i = 0; i < kDrives && has_drives(p); ++i) {
-            r->tau_peak_nm[i] =
-                std::max(r->tau_peak_nm[i], std::fabs(torque_nm(p, k, i, r->sdot_m_s[k], r->sddot_m_s2[k])));
-        }
-    }
     r->max_violation_nm = max_violation_nm(p, r->sdot_m_s);
-    r->max_row_violation = row_excess(p, r->sdot_m_s, 0).excess;
+    r->max_row_violation = w.excess;
     r->midstage_violation_nm = midstage_violation(p, r->sdot_m_s, r->sddot_m_s2);
 }
 
@@ -1010,10 +1058,12 @@ int solve(const Problem &p, Result *result, std::string *err)
     r.sdot_m_s.assign(n, 0.0);
     r.sddot_m_s2.assign(n - 1, 0.0);
     r.t_s.assign(n, 0.0);
-    rc = forward_pass(p, lo_nm, hi_nm, sets, &w, &r, err);
+    r.binding.assign(n - 1, kBindNone);
+    RowExcess excess;
+    rc = forward_pass(p, lo_nm, hi_nm, sets, &w, &r, &excess, err);
     if (rc != 0)
         return rc;
-    summarise(p, lo_nm, hi_nm, sets, &r);
+    summarise(p, excess, &r);
     r.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     *result = std::move(r);
     return 0;
