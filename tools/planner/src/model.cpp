@@ -27,34 +27,33 @@ double sign_of(double x)
  * factor, y the solution. */
 void cholesky_solve(Eigen::Matrix<double, kEquations, kEquations> *a, Eigen::Matrix<double, kEquations, 4> *y)
 {
-    auto &m = *a;
     for (int j = 0; j < kEquations; ++j) {
-        double d = m(j, j);
+        double d = (*a)(j, j);
         for (int k = 0; k < j; ++k) {
-            d -= m(j, k) * m(j, k);
+            d -= (*a)(j, k) * (*a)(j, k);
         }
-        m(j, j) = std::sqrt(d);
+        (*a)(j, j) = std::sqrt(d);
         for (int i = j + 1; i < kEquations; ++i) {
-            double v = m(i, j);
+            double v = (*a)(i, j);
             for (int k = 0; k < j; ++k) {
-                v -= m(i, k) * m(j, k);
+                v -= (*a)(i, k) * (*a)(j, k);
             }
-            m(i, j) = v / m(j, j);
+            (*a)(i, j) = v / (*a)(j, j);
         }
     }
     for (int c = 0; c < 4; ++c) {
         auto x = y->col(c);
         for (int i = 0; i < kEquations; ++i) { /* L z = y */
             for (int k = 0; k < i; ++k) {
-                x(i) -= m(i, k) * x(k);
+                x(i) -= (*a)(i, k) * x(k);
             }
-            x(i) /= m(i, i);
+            x(i) /= (*a)(i, i);
         }
         for (int i = kEquations; i-- > 0;) { /* L^T x = z */
             for (int k = i + 1; k < kEquations; ++k) {
-                x(i) -= m(k, i) * x(k);
+                x(i) -= (*a)(k, i) * x(k);
             }
-            x(i) /= m(i, i);
+            x(i) /= (*a)(i, i);
         }
     }
 }
