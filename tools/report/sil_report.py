@@ -320,9 +320,10 @@ def main(argv):
     w("Scaler = eta^2 of (4-7) (NOTES.md: the paper's printed scaler is eta^2 and the run")
     w("time divides by eta). Our rows: the %s mode (the default: it keeps the nominal time law" % main_mode)
     w("while the limits leave room) and the paper's constant-eta mode (eta > 1 shortens the run,")
-    w("within the configured speed and acceleration caps).")
+    w("within the speed and acceleration caps and what the floor and the contacts allow: the plan's")
+    w("eta_paper, docs/planner.md).")
     w("")
-    w("| | nominal peak torque | scaler eta^2 (4-7) | scaled duration T/eta | T/eta within the speed/accel caps | run duration | final error (x_e, y_e, theta_e) |")
+    w("| | nominal peak torque | scaler eta^2 (4-7) | scaled duration T/eta | T/eta_paper (caps, grip, contacts) | run duration | final error (x_e, y_e, theta_e) |")
     w("|---|---|---|---|---|---|---|")
     for scn in ("s1", "s2"):
         p = PAPER[scn]
@@ -351,8 +352,9 @@ def main(argv):
         if s["eta2_torque"] >= 1.0:
             w("The limit does not bind: the paper's rule (4-7) would *shorten* the run (T/eta = %.2f s;"
               % (s["nominal_duration_s"] / math.sqrt(s["eta2_torque"])))
-            w("%.2f s within the configured speed and acceleration caps, the plan's eta_paper = %.4f)."
+            w("%.2f s with the plan's eta_paper = %.4f, which the floor's grip binds before the caps:"
               % (s["scaled_duration_paper_s"], s["eta_paper"]))
+            w("docs/model.md, \"Which limit binds\").")
         w("A physically consistent model of Table 1 cannot reach the paper's 35.84 N m on a 17 s run")
         w("(NOTES.md, last section), so the scaling is shown where the limit binds: the")
         w("torque-bound variant below.")
