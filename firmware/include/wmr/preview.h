@@ -100,6 +100,30 @@ static inline double wmr_profile_dt_s(const wmr_plan *plan, uint8_t time_optimal
     return plan->samples[j + 1u].t_nominal_s - plan->samples[j].t_nominal_s;
 }
 
+/* The profile's path accelerations A at sample j: the nominal law's, or the
+ * constant accelerations of both time-optimal intervals that meet there
+ * (the preview's and the planner's contact rates read them so). Returns how
+ * many (1 or 2). O(1). */
+static inline unsigned wmr_profile_accels(const wmr_plan *plan, uint8_t time_optimal, uint32_t j, double acc[2])
+{
+    if (!time_optimal) {
+        acc[0] = plan->samples[j].sddot_nominal_m_s2;
+        return 1u;
+    }
+    const double v = wmr_profile_speed_m_s(plan, time_optimal, j);
+    const double inv2ds = 0.5 / plan->header.ds_m;
+    unsigned na = 0;
+    if (j > 0u) {
+        const double vp = wmr_profile_speed_m_s(plan, time_optimal, j - 1u);
+        acc[na++] = (v * v - vp * vp) * inv2ds;
+    }
+    if (j + 1u < plan->header.sample_count) {
+        const double vn = wmr_profile_speed_m_s(plan, time_optimal, j + 1u);
+        acc[na++] = (vn * vn - v * v) * inv2ds;
+    }
+    return na;
+}
+
 /* An empty preview at the start of the profile, its stride chosen for the
  * profile's peak speed peak_speed_m_s (the largest V_j). O(1). */
 void wmr_preview_init(wmr_preview *pv, const wmr_preview_config *cfg, const wmr_plan *plan, double peak_speed_m_s);

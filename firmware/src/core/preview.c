@@ -9,30 +9,6 @@ static double speed(const wmr_preview_config *cfg, const wmr_plan *plan, uint32_
     return wmr_profile_speed_m_s(plan, cfg->time_optimal, j);
 }
 
-/* The profile's path accelerations A at sample j: the nominal law's, or the
- * constant accelerations of both time-optimal intervals that meet there.
- * Returns how many (1 or 2). */
-static unsigned accels_at(const wmr_preview_config *cfg, const wmr_plan *plan, uint32_t j, double acc[2])
-{
-    const uint32_t n = plan->header.sample_count;
-    if (!cfg->time_optimal) {
-        acc[0] = plan->samples[j].sddot_nominal_m_s2;
-        return 1u;
-    }
-    const double v = speed(cfg, plan, j);
-    const double inv2ds = 0.5 / plan->header.ds_m;
-    unsigned na = 0;
-    if (j > 0u) {
-        const double vp = speed(cfg, plan, j - 1u);
-        acc[na++] = (v * v - vp * vp) * inv2ds;
-    }
-    if (j + 1u < n) {
-        const double vn = speed(cfg, plan, j + 1u);
-        acc[na++] = (vn * vn - v * v) * inv2ds;
-    }
-    return na;
-}
-
 /* The speed and acceleration caps on the rate at a sample of speed v. */
 static double caps(const wmr_preview_config *cfg, double v, const double *acc, unsigned na)
 {
@@ -66,7 +42,7 @@ static double sample_rate(const wmr_preview_config *cfg, const wmr_plan *plan, u
     const wmr_plan_sample *k = &plan->samples[j];
     const double v = speed(cfg, plan, j);
     double acc[2];
-    const unsigned na = accels_at(cfg, plan, j, acc);
+    const unsigned na = wmr_profile_accels(plan, cfg->time_optimal, j, acc);
     const double cap = caps(cfg, v, acc, na);
     /* time-optimal: a profile that already keeps the caps at this sample (it was
      * planned with them) needs no cap entry: the target rate 1 keeps them, and the

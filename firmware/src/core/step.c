@@ -701,12 +701,11 @@ static void control_law(wmr_step_state *st, const wmr_step_config *cfg, cycle *c
 static void saturate(wmr_step_state *st, const wmr_step_config *cfg, cycle *c)
 {
     const wmr_robot *rb = &cfg->params.robot;
-    const double gain = rb->gear_ratio / rb->wheel_radius_m, lw = rb->half_width_m * st->odo.w_rad_s;
     c->sat = 0u;
     for (unsigned i = 0; i < WMR_WHEELS; ++i) {
         const double t = c->ff[i] + c->fb[i];
         double lo, hi;
-        wmr_motor_torque_range(rb, gain * ((i == 0u) ? st->odo.v_m_s + lw : st->odo.v_m_s - lw), &lo, &hi);
+        wmr_motor_torque_range(rb, rb->gear_ratio * st->odo.wheel_speed_rad_s[i], &lo, &hi);
         c->tq[i] = fmin(hi, fmax(lo, t));
         if (!(c->tq[i] >= t && c->tq[i] <= t)) {
             c->sat = (uint8_t)(c->sat | (1u << i));
