@@ -1,6 +1,8 @@
 /* The limits of a plan sample as one-sided rows (docs/model.md, "Contacts"). */
 #include "wmr/planner/constraints.hpp"
 
+#include "wmr/kinematics.h"
+
 #include <cmath>
 #include <limits>
 #include <string>
@@ -10,7 +12,7 @@ namespace planner {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr int kGripBase = kCurrentRows + kMotorLineRows;
+constexpr int kGripBase = kFirstContactRow;
 constexpr int kNormalBase = kGripBase + kGripRows;
 const char *const kWheelName[WMR_WHEELS] = {"right", "left"};
 const char *const kContactName[kNormalRows] = {"right wheel", "left wheel", "front caster", "rear caster"};
@@ -38,8 +40,7 @@ void torque_rows(const PathTables &t, double kappa, const wmr_robot &r, SampleRo
 {
     const double slope = r.motor_stall_torque_nm / r.motor_no_load_speed_rad_s;
     for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
-        const double side = (i == 0) ? 1.0 : -1.0;
-        const double k_speed = slope * r.gear_ratio * (1.0 + side * r.half_width_m * kappa) / r.wheel_radius_m;
+        const double k_speed = slope * motor_speed_per_sdot(r, i, kappa);
         const LimitRow tau = table_row(t, i, 1.0), neg = table_row(t, i, -1.0);
         (*rows)[idx(2 * i)] = sum(tau, LimitRow{0.0, 0.0, 0.0, -r.tau_max_nm});
         (*rows)[idx(2 * i + 1)] = sum(neg, LimitRow{0.0, 0.0, 0.0, r.tau_min_nm});
@@ -79,6 +80,14 @@ void grip_rows(const PathTables &t, const wmr_robot &r, SampleRows *rows)
 }
 
 } // namespace
+
+double motor_speed_per_sdot(const wmr_robot &robot, int wheel, double kappa_1_m)
+{
+    const double vel_b[3] = {0.0, 1.0, kappa_1_m};
+    double wheel_rad_s[WMR_WHEELS];
+    wmr_kin_inverse(&robot, vel_b, wheel_rad_s);
+    return robot.gear_ratio * wheel_rad_s[idx(wheel)];
+}
 
 std::size_t row_limit_code(int row)
 {

@@ -142,19 +142,12 @@ double sample_torque_nm(const wmr_plan_sample &s, unsigned wheel, double sdot_m_
 
 namespace {
 
-/* The motor speed of drive i at path speed sdot [rad/s, motor] (2-7). */
-double motor_speed_rad_s(const wmr_robot &r, unsigned i, double kappa_1_m, double sdot_m_s)
-{
-    const double side = (i == 0u) ? 1.0 : -1.0;
-    return r.gear_ratio * sdot_m_s * (1.0 + side * r.half_width_m * kappa_1_m) / r.wheel_radius_m;
-}
-
 /* The paper's bound on eta^2 from one torque (4-7): the available torque at
  * the motor's speed over the torque; +inf when the torque is 0. */
 double paper_eta2_bound(const wmr_robot &r, unsigned i, double kappa_1_m, double sdot_m_s, double tau_nm)
 {
     double lo = 0.0, hi = 0.0;
-    wmr_motor_torque_range(&r, motor_speed_rad_s(r, i, kappa_1_m, sdot_m_s), &lo, &hi);
+    wmr_motor_torque_range(&r, motor_speed_per_sdot(r, static_cast<int>(i), kappa_1_m) * sdot_m_s, &lo, &hi);
     if (tau_nm > 0.0) {
         return hi / tau_nm;
     }
@@ -215,8 +208,7 @@ void eta_rows(const std::vector<wmr_plan_sample> &samples, const std::vector<Sam
     double best = kInf;
     for (std::size_t k = 0; k < samples.size(); ++k) {
         for (int j = 0; j < kRows; ++j) {
-            const bool drive = row_limit(j) == Limit::kCurrent || row_limit(j) == Limit::kMotorLine;
-            double &kind = drive ? e->eta_torque_exact : e->eta_contact_exact;
+            double &kind = contact_row(j) ? e->eta_contact_exact : e->eta_torque_exact;
             /* best <= kind: a row not below its kind's bound changes nothing */
             const double eta = row_eta(rows[k][static_cast<std::size_t>(j)], samples[k], kind);
             kind = (eta < kind) ? eta : kind; /* fmin: eta is never NaN */
@@ -519,7 +511,7 @@ LimitRow controller_reserve(int row, const LimitRow &r, const wmr_params &params
     /* the rows bulge between the samples by second order in ds: 1e-4 of the
      * row's constant covers it at ds = 1 cm and finer (docs/time-optimal.md) */
     constexpr double kBetweenSamples = 1e-4;
-    const bool contact = row_limit(row) == Limit::kGrip || row_limit(row) == Limit::kNormal;
+    const bool contact = contact_row(row);
     const double fall = (r.a < 0.0) ? -r.a * params.control.rate_decel_1_s : 0.0;
     const double margin = contact ? 0.0 : params.control.feedback_margin_nm;
     return LimitRow{r.a, r.b, r.c + fall, r.d + margin + kBetweenSamples * std::fabs(r.d)};
@@ -602,27 +594,6 @@ uint32_t add_time_optimal(Plan *plan, const wmr_params &params, const PlanReques
     return WMR_PLAN_FLAG_HAS_OPTIMAL;
 }
 
-/* The profile's accelerations at sample k: the nominal law's, or the
- * constant accelerations of both time-optimal stages that meet there (as
- * the firmware's preview reads them). Returns how many. */
-unsigned profile_accels(const Plan &plan, bool optimal, std::size_t k, double acc[2])
-{
-    const std::vector<wmr_plan_sample> &smp = plan.samples;
-    if (!optimal) {
-        acc[0] = smp[k].sddot_nominal_m_s2;
-        return 1u;
-    }
-    const double inv2ds = 0.5 / plan.summary.ds_m, v = smp[k].sdot_opt_m_s;
-    unsigned na = 0;
-    if (k > 0u) {
-        acc[na++] = (v * v - smp[k - 1u].sdot_opt_m_s * smp[k - 1u].sdot_opt_m_s) * inv2ds;
-    }
-    if (k + 1u < smp.size()) {
-        acc[na++] = (smp[k + 1u].sdot_opt_m_s * smp[k + 1u].sdot_opt_m_s - v * v) * inv2ds;
-    }
-    return na;
-}
-
 /* Row r's bound on the progress rate at speed v and the accelerations acc
  * (rate constant and falling at the slope g); +inf when it is surely not
  * below t (no_root_below). */
@@ -649,13 +620,14 @@ double row_rate(const LimitRow &r, double v, const double *acc, unsigned na, dou
  * tried first: its bound lets most rows be skipped; a row before the one
  * found is skipped only when it is above by 1e-6 (so it cannot tie, whatever
  * the rounding), one after when it cannot be below. */
-double rows_rate(const Plan &plan, bool optimal, std::size_t k, int first, int last, double g, int hint, int *row)
+double rows_rate(const Plan &plan, const wmr_plan &view, bool optimal, std::size_t k, int first, int last, double g,
+                 int hint, int *row)
 {
-    const wmr_plan_sample &s = plan.samples[k];
     const SampleRows &rows = plan.rows[k];
-    const double v = optimal ? s.sdot_opt_m_s : s.sdot_nominal_m_s;
+    const uint32_t j0 = static_cast<uint32_t>(k);
+    const double v = wmr_profile_speed_m_s(&view, optimal, j0);
     double acc[2];
-    const unsigned na = profile_accels(plan, optimal, k, acc);
+    const unsigned na = wmr_profile_accels(&view, optimal, j0, acc); /* as the firmware's preview reads them */
     double best = WMR_PLAN_RATE_CAP;
     *row = -1;
     if (hint >= first && hint < last) {
@@ -705,17 +677,22 @@ double caps_rate(const wmr_plan_sample &s, const wmr_params &params, std::size_t
 void add_contact_fields(Plan *plan, const wmr_params &params)
 {
     const double g = params.control.rate_decel_1_s;
-    const int contacts = kCurrentRows + kMotorLineRows;
+    const int contacts = kFirstContactRow;
+    /* the samples as the firmware sees them (the header is filled later) */
+    wmr_plan view{};
+    view.header.ds_m = plan->summary.ds_m;
+    view.header.sample_count = static_cast<uint32_t>(plan->samples.size());
+    view.samples = plan->samples.data();
     int row = -1, drive_row = -1, opt_row = -1; /* the previous sample's: the hints */
     for (std::size_t k = 0; k < plan->samples.size(); ++k) {
         wmr_plan_sample &s = plan->samples[k];
-        s.contact_rate_nominal = rows_rate(*plan, false, k, contacts, kRows, g, row, &row);
+        s.contact_rate_nominal = rows_rate(*plan, view, false, k, contacts, kRows, g, row, &row);
         /* every row on the nominal law: the drives' rows, then the contacts' (first row wins a tie) */
-        const double drives = rows_rate(*plan, false, k, 0, contacts, g, drive_row, &drive_row);
+        const double drives = rows_rate(*plan, view, false, k, 0, contacts, g, drive_row, &drive_row);
         const double all = (s.contact_rate_nominal < drives) ? s.contact_rate_nominal : drives;
         const int all_row = (s.contact_rate_nominal < drives) ? row : drive_row;
         s.contact_rate_optimal = plan->summary.has_optimal
-                                     ? rows_rate(*plan, true, k, contacts, kRows, g, opt_row, &opt_row)
+                                     ? rows_rate(*plan, view, true, k, contacts, kRows, g, opt_row, &opt_row)
                                      : WMR_PLAN_RATE_CAP;
         std::size_t code = 0;
         const double cap = caps_rate(s, params, &code);

@@ -46,6 +46,8 @@ constexpr int kMotorLineRows = 2 * static_cast<int>(WMR_WHEELS);
 constexpr int kGripRows = kGripFaces * static_cast<int>(WMR_WHEELS);
 constexpr int kNormalRows = 4;
 constexpr int kRows = kCurrentRows + kMotorLineRows + kGripRows + kNormalRows;
+/* The drives' rows come first; from this row on, the contacts' (grip, normal force). */
+constexpr int kFirstContactRow = kCurrentRows + kMotorLineRows;
 
 struct LimitRow {
     double a = 0.0; /* coefficient of sddot */
@@ -66,11 +68,20 @@ inline Limit row_limit(int row)
     if (row < kCurrentRows) {
         return Limit::kCurrent;
     }
-    if (row < kCurrentRows + kMotorLineRows) {
+    if (row < kFirstContactRow) {
         return Limit::kMotorLine;
     }
-    return (row < kCurrentRows + kMotorLineRows + kGripRows) ? Limit::kGrip : Limit::kNormal;
+    return (row < kFirstContactRow + kGripRows) ? Limit::kGrip : Limit::kNormal;
 }
+inline bool contact_row(int row)
+{
+    return row >= kFirstContactRow;
+}
+
+/* The motor speed of drive `wheel` per unit path speed at curvature kappa
+ * [rad/m]: the gear times the wheel speed of (2-7) at v = 1, w = kappa. */
+double motor_speed_per_sdot(const wmr_robot &robot, int wheel, double kappa_1_m);
+
 /* A short name of row r for messages and reports: "current max right",
  * "motor line min left", "grip right face 3", "normal front caster". */
 const char *row_name(int row);
