@@ -4,7 +4,7 @@
 # tests/sim/test_plant_independence checks the includes).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
-add_library(wmr_plant STATIC src/plant.cpp)
+add_library(wmr_plant STATIC src/plant.cpp src/slip.cpp src/contact.cpp)
 target_include_directories(wmr_plant PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                             ${CMAKE_CURRENT_SOURCE_DIR}/../firmware/include)
 target_link_libraries(wmr_plant PUBLIC Eigen3::Eigen wmr_params)

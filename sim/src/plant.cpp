@@ -143,6 +143,12 @@ int Plant::validate(const wmr_params &p, const PlantOptions &o, std::string *err
     if (!(finite(r.tau_min_nm) && r.tau_min_nm < 0.0)) {
         return fail(err, "robot.tau_min_nm", r.tau_min_nm, "must be finite and < 0");
     }
+    if (!finite(o.floor_friction)) {
+        return fail(err, "options.floor_friction", o.floor_friction, "must be finite (< 0: the configuration's)");
+    }
+    if (o.contact != Contact::kRolling && o.contact != Contact::kSlipping) {
+        return fail(err, "options.contact", static_cast<double>(o.contact), "must be kRolling or kSlipping");
+    }
     if (p.drive.encoder_counts_per_rev <= 0) {
         return fail(err, "drive.encoder_counts_per_rev", p.drive.encoder_counts_per_rev, "must be > 0");
     }
@@ -243,9 +249,31 @@ Plant::Plant(const wmr_params &params, const PlantOptions &options)
         x_[UF + 2u * k] = -std::sin(al);
         x_[UF + 2u * k + 1u] = std::cos(al);
     }
-    State d{};
-    derivative(x_, &d); /* fills the normal forces */
+    /* kSlipping: the wheels start rolling with the body, on the floor's coefficient */
+    mu_ = options.floor_friction >= 0.0 ? options.floor_friction : params.robot.friction_coeff;
+    stats_.floor_friction = mu_;
+    delassus_.d_lat = 1.0 / mass_kg_;
+    delassus_.d_lon = 1.0 / mass_kg_ + r.half_width_m * r.half_width_m / yaw_kgm2_ +
+                      r.wheel_radius_m * r.wheel_radius_m / r.wheel_spin_kgm2;
+    delassus_.d_cross = 1.0 / mass_kg_ - r.half_width_m * r.half_width_m / yaw_kgm2_;
+    for (unsigned i = 0; i < 2u; ++i) {
+        phid_rad_s_[i] = (x_[V] + (i == 0u ? 1.0 : -1.0) * r.half_width_m * x_[W]) / r.wheel_radius_m;
+    }
+    if (opt_.contact == Contact::kSlipping) {
+        stats_.min_normal_force_n = 0.25 * mass_kg_ * r.gravity_m_s2;
+        slip_support(0.0);
+    } else {
+        State d{};
+        derivative(x_, &d); /* fills the normal forces */
+    }
     sample_sensors();
+}
+
+double Plant::drive_torque_nm(unsigned i, double wheel_rad_s) const
+{
+    double lo = 0.0, hi = 0.0;
+    wmr_motor_torque_range(&robot_, robot_.gear_ratio * wheel_rad_s, &lo, &hi);
+    return std::fmin(std::fmax(tau_nm_[i & 1u], lo), hi);
 }
 
 uint64_t Plant::next_u64()
@@ -281,19 +309,12 @@ void Plant::apply_torque(const double tau_motor_nm[2])
 {
     for (unsigned i = 0; i < 2u; ++i) {
         const double t = tau_motor_nm[i];
-        double c = t;
-        if (!finite(t)) {
-            c = 0.0;
-        } else if (t > robot_.tau_max_nm) {
-            c = robot_.tau_max_nm;
-        } else if (t < robot_.tau_min_nm) {
-            c = robot_.tau_min_nm;
-        }
-        clamped_[i] = !finite(t) || t > robot_.tau_max_nm || t < robot_.tau_min_nm;
+        tau_nm_[i] = finite(t) ? t : 0.0;
+        const double applied = drive_torque_nm(i, wheel_speed_true_rad_s(i));
+        clamped_[i] = !finite(t) || applied < t || applied > t;
         if (clamped_[i]) {
             ++clamp_count_;
         }
-        tau_nm_[i] = c;
     }
 }
 
@@ -354,7 +375,7 @@ void Plant::derivative(const State &s, State *ds)
     for (size_t i = 0; i < 2u; ++i) {
         const double phid = qdot[3u + i];
         const double motor_rad_s = beta * phid;
-        double q = beta * tau_nm_[i];                                           /* drive (3-3) */
+        double q = beta * drive_torque_nm(static_cast<unsigned>(i), phid);      /* drive (3-3) */
         q -= beta * r.coulomb_nm * smooth_sign(motor_rad_s, eps_c);             /* Coulomb at the motor */
         q -= r.rolling_coeff * normal_n_[i] * R * smooth_sign(R * phid, eps_r); /* rolling resistance */
         Q(static_cast<Eigen::Index>(3u + i)) = q;
@@ -399,33 +420,46 @@ void Plant::advance(double dt_s)
         return;
     }
     const double h = dt_s / static_cast<double>(opt_.substeps);
-    State k1{}, k2{}, k3{}, k4{}, tmp{};
     for (int n = 0; n < opt_.substeps; ++n) {
-        derivative(x_, &k1);
-        for (size_t j = 0; j < x_.size(); ++j) {
-            tmp[j] = x_[j] + 0.5 * h * k1[j];
-        }
-        derivative(tmp, &k2);
-        for (size_t j = 0; j < x_.size(); ++j) {
-            tmp[j] = x_[j] + 0.5 * h * k2[j];
-        }
-        derivative(tmp, &k3);
-        for (size_t j = 0; j < x_.size(); ++j) {
-            tmp[j] = x_[j] + h * k3[j];
-        }
-        derivative(tmp, &k4);
-        for (size_t j = 0; j < x_.size(); ++j) {
-            x_[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
-        }
-        for (size_t ui = UF; ui <= UR; ui += 2u) {
-            const double len = std::sqrt(x_[ui] * x_[ui] + x_[ui + 1u] * x_[ui + 1u]);
-            x_[ui] /= len;
-            x_[ui + 1u] /= len;
+        if (opt_.contact == Contact::kSlipping) {
+            slip_step(h, t_s_ + n * h);
+        } else {
+            advance_rolling(h);
         }
     }
     t_s_ += dt_s;
-    derivative(x_, &k1); /* normal forces of the final state */
+    if (opt_.contact == Contact::kRolling) {
+        State k1{};
+        derivative(x_, &k1); /* normal forces of the final state */
+    }
     sample_sensors();
+}
+
+/* One classical RK4 step of the no-slip reduced equations. */
+void Plant::advance_rolling(double h)
+{
+    State k1{}, k2{}, k3{}, k4{}, tmp{};
+    derivative(x_, &k1);
+    for (size_t j = 0; j < x_.size(); ++j) {
+        tmp[j] = x_[j] + 0.5 * h * k1[j];
+    }
+    derivative(tmp, &k2);
+    for (size_t j = 0; j < x_.size(); ++j) {
+        tmp[j] = x_[j] + 0.5 * h * k2[j];
+    }
+    derivative(tmp, &k3);
+    for (size_t j = 0; j < x_.size(); ++j) {
+        tmp[j] = x_[j] + h * k3[j];
+    }
+    derivative(tmp, &k4);
+    for (size_t j = 0; j < x_.size(); ++j) {
+        x_[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+    }
+    for (size_t ui = UF; ui <= UR; ui += 2u) {
+        const double len = std::sqrt(x_[ui] * x_[ui] + x_[ui + 1u] * x_[ui + 1u]);
+        x_[ui] /= len;
+        x_[ui + 1u] /= len;
+    }
 }
 
 void Plant::sample_sensors()
@@ -492,6 +526,9 @@ double Plant::wheel_angle_rad(unsigned i) const
 
 double Plant::wheel_speed_true_rad_s(unsigned i) const
 {
+    if (opt_.contact == Contact::kSlipping) {
+        return phid_rad_s_[i & 1u];
+    }
     const double la = robot_.half_width_m;
     return ((i & 1u) == 0u ? x_[V] + la * x_[W] : x_[V] - la * x_[W]) / robot_.wheel_radius_m;
 }
@@ -504,6 +541,11 @@ double Plant::caster_swivel_rad(unsigned k) const
 
 double Plant::kinetic_energy_j() const
 {
+    if (opt_.contact == Contact::kSlipping) { /* every velocity its own, massless casters */
+        const double spin = phid_rad_s_[0] * phid_rad_s_[0] + phid_rad_s_[1] * phid_rad_s_[1];
+        return 0.5 * (mass_kg_ * (vlat_m_s_ * vlat_m_s_ + x_[V] * x_[V]) + yaw_kgm2_ * x_[W] * x_[W] +
+                      robot_.wheel_spin_kgm2 * spin);
+    }
     /* 1/2 nu^T (S^T M S) nu, massless casters */
     const double R = robot_.wheel_radius_m;
     const double la = robot_.half_width_m;
@@ -514,7 +556,7 @@ double Plant::kinetic_energy_j() const
 
 double Plant::applied_torque_nm(unsigned i) const
 {
-    return tau_nm_[i & 1u];
+    return drive_torque_nm(i, wheel_speed_true_rad_s(i));
 }
 
 bool Plant::clamped(unsigned i) const

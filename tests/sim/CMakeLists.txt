@@ -1,6 +1,7 @@
 # Plant simulator tests (sim/).
 wmr_add_gtest(test_plant SOURCES test_plant.cpp LIBS wmr_plant wmr_io LABELS sim)
 target_compile_definitions(test_plant PRIVATE WMR_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../..")
+wmr_add_gtest(test_contact SOURCES test_contact.cpp LIBS wmr_plant LABELS sim)
 
 # SIL acceptance: wmr-sil on scenarios 1 and 2, the torque-bound
 # variant and determinism, asserted from its JSON (tests/sim/test_sil.py).

@@ -466,7 +466,8 @@ TEST(Plant, BadInputIsRejectedWithFieldAndValue)
 TEST(Plant, SourcesIncludeNoFirmwareModelCode)
 {
     /* the plant shares parameters, never equations, with the controller */
-    for (const char *rel : {"/sim/src/plant.cpp", "/sim/include/wmr/plant.hpp"}) {
+    for (const char *rel : {"/sim/src/plant.cpp", "/sim/src/slip.cpp", "/sim/src/contact.cpp",
+                            "/sim/include/wmr/plant.hpp", "/sim/include/wmr/contact.hpp"}) {
         const std::string path = std::string(WMR_SOURCE_DIR) + rel;
         std::ifstream f(path);
         ASSERT_TRUE(f.good()) << path;
@@ -479,7 +480,8 @@ TEST(Plant, SourcesIncludeNoFirmwareModelCode)
             ++includes;
             if (line.find("\"wmr/") != std::string::npos) {
                 EXPECT_TRUE(line.find("\"wmr/params.h\"") != std::string::npos ||
-                            line.find("\"wmr/plant.hpp\"") != std::string::npos)
+                            line.find("\"wmr/plant.hpp\"") != std::string::npos ||
+                            line.find("\"wmr/contact.hpp\"") != std::string::npos)
                     << path << ": " << line;
             }
         }
@@ -517,4 +519,143 @@ TEST(Plant, NormalForcesAndWheelLift)
     fast.advance(1e-3);
     EXPECT_LT(fast.min_normal_force_raw_n(), 0.0);
     EXPECT_EQ(fast.normal_forces_n()[1], 0.0); /* clipped: a wheel does not pull on the floor */
+}
+
+/* ---- the slipping plant (PlantOptions::contact = kSlipping, docs/sim.md "Slip") ---- */
+
+namespace {
+
+PlantOptions slipping(double mu, int substeps = 2)
+{
+    PlantOptions o;
+    o.contact = wmr::sim::Contact::kSlipping;
+    o.floor_friction = mu;
+    o.substeps = substeps;
+    return o;
+}
+
+/* accelerate, turn, brake, coast: torques well inside the grip of mu = 0.8 */
+void drive_pattern(Plant *p, double scale)
+{
+    run(p, 8.0 * scale, 8.0 * scale, 1.0);
+    run(p, 4.0 * scale, -1.0 * scale, 1.5);
+    run(p, -8.0 * scale, -8.0 * scale, 0.5);
+    run(p, 0.0, 0.0, 1.0);
+}
+
+} /* namespace */
+
+TEST(PlantSlip, WithGripItFollowsTheRollingPlant)
+{
+    const wmr_params prm = defaults();
+    Plant roll(prm, PlantOptions{});
+    Plant slip(prm, slipping(0.8));
+    drive_pattern(&roll, 0.6);
+    drive_pattern(&slip, 0.6);
+    const auto &st = slip.contact_stats();
+    std::printf("rolling (%.5f, %.5f, %.5f), slipping (%.5f, %.5f, %.5f); friction used %.4f / %.4f\n", roll.pose().x_m,
+                roll.pose().y_m, roll.pose().theta_rad, slip.pose().x_m, slip.pose().y_m, slip.pose().theta_rad,
+                st.peak_friction_used[0], st.peak_friction_used[1]);
+    EXPECT_LT(st.slip_distance_m[0] + st.slip_distance_m[1], 1e-9);
+    EXPECT_GT(st.peak_friction_used[0], 0.3); /* the pattern asks the floor for something */
+    EXPECT_LT(st.peak_friction_used[0], 0.8);
+    EXPECT_NEAR(slip.pose().x_m, roll.pose().x_m, 2e-3);
+    EXPECT_NEAR(slip.pose().y_m, roll.pose().y_m, 2e-3);
+    EXPECT_NEAR(slip.pose().theta_rad, roll.pose().theta_rad, 2e-3);
+    EXPECT_NEAR(slip.lateral_speed_m_s(), 0.0, 1e-6); /* what the friction solve leaves */
+    for (unsigned i = 0; i < 2u; ++i) {
+        EXPECT_NEAR(slip.wheel_speed_true_rad_s(i), roll.wheel_speed_true_rad_s(i), 2e-3);
+    }
+}
+
+TEST(PlantSlip, EnergyBalancesWithEveryFrictionsWork)
+{
+    const wmr_params prm = defaults();
+    for (double mu : {0.8, 0.3}) {
+        Plant p(prm, slipping(mu));
+        drive_pattern(&p, 2.0); /* slips on 0.3 and on 0.8 */
+        const auto &st = p.contact_stats();
+        const double residual = p.kinetic_energy_j() - (st.drive_work_j - st.dissipated_j);
+        std::printf("mu %.1f: drive %.3f J, dissipated %.3f J (slip %.3f J), kinetic %.6f J, residual %.3g J\n", mu,
+                    st.drive_work_j, st.dissipated_j, st.slip_dissipated_j, p.kinetic_energy_j(), residual);
+        EXPECT_GT(st.slip_dissipated_j, 1.0);
+        EXPECT_LE(st.slip_dissipated_j, st.dissipated_j);
+        EXPECT_NEAR(residual, 0.0, 1e-9 * st.drive_work_j);
+    }
+}
+
+TEST(PlantSlip, SpinningWheelsPushWithTheFloorsFrictionAndConverge)
+{
+    /* 30 N m at each motor on mu = 0.3 from rest: the wheels spin, each pushes
+     * with mu N; the casters take half the weight and do not push */
+    const wmr_params prm = defaults();
+    const double m = total_mass(prm.robot), g = prm.robot.gravity_m_s2, mu = 0.3;
+    double dist[3] = {0.0, 0.0, 0.0};
+    int k = 0;
+    for (int sub : {1, 2, 8}) {
+        Plant p(prm, slipping(mu, sub));
+        run(&p, 30.0, 30.0, 0.5);
+        const double v = p.speed_m_s();
+        /* rolling resistance and viscous drag take a little */
+        const double a_hand = mu * 0.5 * m * g / m - prm.robot.viscous_kg_s * 0.5 * v / m;
+        EXPECT_NEAR(v / 0.5, a_hand, 0.02 * a_hand) << "substeps " << sub;
+        EXPECT_GT(p.slip_speed_m_s(0), 1.0);
+        EXPECT_NEAR(p.friction_used(0), mu, 1e-9);
+        dist[k++] = p.contact_stats().slip_distance_m[0];
+    }
+    std::printf("slip distance at 1, 2, 8 substeps: %.6f, %.6f, %.6f m\n", dist[0], dist[1], dist[2]);
+    EXPECT_NEAR(dist[1], dist[2], 0.01 * dist[2]);
+}
+
+TEST(PlantSlip, AHardTurnLiftsAWheelAndAHarderOneTipsTheRobot)
+{
+    const wmr_params prm = defaults();
+    PlantOptions o = slipping(2.0);
+    o.initial_speed_m_s = 3.0;
+    Plant lift(prm, o);
+    const auto &sl = lift.contact_stats();
+    for (int k = 0; k < 1000 && sl.lift_events[1] == 0u; ++k) {
+        run(&lift, 30.0, -30.0, 1e-3); /* turning left at speed: the inner (left) wheel unloads */
+    }
+    std::printf("mu 2.0: lifts %u %u %u %u at %.3f s, least raw normal %.1f N, tipped %d\n", sl.lift_events[0],
+                sl.lift_events[1], sl.lift_events[2], sl.lift_events[3], lift.time_s(), sl.min_normal_force_n,
+                lift.tipped());
+    ASSERT_EQ(sl.lift_events[1], 1u);
+    EXPECT_LT(sl.min_normal_force_n, 0.0);
+    EXPECT_FALSE(lift.tipped());
+    EXPECT_DOUBLE_EQ(lift.normal_forces_n()[1], 0.0);
+    double sum = 0.0;
+    for (double n : lift.normal_forces_n()) {
+        EXPECT_GE(n, 0.0);
+        sum += n;
+    }
+    EXPECT_NEAR(sum, total_mass(prm.robot) * prm.robot.gravity_m_s2, 1e-9 * sum);
+
+    o = slipping(3.0);
+    o.initial_speed_m_s = 3.0;
+    Plant tip(prm, o);
+    run(&tip, 30.0, -30.0, 2.0);
+    EXPECT_TRUE(tip.tipped());
+    const double t_tip = tip.contact_stats().tip_time_s;
+    std::printf("mu 3.0: tipped at %.3f s\n", t_tip);
+    EXPECT_GT(t_tip, 0.0);
+    const wmr::sim::Pose at_tip = tip.pose();
+    run(&tip, 30.0, -30.0, 0.5);
+    EXPECT_DOUBLE_EQ(tip.pose().x_m, at_tip.x_m); /* on its side it stays */
+    EXPECT_DOUBLE_EQ(tip.speed_m_s(), 0.0);
+}
+
+TEST(PlantSlip, TheDrivesFollowTheMotorsTorqueSpeedLine)
+{
+    wmr_params prm = defaults();
+    prm.robot.motor_stall_torque_nm = 5.0;
+    prm.robot.motor_no_load_speed_rad_s = 60.0;
+    Plant p(prm, slipping(0.8));
+    run(&p, 30.0, 30.0, 4.0);
+    const double motor = prm.robot.gear_ratio * p.wheel_speed_true_rad_s(0);
+    const double line = 5.0 * (1.0 - motor / 60.0);
+    std::printf("motor %.3f rad/s, applied %.4f N m, line %.4f N m\n", motor, p.applied_torque_nm(0), line);
+    EXPECT_NEAR(p.applied_torque_nm(0), line, 1e-12);
+    EXPECT_LT(motor, 60.0);
+    EXPECT_TRUE(p.clamped(0));
 }

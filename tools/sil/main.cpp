@@ -38,7 +38,11 @@ void usage(FILE *f)
                     "                        speed noise and of the encoder jitter (default: 0.01,1)\n"
                     "  --uncertainty PCT     plant masses, inertias, friction off by PCT %% (default 5)\n"
                     "  --uncertainty-random  each quantity +-PCT %% with a sign drawn from the seed\n"
-                    "  --substeps N          RK4 steps per control period (default 2)\n"
+                    "  --substeps N          plant steps per control period (default 2)\n"
+                    "  --floor-friction MU   the floor's Coulomb coefficient under the plant's driven\n"
+                    "                        wheels (default: [floor] friction_coeff of P)\n"
+                    "  --no-slip             the plant's wheels never slip nor lift (rolling model,\n"
+                    "                        RK4); default: they slip, lift and tip (docs/sim.md)\n"
                     "  --no-drive-velocity   the step differentiates counts instead of using 0x606C\n"
                     "  --max-time S          stop after S simulated seconds (default 2 T + 10 s)\n"
                     "  --csv FILE            time series (t, reference / estimate / true pose and\n"
@@ -48,7 +52,27 @@ void usage(FILE *f)
                     "  --quiet               no summary on stdout\n"
                     "  --help\n"
                     "\n"
-                    "Exit status: 0 ran (whatever the result), 1 configuration/plan error, 2 bad argument.\n");
+                    "Exit status: 0 ran (whatever the result), 1 configuration/plan error, 2 bad argument,\n"
+                    "3 the robot tipped over (the run ends there).\n");
+}
+
+/* The plant's contact figures (docs/experiments.md, "Drivable"). */
+void print_contacts(const wmr::sil::Summary &s, bool slipping)
+{
+    const wmr::sim::Plant::ContactStats &c = s.contact;
+    std::printf("contacts             min normal force %.1f N (%llu cycles < 0: a contact lifts), "
+                "max lateral acceleration %.2f m/s^2\n",
+                s.min_normal_force_n, static_cast<unsigned long long>(s.lifted_cycles), s.max_lateral_accel_m_s2);
+    if (!slipping) {
+        std::printf("floor                no slip (rolling plant): friction not modelled\n");
+        return;
+    }
+    std::printf("floor                friction %.3f; used at most %.4f right, %.4f left; slip %.2f mm right, "
+                "%.2f mm left (peak %.4f m/s); %.3f J dissipated by slip\n",
+                c.floor_friction, c.peak_friction_used[0], c.peak_friction_used[1], 1e3 * c.slip_distance_m[0],
+                1e3 * c.slip_distance_m[1], std::fmax(c.peak_slip_m_s[0], c.peak_slip_m_s[1]), c.slip_dissipated_j);
+    std::printf("lift-off             %u right, %u left, %u front, %u rear; %s\n", c.lift_events[0], c.lift_events[1],
+                c.lift_events[2], c.lift_events[3], s.tipped ? "TIPPED OVER" : "no tip-over");
 }
 
 bool parse_double(const char *s, double *out)
@@ -98,11 +122,13 @@ int main(int argc, char **argv)
             usage(stdout);
             return 0;
         }
-        const bool flag =
-            a == "--uncertainty-random" || a == "--no-drive-velocity" || a == "--quiet" || a == "--paper-eta-exact";
+        const bool flag = a == "--uncertainty-random" || a == "--no-drive-velocity" || a == "--quiet" ||
+                          a == "--paper-eta-exact" || a == "--no-slip";
         if (flag) {
             if (a == "--uncertainty-random") {
                 opt.uncertainty_random = true;
+            } else if (a == "--no-slip") {
+                opt.slipping = false;
             } else if (a == "--no-drive-velocity") {
                 opt.drive_velocity = false;
             } else if (a == "--paper-eta-exact") {
@@ -162,6 +188,11 @@ int main(int argc, char **argv)
                 return bad("--substeps", v, "expected an integer in [1, 1000]");
             }
             opt.substeps = static_cast<int>(u);
+        } else if (a == "--floor-friction") {
+            if (!parse_double(v, &d) || !(d >= 0.0 && d <= 5.0)) {
+                return bad("--floor-friction", v, "expected a coefficient in [0, 5]");
+            }
+            opt.floor_friction = d;
         } else if (a == "--max-time") {
             if (!parse_double(v, &d) || !(d > 0.0 && d <= 1e5)) {
                 return bad("--max-time", v, "expected seconds in (0, 1e5]");
@@ -221,14 +252,16 @@ int main(int argc, char **argv)
                     s.saturation_count, static_cast<unsigned long long>(s.plant_clamp_count));
         std::printf("tracking             max %.4f m, rms %.4f m (true body position vs reference)\n",
                     s.max_tracking_error_m, s.rms_tracking_error_m);
-        std::printf("contacts             min normal force %.1f N (%llu cycles < 0: a wheel would lift), "
-                    "max lateral acceleration %.2f m/s^2\n",
-                    s.min_normal_force_n, static_cast<unsigned long long>(s.lifted_cycles), s.max_lateral_accel_m_s2);
+        print_contacts(s, opt.slipping);
         std::printf("final error          x_e %+.4f m, y_e %+.4f m, theta_e %+.3f deg (true pose - goal)\n",
                     s.final_error[0], s.final_error[1], s.final_error[2] * deg);
         std::printf("simulated %.3f s in %.3f s wall (lock-step loop; %.3f s in all): %.0fx real time\n",
                     static_cast<double>(s.cycles) * s.dt_s, s.loop_wall_s, s.wall_s,
                     static_cast<double>(s.cycles) * s.dt_s / s.loop_wall_s);
+    }
+    if (s.tipped) {
+        std::fprintf(stderr, "wmr-sil: the robot tipped over at t = %.3f s\n", s.contact.tip_time_s);
+        return 3;
     }
     return 0;
 }

@@ -136,6 +136,8 @@ wmr::sim::PlantOptions plant_options(const Options &opt, const wmr_plan &plan)
     po.velocity_noise_rad_s = opt.velocity_noise_rad_s;
     po.uncertainty_percent = opt.uncertainty_percent;
     po.random_uncertainty_signs = opt.uncertainty_random;
+    po.contact = opt.slipping ? wmr::sim::Contact::kSlipping : wmr::sim::Contact::kRolling;
+    po.floor_friction = opt.floor_friction;
     po.initial_pose.x_m = plan.header.start_pose[0];
     po.initial_pose.y_m = plan.header.start_pose[1];
     po.initial_pose.theta_rad = plan.header.start_pose[2];
@@ -295,6 +297,8 @@ void final_figures(const wmr::sim::Plant &plant, const wmr_step_outputs &out, co
     s->final_position_error_m = std::hypot(s->final_error[0], s->final_error[1]);
     s->rms_tracking_error_m = tr.sq_n > 0u ? std::sqrt(tr.sq_sum / static_cast<double>(tr.sq_n)) : 0.0;
     s->final_estimate_error_m = std::hypot(out.est_pose_f[0] - tp.x_m, out.est_pose_f[1] - tp.y_m);
+    s->contact = plant.contact_stats();
+    s->tipped = plant.tipped();
 }
 
 double cpu_s()
@@ -362,7 +366,8 @@ int run(const Options &opt, Summary *sum, std::vector<Row> *rows, std::string *e
         wmr_step(st.get(), cfg.get(), &in, dt, &out);
         actuate(&plant, out, plant_params, &s);
         judge(plant, out, &tr, &s);
-        last = out.run_state == WMR_RUN_FAULT || (out.run_state == WMR_RUN_DONE && out.hold_released != 0u);
+        last = out.run_state == WMR_RUN_FAULT || (out.run_state == WMR_RUN_DONE && out.hold_released != 0u) ||
+               plant.tipped();
         if (rows != nullptr && every > 0u && (k % every == 0u || last || k + 1u == n_max)) {
             rows->push_back(make_row(plant, out, static_cast<double>(k) * dt));
         }
@@ -465,6 +470,19 @@ int write_json(const std::string &path, const Options &opt, const Summary &s, st
     j.num("min_normal_force_n", s.min_normal_force_n);
     j.count("lifted_cycles", s.lifted_cycles);
     j.num("max_lateral_accel_m_s2", s.max_lateral_accel_m_s2);
+    const wmr::sim::Plant::ContactStats &c = s.contact;
+    j.str("contact", opt.slipping ? "slipping" : "rolling");
+    j.num("floor_friction", c.floor_friction);
+    j.nums("peak_slip_m_s", {c.peak_slip_m_s[0], c.peak_slip_m_s[1]});
+    j.nums("slip_distance_m", {c.slip_distance_m[0], c.slip_distance_m[1]});
+    j.nums("peak_friction_used", {c.peak_friction_used[0], c.peak_friction_used[1]});
+    j.num("slip_dissipated_j", c.slip_dissipated_j);
+    j.nums("lift_events", {static_cast<double>(c.lift_events[0]), static_cast<double>(c.lift_events[1]),
+                           static_cast<double>(c.lift_events[2]), static_cast<double>(c.lift_events[3])});
+    j.boolean("tipped", s.tipped);
+    j.num("tip_time_s", c.tip_time_s);
+    j.num("drive_work_j", c.drive_work_j);
+    j.num("dissipated_j", c.dissipated_j);
     j.num("wall_s", s.wall_s);
     const std::string text = j.text();
     const size_t n = std::fwrite(text.data(), 1, text.size(), f);

@@ -10,6 +10,8 @@
 #include <array>
 #include <cstdint>
 #include <string>
+
+#include "wmr/plant.hpp"
 #include <vector>
 
 #include "wmr/params.h"
@@ -29,10 +31,12 @@ struct Options {
     double encoder_noise_counts = 1.0;
     double uncertainty_percent = 5.0;
     bool uncertainty_random = false;
-    int substeps = 2;           /* RK4 steps per control period (0.5 ms at 1 kHz; docs/experiments.md) */
-    bool drive_velocity = true; /* feed the drive-measured velocity (0x606C) to the step */
-    double max_time_s = 0.0;    /* 0: 2 x nominal duration + 10 s */
-    int record_every = 0;       /* 0: no time series; n: every n-th cycle (and the last) */
+    int substeps = 2;             /* plant steps per control period (0.5 ms at 1 kHz; docs/experiments.md) */
+    bool slipping = true;         /* the plant's wheels may slip (docs/sim.md, "Slip"); false: they never do */
+    double floor_friction = -1.0; /* the floor under the plant; < 0: the plant configuration's [floor] */
+    bool drive_velocity = true;   /* feed the drive-measured velocity (0x606C) to the step */
+    double max_time_s = 0.0;      /* 0: 2 x nominal duration + 10 s */
+    int record_every = 0;         /* 0: no time series; n: every n-th cycle (and the last) */
 };
 
 /* One row of the time series. */
@@ -78,8 +82,11 @@ struct Summary {
     double max_tracking_error_m = 0.0; /* max |true body position - reference position| while running */
     double rms_tracking_error_m = 0.0;
     double final_estimate_error_m = 0.0; /* |estimate - true| at the end (dead-reckoning drift) */
-    double min_normal_force_n = 0.0;     /* smallest driven-wheel normal force before clipping (plant) */
-    uint64_t lifted_cycles = 0;          /* cycles in which it was < 0: a wheel would lift */
+    double min_normal_force_n = 0.0;     /* smallest normal force of the four-contact split (plant) */
+    uint64_t lifted_cycles = 0;          /* cycles in which it was < 0: a contact lifts */
+    /* the floor (slipping plant: wmr::sim::Plant::ContactStats) */
+    wmr::sim::Plant::ContactStats contact{};
+    bool tipped = false;
     double max_lateral_accel_m_s2 = 0.0; /* max |v w| of the true plant: the grip a no-slip run needs */
     double wall_s = 0.0;                 /* whole run() incl. loading the plan */
     double loop_wall_s = 0.0;            /* the lock-step loop alone */

@@ -27,6 +27,7 @@
 #include <cstdint>
 #include <string>
 
+#include "wmr/contact.hpp"
 #include "wmr/params.h"
 
 namespace wmr::sim {
@@ -38,9 +39,19 @@ struct Pose {
     double theta_rad = 0.0; /* continuous (not wrapped): turns accumulate */
 };
 
+/* How the driven wheels meet the floor (docs/sim.md, "Slip"). */
+enum class Contact {
+    kRolling,  /* they never slip: the no-slip reduced equations, RK4 */
+    kSlipping, /* Coulomb friction circle at each driven wheel, lift-off and tip-over;
+                  semi-implicit time stepping with the contact forces solved each substep */
+};
+
 struct PlantOptions {
-    uint64_t seed = 1;                 /* seeds sensor noise and random uncertainty signs */
-    int substeps = 4;                  /* RK4 steps per advance() call, >= 1 */
+    uint64_t seed = 1; /* seeds sensor noise and random uncertainty signs */
+    int substeps = 4;  /* integration steps per advance() call, >= 1 */
+    Contact contact = Contact::kRolling;
+    double floor_friction = -1.0;      /* kSlipping: the floor's Coulomb coefficient at the driven
+                                     wheels, >= 0; < 0 takes params.robot.friction_coeff */
     double encoder_noise_counts = 0.0; /* std of Gaussian count jitter added to each reading,
                                            rounded, not accumulated; >= 0 */
     double velocity_noise_rad_s = 0.0; /* std of Gaussian noise on the measured wheel speed; >= 0 */
@@ -70,13 +81,16 @@ public:
     static int validate(const wmr_params &params, const PlantOptions &options, std::string *err);
 
     /* Motor torque demand of each drive [N m, motor shaft], held until the next
-     * call. The drive's hard limit clamps each to [tau_min_nm, tau_max_nm] of
-     * the configuration; a non-finite demand is taken as 0 (a drive rejects it)
-     * and counted as clamped. */
+     * call. The drive clamps it, at every integration step, to its torque-speed
+     * envelope at the motor's speed then (wmr_motor_torque_range(): the current
+     * limit [tau_min_nm, tau_max_nm] and the motor line); a non-finite demand is
+     * taken as 0 (a drive rejects it). A demand outside the envelope at the
+     * time of the call is counted as clamped. */
     void apply_torque(const double tau_motor_nm[2]);
 
     /* Integrate dt_s (> 0, finite; otherwise nothing happens) with
-     * options.substeps RK4 steps, then sample the sensors. No allocation. */
+     * options.substeps steps, then sample the sensors. No allocation. After a
+     * tip-over (kSlipping) the robot lies still: nothing moves any more. */
     void advance(double dt_s);
 
     /* ---- sensors (sampled at the end of the last advance()) ---- */
@@ -92,18 +106,44 @@ public:
     /* ---- truth ---- */
     double time_s() const { return t_s_; }
     Pose pose() const;
-    double speed_m_s() const;                        /* body forward speed v_y (B), v_x = 0 by the constraint */
-    double yaw_rate_rad_s() const;                   /* w_z */
-    double wheel_angle_rad(unsigned i) const;        /* true wheel angle since start */
-    double wheel_speed_true_rad_s(unsigned i) const; /* true wheel speed */
-    double caster_swivel_rad(unsigned k) const;      /* rolling direction minus theta, wrapped to (-pi, pi] */
+    double speed_m_s() const;                              /* body forward speed v_y (B) */
+    double lateral_speed_m_s() const { return vlat_m_s_; } /* v_x (B): 0 unless the wheels slip sideways */
+    double yaw_rate_rad_s() const;                         /* w_z */
+    double wheel_angle_rad(unsigned i) const;              /* true wheel angle since start */
+    double wheel_speed_true_rad_s(unsigned i) const;       /* true wheel speed */
+    double caster_swivel_rad(unsigned k) const;            /* rolling direction minus theta, wrapped to (-pi, pi] */
     double kinetic_energy_j() const;
     /* Normal forces of the last evaluation [N]: 0 right, 1 left, 2 front caster, 3 rear caster. */
     std::array<double, 4> normal_forces_n() const { return normal_n_; }
-    /* The smallest of them before the clip at 0 [N]: negative means a driven
-     * wheel would lift off (the plant models neither tip-over nor slip; it
-     * reports this so that a run that needs either can be flagged). */
+    /* The smallest of them as the four-contact split gives it, before any
+     * contact lifts [N]: negative means one does (kSlipping then carries the
+     * robot on three; kRolling only reports it). */
     double min_normal_force_raw_n() const { return min_normal_raw_n_; }
+
+    /* ---- contact truth (kSlipping; zero under kRolling) ---- */
+    /* Friction force of the floor on driven wheel i, in B (x right, y forward) [N]. */
+    double friction_force_n(unsigned i, unsigned axis) const { return fric_n_[2u * (i & 1u) + (axis & 1u)]; }
+    /* Slip speed of wheel i's contact point on the floor at the last step [m/s]. */
+    double slip_speed_m_s(unsigned i) const { return slip_m_s_[i & 1u]; }
+    /* Friction the motion asks of wheel i, |f| / N [-]: with both wheels
+     * gripping, the lateral force split that asks least of either (docs/sim.md). */
+    double friction_used(unsigned i) const { return used_[i & 1u]; }
+    bool tipped() const { return tipped_; }
+    /* What happened at the contacts since the start. */
+    struct ContactStats {
+        double floor_friction = 0.0;
+        std::array<double, 2> peak_slip_m_s{};      /* max slip speed per driven wheel */
+        std::array<double, 2> slip_distance_m{};    /* integral of the slip speed */
+        std::array<double, 2> peak_friction_used{}; /* max friction_used() */
+        double slip_dissipated_j = 0.0;             /* work of friction against slip */
+        std::array<uint32_t, 4> lift_events{};      /* times each contact lost its load */
+        uint64_t lifted_steps = 0;                  /* integration steps with a contact unloaded */
+        double min_normal_force_n = 0.0;            /* least min_normal_force_raw_n() */
+        double tip_time_s = -1.0;                   /* < 0: never tipped */
+        double drive_work_j = 0.0;                  /* work of the drive torques on the wheels */
+        double dissipated_j = 0.0;                  /* all friction's work against motion, slip included */
+    };
+    const ContactStats &contact_stats() const { return stats_; }
     /* Torque the drives actually apply after the clamp [N m, motor]. */
     double applied_torque_nm(unsigned i) const;
     bool clamped(unsigned i) const;                       /* the last demand of drive i was clamped */
@@ -116,6 +156,20 @@ private:
     using State = std::array<double, kStates>;
 
     void derivative(const State &s, State *ds);
+    double drive_torque_nm(unsigned i, double wheel_rad_s) const;
+    void advance_rolling(double h);
+    /* kSlipping (sim/src/slip.cpp) */
+    struct Ext {
+        double fb[2] = {0.0, 0.0};                                /* on the body, in B [N] */
+        double mz = 0.0;                                          /* yaw moment [N m] */
+        double tw_drive[2] = {0.0, 0.0}, tw_fric[2] = {0.0, 0.0}; /* on each wheel's spin [N m] */
+    };
+    static constexpr double kGripSlip_m_s = 1e-6; /* slower than this a wheel grips (solver's tolerance) */
+    void slip_step(double h, double t_s);
+    void slip_external(Ext *e) const;
+    void slip_support(double t_s);
+    void slip_casters(double h);
+    void slip_record(double h, const double s_after[4]);
     void sample_sensors();
     double gauss();
     uint64_t next_u64();
@@ -134,6 +188,19 @@ private:
     uint64_t clamp_count_ = 0;
     std::array<double, 4> normal_n_{};
     double min_normal_raw_n_ = 0.0;
+    /* kSlipping state beyond x_ (whose V is then B's forward speed) */
+    double vlat_m_s_ = 0.0;             /* B's lateral speed */
+    double phid_rad_s_[2] = {0.0, 0.0}; /* wheel spin rates */
+    double mu_ = 0.0;                   /* the floor's coefficient */
+    contact::Delassus delassus_{};
+    std::array<double, 4> fric_n_{}; /* F_0x, F_0y, F_1x, F_1y in B: warm start and truth */
+    double accel_b_[2] = {0.0, 0.0}; /* B's acceleration of the last step (x, y in B) */
+    double spin_accel_sum_ = 0.0;    /* sum of the wheels' spin accelerations, last step */
+    double slip_m_s_[2] = {0.0, 0.0};
+    double used_[2] = {0.0, 0.0};
+    std::array<bool, 4> lifted_{};
+    bool tipped_ = false;
+    ContactStats stats_{};
     int32_t enc_counts_[2] = {0, 0};
     double vel_meas_rad_s_[2] = {0.0, 0.0};
     uint64_t rng_[4] = {0, 0, 0, 0};
