@@ -10,11 +10,12 @@
 //                  [--rated-torque-mnm [D:]V] [--fixed-mapping D] [--sync-loss-ms MS] [--summary FILE]
 //                  [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]
 //                  [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT]
-//                  [--uncertainty-random]
+//                  [--uncertainty-random] [--floor-friction MU] [--no-slip]
 //
 // The plant options are wmr-sil's (tools/sil), with the same defaults as the
 // plant's own (no noise, no uncertainty, 4 substeps) unless given, so that a
-// SIL over vcan can be compared with the in-process one run by run.
+// SIL over vcan can be compared with the in-process one run by run; as in
+// wmr-sil the wheels slip, lift and tip (docs/sim.md, "Slip") unless --no-slip.
 // D is the drive (wheel) index, 0 right, 1 left; T a plant time in seconds.
 // Lock-step: the plant advances one control period (1 / loop.rate_hz) on each
 // SYNC, then the drives sample it and send their TPDOs: deterministic, as fast
@@ -154,7 +155,8 @@ const char kUsage[] =
     "         [--reverse-tpdo D:T:N] [--encoder-jump D:T:COUNTS] [--rated-torque-mnm [D:]V]\n"
     "         [--fixed-mapping D] [--sync-loss-ms MS] [--summary FILE]\n"
     "         [--plant-config P] [--start-pose X,Y,THETA_DEG] [--substeps N]\n"
-    "         [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT] [--uncertainty-random]\n";
+    "         [--noise off|default|VEL_RAD_S[,ENC_COUNTS]] [--uncertainty PCT] [--uncertainty-random]\n"
+    "         [--floor-friction MU] [--no-slip]\n";
 
 // A usage error: the message, one usage line, exit status 2.
 [[noreturn]] void usage(const char *msg)
@@ -338,6 +340,7 @@ void parse_boot_fault(Options &o, const std::string &opt, const std::string &v)
 Options parse(int argc, char **argv)
 {
     Options o;
+    o.plant.contact = wmr::sim::Contact::kSlipping;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--help" || a == "-h") {
@@ -372,6 +375,14 @@ Options parse(int argc, char **argv)
             o.plant.initial_pose.x_m = x;
             o.plant.initial_pose.y_m = y;
             o.plant.initial_pose.theta_rad = th * 3.14159265358979323846 / 180.0;
+        } else if (a == "--no-slip") {
+            o.plant.contact = wmr::sim::Contact::kRolling;
+        } else if (a == "--floor-friction") {
+            const std::string v = val();
+            if (!parse_real(v, &o.plant.floor_friction) || !(o.plant.floor_friction >= 0.0) ||
+                !(o.plant.floor_friction <= 5.0)) {
+                bad_value(a, v, "a friction coefficient in [0, 5]");
+            }
         } else if (a == "--substeps") {
             // the range of wmr::sim::Plant::validate, named here with the option
             o.plant.substeps = static_cast<int>(parse_whole(a, val(), 1, 10000));
@@ -881,18 +892,26 @@ struct Server {
     void summary(double wall_s) const
     {
         const wmr::sim::Pose p = plant->pose();
-        char buf[640];
-        std::snprintf(buf, sizeof buf,
-                      "{\"mode\":\"%s\",\"syncs\":%llu,\"plant_time_s\":%.9f,\"wall_s\":%.6f,\"x_m\":%.9f,"
-                      "\"y_m\":%.9f,\"theta_rad\":%.9f,\"speed_m_s\":%.9f,\"rx_frames\":%llu,\"tx_frames\":%llu,"
-                      "\"tx_dropped\":%llu,\"rx_other\":%llu,\"sdo_aborts\":[%llu,%llu],\"power\":[\"%s\",\"%s\"]}\n",
-                      opt.lockstep ? "lockstep" : "realtime", static_cast<unsigned long long>(syncs), plant->time_s(),
-                      wall_s, p.x_m, p.y_m, p.theta_rad, plant->speed_m_s(), static_cast<unsigned long long>(rx),
-                      static_cast<unsigned long long>(tx), static_cast<unsigned long long>(tx_dropped),
-                      static_cast<unsigned long long>(rx_other),
-                      static_cast<unsigned long long>(drives[0].sdo_aborts()),
-                      static_cast<unsigned long long>(drives[1].sdo_aborts()),
-                      wmr::sim::power_state_name(drives[0].power()), wmr::sim::power_state_name(drives[1].power()));
+        const wmr::sim::Plant::ContactStats &c = plant->contact_stats();
+        char buf[1280];
+        std::snprintf(
+            buf, sizeof buf,
+            "{\"mode\":\"%s\",\"syncs\":%llu,\"plant_time_s\":%.9f,\"wall_s\":%.6f,\"x_m\":%.9f,"
+            "\"y_m\":%.9f,\"theta_rad\":%.9f,\"speed_m_s\":%.9f,\"rx_frames\":%llu,\"tx_frames\":%llu,"
+            "\"tx_dropped\":%llu,\"rx_other\":%llu,\"sdo_aborts\":[%llu,%llu],\"power\":[\"%s\",\"%s\"],"
+            "\"contact\":\"%s\",\"floor_friction\":%.6f,\"peak_friction_used\":[%.6f,%.6f],"
+            "\"slip_distance_m\":[%.9f,%.9f],\"peak_slip_m_s\":[%.9f,%.9f],\"slip_dissipated_j\":%.6f,"
+            "\"lift_events\":[%u,%u,%u,%u],\"min_normal_force_n\":%.3f,\"tipped\":%s,\"tip_time_s\":%.6f}\n",
+            opt.lockstep ? "lockstep" : "realtime", static_cast<unsigned long long>(syncs), plant->time_s(), wall_s,
+            p.x_m, p.y_m, p.theta_rad, plant->speed_m_s(), static_cast<unsigned long long>(rx),
+            static_cast<unsigned long long>(tx), static_cast<unsigned long long>(tx_dropped),
+            static_cast<unsigned long long>(rx_other), static_cast<unsigned long long>(drives[0].sdo_aborts()),
+            static_cast<unsigned long long>(drives[1].sdo_aborts()), wmr::sim::power_state_name(drives[0].power()),
+            wmr::sim::power_state_name(drives[1].power()),
+            opt.plant.contact == wmr::sim::Contact::kSlipping ? "slipping" : "rolling", c.floor_friction,
+            c.peak_friction_used[0], c.peak_friction_used[1], c.slip_distance_m[0], c.slip_distance_m[1],
+            c.peak_slip_m_s[0], c.peak_slip_m_s[1], c.slip_dissipated_j, c.lift_events[0], c.lift_events[1],
+            c.lift_events[2], c.lift_events[3], c.min_normal_force_n, plant->tipped() ? "true" : "false", c.tip_time_s);
         std::fputs(buf, stdout);
         std::fflush(stdout);
         if (!opt.summary.empty()) {
