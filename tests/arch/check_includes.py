@@ -45,7 +45,7 @@ CORE_H = ["wmr/params.h", "wmr/plan.h", "wmr/odometry.h", "wmr/scaler.h", "wmr/p
 IO_H = ["wmr/config.h", "wmr/plan_file.h"]
 HAL_H = ["wmr/hal.h", "wmr/canopen.h", "wmr/cia402_master.h", "wmr/hal_socketcan.h"]
 LOG_H = ["wmr/log_ring.h", "wmr/log_record.h", "wmr/logger.h", "wmr_*_t.h"]
-SIM_H = ["wmr/plant.hpp"]
+SIM_H = ["wmr/plant.hpp", "wmr/contact.hpp"]
 TOPP_H = ["wmr/topp.hpp"]
 JSON_H = ["wmr/json.hpp"]
 

@@ -19,7 +19,6 @@ import pytest
 
 import wmr_tools
 
-TB_DURATION_S = os.environ.get("WMR_TB_DURATION_S", "3.6")  # docs/path.md; "" searches for 1.5 x the limit
 MODES = ("paper", "online", "time-optimal")
 
 
@@ -102,40 +101,29 @@ def test_scenarios(sil_ctx, scn, ini, mode):
     assert abs(s["final_error_theta_deg"]) < 1.0
 
 
-def torque_bound_duration(ctx, cfg):
-    """TB_DURATION_S, or a duration whose nominal peak is about 1.5 x the limit (accel terms ~ 1/T^2)."""
-    if TB_DURATION_S:
-        return float(TB_DURATION_S), TB_DURATION_S
-    p17 = nominal_peak(ctx, cfg, make_plan(ctx, cfg, 17))
-    T = 17.0 * math.sqrt(p17 / 45.0)
-    for _ in range(4):
-        p = nominal_peak(ctx, cfg, make_plan(ctx, cfg, "%.4f" % T))
-        if abs(p - 45.0) < 3.0:
-            break
-        T *= math.sqrt(p / 45.0)
-    return T, "%.4f" % T
-
-
 @pytest.fixture(scope="module")
 def torque_bound(sil_ctx):
-    """(cfg, plan, T, nominal peak, the scaling-off run) of the torque-bound variant."""
-    cfg = os.path.join(sil_ctx.config_dir, "default.ini")
-    T, duration = torque_bound_duration(sil_ctx, cfg)
-    plan = make_plan(sil_ctx, cfg, duration)
+    """(cfg, plan, T, nominal peak, the scaling-off run) of the weak-motor robot on the paper's
+    17 s run: its drives' torque binds first (config/weak.ini, docs/experiments.md)."""
+    cfg = os.path.join(sil_ctx.config_dir, "weak.ini")
+    plan = make_plan(sil_ctx, cfg, 17)
     peak = nominal_peak(sil_ctx, cfg, plan)
-    print("  nominal duration %.3f s, nominal peak %.2f N m" % (T, peak))
+    print("  nominal duration 17 s, nominal peak %.3f N m" % peak)
     off, text = sil(sil_ctx, "tb_off", cfg, plan, "off")
     print(text)
-    return cfg, plan, T, peak, off
+    return cfg, plan, 17.0, peak, off
 
 
 @pytest.mark.parametrize("mode", ("off",) + MODES)
 def test_torque_bound(sil_ctx, torque_bound, mode):
-    """The torque-bound variant: scaling off saturates; each scaling mode stays inside the limits,
-    saturates less, tracks better and takes longer than the nominal duration."""
+    """Weak motors: scaling off saturates; each scaling mode stays inside the limits, saturates
+    less, tracks better and takes longer than the nominal duration (time-optimal: near the planner's
+    optimum, shorter); on the slipping plant every
+    run is drivable (no slip beyond 5 mm, no lift, no tip-over)."""
     cfg, plan, T, peak, off = torque_bound
+    tau_max = off["tau_max_nm"]
     if mode == "off":
-        assert peak > 30.0 * 1.2, "the nominal peak exceeds the limit by > 20 %"
+        assert peak > tau_max * 1.1, "the nominal peak exceeds the limit by > 10 %"
         assert off["saturation_count"] > 0, "scaling off saturates"
         return
     need_mode(plan, mode)
@@ -145,7 +133,11 @@ def test_torque_bound(sil_ctx, torque_bound, mode):
     assert on["saturation_count"] < off["saturation_count"]
     assert on["max_tracking_error_m"] < off["max_tracking_error_m"]
     assert on["rms_tracking_error_m"] < off["rms_tracking_error_m"]
-    assert on["run_duration_s"] > T
+    if mode == "time-optimal":  # faster than the nominal law, within 5 % of the planner's optimum
+        assert on["duration_optimal_s"] < on["run_duration_s"] < 1.05 * on["duration_optimal_s"]
+    else:
+        assert on["run_duration_s"] > T
+    assert max(on["slip_distance_m"]) <= 0.005 and sum(on["lift_events"]) == 0 and not on["tipped"]
 
 
 def read_bytes(path):
@@ -198,7 +190,7 @@ def test_agreement(sil_ctx, scn, ini):
     assert s["final_position_error_m"] < 0.001
 
 
-PLANS = [("default.ini", 17), ("load20.ini", 17)] + ([("default.ini", TB_DURATION_S)] if TB_DURATION_S else [])
+PLANS = [("default.ini", 17), ("load20.ini", 17), ("weak.ini", 17)]
 
 
 @pytest.mark.parametrize("ini,duration", PLANS)

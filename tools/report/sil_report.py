@@ -5,8 +5,10 @@ Reads the manifest written by tools/sil/run-experiments (runs.json: for each
 run its name, scenario, mode and the wmr-sil JSON summary and CSV time
 series), and writes into --out:
 
-  report.md          our figures beside the paper's, every run, the
-                     torque-bound variant (scaling off vs each mode)
+  report.md          our figures beside the paper's, every run with the
+                     plant's contact figures (is it drivable?), the
+                     weak-motor robot (scaling off vs each mode), the
+                     slippery floor, time-optimal motion
   fig_*.png          velocity reference vs tracked, torques with the limits,
                      path reference vs tracked (the paper's Figs. 6-9)
 
@@ -37,10 +39,12 @@ PAPER = {
 SCENARIO_TITLE = {
     "s1": "Scenario 1: no load, 17 s nominal",
     "s2": "Scenario 2: 20 kg load, 17 s nominal",
-    "tb": "Torque-bound variant (shorter nominal duration)",
-    "tbm": "Torque-bound variant, unknown 20 kg load on the plant",
-    "tbf": "Torque-bound variant, config/fast.ini caps (time-optimal experiment)",
+    "w1": "Weak motors (config/weak.ini), 17 s nominal: the torque binds first",
+    "f1": "Slippery floor (0.3), the scenario-1 plan made for 0.8",
+    "f2": "Slippery floor (0.3), the plan made for it (config/slippery.ini)",
 }
+# the margin of the plan's friction against the floor's, of the configuration the plan was made with
+CONFIG_FLOOR = {"s1": (0.8, 0.1), "s2": (0.8, 0.1), "w1": (0.8, 0.1), "f1": (0.8, 0.1), "f2": (0.3, 0.05)}
 MODE_ORDER = {"off": 0, "paper": 1, "paper-exact": 1.5, "online": 2, "time-optimal": 3}
 
 
@@ -188,7 +192,7 @@ def fig_compare_torque(runs, title, path, tau_min, tau_max):
         a.grid(alpha=0.3)
         a.legend(loc="upper right", fontsize=7)
     ax[-1][0].set_xlabel("t [s]")
-    fig.suptitle("Torque-bound variant: commanded torque per scaling mode (limits dotted)")
+    fig.suptitle(title + ": commanded torque per scaling mode (limits dotted)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -198,7 +202,7 @@ def time_optimal_section(w, runs, find, base, out):
     """The time-optimal mode (docs/time-optimal.md): the four durations (planner
     and SIL run) side by side, the acceptance figures, and a plot of sdot(s) per scaling. Returns the figures."""
     figs = []
-    scns = [scn for scn in ("tb", "tbf", "tbm") if find(scn, "time-optimal")]
+    scns = [scn for scn in ("s1", "w1") if find(scn, "time-optimal")]
     if not scns:
         return figs
     w("## Time-optimal motion: nominal, paper eta, exact eta, time-optimal")
@@ -208,13 +212,8 @@ def time_optimal_section(w, runs, find, base, out):
     w("(the nominal time law), paper (eta_paper), paper-exact (eta_exact) and time-optimal (the")
     w("plan's sdot_opt followed on board, the online guard and a feedback margin of %s N m on top)."
       % fmt(find(scns[0], "time-optimal")["s"].get("feedback_margin_nm"), "g"))
-    w("**tbf** is an experiment configuration, not the paper's scenario: config/fast.ini raises")
-    w("[control] max_speed_m_s 3 -> 3.5 and max_accel_m_s2 6 -> 7, just above what the nominal")
-    w("torque-bound plan itself asks (3.28 m/s, 6.57 m/s^2). With the default caps the time-optimal")
-    w("profile is capped at 3 m/s over most of the path and the planner's own optimum is only about")
-    w("12 % shorter than T/eta_paper; the paper-eta run is the same in both (the torque binds it).")
-    w("Physical caveat: the planner has no tip-over or slip constraint and the plant models neither slip nor tip-over;")
-    w("the plant reports negative normal forces and about 1 g of lateral acceleration (columns below).")
+    w("On s1 the floor's grip binds the profile (the friction circle, docs/model.md \"Contacts\"),")
+    w("on w1 the motors' torque and their torque-speed line.")
     w("")
     cols = (("nominal", "off", "duration_nominal_s", "peak_torque_nm"),
             ("paper eta", "paper", "duration_paper_s", "peak_torque_paper_nm"),
@@ -244,13 +243,13 @@ def time_optimal_section(w, runs, find, base, out):
             cells["peak"].append("%.2f N m" % s["peak_cmd_nm"])
             cells["sat"].append("%d / %d" % (s["saturation_count"], s["outside_limits"]))
             cells["err"].append("%.2f mm, %+.3f deg" % (1e3 * s["final_position_error_m"], s["final_error_theta_deg"]))
-            cells["contact"].append("%.0f N, %.1f m/s^2" % (s.get("min_normal_force_n", float("nan")),
-                                                           s.get("max_lateral_accel_m_s2", float("nan"))))
+            cells["contact"].append("%.0f N, %.3f" % (s.get("min_normal_force_n", float("nan")),
+                                                     max(s.get("peak_friction_used", [float("nan")]))))
         w("| SIL run: duration | " + " | ".join(cells["run"]) + " |")
         w("| SIL run: peak commanded | " + " | ".join(cells["peak"]) + " |")
         w("| SIL run: clipped cycles / outside limits | " + " | ".join(cells["sat"]) + " |")
         w("| SIL run: final error | " + " | ".join(cells["err"]) + " |")
-        w("| SIL run: min normal force, max lateral accel | " + " | ".join(cells["contact"]) + " |")
+        w("| SIL run: least normal force, friction used | " + " | ".join(cells["contact"]) + " |")
         w("")
         to, pa = ref["s"], find(scn, "paper")
         if pa is not None and to.get("duration_optimal_s", 0) > 0:
@@ -260,8 +259,7 @@ def time_optimal_section(w, runs, find, base, out):
                  100 * (to["run_duration_s"] / to["duration_optimal_s"] - 1)))
             w("than the planner's time-optimal %.3f s (<= 6 %%); final error %.2f mm / %.3f deg vs paper-eta's"
               % (to["duration_optimal_s"], 1e3 * to["final_position_error_m"], abs(to["final_error_theta_deg"])))
-            w("%.2f mm / %.3f deg.%s" % (1e3 * pa["final_position_error_m"], abs(pa["final_error_theta_deg"]),
-                                         " (tbm: the plant carries 20 kg the plan does not know of.)" if scn == "tbm" else ""))
+            w("%.2f mm / %.3f deg." % (1e3 * pa["final_position_error_m"], abs(pa["final_error_theta_deg"])))
             w("")
         dl = [(r["mode"], load_csv(r["csv"])) for r in sorted(
             [r for r in runs if r["scenario"] == scn and r["csv"]], key=lambda r: MODE_ORDER.get(r["mode"], 9))]
@@ -271,6 +269,99 @@ def time_optimal_section(w, runs, find, base, out):
                      os.path.join(out, f))
             figs.append((SCENARIO_TITLE[scn] + ": path speed sdot(s) per scaling and the planner's sdot_opt(s)", f))
     return figs
+
+
+def drivable(scn, s):
+    """The plant's verdict on a run (docs/experiments.md, "Drivable"): no lift, no tip-over,
+    friction used within the plan's floor less its margin, slip <= 5 mm."""
+    mu, margin = CONFIG_FLOOR.get(scn, (0.8, 0.1))
+    slip_mm = 1e3 * max(s["slip_distance_m"])
+    used = max(s["peak_friction_used"])
+    lifts = sum(s["lift_events"])
+    if s["tipped"]:
+        return "no: tipped over"
+    if lifts:
+        return "no: %d lift-offs" % lifts
+    if slip_mm > 5.0:
+        return "no: slips %.0f mm" % slip_mm
+    if used > mu - margin:
+        return "yes, within the floor (%.3f > %.2f - %.2f: the feedback's share of the margin)" % (used, mu, margin)
+    return "yes"
+
+
+def drivable_section(w, runs):
+    w("## Every run on the plant's floor: is it drivable?")
+    w("")
+    w("The plant's own figures per run (docs/sim.md, \"Slip\": Coulomb friction at the driven wheels,")
+    w("lift-off and tip-over). Drivable: no contact lifts, no tip-over, the friction the motion asks")
+    w("of the driven wheels stays within what the plan's floor allows (coefficient less margin), and")
+    w("the wheels slip at most 5 mm over the run (docs/experiments.md, \"Drivable\").")
+    w("")
+    w("| run | floor | friction used (right, left) | slip (right, left) | least normal force | lift-offs | drivable |")
+    w("|---|---|---|---|---|---|---|")
+    for r in runs:
+        s = r["s"]
+        w("| %s | %.2f | %.3f, %.3f | %.2f mm, %.2f mm | %.0f N | %d | %s |" % (
+            r["name"], s["floor_friction"], s["peak_friction_used"][0], s["peak_friction_used"][1],
+            1e3 * s["slip_distance_m"][0], 1e3 * s["slip_distance_m"][1], s["min_normal_force_n"],
+            sum(s["lift_events"]), drivable(r["scenario"], s)))
+    w("")
+
+
+def weak_section(w, runs, find):
+    w("## Weak motors: the torque binds first (Figs. 7 and 9)")
+    w("")
+    r0 = find("w1", "off")
+    if r0 is None:
+        w("(not run)")
+        w("")
+        return
+    s = r0["s"]
+    w("config/weak.ini: drives of %.2f N m and a slow motor line, on the paper's 17 s run: nominal peak %.2f N m"
+      % (s["tau_max_nm"], s["nominal_peak_nm"]))
+    w("= %.2f x the limit; eta^2 by (4-7) = %.4f (the paper: 0.84), eta_paper = %.4f, T/eta_paper = %.2f s"
+      % (s["nominal_peak_nm"] / s["tau_max_nm"], s["eta2_torque"], s["eta_paper"], s["scaled_duration_paper_s"]))
+    w("(the paper: 18.58 s).")
+    w("")
+    w("| mode | run duration | peak commanded | step saturations (cycles) | drive clamps | max tracking error | final error (x_e, y_e, theta_e) | state |")
+    w("|---|---|---|---|---|---|---|---|")
+    for r in sorted([r for r in runs if r["scenario"] == "w1"], key=lambda r: MODE_ORDER.get(r["mode"], 9)):
+        s = r["s"]
+        w("| %s | %.2f s | %.2f N m | %d | %d | %.4f m | %s | %s%s |" % (
+            r["mode"], s["run_duration_s"], s["peak_cmd_nm"], s["saturation_count"], s["plant_clamp_count"],
+            s["max_tracking_error_m"], err_triplet(s["final_error_x_m"], s["final_error_y_m"], s["final_error_theta_deg"]),
+            s["final_state"], "" if s["fault"] == "NONE" else " (" + s["fault"] + ")"))
+    w("")
+    a, b = find("w1", "off"), find("w1", "online")
+    if a and b:
+        a, b = a["s"], b["s"]
+        w("With scaling off the step clips the torque in %d cycles and the robot ends %.4f m from the goal;"
+          % (a["saturation_count"], a["final_position_error_m"]))
+        w("the online scaler clips in %d cycles and ends %.4f m from it, taking %.2f s."
+          % (b["saturation_count"], b["final_position_error_m"], b["run_duration_s"]))
+        w("")
+
+
+def slippery_section(w, find):
+    w("## A slippery floor (0.3)")
+    w("")
+    rows = [("f1", m) for m in ("off", "paper", "time-optimal")] + [("f2", m) for m in ("off", "paper", "time-optimal")]
+    w("| plan | mode | run duration | friction used | slip (right, left) | peak slip speed | max tracking error | final error |")
+    w("|---|---|---|---|---|---|---|---|")
+    for scn, mode in rows:
+        r = find(scn, mode)
+        if r is None:
+            continue
+        s = r["s"]
+        w("| %s | %s | %.2f s | %.3f | %.1f mm, %.1f mm | %.3f m/s | %.4f m | %.4f m |" % (
+            "made for 0.8" if scn == "f1" else "made for 0.3", mode, s["run_duration_s"], max(s["peak_friction_used"]),
+            1e3 * s["slip_distance_m"][0], 1e3 * s["slip_distance_m"][1], max(s["peak_slip_m_s"]),
+            s["max_tracking_error_m"], s["final_position_error_m"]))
+    w("")
+    w("The plan made for the workshop floor asks more grip than 0.3 gives where it speeds up: the")
+    w("wheels slip, the encoders count turns the robot did not make, and dead reckoning drifts. The")
+    w("plan made for the slippery floor is slower and does not slip.")
+    w("")
 
 
 def main(argv):
@@ -356,86 +447,13 @@ def main(argv):
               % (s["scaled_duration_paper_s"], s["eta_paper"]))
             w("docs/model.md, \"Which limit binds\").")
         w("A physically consistent model of Table 1 cannot reach the paper's 35.84 N m on a 17 s run")
-        w("(NOTES.md, last section), so the scaling is shown where the limit binds: the")
-        w("torque-bound variant below.")
+        w("(NOTES.md, last section), so the torque's scaling is shown on a robot whose motors are weak")
+        w("enough that it binds first: the weak-motor robot below.")
         w("")
 
-    w("## Torque-bound variant: scaling off vs each mode")
-    w("")
-    tb_any = [r for r in runs if r["scenario"] == "tb"]
-    if tb_any:
-        s = tb_any[0]["s"]
-        w("Same path, nominal duration %.2f s: nominal peak %.2f N m = %.2f x the limit %.0f N m;"
-          % (s["nominal_duration_s"], s["nominal_peak_nm"], s["nominal_peak_nm"] / s["tau_max_nm"], s["tau_max_nm"]))
-        w("eta^2 by (4-7) = %.4f; the plan's eta_paper = %.4f, eta_exact = %.4f, T/eta_paper = %.2f s."
-          % (s["eta2_torque"], s["eta_paper"], s["eta_exact"], s["scaled_duration_paper_s"]))
-        w("")
-    w("| scenario | mode | run duration | peak commanded | step saturations (cycles) | drive clamps | max tracking error | rms tracking error | final error (x_e, y_e, theta_e) | state |")
-    w("|---|---|---|---|---|---|---|---|---|---|")
-    order = MODE_ORDER
-    for scn in ("tb", "tbm", "tbf", "s1", "s2"):
-        for r in sorted([r for r in runs if r["scenario"] == scn], key=lambda r: order.get(r["mode"], 9)):
-            s = r["s"]
-            w("| %s | %s | %.2f s | %.2f N m | %d | %d | %.4f m | %.4f m | %s | %s%s |" % (
-                scn, r["mode"], s["run_duration_s"], s["peak_cmd_nm"], s["saturation_count"],
-                s["plant_clamp_count"], s["max_tracking_error_m"], s["rms_tracking_error_m"],
-                err_triplet(s["final_error_x_m"], s["final_error_y_m"], s["final_error_theta_deg"]),
-                s["final_state"], "" if s["fault"] == "NONE" else " (" + s["fault"] + ")"))
-        if scn == "tb" and find("tbm", "off"):
-            w("")
-            w("The same torque-bound plan (made for the robot without load) on a plant that carries the")
-            w("20 kg load, which the controller does not know about (tbm):")
-            w("")
-            w("| scenario | mode | run duration | peak commanded | step saturations (cycles) | drive clamps | max tracking error | rms tracking error | final error (x_e, y_e, theta_e) | state |")
-            w("|---|---|---|---|---|---|---|---|---|---|")
-        if scn == "tbm" and any(r["scenario"] == "tbf" for r in runs):
-            w("")
-            w("The torque-bound plan made and run with config/fast.ini (tbf: the caps raised above what the")
-            w("nominal plan itself asks; see the time-optimal section):")
-            w("")
-            w("| scenario | mode | run duration | peak commanded | step saturations (cycles) | drive clamps | max tracking error | rms tracking error | final error (x_e, y_e, theta_e) | state |")
-            w("|---|---|---|---|---|---|---|---|---|---|")
-        if scn == "tbf" or (scn == "tbm" and not any(r["scenario"] == "tbf" for r in runs)):
-            w("")
-            w("Scenarios 1 and 2 in every mode, for completeness:")
-            w("")
-            w("| scenario | mode | run duration | peak commanded | step saturations (cycles) | drive clamps | max tracking error | rms tracking error | final error (x_e, y_e, theta_e) | state |")
-            w("|---|---|---|---|---|---|---|---|---|---|")
-    w("")
-    tb_off, tb_on = find("tb", "off"), find("tb", main_mode)
-    if tb_off and tb_on:
-        a, b = tb_off["s"], tb_on["s"]
-        w("What scaling buys on the torque-bound run: with scaling off the step clips the torque in %d"
-          % a["saturation_count"])
-        w("cycles and the robot trails the reference by up to %.3f m (final error %.4f m);"
-          % (a["max_tracking_error_m"], a["final_position_error_m"]))
-        w("with %s scaling it clips in %d cycles, trails by at most %.3f m and ends %.4f m from the goal,"
-          % (main_mode, b["saturation_count"], b["max_tracking_error_m"], b["final_position_error_m"]))
-        w("taking %.2f s instead of the nominal %.2f s." % (b["run_duration_s"], b["nominal_duration_s"]))
-        w("")
-    if tb_off and tb_on and "min_normal_force_n" in tb_off["s"]:
-        a, b = tb_off["s"], tb_on["s"]
-        w("Physically the torque-bound variant is not a drivable manoeuvre: with scaling off the plant")
-        w("needs %.1f m/s^2 (%.2f g) of lateral acceleration without slip and its normal-force rule gives"
-          % (a["max_lateral_accel_m_s2"], a["max_lateral_accel_m_s2"] / 9.81))
-        w("%.0f N at a driven wheel (negative in %d cycles: the wheel would lift); with %s scaling"
-          % (a["min_normal_force_n"], a["lifted_cycles"], main_mode))
-        w("%.1f m/s^2 and %.0f N (%d cycles). The plant models neither slip nor tip-over (docs/sim.md),"
-          % (b["max_lateral_accel_m_s2"], b["min_normal_force_n"], b["lifted_cycles"]))
-        w("so the variant shows what the scaling does to the torques and the tracking, not a safe run;")
-        w("the paper's own scenarios (s1, s2) stay far from these limits (s1: %s)."
-          % ("%.2f m/s^2, %.0f N" % (find("s1", main_mode)["s"]["max_lateral_accel_m_s2"],
-                                     find("s1", main_mode)["s"]["min_normal_force_n"]) if find("s1", main_mode) else "-"))
-        w("")
-    m_off, m_paper, m_on = find("tbm", "off"), find("tbm", "paper"), find("tbm", main_mode)
-    if m_off and m_paper and m_on:
-        w("With the unknown 20 kg load the plan's constant eta (paper mode) is no longer enough: the step")
-        w("clips in %d cycles (off: %d), while the %s scaler, which watches the torque it actually"
-          % (m_paper["s"]["saturation_count"], m_off["s"]["saturation_count"], main_mode))
-        w("commands, slows down further and clips in %d cycles (run %.2f s)."
-          % (m_on["s"]["saturation_count"], m_on["s"]["run_duration_s"]))
-        w("")
-
+    drivable_section(w, runs)
+    weak_section(w, runs, find)
+    slippery_section(w, find)
     sdot_figs = time_optimal_section(w, runs, find, base, args.out)
 
     bench = os.path.join(base, "bench_sil.txt")
@@ -451,7 +469,7 @@ def main(argv):
     w("## Figures")
     w("")
     figs = []
-    for scn in ("s1", "s2", "tb"):
+    for scn in ("s1", "s2", "w1"):
         r = find(scn, main_mode)
         if r is None or not r["csv"]:
             continue
@@ -462,26 +480,24 @@ def main(argv):
         fig_velocity(d, t, os.path.join(args.out, fv))
         fig_torques(d, t, os.path.join(args.out, ft), s["tau_min_nm"], s["tau_max_nm"])
         path_runs = [(main_mode, d)]
-        if scn == "tb":
-            off = find("tb", "off")
+        if scn == "w1":
+            off = find("w1", "off")
             if off and off["csv"]:
                 path_runs.append(("scaling off", load_csv(off["csv"])))
         fp = "fig_%s_path.png" % scn
         fig_path(path_runs, SCENARIO_TITLE[scn], os.path.join(args.out, fp))
         figs += [(t + ": velocity", fv), (t + ": torques", ft), (SCENARIO_TITLE[scn] + ": path", fp)]
-    tbm_runs = [(r["mode"], load_csv(r["csv"])) for r in sorted(
-        [r for r in runs if r["scenario"] == "tbm" and r["csv"]], key=lambda r: order.get(r["mode"], 9))]
-    if tbm_runs:
-        fm = "fig_tbm_path.png"
-        fig_path(tbm_runs, SCENARIO_TITLE["tbm"] + " (every mode)", os.path.join(args.out, fm))
-        figs.append((SCENARIO_TITLE["tbm"] + ": path and tracking error per mode", fm))
-    tb_runs = [(r["mode"], load_csv(r["csv"])) for r in sorted(
-        [r for r in runs if r["scenario"] == "tb" and r["csv"]], key=lambda r: order.get(r["mode"], 9))]
-    if tb_runs:
-        s = find("tb", tb_runs[0][0])["s"]
-        fc = "fig_tb_modes_torque.png"
-        fig_compare_torque(tb_runs, SCENARIO_TITLE["tb"], os.path.join(args.out, fc), s["tau_min_nm"], s["tau_max_nm"])
-        figs.append((SCENARIO_TITLE["tb"] + ": torque per mode", fc))
+    for scn in ("w1", "f1"):
+        sr = [(r["mode"], load_csv(r["csv"])) for r in sorted(
+            [r for r in runs if r["scenario"] == scn and r["csv"]], key=lambda r: MODE_ORDER.get(r["mode"], 9))]
+        if sr:
+            s = find(scn, sr[0][0])["s"]
+            fc = "fig_%s_modes_torque.png" % scn
+            fig_compare_torque(sr, SCENARIO_TITLE[scn], os.path.join(args.out, fc), s["tau_min_nm"], s["tau_max_nm"])
+            fp = "fig_%s_modes_path.png" % scn
+            fig_path(sr, SCENARIO_TITLE[scn] + " (every mode)", os.path.join(args.out, fp))
+            figs += [(SCENARIO_TITLE[scn] + ": torque per mode", fc),
+                     (SCENARIO_TITLE[scn] + ": path and tracking error per mode", fp)]
     figs = sdot_figs + figs
     for title, f in figs:
         w("### %s" % title)
