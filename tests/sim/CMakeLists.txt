@@ -23,4 +23,8 @@ if(TARGET wmr-sil)
       set_tests_properties(sil_${case} PROPERTIES FIXTURES_REQUIRED wmr_sil_plans)
     endif()
   endforeach()
+  # the robustness campaign (tools/sil/campaign): a small seeded campaign and its helpers
+  wmr_add_pytest(sil_campaign FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_campaign.py LABELS "sil;sim" TIMEOUT 600
+                 ARGS --sil $<TARGET_FILE:wmr-sil> "--plan-tool=${_wmr_plan_tool}" --config-dir ${WMR_CONFIG_DIR}
+                      --work ${CMAKE_CURRENT_BINARY_DIR}/sil_campaign)
 endif()
