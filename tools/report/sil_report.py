@@ -31,6 +31,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "python"))
 import wmr_tools  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import campaign_report  # noqa: E402
+
 # The paper's printed figures (section 6; NOTES.md: the "scaler" is eta^2).
 PAPER = {
     "s1": {"peak_nm": 35.84, "scaler": 0.84, "duration_s": 18.58, "err": (0.015, 0.005, 0.0)},
@@ -456,6 +459,15 @@ def main(argv):
     slippery_section(w, find)
     sdot_figs = time_optimal_section(w, runs, find, base, args.out)
 
+    campaign_csv = os.path.join(base, "campaign", "campaign.csv")
+    if os.path.exists(campaign_csv):
+        w(campaign_report.campaign_section(campaign_csv, args.out).rstrip())
+        w("")
+        with open(os.path.join(base, "campaign.txt")) as f:
+            w("```")
+            w(f.read().rstrip())
+            w("```")
+        w("")
     bench = os.path.join(base, "bench_sil.txt")
     if os.path.exists(bench):
         w("## Speed of the in-process SIL (bench_sil, scenario 1)")

@@ -51,8 +51,9 @@ int main(int argc, char **argv)
     const double median = wall[wall.size() / 2];
     std::printf("plan %s, mode %s, seed %llu\n", opt.plan.c_str(), s.mode.c_str(),
                 static_cast<unsigned long long>(s.seed));
-    std::printf("simulated time per run     %.3f s (%llu cycles of %.3f ms, %d RK4 substeps)\n", sim_s,
-                static_cast<unsigned long long>(s.cycles), s.dt_s * 1e3, opt.substeps);
+    std::printf("simulated time per run     %.3f s (%llu cycles of %.3f ms, %d plant steps each, %s plant)\n", sim_s,
+                static_cast<unsigned long long>(s.cycles), s.dt_s * 1e3, opt.substeps,
+                opt.slipping ? "slipping" : "rolling");
     std::printf("wall time per run (loop)   min %.4f s, median %.4f s, max %.4f s (%d runs)\n", wall.front(), median,
                 wall.back(), repeat);
     std::printf("CPU time per run (loop)    min %.4f s, median %.4f s (thread CPU time)\n", cpu.front(),
