@@ -303,7 +303,13 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
 /* ---- scaler ------------------------------------------------------------------- */
 
 /* Profile s(tau) on interval pcursor: cubic Hermite through (tau_j, s_j, V_j)
- * and (tau_j+1, s_j+1, V_j+1); exact for constant acceleration. */
+ * and (tau_j+1, s_j+1, V_j+1), exact for constant acceleration. Its
+ * acceleration is not the Hermite's second derivative, which overshoots where
+ * the law's acceleration jumps inside an interval (by a quarter at the end of
+ * a ramp) and turns the rounding of the sample times into noise at cruise,
+ * but the profile's own: the nominal law's sample accelerations interpolated
+ * linearly, or the time-optimal interval's constant acceleration
+ * (wmr_profile_accels; docs/control.md, "Time scaling"). */
 static void profile_eval(const wmr_step_state *st, const wmr_step_config *cfg, double *s, double *ds_dtau,
                          double *d2s_dtau2)
 {
@@ -317,7 +323,13 @@ static void profile_eval(const wmr_step_state *st, const wmr_step_config *cfg, d
     *s = fmin(s1, fmax(s0, *s));
     *ds_dtau = ((6.0 * u2 - 6.0 * u) * (s0 - s1) + (3.0 * u2 - 4.0 * u + 1.0) * v0 + (3.0 * u2 - 2.0 * u) * v1) / h;
     *ds_dtau = fmax(0.0, *ds_dtau);
-    *d2s_dtau2 = ((12.0 * u - 6.0) * (s0 - s1) + (6.0 * u - 4.0) * v0 + (6.0 * u - 2.0) * v1) / (h * h);
+    if (cfg->mode == WMR_SCALING_TIME_OPTIMAL) {
+        const double w0 = prof_v(cfg, j), w1 = prof_v(cfg, j + 1u);
+        *d2s_dtau2 = (w1 * w1 - w0 * w0) * 0.5 / cfg->plan.header.ds_m;
+    } else {
+        const double a0 = cfg->plan.samples[j].sddot_nominal_m_s2, a1 = cfg->plan.samples[j + 1u].sddot_nominal_m_s2;
+        *d2s_dtau2 = a0 + u * (a1 - a0);
+    }
 }
 
 /* ---- reference at s ------------------------------------------------------------- */
