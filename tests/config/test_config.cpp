@@ -215,6 +215,9 @@ TEST(Config, FloorCentreOfMassAndMotorLineKeys)
     EXPECT_EQ(def.params.robot.com_height_m, 0.58);
     EXPECT_EQ(def.params.robot.friction_coeff, 0.8);
     EXPECT_EQ(def.params.robot.friction_margin, 0.1);
+    EXPECT_EQ(def.params.robot.friction_feedback_share, 0.1);
+    EXPECT_DOUBLE_EQ(wmr_plan_friction(&def.params.robot), 0.63);
+    EXPECT_EQ(-EINVAL, parse("[floor]\nfeedback_share = 0.6\n").rc);
     EXPECT_EQ(def.params.robot.min_normal_force_n, 50.0);
     const Parsed ok = parse("[floor]\nfriction_coeff = 0.3\nfriction_margin = 0.05\n[robot]\ncom_height_m = 0.4\n"
                             "motor_stall_torque_nm = 5\nmotor_no_load_speed_rad_s = 60\n");

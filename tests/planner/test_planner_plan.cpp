@@ -257,7 +257,7 @@ TEST(PlannerPlan, TheFloorBindsTheTorqueBoundVariantAndEveryRowHolds)
     EXPECT_EQ(s.eta.eta_paper, s.eta.eta_exact);
     const Limit binding = row_limit(s.eta.exact_binding_row);
     EXPECT_TRUE(binding == Limit::kGrip || binding == Limit::kNormal) << row_name(s.eta.exact_binding_row);
-    const double mu = p.robot.friction_coeff - p.robot.friction_margin;
+    const double mu = wmr_plan_friction(&p.robot);
     EXPECT_GT(s.friction_needed_n, mu); // the nominal run asks more than the floor gives
     EXPECT_LE(s.friction_needed_exact, mu * (1.0 + 1e-9));
     EXPECT_GE(s.min_normal_force_exact_n, p.robot.min_normal_force_n * (1.0 - 1e-9));

@@ -80,9 +80,11 @@ typedef struct wmr_robot {
     double motor_no_load_speed_rad_s; /* at the motor shaft [rad/s] */
     double gravity_m_s2;
     /* the floor and what the planner may ask of it (docs/model.md, "Contacts") */
-    double friction_coeff;     /* Coulomb friction coefficient of the driven wheels on the floor [-] */
-    double friction_margin;    /* kept free: the planner uses friction_coeff - friction_margin [-] */
-    double min_normal_force_n; /* least normal force the planner allows at any of the four contacts [N] */
+    double friction_coeff;          /* Coulomb friction coefficient of the driven wheels on the floor [-] */
+    double friction_margin;         /* kept free: the planner uses friction_coeff - friction_margin [-] */
+    double friction_feedback_share; /* of that, the share the plan leaves to the feedback term [-];
+                                       wmr_plan_friction() */
+    double min_normal_force_n;      /* least normal force the planner allows at any of the four contacts [N] */
 } wmr_robot;
 
 /* Weighted minimum-norm solution (3-15): W = diag(W_a I_2, W_e I_n). */
@@ -228,6 +230,15 @@ static inline void wmr_motor_torque_range(const wmr_robot *robot, double omega_r
     const double hi = robot->motor_stall_torque_nm - line, lo = -robot->motor_stall_torque_nm - line;
     *hi_nm = (hi < robot->tau_max_nm) ? hi : robot->tau_max_nm;
     *lo_nm = (lo > robot->tau_min_nm) ? lo : robot->tau_min_nm;
+}
+
+/* The friction coefficient a plan may ask of the floor at the driven wheels
+ * (docs/model.md, "Grip"): the floor's coefficient less its margin, less the
+ * share the feedback term needs on top of the plan's feed-forward (as
+ * [control] feedback_margin_nm keeps torque free for it). O(1). */
+static inline double wmr_plan_friction(const wmr_robot *robot)
+{
+    return (robot->friction_coeff - robot->friction_margin) * (1.0 - robot->friction_feedback_share);
 }
 
 /* The scaling modes' names, the one table: "off", "paper", "online",

@@ -60,6 +60,7 @@ uint64_t wmr_model_hash(const wmr_robot *robot, const wmr_weights *weights)
         robot->motor_no_load_speed_rad_s,
         robot->friction_coeff,
         robot->friction_margin,
+        robot->friction_feedback_share,
         robot->min_normal_force_n,
     };
     uint64_t h = 0xcbf29ce484222325ull;

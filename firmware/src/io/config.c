@@ -75,6 +75,7 @@ static const key_def KEYS[] = {
     {"robot", "gravity_m_s2", KEY_DOUBLE, P(robot.gravity_m_s2), 0.0, 30.0, "m/s^2"},
     {"floor", "friction_coeff", KEY_DOUBLE, P(robot.friction_coeff), 0.01, 3.0, "-"},
     {"floor", "friction_margin", KEY_DOUBLE, P(robot.friction_margin), 0.0, 3.0, "-"},
+    {"floor", "feedback_share", KEY_DOUBLE, P(robot.friction_feedback_share), 0.0, 0.5, "-"},
     {"floor", "min_normal_force_n", KEY_DOUBLE, P(robot.min_normal_force_n), 0.0, 1e5, "N"},
     {"weights", "actuator", KEY_DOUBLE, P(weights.actuator), 1e-9, 1e9, "-"},
     {"weights", "contact", KEY_DOUBLE, P(weights.contact), 1e-9, 1e9, "-"},
@@ -187,6 +188,7 @@ void wmr_config_defaults(wmr_params *out)
     r->gravity_m_s2 = 9.81;
     r->friction_coeff = 0.8;
     r->friction_margin = 0.1;
+    r->friction_feedback_share = 0.1; /* docs/model.md, "Grip": the feedback's share, as 3 of 30 N m */
     r->min_normal_force_n = 50.0;
     /* Derived inertias, docs/model.md: the body as a uniform box 2 l_a x 2 l_b,
      * the driven wheels as uniform discs of radius R. */

@@ -67,7 +67,7 @@ void grip_rows(const PathTables &t, const wmr_robot &r, SampleRows *rows)
         f.cos_half = std::cos(kPi / kGripFaces);
         return f;
     }();
-    const double mu = r.friction_coeff - r.friction_margin;
+    const double mu = wmr_plan_friction(&r);
     const double inscribed = mu * faces.cos_half;
     const int fx[WMR_WHEELS] = {kFx0, kFx1}, fy[WMR_WHEELS] = {kFy0, kFy1}, fz[WMR_WHEELS] = {kFz0, kFz1};
     for (int i = 0; i < static_cast<int>(WMR_WHEELS); ++i) {
