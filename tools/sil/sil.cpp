@@ -276,6 +276,8 @@ Row make_row(const wmr::sim::Plant &plant, const wmr_step_outputs &out, double t
         r.tau_fb_nm[i] = out.torque_fb_nm[i];
         r.tau_cmd_nm[i] = out.torque_nm[i];
         r.tau_applied_nm[i] = plant.applied_torque_nm(i);
+        r.friction_used[i] = plant.friction_used(i);
+        r.slip_m_s[i] = plant.slip_speed_m_s(i);
     }
     r.saturated_mask = out.saturated_mask;
     r.run_state = static_cast<int>(out.run_state);
@@ -394,16 +396,18 @@ int write_csv(const std::string &path, const std::vector<Row> &rows, std::string
                     "est_x_m,est_y_m,est_theta_rad,est_v_m_s,est_w_rad_s,"
                     "true_x_m,true_y_m,true_theta_rad,true_v_m_s,true_w_rad_s,"
                     "tau_ff_0_nm,tau_ff_1_nm,tau_fb_0_nm,tau_fb_1_nm,tau_cmd_0_nm,tau_cmd_1_nm,"
-                    "tau_applied_0_nm,tau_applied_1_nm,saturated_mask,run_state\n");
+                    "tau_applied_0_nm,tau_applied_1_nm,saturated_mask,run_state,"
+                    "friction_used_0,friction_used_1,slip_0_m_s,slip_1_m_s\n");
     for (const Row &r : rows) {
         std::fprintf(f,
                      "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,"
-                     "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d,%d\n",
+                     "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d,%d,%.6g,%.6g,%.6g,%.6g\n",
                      r.t_s, r.s_m, r.sdot_m_s, r.sddot_m_s2, r.progress_rate, r.ref_x_m, r.ref_y_m, r.ref_theta_rad,
                      r.ref_v_m_s, r.ref_w_rad_s, r.est_x_m, r.est_y_m, r.est_theta_rad, r.est_v_m_s, r.est_w_rad_s,
                      r.true_x_m, r.true_y_m, r.true_theta_rad, r.true_v_m_s, r.true_w_rad_s, r.tau_ff_nm[0],
                      r.tau_ff_nm[1], r.tau_fb_nm[0], r.tau_fb_nm[1], r.tau_cmd_nm[0], r.tau_cmd_nm[1],
-                     r.tau_applied_nm[0], r.tau_applied_nm[1], r.saturated_mask, r.run_state);
+                     r.tau_applied_nm[0], r.tau_applied_nm[1], r.saturated_mask, r.run_state, r.friction_used[0],
+                     r.friction_used[1], r.slip_m_s[0], r.slip_m_s[1]);
     }
     if (std::fclose(f) != 0) {
         *err = path + ": write error: " + std::strerror(errno);

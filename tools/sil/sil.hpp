@@ -49,6 +49,7 @@ struct Row {
     double tau_ff_nm[2], tau_fb_nm[2], tau_cmd_nm[2], tau_applied_nm[2];
     int saturated_mask;
     int run_state;
+    double friction_used[2], slip_m_s[2]; /* the plant's floor (slipping plant; 0 rolling) */
 };
 
 struct Summary {
