@@ -67,16 +67,17 @@ Support support(double weight_n, double roll_nm, double pitch_nm, double half_wi
     }
     /* one contact lifts (inside the rhombus at most one split is negative):
      * the opposite one carries that axis's whole moment, the other pair the rest */
-    s.lifted = static_cast<int>(low - raw.begin());
-    const bool wheel = s.lifted < 2;
+    const auto k = static_cast<size_t>(low - raw.begin());
+    s.lifted = static_cast<int>(k);
+    const bool wheel = k < 2u;
     const double opposite = wheel ? std::fabs(roll_nm) / half_width_m : std::fabs(pitch_nm) / caster_offset_m;
     const double half_rest = 0.5 * (weight_n - opposite);
     const double d_other = wheel ? dp : dr;
-    const int first_other = wheel ? 2 : 0;
-    s.n[static_cast<size_t>(s.lifted)] = 0.0;
-    s.n[static_cast<size_t>(s.lifted ^ 1)] = opposite;
-    s.n[static_cast<size_t>(first_other)] = std::fmax(0.0, half_rest + d_other);
-    s.n[static_cast<size_t>(first_other + 1)] = std::fmax(0.0, half_rest - d_other);
+    const size_t first_other = wheel ? 2u : 0u;
+    s.n[k] = 0.0;
+    s.n[k ^ 1u] = opposite;
+    s.n[first_other] = std::fmax(0.0, half_rest + d_other);
+    s.n[first_other + 1u] = std::fmax(0.0, half_rest - d_other);
     return s;
 }
 
