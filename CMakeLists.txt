@@ -28,7 +28,7 @@ set(WMR_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/config")
 # LCM nor the simulator: only firmware/, hal/ and their test suites
 # (tests/CMakeLists.txt filters the folders by WMR_FIRMWARE_ONLY_TEST_DIRS).
 option(WMR_FIRMWARE_ONLY "Build only firmware/, hal/ and their tests (the aarch64 cross-build)" OFF)
-set(WMR_FIRMWARE_ONLY_TEST_DIRS config model plan firmware hal fuzz)
+set(WMR_FIRMWARE_ONLY_TEST_DIRS config model plan firmware hal fuzz svc)
 
 # In the order of the layers (docs/architecture.md): each folder finds the
 # targets of those it depends on already defined.
@@ -38,6 +38,7 @@ if(NOT WMR_FIRMWARE_ONLY)
   add_subdirectory(lcmtypes)
 endif()
 add_subdirectory(firmware/src/log)    # on the core, hal's record and decoders, lcmtypes
+add_subdirectory(firmware/src/svc)    # command authentication: OpenSSL only
 add_subdirectory(firmware/src/app)    # on all of the above
 if(NOT WMR_FIRMWARE_ONLY)
   add_subdirectory(sim)

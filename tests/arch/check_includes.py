@@ -35,6 +35,7 @@ SYSTEM = {
     "linux_can": lambda h: h == "linux/can.h" or h.startswith("linux/can/"),
     "eigen": lambda h: h.startswith("Eigen/"),
     "lcm": lambda h: h.startswith("lcm/"),
+    "openssl": lambda h: h.startswith("openssl/"),
     "inih": lambda h: h == "ini.h",
     "gtest": lambda h: h.startswith("gtest/"),
 }
@@ -48,6 +49,7 @@ LOG_H = ["wmr/log_ring.h", "wmr/log_record.h", "wmr/logger.h", "wmr_*_t.h"]
 SIM_H = ["wmr/plant.hpp", "wmr/contact.hpp"]
 TOPP_H = ["wmr/topp.hpp"]
 JSON_H = ["wmr/json.hpp"]
+SVC_H = ["wmr/auth.h", "wmr/svc_channels.h"]
 
 # name: (files, project headers allowed, system groups allowed). The order
 # of the table is docs/architecture.md's.
@@ -58,6 +60,7 @@ LAYERS = {
            CORE_H + IO_H, ["c_std", "posix", "inih"]),
     "log": (["firmware/src/log/*.c", "firmware/src/log/include/wmr/*.h"],
             CORE_H + ["wmr/hal.h", "wmr/canopen.h"] + LOG_H, ["c_std", "posix", "lcm"]),
+    "svc": (["firmware/src/svc/*.c", "firmware/src/svc/include/wmr/*.h"], SVC_H, ["c_std", "posix", "openssl"]),
     "app": (["firmware/src/app/*.c", "firmware/src/app/*.h"],
             CORE_H + IO_H + HAL_H + LOG_H + ["cli.h", "file_guard.h", "hal_ideal.h", "loop.h", "run_marker.h"],
             ["c_std", "posix"]),
@@ -73,15 +76,18 @@ LAYERS = {
     "json": (["tools/json/include/wmr/*.hpp"], [], ["cpp_std"]),
     "sil": (["tools/sil/*.cpp", "tools/sil/*.hpp"], CORE_H + IO_H + SIM_H + JSON_H + ["sil.hpp"],
             ["c_std", "cpp_std", "posix"]),
+    "cmd": (["tools/cmd/*.c", "tools/cmd/*.h"], ["wmr/plan.h", "wmr/params.h"] + IO_H + SVC_H + ["wmr_*_t.h", "cmd_args.h"],
+            ["c_std", "posix", "lcm"]),
 }
 
 # For --selftest: per layer, an include it must not have, and one it may.
 WRONG = {
     "core": ("<unistd.h>", '"wmr/step.h"'), "io": ('"wmr/hal.h"', '"wmr/plan.h"'),
-    "log": ('"wmr/plant.hpp"', '"wmr/step.h"'), "app": ('"wmr/plant.hpp"', '"wmr/hal.h"'),
+    "log": ('"wmr/plant.hpp"', '"wmr/step.h"'), "svc": ("<lcm/lcm.h>", "<openssl/hmac.h>"), "app": ('"wmr/plant.hpp"', '"wmr/hal.h"'),
     "hal": ('"wmr/step.h"', '"wmr/params.h"'), "hal_cli": ('"wmr/plant.hpp"', '"wmr/config.h"'),
     "sim": ('"wmr/kinematics.h"', '"wmr/params.h"'), "planner": ('"wmr/hal.h"', '"wmr/plan.h"'),
     "topp": ('"wmr/params.h"', "<vector>"), "json": ('"wmr/params.h"', "<string>"), "sil": ('"wmr/cia402_master.h"', '"wmr/step.h"'),
+    "cmd": ('"wmr/step.h"', '"wmr/auth.h"'),
 }
 
 

@@ -124,6 +124,33 @@ TEST_F(PlanReject, ValidFileLoads)
     EXPECT_EQ(h.sample_count, kSamples);
 }
 
+// The plan's identity for RUN_PLAN (docs/service.md): the CRC it stores,
+// that of every byte before it - not that of the whole file, which is the
+// same residue for every valid plan.
+TEST_F(PlanReject, LoadWithCrcGivesTheStoredCrc)
+{
+    const std::string path = write("good.plan", plan_.bytes);
+    char err[WMR_ERR_LEN] = "";
+    uint32_t crc = 0;
+    ASSERT_EQ(wmr_plan_load_file_crc(path.c_str(), &params_, storage_.data(), kSamples, &out_, &crc, err, sizeof err),
+              0)
+        << err;
+    const size_t n = plan_.bytes.size();
+    EXPECT_EQ(crc, wmr_crc32(0u, plan_.bytes.data(), n - 4u));
+    EXPECT_EQ(crc, static_cast<uint32_t>(plan_.bytes[n - 4u]) | (static_cast<uint32_t>(plan_.bytes[n - 3u]) << 8u) |
+                       (static_cast<uint32_t>(plan_.bytes[n - 2u]) << 16u) |
+                       (static_cast<uint32_t>(plan_.bytes[n - 1u]) << 24u));
+    EXPECT_EQ(wmr_crc32(0u, plan_.bytes.data(), n), 0x2144df1cu) << "the residue: no identity";
+    std::vector<uint8_t> b = plan_.bytes;
+    b[sample_off(3u, 2u)] ^= 0x01u;
+    const std::string bad = write("bad.plan", b);
+    uint32_t untouched = 0x5a5a5a5au;
+    EXPECT_EQ(
+        wmr_plan_load_file_crc(bad.c_str(), &params_, storage_.data(), kSamples, &out_, &untouched, err, sizeof err),
+        -EBADMSG);
+    EXPECT_EQ(untouched, 0x5a5a5a5au);
+}
+
 TEST_F(PlanReject, MissingFile)
 {
     const std::string path = dir_ + "/no-such.plan";

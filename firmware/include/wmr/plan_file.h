@@ -38,6 +38,16 @@ int wmr_plan_peek_file(const char *path, wmr_plan_header *out, char *err, size_t
 int wmr_plan_load_file(const char *path, const wmr_params *expect, wmr_plan_sample *storage, size_t capacity,
                        wmr_plan *out, char *err, size_t err_len);
 
+/* wmr_plan_load_file, and the plan's CRC-32 into *crc_out (not NULL): the
+ * file's last four bytes, which the parser checked against the CRC of every
+ * byte before them - the plan's identity (RUN_PLAN's plan_crc,
+ * docs/service.md). Not the CRC of the whole file: that is the same constant
+ * (0x2144df1c) for every valid plan. Read from the same mapping as the plan,
+ * so both are of one version of the file. Same codes; *crc_out untouched on
+ * error. */
+int wmr_plan_load_file_crc(const char *path, const wmr_params *expect, wmr_plan_sample *storage, size_t capacity,
+                           wmr_plan *out, uint32_t *crc_out, char *err, size_t err_len);
+
 /* Write len bytes to path atomically: a temporary file in the same directory
  * is written, fsync'ed and renamed over path, then the directory is fsync'ed.
  * Readers see the old file or the new one, never a part. On error the

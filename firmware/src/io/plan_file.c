@@ -120,8 +120,8 @@ int wmr_plan_peek_file(const char *path, wmr_plan_header *out, char *err, size_t
     return wmr_plan_peek_header(head, (size_t)got, path, out, err, err_len);
 }
 
-int wmr_plan_load_file(const char *path, const wmr_params *expect, wmr_plan_sample *storage, size_t capacity,
-                       wmr_plan *out, char *err, size_t err_len)
+int wmr_plan_load_file_crc(const char *path, const wmr_params *expect, wmr_plan_sample *storage, size_t capacity,
+                           wmr_plan *out, uint32_t *crc_out, char *err, size_t err_len)
 {
     if (path == NULL) {
         return fail_msg(err, err_len, -EINVAL, "<plan>", "path", "NULL", "expected a path");
@@ -145,8 +145,18 @@ int wmr_plan_load_file(const char *path, const wmr_params *expect, wmr_plan_samp
     }
     (void)close(fd); /* the mapping stays valid */
     rc = wmr_plan_parse((const uint8_t *)map, size, expect, path, storage, capacity, out, err, err_len);
+    if (rc == 0 && crc_out != NULL) { /* the parser checked it against the bytes before it */
+        const uint8_t *t = (const uint8_t *)map + size - 4u;
+        *crc_out = (uint32_t)t[0] | ((uint32_t)t[1] << 8u) | ((uint32_t)t[2] << 16u) | ((uint32_t)t[3] << 24u);
+    }
     (void)munmap(map, size);
     return rc;
+}
+
+int wmr_plan_load_file(const char *path, const wmr_params *expect, wmr_plan_sample *storage, size_t capacity,
+                       wmr_plan *out, char *err, size_t err_len)
+{
+    return wmr_plan_load_file_crc(path, expect, storage, capacity, out, NULL, err, err_len);
 }
 
 /* ---- atomic writing ------------------------------------------------------------- */
