@@ -13,7 +13,8 @@
 
 #include <fcntl.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
+#include <linux/capability.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include "wmr/auth.h"
@@ -260,33 +261,46 @@ TEST(AuthKeyFile, MissingDirectoryOrFifoIsRefused)
     EXPECT_NE(std::strstr(err, "not a regular file"), nullptr) << err;
 }
 
-// Root reads any file, so as root the load runs in a child that dropped to
-// the user nobody (65534); the key file stays root's, mode 0600.
+// Without CAP_DAC_OVERRIDE and CAP_DAC_READ_SEARCH in the effective set (as
+// root they are dropped for the test, and raised again after) a file of mode
+// 0000 cannot be opened. In-process, not in a forked child that drops to
+// another user: fork() hangs under qemu-user 7.2, where the aarch64 build runs it.
+struct DacOverrideDropped {
+    __user_cap_header_struct head{_LINUX_CAPABILITY_VERSION_3, 0};
+    __user_cap_data_struct saved[2]{};
+    bool ok = false;
+    DacOverrideDropped()
+    {
+        if (syscall(SYS_capget, &head, saved) != 0) {
+            return;
+        }
+        __user_cap_data_struct dropped[2] = {saved[0], saved[1]};
+        dropped[0].effective &= ~((1u << CAP_DAC_OVERRIDE) | (1u << CAP_DAC_READ_SEARCH));
+        ok = syscall(SYS_capset, &head, dropped) == 0;
+    }
+    ~DacOverrideDropped()
+    {
+        if (ok) {
+            (void)syscall(SYS_capset, &head, saved);
+        }
+    }
+};
+
 TEST(AuthKeyFile, UnreadableIsRefused)
 {
     TempDir d;
-    ASSERT_EQ(chmod(d.path.c_str(), 0711), 0);
     const std::string p = d.file("k.key");
-    write_file(p, 32, geteuid() == 0 ? 0600u : 0000u);
-    const pid_t pid = fork();
-    ASSERT_GE(pid, 0);
-    if (pid == 0) {
-        if (geteuid() == 0 && (setgid(65534) != 0 || setuid(65534) != 0)) {
-            _exit(3);
-        }
-        wmr_auth_key k;
-        char err[512] = "";
-        const int rc = wmr_auth_key_load(p.c_str(), &k, err, sizeof err);
-        std::printf("as uid %d: rc %d: %s\n", static_cast<int>(geteuid()), rc, err);
-        std::fflush(stdout);
-        const bool ok =
-            rc == -EACCES && std::strstr(err, p.c_str()) != nullptr && std::strstr(err, "Permission denied") != nullptr;
-        _exit(ok ? 0 : 1);
+    write_file(p, 32, 0000u);
+    DacOverrideDropped drop;
+    if (!drop.ok) {
+        GTEST_SKIP() << "cannot drop CAP_DAC_OVERRIDE (capset): " << std::strerror(errno);
     }
-    int status = 0;
-    ASSERT_EQ(waitpid(pid, &status, 0), pid);
-    ASSERT_TRUE(WIFEXITED(status));
-    EXPECT_EQ(WEXITSTATUS(status), 0) << "3: could not drop to uid 65534; 1: not refused as expected";
+    wmr_auth_key k;
+    char err[512] = "";
+    EXPECT_EQ(wmr_auth_key_load(p.c_str(), &k, err, sizeof err), -EACCES) << err;
+    std::printf("message: %s\n", err);
+    EXPECT_NE(std::strstr(err, p.c_str()), nullptr) << err;
+    EXPECT_NE(std::strstr(err, "cannot open: Permission denied"), nullptr) << err;
 }
 
 TEST(AuthKeyFile, KeygenWritesAKeyOfMode0600AndNeverOverwrites)
