@@ -726,11 +726,29 @@ void fill_header(Plan *plan, const wmr_params &params, const PlanRequest &req, u
     h.goal_pose[2] = req.goal.theta_rad;
 }
 
+/* An empty plan with the storage of *out's vectors, *out left empty:
+ * planning again into the same Plan reuses its pages (33 MB at 17,001
+ * samples) instead of faulting in fresh ones each time (docs/planner.md,
+ * "Benchmark"). */
+Plan recycled(Plan *out)
+{
+    Plan plan;
+    plan.samples.swap(out->samples);
+    plan.tables.swap(out->tables);
+    plan.rows.swap(out->rows);
+    plan.samples.clear();
+    plan.tables.clear();
+    plan.rows.clear();
+    *out = Plan{};
+    return plan;
+}
+
 } // namespace
 
 int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::string *err)
 {
     const auto t0 = std::chrono::steady_clock::now();
+    Plan plan = recycled(out);
     std::string msg;
     const auto fail = [&](int code) {
         if (err != nullptr) {
@@ -759,7 +777,6 @@ int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::
     }
     const double length = path.length_m();
     const TrapezoidProfile prof(length, req.duration_s, req.ramp_s);
-    Plan plan;
     PlanSummary &sum = plan.summary;
     plan.samples.resize(n);
     plan.tables.resize(n);

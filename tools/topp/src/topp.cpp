@@ -47,6 +47,7 @@ struct Con {
     int code;
     int group;
     double ext = 0.0; /* set_extremes() */
+    int order = 0;    /* place in for_each_con's order */
 };
 
 struct Interval {
@@ -153,18 +154,23 @@ Con row_con(const Problem &p, std::size_t k, std::size_t j)
 template <class F> void for_each_con(const Problem &p, std::size_t k, double lo_nm, double hi_nm, F f)
 {
     const double umax = p.sddot_max_m_s2;
-    f(Con{-1.0, Quad{0.0, 0.0, -umax}, kBindAccelCap, kGroupAccel});
-    f(Con{1.0, Quad{0.0, 0.0, -umax}, kBindAccelCap, kGroupAccel});
+    int order = 0;
+    const auto emit = [&](Con c) {
+        c.order = order++;
+        f(c);
+    };
+    emit(Con{-1.0, Quad{0.0, 0.0, -umax}, kBindAccelCap, kGroupAccel});
+    emit(Con{1.0, Quad{0.0, 0.0, -umax}, kBindAccelCap, kGroupAccel});
     if (has_drives(p)) {
         for (std::size_t i = 0; i < kDrives; ++i) {
             Con dc[2];
             drive_cons(p, k, i, lo_nm, hi_nm, dc);
-            f(dc[0]);
-            f(dc[1]);
+            emit(dc[0]);
+            emit(dc[1]);
         }
     }
     for (std::size_t j = 0; j < p.rows_per_sample; ++j)
-        f(row_con(p, k, j));
+        emit(row_con(p, k, j));
 }
 
 /* The constraints of sample k that can bind (never_binds). */
@@ -760,25 +766,35 @@ double midstage_violation(const Problem &p, const std::vector<double> &sdot_m_s,
     return worst;
 }
 
-/* Least relative slack of the constraints of sample k at (y, u); those the
- * keep mask dropped cannot have one below kBindRelTol (never_binds). */
-void least_slack(const Problem &p, std::size_t k, double lo_nm, double hi_nm, const std::uint64_t *keep, double y,
-                 double u, double *best, int *code)
+/* Least relative slack of a sample's constraints at (y, u), taken in
+ * for_each_con's order (each list keeps it), so that near ties resolve as
+ * over all of them. The sample is pruned with the top of its K_k: a dropped
+ * constraint has a relative slack above kBindRelTol at every y up to it
+ * (never_binds) and could be no binding code. */
+void least_slack(const Sample &s, double y, double u, double *best, int *code)
 {
-    for_each_con(p, k, lo_nm, hi_nm, [&](const Con &c) {
-        if (c.group != kGroupAccel && ((keep[con_bit(c) / 64] >> (con_bit(c) % 64)) & 1u) == 0)
+    const Con *at[] = {s.lower.data(), s.upper.data(), s.pure.data()};
+    const Con *const end[] = {at[0] + s.lower.size(), at[1] + s.upper.size(), at[2] + s.pure.size()};
+    for (;;) {
+        int l = -1;
+        for (int i = 0; i < 3; ++i) {
+            if (at[i] != end[i] && (l < 0 || at[i]->order < at[l]->order))
+                l = i;
+        }
+        if (l < 0)
             return;
+        const Con &c = *at[l]++;
         const double au = c.a * u, v = au + c.p.eval(y), scale = std::fabs(au) + c.p.scale(y) + 1e-300;
         if (-v < *best * scale) { /* -v / scale < *best, the division only when it is */
             *best = -v / scale;
             *code = c.code;
         }
-    });
+    }
 }
 
-/* Result::binding of stage k. */
-int stage_binding(const Problem &p, std::size_t k, double lo_nm, double hi_nm, const std::uint64_t *keep,
-                  std::size_t words, double y0, double y1, double u)
+/* Result::binding of stage k from its samples (sk, sk1: pruned as in the
+ * forward pass). */
+int stage_binding(const Problem &p, const Sample &sk, const Sample &sk1, double y0, double y1, double u)
 {
     const bool both = p.collocation == Collocation::kBothEnds;
     const double ymax = p.sdot_max_m_s;
@@ -786,9 +802,9 @@ int stage_binding(const Problem &p, std::size_t k, double lo_nm, double hi_nm, c
     int code = kBindSpeedCap;
     if (both && (ymax - y1) / ymax < best)
         best = (ymax - y1) / ymax;
-    least_slack(p, k, lo_nm, hi_nm, keep + k * words, y0, u, &best, &code);
+    least_slack(sk, y0, u, &best, &code);
     if (both)
-        least_slack(p, k + 1, lo_nm, hi_nm, keep + (k + 1) * words, y1, u, &best, &code);
+        least_slack(sk1, y1, u, &best, &code);
     return best < kBindRelTol ? code : kBindNone;
 }
 
@@ -812,6 +828,7 @@ double top_of(const Sets &sets, std::size_t k)
 struct Work {
     Sample cur, nxt;
     std::vector<Interval> stat, set, tmp, kk, part;
+    int top_step = -1; /* the last search_top's passing step (-1: its top passed) */
 };
 
 /* Bisection between a passing and a failing speed, to tol; returns the
@@ -825,21 +842,50 @@ template <class Ok> double bisect(double good, double bad, double tol, Ok ok)
     return good;
 }
 
-/* The largest passing speed of c below its failing top: steps from c.hi
- * growing 4x from tol (the both-ends top is usually within a few ds of the
- * stage-start one), then bisection. -1 if nothing passes. */
-template <class Ok> double search_top(const Interval &c, double tol, Ok ok)
+/* Step j of the step-down below c.hi: 8 tol 4^j below it, not below c.lo. */
+double step_point(const Interval &c, double tol, int j)
 {
-    double bad = c.hi, step = 8.0 * tol;
-    for (;;) {
-        const double y0 = std::max(c.lo, c.hi - step);
-        if (ok(y0))
-            return bisect(y0, bad, tol, ok);
-        if (!(y0 > c.lo))
-            return -1.0;
-        bad = y0;
-        step *= 4.0;
+    return std::max(c.lo, c.hi - std::ldexp(8.0 * tol, 2 * j));
+}
+
+/* The first passing step of the step-down from c.hi (-1: c.hi passes;
+ * kNoStep: nothing down to c.lo passes), for a boundary that passes below
+ * and fails above it. The search starts at the hint (the neighbouring
+ * sample's step; the both-ends top is usually as far below the stage-start
+ * one there) and walks from it: the same step as walking down from c.hi,
+ * in about two calls instead of the step's number. */
+constexpr int kNoStep = -2;
+template <class Ok> int first_passing_step(const Interval &c, double tol, int hint, Ok ok)
+{
+    const auto point = [&](int i) { return i < 0 ? c.hi : step_point(c, tol, i); };
+    int j = (hint >= 0 && point(hint) > c.lo) ? hint : -1;
+    if (ok(point(j))) {
+        while (j >= 0 && ok(point(j - 1)))
+            --j;
+        return j;
     }
+    for (;;) {
+        if (!(point(j) > c.lo))
+            return kNoStep; /* down to c.lo, nothing passed */
+        if (ok(point(++j)))
+            return j;
+    }
+}
+
+/* The largest passing speed of c (the both-ends top is usually within a few
+ * ds of the stage-start one): the first passing step, then bisection up to
+ * the step above it. -1 if nothing passes. */
+template <class Ok> double search_top(const Interval &c, double tol, int *step, Ok ok)
+{
+    *step = first_passing_step(c, tol, *step, ok);
+    if (*step == kNoStep) {
+        *step = -1;
+        return -1.0;
+    }
+    if (*step < 0)
+        return c.hi;
+    const double bad = (*step == 0) ? c.hi : step_point(c, tol, *step - 1);
+    return bisect(step_point(c, tol, *step), bad, tol, ok);
 }
 
 /* kk is the stage-start set, a superset; shrink each component to the
@@ -857,7 +903,7 @@ void shrink_both_ends(double ds, const Interval *next, std::size_t next_count, W
     w->part.clear();
     for (const Interval &c : w->kk) {
         const double tol = 1e-11 * (1.0 + c.hi);
-        const double top = ok_at(c.hi) ? c.hi : search_top(c, tol, ok_at);
+        const double top = search_top(c, tol, &w->top_step, ok_at);
         if (top < 0.0)
             continue; /* nothing of this component survives */
         const double low = ok_at(c.lo) ? c.lo : bisect(top, c.lo, tol, ok_at);
@@ -961,13 +1007,12 @@ double next_speed_stage_start(const Sample &s, double ds, double y, const Interv
     return std::min(std::max(y1, best_c.lo), best_c.hi);
 }
 
-/* Stage k's binding code, peak torques and row excess (into *w), as soon as
- * the forward pass has made it: its samples' rows are still in the cache. */
-void summarise_stage(const Problem &p, double lo_nm, double hi_nm, const Sets &sets, std::size_t k, Result *r,
-                     RowExcess *w)
+/* Stage k's binding code (from its samples in wk), peak torques and row
+ * excess (into *w), as soon as the forward pass has made it: its samples'
+ * rows are still in the cache. */
+void summarise_stage(const Problem &p, const Work &wk, std::size_t k, Result *r, RowExcess *w)
 {
-    r->binding[k] = stage_binding(p, k, lo_nm, hi_nm, sets.keep.data(), sets.words, r->sdot_m_s[k], r->sdot_m_s[k + 1],
-                                  r->sddot_m_s2[k]);
+    r->binding[k] = stage_binding(p, wk.cur, wk.nxt, r->sdot_m_s[k], r->sdot_m_s[k + 1], r->sddot_m_s2[k]);
     for (std::size_t i = 0; i < kDrives && has_drives(p); ++i) {
         r->tau_peak_nm[i] =
             std::max(r->tau_peak_nm[i], std::fabs(torque_nm(p, k, i, r->sdot_m_s[k], r->sddot_m_s2[k])));
@@ -1013,7 +1058,7 @@ int forward_pass(const Problem &p, double lo_nm, double hi_nm, const Sets &sets,
         r->sdot_m_s[k + 1] = y1;
         r->sddot_m_s2[k] = (y1 * y1 - y * y) / (2.0 * ds);
         r->t_s[k + 1] = r->t_s[k] + stage_time_s(ds, y, y1);
-        summarise_stage(p, lo_nm, hi_nm, sets, k, r, excess);
+        summarise_stage(p, *w, k, r, excess);
         y = y1;
         std::swap(w->cur, w->nxt);
     }

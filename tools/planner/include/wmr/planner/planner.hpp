@@ -132,7 +132,9 @@ topp::Problem time_optimal_problem(const Plan &plan, const wmr_params &params);
  * kMaxPoseCoordinateM). Returns 0, -EINVAL (request), or -ERANGE: a sample
  * where the limits cannot hold even at rest, or a plan absurd for the robot
  * (limits.hpp: sample spacing, nominal cruise speed above the wheel-speed
- * limit, eta below kMinEta; docs/planner.md). */
+ * limit, eta below kMinEta; docs/planner.md). *out: the plan on success,
+ * empty on error; its vectors' storage is reused, so that planning again into
+ * the same Plan allocates nothing new. */
 int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::string *err);
 
 /* The summary as JSON text (one object). */
