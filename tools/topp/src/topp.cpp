@@ -832,14 +832,35 @@ struct Work {
 };
 
 /* Bisection between a passing and a failing speed, to tol; returns the
- * passing end. */
-template <class Ok> double bisect(double good, double bad, double tol, Ok ok)
+ * passing end. width(y) >= 0 is a pass (next_width). */
+template <class Width> double bisect(double good, double bad, double tol, Width width)
 {
     while (std::fabs(bad - good) > tol) {
         const double mid = 0.5 * (good + bad);
-        (ok(mid) ? good : bad) = mid;
+        (width(mid) >= 0.0 ? good : bad) = mid;
     }
     return good;
+}
+
+/* bisect() with the answers far from the boundary predicted: passes below
+ * y_hat - e, fails above y_hat + e, the rest asked. When the final pair
+ * then passes and fails as asked, every prediction was right for a
+ * boundary that passes below and fails above it (as shrink_both_ends
+ * assumes), and the result is bisect()'s; else bisect() itself. */
+template <class Width> double bisect_predicted(double good, double bad, double tol, double y_hat, double e, Width width)
+{
+    double g = good, b = bad;
+    bool g_asked = true, b_asked = true;
+    while (std::fabs(b - g) > tol) {
+        const double mid = 0.5 * (g + b);
+        const bool ask = !(mid < y_hat - e) && !(mid > y_hat + e);
+        const bool pass = ask ? width(mid) >= 0.0 : mid < y_hat;
+        (pass ? g : b) = mid;
+        (pass ? g_asked : b_asked) = ask;
+    }
+    if ((g_asked || width(g) >= 0.0) && (b_asked || width(b) < 0.0))
+        return g;
+    return bisect(good, bad, tol, width);
 }
 
 /* Step j of the step-down below c.hi: 8 tol 4^j below it, not below c.lo. */
@@ -850,42 +871,78 @@ double step_point(const Interval &c, double tol, int j)
 
 /* The first passing step of the step-down from c.hi (-1: c.hi passes;
  * kNoStep: nothing down to c.lo passes), for a boundary that passes below
- * and fails above it. The search starts at the hint (the neighbouring
- * sample's step; the both-ends top is usually as far below the stage-start
- * one there) and walks from it: the same step as walking down from c.hi,
- * in about two calls instead of the step's number. */
+ * and fails above it, and the width there. The search starts at the hint
+ * (the neighbouring sample's step; the both-ends top is usually as far
+ * below the stage-start one there) and walks from it: the same step as
+ * walking down from c.hi, in about two calls instead of the step's number. */
 constexpr int kNoStep = -2;
-template <class Ok> int first_passing_step(const Interval &c, double tol, int hint, Ok ok)
+template <class Width> int first_passing_step(const Interval &c, double tol, int hint, Width width, double *w_pass)
 {
     const auto point = [&](int i) { return i < 0 ? c.hi : step_point(c, tol, i); };
     int j = (hint >= 0 && point(hint) > c.lo) ? hint : -1;
-    if (ok(point(j))) {
-        while (j >= 0 && ok(point(j - 1)))
-            --j;
+    double w = width(point(j));
+    if (w >= 0.0) {
+        for (; j >= 0; --j) {
+            const double above = width(point(j - 1));
+            if (above < 0.0)
+                break;
+            w = above;
+        }
+        *w_pass = w;
         return j;
     }
     for (;;) {
         if (!(point(j) > c.lo))
             return kNoStep; /* down to c.lo, nothing passed */
-        if (ok(point(++j)))
+        *w_pass = width(point(++j));
+        if (*w_pass >= 0.0)
             return j;
     }
 }
 
+/* The boundary above the passing point y0 (next set's width w0), from the
+ * width's slope to a second passing point below it (one more call): the
+ * width falls to 0 there, linearly to first order. -1 without a slope.
+ * *e: how far off it may be, 1e-4 of the distance and tol / 2 (a wrong
+ * guess costs a plain bisection: about 1 % of the searches on the
+ * planner's problem). */
+template <class Width> double predicted_top(const Interval &c, double tol, double y0, double w0, Width width, double *e)
+{
+    const double y1 = std::max(c.lo, y0 - 4.0 * (c.hi - y0));
+    const double w1 = (y1 < y0) ? width(y1) : -1.0;
+    const double slope = (w1 - w0) / (y0 - y1);
+    if (!(w1 >= 0.0) || !(slope > 0.0))
+        return -1.0;
+    const double y_hat = y0 + w0 / slope;
+    *e = 1e-4 * (y_hat - y0) + 0.5 * tol;
+    return y_hat;
+}
+
 /* The largest passing speed of c (the both-ends top is usually within a few
  * ds of the stage-start one): the first passing step, then bisection up to
- * the step above it. -1 if nothing passes. */
-template <class Ok> double search_top(const Interval &c, double tol, int *step, Ok ok)
+ * the step above it, its far answers predicted. -1 if nothing passes. */
+template <class Width> double search_top(const Interval &c, double tol, int *step, Width width)
 {
-    *step = first_passing_step(c, tol, *step, ok);
+    double w_pass = 0.0;
+    *step = first_passing_step(c, tol, *step, width, &w_pass);
     if (*step == kNoStep) {
         *step = -1;
         return -1.0;
     }
     if (*step < 0)
         return c.hi;
-    const double bad = (*step == 0) ? c.hi : step_point(c, tol, *step - 1);
-    return bisect(step_point(c, tol, *step), bad, tol, ok);
+    const double good = step_point(c, tol, *step), bad = (*step == 0) ? c.hi : step_point(c, tol, *step - 1);
+    double e = 0.0;
+    const double y_hat = predicted_top(c, tol, good, w_pass, width, &e);
+    if (y_hat < 0.0)
+        return bisect(good, bad, tol, width);
+    return bisect_predicted(good, bad, tol, y_hat, e, width);
+}
+
+/* The width of a set (its hull), < 0 when empty. */
+double hull_width(const std::vector<Interval> &set)
+{
+    return set.empty() ? -1.0 : set.back().hi - set.front().lo;
 }
 
 /* kk is the stage-start set, a superset; shrink each component to the
@@ -896,17 +953,17 @@ template <class Ok> double search_top(const Interval &c, double tol, int *step, 
 void shrink_both_ends(double ds, const Interval *next, std::size_t next_count, Work *w)
 {
     set_extremes(&w->nxt, next[0].lo, next[next_count - 1].hi);
-    auto ok_at = [&](double y0) {
+    auto next_width = [&](double y0) {
         next_set(w->cur, w->nxt, ds, y0, next, next_count, &w->set, &w->tmp);
-        return !w->set.empty();
+        return hull_width(w->set);
     };
     w->part.clear();
     for (const Interval &c : w->kk) {
         const double tol = 1e-11 * (1.0 + c.hi);
-        const double top = search_top(c, tol, &w->top_step, ok_at);
+        const double top = search_top(c, tol, &w->top_step, next_width);
         if (top < 0.0)
             continue; /* nothing of this component survives */
-        const double low = ok_at(c.lo) ? c.lo : bisect(top, c.lo, tol, ok_at);
+        const double low = next_width(c.lo) >= 0.0 ? c.lo : bisect(top, c.lo, tol, next_width);
         w->part.push_back(Interval{low, top});
     }
     w->kk.swap(w->part);
