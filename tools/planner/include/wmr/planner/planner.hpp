@@ -133,8 +133,8 @@ topp::Problem time_optimal_problem(const Plan &plan, const wmr_params &params);
  * where the limits cannot hold even at rest, or a plan absurd for the robot
  * (limits.hpp: sample spacing, nominal cruise speed above the wheel-speed
  * limit, eta below kMinEta; docs/planner.md). *out: the plan on success,
- * empty on error; its vectors' storage is reused, so that planning again into
- * the same Plan allocates nothing new. */
+ * empty on error; the storage of its vectors is taken for the new plan, so
+ * that planning again into the same Plan reuses their pages. */
 int make_plan(const wmr_params &params, const PlanRequest &req, Plan *out, std::string *err);
 
 /* The summary as JSON text (one object). */
