@@ -47,6 +47,7 @@ struct Con {
     int code;
     int group;
     double ext = 0.0; /* set_extremes() */
+    int order = 0;    /* place in for_each_con's order */
 };
 
 struct Interval {
@@ -153,18 +154,23 @@ Con row_con(const Problem &p, std::size_t k, std::size_t j)
 template <class F> void for_each_con(const Problem &p, std::size_t k, double lo_nm, double hi_nm, F f)
 {
     const double umax = p.sddot_max_m_s2;
-    f(Con{-1.0, Quad{0.0, 0.0, -umax}, kBindAccelCap, kGroupAccel});
-    f(Con{1.0, Quad{0.0, 0.0, -umax}, kBindAccelCap, kGroupAccel});
+    int order = 0;
+    const auto emit = [&](Con c) {
+        c.order = order++;
+        f(c);
+    };
+    emit(Con{-1.0, Quad{0.0, 0.0, -umax}, kBindAccelCap, kGroupAccel});
+    emit(Con{1.0, Quad{0.0, 0.0, -umax}, kBindAccelCap, kGroupAccel});
     if (has_drives(p)) {
         for (std::size_t i = 0; i < kDrives; ++i) {
             Con dc[2];
             drive_cons(p, k, i, lo_nm, hi_nm, dc);
-            f(dc[0]);
-            f(dc[1]);
+            emit(dc[0]);
+            emit(dc[1]);
         }
     }
     for (std::size_t j = 0; j < p.rows_per_sample; ++j)
-        f(row_con(p, k, j));
+        emit(row_con(p, k, j));
 }
 
 /* The constraints of sample k that can bind (never_binds). */
@@ -760,25 +766,35 @@ double midstage_violation(const Problem &p, const std::vector<double> &sdot_m_s,
     return worst;
 }
 
-/* Least relative slack of the constraints of sample k at (y, u); those the
- * keep mask dropped cannot have one below kBindRelTol (never_binds). */
-void least_slack(const Problem &p, std::size_t k, double lo_nm, double hi_nm, const std::uint64_t *keep, double y,
-                 double u, double *best, int *code)
+/* Least relative slack of a sample's constraints at (y, u), taken in
+ * for_each_con's order (each list keeps it), so that near ties resolve as
+ * over all of them. The sample is pruned with the top of its K_k: a dropped
+ * constraint has a relative slack above kBindRelTol at every y up to it
+ * (never_binds) and could be no binding code. */
+void least_slack(const Sample &s, double y, double u, double *best, int *code)
 {
-    for_each_con(p, k, lo_nm, hi_nm, [&](const Con &c) {
-        if (c.group != kGroupAccel && ((keep[con_bit(c) / 64] >> (con_bit(c) % 64)) & 1u) == 0)
+    const Con *at[] = {s.lower.data(), s.upper.data(), s.pure.data()};
+    const Con *const end[] = {at[0] + s.lower.size(), at[1] + s.upper.size(), at[2] + s.pure.size()};
+    for (;;) {
+        int l = -1;
+        for (int i = 0; i < 3; ++i) {
+            if (at[i] != end[i] && (l < 0 || at[i]->order < at[l]->order))
+                l = i;
+        }
+        if (l < 0)
             return;
+        const Con &c = *at[l]++;
         const double au = c.a * u, v = au + c.p.eval(y), scale = std::fabs(au) + c.p.scale(y) + 1e-300;
         if (-v < *best * scale) { /* -v / scale < *best, the division only when it is */
             *best = -v / scale;
             *code = c.code;
         }
-    });
+    }
 }
 
-/* Result::binding of stage k. */
-int stage_binding(const Problem &p, std::size_t k, double lo_nm, double hi_nm, const std::uint64_t *keep,
-                  std::size_t words, double y0, double y1, double u)
+/* Result::binding of stage k from its samples (sk, sk1: pruned as in the
+ * forward pass). */
+int stage_binding(const Problem &p, const Sample &sk, const Sample &sk1, double y0, double y1, double u)
 {
     const bool both = p.collocation == Collocation::kBothEnds;
     const double ymax = p.sdot_max_m_s;
@@ -786,9 +802,9 @@ int stage_binding(const Problem &p, std::size_t k, double lo_nm, double hi_nm, c
     int code = kBindSpeedCap;
     if (both && (ymax - y1) / ymax < best)
         best = (ymax - y1) / ymax;
-    least_slack(p, k, lo_nm, hi_nm, keep + k * words, y0, u, &best, &code);
+    least_slack(sk, y0, u, &best, &code);
     if (both)
-        least_slack(p, k + 1, lo_nm, hi_nm, keep + (k + 1) * words, y1, u, &best, &code);
+        least_slack(sk1, y1, u, &best, &code);
     return best < kBindRelTol ? code : kBindNone;
 }
 
@@ -812,34 +828,121 @@ double top_of(const Sets &sets, std::size_t k)
 struct Work {
     Sample cur, nxt;
     std::vector<Interval> stat, set, tmp, kk, part;
+    int top_step = -1; /* the last search_top's passing step (-1: its top passed) */
 };
 
 /* Bisection between a passing and a failing speed, to tol; returns the
- * passing end. */
-template <class Ok> double bisect(double good, double bad, double tol, Ok ok)
+ * passing end. width(y) >= 0 is a pass (next_width). */
+template <class Width> double bisect(double good, double bad, double tol, Width width)
 {
     while (std::fabs(bad - good) > tol) {
         const double mid = 0.5 * (good + bad);
-        (ok(mid) ? good : bad) = mid;
+        (width(mid) >= 0.0 ? good : bad) = mid;
     }
     return good;
 }
 
-/* The largest passing speed of c below its failing top: steps from c.hi
- * growing 4x from tol (the both-ends top is usually within a few ds of the
- * stage-start one), then bisection. -1 if nothing passes. */
-template <class Ok> double search_top(const Interval &c, double tol, Ok ok)
+/* bisect() with the answers far from the boundary predicted: passes below
+ * y_hat - e, fails above y_hat + e, the rest asked. When the final pair
+ * then passes and fails as asked, every prediction was right for a
+ * boundary that passes below and fails above it (as shrink_both_ends
+ * assumes), and the result is bisect()'s; else bisect() itself. */
+template <class Width> double bisect_predicted(double good, double bad, double tol, double y_hat, double e, Width width)
 {
-    double bad = c.hi, step = 8.0 * tol;
-    for (;;) {
-        const double y0 = std::max(c.lo, c.hi - step);
-        if (ok(y0))
-            return bisect(y0, bad, tol, ok);
-        if (!(y0 > c.lo))
-            return -1.0;
-        bad = y0;
-        step *= 4.0;
+    double g = good, b = bad;
+    bool g_asked = true, b_asked = true;
+    while (std::fabs(b - g) > tol) {
+        const double mid = 0.5 * (g + b);
+        const bool ask = !(mid < y_hat - e) && !(mid > y_hat + e);
+        const bool pass = ask ? width(mid) >= 0.0 : mid < y_hat;
+        (pass ? g : b) = mid;
+        (pass ? g_asked : b_asked) = ask;
     }
+    if ((g_asked || width(g) >= 0.0) && (b_asked || width(b) < 0.0))
+        return g;
+    return bisect(good, bad, tol, width);
+}
+
+/* Step j of the step-down below c.hi: 8 tol 4^j below it, not below c.lo. */
+double step_point(const Interval &c, double tol, int j)
+{
+    return std::max(c.lo, c.hi - std::ldexp(8.0 * tol, 2 * j));
+}
+
+/* The first passing step of the step-down from c.hi (-1: c.hi passes;
+ * kNoStep: nothing down to c.lo passes), for a boundary that passes below
+ * and fails above it, and the width there. The search starts at the hint
+ * (the neighbouring sample's step; the both-ends top is usually as far
+ * below the stage-start one there) and walks from it: the same step as
+ * walking down from c.hi, in about two calls instead of the step's number. */
+constexpr int kNoStep = -2;
+template <class Width> int first_passing_step(const Interval &c, double tol, int hint, Width width, double *w_pass)
+{
+    const auto point = [&](int i) { return i < 0 ? c.hi : step_point(c, tol, i); };
+    int j = (hint >= 0 && point(hint) > c.lo) ? hint : -1;
+    double w = width(point(j));
+    if (w >= 0.0) {
+        for (; j >= 0; --j) {
+            const double above = width(point(j - 1));
+            if (above < 0.0)
+                break;
+            w = above;
+        }
+        *w_pass = w;
+        return j;
+    }
+    for (;;) {
+        if (!(point(j) > c.lo))
+            return kNoStep; /* down to c.lo, nothing passed */
+        *w_pass = width(point(++j));
+        if (*w_pass >= 0.0)
+            return j;
+    }
+}
+
+/* The boundary above the passing point y0 (next set's width w0), from the
+ * width's slope to a second passing point below it (one more call): the
+ * width falls to 0 there, linearly to first order. -1 without a slope.
+ * *e: how far off it may be, 1e-4 of the distance and tol / 2 (a wrong
+ * guess costs a plain bisection: about 1 % of the searches on the
+ * planner's problem). */
+template <class Width> double predicted_top(const Interval &c, double tol, double y0, double w0, Width width, double *e)
+{
+    const double y1 = std::max(c.lo, y0 - 4.0 * (c.hi - y0));
+    const double w1 = (y1 < y0) ? width(y1) : -1.0;
+    const double slope = (w1 - w0) / (y0 - y1);
+    if (!(w1 >= 0.0) || !(slope > 0.0))
+        return -1.0;
+    const double y_hat = y0 + w0 / slope;
+    *e = 1e-4 * (y_hat - y0) + 0.5 * tol;
+    return y_hat;
+}
+
+/* The largest passing speed of c (the both-ends top is usually within a few
+ * ds of the stage-start one): the first passing step, then bisection up to
+ * the step above it, its far answers predicted. -1 if nothing passes. */
+template <class Width> double search_top(const Interval &c, double tol, int *step, Width width)
+{
+    double w_pass = 0.0;
+    *step = first_passing_step(c, tol, *step, width, &w_pass);
+    if (*step == kNoStep) {
+        *step = -1;
+        return -1.0;
+    }
+    if (*step < 0)
+        return c.hi;
+    const double good = step_point(c, tol, *step), bad = (*step == 0) ? c.hi : step_point(c, tol, *step - 1);
+    double e = 0.0;
+    const double y_hat = predicted_top(c, tol, good, w_pass, width, &e);
+    if (y_hat < 0.0)
+        return bisect(good, bad, tol, width);
+    return bisect_predicted(good, bad, tol, y_hat, e, width);
+}
+
+/* The width of a set (its hull), < 0 when empty. */
+double hull_width(const std::vector<Interval> &set)
+{
+    return set.empty() ? -1.0 : set.back().hi - set.front().lo;
 }
 
 /* kk is the stage-start set, a superset; shrink each component to the
@@ -850,17 +953,17 @@ template <class Ok> double search_top(const Interval &c, double tol, Ok ok)
 void shrink_both_ends(double ds, const Interval *next, std::size_t next_count, Work *w)
 {
     set_extremes(&w->nxt, next[0].lo, next[next_count - 1].hi);
-    auto ok_at = [&](double y0) {
+    auto next_width = [&](double y0) {
         next_set(w->cur, w->nxt, ds, y0, next, next_count, &w->set, &w->tmp);
-        return !w->set.empty();
+        return hull_width(w->set);
     };
     w->part.clear();
     for (const Interval &c : w->kk) {
         const double tol = 1e-11 * (1.0 + c.hi);
-        const double top = ok_at(c.hi) ? c.hi : search_top(c, tol, ok_at);
+        const double top = search_top(c, tol, &w->top_step, next_width);
         if (top < 0.0)
             continue; /* nothing of this component survives */
-        const double low = ok_at(c.lo) ? c.lo : bisect(top, c.lo, tol, ok_at);
+        const double low = next_width(c.lo) >= 0.0 ? c.lo : bisect(top, c.lo, tol, next_width);
         w->part.push_back(Interval{low, top});
     }
     w->kk.swap(w->part);
@@ -961,13 +1064,12 @@ double next_speed_stage_start(const Sample &s, double ds, double y, const Interv
     return std::min(std::max(y1, best_c.lo), best_c.hi);
 }
 
-/* Stage k's binding code, peak torques and row excess (into *w), as soon as
- * the forward pass has made it: its samples' rows are still in the cache. */
-void summarise_stage(const Problem &p, double lo_nm, double hi_nm, const Sets &sets, std::size_t k, Result *r,
-                     RowExcess *w)
+/* Stage k's binding code (from its samples in wk), peak torques and row
+ * excess (into *w), as soon as the forward pass has made it: its samples'
+ * rows are still in the cache. */
+void summarise_stage(const Problem &p, const Work &wk, std::size_t k, Result *r, RowExcess *w)
 {
-    r->binding[k] = stage_binding(p, k, lo_nm, hi_nm, sets.keep.data(), sets.words, r->sdot_m_s[k], r->sdot_m_s[k + 1],
-                                  r->sddot_m_s2[k]);
+    r->binding[k] = stage_binding(p, wk.cur, wk.nxt, r->sdot_m_s[k], r->sdot_m_s[k + 1], r->sddot_m_s2[k]);
     for (std::size_t i = 0; i < kDrives && has_drives(p); ++i) {
         r->tau_peak_nm[i] =
             std::max(r->tau_peak_nm[i], std::fabs(torque_nm(p, k, i, r->sdot_m_s[k], r->sddot_m_s2[k])));
@@ -1013,7 +1115,7 @@ int forward_pass(const Problem &p, double lo_nm, double hi_nm, const Sets &sets,
         r->sdot_m_s[k + 1] = y1;
         r->sddot_m_s2[k] = (y1 * y1 - y * y) / (2.0 * ds);
         r->t_s[k + 1] = r->t_s[k] + stage_time_s(ds, y, y1);
-        summarise_stage(p, lo_nm, hi_nm, sets, k, r, excess);
+        summarise_stage(p, *w, k, r, excess);
         y = y1;
         std::swap(w->cur, w->nxt);
     }
