@@ -860,6 +860,8 @@ std::string summary_json(const Plan &plan, const wmr_params &params, const PlanR
     j.num("friction_needed_exact_eta", s.friction_needed_exact);
     j.num("friction_coeff", params.robot.friction_coeff);
     j.num("friction_margin", params.robot.friction_margin);
+    j.num("friction_feedback_share", params.robot.friction_feedback_share);
+    j.num("plan_friction", wmr_plan_friction(&params.robot));
     j.num("min_normal_force_allowed_n", params.robot.min_normal_force_n);
     j.num("eta_paper", s.eta.eta_paper);
     j.num("eta2_paper_torque", s.eta.eta2_torque_paper);
@@ -913,9 +915,10 @@ std::string summary_text(const Plan &plan, const wmr_params &params)
     add("min normal force       %.2f N nominal, %.2f N at paper eta, %.2f N at exact eta (allowed >= %.1f N)%s\n",
         s.min_normal_force_n, s.min_normal_force_paper_n, s.min_normal_force_exact_n, params.robot.min_normal_force_n,
         (s.min_normal_force_n < 0.0) ? " (nominal negative: a contact would lift)" : "");
-    add("friction needed        %.4f nominal, %.4f at paper eta, %.4f at exact eta (floor %.2f, margin %.2f)\n",
+    add("friction needed        %.4f nominal, %.4f at paper eta, %.4f at exact eta (floor %.2f, margin %.2f, "
+        "feedback share %.2f: the plan may ask %.4f)\n",
         s.friction_needed_n, s.friction_needed_paper, s.friction_needed_exact, params.robot.friction_coeff,
-        params.robot.friction_margin);
+        params.robot.friction_margin, params.robot.friction_feedback_share, wmr_plan_friction(&params.robot));
     add("eta (paper rule)       %.4f (eta^2 from torque %.4f; caps: speed %.4f, accel %.4f; %u pass%s of (4-7)); "
         "bound by %s at s = %.3f m\n",
         s.eta.eta_paper, s.eta.eta2_torque_paper, s.eta.eta_cap_speed, s.eta.eta_cap_accel, s.eta.paper_passes,
