@@ -24,19 +24,32 @@ include(WmrFuzz)
 # Where tests and tools find the shipped configuration and the build's outputs.
 set(WMR_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/config")
 
-# The cross-build for the robot computer (preset aarch64) needs neither Eigen,
-# LCM nor the simulator: only firmware/, hal/ and their test suites
-# (tests/CMakeLists.txt filters the folders by WMR_FIRMWARE_ONLY_TEST_DIRS).
-option(WMR_FIRMWARE_ONLY "Build only firmware/, hal/ and their tests (the aarch64 cross-build)" OFF)
-set(WMR_FIRMWARE_ONLY_TEST_DIRS config model plan firmware hal fuzz)
+# The cross-build for the robot computer (preset aarch64) needs neither Eigen
+# nor the simulator: only firmware/, hal/, the LCM types and logger the
+# controller links, and their test suites (tests/CMakeLists.txt filters the
+# folders by WMR_FIRMWARE_ONLY_TEST_DIRS).
+option(WMR_FIRMWARE_ONLY "Build only firmware/, hal/, lcmtypes/ and their tests (the aarch64 cross-build)" OFF)
+set(WMR_FIRMWARE_ONLY_TEST_DIRS config model plan firmware hal fuzz lcm)
+
+# The aarch64 cross-build's LCM: Debian's arm64 packages unpacked into the
+# sysroot the toolchain file names (cmake/aarch64-linux-gnu.cmake), before
+# lcmtypes/ looks for LCM. A robot without LCM can neither log nor be
+# watched, so a failure stops the configure; -DWMR_ARM64_SYSROOT= builds
+# without LCM on purpose.
+if(CMAKE_CROSSCOMPILING AND WMR_ARM64_SYSROOT)
+  execute_process(COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tools/arm64-sysroot ${WMR_ARM64_SYSROOT}
+                  RESULT_VARIABLE _wmr_sysroot_rc)
+  if(NOT _wmr_sysroot_rc EQUAL 0)
+    message(FATAL_ERROR "tools/arm64-sysroot ${WMR_ARM64_SYSROOT} failed (exit ${_wmr_sysroot_rc}): "
+                        "no LCM for the arm64 controller (configure with -DWMR_ARM64_SYSROOT= to build without it)")
+  endif()
+endif()
 
 # In the order of the layers (docs/architecture.md): each folder finds the
 # targets of those it depends on already defined.
 add_subdirectory(firmware)            # the parameters, the core, io
 add_subdirectory(hal)                 # on the parameters
-if(NOT WMR_FIRMWARE_ONLY)
-  add_subdirectory(lcmtypes)
-endif()
+add_subdirectory(lcmtypes)            # returns without LCM: no wmr_lcmtypes_c, no wmr_log
 add_subdirectory(firmware/src/log)    # on the core, hal's record and decoders, lcmtypes
 add_subdirectory(firmware/src/app)    # on all of the above
 if(NOT WMR_FIRMWARE_ONLY)

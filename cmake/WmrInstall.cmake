@@ -112,13 +112,11 @@ set(_wmr_deps "libc6 (>= 2.36)" "libinih1 (>= 55)" "iproute2" "systemd")
 if(TARGET wmr-plan)
   list(APPEND _wmr_deps "libstdc++6 (>= 12)" "libgcc-s1")
 endif()
-# firmware/src/log links LCM into the controller when the build found it.
-find_package(PkgConfig QUIET)
-if(PKG_CONFIG_FOUND)
-  pkg_check_modules(WMR_PKG_LCM QUIET lcm)
-  if(WMR_PKG_LCM_FOUND)
-    list(APPEND _wmr_deps "liblcm1 (>= 1.3)")
-  endif()
+# firmware/src/log links LCM into the controller when the build found it
+# (natively liblcm-dev; cross, the arm64 sysroot of tools/arm64-sysroot): the
+# package then depends on Debian's liblcm1 of its architecture, never bundles it.
+if(TARGET wmr_log)
+  list(APPEND _wmr_deps "liblcm1 (>= 1.3)")
 endif()
 list(JOIN _wmr_deps ", " CPACK_DEBIAN_PACKAGE_DEPENDS)
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "python3, python3-numpy, python3-matplotlib, liblcm-java, libjchart2d-java, default-jre-headless, can-utils")

@@ -14,6 +14,10 @@ target_link_libraries(wmr_fake_loop PRIVATE wmr_log wmr_io m)
 target_compile_definitions(wmr_fake_loop PRIVATE _DEFAULT_SOURCE)
 wmr_warnings(wmr_fake_loop)
 
+# The Python-driven tests below start the programs themselves (no emulator in
+# between) and need the host's lcm-logger, netns and Xvfb: native builds only.
+# The aarch64 cross-build runs the GoogleTest suites here under qemu-user.
+if(NOT CMAKE_CROSSCOMPILING)
 # End to end over UDP multicast in a private network namespace, recorded by the
 # real lcm-logger, decoded with the generated Python types (test_lcm_logger_e2e.py;
 # its options: conftest.py here).
@@ -69,6 +73,8 @@ if(WMR_LCM_JAR)
   set_tests_properties(lcm_spy_xvfb PROPERTIES RUN_SERIAL ON)
 endif()
 
+endif()  # NOT CMAKE_CROSSCOMPILING
+
 # Benchmark (not a test): ns per hand-off, loop latency with/without logging.
 # Instructions: see the callgrind command at the top of bench_log.cpp.
 add_executable(bench_log bench_log.cpp)
@@ -77,11 +83,11 @@ wmr_warnings(bench_log)
 
 # The real controller's log when operators make mistakes (test_controller_log.cpp).
 if(TARGET wmr-controller)
+  # both start the controller through the shell, under a cross-build
+  # (qemu-user) with the emulator (wmr_define_program)
   wmr_add_gtest(test_controller_log SOURCES test_controller_log.cpp LIBS wmr_log wmr_lcmtypes_c LABELS lcm)
-  target_compile_definitions(test_controller_log PRIVATE WMR_CONTROLLER_EXE="$<TARGET_FILE:wmr-controller>")
-  add_dependencies(test_controller_log wmr-controller)
-  # stopped by a signal (test_controller_stop.cpp): started through the shell,
-  # under a cross-build (qemu-user) with the emulator
+  wmr_define_program(test_controller_log WMR_CONTROLLER_EXE wmr-controller)
+  # stopped by a signal (test_controller_stop.cpp)
   wmr_add_gtest(test_controller_stop SOURCES test_controller_stop.cpp LIBS wmr_log wmr_lcmtypes_c LABELS lcm)
   wmr_define_program(test_controller_stop WMR_CONTROLLER_EXE wmr-controller)
 endif()
