@@ -286,7 +286,7 @@ def drivable(scn, s):
     if lifts:
         return "no: %d lift-offs" % lifts
     if slip_mm > 5.0:
-        return "no: slips %.0f mm" % slip_mm
+        return "no: slips %.0f mm%s" % (slip_mm, " (as it should: a plan made for 0.8 on 0.3)" if scn == "f1" else "")
     if used > mu - margin:
         return "yes, within the floor (%.3f > %.2f - %.2f: the feedback's share of the margin)" % (used, mu, margin)
     return "yes"
@@ -348,7 +348,7 @@ def weak_section(w, runs, find):
 def slippery_section(w, find):
     w("## A slippery floor (0.3)")
     w("")
-    rows = [("f1", m) for m in ("off", "paper", "time-optimal")] + [("f2", m) for m in ("off", "paper", "time-optimal")]
+    rows = [(scn, m) for scn in ("f1", "f2") for m in ("paper", "time-optimal")]
     w("| plan | mode | run duration | friction used | slip (right, left) | peak slip speed | max tracking error | final error |")
     w("|---|---|---|---|---|---|---|---|")
     for scn, mode in rows:
