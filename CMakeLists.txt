@@ -24,12 +24,13 @@ include(WmrFuzz)
 # Where tests and tools find the shipped configuration and the build's outputs.
 set(WMR_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/config")
 
-# The cross-build for the robot computer (preset aarch64) needs neither Eigen
-# nor the simulator: only firmware/, hal/, the LCM types and logger the
-# controller links, and their test suites (tests/CMakeLists.txt filters the
-# folders by WMR_FIRMWARE_ONLY_TEST_DIRS).
-option(WMR_FIRMWARE_ONLY "Build only firmware/, hal/, lcmtypes/ and their tests (the aarch64 cross-build)" OFF)
-set(WMR_FIRMWARE_ONLY_TEST_DIRS config model plan firmware hal fuzz lcm svc)
+# The cross-build for the robot computer (preset aarch64) needs no simulator:
+# firmware/, hal/, the LCM types and logger the controller links, what the
+# robot itself runs of tools/ (the planner, wmr-cmd: tools/CMakeLists.txt) and
+# their test suites (tests/CMakeLists.txt filters the folders by
+# WMR_FIRMWARE_ONLY_TEST_DIRS).
+option(WMR_FIRMWARE_ONLY "Build only what the robot runs and its tests (the aarch64 cross-build)" OFF)
+set(WMR_FIRMWARE_ONLY_TEST_DIRS config model plan firmware hal fuzz lcm svc planner topp)
 
 # The aarch64 cross-build's LCM: Debian's arm64 packages unpacked into the
 # sysroot the toolchain file names (cmake/aarch64-linux-gnu.cmake), before
@@ -55,8 +56,8 @@ add_subdirectory(firmware/src/svc)    # command authentication: OpenSSL only
 add_subdirectory(firmware/src/app)    # on all of the above
 if(NOT WMR_FIRMWARE_ONLY)
   add_subdirectory(sim)
-  add_subdirectory(tools)
 endif()
+add_subdirectory(tools)
 if(BUILD_TESTING)
   add_subdirectory(tests)
 endif()

@@ -36,7 +36,7 @@ set(WMR_DEPLOY_DIR ${CMAKE_CURRENT_SOURCE_DIR}/tools/deploy)
 # Deferred to the end of the configure: the targets' folders come after us
 # in some builds, and install(TARGETS) of another folder's target is allowed.
 function(wmr_install_targets)
-  foreach(t wmr-controller wmr-plan)
+  foreach(t wmr-controller wmr-plan wmr-cmd)
     if(TARGET ${t})
       install(TARGETS ${t} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT robot)
     endif()
@@ -106,8 +106,8 @@ elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64)$")
 endif()
 # Dependencies by hand: dpkg-shlibdeps cannot inspect the cross-built arm64
 # binaries on the build host. What the binaries link (libc, libm, pthread in
-# libc6; libinih; C++ runtime for wmr-plan; LCM when the build has it) and what
-# the units and tools call.
+# libc6; libinih; C++ runtime for wmr-plan; LCM when the build has it;
+# libcrypto for wmr-cmd) and what the units and tools call.
 set(_wmr_deps "libc6 (>= 2.36)" "libinih1 (>= 55)" "iproute2" "systemd")
 if(TARGET wmr-plan)
   list(APPEND _wmr_deps "libstdc++6 (>= 12)" "libgcc-s1")
@@ -117,6 +117,10 @@ endif()
 # package then depends on Debian's liblcm1 of its architecture, never bundles it.
 if(TARGET wmr_log)
   list(APPEND _wmr_deps "liblcm1 (>= 1.3)")
+endif()
+# wmr-cmd signs commands with OpenSSL's libcrypto (firmware/src/svc)
+if(TARGET wmr-cmd)
+  list(APPEND _wmr_deps "libssl3 (>= 3.0)")
 endif()
 list(JOIN _wmr_deps ", " CPACK_DEBIAN_PACKAGE_DEPENDS)
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "python3, python3-numpy, python3-matplotlib, liblcm-java, libjchart2d-java, default-jre-headless, can-utils")

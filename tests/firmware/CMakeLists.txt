@@ -33,7 +33,7 @@ endif()
 # scenario, in every mode, against the ideal plant: final error < 1 mm, no
 # saturation in the guarded modes, and the time-optimal run >= 15 % shorter
 # than the paper-eta run (tests/firmware/test_planner_runs.py reads the summaries).
-if(TARGET wmr-controller AND TARGET wmr-plan)
+if(TARGET wmr-controller AND TARGET wmr-plan AND NOT CMAKE_CROSSCOMPILING) # runs the programs itself
   wmr_add_pytest(wmr_controller_planner_plan FILE ${CMAKE_CURRENT_SOURCE_DIR}/test_planner_runs.py
                  LABELS "unit;firmware" TIMEOUT 300
                  ARGS --plan-tool $<TARGET_FILE:wmr-plan> --controller $<TARGET_FILE:wmr-controller>

@@ -8,7 +8,8 @@ endif()
 # wmr-cmd against tests/svc/responder.py (LCM's Python module from .venv,
 # hmac/hashlib of the standard library) over udpm in a private netns.
 set(WMR_VENV_PYTHON ${CMAKE_SOURCE_DIR}/.venv/bin/python)
-if(TARGET wmr-cmd AND WMR_LCM_PYTHON_DIR AND EXISTS ${WMR_VENV_PYTHON})
+# (native builds: the responder and the netns run on the host)
+if(TARGET wmr-cmd AND WMR_LCM_PYTHON_DIR AND EXISTS ${WMR_VENV_PYTHON} AND NOT CMAKE_CROSSCOMPILING)
   add_executable(wmr_svc_make_plan make_plan.c)
   target_link_libraries(wmr_svc_make_plan PRIVATE wmr_io wmr_core m)
   wmr_warnings(wmr_svc_make_plan)

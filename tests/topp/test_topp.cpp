@@ -270,7 +270,10 @@ TEST_P(ToppCollocation, InertiaCrossingZeroAgainstReference)
         p.c_nm_s_m[k] = c.c;
         p.d_nm[k] = c.d;
     }
-    ASSERT_FALSE(std::fabs(p.a_nm_s2_m[400][0]) > 0.0);
+    /* exactly 0 at the middle sample: on x86-64 k ds - L / 2 rounds to 0 there; aarch64's fused
+     * multiply-add leaves the product's rounding error (1e-17), so the sample is set */
+    ASSERT_LT(std::fabs(p.a_nm_s2_m[400][0]), 1e-15);
+    p.a_nm_s2_m[400][0] = 0.0;
     p.sddot_max_m_s2 = 3.0;
     p.collocation = GetParam();
     tp::Result r;
@@ -512,7 +515,9 @@ double check_rows_optimal(const tt::Path &path, const tt::Robot &robot, const tt
                 tp::binding_name(p, static_cast<int>(fine.row)).c_str(), 1e3 * r.solve_time_s);
     EXPECT_LT(std::fabs(rel), 0.01) << path.name; /* acceptance */
     EXPECT_LE(excess, 1e-9) << path.name;
-    EXPECT_NEAR(r.max_row_violation, tp::row_excess(p, r.sdot_m_s, 0).excess, 1e-15);
+    /* the same rows evaluated twice: equal to a few ulps of their scale (aarch64 fuses the
+     * multiply-adds of the two differently) */
+    EXPECT_NEAR(r.max_row_violation, tp::row_excess(p, r.sdot_m_s, 0).excess, 1e-13);
     if (out != nullptr)
         *out = r;
     return fine.relative;

@@ -1,7 +1,7 @@
 # tools/cmd: wmr-cmd, the operator's tool of the service mode (docs/service.md):
 # the command line (cmd_args.c), the auth library (firmware/src/svc), the plan
-# reader (io) for RUN_PLAN's CRC-32, and LCM. Host only (not in the
-# firmware-only cross-build, which has no LCM).
+# reader (io) for RUN_PLAN's CRC-32, and LCM. Also in the robot's aarch64
+# build (its LCM: tools/arm64-sysroot).
 if(NOT TARGET wmr_auth OR NOT TARGET wmr_lcmtypes_c)
   message(STATUS "tools/cmd: no wmr_auth (OpenSSL) or no LCM types: no wmr-cmd")
   return()
