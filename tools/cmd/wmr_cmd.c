@@ -250,7 +250,7 @@ static int run_status(const wmr_cmd_args *a)
         return WMR_CMD_EXIT_USAGE;
     }
     status_wait w = {.watch = a->watch};
-    (void)wmr_service_status_t_subscribe(lcm, WMR_CHANNEL_SERVICE, on_status, &w);
+    wmr_service_status_t_subscription_t *sub = wmr_service_status_t_subscribe(lcm, WMR_CHANNEL_SERVICE, on_status, &w);
     const bool never = false;
     int rc = 0;
     if (a->watch) {
@@ -260,6 +260,7 @@ static int run_status(const wmr_cmd_args *a)
     } else {
         rc = handle_until(lcm, a->timeout_s, &w.got);
     }
+    (void)wmr_service_status_t_unsubscribe(lcm, sub);
     lcm_destroy(lcm);
     if (rc < 0) {
         fprintf(stderr, "wmr-cmd: lcm: receiving failed\n");
