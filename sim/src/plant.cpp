@@ -21,16 +21,6 @@ namespace {
 constexpr double kTwoPi = 6.283185307179586476925286766559;
 constexpr double kPi = 3.141592653589793238462643383279;
 
-/* State indices; the casters' rolling directions are kept as unit vectors u_k = (-sin alpha_k,
- * cos alpha_k) (no trigonometry per evaluation; renormalised after each step) */
-constexpr size_t X = 0, Y = 1, TH = 2, PHI0 = 3, PHI1 = 4, V = 5, W = 6, UF = 7, UR = 9;
-
-/* smooth sign: x / sqrt(x^2 + eps^2), 0.71 at |x| = eps, algebraic (cheaper than tanh) */
-double smooth_sign(double x, double eps)
-{
-    return x / std::sqrt(x * x + eps * eps);
-}
-
 /* Generalised coordinates q = (x, y, theta, phi_0, phi_1): 5; admissible
  * velocities nu = (v, w): 2. */
 using Mat52 = Eigen::Matrix<double, 5, 2>;
@@ -269,6 +259,33 @@ Plant::Plant(const wmr_params &params, const PlantOptions &options)
     sample_sensors();
 }
 
+double Plant::smooth_sign(double x, double eps)
+{
+    return x / std::sqrt(x * x + eps * eps);
+}
+
+double Plant::wheel_friction_nm(unsigned i, double spin_rad_s) const
+{
+    const wmr_robot &r = robot_;
+    const double beta = r.gear_ratio, R = r.wheel_radius_m;
+    return -beta * r.coulomb_nm * smooth_sign(beta * spin_rad_s, opt_.coulomb_smoothing_rad_s) -
+           r.rolling_coeff * normal_n_[i & 1u] * R * smooth_sign(R * spin_rad_s, opt_.rolling_smoothing_m_s);
+}
+
+double Plant::caster_resistance_n(unsigned k, double rolling_m_s) const
+{
+    return -robot_.rolling_coeff * normal_n_[2u + (k & 1u)] * smooth_sign(rolling_m_s, opt_.rolling_smoothing_m_s);
+}
+
+void Plant::renormalise_casters()
+{
+    for (size_t ui = UF; ui <= UR; ui += 2u) {
+        const double len = std::sqrt(x_[ui] * x_[ui] + x_[ui + 1u] * x_[ui + 1u]);
+        x_[ui] /= len;
+        x_[ui + 1u] /= len;
+    }
+}
+
 double Plant::drive_torque_nm(unsigned i, double wheel_rad_s) const
 {
     double lo = 0.0, hi = 0.0;
@@ -370,15 +387,10 @@ void Plant::derivative(const State &s, State *ds)
 
     /* generalised forces Q on (x, y, theta, phi_0, phi_1) */
     Vec5 Q = Vec5::Zero();
-    const double eps_c = opt_.coulomb_smoothing_rad_s;
-    const double eps_r = opt_.rolling_smoothing_m_s;
-    for (size_t i = 0; i < 2u; ++i) {
+    for (unsigned i = 0; i < 2u; ++i) {
         const double phid = qdot[3u + i];
-        const double motor_rad_s = beta * phid;
-        double q = beta * drive_torque_nm(static_cast<unsigned>(i), phid);      /* drive (3-3) */
-        q -= beta * r.coulomb_nm * smooth_sign(motor_rad_s, eps_c);             /* Coulomb at the motor */
-        q -= r.rolling_coeff * normal_n_[i] * R * smooth_sign(R * phid, eps_r); /* rolling resistance */
-        Q(static_cast<Eigen::Index>(3u + i)) = q;
+        /* drive (3-3), Coulomb at the motor, rolling resistance */
+        Q(static_cast<Eigen::Index>(3u + i)) = beta * drive_torque_nm(i, phid) + wheel_friction_nm(i, phid);
         /* viscous friction of the body, half at each axle point */
         const double px = (i == 0u) ? la : -la;
         double vx = 0.0, vy = 0.0;
@@ -396,7 +408,7 @@ void Plant::derivative(const State &s, State *ds)
         (*ds)[ui] = alphadot * nx;
         (*ds)[ui + 1u] = alphadot * ny;
         /* a free caster carries force only along its rolling direction */
-        const double f = -r.rolling_coeff * normal_n_[2u + k] * smooth_sign(ux * vx + uy * vy, eps_r);
+        const double f = caster_resistance_n(static_cast<unsigned>(k), ux * vx + uy * vy);
         add_body_force(&Q, py * ey_x, py * ey_y, f * ux, f * uy);
     }
 
@@ -455,11 +467,7 @@ void Plant::advance_rolling(double h)
     for (size_t j = 0; j < x_.size(); ++j) {
         x_[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
     }
-    for (size_t ui = UF; ui <= UR; ui += 2u) {
-        const double len = std::sqrt(x_[ui] * x_[ui] + x_[ui + 1u] * x_[ui + 1u]);
-        x_[ui] /= len;
-        x_[ui + 1u] /= len;
-    }
+    renormalise_casters();
 }
 
 void Plant::sample_sensors()

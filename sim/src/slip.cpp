@@ -23,13 +23,6 @@ namespace wmr::sim {
 
 namespace {
 
-constexpr size_t X = 0, Y = 1, TH = 2, PHI0 = 3, V = 5, W = 6, UF = 7, UR = 9;
-
-double smooth_sign(double x, double eps)
-{
-    return x / std::sqrt(x * x + eps * eps);
-}
-
 /* (x, y) turned by the angle a, with the Cayley form of the rotation
  * (orthogonal exactly, angle 2 atan(a / 2): an error of a^3 / 12 rad for the
  * small angles of one step) */
@@ -50,7 +43,7 @@ void turn(double a, double *x, double *y)
 void Plant::slip_external(Ext *e) const
 {
     const wmr_robot &r = robot_;
-    const double R = r.wheel_radius_m, la = r.half_width_m, lc = r.caster_y_offset_m, beta = r.gear_ratio;
+    const double la = r.half_width_m, lc = r.caster_y_offset_m, beta = r.gear_ratio;
     const double vx = vlat_m_s_, vy = x_[V], w = x_[W];
     const double c = std::cos(x_[TH]), s = std::sin(x_[TH]);
     *e = Ext{};
@@ -62,15 +55,13 @@ void Plant::slip_external(Ext *e) const
         e->mz += px * fy;
         const double spin = phid_rad_s_[i];
         e->tw_drive[i] = beta * drive_torque_nm(i, spin);
-        e->tw_fric[i] = -beta * r.coulomb_nm * smooth_sign(beta * spin, opt_.coulomb_smoothing_rad_s) -
-                        r.rolling_coeff * normal_n_[i] * R * smooth_sign(R * spin, opt_.rolling_smoothing_m_s);
+        e->tw_fric[i] = wheel_friction_nm(i, spin);
     }
     for (unsigned k = 0; k < 2u; ++k) {
         const double py = (k == 0u) ? lc : -lc;
         const double ux = x_[UF + 2u * k], uy = x_[UF + 2u * k + 1u]; /* rolling direction in F */
         const double bx = c * ux + s * uy, by = -s * ux + c * uy;     /* ... in B */
-        const double f = -r.rolling_coeff * normal_n_[2u + k] *
-                         smooth_sign(bx * (vx - w * py) + by * vy, opt_.rolling_smoothing_m_s);
+        const double f = caster_resistance_n(k, bx * (vx - w * py) + by * vy);
         e->fb[0] += f * bx;
         e->fb[1] += f * by;
         e->mz -= py * f * bx;
@@ -98,7 +89,6 @@ void Plant::slip_support(double t_s)
         }
         lifted_[static_cast<size_t>(k)] = now;
     }
-    stats_.lifted_steps += (s.lifted >= 0) ? 1u : 0u;
     if (s.tipped && !tipped_) {
         tipped_ = true;
         stats_.tip_time_s = t_s;
@@ -186,10 +176,8 @@ void Plant::slip_casters(double h)
         const double alphadot = (nx * vx + ny * vy) / robot_.caster_trail_m;
         x_[ui] += h * alphadot * nx;
         x_[ui + 1u] += h * alphadot * ny;
-        const double len = std::sqrt(x_[ui] * x_[ui] + x_[ui + 1u] * x_[ui + 1u]);
-        x_[ui] /= len;
-        x_[ui + 1u] /= len;
     }
+    renormalise_casters();
 }
 
 /* Slip, friction used and the floor's dissipation of the step. */

@@ -137,7 +137,6 @@ public:
         std::array<double, 2> peak_friction_used{}; /* max friction_used() */
         double slip_dissipated_j = 0.0;             /* work of friction against slip */
         std::array<uint32_t, 4> lift_events{};      /* times each contact lost its load */
-        uint64_t lifted_steps = 0;                  /* integration steps with a contact unloaded */
         double min_normal_force_n = 0.0;            /* least min_normal_force_raw_n() */
         double tip_time_s = -1.0;                   /* < 0: never tipped */
         double drive_work_j = 0.0;                  /* work of the drive torques on the wheels */
@@ -154,6 +153,18 @@ public:
 private:
     static constexpr int kStates = 11; /* x, y, theta, phi0, phi1, v, w, u_front (2), u_rear (2) */
     using State = std::array<double, kStates>;
+    /* State indices; the casters' rolling directions are kept as unit vectors u_k = (-sin alpha_k,
+     * cos alpha_k) (no trigonometry per evaluation; renormalised after each step) */
+    static constexpr size_t X = 0, Y = 1, TH = 2, PHI0 = 3, PHI1 = 4, V = 5, W = 6, UF = 7, UR = 9;
+
+    /* smooth sign: x / sqrt(x^2 + eps^2), 0.71 at |x| = eps, algebraic (cheaper than tanh) */
+    static double smooth_sign(double x, double eps);
+    /* Friction on wheel i's spin at spin rate spin_rad_s [N m, wheel]: the
+     * drive's Coulomb torque at the motor and the rolling resistance, smoothed. */
+    double wheel_friction_nm(unsigned i, double spin_rad_s) const;
+    /* Rolling resistance of caster k along its rolling direction at rolling speed rolling_m_s [N]. */
+    double caster_resistance_n(unsigned k, double rolling_m_s) const;
+    void renormalise_casters();
 
     void derivative(const State &s, State *ds);
     double drive_torque_nm(unsigned i, double wheel_rad_s) const;
