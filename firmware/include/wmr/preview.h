@@ -100,6 +100,14 @@ static inline double wmr_profile_dt_s(const wmr_plan *plan, uint8_t time_optimal
     return plan->samples[j + 1u].t_nominal_s - plan->samples[j].t_nominal_s;
 }
 
+/* The time-optimal profile's constant path acceleration on the interval from
+ * sample j to j + 1 (j + 1 < sample_count): (V_j+1^2 - V_j^2) / (2 ds). O(1). */
+static inline double wmr_profile_interval_accel(const wmr_plan *plan, uint32_t j)
+{
+    const double v = plan->samples[j].sdot_opt_m_s, vn = plan->samples[j + 1u].sdot_opt_m_s;
+    return (vn * vn - v * v) * (0.5 / plan->header.ds_m);
+}
+
 /* The profile's path accelerations A at sample j: the nominal law's, or the
  * constant accelerations of both time-optimal intervals that meet there
  * (the preview's and the planner's contact rates read them so). Returns how
@@ -110,16 +118,12 @@ static inline unsigned wmr_profile_accels(const wmr_plan *plan, uint8_t time_opt
         acc[0] = plan->samples[j].sddot_nominal_m_s2;
         return 1u;
     }
-    const double v = wmr_profile_speed_m_s(plan, time_optimal, j);
-    const double inv2ds = 0.5 / plan->header.ds_m;
     unsigned na = 0;
     if (j > 0u) {
-        const double vp = wmr_profile_speed_m_s(plan, time_optimal, j - 1u);
-        acc[na++] = (v * v - vp * vp) * inv2ds;
+        acc[na++] = wmr_profile_interval_accel(plan, j - 1u);
     }
     if (j + 1u < plan->header.sample_count) {
-        const double vn = wmr_profile_speed_m_s(plan, time_optimal, j + 1u);
-        acc[na++] = (vn * vn - v * v) * inv2ds;
+        acc[na++] = wmr_profile_interval_accel(plan, j);
     }
     return na;
 }

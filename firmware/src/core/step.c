@@ -309,7 +309,7 @@ int wmr_step_init(wmr_step_state *st, const wmr_step_config *cfg, char *err, siz
  * a ramp) and turns the rounding of the sample times into noise at cruise,
  * but the profile's own: the nominal law's sample accelerations interpolated
  * linearly, or the time-optimal interval's constant acceleration
- * (wmr_profile_accels; docs/control.md, "Time scaling"). */
+ * (wmr_profile_interval_accel; docs/control.md, "Time scaling"). */
 static void profile_eval(const wmr_step_state *st, const wmr_step_config *cfg, double *s, double *ds_dtau,
                          double *d2s_dtau2)
 {
@@ -324,8 +324,7 @@ static void profile_eval(const wmr_step_state *st, const wmr_step_config *cfg, d
     *ds_dtau = ((6.0 * u2 - 6.0 * u) * (s0 - s1) + (3.0 * u2 - 4.0 * u + 1.0) * v0 + (3.0 * u2 - 2.0 * u) * v1) / h;
     *ds_dtau = fmax(0.0, *ds_dtau);
     if (cfg->mode == WMR_SCALING_TIME_OPTIMAL) {
-        const double w0 = prof_v(cfg, j), w1 = prof_v(cfg, j + 1u);
-        *d2s_dtau2 = (w1 * w1 - w0 * w0) * 0.5 / cfg->plan.header.ds_m;
+        *d2s_dtau2 = wmr_profile_interval_accel(&cfg->plan, j);
     } else {
         const double a0 = cfg->plan.samples[j].sddot_nominal_m_s2, a1 = cfg->plan.samples[j + 1u].sddot_nominal_m_s2;
         *d2s_dtau2 = a0 + u * (a1 - a0);
