@@ -46,8 +46,6 @@ SCENARIO_TITLE = {
     "f1": "Slippery floor (0.3), the scenario-1 plan made for 0.8",
     "f2": "Slippery floor (0.3), the plan made for it (config/slippery.ini)",
 }
-# the margin of the plan's friction against the floor's, of the configuration the plan was made with
-CONFIG_FLOOR = {"s1": (0.8, 0.1), "s2": (0.8, 0.1), "w1": (0.8, 0.1), "f1": (0.8, 0.1), "f2": (0.3, 0.05)}
 MODE_ORDER = {"off": 0, "paper": 1, "paper-exact": 1.5, "online": 2, "time-optimal": 3}
 
 
@@ -274,10 +272,12 @@ def time_optimal_section(w, runs, find, base, out):
     return figs
 
 
-def drivable(scn, s):
+def drivable(r):
     """The plant's verdict on a run (docs/experiments.md, "Drivable"): no lift, no tip-over,
-    friction used within the plan's floor less its margin, slip <= 5 mm."""
-    mu, margin = CONFIG_FLOOR.get(scn, (0.8, 0.1))
+    friction used within the floor the plan was made for less its margin (the planner's
+    summary beside the plan; without it the plant's floor itself), slip <= 5 mm."""
+    s, ps = r["s"], plan_summary(r.get("plan"))
+    mu, margin = (ps["friction_coeff"], ps["friction_margin"]) if ps else (s["floor_friction"], 0.0)
     slip_mm = 1e3 * max(s["slip_distance_m"])
     used = max(s["peak_friction_used"])
     lifts = sum(s["lift_events"])
@@ -285,10 +285,11 @@ def drivable(scn, s):
         return "no: tipped over"
     if lifts:
         return "no: %d lift-offs" % lifts
+    elsewhere = " (a plan made for %.2f on %.2f)" % (mu, s["floor_friction"]) if mu != s["floor_friction"] else ""
     if slip_mm > 5.0:
-        return "no: slips %.0f mm%s" % (slip_mm, " (as it should: a plan made for 0.8 on 0.3)" if scn == "f1" else "")
+        return "no: slips %.0f mm%s" % (slip_mm, elsewhere)
     if used > mu - margin:
-        return "yes, within the floor (%.3f > %.2f - %.2f: the feedback's share of the margin)" % (used, mu, margin)
+        return "no: asks %.3f of the floor, more than %.2f - %.2f%s" % (used, mu, margin, elsewhere)
     return "yes"
 
 
@@ -307,7 +308,7 @@ def drivable_section(w, runs):
         w("| %s | %.2f | %.3f, %.3f | %.2f mm, %.2f mm | %.0f N | %d | %s |" % (
             r["name"], s["floor_friction"], s["peak_friction_used"][0], s["peak_friction_used"][1],
             1e3 * s["slip_distance_m"][0], 1e3 * s["slip_distance_m"][1], s["min_normal_force_n"],
-            sum(s["lift_events"]), drivable(r["scenario"], s)))
+            sum(s["lift_events"]), drivable(r)))
     w("")
 
 
