@@ -390,7 +390,7 @@ void Plant::derivative(const State &s, State *ds)
     for (unsigned i = 0; i < 2u; ++i) {
         const double phid = qdot[3u + i];
         /* drive (3-3), Coulomb at the motor, rolling resistance */
-        Q(static_cast<Eigen::Index>(3u + i)) = beta * drive_torque_nm(i, phid) + wheel_friction_nm(i, phid);
+        Q(3 + static_cast<Eigen::Index>(i)) = beta * drive_torque_nm(i, phid) + wheel_friction_nm(i, phid);
         /* viscous friction of the body, half at each axle point */
         const double px = (i == 0u) ? la : -la;
         double vx = 0.0, vy = 0.0;
